@@ -1,0 +1,147 @@
+//! Training parameters: [`TrainConfig`] is a validated builder whose defaults work on the demo
+//! data and on ICT-size captures without tuning.
+
+use serde::{Deserialize, Serialize};
+
+use crate::{Error, Result};
+
+/// Radial basis function of the GRBF mapping (Eq. 4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Kernel {
+    /// `phi(r) = exp(-r^2 / (2 sigma^2))`, sigma = `kernel_width` x the chord between centres.
+    Gaussian,
+    /// `phi(r) = r^2 ln r` (scale-free; `kernel_width` is ignored).
+    ThinPlate,
+}
+
+impl std::fmt::Display for Kernel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Gaussian => "gaussian",
+            Self::ThinPlate => "thin-plate",
+        })
+    }
+}
+
+/// Parameters of [`crate::train()`]. Build with `TrainConfig::default().with_...()`;
+/// `train` calls [`TrainConfig::validate`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Number N of GRBF centres, equally spaced on the unit circle (Eq. 4).
+    pub centers: usize,
+    pub kernel: Kernel,
+    /// Gaussian width in units of the chord between neighbouring centres.
+    pub kernel_width: f64,
+    /// Ridge weight on the kernel coefficients, relative to the mean kernel energy (Eq. 6).
+    pub smoothing: f64,
+    /// Truncation of the style / expression / coefficient modes of the HOSVD (None: full rank).
+    pub style_rank: Option<usize>,
+    pub expression_rank: Option<usize>,
+    pub coefficient_rank: Option<usize>,
+    /// Leading principal components of a sequence's motion used to measure its frame-to-frame
+    /// displacement for the embedding (Eq. 3); tracking noise lives in the rest.
+    pub phase_components: usize,
+    /// Iterations of reweighted Procrustes per frame (head motion, Eq. 1-2).
+    pub align_iterations: usize,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            centers: 24,
+            kernel: Kernel::Gaussian,
+            kernel_width: 1.0,
+            smoothing: 1e-3,
+            style_rank: None,
+            expression_rank: None,
+            coefficient_rank: None,
+            phase_components: 6,
+            align_iterations: 6,
+        }
+    }
+}
+
+impl TrainConfig {
+    #[must_use]
+    pub fn with_centers(mut self, centers: usize) -> Self {
+        self.centers = centers;
+        self
+    }
+
+    #[must_use]
+    pub fn with_kernel(mut self, kernel: Kernel) -> Self {
+        self.kernel = kernel;
+        self
+    }
+
+    #[must_use]
+    pub fn with_kernel_width(mut self, width: f64) -> Self {
+        self.kernel_width = width;
+        self
+    }
+
+    #[must_use]
+    pub fn with_smoothing(mut self, smoothing: f64) -> Self {
+        self.smoothing = smoothing;
+        self
+    }
+
+    #[must_use]
+    pub fn with_ranks(
+        mut self,
+        style: Option<usize>,
+        expression: Option<usize>,
+        coefficients: Option<usize>,
+    ) -> Self {
+        self.style_rank = style;
+        self.expression_rank = expression;
+        self.coefficient_rank = coefficients;
+        self
+    }
+
+    #[must_use]
+    pub fn with_phase_components(mut self, components: usize) -> Self {
+        self.phase_components = components;
+        self
+    }
+
+    /// Checks every parameter; the message says which one and what range it must lie in.
+    pub fn validate(&self) -> Result<()> {
+        if !(3..=256).contains(&self.centers) {
+            return Err(Error::Config(format!(
+                "centers must be between 3 and 256, got {}",
+                self.centers
+            )));
+        }
+        if !(self.kernel_width.is_finite() && self.kernel_width > 0.0) {
+            return Err(Error::Config(format!(
+                "kernel width must be positive, got {}",
+                self.kernel_width
+            )));
+        }
+        if !(self.smoothing.is_finite() && self.smoothing >= 0.0) {
+            return Err(Error::Config(format!(
+                "smoothing must be zero or positive, got {}",
+                self.smoothing
+            )));
+        }
+        for (name, rank) in [
+            ("style rank", self.style_rank),
+            ("expression rank", self.expression_rank),
+            ("coefficient rank", self.coefficient_rank),
+        ] {
+            if rank == Some(0) {
+                return Err(Error::Config(format!("{name} must be at least 1")));
+            }
+        }
+        if self.phase_components == 0 {
+            return Err(Error::Config("phase components must be at least 1".into()));
+        }
+        if self.align_iterations == 0 {
+            return Err(Error::Config("align iterations must be at least 1".into()));
+        }
+        Ok(())
+    }
+}

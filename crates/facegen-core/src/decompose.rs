@@ -1,0 +1,395 @@
+//! Decomposition (Eq. 7): the coefficient tensor of all sequences and its HOSVD.
+//!
+//! The per-sequence coefficients (persons x expressions x D) form an order-3 tensor
+//! `\mathcal{B} = \mathcal{A} \times_1 S \times_2 E \times_3 F`. Rows of `S` are style vectors,
+//! rows of `E` expression vectors, columns of `F` an orthonormal basis of the coefficient space,
+//! `\mathcal{A}` the core tensor.
+//!
+//! Everything is derived from the (persons x expressions)^2 Gram matrix `G = M^T M` of the
+//! mode-3 unfolding `M` (D x PE): the mode-1 and mode-2 Grams are partial traces of `G`,
+//! `M = F \Sigma V^T` gives `F = M V \Sigma^{-1}`, and the core follows from
+//! `F^T M = \Sigma V^T`. No (D x D) matrix is formed; `M` is read twice (Gram, then `F`).
+//! Signs are deterministic: the largest-magnitude entry of each `S`, `E` and `V` column is positive.
+
+use nalgebra::{DMatrix, SymmetricEigen};
+use rayon::prelude::*;
+
+use crate::{Error, Result};
+
+/// A Tucker model `A x1 S x2 E x3 F` of a persons x expressions x D tensor.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tucker {
+    /// `[r1, r2, r3]`.
+    pub ranks: [usize; 3],
+    /// Length of a cell (D).
+    pub dim: usize,
+    /// Style vectors, P x r1, row-major (row p is person p's style).
+    pub style: Vec<f64>,
+    /// Expression vectors, X x r2, row-major.
+    pub expression: Vec<f64>,
+    /// Core tensor r1 x r2 x r3, index `(i * r2 + j) * r3 + k`.
+    pub core: Vec<f64>,
+    /// Basis F, stored as r3 rows of length D (row k is column k of F).
+    pub basis: Vec<f32>,
+    /// Singular values of each mode (all of them, before truncation).
+    pub singular_values: [Vec<f64>; 3],
+}
+
+/// HOSVD of the tensor whose cell `(p, e)` is `cells[p * expressions + e]` (each of length D).
+/// `ranks[m] = None` keeps the full numerical rank of mode m.
+pub fn hosvd(cells: &[&[f32]], persons: usize, expressions: usize, ranks: [Option<usize>; 3]) -> Result<Tucker> {
+    let n = persons * expressions;
+    if n == 0 || cells.len() != n {
+        return Err(Error::Numeric(format!(
+            "HOSVD needs {persons} x {expressions} cells, got {}",
+            cells.len()
+        )));
+    }
+    let dim = cells[0].len();
+    if cells.iter().any(|c| c.len() != dim) {
+        return Err(Error::Numeric("HOSVD cells differ in length".into()));
+    }
+    let gram = gram(cells);
+
+    // Mode 1 and 2 Grams as partial traces of the cell Gram.
+    let g1 = DMatrix::from_fn(persons, persons, |p, q| {
+        (0..expressions).map(|e| gram[(p * expressions + e, q * expressions + e)]).sum()
+    });
+    let g2 = DMatrix::from_fn(expressions, expressions, |e, f| {
+        (0..persons).map(|p| gram[(p * expressions + e, p * expressions + f)]).sum()
+    });
+    let (s, sv1) = leading_eigenvectors(&g1, ranks[0], "style")?;
+    let (e, sv2) = leading_eigenvectors(&g2, ranks[1], "expression")?;
+    let (v, sv3) = leading_eigenvectors(&gram, ranks[2], "coefficient")?;
+    let r = [s.ncols(), e.ncols(), v.ncols()];
+    let sigma: Vec<f64> = sv3[..r[2]].to_vec();
+
+    // F = M V Sigma^{-1}, row k of the stored basis is column k of F.
+    let weights: Vec<Vec<f64>> = (0..r[2]).map(|k| (0..n).map(|c| v[(c, k)] / sigma[k]).collect()).collect();
+    let mut basis = vec![0.0_f32; r[2] * dim];
+    basis.par_chunks_mut(dim).zip(weights.par_iter()).for_each(|(row, w)| {
+        for (c, cell) in cells.iter().enumerate() {
+            let wc = w[c] as f32;
+            for (b, &x) in row.iter_mut().zip(cell.iter()) {
+                *b += wc * x;
+            }
+        }
+    });
+
+    // Core: A[i,j,k] = sum_{p,e} S[p,i] E[e,j] sigma_k V[(p,e),k].
+    let mut core = vec![0.0; r[0] * r[1] * r[2]];
+    for i in 0..r[0] {
+        for j in 0..r[1] {
+            for k in 0..r[2] {
+                let mut acc = 0.0;
+                for p in 0..persons {
+                    for x in 0..expressions {
+                        acc += s[(p, i)] * e[(x, j)] * sigma[k] * v[(p * expressions + x, k)];
+                    }
+                }
+                core[(i * r[1] + j) * r[2] + k] = acc;
+            }
+        }
+    }
+    Ok(Tucker {
+        ranks: r,
+        dim,
+        style: row_major(&s),
+        expression: row_major(&e),
+        core,
+        basis,
+        singular_values: [sv1, sv2, sv3],
+    })
+}
+
+impl Tucker {
+    /// Number of persons (rows of S).
+    #[must_use]
+    pub fn persons(&self) -> usize {
+        self.style.len() / self.ranks[0]
+    }
+
+    /// Number of expression types (rows of E).
+    #[must_use]
+    pub fn expressions(&self) -> usize {
+        self.expression.len() / self.ranks[1]
+    }
+
+    /// Style vector of person `p` (row of S).
+    #[must_use]
+    pub fn style_of(&self, p: usize) -> &[f64] {
+        &self.style[p * self.ranks[0]..(p + 1) * self.ranks[0]]
+    }
+
+    /// Expression vector of type `e` (row of E).
+    #[must_use]
+    pub fn expression_of(&self, e: usize) -> &[f64] {
+        &self.expression[e * self.ranks[1]..(e + 1) * self.ranks[1]]
+    }
+
+    /// Convex combination of rows of a row-major factor (Eq. 15-16).
+    #[must_use]
+    pub fn combine(factor: &[f64], rank: usize, weights: &[f32]) -> Vec<f64> {
+        let mut out = vec![0.0; rank];
+        for (row, &w) in factor.chunks_exact(rank).zip(weights) {
+            for (o, &x) in out.iter_mut().zip(row) {
+                *o += f64::from(w) * x;
+            }
+        }
+        out
+    }
+
+    /// `A x1 s x2 e`: the weights of F's columns for style vector `s` and expression vector `e`.
+    #[must_use]
+    pub fn basis_weights(&self, s: &[f64], e: &[f64]) -> Vec<f64> {
+        let [r1, r2, r3] = self.ranks;
+        let mut w = vec![0.0; r3];
+        for i in 0..r1 {
+            for j in 0..r2 {
+                let se = s[i] * e[j];
+                if se == 0.0 {
+                    continue;
+                }
+                let core = &self.core[(i * r2 + j) * r3..(i * r2 + j + 1) * r3];
+                for (wk, &a) in w.iter_mut().zip(core) {
+                    *wk += se * a;
+                }
+            }
+        }
+        w
+    }
+
+    /// The cell for style vector `s` and expression vector `e`: `A x1 s x2 e x3 F` (Eq. 8).
+    pub fn cell_into(&self, s: &[f64], e: &[f64], out: &mut [f32]) {
+        let w = self.basis_weights(s, e);
+        self.basis_into(&w, out);
+    }
+
+    /// `out = F w` for basis weights `w` (length r3).
+    pub fn basis_into(&self, w: &[f64], out: &mut [f32]) {
+        assert_eq!(out.len(), self.dim, "output has the wrong length");
+        out.fill(0.0);
+        let chunk = 8192.min(self.dim.max(1));
+        out.par_chunks_mut(chunk).enumerate().for_each(|(c, o)| {
+            let start = c * chunk;
+            for (k, &wk) in w.iter().enumerate() {
+                let wk = wk as f32;
+                let row = &self.basis[k * self.dim + start..k * self.dim + start + o.len()];
+                for (x, &b) in o.iter_mut().zip(row) {
+                    *x += wk * b;
+                }
+            }
+        });
+    }
+
+    /// The reconstructed training cell `(p, e)`.
+    #[must_use]
+    pub fn cell(&self, p: usize, e: usize) -> Vec<f32> {
+        let mut out = vec![0.0; self.dim];
+        self.cell_into(self.style_of(p), self.expression_of(e), &mut out);
+        out
+    }
+}
+
+/// `G = M^T M` over the cells, accumulated in f64, in parallel over chunks of D.
+fn gram(cells: &[&[f32]]) -> DMatrix<f64> {
+    let n = cells.len();
+    let dim = cells[0].len();
+    let chunk = 16_384;
+    let partial: Vec<Vec<f64>> = (0..dim.div_ceil(chunk))
+        .into_par_iter()
+        .map(|c| {
+            let range = c * chunk..((c + 1) * chunk).min(dim);
+            let mut g = vec![0.0_f64; n * n];
+            for a in 0..n {
+                let x = &cells[a][range.clone()];
+                for b in a..n {
+                    let y = &cells[b][range.clone()];
+                    g[a * n + b] = dot(x, y);
+                }
+            }
+            g
+        })
+        .collect();
+    let mut g = DMatrix::<f64>::zeros(n, n);
+    for part in partial {
+        for a in 0..n {
+            for b in a..n {
+                g[(a, b)] += part[a * n + b];
+            }
+        }
+    }
+    for a in 0..n {
+        for b in 0..a {
+            g[(a, b)] = g[(b, a)];
+        }
+    }
+    g
+}
+
+/// Dot product in f64 with eight independent f32 lanes per block (vectorizes).
+fn dot(x: &[f32], y: &[f32]) -> f64 {
+    let mut acc = 0.0_f64;
+    for (a, b) in x.chunks(512).zip(y.chunks(512)) {
+        let mut lanes = [0.0_f32; 8];
+        let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+        let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(p, q)| p * q).sum();
+        for (pa, pb) in ca.zip(cb) {
+            for l in 0..8 {
+                lanes[l] += pa[l] * pb[l];
+            }
+        }
+        acc += lanes.iter().map(|&l| f64::from(l)).sum::<f64>() + f64::from(tail);
+    }
+    acc
+}
+
+/// Eigenvectors of a symmetric PSD matrix for its largest eigenvalues, sorted descending,
+/// signs fixed; returns them with the singular values `sqrt(lambda)` of every eigenvalue.
+fn leading_eigenvectors(g: &DMatrix<f64>, rank: Option<usize>, mode: &str) -> Result<(DMatrix<f64>, Vec<f64>)> {
+    let n = g.nrows();
+    let eig = SymmetricEigen::new(g.clone());
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let values: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i].max(0.0).sqrt()).collect();
+    let top = values.first().copied().unwrap_or(0.0);
+    let numerical = values.iter().filter(|&&v| v > top * 1e-6 && v > 0.0).count();
+    if numerical == 0 {
+        return Err(Error::Numeric(format!(
+            "the {mode} mode is all zeros (no motion in the data?)"
+        )));
+    }
+    let r = match rank {
+        None => numerical,
+        Some(r) if r > n => {
+            return Err(Error::Config(format!(
+                "{mode} rank {r} is larger than the mode's size {n}"
+            )));
+        }
+        Some(r) => r.min(numerical),
+    };
+    let mut out = DMatrix::<f64>::zeros(n, r);
+    for (k, &i) in order.iter().take(r).enumerate() {
+        let col = eig.eigenvectors.column(i);
+        let pivot = (0..n).max_by(|&a, &b| col[a].abs().total_cmp(&col[b].abs())).unwrap_or(0);
+        let sign = if col[pivot] < 0.0 { -1.0 } else { 1.0 };
+        for row in 0..n {
+            out[(row, k)] = sign * col[row];
+        }
+    }
+    Ok((out, values))
+}
+
+fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
+    let mut out = Vec::with_capacity(m.len());
+    for r in 0..m.nrows() {
+        out.extend(m.row(r).iter());
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tensor(p: usize, x: usize, d: usize, seed: u64) -> Vec<Vec<f32>> {
+        let mut state = seed;
+        (0..p * x)
+            .map(|_| {
+                (0..d)
+                    .map(|_| {
+                        state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+                        ((state >> 33) as f32 / (1u64 << 31) as f32) - 0.5
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn full_rank_hosvd_reconstructs_within_eps_sqrt_n() {
+        let (p, x, d) = (4, 3, 5000);
+        let cells = tensor(p, x, d, 1);
+        let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
+        let t = hosvd(&refs, p, x, [None; 3]).unwrap();
+        assert_eq!(t.ranks, [4, 3, 12]);
+        let n = (p * x * d) as f64;
+        let tol = f64::from(f32::EPSILON) * n.sqrt();
+        let (mut err, mut norm) = (0.0_f64, 0.0_f64);
+        for a in 0..p {
+            for b in 0..x {
+                let r = t.cell(a, b);
+                for (u, v) in r.iter().zip(&cells[a * x + b]) {
+                    err += f64::from(u - v).powi(2);
+                    norm += f64::from(*v).powi(2);
+                }
+            }
+        }
+        let rel = (err / norm).sqrt();
+        assert!(rel < tol, "relative reconstruction error {rel} above eps*sqrt(n) = {tol}");
+    }
+
+    #[test]
+    fn factors_are_orthonormal() {
+        let (p, x, d) = (3, 4, 3000);
+        let cells = tensor(p, x, d, 2);
+        let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
+        let t = hosvd(&refs, p, x, [None; 3]).unwrap();
+        let check = |f: &[f64], rows: usize, r: usize, name: &str| {
+            for a in 0..r {
+                for b in 0..r {
+                    let dot: f64 = (0..rows).map(|i| f[i * r + a] * f[i * r + b]).sum();
+                    let want = if a == b { 1.0 } else { 0.0 };
+                    assert!((dot - want).abs() < 1e-10, "{name}: column {a}.{b} = {dot}");
+                }
+            }
+        };
+        check(&t.style, p, t.ranks[0], "S");
+        check(&t.expression, x, t.ranks[1], "E");
+        let tol = f64::from(f32::EPSILON) * (d as f64).sqrt();
+        for a in 0..t.ranks[2] {
+            for b in 0..t.ranks[2] {
+                let ra = &t.basis[a * d..(a + 1) * d];
+                let rb = &t.basis[b * d..(b + 1) * d];
+                let dot = super::dot(ra, rb);
+                let want = if a == b { 1.0 } else { 0.0 };
+                assert!((dot - want).abs() < tol, "F: column {a}.{b} = {dot}");
+            }
+        }
+    }
+
+    #[test]
+    fn signs_are_deterministic_under_cell_order_noise() {
+        let cells = tensor(2, 2, 1000, 3);
+        let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
+        let a = hosvd(&refs, 2, 2, [None; 3]).unwrap();
+        let b = hosvd(&refs, 2, 2, [None; 3]).unwrap();
+        assert_eq!(a, b);
+        for k in 0..a.ranks[0] {
+            let col: Vec<f64> = (0..2).map(|p| a.style[p * a.ranks[0] + k]).collect();
+            let big = col.iter().copied().max_by(|u, v| u.abs().total_cmp(&v.abs())).unwrap();
+            assert!(big > 0.0, "style column {k} has a negative largest entry");
+        }
+    }
+
+    #[test]
+    fn truncation_keeps_the_leading_subspace() {
+        // A rank-1 style structure plus small noise: rank-1 truncation explains nearly all of it.
+        let (p, x, d) = (3, 2, 2000);
+        let base = tensor(1, x, d, 4);
+        let noise = tensor(p, x, d, 5);
+        let cells: Vec<Vec<f32>> = (0..p * x)
+            .map(|c| {
+                let scale = 1.0 + (c / x) as f32;
+                base[c % x].iter().zip(&noise[c]).map(|(b, n)| scale * b + 1e-3 * n).collect()
+            })
+            .collect();
+        let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
+        let t = hosvd(&refs, p, x, [Some(1), None, None]).unwrap();
+        assert_eq!(t.ranks[0], 1);
+        let r = t.cell(2, 1);
+        let err: f32 = r.iter().zip(&cells[5]).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+        assert!(err < 1e-2, "rank-1 truncation error {err}");
+        assert!(hosvd(&refs, p, x, [Some(4), None, None]).is_err());
+    }
+}

@@ -1,0 +1,1472 @@
+//! Built-in demo data: a procedural face rig that bakes a small tracked-looking dataset.
+//!
+//! The rig is a closed head mesh (skull, forehead, brow ridge, eye sockets with eyelids and
+//! separate eyeballs, nose, lips with a mouth line, cheeks, chin, jaw line, ears, neck stub) built
+//! from a latitude/longitude-style grid whose columns and rows are packed densely over the face,
+//! plus 18 expression channels: smooth displacement fields (blendshapes) in centimetres.
+//! Three persons ([`DEMO_PERSONS`]) with their own neutral geometry, timing, amplitude, asymmetry
+//! and head motion perform three smile types ([`DEMO_EXPRESSIONS`], after Lee & Samaras).
+//!
+//! Units and frames: centimetres; local (head) frame = world frame at the first frame of every
+//! sequence: y up, the face looks along +z, the person's left is +x (so `_l` channels act on
+//! +x), the head is about 20 cm tall (chin near y = -9.5, crown at y = 11.2) above a neck stub
+//! down to y = -15. Faces wind counter-clockwise seen from outside.
+//!
+//! Each sequence runs neutral -> apex -> neutral: channel weights follow an envelope
+//! $w_c(\tau) = a_c \min\big(s(\frac{\tau - l}{o})^{e},\ s(\frac{1 - \tau}{1 - t_2})^{1/e}\big)$
+//! with $s$ the smoothstep, onset $o$, lag $l$ (eye and brow channels start later than the
+//! mouth), ease $e$ and $t_2 = l + o + \text{apex}$. Head motion is a rotation about the neck
+//! pivot [`DEMO_NECK_PIVOT_CM`] plus a small translation, applied in world coordinates:
+//! $x_\text{world} = R\,(x_\text{local} - c) + c + t$, with $R = R_y(\text{yaw})\,R_x(\text{pitch})
+//! \,R_z(\text{roll})$ (positive pitch looks down, positive yaw turns the face toward +x,
+//! positive roll lifts the person's left side). Weights and pose are exactly zero / identity at
+//! the first and last frame, so every sequence starts and ends exactly at the person's neutral.
+//!
+//! Results are bit-identical across runs and platforms: the rig uses only IEEE-exact operations
+//! (`+ - * /`, `sqrt`, rounding) and its own `exp`, `ln` and `sin`/`cos` ([`det`]) instead of
+//! the platform's libm, iterates in fixed order and runs on one thread.
+//!
+//! Size: 2,232 vertices, 2,300 faces (2,052 quads, 248 triangles); 32, 36 and 40 frames for
+//! alice, bruno and chen (324 frames in all), so the nine sequences as float32 npy files
+//! (frames x vertices x 3 x 4 bytes, plus a 128-byte header each) total 8,679,168 bytes.
+
+use std::f64::consts::PI;
+use std::path::PathBuf;
+
+use crate::mesh::Topology;
+use crate::read::{Dataset, Frames, Sequence};
+
+/// Person labels, in dataset order.
+pub const DEMO_PERSONS: [&str; 3] = ["alice", "bruno", "chen"];
+/// Expression labels, in dataset order (the paper's three smile types).
+pub const DEMO_EXPRESSIONS: [&str; 3] = ["soft_affection", "coy_flirtation", "devious_smirk"];
+/// The point the head rotates about (centimetres, local = world frame), low in the neck.
+pub const DEMO_NECK_PIVOT_CM: [f32; 3] = [0.0, -10.0, -3.0];
+/// Frame rate of every demo sequence.
+pub const DEMO_FPS: f32 = 30.0;
+
+/// What to bake.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DemoConfig {
+    /// Standard deviation of Gaussian tracking noise added to every coordinate, centimetres.
+    pub noise_cm: f32,
+    /// Seed of the noise generator (the rig itself has no randomness).
+    pub seed: u64,
+}
+
+impl Default for DemoConfig {
+    fn default() -> Self {
+        Self {
+            noise_cm: 0.0,
+            seed: 0x5eed_face,
+        }
+    }
+}
+
+/// A head pose, `world_from_local`: $x_\text{world} = R\,(x_\text{local} - c) + c + t$ with
+/// $c$ the neck pivot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DemoPose {
+    /// Unit quaternion of $R$, `[x, y, z, w]`.
+    pub rotation_xyzw: [f32; 4],
+    /// $t$, centimetres.
+    pub translation_cm: [f32; 3],
+}
+
+/// Ground truth of one demo sequence (same order as [`demo_dataset`]'s sequences).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DemoTruth {
+    pub person: &'static str,
+    pub expression: &'static str,
+    /// The pivot $c$ of every pose, centimetres.
+    pub pivot_cm: [f32; 3],
+    /// Head pose per frame (identity at the first and the last frame).
+    pub poses: Vec<DemoPose>,
+    /// The person's neutral face, local frame, `3 * vertex_count` floats: equal to the first and
+    /// last frame of the (noise-free) sequence.
+    pub neutral: Vec<f32>,
+}
+
+impl DemoTruth {
+    /// Maps a local (head-frame) point to world coordinates at frame `t`.
+    #[must_use]
+    pub fn world_from_local(&self, t: usize, local: [f32; 3]) -> [f32; 3] {
+        let (r, c, tr) = self.pose_parts(t);
+        let d = [0, 1, 2].map(|k| f64::from(local[k]) - c[k]);
+        [0, 1, 2].map(|i| (dot(r[i], d) + c[i] + tr[i]) as f32)
+    }
+
+    /// Maps a world point at frame `t` back to the local (head) frame.
+    #[must_use]
+    pub fn local_from_world(&self, t: usize, world: [f32; 3]) -> [f32; 3] {
+        let (r, c, tr) = self.pose_parts(t);
+        let d = [0, 1, 2].map(|k| f64::from(world[k]) - c[k] - tr[k]);
+        [0, 1, 2].map(|i| (r[0][i] * d[0] + r[1][i] * d[1] + r[2][i] * d[2] + c[i]) as f32)
+    }
+
+    fn pose_parts(&self, t: usize) -> ([[f64; 3]; 3], [f64; 3], [f64; 3]) {
+        let pose = &self.poses[t];
+        let q = pose.rotation_xyzw.map(f64::from);
+        let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+        let m = rotation_minus_identity(q.map(|v| v / n));
+        let r = [0, 1, 2].map(|i| [0, 1, 2].map(|k| m[i][k] + if i == k { 1.0 } else { 0.0 }));
+        (
+            r,
+            self.pivot_cm.map(f64::from),
+            pose.translation_cm.map(f64::from),
+        )
+    }
+}
+
+/// The demo dataset: 3 persons x 3 smile types, persons then expressions in the order of
+/// [`DEMO_PERSONS`] and [`DEMO_EXPRESSIONS`], world coordinates, centimetres, 30 fps, with
+/// `config.noise_cm` of Gaussian noise per coordinate. Deterministic: equal configs give
+/// bit-identical datasets.
+#[must_use]
+pub fn demo_dataset(config: &DemoConfig) -> Dataset {
+    let (topology, baked) = bake();
+    let mut sequences: Vec<Sequence> = baked.into_iter().map(|(s, _)| s).collect();
+    if config.noise_cm > 0.0 {
+        let mut rng = SplitMix64(config.seed);
+        let sigma = f64::from(config.noise_cm);
+        for s in &mut sequences {
+            for p in &mut s.frames.positions {
+                *p = (f64::from(*p) + sigma * rng.gaussian()) as f32;
+            }
+        }
+    }
+    Dataset {
+        root: PathBuf::from("<demo>"),
+        topology,
+        sequences,
+    }
+}
+
+/// Ground truth of [`demo_dataset`]: per sequence the head pose per frame and the person's
+/// neutral geometry. Independent of `config.noise_cm` (the truth is noise-free).
+#[must_use]
+pub fn demo_ground_truth(config: &DemoConfig) -> Vec<DemoTruth> {
+    let _ = config;
+    bake().1.into_iter().map(|(_, t)| t).collect()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Deterministic arithmetic
+
+/// `exp`, `ln`, `sin`/`cos` from `+ - * /` and bit manipulation only, so that results do not
+/// depend on the platform's libm (whose last bits differ between systems).
+mod det {
+    use std::f64::consts::{LOG2_E, SQRT_2, TAU};
+
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+
+    pub fn exp(x: f64) -> f64 {
+        if x < -708.0 {
+            return 0.0;
+        }
+        let x = x.min(709.0);
+        let k = (x * LOG2_E).round();
+        let r = (x - k * LN2_HI) - k * LN2_LO;
+        let mut s = 1.0;
+        for n in (1..=14).rev() {
+            s = 1.0 + s * r / f64::from(n);
+        }
+        s * f64::from_bits(((k as i64 + 1023) as u64) << 52)
+    }
+
+    /// Natural logarithm of a positive, normal `x` (`-inf` for `x <= 0`).
+    pub fn ln(x: f64) -> f64 {
+        if x <= 0.0 {
+            return f64::NEG_INFINITY;
+        }
+        let bits = x.to_bits();
+        let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+        let mut m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+        if m > SQRT_2 {
+            m *= 0.5;
+            e += 1;
+        }
+        let s = (m - 1.0) / (m + 1.0);
+        let s2 = s * s;
+        let mut p = 0.0;
+        for k in (0..14).rev() {
+            p = 1.0 / f64::from(2 * k + 1) + s2 * p;
+        }
+        let e = e as f64;
+        e * LN2_HI + (e * LN2_LO + 2.0 * s * p)
+    }
+
+    /// `x^e` for `x > 0`, 0 for `x <= 0`.
+    pub fn pow(x: f64, e: f64) -> f64 {
+        if x <= 0.0 { 0.0 } else { exp(e * ln(x)) }
+    }
+
+    /// `(sin, cos)` of `turns * 2 pi`; exact 0 and 1 at whole turns.
+    pub fn sin_cos_turns(turns: f64) -> (f64, f64) {
+        let r = turns - turns.round();
+        let q = (r * 4.0).round();
+        let a = (r - q * 0.25) * TAU;
+        let a2 = a * a;
+        let (mut s, mut c) = (1.0, 1.0);
+        for n in (1..=9).rev() {
+            let n = f64::from(n);
+            s = 1.0 - s * a2 / ((2.0 * n) * (2.0 * n + 1.0));
+            c = 1.0 - c * a2 / ((2.0 * n - 1.0) * (2.0 * n));
+        }
+        let s = a * s;
+        match q as i32 {
+            1 => (c, -s),
+            2 | -2 => (-s, -c),
+            -1 => (-c, s),
+            _ => (s, c),
+        }
+    }
+
+    /// `(sin, cos)` of an angle in radians.
+    pub fn sin_cos(radians: f64) -> (f64, f64) {
+        sin_cos_turns(radians / TAU)
+    }
+
+    #[cfg(test)]
+    mod tests {
+        #[test]
+        fn agree_with_std_within_1e_14() {
+            for i in -400..=400 {
+                let x = f64::from(i) * 0.037;
+                assert!((super::exp(x) - x.exp()).abs() <= 1e-14 * x.exp());
+                let y = f64::from(i + 401) * 0.013;
+                assert!((super::ln(y) - y.ln()).abs() <= 1e-14);
+                let (s, c) = super::sin_cos(x);
+                assert!((s - x.sin()).abs() <= 1e-14 && (c - x.cos()).abs() <= 1e-14);
+            }
+            assert_eq!(super::sin_cos_turns(1.0), (0.0, 1.0));
+            assert!((std::f64::consts::LN_2 - super::ln(2.0)).abs() <= 1e-16);
+        }
+    }
+}
+
+/// splitmix64 (Steele, Lea & Flood 2014): tiny, fast, and the same on every platform.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in (0, 1), never 0.
+    fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 0.5) * (1.0 / 9_007_199_254_740_992.0)
+    }
+
+    /// Standard normal by Box-Muller (one value per call, the cosine branch).
+    fn gaussian(&mut self) -> f64 {
+        let (u1, u2) = (self.uniform(), self.uniform());
+        (-2.0 * det::ln(u1)).sqrt() * det::sin_cos_turns(u2).1
+    }
+}
+
+fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
+    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// Unnormalised 2D Gaussian bump `exp(-(dx/sx)^2 - (dy/sy)^2)`.
+fn g(dx: f64, sx: f64, dy: f64, sy: f64) -> f64 {
+    det::exp(-(dx / sx) * (dx / sx) - (dy / sy) * (dy / sy))
+}
+
+fn g1(d: f64, s: f64) -> f64 {
+    det::exp(-(d / s) * (d / s))
+}
+
+/// Compact bump `(1 - (d/w)^2)^2` for `|d| < w`, else 0.
+fn bump(d: f64, w: f64) -> f64 {
+    let t = d / w;
+    if t.abs() >= 1.0 {
+        0.0
+    } else {
+        (1.0 - t * t) * (1.0 - t * t)
+    }
+}
+
+/// Cubic Hermite interpolation through `(x, y)` knots (ascending x, Catmull-Rom tangents),
+/// constant beyond the ends.
+fn spline(knots: &[(f64, f64)], x: f64) -> f64 {
+    let n = knots.len();
+    if x <= knots[0].0 {
+        return knots[0].1;
+    }
+    if x >= knots[n - 1].0 {
+        return knots[n - 1].1;
+    }
+    let i = knots.iter().position(|k| k.0 > x).unwrap_or(n - 1) - 1;
+    let slope = |j: usize| {
+        let (a, b) = (knots[j.saturating_sub(1)], knots[(j + 1).min(n - 1)]);
+        (b.1 - a.1) / (b.0 - a.0)
+    };
+    let ((x0, y0), (x1, y1)) = (knots[i], knots[i + 1]);
+    let h = x1 - x0;
+    let t = (x - x0) / h;
+    let (t2, t3) = (t * t, t * t * t);
+    (2.0 * t3 - 3.0 * t2 + 1.0) * y0
+        + (t3 - 2.0 * t2 + t) * h * slope(i)
+        + (-2.0 * t3 + 3.0 * t2) * y1
+        + (t3 - t2) * h * slope(i + 1)
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+/// Quaternion product `a * b`, both `[x, y, z, w]`.
+fn quat_mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    let [ax, ay, az, aw] = a;
+    let [bx, by, bz, bw] = b;
+    [
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ]
+}
+
+/// `R - I` of a unit quaternion `[x, y, z, w]`: exactly zero for the identity, so applying an
+/// identity pose as `p + (R - I)(p - c)` returns `p` bit for bit.
+fn rotation_minus_identity(q: [f64; 4]) -> [[f64; 3]; 3] {
+    let [x, y, z, w] = q;
+    [
+        [
+            -2.0 * (y * y + z * z),
+            2.0 * (x * y - z * w),
+            2.0 * (x * z + y * w),
+        ],
+        [
+            2.0 * (x * y + z * w),
+            -2.0 * (x * x + z * z),
+            2.0 * (y * z - x * w),
+        ],
+        [
+            2.0 * (x * z - y * w),
+            2.0 * (y * z + x * w),
+            -2.0 * (x * x + y * y),
+        ],
+    ]
+}
+
+/// `[x, y, z, w]` of `R_y(yaw) R_x(pitch) R_z(roll)`, angles in degrees.
+fn quat_from_degrees(yaw: f64, pitch: f64, roll: f64) -> [f64; 4] {
+    let half = |deg: f64| det::sin_cos_turns(deg / 720.0);
+    let (sy, cy) = half(yaw);
+    let (sp, cp) = half(pitch);
+    let (sr, cr) = half(roll);
+    quat_mul(
+        quat_mul([0.0, sy, 0.0, cy], [sp, 0.0, 0.0, cp]),
+        [0.0, 0.0, sr, cr],
+    )
+}
+
+/// Rotation about the x axis through `pivot` by `radians` (positive moves +z toward -y).
+fn rotate_x(p: [f64; 3], pivot: [f64; 3], radians: f64) -> [f64; 3] {
+    let (s, c) = det::sin_cos(radians);
+    let d = sub(p, pivot);
+    [p[0], pivot[1] + c * d[1] - s * d[2], pivot[2] + s * d[1] + c * d[2]]
+}
+
+// ---------------------------------------------------------------------------------------------
+// The head mesh
+
+/// Height of the eye centres and of the mouth line (the same for every person, so that the
+/// grid rows placed at these heights suit everyone).
+const Y_EYE: f64 = 1.5;
+const Y_MOUTH: f64 = -5.0;
+/// Centre height and vertical semi-axis of the ellipsoid the skull follows above the eyes.
+const SKULL_Y: f64 = 1.5;
+const SKULL_RY: f64 = 9.7;
+/// Height of the neck's top ring, where the under-jaw surface starts.
+const NECK_TOP_Y: f64 = -11.6;
+/// Grid columns (longitudes), an even number so that one column runs down the face's middle.
+const COLUMNS: usize = 54;
+const NECK_ROWS_Y: [f64; 2] = [-15.0, -13.2];
+/// Bezier parameters of the rows between the neck top (0) and the jaw line (1, the first face
+/// row).
+const UNDER_JAW_ROWS_Q: [f64; 3] = [0.0, 0.4, 0.75];
+/// Face rows by their height at the front of a reference face; placed at the lips' margins
+/// and the mouth line (-5.25, -5.0, -4.75), the nose, the eyelids and the eye opening (0.7 to
+/// 2.3) and the brow.
+const FACE_ROWS_Y: [f64; 29] = [
+    -9.4, -8.7, -8.0, -7.3, -6.7, -6.15, -5.65, -5.25, -5.0, -4.75, -4.35, -3.9, -3.45, -2.95,
+    -2.45, -1.95, -1.35, -0.7, -0.05, 0.7, 1.15, 1.5, 1.85, 2.3, 2.85, 3.45, 4.1, 4.9, 5.8,
+];
+/// Reference chin height (first face row) and the height below which the rows follow the jaw
+/// line, which climbs from the chin toward the nape.
+const REF_CHIN_Y: f64 = -9.4;
+const LOWER_LIP_ROW_Y: f64 = -5.65;
+const JAW_BLEND_TOP_Y: f64 = -0.7;
+const NAPE_Y: f64 = -4.6;
+/// Latitudes (degrees) of the skull cap rows above the face rows, toward the crown pole.
+const CAP_ROWS_DEG: [f64; 5] = [37.0, 48.0, 59.0, 70.0, 80.5];
+/// Eyeball: radius, lid thickness over it, depth of the eyeball front behind the base surface,
+/// half width and heights of the eye opening, upward tilt of its outer corner.
+const EYE_RADIUS: f64 = 1.25;
+const LID_THICKNESS: f64 = 0.1;
+const EYE_INSET: f64 = 0.55;
+const EYE_HALF_WIDTH: f64 = 1.35;
+const EYE_OPEN_UP: f64 = 0.55;
+const EYE_OPEN_DOWN: f64 = 0.42;
+const EYE_TILT: f64 = 0.08;
+/// Height of the upper-lid crease above the eye centre.
+const LID_CREASE: f64 = 1.05;
+const EYE_SEGMENTS: usize = 10;
+/// Polar angles (radians from the front pole) of the eyeball's rings.
+const EYE_RINGS: [f64; 6] = [0.3, 0.62, 0.95, 1.35, 1.85, 2.45];
+
+/// The grid's row kinds, bottom to top.
+#[derive(Clone, Copy, Debug)]
+enum Row {
+    Neck(f64),
+    UnderJaw(f64),
+    Face(f64),
+    Cap(f64),
+}
+
+fn rows() -> Vec<Row> {
+    let mut rows: Vec<Row> = NECK_ROWS_Y.iter().map(|&y| Row::Neck(y)).collect();
+    rows.extend(UNDER_JAW_ROWS_Q.iter().map(|&q| Row::UnderJaw(q)));
+    rows.extend(FACE_ROWS_Y.iter().map(|&y| Row::Face(y)));
+    rows.extend(
+        CAP_ROWS_DEG
+            .iter()
+            .map(|&d| Row::Cap(d * PI / 180.0)),
+    );
+    rows
+}
+
+/// Column longitudes (radians, 0 = front, positive toward +x), `COLUMNS` of them from -pi,
+/// spaced by the inverse of a density that is about four times higher over the face than at
+/// the back of the head; symmetric, with a column at 0.
+fn column_angles() -> Vec<f64> {
+    const STEPS: usize = 2048;
+    let density = |t: f64| {
+        let u = t / 0.7;
+        0.7 + 2.4 / (1.0 + u * u * u * u)
+    };
+    let mut cumulative = vec![0.0; STEPS + 1];
+    for i in 0..STEPS {
+        let (a, b) = (
+            PI * i as f64 / STEPS as f64,
+            PI * (i + 1) as f64 / STEPS as f64,
+        );
+        cumulative[i + 1] = cumulative[i] + 0.5 * (density(a) + density(b)) * (b - a);
+    }
+    let half = COLUMNS / 2;
+    let total = cumulative[STEPS];
+    let mut positive = vec![0.0; half + 1];
+    let mut i = 0;
+    for (m, theta) in positive.iter_mut().enumerate().skip(1) {
+        let target = total * m as f64 / half as f64;
+        while i + 1 < STEPS && cumulative[i + 1] < target {
+            i += 1;
+        }
+        let f = ((target - cumulative[i]) / (cumulative[i + 1] - cumulative[i])).clamp(0.0, 1.0);
+        *theta = PI * (i as f64 + f) / STEPS as f64;
+    }
+    positive[half] = PI;
+    (0..COLUMNS)
+        .map(|j| {
+            if j < half {
+                -positive[half - j]
+            } else {
+                positive[j - half]
+            }
+        })
+        .collect()
+}
+
+/// A person's neutral shape: smooth shape modes, each about -1.5 to 1.5.
+#[derive(Clone, Copy, Debug)]
+struct Shape {
+    /// Face and head width.
+    width: f64,
+    /// Jaw width.
+    jaw: f64,
+    /// Chin length (positive: longer, lower chin).
+    chin: f64,
+    /// Nose size (height and width).
+    nose: f64,
+    /// Lip fullness.
+    lips: f64,
+    /// Eye spacing.
+    eyes: f64,
+    /// Mouth width.
+    mouth: f64,
+    /// Brow ridge height.
+    brow: f64,
+}
+
+/// Geometry derived from a [`Shape`].
+struct Rig {
+    shape: Shape,
+    eye_x: f64,
+    mouth_half_width: f64,
+    chin_y: f64,
+    nose_height: f64,
+    nose_width: f64,
+    lips: f64,
+    /// Eyeball centres, left (+x) then right.
+    eye_centers: [[f64; 3]; 2],
+}
+
+impl Rig {
+    fn new(shape: Shape) -> Self {
+        let mut rig = Self {
+            shape,
+            eye_x: 3.15 + 0.15 * shape.eyes,
+            mouth_half_width: 2.45 + 0.15 * shape.mouth,
+            chin_y: REF_CHIN_Y - 0.3 * shape.chin,
+            nose_height: 1.0 + 0.2 * shape.nose,
+            nose_width: 1.0 + 0.12 * shape.nose,
+            lips: 1.0 + 0.3 * shape.lips,
+            eye_centers: [[0.0; 3]; 2],
+        };
+        // Eyeball centre: behind the base surface at (eye_x, Y_EYE) by the inset and a radius.
+        let (mut lo, mut hi) = (0.0, 1.3);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            let x = rig.base_radius(mid, Y_EYE) * det::sin_cos(mid).0;
+            if x < rig.eye_x {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let theta = 0.5 * (lo + hi);
+        let z = rig.base_radius(theta, Y_EYE) * det::sin_cos(theta).1 - EYE_INSET - EYE_RADIUS;
+        rig.eye_centers = [[rig.eye_x, Y_EYE, z], [-rig.eye_x, Y_EYE, z]];
+        rig
+    }
+
+    /// Half width, front depth and back depth of the head's horizontal section at height `y`.
+    fn section(&self, y: f64) -> (f64, f64, f64) {
+        const A: [(f64, f64); 9] = [
+            (-11.0, 4.0),
+            (-9.5, 4.4),
+            (-8.0, 5.3),
+            (-6.0, 6.1),
+            (-4.0, 6.7),
+            (-2.0, 7.15),
+            (0.0, 7.5),
+            (0.8, 7.6),
+            (1.5, 7.6),
+        ];
+        const FRONT: [(f64, f64); 9] = [
+            (-11.0, 7.5),
+            (-9.5, 7.9),
+            (-8.0, 8.3),
+            (-6.0, 8.7),
+            (-4.0, 8.85),
+            (-2.0, 8.95),
+            (0.0, 9.0),
+            (0.8, 9.0),
+            (1.5, 9.0),
+        ];
+        const BACK: [(f64, f64); 9] = [
+            (-11.0, 6.6),
+            (-9.5, 6.7),
+            (-8.0, 6.8),
+            (-6.0, 7.0),
+            (-4.0, 7.6),
+            (-2.0, 8.6),
+            (0.0, 9.6),
+            (0.8, 10.0),
+            (1.5, 10.0),
+        ];
+        let s = &self.shape;
+        let (a, f, b) = if y > SKULL_Y {
+            let t = ((y - SKULL_Y) / SKULL_RY).min(1.0);
+            let k = (1.0 - t * t).max(0.0).sqrt();
+            (7.6 * k, 9.0 * k, 10.0 * k)
+        } else {
+            (spline(&A, y), spline(&FRONT, y), spline(&BACK, y))
+        };
+        let a = a * (1.0 + 0.045 * s.width) * (1.0 + 0.07 * s.jaw * smoothstep(-3.0, -8.0, y));
+        (a, f, b)
+    }
+
+    /// Horizontal distance from the vertical axis to the base (featureless) head surface at
+    /// longitude `theta`, height `y`: a superellipse, flatter over the face.
+    fn base_radius(&self, theta: f64, y: f64) -> f64 {
+        let (a, front, back) = self.section(y);
+        let (s, c) = det::sin_cos(theta);
+        let p = 2.0 + 0.45 * smoothstep(0.0, 0.6, c);
+        let b = if c >= 0.0 { front } else { back };
+        let sum = det::pow((s / a).abs(), p) + det::pow((c / b).abs(), p);
+        det::pow(sum, -1.0 / p)
+    }
+
+    /// Height of the jaw line at longitude `theta`: the chin at the front, climbing past the
+    /// jaw angle to the nape.
+    fn jaw_y(&self, theta: f64) -> f64 {
+        self.chin_y + (NAPE_Y - self.chin_y) * smoothstep(0.3, PI, theta.abs())
+    }
+
+    /// Height of a face row (given by its reference front height) at longitude `theta`.
+    fn face_row_y(&self, row_y: f64, theta: f64) -> f64 {
+        if row_y >= JAW_BLEND_TOP_Y {
+            return row_y;
+        }
+        // This person's chin length stretches the rows below the lower lip.
+        let front = if row_y < LOWER_LIP_ROW_Y {
+            LOWER_LIP_ROW_Y
+                + (row_y - LOWER_LIP_ROW_Y) * (self.chin_y - LOWER_LIP_ROW_Y)
+                    / (REF_CHIN_Y - LOWER_LIP_ROW_Y)
+        } else {
+            row_y
+        };
+        let jaw = self.jaw_y(theta);
+        jaw + (front - self.chin_y) * (JAW_BLEND_TOP_Y - jaw) / (JAW_BLEND_TOP_Y - self.chin_y)
+    }
+
+    fn neck_point(&self, theta: f64, y: f64) -> [f64; 3] {
+        let (s, c) = det::sin_cos(theta);
+        let a = 5.3 * (1.0 + 0.03 * self.shape.width);
+        let b = if c >= 0.0 { 3.9 } else { 6.9 };
+        let r = 1.0 / ((s / a) * (s / a) + (c / b) * (c / b)).sqrt();
+        [r * s, y, r * c]
+    }
+
+    /// A skin point of the face or cap at longitude `theta`, height `y`.
+    fn skin_point(&self, theta: f64, y: f64) -> [f64; 3] {
+        let (s, c) = det::sin_cos(theta);
+        let mut r = self.base_radius(theta, y);
+        // Ears: outward bumps at the sides.
+        let arc = (theta.abs() - 1.66) * r;
+        r += 1.1 * g(arc, 1.0, y + 0.3, 2.6);
+        let (x, z_base) = (r * s, r * c);
+        let fade = smoothstep(0.05, 0.45, c);
+        if fade <= 0.0 {
+            return [x, y, z_base];
+        }
+        let mut z = z_base + fade * self.relief(x, y);
+        for (side, center) in [(1.0, self.eye_centers[0]), (-1.0, self.eye_centers[1])] {
+            z = eye_skin(side * x - self.eye_x, y - Y_EYE, z, center[2]);
+        }
+        [x, y, z]
+    }
+
+    /// Depth relief of the facial features at `(x, y)`, centimetres along +z.
+    fn relief(&self, x: f64, y: f64) -> f64 {
+        let ax = x.abs();
+        let xc = self.mouth_half_width;
+        let brow = 1.0 + 0.3 * self.shape.brow;
+        let mut dz = 0.3 * g(x, 4.0, y - 4.6, 2.2); // forehead
+        dz += 0.5 * brow * g(ax - 2.9, 2.3, y - 3.35, 0.7); // brow ridge
+        dz += 0.2 * g(x, 1.1, y - 3.0, 0.8); // glabella
+        dz -= 1.1 * g(ax - self.eye_x, 1.9, y - 1.55, 1.3); // eye socket
+        dz -= 0.25 * g(ax - 6.2, 1.2, y - 2.6, 1.6); // temple
+        dz += 0.55 * g(ax - 4.5, 1.7, y + 0.4, 1.2); // cheekbone
+        dz += 0.2 * g(ax - 3.6, 1.5, y + 3.4, 1.4); // cheek
+        dz += self.nose(x, y);
+        dz -= 0.12 * g1(nasolabial_distance(self, ax, y), 0.45);
+        dz += 0.55 * g(x, 3.0, y + 5.2, 2.0); // muzzle
+        dz -= 0.1 * g(x, 0.35, y + 4.0, 0.5); // philtrum
+        // Lips, the mouth line and the corners.
+        let dy = y - mouth_line_y(x, xc);
+        let width = det::pow(1.0 - (x / (xc + 0.2)) * (x / (xc + 0.2)), 0.7);
+        if dy >= 0.0 {
+            dz += 0.42 * self.lips * width * g1(dy - 0.3, 0.42);
+        } else {
+            dz += 0.5 * self.lips * width * g1(-dy - 0.4, 0.5);
+        }
+        let line = smoothstep(0.17, 0.06, dy.abs()) * smoothstep(xc + 0.05, xc - 0.45, ax);
+        dz -= 1.1 * line;
+        dz -= 0.2 * g(ax - xc, 0.35, dy, 0.3); // corners
+        dz -= 0.28 * g(x, 1.8, y + 6.55, 0.4); // chin crease
+        dz += 0.5 * g(x, 1.6, y - (self.chin_y + 1.2), 1.1); // chin
+        dz
+    }
+
+    /// Nose: a ridge from the bridge to the tip, the columella, the alae.
+    fn nose(&self, x: f64, y: f64) -> f64 {
+        const HEIGHT: [(f64, f64); 8] = [
+            (-3.5, 0.0),
+            (-3.1, 0.7),
+            (-2.55, 1.9),
+            (-1.9, 2.55),
+            (-0.8, 2.0),
+            (0.6, 1.35),
+            (1.8, 0.75),
+            (2.8, 0.0),
+        ];
+        const WIDTH: [(f64, f64); 8] = [
+            (-3.5, 1.0),
+            (-3.1, 1.2),
+            (-2.55, 1.25),
+            (-1.9, 1.0),
+            (-0.8, 0.8),
+            (0.6, 0.7),
+            (1.8, 0.75),
+            (2.8, 1.0),
+        ];
+        if !(-3.5..=2.8).contains(&y) {
+            return 0.0;
+        }
+        let h = spline(&HEIGHT, y).max(0.0) * self.nose_height;
+        let w = spline(&WIDTH, y) * self.nose_width;
+        let t = x / w;
+        let ridge = if t.abs() < 1.0 {
+            (1.0 - t * t) * (1.0 - t * t)
+        } else {
+            0.0
+        };
+        let alae = 0.7 * self.nose_height * g(x.abs() - 1.2 * self.nose_width, 0.55, y + 2.65, 0.5);
+        h * (0.8 * ridge + 0.2 * g1(x, 2.2 * w)) + alae
+    }
+}
+
+fn mouth_line_y(x: f64, half_width: f64) -> f64 {
+    Y_MOUTH + 0.06 * (x / half_width) * (x / half_width)
+}
+
+/// Distance from `(ax, y)` to the nasolabial fold, a segment from the nose wing to beside the
+/// mouth corner.
+fn nasolabial_distance(rig: &Rig, ax: f64, y: f64) -> f64 {
+    let a = [1.55 * rig.nose_width, -2.75];
+    let b = [rig.mouth_half_width + 0.45, -5.6];
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let ap = [ax - a[0], y - a[1]];
+    let t = ((ap[0] * ab[0] + ap[1] * ab[1]) / (ab[0] * ab[0] + ab[1] * ab[1])).clamp(0.0, 1.0);
+    let d = [ap[0] - t * ab[0], ap[1] - t * ab[1]];
+    (d[0] * d[0] + d[1] * d[1]).sqrt()
+}
+
+/// Upper and lower margin of the eye opening at `u = dx / EYE_HALF_WIDTH` (relative to the
+/// eye centre, before tilt); both 0 outside `|u| < 1`.
+fn eye_opening(u: f64) -> (f64, f64) {
+    let k = 1.0 - u * u;
+    if k <= 0.0 {
+        (0.0, 0.0)
+    } else {
+        (EYE_OPEN_UP * det::pow(k, 0.7), -EYE_OPEN_DOWN * det::pow(k, 0.8))
+    }
+}
+
+/// Depth of the eyeball's front surface at `(dx, dy)` from its axis (its centre plane outside).
+fn eyeball_z(dx: f64, dy: f64, center_z: f64) -> f64 {
+    center_z + (EYE_RADIUS * EYE_RADIUS - dx * dx - dy * dy).max(0.0).sqrt()
+}
+
+/// The skin around one eye: the lids hug the eyeball, the opening is pushed behind it.
+/// `dx` is lateral (positive away from the nose), `dy` up, both from the eye centre.
+fn eye_skin(dx: f64, dy: f64, z: f64, center_z: f64) -> f64 {
+    let rho = ((dx / 1.75) * (dx / 1.75) + (dy / 1.3) * (dy / 1.3)).sqrt();
+    if rho >= 1.6 {
+        return z;
+    }
+    let ball = eyeball_z(dx, dy, center_z);
+    let mut z = z + smoothstep(1.0, 0.7, rho) * (ball + LID_THICKNESS - z);
+    if dx * dx + dy * dy < EYE_RADIUS * EYE_RADIUS {
+        // Never let the eyeball poke through the skin outside the opening (smooth maximum).
+        let b = ball + 0.06;
+        z = 0.5 * (z + b + ((z - b) * (z - b) + 0.0025).sqrt());
+    }
+    z -= 0.1 * g(dx, 1.1, dy - 0.95, 0.18); // upper-lid crease
+    let open = opening_mask(dx, dy);
+    z + open * (center_z - 0.3 - z)
+}
+
+/// 1 well inside the eye opening, 0 outside.
+fn opening_mask(dx: f64, dy: f64) -> f64 {
+    let u = dx / EYE_HALF_WIDTH;
+    if u.abs() >= 1.0 {
+        return 0.0;
+    }
+    let (up, lo) = eye_opening(u);
+    let dy = dy - EYE_TILT * u;
+    smoothstep(-0.02, 0.1, (up - dy).min(dy - lo))
+}
+
+/// What a vertex is, for the expression fields.
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    /// Skin: cosine of the longitude, and how much of the jaw's motion its row follows.
+    Skin { cos_theta: f64, jaw_row: f64 },
+    /// The neck and the poles: never moved by an expression.
+    Still,
+    /// Eyeball vertex, 0 = left (+x), 1 = right.
+    Eye(usize),
+}
+
+/// A person's neutral head.
+struct Head {
+    positions: Vec<[f64; 3]>,
+    kinds: Vec<Kind>,
+}
+
+fn build_head(rig: &Rig) -> Head {
+    let thetas = column_angles();
+    let mut positions = Vec::new();
+    let mut kinds = Vec::new();
+    for row in rows() {
+        for &theta in &thetas {
+            let cos_theta = det::sin_cos(theta).1;
+            let (p, kind) = match row {
+                Row::Neck(y) => (rig.neck_point(theta, y), Kind::Still),
+                Row::UnderJaw(q) => {
+                    let p0 = rig.neck_point(theta, NECK_TOP_Y);
+                    let p2 = rig.skin_point(theta, rig.face_row_y(FACE_ROWS_Y[0], theta));
+                    let p1 = [
+                        p0[0] + 0.15 * (p2[0] - p0[0]),
+                        p2[1] - 0.35,
+                        p0[2] + 0.15 * (p2[2] - p0[2]),
+                    ];
+                    let p = add(
+                        add(scale(p0, (1.0 - q) * (1.0 - q)), scale(p1, 2.0 * q * (1.0 - q))),
+                        scale(p2, q * q),
+                    );
+                    let jaw_row = smoothstep(0.0, 1.0, q);
+                    (p, Kind::Skin { cos_theta, jaw_row })
+                }
+                Row::Face(y) => (
+                    rig.skin_point(theta, rig.face_row_y(y, theta)),
+                    Kind::Skin {
+                        cos_theta,
+                        jaw_row: 1.0,
+                    },
+                ),
+                Row::Cap(lat) => (
+                    rig.skin_point(theta, SKULL_Y + SKULL_RY * det::sin_cos(lat).0),
+                    Kind::Skin {
+                        cos_theta,
+                        jaw_row: 1.0,
+                    },
+                ),
+            };
+            positions.push(p);
+            kinds.push(kind);
+        }
+    }
+    positions.push([0.0, NECK_ROWS_Y[0], -1.5]);
+    kinds.push(Kind::Still);
+    positions.push([0.0, SKULL_Y + SKULL_RY, 0.0]);
+    kinds.push(Kind::Still);
+    for (eye, center) in rig.eye_centers.iter().enumerate() {
+        positions.push(add(*center, [0.0, 0.0, EYE_RADIUS * 1.06]));
+        for (k, &polar) in EYE_RINGS.iter().enumerate() {
+            let (sa, ca) = det::sin_cos(polar);
+            let bulge = if k == 0 { 1.03 } else { 1.0 };
+            for m in 0..EYE_SEGMENTS {
+                let (sb, cb) = det::sin_cos_turns(m as f64 / EYE_SEGMENTS as f64);
+                let d = [sa * cb, sa * sb, ca];
+                positions.push(add(*center, scale(d, EYE_RADIUS * bulge)));
+            }
+        }
+        positions.push(add(*center, [0.0, 0.0, -EYE_RADIUS]));
+        kinds.extend(std::iter::repeat_n(
+            Kind::Eye(eye),
+            2 + EYE_RINGS.len() * EYE_SEGMENTS,
+        ));
+    }
+    Head { positions, kinds }
+}
+
+/// Faces of the head mesh (the same for every person), counter-clockwise seen from outside.
+fn topology() -> Topology {
+    let n_rows = rows().len();
+    let grid = |r: usize, j: usize| (r * COLUMNS + j % COLUMNS) as u32;
+    let neck_center = (n_rows * COLUMNS) as u32;
+    let crown = neck_center + 1;
+    let mut faces = Vec::new();
+    for j in 0..COLUMNS {
+        faces.push(vec![neck_center, grid(0, j + 1), grid(0, j)]);
+    }
+    for r in 0..n_rows - 1 {
+        for j in 0..COLUMNS {
+            faces.push(vec![
+                grid(r, j),
+                grid(r, j + 1),
+                grid(r + 1, j + 1),
+                grid(r + 1, j),
+            ]);
+        }
+    }
+    for j in 0..COLUMNS {
+        faces.push(vec![grid(n_rows - 1, j), grid(n_rows - 1, j + 1), crown]);
+    }
+    let per_eye = 2 + EYE_RINGS.len() * EYE_SEGMENTS;
+    for eye in 0..2 {
+        let front = crown + 1 + (eye * per_eye) as u32;
+        let ring = |k: usize, m: usize| front + 1 + (k * EYE_SEGMENTS + m % EYE_SEGMENTS) as u32;
+        let back = front + per_eye as u32 - 1;
+        for m in 0..EYE_SEGMENTS {
+            faces.push(vec![front, ring(0, m), ring(0, m + 1)]);
+        }
+        for k in 0..EYE_RINGS.len() - 1 {
+            for m in 0..EYE_SEGMENTS {
+                faces.push(vec![ring(k, m), ring(k + 1, m), ring(k + 1, m + 1), ring(k, m + 1)]);
+            }
+        }
+        for m in 0..EYE_SEGMENTS {
+            let k = EYE_RINGS.len() - 1;
+            faces.push(vec![ring(k, m + 1), ring(k, m), back]);
+        }
+    }
+    Topology {
+        vertex_count: n_rows * COLUMNS + 2 + 2 * per_eye,
+        faces,
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Expression channels
+
+/// The rig's blendshape channels; `L` acts on the person's left (+x).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Channel {
+    SmileL,
+    SmileR,
+    CheekRaiseL,
+    CheekRaiseR,
+    EyeSquintL,
+    EyeSquintR,
+    LookDown,
+    BrowInnerUp,
+    BrowDownL,
+    BrowDownR,
+    LipPressL,
+    LipPressR,
+    DimpleL,
+    DimpleR,
+    NoseSneerL,
+    NoseSneerR,
+    JawOpen,
+    Blink,
+}
+
+const CHANNELS: [Channel; 18] = [
+    Channel::SmileL,
+    Channel::SmileR,
+    Channel::CheekRaiseL,
+    Channel::CheekRaiseR,
+    Channel::EyeSquintL,
+    Channel::EyeSquintR,
+    Channel::LookDown,
+    Channel::BrowInnerUp,
+    Channel::BrowDownL,
+    Channel::BrowDownR,
+    Channel::LipPressL,
+    Channel::LipPressR,
+    Channel::DimpleL,
+    Channel::DimpleR,
+    Channel::NoseSneerL,
+    Channel::NoseSneerR,
+    Channel::JawOpen,
+    Channel::Blink,
+];
+
+impl Channel {
+    /// Side sign: +1 left, -1 right, 0 both.
+    fn side(self) -> f64 {
+        use Channel as C;
+        match self {
+            C::SmileL | C::CheekRaiseL | C::EyeSquintL | C::BrowDownL | C::LipPressL => 1.0,
+            C::DimpleL | C::NoseSneerL => 1.0,
+            C::SmileR | C::CheekRaiseR | C::EyeSquintR | C::BrowDownR | C::LipPressR => -1.0,
+            C::DimpleR | C::NoseSneerR => -1.0,
+            C::LookDown | C::BrowInnerUp | C::JawOpen | C::Blink => 0.0,
+        }
+    }
+
+    /// Mouth channels start with the expression; the others lag by the person's lag.
+    fn is_mouth(self) -> bool {
+        use Channel as C;
+        matches!(
+            self,
+            C::SmileL
+                | C::SmileR
+                | C::LipPressL
+                | C::LipPressR
+                | C::DimpleL
+                | C::DimpleR
+                | C::JawOpen
+        )
+    }
+}
+
+/// Jaw hinge (a line along x in front of the ears) and the opening angle at weight 1.
+const JAW_HINGE: [f64; 3] = [0.0, -1.2, -0.5];
+const JAW_OPEN_RADIANS: f64 = 0.31;
+/// Eyeball rotation at full look-down, and how far the upper lids follow (fraction of a blink).
+const LOOK_DOWN_RADIANS: f64 = 0.38;
+const LOOK_DOWN_LID: f64 = 0.4;
+
+/// Displacement of every vertex for every channel, `CHANNELS.len()` x vertices.
+fn channel_deltas(rig: &Rig, head: &Head) -> Vec<Vec<[f64; 3]>> {
+    CHANNELS
+        .iter()
+        .map(|&channel| {
+            head.positions
+                .iter()
+                .zip(&head.kinds)
+                .map(|(&p, &kind)| delta(rig, channel, p, kind))
+                .collect()
+        })
+        .collect()
+}
+
+fn delta(rig: &Rig, channel: Channel, p: [f64; 3], kind: Kind) -> [f64; 3] {
+    match kind {
+        Kind::Still => [0.0; 3],
+        Kind::Eye(eye) => {
+            if channel == Channel::LookDown {
+                let c = rig.eye_centers[eye];
+                sub(rotate_x(p, c, LOOK_DOWN_RADIANS), p)
+            } else {
+                [0.0; 3]
+            }
+        }
+        Kind::Skin { cos_theta, jaw_row } => {
+            if channel == Channel::JawOpen {
+                let w = jaw_weight(rig, p[0], p[1]) * jaw_row * smoothstep(-0.45, -0.05, cos_theta);
+                return scale(sub(rotate_x(p, JAW_HINGE, JAW_OPEN_RADIANS), p), w);
+            }
+            let fade = smoothstep(-0.2, 0.3, cos_theta);
+            if fade <= 0.0 {
+                return [0.0; 3];
+            }
+            scale(skin_delta(rig, channel, p), fade)
+        }
+    }
+}
+
+/// How much of the jaw's rotation a skin point at `(x, y)` follows: all of it below the mouth
+/// line, none above, with a transition that widens and climbs toward the hinge at the sides.
+fn jaw_weight(rig: &Rig, x: f64, y: f64) -> f64 {
+    let xc = rig.mouth_half_width + 0.15;
+    let ex = (x.abs() - xc).max(0.0);
+    let line = mouth_line_y(x, rig.mouth_half_width) + 0.6 * ex;
+    let width = 0.12 + 1.0 * ex;
+    smoothstep(width, -width, y - line)
+}
+
+fn skin_delta(rig: &Rig, channel: Channel, p: [f64; 3]) -> [f64; 3] {
+    use Channel as C;
+    let side = channel.side();
+    let [x, y, _] = p;
+    let xl = if side < 0.0 { -x } else { x }; // x toward the channel's side
+    let xc = rig.mouth_half_width;
+    let corner = g(xl - xc, 1.0, y - Y_MOUTH - 0.06, 0.85);
+    let (dx_eye, dy_eye) = (xl - rig.eye_x, y - Y_EYE);
+    let lower_lid = g(dx_eye, 1.3, dy_eye + 0.6, 0.45);
+    let d = match channel {
+        C::SmileL | C::SmileR => {
+            let cheek = g(xl - xc - 0.7, 1.9, y - Y_MOUTH - 1.6, 1.6);
+            [
+                0.38 * corner + 0.1 * cheek,
+                0.55 * corner + 0.28 * cheek,
+                -0.32 * corner + 0.22 * cheek,
+            ]
+        }
+        C::CheekRaiseL | C::CheekRaiseR => {
+            let cheek = g(xl - 3.9, 1.5, y + 0.7, 1.25);
+            add(
+                scale([0.05, 0.38, 0.22], cheek),
+                scale([0.0, 0.1, 0.05], g(dx_eye, 1.3, dy_eye + 0.65, 0.42)),
+            )
+        }
+        C::EyeSquintL | C::EyeSquintR => {
+            let upper_lid = g(dx_eye, 1.3, dy_eye - 0.7, 0.4);
+            [
+                0.0,
+                0.26 * lower_lid - 0.07 * upper_lid,
+                0.14 * lower_lid + 0.02 * upper_lid,
+            ]
+        }
+        C::BrowDownL | C::BrowDownR => add(
+            scale([-0.12, -0.45, 0.15], g(xl - 2.7, 1.6, y - 3.3, 1.0)),
+            scale([-0.1, -0.15, 0.05], g(xl - 1.2, 0.8, y - 2.9, 0.8)),
+        ),
+        C::LipPressL | C::LipPressR => {
+            let dy = y - mouth_line_y(x, xc);
+            let w = smoothstep(-0.8, 0.8, xl) * smoothstep(xc + 0.6, xc - 0.2, x.abs());
+            add(
+                scale([0.0, -0.12, -0.2], w * g1(dy - 0.3, 0.45)),
+                scale([0.0, 0.14, -0.24], w * g1(dy + 0.35, 0.5)),
+            )
+        }
+        C::DimpleL | C::DimpleR => add(
+            scale([-0.05, 0.0, -0.28], g(xl - xc - 0.65, 0.38, y - Y_MOUTH + 0.2, 0.45)),
+            scale([0.03, 0.05, -0.1], corner),
+        ),
+        C::NoseSneerL | C::NoseSneerR => {
+            let wing = g(xl - 1.3 * rig.nose_width, 0.8, y + 2.6, 0.75);
+            let bridge = g(xl - 0.9, 0.6, y + 0.7, 0.9);
+            let lip = g(xl - 1.0, 1.0, y + 4.4, 0.55);
+            [
+                0.04 * wing,
+                0.3 * wing + 0.12 * bridge + 0.12 * lip,
+                0.04 * wing - 0.04 * bridge + 0.02 * lip,
+            ]
+        }
+        C::BrowInnerUp => {
+            let inner = g(x.abs() - 1.5, 1.1, y - 3.4, 0.9);
+            [0.0, 0.5 * inner + 0.12 * g(x, 2.6, y - 4.6, 1.3), 0.05 * inner]
+        }
+        C::Blink | C::LookDown => {
+            let amount = if channel == C::Blink {
+                1.0
+            } else {
+                LOOK_DOWN_LID
+            };
+            let closed = add(
+                blink_delta(rig, 0, p),
+                blink_delta(rig, 1, p),
+            );
+            return scale(closed, amount);
+        }
+        C::JawOpen => [0.0; 3],
+    };
+    [if side < 0.0 { -d[0] } else { d[0] }, d[1], d[2]]
+}
+
+/// Displacement that closes the eyelids of eye `eye` over the eyeball: the upper lid slides
+/// down along the ball to the lower lid, the opening collapses just behind it.
+fn blink_delta(rig: &Rig, eye: usize, p: [f64; 3]) -> [f64; 3] {
+    let c = rig.eye_centers[eye];
+    let side = if eye == 0 { 1.0 } else { -1.0 };
+    let dx = side * p[0] - rig.eye_x;
+    let u = dx / EYE_HALF_WIDTH;
+    let lateral = smoothstep(1.3, 1.0, u.abs());
+    if lateral <= 0.0 {
+        return [0.0; 3];
+    }
+    let tilt = EYE_TILT * u.clamp(-1.0, 1.0);
+    let dy = p[1] - Y_EYE - tilt;
+    let (up, lo) = eye_opening(u);
+    if dy < lo || dy > LID_CREASE + 0.1 {
+        return [0.0; 3];
+    }
+    let (dy_closed, over) = if dy <= up {
+        (lo + 0.04 * (dy - lo) / (up - lo).max(1e-6), 0.04)
+    } else {
+        let base = lo + 0.04;
+        (
+            base + (dy - up) * (LID_CREASE - base) / (LID_CREASE - up),
+            LID_THICKNESS,
+        )
+    };
+    let z = eyeball_z(dx, dy_closed + tilt, c[2]) + over;
+    let f = smoothstep(LID_CREASE + 0.1, LID_CREASE - 0.3, dy) * lateral;
+    [0.0, f * (dy_closed - dy), f * (z - p[2])]
+}
+
+// ---------------------------------------------------------------------------------------------
+// Persons, expressions, baking
+
+struct ExpressionSpec {
+    name: &'static str,
+    channels: &'static [(Channel, f64)],
+    onset: f64,
+    apex: f64,
+    /// Yaw, pitch, roll at the apex, degrees.
+    head_deg: [f64; 3],
+    translation_cm: [f64; 3],
+}
+
+struct PersonSpec {
+    name: &'static str,
+    shape: Shape,
+    frames: usize,
+    amplitude: f64,
+    /// Left channels scaled by `1 + asymmetry`, right ones by `1 - asymmetry`.
+    asymmetry: f64,
+    onset_scale: f64,
+    apex_scale: f64,
+    ease: f64,
+    /// Delay of the eye and brow channels after the mouth, fraction of the sequence.
+    lag: f64,
+    head_scale: f64,
+    /// Yaw, pitch, roll sway amplitude (one period over the sequence), degrees.
+    sway_deg: [f64; 3],
+    /// Channels this person always adds to an expression.
+    extra: &'static [(Channel, f64)],
+    /// Time of one blink, fraction of the sequence.
+    blink_at: Option<f64>,
+}
+
+const EXPRESSIONS: [ExpressionSpec; 3] = [
+    ExpressionSpec {
+        name: DEMO_EXPRESSIONS[0],
+        channels: &[
+            (Channel::SmileL, 0.6),
+            (Channel::SmileR, 0.6),
+            (Channel::CheekRaiseL, 0.5),
+            (Channel::CheekRaiseR, 0.5),
+            (Channel::EyeSquintL, 0.3),
+            (Channel::EyeSquintR, 0.3),
+            (Channel::DimpleL, 0.15),
+            (Channel::DimpleR, 0.15),
+        ],
+        onset: 0.3,
+        apex: 0.3,
+        head_deg: [2.0, -3.0, 5.0],
+        translation_cm: [0.0, 0.15, 0.3],
+    },
+    ExpressionSpec {
+        name: DEMO_EXPRESSIONS[1],
+        channels: &[
+            (Channel::SmileL, 0.4),
+            (Channel::SmileR, 0.4),
+            (Channel::LipPressL, 0.3),
+            (Channel::LipPressR, 0.3),
+            (Channel::LookDown, 0.55),
+            (Channel::BrowInnerUp, 0.25),
+            (Channel::EyeSquintL, 0.15),
+            (Channel::EyeSquintR, 0.15),
+        ],
+        onset: 0.22,
+        apex: 0.35,
+        head_deg: [12.0, 10.0, -6.0],
+        translation_cm: [0.4, -0.3, 0.2],
+    },
+    ExpressionSpec {
+        name: DEMO_EXPRESSIONS[2],
+        channels: &[
+            (Channel::SmileL, 0.75),
+            (Channel::DimpleL, 0.35),
+            (Channel::NoseSneerL, 0.2),
+            (Channel::EyeSquintL, 0.3),
+            (Channel::CheekRaiseL, 0.2),
+            (Channel::BrowDownR, 0.45),
+            (Channel::LipPressR, 0.25),
+        ],
+        onset: 0.15,
+        apex: 0.25,
+        head_deg: [-14.0, -4.0, 3.0],
+        translation_cm: [-0.3, 0.1, -0.4],
+    },
+];
+
+const PERSONS: [PersonSpec; 3] = [
+    PersonSpec {
+        name: DEMO_PERSONS[0],
+        shape: Shape {
+            width: -1.0,
+            jaw: -0.8,
+            chin: 0.3,
+            nose: -0.8,
+            lips: 1.0,
+            eyes: 0.0,
+            mouth: -0.3,
+            brow: -0.5,
+        },
+        frames: 32,
+        amplitude: 1.0,
+        asymmetry: 0.08,
+        onset_scale: 1.0,
+        apex_scale: 1.1,
+        ease: 1.0,
+        lag: 0.04,
+        head_scale: 1.0,
+        sway_deg: [1.0, 0.6, 0.0],
+        extra: &[],
+        blink_at: None,
+    },
+    PersonSpec {
+        name: DEMO_PERSONS[1],
+        shape: Shape {
+            width: 1.0,
+            jaw: 1.2,
+            chin: -0.5,
+            nose: 1.2,
+            lips: -0.8,
+            eyes: -0.8,
+            mouth: 0.6,
+            brow: 1.0,
+        },
+        frames: 36,
+        amplitude: 0.85,
+        asymmetry: -0.1,
+        onset_scale: 1.3,
+        apex_scale: 0.9,
+        ease: 1.4,
+        lag: 0.08,
+        head_scale: 0.6,
+        sway_deg: [0.0, 1.0, 1.0],
+        extra: &[(Channel::JawOpen, 0.12)],
+        blink_at: None,
+    },
+    PersonSpec {
+        name: DEMO_PERSONS[2],
+        shape: Shape {
+            width: 0.2,
+            jaw: -0.2,
+            chin: 1.0,
+            nose: -0.3,
+            lips: 0.2,
+            eyes: 1.2,
+            mouth: 0.0,
+            brow: 0.0,
+        },
+        frames: 40,
+        amplitude: 1.1,
+        asymmetry: 0.15,
+        onset_scale: 0.8,
+        apex_scale: 1.2,
+        ease: 0.8,
+        lag: 0.02,
+        head_scale: 1.3,
+        sway_deg: [1.5, 0.0, 0.6],
+        extra: &[],
+        blink_at: Some(0.55),
+    },
+];
+
+/// Envelope: 0 at `tau = 0` and `tau = 1`, rises over `[lag, lag + onset]`, holds for `apex`,
+/// falls to the end; `ease` shapes the rise (and its inverse the fall).
+fn envelope(tau: f64, lag: f64, onset: f64, apex: f64, ease: f64) -> f64 {
+    let t2 = (lag + onset + apex).min(0.95);
+    let rise = det::pow(smoothstep(lag, lag + onset, tau), ease);
+    let fall = det::pow(smoothstep(1.0, t2, tau), 1.0 / ease);
+    rise.min(fall)
+}
+
+/// Channel weights of `person` performing `expression` at `tau` in [0, 1].
+fn weights(person: &PersonSpec, expression: &ExpressionSpec, tau: f64) -> [f64; 18] {
+    let mut w = [0.0; CHANNELS.len()];
+    let onset = expression.onset * person.onset_scale;
+    let apex = expression.apex * person.apex_scale;
+    for &(channel, amount) in expression.channels.iter().chain(person.extra) {
+        let lag = if channel.is_mouth() { 0.0 } else { person.lag };
+        let side = 1.0 + person.asymmetry * channel.side();
+        let i = CHANNELS.iter().position(|&c| c == channel).unwrap_or(0);
+        w[i] += amount * person.amplitude * side * envelope(tau, lag, onset, apex, person.ease);
+    }
+    if let Some(at) = person.blink_at {
+        w[CHANNELS.len() - 1] += bump(tau - at, 0.07);
+    }
+    w.map(|v| v.clamp(0.0, 1.2))
+}
+
+/// Head pose at `tau`: `(R - I, translation)`.
+fn head_pose(person: &PersonSpec, expression: &ExpressionSpec, tau: f64) -> ([f64; 4], [f64; 3]) {
+    let onset = expression.onset * person.onset_scale * 1.2;
+    let apex = expression.apex * person.apex_scale;
+    let env = envelope(tau, 0.05, onset, apex, 1.0);
+    let sway = det::sin_cos_turns(tau).0;
+    let angle = |k: usize| {
+        expression.head_deg[k] * person.head_scale * env + person.sway_deg[k] * sway
+    };
+    let q = quat_from_degrees(angle(0), angle(1), angle(2));
+    let t = scale(expression.translation_cm, person.head_scale * env);
+    (q, t)
+}
+
+/// The noise-free dataset and its truth.
+fn bake() -> (Topology, Vec<(Sequence, DemoTruth)>) {
+    let topology = topology();
+    let pivot = DEMO_NECK_PIVOT_CM.map(f64::from);
+    let mut out = Vec::new();
+    for person in &PERSONS {
+        let rig = Rig::new(person.shape);
+        let head = build_head(&rig);
+        let deltas = channel_deltas(&rig, &head);
+        let v = head.positions.len();
+        let neutral: Vec<f32> = head.positions.iter().flatten().map(|&c| c as f32).collect();
+        for expression in &EXPRESSIONS {
+            let mut positions = Vec::with_capacity(person.frames * v * 3);
+            let mut poses = Vec::with_capacity(person.frames);
+            for t in 0..person.frames {
+                let tau = t as f64 / (person.frames - 1) as f64;
+                let w = weights(person, expression, tau);
+                let (q, translation) = head_pose(person, expression, tau);
+                let m = rotation_minus_identity(q);
+                for (i, &p) in head.positions.iter().enumerate() {
+                    let mut local = p;
+                    for (c, &wc) in w.iter().enumerate() {
+                        if wc != 0.0 {
+                            local = add(local, scale(deltas[c][i], wc));
+                        }
+                    }
+                    let d = sub(local, pivot);
+                    let world = [0, 1, 2].map(|k| local[k] + dot(m[k], d) + translation[k]);
+                    positions.extend(world.map(|c| c as f32));
+                }
+                poses.push(DemoPose {
+                    rotation_xyzw: q.map(|c| c as f32),
+                    translation_cm: translation.map(|c| c as f32),
+                });
+            }
+            let sequence = Sequence {
+                person: person.name.to_owned(),
+                expression: expression.name.to_owned(),
+                fps: Some(DEMO_FPS),
+                source: PathBuf::from(format!("<demo>/{}/{}", person.name, expression.name)),
+                frames: Frames {
+                    count: person.frames,
+                    vertex_count: v,
+                    positions,
+                },
+            };
+            let truth = DemoTruth {
+                person: person.name,
+                expression: expression.name,
+                pivot_cm: DEMO_NECK_PIVOT_CM,
+                poses,
+                neutral: neutral.clone(),
+            };
+            out.push((sequence, truth));
+        }
+    }
+    (topology, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dump_obj() {
+        let Ok(dir) = std::env::var("DEMO_OBJ_DIR") else {
+            return;
+        };
+        let data = demo_dataset(&DemoConfig::default());
+        let truth = demo_ground_truth(&DemoConfig::default());
+        let mut faces = String::new();
+        for f in &data.topology.faces {
+            faces.push('f');
+            for i in f {
+                faces.push_str(&format!(" {}", i + 1));
+            }
+            faces.push('\n');
+        }
+        for (s, tr) in data.sequences.iter().zip(&truth) {
+            for t in [0, s.frames.count / 2] {
+                let mut text = String::new();
+                for p in s.frames.frame(t).chunks_exact(3) {
+                    let l = tr.local_from_world(t, [p[0], p[1], p[2]]);
+                    text.push_str(&format!("v {} {} {}\n", l[0], l[1], l[2]));
+                }
+                text.push_str(&faces);
+                std::fs::write(format!("{dir}/{}_{}_{t}.obj", s.person, s.expression), text)
+                    .unwrap();
+            }
+        }
+    }
+}

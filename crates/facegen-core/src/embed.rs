@@ -1,0 +1,319 @@
+//! Embedding (Eq. 3): each sequence on the unit circle by cumulative displacement.
+//!
+//! With `q_t = \sum_{i \le t} |m_i - m_{i-1}|` and `Q = q_{T-1}`, frame t sits at phase
+//! `u_t = q_t / Q` and manifold point `x_t = (\cos 2\pi u_t, \sin 2\pi u_t)`. The first and last
+//! frames (both neutral) meet at `u = 0 \equiv 1`.
+//!
+//! Tracking noise of a fraction of a millimetre per coordinate, summed over tens of thousands of
+//! coordinates, outweighs the true motion between frames and would flatten `u_t` toward uniform
+//! time. So displacement is measured in the sequence's leading principal components (where the
+//! motion is), after light temporal smoothing, and the expected noise energy
+//! (estimated from the discarded components) is subtracted from each squared step.
+//!
+//! The timing curve `u(\tau)` over normalized time `\tau = t / (T-1)` is kept as a monotone
+//! piecewise-cubic (Fritsch-Carlson) interpolant of the samples `u_t`.
+
+use nalgebra::{DMatrix, SymmetricEigen};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// A principal component counts as motion when its eigenvalue exceeds this multiple of the
+/// median (noise-level) eigenvalue.
+const NOISE_FACTOR: f64 = 4.0;
+
+/// Phases `u_t` in [0, 1] of T frames of motion (`frames` x `dim`, row-major), measured in at
+/// most `components` leading principal components (those above the noise level).
+#[must_use]
+pub fn phases(motion: &[f32], frames: usize, dim: usize, components: usize) -> Vec<f64> {
+    assert_eq!(motion.len(), frames * dim, "motion does not have frames x dim values");
+    if frames < 2 {
+        return vec![0.0; frames];
+    }
+    // Gram matrix of the centred frames, T x T.
+    let mean: Vec<f64> = (0..dim)
+        .into_par_iter()
+        .map(|d| (0..frames).map(|t| f64::from(motion[t * dim + d])).sum::<f64>() / frames as f64)
+        .collect();
+    let mean32: Vec<f32> = mean.iter().map(|&m| m as f32).collect();
+    let pairs: Vec<(usize, usize)> = (0..frames).flat_map(|a| (a..frames).map(move |b| (a, b))).collect();
+    let values: Vec<f64> = pairs
+        .par_iter()
+        .map(|&(a, b)| {
+            let x = &motion[a * dim..(a + 1) * dim];
+            let y = &motion[b * dim..(b + 1) * dim];
+            centred_dot(x, y, &mean32)
+        })
+        .collect();
+    let mut gram = DMatrix::<f64>::zeros(frames, frames);
+    for (&(a, b), &v) in pairs.iter().zip(&values) {
+        gram[(a, b)] = v;
+        gram[(b, a)] = v;
+    }
+    let eig = SymmetricEigen::new(gram);
+    let mut order: Vec<usize> = (0..frames).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    // Noise level: with far more coordinates than frames, a noise-only component of the centred
+    // Gram has eigenvalue about dim * sigma^2, and most components are noise-only, so the median
+    // eigenvalue measures it. Components well above it carry the motion.
+    let values: Vec<f64> = order[..frames - 1].iter().map(|&i| eig.eigenvalues[i].max(0.0)).collect();
+    let median = values[values.len() / 2];
+    let k = values
+        .iter()
+        .take(components.min(frames - 1))
+        .take_while(|&&v| v > NOISE_FACTOR * median)
+        .count()
+        .max(1);
+    let sigma2 = median / dim as f64;
+    // Principal coordinates: Y[t, c] = sqrt(lambda_c) V[t, c]; each carries noise of variance
+    // about sigma^2 per frame.
+    let coords: Vec<Vec<f64>> = order[..k]
+        .iter()
+        .map(|&i| {
+            let s = eig.eigenvalues[i].max(0.0).sqrt();
+            (0..frames).map(|t| s * eig.eigenvectors[(t, i)]).collect()
+        })
+        .collect();
+
+    let kernel = [0.25, 0.5, 0.25];
+    let smoothed: Vec<Vec<f64>> = coords.iter().map(|c| smooth(c, &kernel)).collect();
+    // Variance of a smoothed difference of white noise: sum of the squared difference filter.
+    let diff_gain: f64 = {
+        let mut g = [0.0; 4];
+        for (i, &h) in kernel.iter().enumerate() {
+            g[i + 1] += h;
+            g[i] -= h;
+        }
+        g.iter().map(|x| x * x).sum()
+    };
+    let noise_step2 = k as f64 * sigma2 * diff_gain;
+
+    let mut q = vec![0.0_f64; frames];
+    for t in 1..frames {
+        let step2: f64 = smoothed.iter().map(|c| (c[t] - c[t - 1]).powi(2)).sum();
+        q[t] = q[t - 1] + (step2 - noise_step2).max(0.0).sqrt();
+    }
+    let total = q[frames - 1];
+    if total <= f64::EPSILON {
+        return (0..frames).map(|t| t as f64 / (frames - 1) as f64).collect();
+    }
+    q.iter().map(|&v| v / total).collect()
+}
+
+/// Phases from raw frame-to-frame displacement (Eq. 3 as written, no noise handling).
+#[must_use]
+pub fn raw_phases(motion: &[f32], frames: usize, dim: usize) -> Vec<f64> {
+    let mut q = vec![0.0_f64; frames];
+    for t in 1..frames {
+        let a = &motion[(t - 1) * dim..t * dim];
+        let b = &motion[t * dim..(t + 1) * dim];
+        let step: f64 = a.iter().zip(b).map(|(x, y)| f64::from(y - x).powi(2)).sum();
+        q[t] = q[t - 1] + step.sqrt();
+    }
+    let total = q.last().copied().unwrap_or(0.0).max(f64::MIN_POSITIVE);
+    q.iter().map(|&v| v / total).collect()
+}
+
+fn centred_dot(x: &[f32], y: &[f32], mean: &[f32]) -> f64 {
+    let mut acc = 0.0_f64;
+    for ((a, b), m) in x.chunks(1024).zip(y.chunks(1024)).zip(mean.chunks(1024)) {
+        let mut lanes = [0.0_f32; 8];
+        let mut ca = a.chunks_exact(8);
+        let mut cb = b.chunks_exact(8);
+        let mut cm = m.chunks_exact(8);
+        for ((pa, pb), pm) in (&mut ca).zip(&mut cb).zip(&mut cm) {
+            for l in 0..8 {
+                lanes[l] += (pa[l] - pm[l]) * (pb[l] - pm[l]);
+            }
+        }
+        let tail: f32 = ca
+            .remainder()
+            .iter()
+            .zip(cb.remainder())
+            .zip(cm.remainder())
+            .map(|((p, q), m)| (p - m) * (q - m))
+            .sum();
+        acc += lanes.iter().map(|&l| f64::from(l)).sum::<f64>() + f64::from(tail);
+    }
+    acc
+}
+
+/// Convolution with edge values held (the sequence rests at neutral at both ends).
+fn smooth(x: &[f64], kernel: &[f64; 3]) -> Vec<f64> {
+    let n = x.len();
+    (0..n)
+        .map(|t| {
+            let at = |i: isize| x[i.clamp(0, n as isize - 1) as usize];
+            let t = t as isize;
+            kernel[0] * at(t - 1) + kernel[1] * at(t) + kernel[2] * at(t + 1)
+        })
+        .collect()
+}
+
+/// A sequence's timing `u(\tau)`: phase as a monotone function of normalized time in [0, 1].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TimingCurve {
+    /// `u` at `\tau_i = i / (n - 1)`, non-decreasing from 0 to 1.
+    pub samples: Vec<f32>,
+}
+
+impl TimingCurve {
+    /// From phases at equally spaced times (made non-decreasing, first 0, last 1).
+    #[must_use]
+    pub fn new(phases: &[f64]) -> Self {
+        let mut samples: Vec<f32> = phases.iter().map(|&u| u.clamp(0.0, 1.0) as f32).collect();
+        for i in 1..samples.len() {
+            samples[i] = samples[i].max(samples[i - 1]);
+        }
+        if let Some(first) = samples.first_mut() {
+            *first = 0.0;
+        }
+        if let Some(last) = samples.last_mut() {
+            *last = 1.0;
+        }
+        Self { samples }
+    }
+
+    /// Uniform timing `u = \tau`.
+    #[must_use]
+    pub fn uniform() -> Self {
+        Self { samples: vec![0.0, 1.0] }
+    }
+
+    /// Phase at normalized time `tau` (clamped to [0, 1]), monotone cubic interpolation.
+    #[must_use]
+    pub fn phase_at(&self, tau: f64) -> f64 {
+        let y = &self.samples;
+        let n = y.len();
+        if n < 2 {
+            return tau.clamp(0.0, 1.0);
+        }
+        let h = 1.0 / (n - 1) as f64;
+        let x = tau.clamp(0.0, 1.0) / h;
+        let i = (x.floor() as usize).min(n - 2);
+        let s = x - i as f64;
+        let (y0, y1) = (f64::from(y[i]), f64::from(y[i + 1]));
+        let (m0, m1) = (self.slope(i), self.slope(i + 1));
+        let (s2, s3) = (s * s, s * s * s);
+        (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (s3 - 2.0 * s2 + s) * m0 + (-2.0 * s3 + 3.0 * s2) * y1 + (s3 - s2) * m1
+    }
+
+    /// Fritsch-Carlson tangent at sample i, in units of "per sample step".
+    fn slope(&self, i: usize) -> f64 {
+        let y = &self.samples;
+        let n = y.len();
+        let d = |j: usize| f64::from(y[j + 1]) - f64::from(y[j]);
+        if i == 0 {
+            return d(0);
+        }
+        if i == n - 1 {
+            return d(n - 2);
+        }
+        let (a, b) = (d(i - 1), d(i));
+        if a <= 0.0 || b <= 0.0 {
+            0.0
+        } else {
+            // Harmonic mean keeps the interpolant monotone.
+            2.0 * a * b / (a + b)
+        }
+    }
+
+    /// Convex blend of several curves, sampled at `samples` equally spaced times (Eq. 15-16
+    /// applied to timing). A single curve of weight 1 comes back unchanged.
+    #[must_use]
+    pub fn blend(curves: &[(&Self, f64)], samples: usize) -> Self {
+        let live: Vec<&(&Self, f64)> = curves.iter().filter(|(_, w)| *w > 0.0).collect();
+        if let [(only, _)] = live.as_slice() {
+            return (*only).clone();
+        }
+        let total: f64 = live.iter().map(|(_, w)| w).sum::<f64>().max(f64::MIN_POSITIVE);
+        let n = samples.max(2);
+        let phases: Vec<f64> = (0..n)
+            .map(|i| {
+                let tau = i as f64 / (n - 1) as f64;
+                live.iter().map(|(c, w)| w * c.phase_at(tau)).sum::<f64>() / total
+            })
+            .collect();
+        Self::new(&phases)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A smile-like sequence: `frames` of a 2-D motion path embedded in `dim` coordinates, with
+    /// a slow ease-in so that uniform time and arc length differ, plus Gaussian noise.
+    fn sequence(frames: usize, dim: usize, noise: f32) -> (Vec<f32>, Vec<f64>) {
+        let mut state = 7_u64;
+        let mut gauss = move || {
+            let mut u = || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let (a, b) = (u().max(1e-12), u());
+            ((-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()) as f32
+        };
+        let mut motion = vec![0.0_f32; frames * dim];
+        let mut clean = vec![0.0_f32; frames * dim];
+        for t in 0..frames {
+            let tau = t as f64 / (frames - 1) as f64;
+            let s = (std::f64::consts::PI * tau.powi(2)).sin().powi(2);
+            for d in 0..dim {
+                let w = ((d * 31 % 17) as f64 / 17.0 - 0.5) * 0.05;
+                let v = (w * s) as f32;
+                clean[t * dim + d] = v;
+                motion[t * dim + d] = v + noise * gauss();
+            }
+        }
+        (motion, raw_phases(&clean, frames, dim))
+    }
+
+    #[test]
+    fn noise_free_phase_matches_cumulative_displacement() {
+        let (motion, truth) = sequence(60, 3000, 0.0);
+        let u = phases(&motion, 60, 3000, 4);
+        let worst = u.iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(worst < 0.03, "phase off by {worst}");
+        assert!(u[0] == 0.0 && (u[59] - 1.0).abs() < 1e-12);
+        assert!(u.windows(2).all(|w| w[1] >= w[0]));
+    }
+
+    #[test]
+    fn noisy_phase_stays_close_where_raw_displacement_collapses() {
+        let (motion, truth) = sequence(60, 20_000, 0.004);
+        let robust = phases(&motion, 60, 20_000, 4);
+        let raw = raw_phases(&motion, 60, 20_000);
+        let err = |u: &[f64]| u.iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(err(&robust) < 0.06, "robust phase off by {}", err(&robust));
+        assert!(err(&raw) > 2.0 * err(&robust), "raw {} vs robust {}", err(&raw), err(&robust));
+    }
+
+    #[test]
+    fn timing_curve_interpolates_monotonically_through_samples() {
+        let c = TimingCurve::new(&[0.0, 0.05, 0.05, 0.6, 0.9, 1.0]);
+        for (i, &s) in c.samples.iter().enumerate() {
+            assert!((c.phase_at(i as f64 / 5.0) - f64::from(s)).abs() < 1e-6);
+        }
+        let mut last = -1.0;
+        for i in 0..=1000 {
+            let u = c.phase_at(f64::from(i) / 1000.0);
+            assert!(u >= last - 1e-12, "not monotone at {i}: {u} < {last}");
+            last = u;
+        }
+        // Flat stretch stays flat.
+        assert!((c.phase_at(0.3) - 0.05).abs() < 1e-9);
+    }
+
+    #[test]
+    fn blend_of_one_curve_is_that_curve_and_blends_are_convex() {
+        let a = TimingCurve::new(&[0.0, 0.2, 0.5, 1.0]);
+        let b = TimingCurve::uniform();
+        assert_eq!(TimingCurve::blend(&[(&a, 1.0), (&b, 0.0)], 50), a);
+        let m = TimingCurve::blend(&[(&a, 0.5), (&b, 0.5)], 31);
+        let tau = 0.4;
+        let want = 0.5 * a.phase_at(tau) + 0.5 * b.phase_at(tau);
+        assert!((m.phase_at(tau) - want).abs() < 1e-3);
+    }
+}

@@ -1,0 +1,439 @@
+//! Data out: sequences and meshes as obj frames and npy arrays, in the layouts
+//! [`read`](crate::read) reads back.
+//!
+//! - [`write_obj`] / [`write_topology_obj`]: one mesh, `v` lines with 6 decimals (the data's
+//!   units) then `f` lines with 1-based indices.
+//! - [`write_obj_frames`]: a folder `frame_0000.obj, frame_0001.obj, ...` (4 digits, more when
+//!   there are more than 10,000 frames), written in parallel.
+//! - [`write_npy`]: float32, shape (frames, vertices, 3), C order.
+//!
+//! Every output is atomic: a file is written to a temporary file in the same folder and renamed
+//! into place ([`write_atomically`], which the model and glTF writers use too); a folder of
+//! frames is written to a temporary sibling folder and renamed into place. A failure leaves
+//! neither a half-written output nor a temporary file behind. Parent folders are not created.
+//!
+//! glTF export (morph-target animation) goes in a submodule, `export/gltf.rs`, declared here.
+
+use std::ffi::OsString;
+use std::fs::{self, File, OpenOptions};
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use ndarray::ArrayView3;
+use ndarray_npy::WriteNpyExt;
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::mesh::Topology;
+use crate::read::Frames;
+
+/// Writes `path` atomically: `write` fills a buffered temporary file in the same folder, which is
+/// flushed, synced and renamed over `path`. If anything fails the temporary file is removed and
+/// `path` is left as it was.
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+) -> Result<()> {
+    let (temp, file) = create_temp_file(path).map_err(|e| Error::io(path, e))?;
+    let written = write_to(file, write).and_then(|()| fs::rename(&temp, path));
+    if let Err(e) = written {
+        let _ = fs::remove_file(&temp);
+        return Err(Error::io(path, e));
+    }
+    Ok(())
+}
+
+/// Writes one mesh as obj: `v x y z` lines with 6 decimals, then `f` lines, 1-based.
+/// `positions` holds `3 * topology.vertex_count` floats.
+pub fn write_obj(path: &Path, topology: &Topology, positions: &[f32]) -> Result<()> {
+    check_mesh(path, topology, positions)?;
+    write_atomically(path, |w| obj_text(w, topology, positions))
+}
+
+/// Writes the shared faces as `topology.obj` (with `positions`, e.g. the neutral face, as its
+/// vertices); the same as [`write_obj`].
+pub fn write_topology_obj(path: &Path, topology: &Topology, positions: &[f32]) -> Result<()> {
+    write_obj(path, topology, positions)
+}
+
+/// Writes `frames` as `dir/frame_0000.obj, ...`, in parallel. `dir` is created, or replaced if
+/// it exists and holds nothing but `frame_*.obj` files; a folder holding anything else is
+/// refused, not emptied.
+pub fn write_obj_frames(dir: &Path, topology: &Topology, frames: &Frames) -> Result<()> {
+    check_frames(dir, frames)?;
+    let per_frame = 3 * frames.vertex_count;
+    if frames.count > 0 {
+        check_mesh(dir, topology, &frames.positions[..per_frame])?;
+    }
+    let existing = match fs::metadata(dir) {
+        Ok(meta) if meta.is_dir() => {
+            check_only_frames(dir)?;
+            true
+        }
+        Ok(_) => {
+            return Err(Error::format(
+                dir,
+                "exists and is not a folder; refusing to replace it with frames",
+            ));
+        }
+        Err(e) if e.kind() == io::ErrorKind::NotFound => false,
+        Err(e) => return Err(Error::io(dir, e)),
+    };
+
+    let digits = frames.count.saturating_sub(1).to_string().len().max(4);
+    let temp = create_temp_dir(dir).map_err(|e| Error::io(dir, e))?;
+    let written = (0..frames.count).into_par_iter().try_for_each(|t| {
+        let path = temp.join(frame_name(t, digits));
+        let file = File::create_new(&path).map_err(|e| Error::io(&path, e))?;
+        write_to(file, |w| obj_text(w, topology, frames.frame(t))).map_err(|e| Error::io(&path, e))
+    });
+    if let Err(e) = written {
+        let _ = fs::remove_dir_all(&temp);
+        return Err(e);
+    }
+    if existing {
+        replace_dir(dir, &temp)
+    } else {
+        fs::rename(&temp, dir).map_err(|e| {
+            let _ = fs::remove_dir_all(&temp);
+            Error::io(dir, e)
+        })
+    }
+}
+
+/// Writes `frames` as a float32 npy array of shape (frames, vertices, 3).
+pub fn write_npy(path: &Path, frames: &Frames) -> Result<()> {
+    check_frames(path, frames)?;
+    let view = ArrayView3::from_shape(
+        (frames.count, frames.vertex_count, 3),
+        frames.positions.as_slice(),
+    )
+    .map_err(|e| {
+        Error::format(
+            path,
+            format!("positions do not form (frames, vertices, 3): {e}"),
+        )
+    })?;
+    write_atomically(path, |w| view.write_npy(w).map_err(io::Error::other))
+}
+
+// ---------------------------------------------------------------------------------------------
+
+/// Buffers `write` into `file`, then flushes and syncs it.
+fn write_to(file: File, write: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
+    let mut buffered = BufWriter::with_capacity(256 * 1024, file);
+    write(&mut buffered)?;
+    let file = buffered
+        .into_inner()
+        .map_err(io::IntoInnerError::into_error)?;
+    file.sync_all()
+}
+
+/// Distinguishes the temporary names of concurrent writers in one process.
+static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// `.{name}.{tag}-{pid}-{n}` beside `path`: hidden, so a dataset reader skips it.
+fn sibling(path: &Path, tag: &str) -> io::Result<PathBuf> {
+    let name = path
+        .file_name()
+        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path has no file name"))?;
+    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+    let mut temp = OsString::from(".");
+    temp.push(name);
+    temp.push(format!(".{tag}-{}-{n}", std::process::id()));
+    Ok(path.with_file_name(temp))
+}
+
+fn create_temp_file(path: &Path) -> io::Result<(PathBuf, File)> {
+    loop {
+        let temp = sibling(path, "facegen-tmp")?;
+        match OpenOptions::new().write(true).create_new(true).open(&temp) {
+            Ok(file) => return Ok((temp, file)),
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {}
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+fn create_temp_dir(dir: &Path) -> io::Result<PathBuf> {
+    loop {
+        let temp = sibling(dir, "facegen-tmp")?;
+        match fs::create_dir(&temp) {
+            Ok(()) => return Ok(temp),
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {}
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+fn frame_name(t: usize, digits: usize) -> String {
+    format!("frame_{t:0digits$}.obj")
+}
+
+fn is_frame_name(name: &str) -> bool {
+    name.starts_with("frame_")
+        && Path::new(name)
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("obj"))
+}
+
+/// Refuses to replace a folder that holds anything but `frame_*.obj` files.
+fn check_only_frames(dir: &Path) -> Result<()> {
+    for entry in fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let entry = entry.map_err(|e| Error::io(dir, e))?;
+        let is_file = entry.file_type().is_ok_and(|t| t.is_file());
+        let name = entry.file_name();
+        if !(is_file && name.to_str().is_some_and(is_frame_name)) {
+            return Err(Error::format(
+                dir,
+                format!(
+                    "the folder exists and holds {}, which is not a frame_*.obj file; refusing \
+                     to replace it (choose a new or empty folder)",
+                    name.to_string_lossy()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Swaps the finished `temp` folder in for `dir` (which holds only old frames) and deletes the
+/// old frames. Two renames: in between, `dir` briefly does not exist; if the second fails the old
+/// folder is put back.
+fn replace_dir(dir: &Path, temp: &Path) -> Result<()> {
+    let old = sibling(dir, "facegen-old").map_err(|e| Error::io(dir, e))?;
+    if let Err(e) = fs::rename(dir, &old) {
+        let _ = fs::remove_dir_all(temp);
+        return Err(Error::io(dir, e));
+    }
+    if let Err(e) = fs::rename(temp, dir) {
+        let _ = fs::rename(&old, dir);
+        let _ = fs::remove_dir_all(temp);
+        return Err(Error::io(dir, e));
+    }
+    // Delete only what was checked to be frames, so a file added meanwhile survives.
+    let removed = fs::read_dir(&old).and_then(|entries| {
+        for entry in entries {
+            let entry = entry?;
+            if entry.file_name().to_str().is_some_and(is_frame_name) {
+                fs::remove_file(entry.path())?;
+            }
+        }
+        fs::remove_dir(&old)
+    });
+    removed.map_err(|e| {
+        Error::io(
+            &old,
+            io::Error::new(
+                e.kind(),
+                format!(
+                    "the new frames are in {}, but the folder of the old ones could not be \
+                     removed: {e}",
+                    dir.display()
+                ),
+            ),
+        )
+    })
+}
+
+/// Checks that `frames.positions` holds `count * vertex_count * 3` floats.
+fn check_frames(path: &Path, frames: &Frames) -> Result<()> {
+    let expected = frames.count.checked_mul(3 * frames.vertex_count);
+    if expected != Some(frames.positions.len()) {
+        return Err(Error::format(
+            path,
+            format!(
+                "cannot write {} frames of {} vertices from {} position values",
+                frames.count,
+                frames.vertex_count,
+                frames.positions.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks that `positions` and the faces fit `topology.vertex_count`.
+fn check_mesh(path: &Path, topology: &Topology, positions: &[f32]) -> Result<()> {
+    let v = topology.vertex_count;
+    if positions.len() != 3 * v {
+        return Err(Error::format(
+            path,
+            format!(
+                "cannot write {} position values for a topology of {v} vertices ({} expected)",
+                positions.len(),
+                3 * v
+            ),
+        ));
+    }
+    if let Some((f, i)) = topology
+        .faces
+        .iter()
+        .enumerate()
+        .find_map(|(f, face)| face.iter().find(|&&i| i as usize >= v).map(|&i| (f, i)))
+    {
+        return Err(Error::format(
+            path,
+            format!("face {f} refers to vertex {i}, but the topology has {v} vertices"),
+        ));
+    }
+    Ok(())
+}
+
+/// The obj text of one mesh.
+fn obj_text(w: &mut dyn Write, topology: &Topology, positions: &[f32]) -> io::Result<()> {
+    writeln!(
+        w,
+        "# facegen: {} vertices, {} faces",
+        topology.vertex_count,
+        topology.faces.len()
+    )?;
+    for p in positions.chunks_exact(3) {
+        writeln!(w, "v {:.6} {:.6} {:.6}", p[0], p[1], p[2])?;
+    }
+    for face in &topology.faces {
+        w.write_all(b"f")?;
+        for &i in face {
+            write!(w, " {}", u64::from(i) + 1)?;
+        }
+        w.write_all(b"\n")?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::read::read_sequence;
+
+    fn mesh() -> (Topology, Frames) {
+        let topology = Topology {
+            vertex_count: 5,
+            faces: vec![vec![0, 1, 2, 3], vec![4, 3, 2]],
+        };
+        let positions = (0..4 * 5 * 3)
+            .map(|i| (i as f32 * 0.371_234_5).sin() * 12.345_678 - 0.000_000_4)
+            .collect();
+        let frames = Frames {
+            count: 4,
+            vertex_count: 5,
+            positions,
+        };
+        (topology, frames)
+    }
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn obj_frames_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("seq");
+        let (topology, frames) = mesh();
+        write_obj_frames(&out, &topology, &frames).unwrap();
+        assert_eq!(
+            names(&out),
+            [
+                "frame_0000.obj",
+                "frame_0001.obj",
+                "frame_0002.obj",
+                "frame_0003.obj"
+            ]
+        );
+        assert_eq!(names(dir.path()), ["seq"], "no temporary folder is left");
+        let (read_topology, read_frames) = read_sequence(&out).unwrap();
+        assert_eq!(read_topology, topology);
+        assert_eq!((read_frames.count, read_frames.vertex_count), (4, 5));
+        // 6 decimals: within half a unit in the 6th decimal, plus f32 rounding of the value read.
+        for (a, b) in frames.positions.iter().zip(&read_frames.positions) {
+            assert!(
+                (a - b).abs() <= 0.5e-6 + 2.0 * f32::EPSILON * a.abs(),
+                "{a} vs {b}"
+            );
+        }
+    }
+
+    #[test]
+    fn obj_frames_replace_frames_but_not_other_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("seq");
+        let (topology, mut frames) = mesh();
+        fs::create_dir(&out).unwrap();
+        for name in ["frame_0000.obj", "frame_0007.obj"] {
+            fs::write(out.join(name), "old").unwrap();
+        }
+        frames.count = 3;
+        frames.positions.truncate(3 * 5 * 3);
+        write_obj_frames(&out, &topology, &frames).unwrap();
+        assert_eq!(
+            names(&out),
+            ["frame_0000.obj", "frame_0001.obj", "frame_0002.obj"]
+        );
+        assert_eq!(names(dir.path()), ["seq"]);
+
+        fs::write(out.join("notes.txt"), "mine").unwrap();
+        let e = write_obj_frames(&out, &topology, &frames)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("notes.txt") && e.contains("refusing"), "{e}");
+        assert_eq!(fs::read_to_string(out.join("notes.txt")).unwrap(), "mine");
+        assert_eq!(names(dir.path()), ["seq"]);
+    }
+
+    #[test]
+    fn frame_names_widen_past_9999() {
+        assert_eq!(frame_name(7, 4), "frame_0007.obj");
+        let digits = 10_001_usize.saturating_sub(1).to_string().len().max(4);
+        assert_eq!(frame_name(10_000, digits), "frame_10000.obj");
+        assert_eq!(frame_name(3, digits), "frame_00003.obj");
+    }
+
+    #[test]
+    fn npy_round_trip_is_exact() {
+        let dir = tempfile::tempdir().unwrap();
+        let (topology, frames) = mesh();
+        write_topology_obj(&dir.path().join("topology.obj"), &topology, frames.frame(0)).unwrap();
+        let path = dir.path().join("smile.npy");
+        write_npy(&path, &frames).unwrap();
+        let (read_topology, read_frames) = read_sequence(&path).unwrap();
+        assert_eq!(read_frames, frames);
+        assert_eq!(read_topology, topology);
+    }
+
+    #[test]
+    fn failed_writes_leave_nothing_behind() {
+        let dir = tempfile::tempdir().unwrap();
+        let (topology, frames) = mesh();
+        let file = dir.path().join("a_file");
+        fs::write(&file, "x").unwrap();
+        assert!(write_obj(&file.join("m.obj"), &topology, frames.frame(0)).is_err());
+        assert!(write_npy(&file.join("m.npy"), &frames).is_err());
+        assert!(write_obj_frames(&file.join("seq"), &topology, &frames).is_err());
+        assert!(write_obj_frames(&file, &topology, &frames).is_err());
+        assert_eq!(names(dir.path()), ["a_file"]);
+        assert_eq!(fs::read_to_string(&file).unwrap(), "x");
+
+        // A writer that fails midway: the old file stays, the temporary file goes.
+        let target = dir.path().join("model.bin");
+        fs::write(&target, "old").unwrap();
+        let e = write_atomically(&target, |w| {
+            w.write_all(b"half")?;
+            Err(io::Error::other("disk full"))
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("disk full"), "{e}");
+        assert_eq!(fs::read_to_string(&target).unwrap(), "old");
+        assert_eq!(names(dir.path()), ["a_file", "model.bin"]);
+
+        // Mismatched sizes are refused before anything is created.
+        assert!(write_obj(&dir.path().join("m.obj"), &topology, &frames.positions).is_err());
+        assert_eq!(names(dir.path()), ["a_file", "model.bin"]);
+    }
+}

@@ -1,0 +1,22 @@
+//! Geometry (Eq. 12-13): the persons' neutral faces as an asymmetric bilinear model.
+//!
+//! With one content class (the neutral face) the asymmetric bilinear model
+//! `y^s = W^s` reduces to a linear map of a geometry style vector: stacking the neutral faces
+//! `n_p` (3 x vertices each, canonical frame, data units) as a persons x 1 x 3V tensor,
+//! its HOSVD gives geometry style vectors `g_p` (rows of S) and `n(g) = A \times_1 g \times_3 F`.
+//! A convex mix `g = \sum_p \alpha_p g_p` (Eq. 18 when the weights move over time) gives
+//! `n(g) = \sum_p \alpha_p n_p` at full rank.
+
+use crate::Result;
+use crate::decompose::{Tucker, hosvd};
+
+/// Decomposes the persons' neutral geometries (each `3 x vertices`).
+pub fn geometry_model(neutrals: &[Vec<f32>], rank: Option<usize>) -> Result<Tucker> {
+    let cells: Vec<&[f32]> = neutrals.iter().map(Vec::as_slice).collect();
+    hosvd(&cells, neutrals.len(), 1, [rank, None, None])
+}
+
+/// The neutral face for geometry style vector `g`.
+pub fn neutral_into(model: &Tucker, g: &[f64], out: &mut [f32]) {
+    model.cell_into(g, model.expression_of(0), out);
+}

@@ -1,0 +1,39 @@
+//! # facegen-core
+//!
+//! Learns how people perform facial expressions from tracked 3D face sequences and synthesizes
+//! new ones, after Lee & Samaras, "Analysis and Synthesis of Facial Expressions Using
+//! Decomposable Nonlinear Generative Models".
+//!
+//! The modules follow the pipeline in the order data flows:
+//! [`read`] -> [`align`] (head motion, Eq. 1-2) -> [`embed`] (Eq. 3) -> [`map`] (GRBF, Eq. 4-6)
+//! -> [`decompose`] (HOSVD, Eq. 7) -> [`geometry`] (Eq. 12-13) and [`head`] (Eq. 10-11)
+//! -> [`synthesize`] (Eq. 8-9, 14-16) -> [`estimate`] (Eq. 17) -> [`export`].
+//! [`train()`] runs the training stages; [`Model`] is the fitted, immutable result.
+
+pub mod demo;
+pub mod error;
+pub mod mesh;
+
+pub mod read;
+pub mod align;
+pub mod embed;
+pub mod map;
+pub mod decompose;
+pub mod geometry;
+pub mod head;
+pub mod synthesize;
+pub mod export;
+
+pub mod config;
+pub mod model;
+pub mod train;
+
+pub use error::{Error, Result};
+pub use mesh::Topology;
+pub use config::{Kernel, TrainConfig};
+pub use embed::TimingCurve;
+pub use head::Pose;
+pub use model::{FitError, Model, ModelInfo};
+pub use read::{Dataset, Frames, Sequence};
+pub use synthesize::{Face, Mix, Synthesis};
+pub use train::{Progress, Stage, TrainReport, train, train_with};

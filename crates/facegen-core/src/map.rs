@@ -1,0 +1,282 @@
+//! Mapping (Eq. 4-6): a generalized radial basis function from the unit circle to the motion.
+//!
+//! For a manifold point `x = (cos 2 pi u, sin 2 pi u)` the kernel vector is
+//! `\psi(x) = [\phi(|x - z_1|), ..., \phi(|x - z_N|), 1, x_1, x_2]^T` with centres
+//! `z_j = (cos 2 pi j / N, sin 2 pi j / N)` (Eq. 4), and a sequence's motion is
+//! `m_t = B \psi(x_t)` (Eq. 5). `B` solves the ridge-regularized least squares
+//! `\min_B \sum_t |m_t - B \psi(x_t)|^2 + \lambda |B_\phi|^2` (Eq. 6), where only the
+//! kernel part `B_\phi` is penalised, so constants (the neutral face) are reproduced exactly.
+//! The system solved is (N+3) x (N+3), never one over vertices.
+//!
+//! Coefficients are stored term-major: row `k` of a `K x D` matrix is what kernel term `k`
+//! contributes to the `D` outputs (3 x vertices for motion, 7 for head pose).
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use crate::config::Kernel;
+use crate::{Error, Result};
+
+/// The kernel space shared by every sequence of a model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct KernelSpace {
+    pub kernel: Kernel,
+    pub centers: usize,
+    /// Gaussian sigma on the unit circle (chord length units).
+    pub sigma: f64,
+}
+
+impl KernelSpace {
+    #[must_use]
+    pub fn new(kernel: Kernel, centers: usize, width: f64) -> Self {
+        let chord = 2.0 * (std::f64::consts::PI / centers as f64).sin();
+        Self {
+            kernel,
+            centers,
+            sigma: width * chord,
+        }
+    }
+
+    /// Length K = N + 3 of the kernel vector.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.centers + 3
+    }
+
+    /// Always false: a kernel space has at least the polynomial terms.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// `psi(x(u))` for phase `u` (any real: the circle wraps) into `out` (length K).
+    pub fn psi_into(&self, phase: f64, out: &mut [f32]) {
+        assert_eq!(out.len(), self.len(), "kernel vector has the wrong length");
+        let n = self.centers;
+        let angle = std::f64::consts::TAU * phase;
+        for (j, o) in out[..n].iter_mut().enumerate() {
+            // |x - z_j| on the unit circle is the chord 2 |sin((angle - a_j) / 2)|.
+            let r = 2.0 * ((angle - std::f64::consts::TAU * j as f64 / n as f64) / 2.0).sin().abs();
+            *o = self.phi(r) as f32;
+        }
+        out[n] = 1.0;
+        out[n + 1] = angle.cos() as f32;
+        out[n + 2] = angle.sin() as f32;
+    }
+
+    /// `psi(x(u))` as a new vector.
+    #[must_use]
+    pub fn psi(&self, phase: f64) -> Vec<f32> {
+        let mut out = vec![0.0; self.len()];
+        self.psi_into(phase, &mut out);
+        out
+    }
+
+    fn phi(&self, r: f64) -> f64 {
+        match self.kernel {
+            Kernel::Gaussian => (-r * r / (2.0 * self.sigma * self.sigma)).exp(),
+            Kernel::ThinPlate => {
+                if r <= 1e-12 {
+                    0.0
+                } else {
+                    r * r * r.ln()
+                }
+            }
+        }
+    }
+
+    /// The (K x T) matrix `P = (\Psi^T \Psi + \lambda R)^{-1} \Psi^T` that maps T samples at
+    /// `phases` to GRBF coefficients (Eq. 6); `smoothing` is relative to the mean kernel energy.
+    pub fn solver(&self, phases: &[f64], smoothing: f64) -> Result<DMatrix<f64>> {
+        let k = self.len();
+        let t = phases.len();
+        let mut psi = DMatrix::<f64>::zeros(t, k);
+        let mut row = vec![0.0_f32; k];
+        for (i, &u) in phases.iter().enumerate() {
+            self.psi_into(u, &mut row);
+            for (j, &v) in row.iter().enumerate() {
+                psi[(i, j)] = f64::from(v);
+            }
+        }
+        let mut normal = psi.transpose() * &psi;
+        let energy: f64 = (0..self.centers).map(|j| normal[(j, j)]).sum::<f64>() / self.centers as f64;
+        let ridge = smoothing * energy.max(f64::EPSILON) + 1e-12 * energy.max(1.0);
+        for j in 0..self.centers {
+            normal[(j, j)] += ridge;
+        }
+        // The polynomial block gets a vanishing ridge only to keep the system definite when
+        // phases do not span the circle.
+        for j in self.centers..k {
+            normal[(j, j)] += 1e-12 * energy.max(1.0);
+        }
+        let chol = normal.cholesky().ok_or_else(|| {
+            Error::Numeric(format!(
+                "the GRBF system ({k} x {k}) is not positive definite; try more smoothing or fewer centres"
+            ))
+        })?;
+        Ok(chol.solve(&psi.transpose()))
+    }
+
+    /// Fits term-major coefficients (K x D) to `samples` (T x D, row-major, f32) at `phases`.
+    pub fn fit(&self, phases: &[f64], samples: &[f32], smoothing: f64) -> Result<Vec<f32>> {
+        let t = phases.len();
+        let d = samples.len() / t.max(1);
+        let solver = self.solver(phases, smoothing)?;
+        Ok(apply_solver(&solver, samples, d))
+    }
+}
+
+/// `coefficients = P samples`: (K x T) times (T x D), accumulated in f64, stored f32.
+#[must_use]
+pub fn apply_solver(solver: &DMatrix<f64>, samples: &[f32], d: usize) -> Vec<f32> {
+    use rayon::prelude::*;
+    let (k, t) = solver.shape();
+    assert_eq!(samples.len(), t * d, "samples do not match the solver");
+    let mut out = vec![0.0_f32; k * d];
+    // Columns of D in chunks, each chunk accumulated over all frames and terms.
+    const CHUNK: usize = 4096;
+    let chunks: Vec<usize> = (0..d).step_by(CHUNK).collect();
+    let results: Vec<(usize, Vec<f64>)> = chunks
+        .par_iter()
+        .map(|&start| {
+            let width = CHUNK.min(d - start);
+            let mut acc = vec![0.0_f64; k * width];
+            for frame in 0..t {
+                let x = &samples[frame * d + start..frame * d + start + width];
+                for term in 0..k {
+                    let w = solver[(term, frame)];
+                    let row = &mut acc[term * width..(term + 1) * width];
+                    for (a, &v) in row.iter_mut().zip(x) {
+                        *a += w * f64::from(v);
+                    }
+                }
+            }
+            (start, acc)
+        })
+        .collect();
+    for (start, acc) in results {
+        let width = CHUNK.min(d - start);
+        for term in 0..k {
+            for i in 0..width {
+                out[term * d + start + i] = acc[term * width + i] as f32;
+            }
+        }
+    }
+    out
+}
+
+/// `out = base + coefficients^T psi`: evaluates term-major coefficients (K x D) at one kernel
+/// vector. The allocation-free per-frame path.
+pub fn evaluate_into(coefficients: &[f32], psi: &[f32], base: Option<&[f32]>, out: &mut [f32]) {
+    let d = out.len();
+    assert_eq!(coefficients.len(), psi.len() * d, "coefficients do not match the output");
+    match base {
+        Some(b) => out.copy_from_slice(b),
+        None => out.fill(0.0),
+    }
+    for (row, &w) in coefficients.chunks_exact(d).zip(psi) {
+        if w == 0.0 {
+            continue;
+        }
+        for (o, &c) in out.iter_mut().zip(row) {
+            *o += w * c;
+        }
+    }
+}
+
+/// Mean kernel Gram matrix over the cycle, `\int_0^1 \psi(u) \psi(u)^T du` (K x K), by
+/// `samples` points: the metric that turns coefficient differences into motion differences.
+#[must_use]
+pub fn cycle_gram(space: &KernelSpace, samples: usize) -> DMatrix<f64> {
+    let k = space.len();
+    let mut g = DMatrix::<f64>::zeros(k, k);
+    let mut psi = vec![0.0_f32; k];
+    for i in 0..samples {
+        space.psi_into(i as f64 / samples as f64, &mut psi);
+        let v = DVector::from_iterator(k, psi.iter().map(|&x| f64::from(x)));
+        g += &v * v.transpose();
+    }
+    g / samples as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn phases(t: usize) -> Vec<f64> {
+        (0..t).map(|i| i as f64 / (t - 1) as f64).collect()
+    }
+
+    #[test]
+    fn kernel_vector_has_polynomial_tail_and_wraps() {
+        let space = KernelSpace::new(Kernel::Gaussian, 8, 1.0);
+        let a = space.psi(0.25);
+        assert_eq!(a.len(), 11);
+        assert!((a[8] - 1.0).abs() < 1e-7);
+        assert!(a[9].abs() < 1e-6 && (a[10] - 1.0).abs() < 1e-6);
+        let b = space.psi(1.25);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-5, "phase 0.25 and 1.25 differ: {x} vs {y}");
+        }
+        // A Gaussian centre at phase 2/8 = 0.25 is at its peak there.
+        assert!((a[2] - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn reproduces_samples_that_lie_in_the_span() {
+        // Any target that is itself B psi(x) for some B is reproduced exactly (no smoothing).
+        for kernel in [Kernel::Gaussian, Kernel::ThinPlate] {
+            let space = KernelSpace::new(kernel, 10, 1.0);
+            let t = 40;
+            let ph = phases(t);
+            let d = 5;
+            let truth: Vec<f32> = (0..space.len() * d).map(|i| ((i * 37 % 11) as f32 - 5.0) * 0.1).collect();
+            let mut samples = vec![0.0_f32; t * d];
+            for (i, &u) in ph.iter().enumerate() {
+                evaluate_into(&truth, &space.psi(u), None, &mut samples[i * d..(i + 1) * d]);
+            }
+            let fitted = space.fit(&ph, &samples, 0.0).unwrap();
+            let mut out = vec![0.0_f32; d];
+            for (i, &u) in ph.iter().enumerate() {
+                evaluate_into(&fitted, &space.psi(u), None, &mut out);
+                for (a, b) in out.iter().zip(&samples[i * d..(i + 1) * d]) {
+                    assert!((a - b).abs() < 1e-4, "{kernel}: frame {i}: {a} vs {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn smooth_cycle_is_fitted_closely_with_default_smoothing() {
+        let space = KernelSpace::new(Kernel::Gaussian, 16, 1.0);
+        let t = 60;
+        let ph = phases(t);
+        // A neutral-to-neutral bump plus a constant offset (the neutral face).
+        let samples: Vec<f32> = ph
+            .iter()
+            .flat_map(|&u| {
+                let bump = (std::f64::consts::PI * u).sin().powi(2);
+                [(3.0 + bump) as f32, (-1.0 + 0.5 * bump * bump) as f32]
+            })
+            .collect();
+        let fitted = space.fit(&ph, &samples, 1e-3).unwrap();
+        let mut out = [0.0_f32; 2];
+        let mut worst = 0.0_f32;
+        for (i, &u) in ph.iter().enumerate() {
+            evaluate_into(&fitted, &space.psi(u), None, &mut out);
+            worst = worst.max((out[0] - samples[2 * i]).abs()).max((out[1] - samples[2 * i + 1]).abs());
+        }
+        assert!(worst < 2e-3, "worst fit error {worst} on a unit-amplitude bump");
+    }
+
+    #[test]
+    fn constant_offset_is_reproduced_exactly_under_smoothing() {
+        let space = KernelSpace::new(Kernel::Gaussian, 12, 1.0);
+        let ph = phases(30);
+        let samples = vec![7.5_f32; 30];
+        let fitted = space.fit(&ph, &samples, 10.0).unwrap();
+        let mut out = [0.0_f32];
+        evaluate_into(&fitted, &space.psi(0.37), None, &mut out);
+        assert!((out[0] - 7.5).abs() < 1e-4, "constant came back as {}", out[0]);
+    }
+}

@@ -1,0 +1,79 @@
+//! Mesh topology shared by every sequence of a dataset and by the model.
+//!
+//! Vertices are identified by their order in the source file (tracked-mesh correspondence).
+//! Positions everywhere in facegen are flat `f32` slices, `x, y, z` interleaved, vertex-major,
+//! in the data's units (the ICT data: centimetres, y up).
+
+/// Polygonal faces over `vertex_count` vertices, kept as they were in the file.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Topology {
+    pub vertex_count: usize,
+    /// Each face lists zero-based vertex indices, counter-clockwise seen from outside.
+    pub faces: Vec<Vec<u32>>,
+}
+
+impl Topology {
+    /// Triangles by fan triangulation of each polygon.
+    #[must_use]
+    pub fn triangles(&self) -> Vec<[u32; 3]> {
+        let mut out = Vec::with_capacity(self.faces.len() * 2);
+        for face in &self.faces {
+            for k in 1..face.len().saturating_sub(1) {
+                out.push([face[0], face[k], face[k + 1]]);
+            }
+        }
+        out
+    }
+
+    /// Per-vertex normals (area-weighted, unit length) of `positions` (`3 * vertex_count` floats).
+    #[must_use]
+    pub fn vertex_normals(&self, positions: &[f32]) -> Vec<f32> {
+        let mut normals = vec![0.0_f32; positions.len()];
+        let p = |i: u32| {
+            let i = i as usize * 3;
+            [positions[i], positions[i + 1], positions[i + 2]]
+        };
+        for [a, b, c] in self.triangles() {
+            let (pa, pb, pc) = (p(a), p(b), p(c));
+            let u = [pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]];
+            let v = [pc[0] - pa[0], pc[1] - pa[1], pc[2] - pa[2]];
+            let n = [
+                u[1] * v[2] - u[2] * v[1],
+                u[2] * v[0] - u[0] * v[2],
+                u[0] * v[1] - u[1] * v[0],
+            ];
+            for i in [a, b, c] {
+                let i = i as usize * 3;
+                for k in 0..3 {
+                    normals[i + k] += n[k];
+                }
+            }
+        }
+        for n in normals.chunks_exact_mut(3) {
+            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            if len > 0.0 {
+                n.iter_mut().for_each(|x| *x /= len);
+            } else {
+                n.copy_from_slice(&[0.0, 0.0, 1.0]);
+            }
+        }
+        normals
+    }
+}
+
+/// Mean and maximum Euclidean distance between corresponding vertices of two position slices.
+#[must_use]
+pub fn vertex_errors(a: &[f32], b: &[f32]) -> (f64, f64) {
+    assert_eq!(a.len(), b.len(), "position slices of different length");
+    let (mut sum, mut max) = (0.0_f64, 0.0_f64);
+    for (p, q) in a.chunks_exact(3).zip(b.chunks_exact(3)) {
+        let d = ((f64::from(p[0]) - f64::from(q[0])).powi(2)
+            + (f64::from(p[1]) - f64::from(q[1])).powi(2)
+            + (f64::from(p[2]) - f64::from(q[2])).powi(2))
+        .sqrt();
+        sum += d;
+        max = max.max(d);
+    }
+    let n = (a.len() / 3).max(1);
+    (sum / n as f64, max)
+}

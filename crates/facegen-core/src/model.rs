@@ -1,0 +1,394 @@
+//! The fitted model ([`Model`]) and its file format.
+//!
+//! A model file is [safetensors](https://github.com/huggingface/safetensors): a JSON header
+//! (whose `__metadata__` holds `format = "facegen-model"`, `version`, and `model`, a JSON
+//! document with names, parameters and ranks: [`ModelInfo`]) followed by little-endian
+//! tensors, so Python reads it with `safetensors.numpy.load_file`. Tensors:
+//!
+//! | name | dtype | shape | what |
+//! |---|---|---|---|
+//! | `{motion,head,geometry}.style` | F64 | P x r1 | style vectors (rows) |
+//! | `{motion,head,geometry}.expression` | F64 | X x r2 | expression vectors (geometry: 1 x 1) |
+//! | `{motion,head,geometry}.core` | F64 | r1 x r2 x r3 | core tensor |
+//! | `{motion,head,geometry}.basis` | F32 | r3 x D | columns of F (motion D = K x 3V, head D = K x 7, geometry D = 3V) |
+//! | `timing.samples` / `timing.offsets` | F32 / U32 | | per-cell timing curves, concatenated |
+//! | `topology.indices` / `topology.sizes` | U32 | | polygon vertex indices and polygon sizes |
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use safetensors::{Dtype, SafeTensors, tensor::TensorView};
+use serde::{Deserialize, Serialize};
+
+use crate::config::TrainConfig;
+use crate::decompose::Tucker;
+use crate::embed::TimingCurve;
+use crate::map::KernelSpace;
+use crate::mesh::Topology;
+use crate::{Error, Result};
+
+/// The newest model file version this build reads and the one it writes.
+pub const FORMAT_VERSION: u32 = 1;
+const FORMAT_NAME: &str = "facegen-model";
+
+/// A trained model: immutable, `Send + Sync`, cheap to share behind an `Arc`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    pub(crate) persons: Vec<String>,
+    pub(crate) expressions: Vec<String>,
+    pub(crate) topology: Topology,
+    pub(crate) config: TrainConfig,
+    pub(crate) kernel: KernelSpace,
+    /// Facial motion coefficients, D = K x 3V.
+    pub(crate) motion: Tucker,
+    /// Head-pose coefficients, D = K x 7.
+    pub(crate) head: Tucker,
+    /// Neutral geometries, persons x 1 x 3V.
+    pub(crate) geometry: Tucker,
+    pub(crate) pivot: [f64; 3],
+    /// Per cell (p * X + e): timing curve, frame count, training fit.
+    pub(crate) timing: Vec<TimingCurve>,
+    pub(crate) frame_counts: Vec<usize>,
+    pub(crate) fit: Vec<FitError>,
+    pub(crate) fps: f32,
+}
+
+/// Mean and maximum per-vertex distance between a model's reconstruction and its data.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FitError {
+    pub mean: f64,
+    pub max: f64,
+}
+
+/// The self-describing part of a model file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelInfo {
+    pub persons: Vec<String>,
+    pub expressions: Vec<String>,
+    pub vertices: usize,
+    pub faces: usize,
+    pub centers: usize,
+    pub kernel: KernelSpace,
+    pub config: TrainConfig,
+    /// Ranks `[style, expression, coefficients]` of the motion decomposition.
+    pub motion_ranks: [usize; 3],
+    pub head_ranks: [usize; 3],
+    pub geometry_ranks: [usize; 3],
+    pub pivot: [f64; 3],
+    pub fps: f32,
+    /// Frame count of each training sequence, per cell (p * X + e).
+    pub frame_counts: Vec<usize>,
+    /// Training reconstruction error per cell, in the data's units.
+    pub fit: Vec<FitError>,
+}
+
+impl Model {
+    #[must_use]
+    pub fn persons(&self) -> &[String] {
+        &self.persons
+    }
+
+    #[must_use]
+    pub fn expressions(&self) -> &[String] {
+        &self.expressions
+    }
+
+    #[must_use]
+    pub fn topology(&self) -> &Topology {
+        &self.topology
+    }
+
+    #[must_use]
+    pub fn vertex_count(&self) -> usize {
+        self.topology.vertex_count
+    }
+
+    #[must_use]
+    pub fn config(&self) -> &TrainConfig {
+        &self.config
+    }
+
+    #[must_use]
+    pub fn kernel_space(&self) -> &KernelSpace {
+        &self.kernel
+    }
+
+    /// Frames per second of the training data (30 when it did not say).
+    #[must_use]
+    pub fn fps(&self) -> f32 {
+        self.fps
+    }
+
+    /// Head rotation centre (canonical = world frame, data units).
+    #[must_use]
+    pub fn pivot(&self) -> [f64; 3] {
+        self.pivot
+    }
+
+    /// Index of a person or expression by name.
+    #[must_use]
+    pub fn person_index(&self, name: &str) -> Option<usize> {
+        self.persons.iter().position(|p| p == name)
+    }
+
+    #[must_use]
+    pub fn expression_index(&self, name: &str) -> Option<usize> {
+        self.expressions.iter().position(|e| e == name)
+    }
+
+    /// Training timing curve of person `p` performing expression `e`.
+    #[must_use]
+    pub fn timing(&self, p: usize, e: usize) -> &TimingCurve {
+        &self.timing[p * self.expressions.len() + e]
+    }
+
+    /// Training frame count of person `p` performing expression `e`.
+    #[must_use]
+    pub fn frame_count(&self, p: usize, e: usize) -> usize {
+        self.frame_counts[p * self.expressions.len() + e]
+    }
+
+    /// Training reconstruction error of person `p` performing expression `e`.
+    #[must_use]
+    pub fn fit_error(&self, p: usize, e: usize) -> FitError {
+        self.fit[p * self.expressions.len() + e]
+    }
+
+    /// The motion decomposition (style vectors = rows of `style`, expression vectors = rows of
+    /// `expression`).
+    #[must_use]
+    pub fn motion_decomposition(&self) -> &Tucker {
+        &self.motion
+    }
+
+    #[must_use]
+    pub fn head_decomposition(&self) -> &Tucker {
+        &self.head
+    }
+
+    #[must_use]
+    pub fn geometry_decomposition(&self) -> &Tucker {
+        &self.geometry
+    }
+
+    /// Names, sizes and parameters.
+    #[must_use]
+    pub fn info(&self) -> ModelInfo {
+        ModelInfo {
+            persons: self.persons.clone(),
+            expressions: self.expressions.clone(),
+            vertices: self.topology.vertex_count,
+            faces: self.topology.faces.len(),
+            centers: self.kernel.centers,
+            kernel: self.kernel.clone(),
+            config: self.config.clone(),
+            motion_ranks: self.motion.ranks,
+            head_ranks: self.head.ranks,
+            geometry_ranks: self.geometry.ranks,
+            pivot: self.pivot,
+            fps: self.fps,
+            frame_counts: self.frame_counts.clone(),
+            fit: self.fit.clone(),
+        }
+    }
+
+    /// Writes the model (temporary file + rename: never half-written).
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let bytes = self.to_bytes()?;
+        crate::export::write_atomically(path, |w| w.write_all(&bytes))
+    }
+
+    /// Reads a model file; a damaged file or one of a newer version is a clear error.
+    pub fn load(path: &Path) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Self::from_bytes(&bytes).map_err(|e| match e {
+            Error::Format { message, .. } => Error::format(path, message),
+            Error::ModelVersion { found, supported, .. } => Error::ModelVersion { path: path.into(), found, supported },
+            other => other,
+        })
+    }
+
+    /// The file's bytes.
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        let info = serde_json::to_string(&self.info()).map_err(|e| Error::Numeric(e.to_string()))?;
+        let metadata = HashMap::from([
+            ("format".to_owned(), FORMAT_NAME.to_owned()),
+            ("version".to_owned(), FORMAT_VERSION.to_string()),
+            ("model".to_owned(), info),
+        ]);
+        let mut tensors: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = Vec::new();
+        for (name, t) in [("motion", &self.motion), ("head", &self.head), ("geometry", &self.geometry)] {
+            let [r1, r2, r3] = t.ranks;
+            tensors.push((format!("{name}.style"), Dtype::F64, vec![t.persons(), r1], le_f64(&t.style)));
+            tensors.push((format!("{name}.expression"), Dtype::F64, vec![t.expressions(), r2], le_f64(&t.expression)));
+            tensors.push((format!("{name}.core"), Dtype::F64, vec![r1, r2, r3], le_f64(&t.core)));
+            tensors.push((format!("{name}.basis"), Dtype::F32, vec![r3, t.dim], le_f32(&t.basis)));
+            let sv: Vec<f64> = t.singular_values.iter().flatten().copied().collect();
+            let sizes: Vec<u32> = t.singular_values.iter().map(|v| v.len() as u32).collect();
+            tensors.push((format!("{name}.singular_values"), Dtype::F64, vec![sv.len()], le_f64(&sv)));
+            tensors.push((format!("{name}.singular_value_counts"), Dtype::U32, vec![3], le_u32(&sizes)));
+        }
+        let samples: Vec<f32> = self.timing.iter().flat_map(|c| c.samples.iter().copied()).collect();
+        let mut offsets = vec![0_u32];
+        for c in &self.timing {
+            offsets.push(offsets[offsets.len() - 1] + c.samples.len() as u32);
+        }
+        tensors.push(("timing.samples".into(), Dtype::F32, vec![samples.len()], le_f32(&samples)));
+        tensors.push(("timing.offsets".into(), Dtype::U32, vec![offsets.len()], le_u32(&offsets)));
+        let indices: Vec<u32> = self.topology.faces.iter().flatten().copied().collect();
+        let sizes: Vec<u32> = self.topology.faces.iter().map(|f| f.len() as u32).collect();
+        tensors.push(("topology.indices".into(), Dtype::U32, vec![indices.len()], le_u32(&indices)));
+        tensors.push(("topology.sizes".into(), Dtype::U32, vec![sizes.len()], le_u32(&sizes)));
+
+        let views = tensors
+            .iter()
+            .map(|(name, dtype, shape, data)| {
+                TensorView::new(*dtype, shape.clone(), data)
+                    .map(|v| (name.clone(), v))
+                    .map_err(|e| Error::Numeric(format!("tensor {name}: {e}")))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        safetensors::serialize(views, Some(metadata)).map_err(|e| Error::Numeric(format!("serializing the model: {e}")))
+    }
+
+    /// Parses a model file's bytes (errors carry an empty path; [`Model::load`] fills it in).
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
+        let bad = |m: String| Error::format("", m);
+        let (_, header) = SafeTensors::read_metadata(bytes)
+            .map_err(|e| bad(format!("not a facegen model file (safetensors header unreadable: {e})")))?;
+        let meta = header.metadata().clone().unwrap_or_default();
+        if meta.get("format").map(String::as_str) != Some(FORMAT_NAME) {
+            return Err(bad("not a facegen model file (no 'format: facegen-model' in its header)".into()));
+        }
+        let version: u32 = meta
+            .get("version")
+            .and_then(|v| v.parse().ok())
+            .ok_or_else(|| bad("model file has no readable format version".into()))?;
+        if version > FORMAT_VERSION {
+            return Err(Error::ModelVersion { path: "".into(), found: version, supported: FORMAT_VERSION });
+        }
+        let info: ModelInfo = serde_json::from_str(meta.get("model").map_or("", String::as_str))
+            .map_err(|e| bad(format!("model description in the header is damaged: {e}")))?;
+        let st = SafeTensors::deserialize(bytes).map_err(|e| bad(format!("tensor data damaged: {e}")))?;
+        let get = |name: &str, dtype: Dtype| -> Result<TensorView<'_>> {
+            let t = st.tensor(name).map_err(|_| bad(format!("tensor '{name}' is missing")))?;
+            if t.dtype() != dtype {
+                return Err(bad(format!("tensor '{name}' has dtype {:?}, expected {dtype:?}", t.dtype())));
+            }
+            Ok(t)
+        };
+        let f64s = |name: &str| get(name, Dtype::F64).map(|t| from_le_f64(t.data()));
+        let f32s = |name: &str| get(name, Dtype::F32).map(|t| from_le_f32(t.data()));
+        let u32s = |name: &str| get(name, Dtype::U32).map(|t| from_le_u32(t.data()));
+
+        let tucker = |name: &str, ranks: [usize; 3]| -> Result<Tucker> {
+            let basis = f32s(&format!("{name}.basis"))?;
+            let dim = get(&format!("{name}.basis"), Dtype::F32)?.shape().get(1).copied().unwrap_or(0);
+            let sv = f64s(&format!("{name}.singular_values"))?;
+            let counts = u32s(&format!("{name}.singular_value_counts"))?;
+            let mut singular_values: [Vec<f64>; 3] = Default::default();
+            let mut at = 0;
+            for (m, &c) in counts.iter().take(3).enumerate() {
+                let c = c as usize;
+                singular_values[m] = sv.get(at..at + c).ok_or_else(|| bad(format!("{name}: singular values truncated")))?.to_vec();
+                at += c;
+            }
+            let t = Tucker {
+                ranks,
+                dim,
+                style: f64s(&format!("{name}.style"))?,
+                expression: f64s(&format!("{name}.expression"))?,
+                core: f64s(&format!("{name}.core"))?,
+                basis,
+                singular_values,
+            };
+            let [r1, r2, r3] = ranks;
+            if t.core.len() != r1 * r2 * r3 || t.basis.len() != r3 * dim || t.style.len() % r1.max(1) != 0 || t.expression.len() % r2.max(1) != 0 {
+                return Err(bad(format!("{name} tensors do not match the ranks {ranks:?} in the header")));
+            }
+            Ok(t)
+        };
+        let motion = tucker("motion", info.motion_ranks)?;
+        let head = tucker("head", info.head_ranks)?;
+        let geometry = tucker("geometry", info.geometry_ranks)?;
+
+        let samples = f32s("timing.samples")?;
+        let offsets = u32s("timing.offsets")?;
+        let timing = offsets
+            .windows(2)
+            .map(|w| {
+                samples
+                    .get(w[0] as usize..w[1] as usize)
+                    .map(|s| TimingCurve { samples: s.to_vec() })
+                    .ok_or_else(|| bad("timing curves truncated".into()))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let indices = u32s("topology.indices")?;
+        let sizes = u32s("topology.sizes")?;
+        let mut faces = Vec::with_capacity(sizes.len());
+        let mut at = 0;
+        for &s in &sizes {
+            let face = indices.get(at..at + s as usize).ok_or_else(|| bad("topology truncated".into()))?;
+            if face.iter().any(|&i| i as usize >= info.vertices) {
+                return Err(bad("topology refers to a vertex beyond the vertex count".into()));
+            }
+            faces.push(face.to_vec());
+            at += s as usize;
+        }
+
+        let cells = info.persons.len() * info.expressions.len();
+        let k = info.kernel.len();
+        let consistent = motion.persons() == info.persons.len()
+            && motion.expressions() == info.expressions.len()
+            && motion.dim == k * 3 * info.vertices
+            && head.dim == k * crate::head::POSE_DIM
+            && geometry.dim == 3 * info.vertices
+            && geometry.persons() == info.persons.len()
+            && head.persons() == info.persons.len()
+            && timing.len() == cells
+            && info.frame_counts.len() == cells
+            && info.fit.len() == cells;
+        if !consistent {
+            return Err(bad("tensor sizes do not match the persons, expressions and vertices in the header".into()));
+        }
+        Ok(Self {
+            persons: info.persons,
+            expressions: info.expressions,
+            topology: Topology { vertex_count: info.vertices, faces },
+            config: info.config,
+            kernel: info.kernel,
+            motion,
+            head,
+            geometry,
+            pivot: info.pivot,
+            timing,
+            frame_counts: info.frame_counts,
+            fit: info.fit,
+            fps: info.fps,
+        })
+    }
+}
+
+fn le_f64(v: &[f64]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+fn le_f32(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+fn le_u32(v: &[u32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+fn from_le_f64(b: &[u8]) -> Vec<f64> {
+    b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect()
+}
+
+fn from_le_f32(b: &[u8]) -> Vec<f32> {
+    b.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap_or([0; 4]))).collect()
+}
+
+fn from_le_u32(b: &[u8]) -> Vec<u32> {
+    b.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap_or([0; 4]))).collect()
+}
