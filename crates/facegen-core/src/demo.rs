@@ -414,6 +414,9 @@ const FACE_ROWS_Y: [f64; 29] = [
     -9.4, -8.7, -8.0, -7.3, -6.7, -6.15, -5.65, -5.25, -5.0, -4.75, -4.35, -3.9, -3.45, -2.95,
     -2.45, -1.95, -1.35, -0.7, -0.05, 0.7, 1.15, 1.5, 1.85, 2.3, 2.85, 3.45, 4.1, 4.9, 5.8,
 ];
+/// First of the five face rows around the eyes (lower lid, lower margin, middle, upper margin,
+/// upper lid).
+const EYE_ROWS_FIRST: usize = 19;
 /// Reference chin height (first face row) and the height below which the rows follow the jaw
 /// line, which climbs from the chin toward the nape.
 const REF_CHIN_Y: f64 = -9.4;
@@ -442,14 +445,15 @@ const EYE_RINGS: [f64; 6] = [0.3, 0.62, 0.95, 1.35, 1.85, 2.45];
 enum Row {
     Neck(f64),
     UnderJaw(f64),
-    Face(f64),
+    /// Index into [`FACE_ROWS_Y`].
+    Face(usize),
     Cap(f64),
 }
 
 fn rows() -> Vec<Row> {
     let mut rows: Vec<Row> = NECK_ROWS_Y.iter().map(|&y| Row::Neck(y)).collect();
     rows.extend(UNDER_JAW_ROWS_Q.iter().map(|&q| Row::UnderJaw(q)));
-    rows.extend(FACE_ROWS_Y.iter().map(|&y| Row::Face(y)));
+    rows.extend((0..FACE_ROWS_Y.len()).map(Row::Face));
     rows.extend(
         CAP_ROWS_DEG
             .iter()
@@ -562,49 +566,46 @@ impl Rig {
         rig
     }
 
-    /// Half width, front depth and back depth of the head's horizontal section at height `y`.
+    /// Half width, front depth and back depth of the head's horizontal section at height `y`:
+    /// splines through measured-looking knots up to the eyes, continued through samples of
+    /// the skull ellipsoid (so that the join is smooth), the ellipsoid itself from the brow up.
     fn section(&self, y: f64) -> (f64, f64, f64) {
-        const A: [(f64, f64); 9] = [
-            (-11.0, 4.0),
-            (-9.5, 4.4),
-            (-8.0, 5.3),
-            (-6.0, 6.1),
-            (-4.0, 6.7),
-            (-2.0, 7.15),
-            (0.0, 7.5),
-            (0.8, 7.6),
-            (1.5, 7.6),
+        /// `(y, half width, front depth, back depth)` below the skull ellipsoid's centre.
+        const LOWER: [(f64, f64, f64, f64); 8] = [
+            (-11.0, 4.2, 7.5, 6.6),
+            (-9.5, 4.6, 7.9, 6.7),
+            (-8.0, 5.5, 8.3, 6.8),
+            (-6.0, 6.25, 8.7, 7.0),
+            (-4.0, 6.8, 8.85, 7.65),
+            (-2.0, 7.2, 8.95, 8.55),
+            (-0.25, 7.5, 9.0, 9.4),
+            (0.75, 7.58, 9.0, 9.85),
         ];
-        const FRONT: [(f64, f64); 9] = [
-            (-11.0, 7.5),
-            (-9.5, 7.9),
-            (-8.0, 8.3),
-            (-6.0, 8.7),
-            (-4.0, 8.85),
-            (-2.0, 8.95),
-            (0.0, 9.0),
-            (0.8, 9.0),
-            (1.5, 9.0),
-        ];
-        const BACK: [(f64, f64); 9] = [
-            (-11.0, 6.6),
-            (-9.5, 6.7),
-            (-8.0, 6.8),
-            (-6.0, 7.0),
-            (-4.0, 7.6),
-            (-2.0, 8.6),
-            (0.0, 9.6),
-            (0.8, 10.0),
-            (1.5, 10.0),
-        ];
-        let s = &self.shape;
-        let (a, f, b) = if y > SKULL_Y {
-            let t = ((y - SKULL_Y) / SKULL_RY).min(1.0);
-            let k = (1.0 - t * t).max(0.0).sqrt();
-            (7.6 * k, 9.0 * k, 10.0 * k)
-        } else {
-            (spline(&A, y), spline(&FRONT, y), spline(&BACK, y))
+        const SKULL: (f64, f64, f64) = (7.6, 9.0, 10.0);
+        const JOIN_Y: f64 = 3.5;
+        let ellipsoid = |y: f64| {
+            let t = ((y - SKULL_Y) / SKULL_RY).clamp(-1.0, 1.0);
+            (1.0 - t * t).max(0.0).sqrt()
         };
+        let (a, f, b) = if y > JOIN_Y {
+            let k = ellipsoid(y);
+            (SKULL.0 * k, SKULL.1 * k, SKULL.2 * k)
+        } else {
+            let mut knots = [[(0.0, 0.0); 11]; 3];
+            for (i, &(ky, ka, kf, kb)) in LOWER.iter().enumerate() {
+                knots[0][i] = (ky, ka);
+                knots[1][i] = (ky, kf);
+                knots[2][i] = (ky, kb);
+            }
+            for (i, ky) in [SKULL_Y + 0.5, SKULL_Y + 2.0, SKULL_Y + 3.0].into_iter().enumerate() {
+                let k = ellipsoid(ky);
+                knots[0][8 + i] = (ky, SKULL.0 * k);
+                knots[1][8 + i] = (ky, SKULL.1 * k);
+                knots[2][8 + i] = (ky, SKULL.2 * k);
+            }
+            (spline(&knots[0], y), spline(&knots[1], y), spline(&knots[2], y))
+        };
+        let s = &self.shape;
         let a = a * (1.0 + 0.045 * s.width) * (1.0 + 0.07 * s.jaw * smoothstep(-3.0, -8.0, y));
         (a, f, b)
     }
@@ -614,7 +615,7 @@ impl Rig {
     fn base_radius(&self, theta: f64, y: f64) -> f64 {
         let (a, front, back) = self.section(y);
         let (s, c) = det::sin_cos(theta);
-        let p = 2.0 + 0.45 * smoothstep(0.0, 0.6, c);
+        let p = 2.0 + 0.3 * smoothstep(0.0, 0.6, c);
         let b = if c >= 0.0 { front } else { back };
         let sum = det::pow((s / a).abs(), p) + det::pow((c / b).abs(), p);
         det::pow(sum, -1.0 / p)
@@ -645,19 +646,50 @@ impl Rig {
 
     fn neck_point(&self, theta: f64, y: f64) -> [f64; 3] {
         let (s, c) = det::sin_cos(theta);
-        let a = 5.3 * (1.0 + 0.03 * self.shape.width);
-        let b = if c >= 0.0 { 3.9 } else { 6.9 };
+        let a = 5.0 * (1.0 + 0.03 * self.shape.width);
+        let b = if c >= 0.0 { 3.7 } else { 6.7 };
         let r = 1.0 / ((s / a) * (s / a) + (c / b) * (c / b)).sqrt();
         [r * s, y, r * c]
+    }
+
+    /// The vertex of face row `k` at longitude `theta`. The five rows around the eyes are moved
+    /// onto the eye opening's shape: the lid rows just outside its margins, the margin rows on
+    /// them and the middle row between, and the last three are pushed behind the eyeball.
+    fn face_point(&self, theta: f64, k: usize) -> [f64; 3] {
+        let y = self.face_row_y(FACE_ROWS_Y[k], theta);
+        let Some(role) = k.checked_sub(EYE_ROWS_FIRST).filter(|&r| r < 5) else {
+            return self.skin_point(theta, y);
+        };
+        let estimate = self.skin_point(theta, y);
+        let (side, eye) = if estimate[0] >= 0.0 { (1.0, 0) } else { (-1.0, 1) };
+        let u = (side * estimate[0] - self.eye_x) / EYE_HALF_WIDTH;
+        let (up, lo) = eye_opening(u);
+        let target = Y_EYE
+            + EYE_TILT * u.clamp(-1.0, 1.0)
+            + [lo - 0.28, lo, 0.5 * (up + lo), up, up + 0.3][role];
+        let mut p = self.skin_point(theta, y + smoothstep(1.6, 1.0, u.abs()) * (target - y));
+        if (1..=3).contains(&role) {
+            let open = smoothstep(0.0, 0.3, up - lo);
+            let (dx, dy) = (side * p[0] - self.eye_x, p[1] - Y_EYE);
+            let center_z = self.eye_centers[eye][2];
+            let z = if role == 2 {
+                center_z - 0.25
+            } else {
+                eyeball_z(dx, dy, center_z) - 0.12
+            };
+            p[2] += open * (z - p[2]);
+        }
+        p
     }
 
     /// A skin point of the face or cap at longitude `theta`, height `y`.
     fn skin_point(&self, theta: f64, y: f64) -> [f64; 3] {
         let (s, c) = det::sin_cos(theta);
         let mut r = self.base_radius(theta, y);
-        // Ears: outward bumps at the sides.
+        // Ears: raised ovals at the sides with a hollow (the concha) in the middle.
         let arc = (theta.abs() - 1.66) * r;
-        r += 1.1 * g(arc, 1.0, y + 0.3, 2.6);
+        let ear = (arc / 1.5).hypot((y + 0.3) / 3.0);
+        r += 1.2 * smoothstep(1.0, 0.6, ear) - 0.5 * g(arc + 0.2, 0.6, y + 0.6, 1.0);
         let (x, z_base) = (r * s, r * c);
         let fade = smoothstep(0.05, 0.45, c);
         if fade <= 0.0 {
@@ -676,11 +708,12 @@ impl Rig {
         let xc = self.mouth_half_width;
         let brow = 1.0 + 0.3 * self.shape.brow;
         let mut dz = 0.3 * g(x, 4.0, y - 4.6, 2.2); // forehead
-        dz += 0.5 * brow * g(ax - 2.9, 2.3, y - 3.35, 0.7); // brow ridge
+        dz += 0.6 * brow * g(ax - 2.9, 2.3, y - 3.35, 0.7); // brow ridge
         dz += 0.2 * g(x, 1.1, y - 3.0, 0.8); // glabella
-        dz -= 1.1 * g(ax - self.eye_x, 1.9, y - 1.55, 1.3); // eye socket
+        dz -= 1.3 * g(ax - self.eye_x, 1.9, y - 1.55, 1.3); // eye socket
         dz -= 0.25 * g(ax - 6.2, 1.2, y - 2.6, 1.6); // temple
-        dz += 0.55 * g(ax - 4.5, 1.7, y + 0.4, 1.2); // cheekbone
+        dz += 0.7 * g(ax - 4.5, 1.7, y + 0.4, 1.2); // cheekbone
+        dz -= 0.3 * g(ax - 5.0, 1.4, y + 3.3, 1.2); // below the cheekbone
         dz += 0.2 * g(ax - 3.6, 1.5, y + 3.4, 1.4); // cheek
         dz += self.nose(x, y);
         dz -= 0.12 * g1(nasolabial_distance(self, ax, y), 0.45);
@@ -688,12 +721,15 @@ impl Rig {
         dz -= 0.1 * g(x, 0.35, y + 4.0, 0.5); // philtrum
         // Lips, the mouth line and the corners.
         let dy = y - mouth_line_y(x, xc);
-        let width = det::pow(1.0 - (x / (xc + 0.2)) * (x / (xc + 0.2)), 0.7);
-        if dy >= 0.0 {
-            dz += 0.42 * self.lips * width * g1(dy - 0.3, 0.42);
+        let width = det::pow(1.0 - (x / (xc + 0.25)) * (x / (xc + 0.25)), 0.6);
+        let lip = if dy >= 0.0 {
+            // Upper lip: full to its border, which dips in the middle (Cupid's bow).
+            let border = 0.8 - 0.12 * g1(ax - 0.45, 0.35) + 0.08 * g1(x, 0.25);
+            0.55 * smoothstep(border + 0.1, border - 0.25, dy) * (0.75 + 0.25 * g1(dy - 0.3, 0.3))
         } else {
-            dz += 0.5 * self.lips * width * g1(-dy - 0.4, 0.5);
-        }
+            0.65 * smoothstep(-1.1, -0.6, dy) * (0.75 + 0.25 * g1(dy + 0.4, 0.3))
+        };
+        dz += self.lips * width * lip;
         let line = smoothstep(0.17, 0.06, dy.abs()) * smoothstep(xc + 0.05, xc - 0.45, ax);
         dz -= 1.1 * line;
         dz -= 0.2 * g(ax - xc, 0.35, dy, 0.3); // corners
@@ -702,41 +738,41 @@ impl Rig {
         dz
     }
 
-    /// Nose: a ridge from the bridge to the tip, the columella, the alae.
+    /// Nose: a rounded ridge from the bridge to the tip, the tip's bulb, the alae (wings) with
+    /// their creases, the columella.
     fn nose(&self, x: f64, y: f64) -> f64 {
         const HEIGHT: [(f64, f64); 8] = [
-            (-3.5, 0.0),
-            (-3.1, 0.7),
-            (-2.55, 1.9),
-            (-1.9, 2.55),
-            (-0.8, 2.0),
-            (0.6, 1.35),
-            (1.8, 0.75),
-            (2.8, 0.0),
+            (-3.55, 0.0),
+            (-3.15, 0.55),
+            (-2.6, 1.75),
+            (-2.0, 2.4),
+            (-0.9, 1.95),
+            (0.5, 1.35),
+            (1.7, 0.8),
+            (2.9, 0.0),
         ];
         const WIDTH: [(f64, f64); 8] = [
-            (-3.5, 1.0),
-            (-3.1, 1.2),
-            (-2.55, 1.25),
-            (-1.9, 1.0),
-            (-0.8, 0.8),
-            (0.6, 0.7),
-            (1.8, 0.75),
-            (2.8, 1.0),
+            (-3.55, 1.0),
+            (-3.15, 1.0),
+            (-2.6, 0.95),
+            (-2.0, 0.85),
+            (-0.9, 0.7),
+            (0.5, 0.62),
+            (1.7, 0.7),
+            (2.9, 1.0),
         ];
-        if !(-3.5..=2.8).contains(&y) {
-            return 0.0;
+        let (ax, nw) = (x.abs(), self.nose_width);
+        let alae = 0.75 * self.nose_height * g(ax - 1.15 * nw, 0.5, y + 2.75, 0.45)
+            - 0.2 * g1(((ax - 1.15 * nw) / 0.5).hypot((y + 2.75) / 0.45) - 1.25, 0.25);
+        if !(-3.55..=2.9).contains(&y) {
+            return alae;
         }
         let h = spline(&HEIGHT, y).max(0.0) * self.nose_height;
-        let w = spline(&WIDTH, y) * self.nose_width;
+        let w = spline(&WIDTH, y) * nw;
         let t = x / w;
-        let ridge = if t.abs() < 1.0 {
-            (1.0 - t * t) * (1.0 - t * t)
-        } else {
-            0.0
-        };
-        let alae = 0.7 * self.nose_height * g(x.abs() - 1.2 * self.nose_width, 0.55, y + 2.65, 0.5);
-        h * (0.8 * ridge + 0.2 * g1(x, 2.2 * w)) + alae
+        let ridge = 1.0 / (1.0 + t * t * (1.0 + 0.6 * t * t));
+        let tip = 0.3 * self.nose_height * g(x, 0.8 * nw, y + 2.05, 0.55);
+        h * ridge + tip + alae
     }
 }
 
@@ -772,7 +808,8 @@ fn eyeball_z(dx: f64, dy: f64, center_z: f64) -> f64 {
     center_z + (EYE_RADIUS * EYE_RADIUS - dx * dx - dy * dy).max(0.0).sqrt()
 }
 
-/// The skin around one eye: the lids hug the eyeball, the opening is pushed behind it.
+/// The skin around one eye: the lids hug the eyeball (the opening is cut by the eye rows, see
+/// [`Rig::face_point`]).
 /// `dx` is lateral (positive away from the nose), `dy` up, both from the eye centre.
 fn eye_skin(dx: f64, dy: f64, z: f64, center_z: f64) -> f64 {
     let rho = ((dx / 1.75) * (dx / 1.75) + (dy / 1.3) * (dy / 1.3)).sqrt();
@@ -786,20 +823,7 @@ fn eye_skin(dx: f64, dy: f64, z: f64, center_z: f64) -> f64 {
         let b = ball + 0.06;
         z = 0.5 * (z + b + ((z - b) * (z - b) + 0.0025).sqrt());
     }
-    z -= 0.1 * g(dx, 1.1, dy - 0.95, 0.18); // upper-lid crease
-    let open = opening_mask(dx, dy);
-    z + open * (center_z - 0.3 - z)
-}
-
-/// 1 well inside the eye opening, 0 outside.
-fn opening_mask(dx: f64, dy: f64) -> f64 {
-    let u = dx / EYE_HALF_WIDTH;
-    if u.abs() >= 1.0 {
-        return 0.0;
-    }
-    let (up, lo) = eye_opening(u);
-    let dy = dy - EYE_TILT * u;
-    smoothstep(-0.02, 0.1, (up - dy).min(dy - lo))
+    z - 0.1 * g(dx, 1.1, dy - 0.95, 0.18) // upper-lid crease
 }
 
 /// What a vertex is, for the expression fields.
@@ -830,7 +854,7 @@ fn build_head(rig: &Rig) -> Head {
                 Row::Neck(y) => (rig.neck_point(theta, y), Kind::Still),
                 Row::UnderJaw(q) => {
                     let p0 = rig.neck_point(theta, NECK_TOP_Y);
-                    let p2 = rig.skin_point(theta, rig.face_row_y(FACE_ROWS_Y[0], theta));
+                    let p2 = rig.face_point(theta, 0);
                     let p1 = [
                         p0[0] + 0.15 * (p2[0] - p0[0]),
                         p2[1] - 0.35,
@@ -843,8 +867,8 @@ fn build_head(rig: &Rig) -> Head {
                     let jaw_row = smoothstep(0.0, 1.0, q);
                     (p, Kind::Skin { cos_theta, jaw_row })
                 }
-                Row::Face(y) => (
-                    rig.skin_point(theta, rig.face_row_y(y, theta)),
+                Row::Face(k) => (
+                    rig.face_point(theta, k),
                     Kind::Skin {
                         cos_theta,
                         jaw_row: 1.0,

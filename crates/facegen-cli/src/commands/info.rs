@@ -1,0 +1,42 @@
+//! `facegen info`: what a model file contains.
+
+use anyhow::Result;
+use serde_json::json;
+
+use crate::cli::InfoArgs;
+
+pub fn run(args: &InfoArgs) -> Result<()> {
+    let model = super::load_model(&args.model)?;
+    let info = model.info();
+    let ranks = json!({
+        "style": info.motion_ranks[0], "expression": info.motion_ranks[1], "coefficients": info.motion_ranks[2],
+        "head": info.head_ranks, "geometry": info.geometry_ranks,
+    });
+    if args.json {
+        return super::print_json(&json!({
+            "persons": info.persons,
+            "expressions": info.expressions,
+            "vertices": info.vertices,
+            "faces": info.faces,
+            "centers": info.centers,
+            "kernel": info.kernel.kernel.to_string(),
+            "ranks": ranks,
+            "fps": info.fps,
+            "pivot": info.pivot,
+            "frame_counts": info.frame_counts,
+            "config": info.config,
+        }));
+    }
+    println!("{}", args.model.display());
+    println!("  persons:     {}", info.persons.join(", "));
+    println!("  expressions: {}", info.expressions.join(", "));
+    println!("  vertices:    {}", info.vertices);
+    println!("  faces:       {}", info.faces);
+    println!("  centres:     {} ({} kernel, smoothing {})", info.centers, info.kernel.kernel, info.config.smoothing);
+    println!(
+        "  ranks:       style {}, expression {}, coefficients {} (head {:?}, geometry {:?})",
+        info.motion_ranks[0], info.motion_ranks[1], info.motion_ranks[2], info.head_ranks, info.geometry_ranks
+    );
+    println!("  fps:         {}", info.fps);
+    Ok(())
+}

@@ -1,0 +1,120 @@
+//! `facegen train`: dataset folder in, model file out.
+
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use facegen_core::{Kernel, Model, Progress, Stage, TrainConfig, TrainReport, train_with};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+
+use crate::cli::{KernelArg, TrainArgs};
+
+pub fn run(args: &TrainArgs) -> Result<()> {
+    let config = config(args);
+    let started = Instant::now();
+    let dataset = super::read_dataset(&args.data)?;
+    let read_secs = started.elapsed().as_secs_f64();
+    if !args.json {
+        eprintln!("read {}: {}", args.data.display(), dataset.summary());
+    }
+    let (model, report) = train_with_bar(&dataset, &config)?;
+    model.save(&args.output).with_context(|| format!("cannot write model {}", args.output.display()))?;
+    if args.json {
+        super::print_json(&summary_json(&model, &report, read_secs))?;
+    } else {
+        print_summary(&model, &report, read_secs);
+        println!("wrote {}", args.output.display());
+    }
+    Ok(())
+}
+
+/// The core's configuration from the command line (unset options keep the core's defaults).
+fn config(args: &TrainArgs) -> TrainConfig {
+    let mut c = TrainConfig::default();
+    if let Some(n) = args.centers {
+        c = c.with_centers(n);
+    }
+    if let Some(k) = args.kernel {
+        c = c.with_kernel(match k {
+            KernelArg::Gaussian => Kernel::Gaussian,
+            KernelArg::ThinPlate => Kernel::ThinPlate,
+        });
+    }
+    if let Some(s) = args.smoothing {
+        c = c.with_smoothing(s);
+    }
+    c.with_ranks(args.style_rank, args.expression_rank, args.coefficient_rank)
+}
+
+/// Trains with a progress bar on a terminal (hidden otherwise).
+pub fn train_with_bar(dataset: &facegen_core::Dataset, config: &TrainConfig) -> Result<(Model, TrainReport)> {
+    let bar = ProgressBar::new(dataset.sequences.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {msg:<22} [{bar:30}] {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let progress = |p: Progress| {
+        let msg = match p.stage {
+            Stage::Align => "aligning head motion",
+            Stage::Map => "embedding and mapping",
+            Stage::Decompose => "decomposing (HOSVD)",
+            Stage::Evaluate => "evaluating",
+        };
+        bar.set_message(msg);
+        if p.stage == Stage::Map {
+            bar.set_position(p.done as u64);
+        }
+    };
+    let result = train_with(dataset, config, &progress).with_context(|| format!("training on {} failed", dataset.root.display()));
+    bar.finish_and_clear();
+    result
+}
+
+fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
+    let info = model.info();
+    println!(
+        "trained on {} sequences, {} vertices, {} centres ({} kernel); ranks: style {}, expression {}, coefficients {}",
+        report.sequences.len(),
+        info.vertices,
+        info.centers,
+        info.kernel.kernel,
+        info.motion_ranks[0],
+        info.motion_ranks[1],
+        info.motion_ranks[2]
+    );
+    println!("reconstruction error per sequence (world coordinates, data units):");
+    for s in &report.sequences {
+        println!("  {:<12} {:<20} {:>4} frames  mean {:.5}  max {:.5}", s.person, s.expression, s.frames, s.error.mean, s.error.max);
+    }
+    let t = &report.times;
+    println!(
+        "time: read {:.3} s, train {:.3} s (align {:.3}, embed {:.3}, map {:.3} thread-s; decompose {:.3} s; evaluate {:.3} s)",
+        read_secs,
+        t.total.as_secs_f64(),
+        t.align_cpu.as_secs_f64(),
+        t.embed_cpu.as_secs_f64(),
+        t.map_cpu.as_secs_f64(),
+        t.decompose.as_secs_f64(),
+        t.evaluate.as_secs_f64()
+    );
+}
+
+fn summary_json(model: &Model, report: &TrainReport, read_secs: f64) -> serde_json::Value {
+    let info = model.info();
+    let t = &report.times;
+    json!({
+        "sequences": report.sequences.iter().map(|s| json!({
+            "person": s.person, "expression": s.expression, "frames": s.frames,
+            "mean_error": s.error.mean, "max_error": s.error.max,
+        })).collect::<Vec<_>>(),
+        "vertices": info.vertices,
+        "centers": info.centers,
+        "ranks": {"style": info.motion_ranks[0], "expression": info.motion_ranks[1], "coefficients": info.motion_ranks[2]},
+        "seconds": {
+            "read": read_secs, "train": t.total.as_secs_f64(), "align_cpu": t.align_cpu.as_secs_f64(),
+            "embed_cpu": t.embed_cpu.as_secs_f64(), "map_cpu": t.map_cpu.as_secs_f64(),
+            "decompose": t.decompose.as_secs_f64(), "evaluate": t.evaluate.as_secs_f64(),
+        },
+    })
+}
