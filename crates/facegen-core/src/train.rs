@@ -26,7 +26,7 @@ use crate::synthesize::{Mix, Synthesis};
 use crate::{Error, Result};
 
 /// Vertices used per frame for pose estimation (every k-th vertex of the mesh).
-const POSE_VERTICES: usize = 4000;
+pub(crate) const POSE_VERTICES: usize = 4000;
 
 /// A training stage, for progress reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -104,12 +104,9 @@ pub fn train_with(dataset: &Dataset, config: &TrainConfig, progress: &(dyn Fn(Pr
     let mut neutrals = Vec::with_capacity(persons.len());
     let mut person_frames = Vec::with_capacity(persons.len());
     for (neutral, poses) in &neutral_poses {
-        let to_canonical = robust_fit(neutral, canonical, stride, iters, &Rigid::identity());
-        let mut n = vec![0.0; neutral.len()];
-        to_canonical.apply_into(neutral, &mut n);
+        let (n, frames) = onto_canonical(neutral, poses, canonical, stride, iters);
         neutrals.push(n);
-        // canonical_from_world of each sequence's first frame: a warm start for its track.
-        person_frames.push(poses.iter().map(|p| to_canonical.then_after(p)).collect::<Vec<_>>());
+        person_frames.push(frames);
     }
     let mut times = StageTimes { align_cpu: t_align.elapsed(), ..StageTimes::default() };
     progress(Progress { stage: Stage::Align, done: 1, total: 1 });
@@ -273,7 +270,7 @@ fn cell_grid<'a>(dataset: &'a Dataset, persons: &[String], expressions: &[String
 /// A person's neutral face: the robust mean of the first and last frames of all their
 /// sequences, each aligned onto the first one; also each sequence's first-frame pose
 /// (neutral_from_world).
-fn person_neutral(row: &[&Sequence], stride: usize, iters: usize) -> (Vec<f32>, Vec<Rigid>) {
+pub(crate) fn person_neutral(row: &[&Sequence], stride: usize, iters: usize) -> (Vec<f32>, Vec<Rigid>) {
     let reference = row[0].frames.frame(0);
     let ends: Vec<&[f32]> = row.iter().flat_map(|s| [s.frames.frame(0), s.frames.frame(s.frames.count - 1)]).collect();
     let mut neutral = reference.to_vec();
@@ -296,16 +293,27 @@ fn person_neutral(row: &[&Sequence], stride: usize, iters: usize) -> (Vec<f32>, 
     (neutral, first_frames)
 }
 
-struct CellFit {
-    motion: Vec<f32>,
-    world_from_canonical: Vec<Rigid>,
-    timing: TimingCurve,
+/// A person's neutral face moved onto the `canonical` face (robust rigid fit), and each
+/// sequence's first-frame pose (`neutral_from_world`) turned into `canonical_from_world`: a warm
+/// start for its track.
+pub(crate) fn onto_canonical(neutral: &[f32], poses: &[Rigid], canonical: &[f32], stride: usize, iters: usize) -> (Vec<f32>, Vec<Rigid>) {
+    let to_canonical = robust_fit(neutral, canonical, stride, iters, &Rigid::identity());
+    let mut n = vec![0.0; neutral.len()];
+    to_canonical.apply_into(neutral, &mut n);
+    (n, poses.iter().map(|p| to_canonical.then_after(p)).collect())
+}
+
+pub(crate) struct CellFit {
+    /// GRBF coefficients, K x 3V.
+    pub(crate) motion: Vec<f32>,
+    pub(crate) world_from_canonical: Vec<Rigid>,
+    pub(crate) timing: TimingCurve,
     align: Duration,
     embed: Duration,
     map: Duration,
 }
 
-fn fit_sequence(sequence: &Sequence, neutral: &[f32], first: &Rigid, kernel: &KernelSpace, config: &TrainConfig, stride: usize) -> Result<CellFit> {
+pub(crate) fn fit_sequence(sequence: &Sequence, neutral: &[f32], first: &Rigid, kernel: &KernelSpace, config: &TrainConfig, stride: usize) -> Result<CellFit> {
     let t0 = Instant::now();
     let frames = sequence.frames.count;
     let n = neutral.len();

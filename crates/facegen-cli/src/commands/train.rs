@@ -15,7 +15,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let dataset = super::read_dataset(&args.data)?;
     let read_secs = started.elapsed().as_secs_f64();
     if !args.json {
-        eprintln!("read {}: {}", args.data.display(), dataset.summary());
+        println!("read {}: {}", args.data.display(), dataset.summary());
     }
     let (model, report) = train_with_bar(&dataset, &config)?;
     model.save(&args.output).with_context(|| format!("cannot write model {}", args.output.display()))?;

@@ -1,0 +1,193 @@
+//! The real `facegen` binary, end to end, in temporary folders, on the built-in demo data.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+fn facegen(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_facegen")).args(args).output().expect("the facegen binary runs")
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = facegen(args);
+    assert!(
+        out.status.success(),
+        "facegen {args:?} failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// Fails with one `Error: ...` line that contains every one of `needles`.
+fn fails(args: &[&str], needles: &[&str]) {
+    let out = facegen(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "facegen {args:?} should fail");
+    assert!(stderr.starts_with("Error: "), "no 'Error:' line for {args:?}: {stderr}");
+    assert!(!stderr.contains("panicked"), "facegen {args:?} panicked: {stderr}");
+    for n in needles {
+        assert!(stderr.contains(n), "error for {args:?} does not mention '{n}': {stderr}");
+    }
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Demo data and a model trained on it, made once for all tests.
+fn fixture() -> &'static (tempfile::TempDir, PathBuf, PathBuf) {
+    static FIXTURE: OnceLock<(tempfile::TempDir, PathBuf, PathBuf)> = OnceLock::new();
+    FIXTURE.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let data = dir.path().join("data");
+        let model = dir.path().join("demo.facegen");
+        ok(&["demo-data", s(&data)]);
+        ok(&["train", s(&data), "-o", s(&model)]);
+        (dir, data, model)
+    })
+}
+
+fn json(text: &str) -> serde_json::Value {
+    serde_json::from_str(text).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
+}
+
+#[test]
+fn train_prints_a_summary_and_info_describes_the_model() {
+    let (dir, data, _) = fixture();
+    let model = dir.path().join("again.facegen");
+    let out = ok(&["train", s(data), "-o", s(&model), "--centers", "12", "--kernel", "thin-plate"]);
+    assert!(out.contains("9 sequences") && out.contains("reconstruction error"), "{out}");
+    let info = json(&ok(&["info", s(&model), "--json"]));
+    assert_eq!(info["persons"], serde_json::json!(["alice", "bruno", "chen"]));
+    // A folder without dataset.toml is read in natural name order.
+    assert_eq!(info["expressions"], serde_json::json!(["coy_flirtation", "devious_smirk", "soft_affection"]));
+    assert!(info["vertices"].as_u64().unwrap() >= 2000);
+    assert!(info["faces"].as_u64().unwrap() > 0);
+    assert_eq!(info["centers"], 12);
+    assert_eq!(info["kernel"], "thin-plate");
+    assert_eq!(info["ranks"]["style"], 3);
+    let text = ok(&["info", s(&model)]);
+    assert!(text.contains("alice, bruno, chen"), "{text}");
+}
+
+#[test]
+fn eval_reports_small_errors_on_the_training_data() {
+    let (_, data, model) = fixture();
+    let report = json(&ok(&["eval", s(model), s(data), "--json"]));
+    let rows = report["sequences"].as_array().unwrap();
+    assert_eq!(rows.len(), 9);
+    for r in rows {
+        let mean = r["mean_error"].as_f64().unwrap();
+        let max = r["max_error"].as_f64().unwrap();
+        assert!(r["person"].is_string() && r["expression"].is_string());
+        // Demo rig in cm: the fit is within a tenth of a millimetre on average.
+        assert!(mean > 0.0 && mean < 0.01 && max >= mean, "{r}");
+    }
+}
+
+#[test]
+fn export_writes_obj_frames_and_npy_in_the_training_vertex_order() {
+    let (dir, data, model) = fixture();
+    let obj = dir.path().join("alice_soft");
+    let out = ok(&["export", s(model), "--style", "alice=1", "--expression", "soft_affection=1", "-o", s(&obj)]);
+    assert!(out.contains("32 frames"), "{out}");
+    let (topology, frames) = facegen_core::read::read_sequence(&obj).unwrap();
+    let training = facegen_core::read::read_dataset(data).unwrap();
+    let real = training.sequence("alice", "soft_affection").unwrap();
+    assert_eq!(topology, training.topology);
+    assert_eq!(frames.count, real.frames.count);
+    let n = 3 * topology.vertex_count;
+    let (mut mean, mut worst) = (0.0, 0.0_f64);
+    for t in 0..frames.count {
+        let (m, x) = facegen_core::mesh::vertex_errors(&frames.positions[t * n..(t + 1) * n], real.frames.frame(t));
+        mean += m / frames.count as f64;
+        worst = worst.max(x);
+    }
+    assert!(mean < 0.01 && worst < 0.1, "export differs from the training sequence: mean {mean} max {worst} cm");
+
+    let npy = dir.path().join("mix.npy");
+    ok(&[
+        "export", s(model), "--style", "alice=1,bruno=1", "--expression", "soft_affection=3,devious_smirk=1",
+        "--frames", "17", "--no-head-motion", "-o", s(&npy),
+    ]);
+    let bytes = std::fs::read(&npy).unwrap();
+    let header = String::from_utf8_lossy(&bytes[..128]);
+    assert!(header.contains("'<f4'") && header.contains(&format!("(17, {}, 3)", topology.vertex_count)), "{header}");
+
+    let transition = dir.path().join("transition.npy");
+    ok(&[
+        "export", s(model), "--style", "chen=1", "--expression", "soft_affection=1",
+        "--to-expression", "devious_smirk=1", "--to-geometry", "alice=1", "-o", s(&transition),
+    ]);
+    assert!(transition.exists());
+}
+
+#[test]
+fn bad_input_gets_one_clear_error_and_leaves_nothing_behind() {
+    let (dir, data, model) = fixture();
+    let out = dir.path().join("never");
+    let m = s(model);
+    fails(&["export", m, "--style", "nobody=1", "--expression", "soft_affection=1", "-o", s(&out)], &["nobody", "alice"]);
+    fails(&["export", m, "--style", "alice=-1", "--expression", "soft_affection=1", "-o", s(&out)], &["non-negative"]);
+    fails(&["export", m, "--style", "alice=0", "--expression", "soft_affection=1", "-o", s(&out)], &["all zero"]);
+    fails(&["export", m, "--style", "alice", "--expression", "soft_affection=1", "-o", s(&out)], &["NAME=WEIGHT"]);
+    fails(&["export", m, "--style", "alice=1", "--expression", "soft_affection=1", "--frames", "1", "-o", s(&out)], &["--frames"]);
+    assert!(!out.exists(), "a failed export left {}", out.display());
+
+    let missing = dir.path().join("no-such-folder");
+    fails(&["train", s(&missing), "-o", s(&out)], &["no-such-folder"]);
+    let broken = dir.path().join("broken.facegen");
+    std::fs::write(&broken, b"\x10\x00\x00\x00\x00\x00\x00\x00{not json at all}").unwrap();
+    fails(&["info", s(&broken)], &["broken.facegen"]);
+
+    // A dataset with a missing (person, expression) cell names it.
+    let partial = dir.path().join("partial");
+    ok(&["demo-data", s(&partial)]);
+    std::fs::remove_file(partial.join("bruno").join("coy_flirtation.npy")).unwrap();
+    fails(&["train", s(&partial), "-o", s(&out)], &["bruno/coy_flirtation"]);
+    // A sequence with another vertex count names the file.
+    let other = dir.path().join("other");
+    ok(&["demo-data", s(&other)]);
+    let bad = other.join("chen").join("soft_affection.npy");
+    let mut bytes = std::fs::read(&bad).unwrap();
+    let header_end = bytes.iter().position(|&b| b == b'\n').unwrap();
+    // The npy header text follows 10 bytes of magic, version and length.
+    let header = String::from_utf8(bytes[10..header_end].to_vec()).unwrap();
+    let shape = header.split("'shape': (").nth(1).unwrap();
+    let vertices = shape.split(", ").nth(1).unwrap().to_owned();
+    let fewer = (vertices.parse::<usize>().unwrap() - 1).to_string();
+    let new_header = header.replacen(&format!(", {vertices}, "), &format!(", {fewer}, "), 1);
+    // Same length (one digit fewer, one more padding space), so the file stays well-formed.
+    let new_header = format!("{new_header:<width$}", width = header.len());
+    bytes.splice(10..header_end, new_header.into_bytes());
+    std::fs::write(&bad, bytes).unwrap();
+    fails(&["train", s(&other), "-o", s(&out)], &["soft_affection.npy"]);
+    assert!(!out.exists(), "a failed training left {}", out.display());
+    let _ = data;
+}
+
+#[test]
+fn demo_trains_and_exports_the_fig5_sequences() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    ok(&["demo-data", s(&data)]);
+    let out_dir = dir.path().join("out");
+    let out = ok(&["demo", "--data", s(&data), "--out", s(&out_dir)]);
+    assert!(out.contains("done"), "{out}");
+    assert!(out_dir.join("demo.facegen").exists());
+    let exported: Vec<_> = std::fs::read_dir(&out_dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.path().is_dir()).collect();
+    assert_eq!(exported.len(), 5, "{out}");
+    for e in exported {
+        let (_, frames) = facegen_core::read::read_sequence(&e.path()).unwrap();
+        assert!(frames.count >= 30, "{}: {} frames", e.path().display(), frames.count);
+    }
+}
+
+#[test]
+fn help_has_an_example_for_each_subcommand() {
+    for sub in ["train", "info", "eval", "export", "demo", "demo-data"] {
+        let out = ok(&[sub, "--help"]);
+        assert!(out.contains("Example"), "`facegen {sub} --help` has no example:\n{out}");
+    }
+}
