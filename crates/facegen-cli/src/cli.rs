@@ -39,8 +39,10 @@ Sequences whose person or expression the model does not know are listed as skipp
     /// Synthesize a sequence for a mix of styles, expressions and geometries and write it.
     #[command(after_help = "Examples:\n  facegen export smiles.facegen --style alice=1 --expression soft_affection=1 -o out/\n  \
 facegen export smiles.facegen --style alice=0.5,bruno=0.5 --expression soft_affection=0.75,devious_smirk=0.25 --format npy -o mix.npy\n  \
-facegen export smiles.facegen --style chen=1 --expression soft_affection=1 --to-expression devious_smirk=1 -o transition/\n\n\
-Weights are normalized to sum 1; names not given get weight 0.")]
+facegen export smiles.facegen --style chen=1 --expression soft_affection=1 --to-expression devious_smirk=1 -o transition/\n  \
+facegen export smiles.facegen --style alice=1 --expression soft_affection=1 --to-geometry bruno=1 --fps 30 -o morph.glb\n\n\
+Weights are normalized to sum 1; names not given get weight 0. glb / gltf exports are one mesh with morph \
+targets and an animation of their weights (plus head motion), not baked frames.")]
     Export(ExportArgs),
     /// Train on the built-in demo data and export a few sequences.
     #[command(after_help = "Example:\n  facegen demo --out demo-out")]
@@ -48,6 +50,48 @@ Weights are normalized to sum 1; names not given get weight 0.")]
     /// Regenerate the built-in demo data (deterministic) into a folder.
     #[command(name = "demo-data", after_help = "Example:\n  facegen demo-data assets/demo")]
     DemoData(DemoDataArgs),
+    /// Open the live viewer: play and edit an expression (or render offscreen with --screenshot / --bench).
+    #[command(after_help = "Examples:\n  facegen view smiles.facegen\n  \
+facegen view smiles.facegen --style alice=0.5,bruno=0.5 --expression soft_affection=0.75,devious_smirk=0.25\n  \
+facegen view smiles.facegen --screenshot face.png --phase 0.4 --size 800x600 --colormap\n  \
+facegen view smiles.facegen --bench --frames 300 --size 1280x720\n\n\
+In the window: drag to orbit, right/middle drag (or shift-drag) to pan, scroll to zoom, double-click to \
+reset the camera. --screenshot and --bench need no window or X server (a software Vulkan adapter such as \
+Mesa's lavapipe works). --phase is normalized time, 0 (neutral) to 1 (neutral again).")]
+    View(ViewArgs),
+    /// Estimate the expression type and style of a new performance (Eq. 17).
+    #[command(after_help = "Examples:\n  facegen analyze smiles.facegen new/smile_01/\n  \
+facegen analyze smiles.facegen data/S/coy_flirtation.npy --json\n  \
+facegen analyze smiles+sam.facegen sam_smirk/ --reference sam/devious_smirk/ sam/coy_flirtation.npy\n\n\
+The sequence (a folder of obj frames, or an npy with a topology.obj beside it or one folder up) must be \
+tracked on the model's mesh. It goes through the training stages (head motion removed, embedding, GRBF \
+mapping), then the expression type with the smallest motion-space residual is reported with convex style \
+and expression weights.")]
+    Analyze(AnalyzeArgs),
+    /// Learn a new person's style from their sequences and add them to a model as a named style.
+    #[command(name = "add-person", after_help = "Examples:\n  \
+facegen add-person smiles.facegen --name sam sam/coy_flirtation.npy -o smiles+sam.facegen\n  \
+facegen add-person smiles.facegen --name sam soft_affection=sam/take3/ sam/smirk.npy -o smiles+sam.facegen\n  \
+facegen export smiles+sam.facegen --style sam=1 --expression devious_smirk=1 -o sam_smirk/\n\n\
+Each SEQUENCE is a path, whose expression type is classified (Eq. 17), or TYPE=PATH. Each type at most \
+once. The new person gets a motion style and a head-motion style (convex mixes of the model's), their \
+neutral geometry, and timing: their own for the types they performed, the training persons' mean otherwise.")]
+    AddPerson(AddPersonArgs),
+    /// Leave-one-person-out cross-validation of style transfer, against two baselines.
+    #[command(after_help = "Examples:\n  facegen crossval data/\n  facegen crossval data/ --hold-out S --json\n\n\
+For each held-out person a model is trained on the others; each of their sequences is classified and \
+its style estimated, then their other expression types are predicted and compared with their real \
+sequences at equal phase (facial motion, head motion removed; mean per-vertex distance, data units). \
+Baselines on the same splits: the mean of the training persons, and a linear multilinear model (HOSVD \
+of phase-aligned frames, the same style estimation). `floor` is the real sequence against its own fit.")]
+    Crossval(CrossvalArgs),
+    /// Figures of a model for a paper: displacement (Fig. 1), style and expression vectors (Fig. 4), timing.
+    #[command(after_help = "Examples:\n  facegen plot smiles.facegen --out figures/\n  \
+facegen plot smiles.facegen --data data/ --out figures/\n\n\
+Writes displacement, style_vectors, expression_vectors and timing, each as .png and .svg. Displacement \
+is of the model's reconstruction of each training sequence, or of the real sequences with --data. \
+PNG text needs DejaVu Sans (Debian: fonts-dejavu-core; or set FACEGEN_FONT to a .ttf).")]
+    Plot(PlotArgs),
 }
 
 #[derive(Debug, Args)]
@@ -137,7 +181,10 @@ pub struct ExportArgs {
     /// Output format (default: from the output's extension; a folder means obj).
     #[arg(long, value_enum)]
     pub format: Option<FormatArg>,
-    /// Output: a folder for obj frames, a file for npy.
+    /// Keyframes per second of a glb / gltf animation (frame t plays at t / fps seconds).
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f32,
+    /// Output: a folder for obj frames, a file for npy, glb or gltf.
     #[arg(short, long)]
     pub output: PathBuf,
 }
@@ -148,6 +195,10 @@ pub enum FormatArg {
     Obj,
     /// One float32 array (frames, vertices, 3).
     Npy,
+    /// Binary glTF: one mesh, morph targets, weight and head-motion animation.
+    Glb,
+    /// glTF JSON with the buffer embedded (same content as glb).
+    Gltf,
 }
 
 #[derive(Debug, Args)]
@@ -164,4 +215,119 @@ pub struct DemoArgs {
 pub struct DemoDataArgs {
     /// Folder to write (npy layout: topology.obj and <person>/<expression>.npy).
     pub out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct AnalyzeArgs {
+    /// Model file.
+    pub model: PathBuf,
+    /// The sequence: a folder of obj frames or an .npy file.
+    pub sequence: PathBuf,
+    /// Also compare the sequence at equal phase with each of these sequences of one person (e.g. a
+    /// synthesized performance with their real ones): mean per-vertex distance of the facial
+    /// motion, data units. They are observed together, as cross-validation observes a held-out
+    /// person: their neutral face is estimated from all of them.
+    #[arg(long, num_args = 1..)]
+    pub reference: Vec<PathBuf>,
+    /// Print JSON: expression, expression_weights, style_weights (name -> weight), style_vector,
+    /// expression_vector, residuals (type -> RMS residual), residual, motion_rms, reference_errors (path -> error).
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct AddPersonArgs {
+    /// Model file.
+    pub model: PathBuf,
+    /// Name of the new person (must not be in the model yet).
+    #[arg(long)]
+    pub name: String,
+    /// The person's sequences: PATH (type classified) or TYPE=PATH.
+    #[arg(required = true, num_args = 1..)]
+    pub sequences: Vec<String>,
+    /// Model file to write.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CrossvalArgs {
+    /// Dataset folder (at least 3 persons, every person performing every type).
+    pub data: PathBuf,
+    /// Hold out only these persons (comma-separated; default: each in turn).
+    #[arg(long, value_delimiter = ',')]
+    pub hold_out: Option<Vec<String>>,
+    /// Phase samples per sequence of the linear baseline.
+    #[arg(long, default_value_t = 64)]
+    pub linear_samples: usize,
+    /// Number of GRBF centres of each fold's model.
+    #[arg(long)]
+    pub centers: Option<usize>,
+    /// Ridge smoothing of each fold's model.
+    #[arg(long)]
+    pub smoothing: Option<f64>,
+    /// Print JSON: folds (person, sequences with classification and transfers), overall, accuracy.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// Model file.
+    pub model: PathBuf,
+    /// Folder for the figures (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Dataset the model was trained on: plot the real sequences' displacement instead of the
+    /// model's reconstruction.
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// Model file.
+    pub model: PathBuf,
+    /// Style weights per person, NAME=W[,NAME=W...] (default: the first person).
+    #[arg(long)]
+    pub style: Option<String>,
+    /// Expression weights, NAME=W[,NAME=W...] (default: the first expression type).
+    #[arg(long)]
+    pub expression: Option<String>,
+    /// Geometry weights per person (default: the style weights).
+    #[arg(long)]
+    pub geometry: Option<String>,
+    /// Transition: the expression weights reached at the end of the cycle (Fig. 6).
+    #[arg(long)]
+    pub to_expression: Option<String>,
+    /// Geometry morph: the geometry weights reached at the end of the cycle (Eq. 18).
+    #[arg(long)]
+    pub to_geometry: Option<String>,
+    /// Normalized time in [0, 1] to show (default: 0.5 offscreen; the window plays from 0).
+    #[arg(long)]
+    pub phase: Option<f64>,
+    /// Leave the head still.
+    #[arg(long)]
+    pub no_head_motion: bool,
+    /// Colour the face by displacement from its neutral position.
+    #[arg(long)]
+    pub colormap: bool,
+    /// Draw the polygon edges.
+    #[arg(long)]
+    pub wireframe: bool,
+    /// Render one frame offscreen (no window) and write it to this PNG file.
+    #[arg(long, conflicts_with = "bench")]
+    pub screenshot: Option<PathBuf>,
+    /// Render offscreen and print the adapter, frame times, fps and compute time.
+    #[arg(long)]
+    pub bench: bool,
+    /// Frames to time with --bench.
+    #[arg(long, default_value_t = 300)]
+    pub frames: usize,
+    /// Image size of --screenshot and --bench, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720")]
+    pub size: String,
 }

@@ -16,6 +16,9 @@ use rayon::prelude::*;
 
 use crate::{Error, Result};
 
+/// Columns of D handled together (fits the cells' share of a chunk in L2).
+const CHUNK: usize = 2048;
+
 /// A Tucker model `A x1 S x2 E x3 F` of a persons x expressions x D tensor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tucker {
@@ -64,14 +67,24 @@ pub fn hosvd(cells: &[&[f32]], persons: usize, expressions: usize, ranks: [Optio
     let r = [s.ncols(), e.ncols(), v.ncols()];
     let sigma: Vec<f64> = sv3[..r[2]].to_vec();
 
-    // F = M V Sigma^{-1}, row k of the stored basis is column k of F.
-    let weights: Vec<Vec<f64>> = (0..r[2]).map(|k| (0..n).map(|c| v[(c, k)] / sigma[k]).collect()).collect();
+    // F = M V Sigma^{-1}, row k of the stored basis is column k of F. Computed chunk by chunk
+    // of D, so that each chunk of the cells is read from cache for every row.
+    let weights: Vec<Vec<f32>> = (0..r[2]).map(|k| (0..n).map(|c| (v[(c, k)] / sigma[k]) as f32).collect()).collect();
     let mut basis = vec![0.0_f32; r[2] * dim];
-    basis.par_chunks_mut(dim).zip(weights.par_iter()).for_each(|(row, w)| {
-        for (c, cell) in cells.iter().enumerate() {
-            let wc = w[c] as f32;
-            for (b, &x) in row.iter_mut().zip(cell.iter()) {
-                *b += wc * x;
+    let mut pieces: Vec<Vec<&mut [f32]>> = (0..dim.div_ceil(CHUNK)).map(|_| Vec::with_capacity(r[2])).collect();
+    for row in basis.chunks_mut(dim) {
+        for (i, piece) in row.chunks_mut(CHUNK).enumerate() {
+            pieces[i].push(piece);
+        }
+    }
+    pieces.into_par_iter().enumerate().for_each(|(i, rows)| {
+        let start = i * CHUNK;
+        for (row, w) in rows.into_iter().zip(&weights) {
+            for (cell, &wc) in cells.iter().zip(w) {
+                let len = row.len();
+                for (b, &x) in row.iter_mut().zip(&cell[start..start + len]) {
+                    *b += wc * x;
+                }
             }
         }
     });

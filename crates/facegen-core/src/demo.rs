@@ -12,23 +12,24 @@
 //! +x), the head is about 20 cm tall (chin near y = -9.5, crown at y = 11.2) above a neck stub
 //! down to y = -15. Faces wind counter-clockwise seen from outside.
 //!
-//! Each sequence runs neutral -> apex -> neutral: channel weights follow an envelope
-//! $w_c(\tau) = a_c \min\big(s(\frac{\tau - l}{o})^{e},\ s(\frac{1 - \tau}{1 - t_2})^{1/e}\big)$
-//! with $s$ the smoothstep, onset $o$, lag $l$ (eye and brow channels start later than the
-//! mouth), ease $e$ and $t_2 = l + o + \text{apex}$. Head motion is a rotation about the neck
-//! pivot [`DEMO_NECK_PIVOT_CM`] plus a small translation, applied in world coordinates:
-//! $x_\text{world} = R\,(x_\text{local} - c) + c + t$, with $R = R_y(\text{yaw})\,R_x(\text{pitch})
-//! \,R_z(\text{roll})$ (positive pitch looks down, positive yaw turns the face toward +x,
-//! positive roll lifts the person's left side). Weights and pose are exactly zero / identity at
-//! the first and last frame, so every sequence starts and ends exactly at the person's neutral.
+//! Each sequence runs neutral -> apex -> neutral over `tau` in [0, 1]: channel `c` has weight
+//! `w_c(tau) = a_c min(s((tau - l) / o)^e, s((1 - tau) / (1 - t_2))^{1/e})` with `s` the
+//! smoothstep, onset `o`, lag `l` (eye and brow channels start later than the mouth), ease `e`
+//! and `t_2 = l + o + apex`. Head motion is a rotation about the neck pivot
+//! [`DEMO_NECK_PIVOT_CM`] `c` plus a small translation `t`, applied in world coordinates:
+//! `x_world = R (x_local - c) + c + t` with `R = R_y(yaw) R_x(pitch) R_z(roll)` (positive pitch
+//! looks down, positive yaw turns the face toward +x, positive roll lifts the person's left
+//! side). Weights and pose are exactly zero and identity at the first and the last frame, so
+//! every sequence starts and ends at the person's neutral face, bit for bit.
 //!
 //! Results are bit-identical across runs and platforms: the rig uses only IEEE-exact operations
-//! (`+ - * /`, `sqrt`, rounding) and its own `exp`, `ln` and `sin`/`cos` ([`det`]) instead of
+//! (`+ - * /`, `sqrt`, rounding) and its own `exp`, `ln` and `sin`/`cos` (module `det`) instead of
 //! the platform's libm, iterates in fixed order and runs on one thread.
 //!
-//! Size: 2,232 vertices, 2,300 faces (2,052 quads, 248 triangles); 32, 36 and 40 frames for
-//! alice, bruno and chen (324 frames in all), so the nine sequences as float32 npy files
-//! (frames x vertices x 3 x 4 bytes, plus a 128-byte header each) total 8,679,168 bytes.
+//! Size: 2,278 vertices (2,130 skin, 74 per eyeball), 2,352 faces (2,192 quads, 160
+//! triangles); 32, 36 and 40 frames for alice, bruno and chen (324 frames in all), so the nine
+//! sequences as float32 npy files (frames x vertices x 3 x 4 bytes, plus a 128-byte header
+//! each) total 8,858,016 bytes (8.9 MB).
 
 use std::f64::consts::PI;
 use std::path::PathBuf;
@@ -48,7 +49,8 @@ pub const DEMO_FPS: f32 = 30.0;
 /// What to bake.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DemoConfig {
-    /// Standard deviation of Gaussian tracking noise added to every coordinate, centimetres.
+    /// Standard deviation of Gaussian tracking noise added to every coordinate, centimetres
+    /// (0, negative or NaN: none).
     pub noise_cm: f32,
     /// Seed of the noise generator (the rig itself has no randomness).
     pub seed: u64,
@@ -63,13 +65,12 @@ impl Default for DemoConfig {
     }
 }
 
-/// A head pose, `world_from_local`: $x_\text{world} = R\,(x_\text{local} - c) + c + t$ with
-/// $c$ the neck pivot.
+/// A head pose, `world_from_local`: `x_world = R (x_local - c) + c + t` with `c` the neck pivot.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DemoPose {
-    /// Unit quaternion of $R$, `[x, y, z, w]`.
+    /// Unit quaternion of `R`, `[x, y, z, w]`.
     pub rotation_xyzw: [f32; 4],
-    /// $t$, centimetres.
+    /// `t`, centimetres.
     pub translation_cm: [f32; 3],
 }
 
@@ -78,7 +79,7 @@ pub struct DemoPose {
 pub struct DemoTruth {
     pub person: &'static str,
     pub expression: &'static str,
-    /// The pivot $c$ of every pose, centimetres.
+    /// The pivot `c` of every pose, centimetres.
     pub pivot_cm: [f32; 3],
     /// Head pose per frame (identity at the first and the last frame).
     pub poses: Vec<DemoPose>,
@@ -143,7 +144,8 @@ pub fn demo_dataset(config: &DemoConfig) -> Dataset {
 }
 
 /// Ground truth of [`demo_dataset`]: per sequence the head pose per frame and the person's
-/// neutral geometry. Independent of `config.noise_cm` (the truth is noise-free).
+/// neutral geometry. Nothing in `config` changes it today (the truth is noise-free and the rig
+/// has no randomness); it takes the config so that callers pass the same one to both.
 #[must_use]
 pub fn demo_ground_truth(config: &DemoConfig) -> Vec<DemoTruth> {
     let _ = config;
@@ -181,7 +183,7 @@ mod det {
             return f64::NEG_INFINITY;
         }
         let bits = x.to_bits();
-        let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+        let mut e = ((bits >> 52) & 0x7ff).cast_signed() - 1023;
         let mut m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
         if m > SQRT_2 {
             m *= 0.5;
@@ -317,6 +319,11 @@ fn spline(knots: &[(f64, f64)], x: f64) -> f64 {
         + (t3 - 2.0 * t2 + t) * h * slope(i)
         + (-2.0 * t3 + 3.0 * t2) * y1
         + (t3 - t2) * h * slope(i + 1)
+}
+
+/// `sqrt(a^2 + b^2)` (not `hypot`, which comes from the platform's libm).
+fn norm2(a: f64, b: f64) -> f64 {
+    (a * a + b * b).sqrt()
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -702,7 +709,7 @@ impl Rig {
         let mut r = self.base_radius(theta, y);
         // Ears: raised ovals at the sides with a hollow (the concha) in the middle.
         let arc = (theta.abs() - 1.66) * r;
-        let ear = (arc / 1.5).hypot((y + 0.3) / 3.0);
+        let ear = norm2(arc / 1.5, (y + 0.3) / 3.0);
         r += 1.2 * smoothstep(1.0, 0.6, ear) - 0.5 * g(arc + 0.2, 0.6, y + 0.6, 1.0);
         let (x, z_base) = (r * s, r * c);
         let fade = smoothstep(0.05, 0.45, c);
@@ -779,7 +786,7 @@ impl Rig {
         let alae = 0.75 * self.nose_height * g(ax - 1.15 * nw, 0.5, y + 2.75, 0.45)
             - 0.2
                 * g1(
-                    ((ax - 1.15 * nw) / 0.5).hypot((y + 2.75) / 0.45) - 1.25,
+                    norm2((ax - 1.15 * nw) / 0.5, (y + 2.75) / 0.45) - 1.25,
                     0.25,
                 );
         if !(-3.55..=2.9).contains(&y) {
@@ -836,7 +843,7 @@ fn eyeball_z(dx: f64, dy: f64, center_z: f64) -> f64 {
 /// [`Rig::face_point`]).
 /// `dx` is lateral (positive away from the nose), `dy` up, both from the eye centre.
 fn eye_skin(dx: f64, dy: f64, z: f64, center_z: f64) -> f64 {
-    let rho = ((dx / 1.75) * (dx / 1.75) + (dy / 1.3) * (dy / 1.3)).sqrt();
+    let rho = norm2(dx / 1.75, dy / 1.3);
     if rho >= 1.6 {
         return z;
     }
@@ -1041,10 +1048,20 @@ impl Channel {
     fn side(self) -> f64 {
         use Channel as C;
         match self {
-            C::SmileL | C::CheekRaiseL | C::EyeSquintL | C::BrowDownL | C::LipPressL => 1.0,
-            C::DimpleL | C::NoseSneerL => 1.0,
-            C::SmileR | C::CheekRaiseR | C::EyeSquintR | C::BrowDownR | C::LipPressR => -1.0,
-            C::DimpleR | C::NoseSneerR => -1.0,
+            C::SmileL
+            | C::CheekRaiseL
+            | C::EyeSquintL
+            | C::BrowDownL
+            | C::LipPressL
+            | C::DimpleL
+            | C::NoseSneerL => 1.0,
+            C::SmileR
+            | C::CheekRaiseR
+            | C::EyeSquintR
+            | C::BrowDownR
+            | C::LipPressR
+            | C::DimpleR
+            | C::NoseSneerR => -1.0,
             C::LookDown | C::BrowInnerUp | C::JawOpen | C::Blink => 0.0,
         }
     }
@@ -1669,13 +1686,21 @@ mod tests {
                     .zip(&t.neutral)
                     .map(|(a, b)| (a - b).abs())
                     .fold(0.0_f32, f32::max);
+                // Asked: within 1e-6 cm; in fact exact (identity pose, zero weights).
                 assert!(
-                    err <= 1e-6,
+                    err <= 0.0,
                     "{}: frame {frame} is {err} cm off the neutral",
                     s.source.display()
                 );
-                assert_eq!(t.poses[frame].rotation_xyzw, [0.0, 0.0, 0.0, 1.0]);
-                assert_eq!(t.poses[frame].translation_cm.map(f32::abs), [0.0; 3]);
+                let pose = t.poses[frame];
+                assert_eq!(
+                    pose.rotation_xyzw.map(f32::to_bits),
+                    [0.0, 0.0, 0.0, 1.0_f32].map(f32::to_bits)
+                );
+                assert!(
+                    pose.translation_cm.iter().all(|c| c.abs() <= 0.0),
+                    "{pose:?}"
+                );
             }
             // And the expression does happen in between.
             let mid = s.frames.frame(s.frames.count / 2);
@@ -1722,17 +1747,30 @@ mod tests {
         let truth = demo_ground_truth(&DemoConfig::default());
         let neutral = &truth[0].neutral;
         let v = neutral.len() / 3;
-        let x: Vec<f64> = (0..v).map(|i| at(neutral, i)[0]).collect();
-        // Left-minus-right share of the motion: 0 for a symmetric expression.
-        let asymmetry = |d: &[[f64; 3]]| {
-            let side = |sign: f64| -> f64 {
+        // The mesh is mirror-symmetric (x -> -x) for every person: find each vertex's mirror.
+        let points: Vec<[f64; 3]> = (0..v).map(|i| at(neutral, i)).collect();
+        let mirror: Vec<usize> = points
+            .iter()
+            .map(|p| {
+                let m = [-p[0], p[1], p[2]];
                 (0..v)
-                    .filter(|&i| x[i] * sign > 0.5)
-                    .map(|i| dot(d[i], d[i]).sqrt())
-                    .sum()
-            };
-            let (l, r) = (side(1.0), side(-1.0));
-            (l - r) / (l + r)
+                    .min_by(|&a, &b| dist(points[a], m).total_cmp(&dist(points[b], m)))
+                    .unwrap()
+            })
+            .collect();
+        assert!((0..v).all(|i| dist(
+            points[mirror[i]],
+            [-points[i][0], points[i][1], points[i][2]]
+        ) < 1e-5));
+        // Antisymmetric share of a displacement field: 0 symmetric, 1 one-sided or worse.
+        let asymmetry = |d: &[[f64; 3]]| {
+            let anti: Vec<[f64; 3]> = (0..v)
+                .map(|i| {
+                    let m = d[mirror[i]];
+                    scale(sub(d[i], [-m[0], m[1], m[2]]), 0.5)
+                })
+                .collect();
+            rms(&anti, &vec![[0.0; 3]; v]) / rms(d, &vec![[0.0; 3]; v])
         };
         for p in 0..3 {
             let apex: Vec<Vec<[f64; 3]>> = (0..3)
@@ -1742,16 +1780,14 @@ mod tests {
             for (a, b) in [(0, 1), (0, 2), (1, 2)] {
                 let diff = rms(&apex[a], &apex[b]);
                 let size = rms(&apex[a], &zero).min(rms(&apex[b], &zero));
-                eprintln!("DBG person {p} {a} vs {b}: diff {diff} size {size}");
                 assert!(
-                    diff > 0.0 * size && diff > 0.02,
+                    diff > 0.35 * size && diff > 0.05,
                     "person {p}: apex {a} vs {b} differ by rms {diff} cm (size {size})"
                 );
             }
             let (soft, smirk) = (asymmetry(&apex[0]), asymmetry(&apex[2]));
-            eprintln!("DBG person {p} asym {soft} {} {smirk}", asymmetry(&apex[1]));
             assert!(
-                soft.abs() < 0.15 && smirk > 0.3,
+                soft < 0.15 && smirk > 0.25,
                 "person {p}: asymmetry soft {soft}, smirk {smirk}"
             );
         }
@@ -1766,7 +1802,7 @@ mod tests {
             let back: Vec<usize> = (0..s.frames.vertex_count)
                 .filter(|&i| at(&t.neutral, i)[2] < -5.0)
                 .collect();
-            assert!(back.len() > 300);
+            assert!(back.len() > 200, "{} vertices behind z = -5 cm", back.len());
             let mut world_motion: f64 = 0.0;
             for frame in 0..s.frames.count {
                 let local = local_frame(s, t, frame);
@@ -1797,13 +1833,14 @@ mod tests {
             }
         };
         for f in &data.topology.faces {
-            f.iter().for_each(|i| eat(i.to_le_bytes()));
+            for i in f {
+                eat(i.to_le_bytes());
+            }
         }
         for s in &data.sequences {
-            s.frames
-                .positions
-                .iter()
-                .for_each(|p| eat(p.to_bits().to_le_bytes()));
+            for p in &s.frames.positions {
+                eat(p.to_bits().to_le_bytes());
+            }
         }
         h
     }
@@ -1832,13 +1869,13 @@ mod tests {
     }
 
     /// The same bits on every platform: this hash of the default dataset was computed on
-    /// x86_64 Linux (rustc 1.95) when the rig was written; a change means the rig changed
+    /// `x86_64` Linux (rustc 1.95) when the rig was written; a change means the rig changed
     /// (update it deliberately) or the platform computes differently (a bug).
     #[test]
     fn dataset_matches_reference_bits() {
         assert_eq!(fnv1a(&demo_dataset(&DemoConfig::default())), REFERENCE_HASH);
     }
-    const REFERENCE_HASH: u64 = 0;
+    const REFERENCE_HASH: u64 = 16_711_622_671_527_932_687;
 
     #[test]
     fn noise_has_the_requested_standard_deviation() {
@@ -1899,6 +1936,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::float_cmp, reason = "the rows are these exact table entries")]
     fn eye_rows_are_the_rows_around_the_eye_centre() {
         assert_eq!(
             &FACE_ROWS_Y[EYE_ROWS_FIRST..EYE_ROWS_FIRST + 5],
@@ -1908,34 +1946,5 @@ mod tests {
         assert_eq!(FACE_ROWS_Y[8], Y_MOUTH);
         assert_eq!(FACE_ROWS_Y[0], REF_CHIN_Y);
         assert_eq!(FACE_ROWS_Y[6], LOWER_LIP_ROW_Y);
-    }
-
-    #[test]
-    fn dump_obj() {
-        let Ok(dir) = std::env::var("DEMO_OBJ_DIR") else {
-            return;
-        };
-        let data = demo_dataset(&DemoConfig::default());
-        let truth = demo_ground_truth(&DemoConfig::default());
-        let mut faces = String::new();
-        for f in &data.topology.faces {
-            faces.push('f');
-            for i in f {
-                faces.push_str(&format!(" {}", i + 1));
-            }
-            faces.push('\n');
-        }
-        for (s, tr) in data.sequences.iter().zip(&truth) {
-            for t in [0, s.frames.count / 2, (s.frames.count - 1) * 55 / 100 + 1] {
-                let mut text = String::new();
-                for p in s.frames.frame(t).chunks_exact(3) {
-                    let l = tr.local_from_world(t, [p[0], p[1], p[2]]);
-                    text.push_str(&format!("v {} {} {}\n", l[0], l[1], l[2]));
-                }
-                text.push_str(&faces);
-                std::fs::write(format!("{dir}/{}_{}_{t}.obj", s.person, s.expression), text)
-                    .unwrap();
-            }
-        }
     }
 }

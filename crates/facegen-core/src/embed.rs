@@ -14,7 +14,6 @@
 //! piecewise-cubic (Fritsch-Carlson) interpolant of the samples `u_t`.
 
 use nalgebra::{DMatrix, SymmetricEigen};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// A principal component counts as motion when its eigenvalue exceeds this multiple of the
@@ -29,26 +28,7 @@ pub fn phases(motion: &[f32], frames: usize, dim: usize, components: usize) -> V
     if frames < 2 {
         return vec![0.0; frames];
     }
-    // Gram matrix of the centred frames, T x T.
-    let mean: Vec<f64> = (0..dim)
-        .into_par_iter()
-        .map(|d| (0..frames).map(|t| f64::from(motion[t * dim + d])).sum::<f64>() / frames as f64)
-        .collect();
-    let mean32: Vec<f32> = mean.iter().map(|&m| m as f32).collect();
-    let pairs: Vec<(usize, usize)> = (0..frames).flat_map(|a| (a..frames).map(move |b| (a, b))).collect();
-    let values: Vec<f64> = pairs
-        .par_iter()
-        .map(|&(a, b)| {
-            let x = &motion[a * dim..(a + 1) * dim];
-            let y = &motion[b * dim..(b + 1) * dim];
-            centred_dot(x, y, &mean32)
-        })
-        .collect();
-    let mut gram = DMatrix::<f64>::zeros(frames, frames);
-    for (&(a, b), &v) in pairs.iter().zip(&values) {
-        gram[(a, b)] = v;
-        gram[(b, a)] = v;
-    }
+    let gram = centred_gram(motion, frames, dim);
     let eig = SymmetricEigen::new(gram);
     let mut order: Vec<usize> = (0..frames).collect();
     order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
@@ -113,28 +93,17 @@ pub fn raw_phases(motion: &[f32], frames: usize, dim: usize) -> Vec<f64> {
     q.iter().map(|&v| v / total).collect()
 }
 
-fn centred_dot(x: &[f32], y: &[f32], mean: &[f32]) -> f64 {
-    let mut acc = 0.0_f64;
-    for ((a, b), m) in x.chunks(1024).zip(y.chunks(1024)).zip(mean.chunks(1024)) {
-        let mut lanes = [0.0_f32; 8];
-        let mut ca = a.chunks_exact(8);
-        let mut cb = b.chunks_exact(8);
-        let mut cm = m.chunks_exact(8);
-        for ((pa, pb), pm) in (&mut ca).zip(&mut cb).zip(&mut cm) {
-            for l in 0..8 {
-                lanes[l] += (pa[l] - pm[l]) * (pb[l] - pm[l]);
-            }
-        }
-        let tail: f32 = ca
-            .remainder()
-            .iter()
-            .zip(cb.remainder())
-            .zip(cm.remainder())
-            .map(|((p, q), m)| (p - m) * (q - m))
-            .sum();
-        acc += lanes.iter().map(|&l| f64::from(l)).sum::<f64>() + f64::from(tail);
-    }
-    acc
+/// `J G J` with `G` the Gram matrix of the frames and `J` the centring matrix: the Gram of
+/// the frames minus their mean. Row-major T x D frames are a column-major D x T matrix `X`;
+/// `X^T X` is one blocked f32 matrix product (nalgebra's `tr_mul` would take column dot
+/// products one pair at a time, without cache blocking).
+fn centred_gram(motion: &[f32], frames: usize, dim: usize) -> DMatrix<f64> {
+    let x = nalgebra::DMatrixView::<f32>::from_slice(motion, dim, frames);
+    let g = (x.transpose() * x).cast::<f64>();
+    let n = frames as f64;
+    let rows: Vec<f64> = (0..frames).map(|a| g.row(a).sum() / n).collect();
+    let all = rows.iter().sum::<f64>() / n;
+    DMatrix::from_fn(frames, frames, |a, b| g[(a, b)] - rows[a] - rows[b] + all)
 }
 
 /// Convolution with edge values held (the sequence rests at neutral at both ends).

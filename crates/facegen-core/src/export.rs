@@ -1,18 +1,18 @@
-//! Data out: sequences and meshes as obj frames and npy arrays, in the layouts
-//! [`read`](crate::read) reads back.
+//! Data out: sequences and meshes as obj frames, npy arrays and glTF animations, in the
+//! layouts [`read`](crate::read) reads back.
 //!
 //! - [`write_obj`] / [`write_topology_obj`]: one mesh, `v` lines with 6 decimals (the data's
 //!   units) then `f` lines with 1-based indices.
 //! - [`write_obj_frames`]: a folder `frame_0000.obj, frame_0001.obj, ...` (4 digits, more when
 //!   there are more than 10,000 frames), written in parallel.
 //! - [`write_npy`]: float32, shape (frames, vertices, 3), C order.
+//! - [`write_gltf`] ([`gltf`]): a synthesized sequence as one glTF morph-target animation
+//!   (`.glb` / `.gltf`), written from the model and the request rather than from frames.
 //!
 //! Every output is atomic: a file is written to a temporary file in the same folder and renamed
 //! into place ([`write_atomically`], which the model and glTF writers use too); a folder of
 //! frames is written to a temporary sibling folder and renamed into place. A failure leaves
 //! neither a half-written output nor a temporary file behind. Parent folders are not created.
-//!
-//! glTF export (morph-target animation) goes in a submodule, `export/gltf.rs`, declared here.
 
 use std::ffi::OsString;
 use std::fs::{self, File, OpenOptions};
@@ -27,6 +27,10 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
 use crate::read::Frames;
+
+pub mod gltf;
+
+pub use self::gltf::{GltfFormat, GltfOptions, GltfSummary, MorphAnimation, write_gltf};
 
 /// Writes `path` atomically: `write` fills a buffered temporary file in the same folder, which is
 /// flushed, synced and renamed over `path`. If anything fails the temporary file is removed and

@@ -22,6 +22,8 @@ pub mod decompose;
 pub mod geometry;
 pub mod head;
 pub mod synthesize;
+pub mod estimate;
+pub mod crossval;
 pub mod export;
 
 pub mod config;

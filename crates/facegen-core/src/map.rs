@@ -126,61 +126,66 @@ impl KernelSpace {
     }
 }
 
-/// `coefficients = P samples`: (K x T) times (T x D), accumulated in f64, stored f32.
+/// `coefficients = P samples`: (K x T) times (T x D), as blocked f64 matrix products over
+/// chunks of D (P can be ill-conditioned when smoothing is tiny, so no f32 products).
+/// A chunk of row-major T x D samples is a column-major (chunk x T) matrix `X`, and `X P^T`
+/// gives that chunk of every term's row of the term-major K x D result.
 #[must_use]
 pub fn apply_solver(solver: &DMatrix<f64>, samples: &[f32], d: usize) -> Vec<f32> {
     use rayon::prelude::*;
+    const CHUNK: usize = 4096;
     let (k, t) = solver.shape();
     assert_eq!(samples.len(), t * d, "samples do not match the solver");
+    let p_t = solver.transpose();
     let mut out = vec![0.0_f32; k * d];
-    // Columns of D in chunks, each chunk accumulated over all frames and terms.
-    const CHUNK: usize = 4096;
-    let chunks: Vec<usize> = (0..d).step_by(CHUNK).collect();
-    let results: Vec<(usize, Vec<f64>)> = chunks
-        .par_iter()
-        .map(|&start| {
-            let width = CHUNK.min(d - start);
-            let mut acc = vec![0.0_f64; k * width];
-            for frame in 0..t {
-                let x = &samples[frame * d + start..frame * d + start + width];
-                for term in 0..k {
-                    let w = solver[(term, frame)];
-                    let row = &mut acc[term * width..(term + 1) * width];
-                    for (a, &v) in row.iter_mut().zip(x) {
-                        *a += w * f64::from(v);
-                    }
-                }
-            }
-            (start, acc)
-        })
-        .collect();
-    for (start, acc) in results {
-        let width = CHUNK.min(d - start);
-        for term in 0..k {
-            for i in 0..width {
-                out[term * d + start + i] = acc[term * width + i] as f32;
-            }
+    let mut pieces: Vec<Vec<&mut [f32]>> = (0..d.div_ceil(CHUNK)).map(|_| Vec::with_capacity(k)).collect();
+    for row in out.chunks_mut(d.max(1)) {
+        for (i, piece) in row.chunks_mut(CHUNK).enumerate() {
+            pieces[i].push(piece);
         }
     }
+    pieces.into_par_iter().enumerate().for_each(|(i, rows)| {
+        let start = i * CHUNK;
+        let width = rows.first().map_or(0, |r| r.len());
+        let x = DMatrix::<f64>::from_fn(width, t, |c, frame| f64::from(samples[frame * d + start + c]));
+        let product = x * &p_t;
+        for (term, row) in rows.into_iter().enumerate() {
+            for (o, &v) in row.iter_mut().zip(product.column(term).iter()) {
+                *o = v as f32;
+            }
+        }
+    });
     out
 }
 
 /// `out = base + coefficients^T psi`: evaluates term-major coefficients (K x D) at one kernel
-/// vector. The allocation-free per-frame path.
+/// vector. The per-frame path: allocates nothing; large outputs are split across threads.
 pub fn evaluate_into(coefficients: &[f32], psi: &[f32], base: Option<&[f32]>, out: &mut [f32]) {
+    use rayon::prelude::*;
+    /// Below this many outputs one thread is faster than waking others.
+    const PARALLEL_FROM: usize = 16_384;
     let d = out.len();
     assert_eq!(coefficients.len(), psi.len() * d, "coefficients do not match the output");
-    match base {
-        Some(b) => out.copy_from_slice(b),
-        None => out.fill(0.0),
-    }
-    for (row, &w) in coefficients.chunks_exact(d).zip(psi) {
-        if w == 0.0 {
-            continue;
+    let part = |start: usize, out: &mut [f32]| {
+        let end = start + out.len();
+        match base {
+            Some(b) => out.copy_from_slice(&b[start..end]),
+            None => out.fill(0.0),
         }
-        for (o, &c) in out.iter_mut().zip(row) {
-            *o += w * c;
+        for (k, &w) in psi.iter().enumerate() {
+            if w == 0.0 {
+                continue;
+            }
+            for (o, &c) in out.iter_mut().zip(&coefficients[k * d + start..k * d + end]) {
+                *o += w * c;
+            }
         }
+    };
+    if d < PARALLEL_FROM {
+        part(0, out);
+    } else {
+        let chunk = d.div_ceil(rayon::current_num_threads()).next_multiple_of(64);
+        out.par_chunks_mut(chunk).enumerate().for_each(|(i, o)| part(i * chunk, o));
     }
 }
 

@@ -1,7 +1,8 @@
 //! Data in: tracked face-mesh sequences from a dataset folder.
 //!
 //! Every sequence of a dataset shares one [`Topology`]. Vertex correspondence is by the order of
-//! the `v` lines of an obj file or the rows of an npy array, and that order is preserved exactly
+//! the `v` lines of an obj file, the rows of an npy array or the `POSITION` accessor of a glTF
+//! mesh, and that order is preserved exactly
 //! (general obj loaders such as tobj reorder vertices and drop unreferenced ones, so facegen
 //! parses obj itself).
 //!
@@ -13,12 +14,14 @@
 //! <root>/topology.obj                  optional: the faces (and vertex count) of every sequence
 //! <root>/<person>/<expression>/*.obj   one obj per frame, frames in natural sort order
 //! <root>/<person>/<expression>.npy     float32 or float64, shape (frames, vertices, 3)
+//! <root>/<person>/<expression>.glb     a morph-target animation (also .gltf), see below
 //! ```
 //!
 //! Sequences are sorted by person, then expression, in natural order (`p2` before `p10`); frames
 //! of an obj folder likewise (`frame_2.obj` before `frame_10.obj`). npy sequences take their faces
-//! from `<root>/topology.obj`, which must then exist; obj sequences take them from it when it
-//! exists and otherwise from the first frame of the first sequence. Only the `v` lines of the
+//! from `<root>/topology.obj`, which must then exist; obj and glTF sequences take them from it
+//! when it exists and otherwise from the first sequence (its first frame; a glTF file's
+//! triangles). Only the `v` lines of the
 //! other frames are read (their `f` lines are skipped, not checked).
 //!
 //! npy files may be little- or big-endian, C or Fortran order; they must have exactly the
@@ -36,13 +39,15 @@
 //! [[sequence]]
 //! person = "alice"
 //! expression = "smile"
-//! path = "alice/smile"        # an obj-frame folder or an .npy file, relative to the root
+//! path = "alice/smile"        # an obj-frame folder, an .npy or a .glb/.gltf file, relative to the root
 //! fps = 60                    # optional: overrides the top-level fps for this sequence
+//!                             #   (a glTF animation is then sampled at this rate)
 //! ```
 //!
 //! When it exists it is the whole dataset: exactly its sequences are read, in its order, and the
 //! rest of the tree is not looked at. Unknown keys, duplicate (person, expression) pairs, empty
-//! labels, a non-positive fps and a missing path are errors. Without a manifest, `fps` is `None`.
+//! labels, a non-positive fps and a missing path are errors. Without a manifest, `fps` is `None`
+//! (except for a glTF file with evenly spaced keyframes: their rate).
 //!
 //! # What is read, what is ignored, what is an error
 //!
@@ -53,7 +58,22 @@
 //! `dataset.toml` and `topology.obj` at the root. A name with a data extension (`.obj`, `.npy`,
 //! `.glb`, `.gltf`) is always data, whatever its stem. Anything else (a `.txt` frame list, a
 //! folder inside an expression folder, an `.npy` at the root) is an error that names it.
-//! glTF sequences (`.glb`, `.gltf`) are recognised but not supported yet: an error, not a skip.
+//!
+//! # glTF sequences
+//!
+//! A `.glb` or `.gltf` (external buffers beside it, or data URIs) holding a mesh with morph targets
+//! and an animation of their weights, as ARKit-style captures exported from Blender or a capture
+//! app, and as `facegen export --format glb` writes. The mesh is the node whose mesh has morph
+//! targets (when several have, the one whose weights are animated; more than one is an error); its
+//! primitives (triangles) are concatenated, and the order of their `POSITION` accessors is the
+//! vertex order. The animation is the first one with a `weights` channel on that node. Frames are
+//! sampled at that channel's keyframe times, or, with an fps from `dataset.toml`, from its first
+//! to its last keyframe at that rate; at each time the morphed mesh is moved by the node
+//! transforms of the mesh node and its ancestors, animated by the same animation's translation,
+//! rotation and scale channels: that is the head motion, in world coordinates. Skinned meshes,
+//! other primitive modes and required extensions the `gltf` crate does not know are errors.
+//! The faces of a glTF sequence are its triangles; only its vertex count is checked against the
+//! dataset's topology.
 //!
 //! # The obj subset
 //!
@@ -81,6 +101,8 @@ use serde::Deserialize;
 
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
+
+mod gltf;
 
 /// The frames of one sequence: `count` frames of `vertex_count` vertices, frame-major,
 /// `x, y, z` interleaved, world coordinates, the data's units.
@@ -281,13 +303,13 @@ pub fn read_sequence(path: &Path) -> Result<(Topology, Frames)> {
         SequenceFormat::of_file(path)?.ok_or_else(|| {
             Error::format(
                 path,
-                "not a sequence: expected a folder of .obj frames or an .npy file",
+                "not a sequence: expected a folder of .obj frames, an .npy file or a .glb/.gltf file",
             )
         })?
     };
-    let source = plan_source(path, format)?;
+    let source = plan_source(path, format, None)?;
     let topology_file = match format {
-        SequenceFormat::ObjFolder => None,
+        SequenceFormat::ObjFolder | SequenceFormat::Gltf => None,
         SequenceFormat::Npy => {
             let here = path.parent().unwrap_or(Path::new("")).join(TOPOLOGY_FILE);
             let above = path
@@ -394,6 +416,8 @@ enum SequenceFormat {
     ObjFolder,
     /// One `.npy` array (frames, vertices, 3).
     Npy,
+    /// One `.glb` / `.gltf` morph-target animation ([`gltf`]).
+    Gltf,
 }
 
 impl SequenceFormat {
@@ -404,12 +428,7 @@ impl SequenceFormat {
     fn of_file(path: &Path) -> Result<Option<Self>> {
         match extension(path).as_deref() {
             Some("npy") => Ok(Some(Self::Npy)),
-            // glTF sequences (morph-target animation) are the next format to be read.
-            Some("glb" | "gltf") => Err(Error::format(
-                path,
-                "glTF sequences are not supported yet; convert it to a folder of .obj frames or \
-                 an .npy file",
-            )),
+            Some("glb" | "gltf") => Ok(Some(Self::Gltf)),
             _ => Ok(None),
         }
     }
@@ -421,6 +440,7 @@ enum Source {
     /// The frame files, in order.
     Obj(Vec<PathBuf>),
     Npy(NpyHeader),
+    Gltf(gltf::GltfHeader),
 }
 
 impl Source {
@@ -428,6 +448,15 @@ impl Source {
         match self {
             Source::Obj(paths) => paths.len(),
             Source::Npy(header) => header.frames,
+            Source::Gltf(header) => header.frames,
+        }
+    }
+
+    /// The frame rate the data itself states (a glTF file's evenly spaced keyframes).
+    fn fps(&self) -> Option<f32> {
+        match self {
+            Source::Gltf(header) => header.fps,
+            Source::Obj(_) | Source::Npy(_) => None,
         }
     }
 }
@@ -442,11 +471,13 @@ struct Plan {
     source: Source,
 }
 
-/// Lists a sequence's frames or reads its npy header, and checks the frame count.
-fn plan_source(path: &Path, format: SequenceFormat) -> Result<Source> {
+/// Lists a sequence's frames or reads its npy header or glTF file, and checks the frame count.
+/// `fps`: the rate a glTF animation is sampled at (`None`: at its keyframes).
+fn plan_source(path: &Path, format: SequenceFormat, fps: Option<f32>) -> Result<Source> {
     let source = match format {
         SequenceFormat::ObjFolder => Source::Obj(obj_frames(path)?),
         SequenceFormat::Npy => Source::Npy(NpyHeader::read(path)?),
+        SequenceFormat::Gltf => Source::Gltf(gltf::GltfHeader::read(path, fps)?),
     };
     let n = source.frame_count();
     if n < MIN_FRAMES {
@@ -586,7 +617,8 @@ fn plan_from_tree(root: &Path) -> Result<Vec<Plan>> {
             return Err(Error::format(
                 &entry.path,
                 "sequence files belong in a person folder: <root>/<person>/<expression>/ for obj \
-                 frames, <root>/<person>/<expression>.npy for arrays",
+                 frames, <root>/<person>/<expression>.npy for arrays, \
+                 <root>/<person>/<expression>.glb for glTF",
             ));
         }
         if !is_non_data_file(&name) {
@@ -622,7 +654,7 @@ fn plan_person(dir: &Path, person: &str) -> Result<Vec<Plan>> {
                 &entry.path,
                 format!(
                     "unexpected file in a person folder, which should hold expression folders of \
-                     .obj frames and .npy sequences ({IGNORED})"
+                     .obj frames and .npy or .glb/.gltf sequences ({IGNORED})"
                 ),
             ));
         };
@@ -641,19 +673,20 @@ fn plan_person(dir: &Path, person: &str) -> Result<Vec<Plan>> {
     if found.is_empty() {
         return Err(Error::format(
             dir,
-            "this person folder holds no sequences (expression folders of .obj frames or .npy \
-             files)",
+            "this person folder holds no sequences (expression folders of .obj frames, .npy or \
+             .glb/.gltf files)",
         ));
     }
     found.sort_by(|a, b| natural_cmp(&a.0, &b.0));
     found
         .into_iter()
         .map(|(expression, path, format)| {
+            let source = plan_source(&path, format, None)?;
             Ok(Plan {
                 person: person.to_owned(),
                 expression,
-                fps: None,
-                source: plan_source(&path, format)?,
+                fps: source.fps(),
+                source,
                 path,
             })
         })
@@ -721,16 +754,18 @@ fn plan_from_manifest(root: &Path, manifest_path: &Path) -> Result<(Vec<Plan>, O
         } else {
             SequenceFormat::of_file(&path)?.ok_or_else(|| {
                 bad(format!(
-                    "{what}{} is neither a folder of .obj frames nor an .npy file",
+                    "{what}{} is neither a folder of .obj frames nor an .npy or .glb/.gltf file",
                     path.display()
                 ))
             })?
         };
+        let fps = seq.fps.or(manifest.fps);
+        let source = plan_source(&path, format, fps)?;
         plans.push(Plan {
             person: seq.person,
             expression: seq.expression,
-            fps: seq.fps.or(manifest.fps),
-            source: plan_source(&path, format)?,
+            fps: fps.or(source.fps()),
+            source,
             path,
         });
     }
@@ -754,11 +789,12 @@ fn plan_from_manifest(root: &Path, manifest_path: &Path) -> Result<(Vec<Plan>, O
 // ---------------------------------------------------------------------------------------------
 // Reading the frames
 
-/// The shared topology, from `file` or else from the first frame of `first`, and the file it
-/// came from (for messages).
+/// The shared topology, from `file` or else from the first frame of `first` (a glTF file: its
+/// triangles), and the file it came from (for messages).
 fn resolve_topology(file: Option<PathBuf>, first: &Source) -> Result<(Topology, PathBuf)> {
     let path = match (file, first) {
         (Some(path), _) => path,
+        (None, Source::Gltf(header)) => return Ok((header.topology.clone(), header.path.clone())),
         (None, Source::Obj(frames)) => frames
             .first()
             .cloned()
@@ -786,14 +822,16 @@ fn read_sources(
     let v = topology.vertex_count;
     let floats_per_frame = 3 * v;
     for source in sources {
-        if let Source::Npy(header) = source
-            && header.vertices != v
-        {
+        let (path, vertices) = match source {
+            Source::Npy(header) => (&header.path, header.vertices),
+            Source::Gltf(header) => (&header.path, header.vertices),
+            Source::Obj(_) => continue,
+        };
+        if vertices != v {
             return Err(Error::format(
-                &header.path,
+                path,
                 format!(
-                    "has {} vertices per frame, expected {v} (the vertex count of {})",
-                    header.vertices,
+                    "has {vertices} vertices per frame, expected {v} (the vertex count of {})",
                     topology_source.display()
                 ),
             ));
@@ -821,6 +859,10 @@ fn read_sources(
                 header,
                 out: buffer,
             }),
+            Source::Gltf(header) => jobs.push(Job::Gltf {
+                header,
+                out: buffer,
+            }),
         }
     }
     jobs.into_par_iter()
@@ -837,7 +879,7 @@ fn read_sources(
         .collect())
 }
 
-/// One unit of parallel reading: one obj frame, or one whole npy file.
+/// One unit of parallel reading: one obj frame, or one whole npy or glTF file.
 enum Job<'a> {
     Obj {
         path: &'a Path,
@@ -846,6 +888,10 @@ enum Job<'a> {
     },
     Npy {
         header: &'a NpyHeader,
+        out: &'a mut [f32],
+    },
+    Gltf {
+        header: &'a gltf::GltfHeader,
         out: &'a mut [f32],
     },
 }
@@ -873,6 +919,7 @@ impl Job<'_> {
                 Ok(())
             }
             Job::Npy { header, out } => header.read_into(out, bytes),
+            Job::Gltf { header, out } => header.read_into(out),
         }
     }
 }
@@ -1462,10 +1509,11 @@ mod tests {
         );
 
         fs::remove_file(root.join("A/smile/frames.txt")).unwrap();
+        // A .glb is data, whatever it holds: a damaged one is an error, not a skip.
         write(&root.join("A/frown.glb"), "glTF");
         let e = err_text(read_dataset(root));
         assert!(
-            e.contains("frown.glb") && e.contains("not supported yet"),
+            e.contains("frown.glb") && e.contains("not a readable .glb file"),
             "{e}"
         );
     }

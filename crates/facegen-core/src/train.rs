@@ -139,12 +139,7 @@ pub fn train_with(dataset: &Dataset, config: &TrainConfig, progress: &(dyn Fn(Pr
     // time rather than at the face's phase.
     let head_cells: Vec<Vec<f32>> = fitted
         .iter()
-        .map(|f| {
-            let frames = f.world_from_canonical.len();
-            let tau: Vec<f64> = (0..frames).map(|t| t as f64 / (frames - 1) as f64).collect();
-            let solver = kernel.solver(&tau, config.smoothing)?;
-            Ok(apply_solver(&solver, &pose_samples(&f.world_from_canonical, pivot), POSE_DIM))
-        })
+        .map(|f| head_coefficients(&f.world_from_canonical, pivot, &kernel, config.smoothing))
         .collect::<Result<_>>()?;
     let ranks = [config.style_rank, config.expression_rank, config.coefficient_rank];
     let motion_refs: Vec<&[f32]> = fitted.iter().map(|f| f.motion.as_slice()).collect();
@@ -348,6 +343,15 @@ pub(crate) fn fit_sequence(sequence: &Sequence, neutral: &[f32], first: &Rigid, 
         embed,
         map,
     })
+}
+
+/// GRBF coefficients (K x 7) of a head-pose track (`world_from_canonical` per frame) about
+/// `pivot`, mapped at normalized time `t / (T - 1)`.
+pub(crate) fn head_coefficients(world_from_canonical: &[Rigid], pivot: Vector3<f64>, kernel: &KernelSpace, smoothing: f64) -> Result<Vec<f32>> {
+    let frames = world_from_canonical.len();
+    let tau: Vec<f64> = (0..frames).map(|t| t as f64 / (frames - 1) as f64).collect();
+    let solver = kernel.solver(&tau, smoothing)?;
+    Ok(apply_solver(&solver, &pose_samples(world_from_canonical, pivot), POSE_DIM))
 }
 
 fn centroid(positions: &[f32]) -> Vector3<f64> {

@@ -7,9 +7,13 @@ use facegen_core::{Mix, Synthesis, TrainConfig};
 use crate::cli::{DemoArgs, DemoDataArgs, FormatArg};
 
 pub fn run(args: &DemoArgs) -> Result<()> {
-    let dir = args.data.clone().unwrap_or_else(super::demo_data_dir);
-    let dataset = super::read_dataset(&dir)?;
-    println!("demo data {}: {}", dir.display(), dataset.summary());
+    let dataset = match &args.data {
+        Some(dir) => super::read_dataset(dir)?,
+        None if super::demo_data_dir().exists() => super::read_dataset(&super::demo_data_dir())?,
+        // An installed binary far from its repository: the same data, built in memory.
+        None => demo_dataset(&DemoConfig::default()),
+    };
+    println!("demo data {}: {}", dataset.root.display(), dataset.summary());
     let (model, report) = super::train::train_with_bar(&dataset, &TrainConfig::default())?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let model_path = args.out.join("demo.facegen");
@@ -45,6 +49,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         println!("  {name}: {frames} obj frames in {}", out.display());
     }
     println!("done: outputs in {}", args.out.display());
+    super::view::after_demo(model, &model_path);
     Ok(())
 }
 

@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use facegen_core::export::{GltfFormat, GltfOptions};
 use facegen_core::{Frames, Mix, Model, Synthesis};
 
 use crate::cli::{ExportArgs, FormatArg};
@@ -12,6 +13,26 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let model = super::load_model(&args.model)?;
     let request = request(&model, args)?;
     let format = format(args.format, &args.output);
+    if let Some(gltf_format) = gltf_format(format) {
+        // glTF is written from the model and the request (morph targets), not from frames.
+        if !(args.fps.is_finite() && args.fps > 0.0) {
+            anyhow::bail!("--fps must be a positive number, got {}", args.fps);
+        }
+        let options = GltfOptions { format: gltf_format, fps: args.fps };
+        let summary = facegen_core::export::write_gltf(&args.output, &model, &request, &options)
+            .with_context(|| format!("cannot write {}", args.output.display()))?;
+        println!(
+            "wrote {} keyframes at {} fps, {} vertices, {} morph targets ({}, {} bytes) to {}",
+            summary.frames,
+            args.fps,
+            summary.vertices,
+            summary.targets,
+            format_name(format),
+            summary.bytes,
+            args.output.display()
+        );
+        return Ok(());
+    }
     let frames = model.synthesize(&request).context("synthesis failed")?;
     write(&model, &frames, format, &args.output)?;
     println!(
@@ -53,6 +74,8 @@ pub fn request(model: &Model, args: &ExportArgs) -> Result<Synthesis> {
 pub fn format(given: Option<FormatArg>, output: &Path) -> FormatArg {
     given.unwrap_or_else(|| match output.extension().and_then(|e| e.to_str()) {
         Some(e) if e.eq_ignore_ascii_case("npy") => FormatArg::Npy,
+        Some(e) if e.eq_ignore_ascii_case("glb") => FormatArg::Glb,
+        Some(e) if e.eq_ignore_ascii_case("gltf") => FormatArg::Gltf,
         _ => FormatArg::Obj,
     })
 }
@@ -61,14 +84,29 @@ fn format_name(format: FormatArg) -> &'static str {
     match format {
         FormatArg::Obj => "obj frames",
         FormatArg::Npy => "npy",
+        FormatArg::Glb => "glb",
+        FormatArg::Gltf => "gltf",
     }
 }
 
-/// Writes synthesized frames in `format`.
+/// The glTF container of a glTF format.
+fn gltf_format(format: FormatArg) -> Option<GltfFormat> {
+    match format {
+        FormatArg::Glb => Some(GltfFormat::Glb),
+        FormatArg::Gltf => Some(GltfFormat::Gltf),
+        FormatArg::Obj | FormatArg::Npy => None,
+    }
+}
+
+/// Writes synthesized frames in a frame format (obj or npy; glTF is written from the model by
+/// [`run`]).
 pub fn write(model: &Model, frames: &Frames, format: FormatArg, output: &Path) -> Result<()> {
     match format {
         FormatArg::Obj => facegen_core::export::write_obj_frames(output, model.topology(), frames),
         FormatArg::Npy => facegen_core::export::write_npy(output, frames),
+        FormatArg::Glb | FormatArg::Gltf => {
+            anyhow::bail!("{} is written from the model and the request, not from frames", format_name(format))
+        }
     }
     .with_context(|| format!("cannot write {}", output.display()))
 }

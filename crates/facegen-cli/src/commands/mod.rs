@@ -1,10 +1,15 @@
 //! One module per subcommand: each turns its arguments into core calls.
 
+mod add_person;
+mod analyze;
+mod crossval;
 mod demo;
 mod eval;
 mod export;
 mod info;
+mod plot;
 mod train;
+mod view;
 
 use std::path::{Path, PathBuf};
 
@@ -21,6 +26,11 @@ pub fn run(command: Command) -> Result<()> {
         Command::Export(args) => export::run(&args),
         Command::Demo(args) => demo::run(&args),
         Command::DemoData(args) => demo::write_data(&args),
+        Command::View(args) => view::run(&args),
+        Command::Analyze(args) => analyze::run(&args),
+        Command::AddPerson(args) => add_person::run(&args),
+        Command::Crossval(args) => crossval::run(&args),
+        Command::Plot(args) => plot::run(&args),
     }
 }
 

@@ -1,0 +1,70 @@
+//! `facegen add-person`: a new person's style, geometry and timing from their sequences.
+
+use anyhow::{Context, Result, bail};
+use facegen_core::estimate::add_person;
+use serde_json::json;
+
+use super::analyze::{named, read_sequence};
+use crate::cli::AddPersonArgs;
+
+pub fn run(args: &AddPersonArgs) -> Result<()> {
+    let model = super::load_model(&args.model)?;
+    let mut sequences = Vec::with_capacity(args.sequences.len());
+    let mut labels = Vec::with_capacity(args.sequences.len());
+    for item in &args.sequences {
+        let (label, path) = split_label(&model, item)?;
+        sequences.push(read_sequence(std::path::Path::new(path), &args.name, label.map_or("", |j| model.expressions()[j].as_str()))?);
+        labels.push(label);
+    }
+    let refs: Vec<&facegen_core::Sequence> = sequences.iter().collect();
+    let (added_model, added) =
+        add_person(&model, &args.name, &refs, &labels).with_context(|| format!("cannot add {} to {}", args.name, args.model.display()))?;
+    added_model.save(&args.output).with_context(|| format!("cannot write model {}", args.output.display()))?;
+    let expressions = model.expressions();
+    if args.json {
+        return super::print_json(&json!({
+            "name": args.name,
+            "sequences": sequences.iter().zip(&added.expressions).zip(&added.classified).zip(&added.fit).map(|(((s, &j), &c), f)| json!({
+                "path": s.source, "expression": expressions[j], "classified": c, "mean_error": f.mean, "max_error": f.max,
+            })).collect::<Vec<_>>(),
+            "style_weights": named(model.persons(), &added.style_weights),
+            "head_style_weights": named(model.persons(), &added.head_style_weights),
+            "residual": added.residual,
+            "output": args.output,
+        }));
+    }
+    for (((s, &j), &classified), fit) in sequences.iter().zip(&added.expressions).zip(&added.classified).zip(&added.fit) {
+        println!(
+            "{}: {} ({}), reconstruction error mean {:.6} max {:.6}",
+            s.source.display(),
+            expressions[j],
+            if classified { "classified" } else { "given" },
+            fit.mean,
+            fit.max
+        );
+    }
+    let weights = |w: &[f64]| {
+        model.persons().iter().zip(w).map(|(n, w)| format!("{n}={w:.4}")).collect::<Vec<_>>().join(", ")
+    };
+    println!("style of {}: {}", args.name, weights(&added.style_weights));
+    println!("head-motion style: {}", weights(&added.head_style_weights));
+    println!("style residual {:.6} (RMS per vertex over the cycle, data units)", added.residual);
+    println!("wrote {} with persons {}", args.output.display(), added_model.persons().join(", "));
+    Ok(())
+}
+
+/// `TYPE=PATH` (TYPE one of the model's expressions) or `PATH`.
+fn split_label<'a>(model: &facegen_core::Model, item: &'a str) -> Result<(Option<usize>, &'a str)> {
+    if let Some((label, path)) = item.split_once('=') {
+        if let Some(j) = model.expression_index(label) {
+            return Ok((Some(j), path));
+        }
+        if !std::path::Path::new(item).exists() {
+            bail!(
+                "'{item}': '{label}' is not an expression type of the model ({}), and no file or folder has that name",
+                model.expressions().join(", ")
+            );
+        }
+    }
+    Ok((None, item))
+}

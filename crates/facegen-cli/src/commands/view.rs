@@ -1,0 +1,96 @@
+//! `facegen view`: the live viewer window, or offscreen `--screenshot` / `--bench`.
+
+use std::io::IsTerminal as _;
+use std::path::Path;
+use std::sync::Arc;
+
+use anyhow::{Context, Result, bail};
+use facegen_core::{Mix, Model};
+use facegen_viewer::ViewOptions;
+
+use crate::cli::ViewArgs;
+use crate::weights;
+
+pub fn run(args: &ViewArgs) -> Result<()> {
+    let model = Arc::new(super::load_model(&args.model)?);
+    let offscreen = args.screenshot.is_some() || args.bench;
+    let options = options(&model, args, offscreen)?;
+    if let Some(path) = &args.screenshot {
+        let size = facegen_viewer::parse_size(&args.size)?;
+        let adapter = facegen_viewer::screenshot(model, options, size, path)
+            .with_context(|| format!("cannot render the screenshot {}", path.display()))?;
+        println!("wrote {} ({}x{}, {adapter})", path.display(), size[0], size[1]);
+    } else if args.bench {
+        if args.frames == 0 {
+            bail!("--frames must be at least 1");
+        }
+        let size = facegen_viewer::parse_size(&args.size)?;
+        let report = facegen_viewer::bench(model, options, size, args.frames).context("benchmark failed")?;
+        println!("{report}");
+    } else {
+        open_window(model, options)?;
+    }
+    Ok(())
+}
+
+/// The viewer's start-up settings from the options (defaults: the first person performing the
+/// first expression; offscreen at phase 0.5, in the window playing from 0).
+fn options(model: &Model, args: &ViewArgs, offscreen: bool) -> Result<ViewOptions> {
+    let mut options = ViewOptions::new(model);
+    let parse = |what: &str, text: &Option<String>| text.as_deref().map(|t| weights::parse(what, t)).transpose();
+    let first = |names: &[String]| vec![(names[0].clone(), 1.0_f32)];
+    let style = parse("--style", &args.style)?.unwrap_or_else(|| first(model.persons()));
+    let expression = parse("--expression", &args.expression)?.unwrap_or_else(|| first(model.expressions()));
+    let geometry = parse("--geometry", &args.geometry)?;
+    options.mix = Mix::from_names(model, &style, &expression, geometry.as_deref())?;
+    let to_expression = parse("--to-expression", &args.to_expression)?;
+    let to_geometry = parse("--to-geometry", &args.to_geometry)?;
+    if to_expression.is_some() || to_geometry.is_some() {
+        let geometry = to_geometry.or(geometry);
+        options.to = Some(Mix::from_names(
+            model,
+            &style,
+            to_expression.as_deref().unwrap_or(&expression),
+            geometry.as_deref(),
+        )?);
+    }
+    if let Some(p) = args.phase {
+        if !(0.0..=1.0).contains(&p) {
+            bail!("--phase must be in [0, 1] (normalized time, neutral 0 to neutral 1), got {p}");
+        }
+        options.phase = p;
+        options.playing = false;
+    } else if offscreen {
+        options.phase = 0.5;
+    }
+    options.head_motion = !args.no_head_motion;
+    options.colormap = args.colormap;
+    options.wireframe = args.wireframe;
+    Ok(options)
+}
+
+/// Opens the viewer window (blocks until it is closed).
+pub fn open_window(model: Arc<Model>, options: ViewOptions) -> Result<()> {
+    facegen_viewer::run_window(model, options).context("the viewer failed")
+}
+
+/// The end of `facegen demo`: open the viewer when there is a display (and a person at a
+/// terminal, not CI), otherwise say how to open it.
+pub fn after_demo(model: Model, model_path: &Path) {
+    let has = |var: &str| std::env::var_os(var).is_some_and(|v| !v.is_empty());
+    let display = has("DISPLAY") || has("WAYLAND_DISPLAY");
+    let interactive = !has("CI") && std::io::stdout().is_terminal();
+    let how = format!(
+        "facegen view {0}   (offscreen: facegen view {0} --screenshot face.png)",
+        model_path.display()
+    );
+    if display && interactive {
+        println!("opening the viewer (close the window to finish)");
+        let options = ViewOptions::new(&model);
+        if let Err(e) = open_window(Arc::new(model), options) {
+            eprintln!("the viewer could not open: {e:#}\nopen it later with: {how}");
+        }
+    } else {
+        println!("open the live viewer with: {how}");
+    }
+}

@@ -1,0 +1,201 @@
+//! Benchmark of `facegen train` stages on ICT-size data, beside a numpy baseline measured in
+//! the same run. Not a test: it prints numbers and ratios.
+//!
+//! Data: `scripts/bench.sh` bakes the ICT-FaceKit smiles (needs `../shared` and numpy) into
+//! `target/bench-data/{ict_npy,ict_obj}` and runs this; `FACEGEN_BENCH_DATA` points elsewhere.
+//! Trains on every person but `S` (the M, D, K split).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use facegen_core::decompose::hosvd;
+use facegen_core::read::read_dataset;
+use facegen_core::{Dataset, Mix, TrainConfig, train_with};
+
+fn main() {
+    let root = std::env::var_os("FACEGEN_BENCH_DATA")
+        .map_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/bench-data"), PathBuf::from);
+    let npy_dir = root.join("ict_npy");
+    if !npy_dir.exists() {
+        println!("SKIPPED: no benchmark data at {} (run scripts/bench.sh, which bakes it)", npy_dir.display());
+        return;
+    }
+
+    let (dataset, npy_secs, npy_bytes) = timed_read(&npy_dir);
+    let f32_bytes = dataset.frame_count() * dataset.topology.vertex_count * 12;
+    let mut data = dataset;
+    data.sequences.retain(|s| s.person != "S");
+    let train_f32 = data.frame_count() * data.topology.vertex_count * 12;
+    println!("data: {} ({:.1} MB float32 read, {:.1} MB used for training)", data.summary(), mb(f32_bytes), mb(train_f32));
+
+    let t = Instant::now();
+    let (model, report) = train_with(&data, &TrainConfig::default(), &|_| {}).expect("training");
+    let train_secs = t.elapsed().as_secs_f64();
+    let peak = peak_rss_bytes();
+    let times = &report.times;
+
+    // HOSVD alone, on the same coefficient tensor (rebuilt from the model: full rank, exact).
+    let (p, x) = (model.persons().len(), model.expressions().len());
+    let tucker = model.motion_decomposition();
+    let cells: Vec<Vec<f32>> = (0..p * x).map(|c| tucker.cell(c / x, c % x)).collect();
+    let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
+    let hosvd_secs = best_of(5, || {
+        hosvd(&refs, p, x, [None; 3]).expect("hosvd");
+    });
+
+    // One frame of synthesis for the full mesh: the product alone (what numpy does), and the
+    // whole frame (kernel vector, product, head pose).
+    let face = model.face(&Mix::cell(&model, 0, 0));
+    let mut out = vec![0.0_f32; 3 * model.vertex_count()];
+    let psi = model.kernel_space().psi(0.3);
+    let product_secs = best_of(5, || {
+        for _ in 0..200 {
+            face.positions_into(&psi, &mut out);
+        }
+    }) / 200.0;
+    let frame_secs = best_of(5, || {
+        for i in 0..200 {
+            face.frame_into(f64::from(i) / 199.0, true, &mut out);
+        }
+    }) / 200.0;
+    drop(cells);
+
+    let obj_dir = root.join("ict_obj");
+    let obj = obj_dir.exists().then(|| timed_read(&obj_dir));
+
+    let k = model.kernel_len();
+    let baseline = numpy_baseline(&[p, x, tucker.dim, 3 * model.vertex_count(), k]);
+
+    println!();
+    println!("{:<44} {:>12}  {}", "stage", "this run", "baseline / target");
+    row("read npy", npy_secs, &format!("{:.0} MB/s", mb(npy_bytes) / npy_secs));
+    if let Some((_, secs, bytes)) = &obj {
+        let rate = mb(*bytes) / secs;
+        row("read obj", *secs, &format!("{rate:.0} MB/s of input (target >= 200 MB/s: {})", pass(rate >= 200.0)));
+    } else {
+        println!("{:<44} {:>12}  (no {} : obj read not measured)", "read obj", "-", obj_dir.display());
+    }
+    row("align (thread time, all sequences)", times.align_cpu.as_secs_f64(), "");
+    row("embed (thread time)", times.embed_cpu.as_secs_f64(), "");
+    row("map (thread time)", times.map_cpu.as_secs_f64(), "");
+    row("decompose: motion + head + geometry HOSVD", times.decompose.as_secs_f64(), "");
+    row("evaluate (training reconstruction error)", times.evaluate.as_secs_f64(), "");
+    row("train wall-clock", train_secs, "");
+    let whole = npy_secs + train_secs;
+    row("whole training from npy (read + train)", whole, &format!("target < 1 s: {}", pass(whole < 1.0)));
+    let shape = format!("{p} x {x} x {}", tucker.dim);
+    match &baseline {
+        Some(b) => {
+            row(&format!("HOSVD of {shape}"), hosvd_secs, &format!(
+                "numpy {}: {:.4} s float64 ({:.1}x; target >= 5x: {}), {:.4} s float32 ({:.1}x)",
+                b.version,
+                b.hosvd64,
+                b.hosvd64 / hosvd_secs,
+                pass(b.hosvd64 / hosvd_secs >= 5.0),
+                b.hosvd32,
+                b.hosvd32 / hosvd_secs
+            ));
+            row_ms("one frame's product n + B psi (positions_into)", product_secs, &format!(
+                "numpy base + B @ psi: {:.4} ms float64 ({:.2}x; target > 1x: {}), {:.4} ms float32 ({:.2}x)",
+                b.frame64 * 1e3,
+                b.frame64 / product_secs,
+                pass(b.frame64 > product_secs),
+                b.frame32 * 1e3,
+                b.frame32 / product_secs
+            ));
+        }
+        None => {
+            row(&format!("HOSVD of {shape}"), hosvd_secs, "numpy baseline SKIPPED (python3 with numpy not found)");
+            row_ms("one frame's product (positions_into)", product_secs, "numpy baseline SKIPPED");
+        }
+    }
+    row_ms("one whole frame with head pose (frame_into)", frame_secs, "");
+    let ratio = peak as f64 / f32_bytes as f64;
+    println!(
+        "{:<44} {:>9.1} MB  {:.2}x the dataset's float32 size {:.1} MB (target <= 2x: {})",
+        "peak memory after training (VmHWM)",
+        mb(peak),
+        ratio,
+        mb(f32_bytes),
+        pass(ratio <= 2.0)
+    );
+}
+
+fn timed_read(dir: &Path) -> (Dataset, f64, usize) {
+    let bytes = folder_bytes(dir);
+    let t = Instant::now();
+    let data = read_dataset(dir).unwrap_or_else(|e| panic!("{e}"));
+    (data, t.elapsed().as_secs_f64(), bytes)
+}
+
+fn folder_bytes(dir: &Path) -> usize {
+    let mut total = 0;
+    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            total += folder_bytes(&path);
+        } else if matches!(path.extension().and_then(|e| e.to_str()), Some("obj" | "npy")) {
+            total += entry.metadata().map_or(0, |m| m.len() as usize);
+        }
+    }
+    total
+}
+
+fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
+    (0..n)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+struct Baseline {
+    version: String,
+    hosvd64: f64,
+    hosvd32: f64,
+    frame64: f64,
+    frame32: f64,
+}
+
+fn numpy_baseline(shape: &[usize]) -> Option<Baseline> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/baseline.py");
+    let out = Command::new("python3").arg(script).args(shape.iter().map(ToString::to_string)).output().ok()?;
+    if !out.status.success() {
+        eprintln!("numpy baseline failed: {}", String::from_utf8_lossy(&out.stderr));
+        return None;
+    }
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).ok()?;
+    Some(Baseline {
+        version: v["numpy"].as_str()?.to_owned(),
+        hosvd64: v["hosvd_secs_float64"].as_f64()?,
+        hosvd32: v["hosvd_secs_float32"].as_f64()?,
+        frame64: v["frame_secs_float64"].as_f64()?,
+        frame32: v["frame_secs_float32"].as_f64()?,
+    })
+}
+
+fn peak_rss_bytes() -> usize {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<usize>().ok()))
+        .map_or(0, |kb| kb * 1024)
+}
+
+fn row(name: &str, secs: f64, note: &str) {
+    println!("{name:<44} {secs:>10.4} s  {note}");
+}
+
+fn row_ms(name: &str, secs: f64, note: &str) {
+    println!("{name:<44} {:>9.4} ms  {note}", secs * 1e3);
+}
+
+fn mb(bytes: usize) -> f64 {
+    bytes as f64 / 1e6
+}
+
+fn pass(ok: bool) -> &'static str {
+    if ok { "met" } else { "MISSED" }
+}

@@ -1,0 +1,801 @@
+//! Analysis (Eq. 17): style and expression of a new performance, and a new person's style.
+//!
+//! A new sequence goes through the training stages ([`observe`]): its neutral face (the robust
+//! mean of its first and last frames) is aligned onto the model's mean neutral face, every frame
+//! is aligned onto that neutral (head motion removed), the motion relative to it is embedded on
+//! the circle (Eq. 3) and mapped by the model's GRBF (Eq. 6), giving its coefficient matrix
+//! `B_new` (K x 3V, canonical frame, data units).
+//!
+//! Eq. 17 asks for the style and expression vectors whose coefficients are nearest:
+//! `\min_{\alpha, \beta} \| B_{new} - B(s(\alpha), e(\beta)) \|` with convex weights
+//! `s = \sum_p \alpha_p s_p`, `e = \sum_j \beta_j e_j` (Eq. 15-16). The distance is measured in
+//! motion space, not between raw coefficients (which weigh kernel terms, not motion): with
+//! `G = \int_0^1 \psi(u) \psi(u)^T du` ([`crate::map::cycle_gram`], K x K),
+//! `\|X\|_G^2 = \mathrm{tr}(X^T G X) = \int_0^1 |X^T \psi(u)|^2 du` is the squared motion of `X`
+//! summed over the 3V coordinates and averaged over one cycle. Residuals are reported as
+//! `\sqrt{\|\cdot\|_G^2 / V}`: the RMS per-vertex motion distance over the cycle, in the data's
+//! units.
+//!
+//! Because `B(s, e)` is bilinear in `s` and `e`, `B(s(\alpha), e(\beta)) =
+//! \sum_{p,j} \alpha_p \beta_j C_{pj}` with `C_{pj}` the model's reconstructed training cells, so
+//! the whole problem lives in the (persons x expressions)^2 Gram matrix of the cells under `G`
+//! ([`CellSpace`]) and the observation's inner products with them ([`Projection`]). For one
+//! expression type `j` the residual is a convex quadratic in `\alpha` on the probability simplex,
+//! solved by accelerated projected gradient ([`simplex_least_squares`]); the type with the
+//! smallest residual is the classification. The joint `(\alpha, \beta)` alternates the two convex
+//! problems, starting from the best type.
+//!
+//! [`add_person`] stores the estimate as a new named style: a style row `S^T \alpha` in the motion
+//! decomposition, a head-motion style row estimated the same way from the head tracks (Eq. 10-11),
+//! the person's neutral face in a re-decomposed geometry model (Eq. 12-13), and per-cell timing
+//! curves and frame counts.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{DMatrix, SymmetricEigen, Vector3};
+use rayon::prelude::*;
+
+use crate::align::stride_for;
+use crate::decompose::Tucker;
+use crate::embed::TimingCurve;
+use crate::geometry::{geometry_model, neutral_into};
+use crate::map::{KernelSpace, cycle_gram, evaluate_into};
+use crate::mesh::vertex_errors;
+use crate::model::{FitError, Model};
+use crate::read::{MIN_FRAMES, Sequence};
+use crate::train::{POSE_VERTICES, fit_sequence, head_coefficients, onto_canonical, person_neutral, reconstruction_error};
+use crate::{Error, Result};
+
+/// Points on the circle that [`cycle_gram`] averages over.
+const GRAM_SAMPLES: usize = 1024;
+
+/// One sequence after the training stages, in the model's canonical frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Observation {
+    /// Where the frames came from (for messages).
+    pub source: PathBuf,
+    /// Number of frames T.
+    pub frames: usize,
+    /// Phase `u_t` of each frame (Eq. 3), non-decreasing from 0 to 1.
+    pub phases: Vec<f64>,
+    /// Facial motion relative to the person's neutral face, head motion removed: T x 3V.
+    pub motion: Vec<f32>,
+    /// GRBF coefficients of the motion, K x 3V term-major (Eq. 6).
+    pub coefficients: Vec<f32>,
+    /// GRBF coefficients of the head-pose track over normalized time, K x 7.
+    pub head: Vec<f32>,
+}
+
+impl Observation {
+    /// Motion of frame `t` (3V).
+    #[must_use]
+    pub fn motion_frame(&self, t: usize) -> &[f32] {
+        let n = self.motion.len() / self.frames;
+        &self.motion[t * n..(t + 1) * n]
+    }
+
+    /// The phase curve as the model stores it.
+    #[must_use]
+    pub fn timing(&self) -> TimingCurve {
+        TimingCurve::new(&self.phases)
+    }
+}
+
+/// One person's sequences after the training stages.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PersonObservation {
+    /// The person's neutral face in the model's canonical frame (3V).
+    pub neutral: Vec<f32>,
+    /// In the order given.
+    pub sequences: Vec<Observation>,
+}
+
+/// The model's mean neutral face (all persons' geometry weights equal), canonical frame.
+#[must_use]
+pub fn mean_neutral(model: &Model) -> Vec<f32> {
+    let p = model.persons().len();
+    let weights = vec![1.0 / p as f32; p];
+    let mut out = vec![0.0; 3 * model.vertex_count()];
+    neutral_into(&model.geometry, &model.geometry_vector(&weights), &mut out);
+    out
+}
+
+/// Checks that `sequence` can be analyzed with `model`: the same vertex count, enough frames.
+pub fn check_sequence(model: &Model, sequence: &Sequence) -> Result<()> {
+    check_frames(model, &sequence.source, sequence.frames.vertex_count, sequence.frames.count)
+}
+
+fn check_frames(model: &Model, source: &Path, vertices: usize, frames: usize) -> Result<()> {
+    if vertices != model.vertex_count() {
+        return Err(Error::format(
+            source,
+            format!(
+                "the sequence has {vertices} vertices, the model has {}; a sequence must be tracked on the \
+                 model's mesh (vertex correspondence is by file order)",
+                model.vertex_count()
+            ),
+        ));
+    }
+    if frames < MIN_FRAMES {
+        return Err(Error::format(source, format!("{frames} frames, at least {MIN_FRAMES} are needed")));
+    }
+    Ok(())
+}
+
+/// Runs one person's sequences through the training stages (alignment onto the model's mean
+/// neutral face, embedding, GRBF mapping with the model's kernel and parameters).
+pub fn observe(model: &Model, sequences: &[&Sequence]) -> Result<PersonObservation> {
+    if sequences.is_empty() {
+        return Err(Error::Dataset("no sequences to analyze".into()));
+    }
+    for s in sequences {
+        check_sequence(model, s)?;
+    }
+    let config = &model.config;
+    let stride = stride_for(model.vertex_count(), POSE_VERTICES);
+    let (neutral, poses) = person_neutral(sequences, stride, config.align_iterations);
+    let (neutral, firsts) = onto_canonical(&neutral, &poses, &mean_neutral(model), stride, config.align_iterations);
+    let pivot = Vector3::from(model.pivot);
+    let observed = sequences
+        .par_iter()
+        .zip(firsts.par_iter())
+        .map(|(s, first)| {
+            let fit = fit_sequence(s, &neutral, first, &model.kernel, config, stride)?;
+            // The aligned motion again, from the fitted poses (training does not keep it).
+            let n = neutral.len();
+            let mut motion = vec![0.0_f32; s.frames.count * n];
+            for (t, m) in motion.chunks_exact_mut(n).enumerate() {
+                fit.world_from_canonical[t].inverse().apply_into(s.frames.frame(t), m);
+                for (x, &b) in m.iter_mut().zip(&neutral) {
+                    *x -= b;
+                }
+            }
+            let head = head_coefficients(&fit.world_from_canonical, pivot, &model.kernel, config.smoothing)?;
+            Ok(Observation {
+                source: s.source.clone(),
+                frames: s.frames.count,
+                phases: fit.timing.samples.iter().map(|&u| f64::from(u)).collect(),
+                motion,
+                coefficients: fit.motion,
+                head,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(PersonObservation { neutral, sequences: observed })
+}
+
+/// Mean over frames of the mean per-vertex distance (data units) between `observation`'s motion
+/// at frame `t` and `predict(u_t, out)`, the motion predicted at the frame's phase `u_t`.
+#[must_use]
+pub fn error_at_phases(observation: &Observation, mut predict: impl FnMut(f64, &mut [f32])) -> f64 {
+    let n = observation.motion.len() / observation.frames;
+    let mut buf = vec![0.0_f32; n];
+    let mut sum = 0.0;
+    for t in 0..observation.frames {
+        predict(observation.phases[t], &mut buf);
+        sum += vertex_errors(&buf, observation.motion_frame(t)).0;
+    }
+    sum / observation.frames as f64
+}
+
+/// `out = B \psi(u)`: the motion of coefficients `B` (K x 3V) at phase `u`.
+pub fn model_motion(model: &Model, coefficients: &[f32], u: f64, out: &mut [f32]) {
+    let psi = model.kernel.psi(u);
+    evaluate_into(coefficients, &psi, None, out);
+}
+
+/// How closely `sequence` performs `reference` at equal phase: each frame of `reference` at its
+/// phase `u_t` against `sequence`'s GRBF motion at `u_t` (both observed with `model`); mean
+/// per-vertex distance, data units. Timing, head motion and neutral geometry do not enter.
+#[must_use]
+pub fn error_at_equal_phase(model: &Model, sequence: &Observation, reference: &Observation) -> f64 {
+    error_at_phases(reference, |u, out| model_motion(model, &sequence.coefficients, u, out))
+}
+
+// ---------------------------------------------------------------------------------------------
+// The motion-space metric and the cells under it
+
+/// `\langle X, Y \rangle_G = \mathrm{tr}(X^T G Y)` for term-major K x D coefficient matrices.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionMetric {
+    /// `G`, K x K.
+    pub gram: DMatrix<f64>,
+}
+
+impl MotionMetric {
+    #[must_use]
+    pub fn new(kernel: &KernelSpace) -> Self {
+        Self { gram: cycle_gram(kernel, GRAM_SAMPLES) }
+    }
+
+    /// `G X` (K x D).
+    #[must_use]
+    pub fn apply(&self, x: &[f32]) -> Vec<f32> {
+        let k = self.gram.nrows();
+        let d = x.len() / k;
+        assert_eq!(x.len(), k * d, "coefficients do not have K rows");
+        let g: Vec<f32> = (0..k * k).map(|i| self.gram[(i / k, i % k)] as f32).collect();
+        let mut out = vec![0.0_f32; k * d];
+        // Column blocks in parallel: out[r, block] = sum_l G[r, l] x[l, block].
+        const BLOCK: usize = 2048;
+        let blocks: Vec<(usize, Vec<f32>)> = (0..d)
+            .step_by(BLOCK)
+            .collect::<Vec<_>>()
+            .into_par_iter()
+            .map(|start| {
+                let w = BLOCK.min(d - start);
+                let mut acc = vec![0.0_f32; k * w];
+                for l in 0..k {
+                    let src = &x[l * d + start..l * d + start + w];
+                    for r in 0..k {
+                        let gl = g[r * k + l];
+                        for (a, &v) in acc[r * w..(r + 1) * w].iter_mut().zip(src) {
+                            *a += gl * v;
+                        }
+                    }
+                }
+                (start, acc)
+            })
+            .collect();
+        for (start, acc) in blocks {
+            let w = BLOCK.min(d - start);
+            for r in 0..k {
+                out[r * d + start..r * d + start + w].copy_from_slice(&acc[r * w..(r + 1) * w]);
+            }
+        }
+        out
+    }
+
+    /// `\langle X, Y \rangle_G`.
+    #[must_use]
+    pub fn inner(&self, x: &[f32], y: &[f32]) -> f64 {
+        dot(&self.apply(x), y)
+    }
+}
+
+/// Dot product accumulated in f64.
+pub(crate) fn dot(x: &[f32], y: &[f32]) -> f64 {
+    x.par_chunks(8192)
+        .zip(y.par_chunks(8192))
+        .map(|(a, b)| a.iter().zip(b).map(|(p, q)| f64::from(*p) * f64::from(*q)).sum::<f64>())
+        .sum()
+}
+
+/// A persons x expressions grid of cells seen through an inner product: their Gram matrix.
+/// Cell `(p, j)` has index `p * expressions + j`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CellSpace {
+    pub persons: usize,
+    pub expressions: usize,
+    /// `\langle C_a, C_b \rangle`, (PX) x (PX).
+    pub gram: DMatrix<f64>,
+}
+
+/// An observation seen from a [`CellSpace`]: its inner products with the cells and its own
+/// squared norm, under the same inner product.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Projection {
+    pub cross: Vec<f64>,
+    pub norm2: f64,
+}
+
+/// The cells of a Tucker model (its training style and expression rows) under `G`, ready to
+/// project coefficient matrices onto.
+#[derive(Clone, Debug)]
+pub struct TuckerCells<'a> {
+    tucker: &'a Tucker,
+    metric: MotionMetric,
+    /// Basis weights `A x1 s_p x2 e_j` of each cell (PX x r3).
+    weights: Vec<Vec<f64>>,
+    pub space: CellSpace,
+}
+
+impl<'a> TuckerCells<'a> {
+    /// Cells of `tucker` whose rows `dim / K` long are coefficient matrices under `metric`.
+    #[must_use]
+    pub fn new(tucker: &'a Tucker, metric: MotionMetric) -> Self {
+        let (persons, expressions) = (tucker.persons(), tucker.expressions());
+        let r3 = tucker.ranks[2];
+        let rows: Vec<&[f32]> = tucker.basis.chunks_exact(tucker.dim).collect();
+        // M = F^T G F (r3 x r3).
+        let g_rows: Vec<Vec<f32>> = rows.iter().map(|r| metric.apply(r)).collect();
+        let m = DMatrix::from_fn(r3, r3, |a, b| dot(&g_rows[a], rows[b]));
+        let m = (&m + m.transpose()) * 0.5;
+        let weights: Vec<Vec<f64>> = (0..persons * expressions)
+            .map(|c| tucker.basis_weights(tucker.style_of(c / expressions), tucker.expression_of(c % expressions)))
+            .collect();
+        let w = DMatrix::from_fn(r3, weights.len(), |k, c| weights[c][k]);
+        let gram = w.transpose() * m * w;
+        Self { tucker, metric, weights, space: CellSpace { persons, expressions, gram } }
+    }
+
+    /// Inner products of coefficients `x` (K x D) with every cell, and `|x|_G^2`.
+    #[must_use]
+    pub fn project(&self, x: &[f32]) -> Projection {
+        let gx = self.metric.apply(x);
+        let c: Vec<f64> = self.tucker.basis.chunks_exact(self.tucker.dim).map(|row| dot(row, &gx)).collect();
+        let cross = self.weights.iter().map(|w| w.iter().zip(&c).map(|(a, b)| a * b).sum()).collect();
+        Projection { cross, norm2: dot(x, &gx) }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Eq. 17 on a cell space
+
+/// `\min_\alpha \alpha^T H \alpha - 2 b^T \alpha` over the probability simplex
+/// (`\alpha \ge 0`, `\sum \alpha = 1`): accelerated projected gradient (FISTA with restart),
+/// step `1 / (2 \lambda_{max}(H))`, until no weight moves by more than 1e-12.
+#[must_use]
+pub fn simplex_least_squares(h: &DMatrix<f64>, b: &[f64]) -> Vec<f64> {
+    let n = b.len();
+    if n == 1 {
+        return vec![1.0];
+    }
+    let lmax = SymmetricEigen::new(h.clone()).eigenvalues.max();
+    if !(lmax.is_finite() && lmax > 0.0) {
+        return vec![1.0 / n as f64; n];
+    }
+    let step = 0.5 / lmax;
+    let gradient = |x: &[f64]| -> Vec<f64> { (0..n).map(|i| 2.0 * ((0..n).map(|j| h[(i, j)] * x[j]).sum::<f64>() - b[i])).collect() };
+    let mut x = vec![1.0 / n as f64; n];
+    let mut y = x.clone();
+    let mut t = 1.0_f64;
+    for _ in 0..100_000 {
+        let g = gradient(&y);
+        let next = project_simplex(&y.iter().zip(&g).map(|(v, d)| v - step * d).collect::<Vec<_>>());
+        let moved: Vec<f64> = next.iter().zip(&x).map(|(a, b)| a - b).collect();
+        let change = moved.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
+        // Restart the momentum when it points uphill.
+        let uphill = g.iter().zip(&moved).map(|(a, b)| a * b).sum::<f64>() > 0.0;
+        let t_next = if uphill { 1.0 } else { f64::midpoint(1.0, (1.0 + 4.0 * t * t).sqrt()) };
+        let beta = if uphill { 0.0 } else { (t - 1.0) / t_next };
+        y = next.iter().zip(&moved).map(|(a, d)| a + beta * d).collect();
+        x = next;
+        t = t_next;
+        if change < 1e-12 {
+            break;
+        }
+    }
+    x
+}
+
+/// Euclidean projection onto the probability simplex (sort-based, Duchi et al. 2008).
+fn project_simplex(v: &[f64]) -> Vec<f64> {
+    let mut u = v.to_vec();
+    u.sort_by(|a, b| b.total_cmp(a));
+    let mut sum = 0.0;
+    let mut theta = 0.0;
+    for (j, &uj) in u.iter().enumerate() {
+        sum += uj;
+        let candidate = (sum - 1.0) / (j + 1) as f64;
+        if uj - candidate > 0.0 {
+            theta = candidate;
+        }
+    }
+    v.iter().map(|x| (x - theta).max(0.0)).collect()
+}
+
+impl CellSpace {
+    fn cell(&self, p: usize, j: usize) -> usize {
+        p * self.expressions + j
+    }
+
+    /// Squared residual `|x - \sum_{p,j} \alpha_p \beta_j C_{pj}|^2`.
+    #[must_use]
+    pub fn residual2(&self, proj: &Projection, alpha: &[f64], beta: &[f64]) -> f64 {
+        let c: Vec<(usize, f64)> = (0..self.persons)
+            .flat_map(|p| (0..self.expressions).map(move |j| (p, j)))
+            .map(|(p, j)| (self.cell(p, j), alpha[p] * beta[j]))
+            .collect();
+        let mut r = proj.norm2;
+        for &(a, wa) in &c {
+            r -= 2.0 * wa * proj.cross[a];
+            for &(b, wb) in &c {
+                r += wa * wb * self.gram[(a, b)];
+            }
+        }
+        r.max(0.0)
+    }
+
+    /// Best convex style weights for observations `(projection, expression weights)` together:
+    /// `\min_\alpha \sum_i |x_i - \sum_{p,j} \alpha_p \beta_{ij} C_{pj}|^2`. Returns the weights and
+    /// the summed squared residual.
+    #[must_use]
+    pub fn fit_style(&self, observations: &[(&Projection, &[f64])]) -> (Vec<f64>, f64) {
+        let p = self.persons;
+        let mut h = DMatrix::<f64>::zeros(p, p);
+        let mut b = vec![0.0; p];
+        for (proj, beta) in observations {
+            for a in 0..p {
+                for (j, &bj) in beta.iter().enumerate() {
+                    b[a] += bj * proj.cross[self.cell(a, j)];
+                    for q in 0..p {
+                        for (k, &bk) in beta.iter().enumerate() {
+                            h[(a, q)] += bj * bk * self.gram[(self.cell(a, j), self.cell(q, k))];
+                        }
+                    }
+                }
+            }
+        }
+        let alpha = simplex_least_squares(&h, &b);
+        let r = observations.iter().map(|(proj, beta)| self.residual2(proj, &alpha, beta)).sum();
+        (alpha, r)
+    }
+
+    /// Best convex expression weights for one observation at style weights `alpha`.
+    #[must_use]
+    pub fn fit_expression(&self, proj: &Projection, alpha: &[f64]) -> Vec<f64> {
+        let x = self.expressions;
+        let mut h = DMatrix::<f64>::zeros(x, x);
+        let mut b = vec![0.0; x];
+        for j in 0..x {
+            for (p, &ap) in alpha.iter().enumerate() {
+                b[j] += ap * proj.cross[self.cell(p, j)];
+                for k in 0..x {
+                    for (q, &aq) in alpha.iter().enumerate() {
+                        h[(j, k)] += ap * aq * self.gram[(self.cell(p, j), self.cell(q, k))];
+                    }
+                }
+            }
+        }
+        simplex_least_squares(&h, &b)
+    }
+
+    /// Eq. 17 for one observation: the best style for each expression type, the type with the
+    /// smallest residual, then style and expression weights jointly (alternating, from there).
+    #[must_use]
+    pub fn analyze(&self, proj: &Projection) -> Fit {
+        let candidates: Vec<(Vec<f64>, f64)> = (0..self.expressions)
+            .map(|j| self.fit_style(&[(proj, one_hot(self.expressions, j).as_slice())]))
+            .collect();
+        let best = (0..self.expressions).min_by(|&a, &b| candidates[a].1.total_cmp(&candidates[b].1)).unwrap_or(0);
+        let mut alpha = candidates[best].0.clone();
+        let mut beta = one_hot(self.expressions, best);
+        let mut r = candidates[best].1;
+        for _ in 0..200 {
+            let next_beta = self.fit_expression(proj, &alpha);
+            let (next_alpha, next_r) = self.fit_style(&[(proj, &next_beta)]);
+            if next_r > r {
+                break;
+            }
+            let gain = r - next_r;
+            (alpha, beta, r) = (next_alpha, next_beta, next_r);
+            if gain <= 1e-12 * proj.norm2.max(f64::MIN_POSITIVE) {
+                break;
+            }
+        }
+        Fit { expression: best, candidates, style_weights: alpha, expression_weights: beta, residual2: r }
+    }
+}
+
+/// What [`CellSpace::analyze`] found (squared residuals, in the space's inner product).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fit {
+    /// The expression type with the smallest residual.
+    pub expression: usize,
+    /// Per expression type: its best style weights and squared residual.
+    pub candidates: Vec<(Vec<f64>, f64)>,
+    /// Joint convex weights.
+    pub style_weights: Vec<f64>,
+    pub expression_weights: Vec<f64>,
+    pub residual2: f64,
+}
+
+fn one_hot(n: usize, i: usize) -> Vec<f64> {
+    (0..n).map(|j| if j == i { 1.0 } else { 0.0 }).collect()
+}
+
+// ---------------------------------------------------------------------------------------------
+// On a model
+
+/// The model's side of Eq. 17: its motion and head cells under the motion-space metric.
+/// Building it costs a few K x K x 3V products; reuse it for many observations.
+pub struct Estimator<'a> {
+    pub model: &'a Model,
+    /// The motion cells `C_{pj}` (K x 3V each) and head-motion cells (K x 7) under `G`.
+    pub motion: TuckerCells<'a>,
+    pub head: TuckerCells<'a>,
+}
+
+/// Eq. 17 for one sequence on a model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Analysis {
+    /// The estimated expression type (smallest residual), index into the model's expressions.
+    pub expression: usize,
+    /// Convex weights of the joint fit, one per expression type and one per training person.
+    pub expression_weights: Vec<f64>,
+    pub style_weights: Vec<f64>,
+    /// `s = \sum_p \alpha_p s_p` and `e = \sum_j \beta_j e_j` (raw vectors of the decomposition).
+    pub style_vector: Vec<f64>,
+    pub expression_vector: Vec<f64>,
+    /// RMS per-vertex motion distance over the cycle (data units) of the joint fit.
+    pub residual: f64,
+    /// Per expression type: RMS residual with its best style, and that style's weights.
+    pub residuals: Vec<f64>,
+    pub candidate_styles: Vec<Vec<f64>>,
+    /// RMS per-vertex motion of the sequence itself over the cycle, for scale.
+    pub motion_rms: f64,
+}
+
+impl<'a> Estimator<'a> {
+    /// Needs a model with at least two persons: with one, there is no style to estimate.
+    pub fn new(model: &'a Model) -> Result<Self> {
+        if model.persons().len() < 2 {
+            return Err(Error::Config(format!(
+                "the model has one person ({}); estimating a style needs a model trained on at least two",
+                model.persons().join(", ")
+            )));
+        }
+        let metric = MotionMetric::new(&model.kernel);
+        Ok(Self {
+            model,
+            motion: TuckerCells::new(&model.motion, metric.clone()),
+            head: TuckerCells::new(&model.head, metric),
+        })
+    }
+
+    fn rms(&self, squared: f64) -> f64 {
+        (squared.max(0.0) / self.model.vertex_count() as f64).sqrt()
+    }
+
+    /// Eq. 17 for one observed sequence.
+    #[must_use]
+    pub fn analyze(&self, observation: &Observation) -> Analysis {
+        let proj = self.motion.project(&observation.coefficients);
+        let fit = self.motion.space.analyze(&proj);
+        let weights32 = |w: &[f64]| w.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+        Analysis {
+            expression: fit.expression,
+            style_vector: self.model.style_vector(&weights32(&fit.style_weights)),
+            expression_vector: self.model.expression_vector(&weights32(&fit.expression_weights)),
+            residual: self.rms(fit.residual2),
+            residuals: fit.candidates.iter().map(|(_, r)| self.rms(*r)).collect(),
+            candidate_styles: fit.candidates.into_iter().map(|(a, _)| a).collect(),
+            expression_weights: fit.expression_weights,
+            style_weights: fit.style_weights,
+            motion_rms: self.rms(proj.norm2),
+        }
+    }
+
+    /// The motion coefficients (K x 3V) for convex style weights `alpha` and expression type `j`:
+    /// `\sum_p \alpha_p C_{pj}`.
+    #[must_use]
+    pub fn predict(&self, alpha: &[f64], j: usize) -> Vec<f32> {
+        let t = &self.model.motion;
+        let r1 = t.ranks[0];
+        let mut s = vec![0.0; r1];
+        for (p, &a) in alpha.iter().enumerate() {
+            for (o, &v) in s.iter_mut().zip(t.style_of(p)) {
+                *o += a * v;
+            }
+        }
+        let mut out = vec![0.0; t.dim];
+        t.cell_into(&s, t.expression_of(j), &mut out);
+        out
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// A new person
+
+/// What [`add_person`] estimated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AddedPerson {
+    /// Expression type of each sequence (given, or classified by Eq. 17).
+    pub expressions: Vec<usize>,
+    /// Whether each type was classified (true) or given (false).
+    pub classified: Vec<bool>,
+    /// Convex weights over the model's persons of the new motion style and head-motion style.
+    pub style_weights: Vec<f64>,
+    pub head_style_weights: Vec<f64>,
+    /// RMS per-vertex motion residual of the style fit over all the sequences (data units).
+    pub residual: f64,
+    /// Reconstruction error of the new model's cells for the performed types (world
+    /// coordinates, head motion included, data units), in the order of `expressions`.
+    pub fit: Vec<FitError>,
+}
+
+/// A copy of `model` with a new person `name` whose style (motion and head motion), neutral
+/// geometry and timing are estimated from their `sequences`. `expressions[i]` names the type of
+/// sequence `i` (an index into the model's expressions) or `None` to classify it (Eq. 17).
+/// Each type may be performed at most once.
+///
+/// The new person's cells for types they did not perform take the training persons' mean timing
+/// curve and frame count, and a fit error of zero (there is nothing to compare with).
+pub fn add_person(model: &Model, name: &str, sequences: &[&Sequence], expressions: &[Option<usize>]) -> Result<(Model, AddedPerson)> {
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(Error::Config("the new person needs a non-empty name".into()));
+    }
+    if model.person_index(name).is_some() {
+        return Err(Error::Config(format!(
+            "a person named '{name}' is already in the model ({}); choose another name",
+            model.persons().join(", ")
+        )));
+    }
+    if expressions.len() != sequences.len() {
+        return Err(Error::Config(format!("{} sequences but {} expression labels", sequences.len(), expressions.len())));
+    }
+    if let Some(&Some(j)) = expressions.iter().find(|e| e.is_some_and(|j| j >= model.expressions().len())) {
+        return Err(Error::Config(format!("expression index {j} is out of range")));
+    }
+    let estimator = Estimator::new(model)?;
+    let observed = observe(model, sequences)?;
+
+    // Types: given, or the best one by Eq. 17.
+    let cells = &estimator.motion;
+    let projections: Vec<Projection> = observed.sequences.iter().map(|o| cells.project(&o.coefficients)).collect();
+    let types: Vec<usize> = projections
+        .iter()
+        .zip(expressions)
+        .map(|(p, given)| given.unwrap_or_else(|| cells.space.analyze(p).expression))
+        .collect();
+    for (i, &j) in types.iter().enumerate() {
+        if let Some(k) = types[..i].iter().position(|&t| t == j) {
+            return Err(Error::Dataset(format!(
+                "{} and {} are both '{}' ({}); give each expression type at most once",
+                sequences[k].source.display(),
+                sequences[i].source.display(),
+                model.expressions[j],
+                if expressions[i].is_some() && expressions[k].is_some() { "as labelled" } else { "as classified" }
+            )));
+        }
+    }
+    let x = model.expressions().len();
+    let betas: Vec<Vec<f64>> = types.iter().map(|&j| one_hot(x, j)).collect();
+    let pairs: Vec<(&Projection, &[f64])> = projections.iter().zip(&betas).map(|(p, b)| (p, b.as_slice())).collect();
+    let (alpha, r2) = cells.space.fit_style(&pairs);
+
+    let head_cells = &estimator.head;
+    let head_projections: Vec<Projection> = observed.sequences.iter().map(|o| head_cells.project(&o.head)).collect();
+    let head_pairs: Vec<(&Projection, &[f64])> = head_projections.iter().zip(&betas).map(|(p, b)| (p, b.as_slice())).collect();
+    let (head_alpha, _) = head_cells.space.fit_style(&head_pairs);
+
+    let mut new = model.clone();
+    new.persons.push(name.to_owned());
+    append_style(&mut new.motion, &alpha);
+    append_style(&mut new.head, &head_alpha);
+    let mut neutrals: Vec<Vec<f32>> = (0..model.persons().len()).map(|p| model.geometry.cell(p, 0)).collect();
+    neutrals.push(observed.neutral.clone());
+    new.geometry = geometry_model(&neutrals, model.config.style_rank)?;
+    let samples = model.frame_counts.iter().copied().max().unwrap_or(2);
+    let persons = model.persons().len();
+    for j in 0..x {
+        if let Some(i) = types.iter().position(|&t| t == j) {
+            new.timing.push(observed.sequences[i].timing());
+            new.frame_counts.push(observed.sequences[i].frames);
+        } else {
+            let curves: Vec<(&TimingCurve, f64)> = (0..persons).map(|p| (model.timing(p, j), 1.0)).collect();
+            new.timing.push(TimingCurve::blend(&curves, samples));
+            let mean = (0..persons).map(|p| model.frame_count(p, j)).sum::<usize>() as f64 / persons as f64;
+            new.frame_counts.push((mean.round() as usize).max(2));
+        }
+        new.fit.push(FitError::default());
+    }
+    let mut fit = Vec::with_capacity(types.len());
+    for (s, &j) in sequences.iter().zip(&types) {
+        let e = reconstruction_error(&new, persons, j, s)?;
+        new.fit[persons * x + j] = e;
+        fit.push(e);
+    }
+    let vertices = sequences.len() as f64 * model.vertex_count() as f64;
+    let added = AddedPerson {
+        classified: expressions.iter().map(Option::is_none).collect(),
+        expressions: types,
+        style_weights: alpha,
+        head_style_weights: head_alpha,
+        residual: (r2.max(0.0) / vertices).sqrt(),
+        fit,
+    };
+    Ok((new, added))
+}
+
+/// Appends the style row `S^T \alpha` (a convex mix of the existing rows).
+fn append_style(t: &mut Tucker, alpha: &[f64]) {
+    let r1 = t.ranks[0];
+    let mut row = vec![0.0; r1];
+    for (p, &a) in alpha.iter().enumerate() {
+        for (o, &v) in row.iter_mut().zip(t.style_of(p)) {
+            *o += a * v;
+        }
+    }
+    t.style.extend(row);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn simplex_projection_lands_on_the_simplex() {
+        for v in [vec![0.2, 0.3, 0.5], vec![3.0, -1.0, 0.5], vec![-2.0, -2.0, -2.0], vec![0.9, 0.9]] {
+            let x = project_simplex(&v);
+            assert!((x.iter().sum::<f64>() - 1.0).abs() < 1e-12, "{v:?} -> {x:?}");
+            assert!(x.iter().all(|&a| a >= 0.0));
+        }
+        // A point already on the simplex stays where it is.
+        let x = project_simplex(&[0.2, 0.3, 0.5]);
+        assert!((x[0] - 0.2).abs() < 1e-12 && (x[2] - 0.5).abs() < 1e-12);
+    }
+
+    /// Random-ish vectors as cells, the Euclidean inner product.
+    fn space_of(cells: &[Vec<f64>], persons: usize, expressions: usize) -> CellSpace {
+        let n = cells.len();
+        let gram = DMatrix::from_fn(n, n, |a, b| cells[a].iter().zip(&cells[b]).map(|(x, y)| x * y).sum());
+        CellSpace { persons, expressions, gram }
+    }
+
+    fn project(cells: &[Vec<f64>], x: &[f64]) -> Projection {
+        Projection {
+            cross: cells.iter().map(|c| c.iter().zip(x).map(|(a, b)| a * b).sum()).collect(),
+            norm2: x.iter().map(|a| a * a).sum(),
+        }
+    }
+
+    fn cells(persons: usize, expressions: usize, d: usize) -> Vec<Vec<f64>> {
+        let mut state = 11_u64;
+        (0..persons * expressions)
+            .map(|_| {
+                (0..d)
+                    .map(|_| {
+                        state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+                        ((state >> 33) as f64 / f64::from(1u32 << 31)) - 0.5
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn recovers_convex_style_weights_and_the_type_of_a_mixed_cell() {
+        let (p, x, d) = (4, 3, 50);
+        let c = cells(p, x, d);
+        let space = space_of(&c, p, x);
+        let alpha = [0.1, 0.6, 0.0, 0.3];
+        let j = 2;
+        let obs: Vec<f64> = (0..d).map(|i| (0..p).map(|q| alpha[q] * c[q * x + j][i]).sum()).collect();
+        let fit = space.analyze(&project(&c, &obs));
+        assert_eq!(fit.expression, j);
+        for (a, b) in fit.candidates[j].0.iter().zip(&alpha) {
+            assert!((a - b).abs() < 1e-6, "style weights {:?} vs {alpha:?}", fit.candidates[j].0);
+        }
+        assert!(fit.candidates[j].1 < 1e-9, "residual of the right type {}", fit.candidates[j].1);
+        for (k, (_, r)) in fit.candidates.iter().enumerate() {
+            if k != j {
+                assert!(*r > 1.0, "type {k} fits too well: {r}");
+            }
+        }
+        assert!((fit.expression_weights[j] - 1.0).abs() < 1e-6, "{:?}", fit.expression_weights);
+    }
+
+    #[test]
+    fn style_outside_the_hull_gets_the_nearest_convex_weights() {
+        // Cells on a line: person 0 at 0, person 1 at 1 (one coordinate). An observation at 1.5
+        // is nearest the convex hull at person 1.
+        let c = vec![vec![0.0, 1.0], vec![1.0, 1.0]];
+        let space = space_of(&c, 2, 1);
+        let (alpha, r) = space.fit_style(&[(&project(&c, &[1.5, 1.0]), &[1.0][..])]);
+        assert!((alpha[1] - 1.0).abs() < 1e-9 && alpha[0].abs() < 1e-9, "{alpha:?}");
+        assert!((r - 0.25).abs() < 1e-9, "residual {r}");
+    }
+
+    #[test]
+    fn metric_is_the_motion_averaged_over_the_cycle() {
+        // |X|_G^2 equals the mean over the circle of |X^T psi(u)|^2.
+        let kernel = KernelSpace::new(crate::Kernel::Gaussian, 12, 1.0);
+        let metric = MotionMetric::new(&kernel);
+        let k = kernel.len();
+        let d = 5;
+        let x: Vec<f32> = (0..k * d).map(|i| ((i * 7 % 13) as f32 - 6.0) * 0.1).collect();
+        let mut direct = 0.0;
+        let n = 4096;
+        let mut out = vec![0.0_f32; d];
+        for i in 0..n {
+            crate::map::evaluate_into(&x, &kernel.psi(i as f64 / n as f64), None, &mut out);
+            direct += out.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>();
+        }
+        direct /= f64::from(n);
+        let via_g = metric.inner(&x, &x);
+        assert!((via_g - direct).abs() < 1e-4 * direct, "{via_g} vs {direct}");
+    }
+}

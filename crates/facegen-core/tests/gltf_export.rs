@@ -1,0 +1,261 @@
+//! glTF export against the frames `facegen export --format npy` writes.
+//!
+//! Each export is loaded with the `gltf` crate and evaluated here, independently of facegen's
+//! own glTF reader: at keyframe `t`, `POSITION + \sum_i w_{t,i} target_i` (morph targets and the
+//! `weights` channel), then the node transforms of the mesh's ancestors (translation / rotation
+//! channels at key `t`, static TRS otherwise). The result is compared with
+//! [`Model::synthesize`] written as npy by [`facegen_core::export::write_npy`] and read back.
+//! Tolerance: 1e-4 data units (centimetres for the demo data) at every vertex of every frame.
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use facegen_core::demo::{DemoConfig, demo_dataset};
+use facegen_core::export::gltf::{GltfFormat, GltfOptions, MorphAnimation, write_gltf};
+use facegen_core::{Kernel, Mix, Model, Synthesis, TrainConfig};
+use ndarray::Array3;
+use ndarray_npy::ReadNpyExt;
+
+const TOLERANCE: f32 = 1e-4;
+
+fn demo_model() -> &'static Model {
+    static MODEL: OnceLock<Model> = OnceLock::new();
+    MODEL.get_or_init(|| facegen_core::train(&demo_dataset(&DemoConfig::default()), &TrainConfig::default()).unwrap())
+}
+
+fn thin_plate_model() -> &'static Model {
+    static MODEL: OnceLock<Model> = OnceLock::new();
+    MODEL.get_or_init(|| {
+        let config = TrainConfig::default().with_kernel(Kernel::ThinPlate).with_centers(8);
+        facegen_core::train(&demo_dataset(&DemoConfig::default()), &config).unwrap()
+    })
+}
+
+fn mix(model: &Model, style: &[(&str, f32)], expression: &[(&str, f32)], geometry: Option<&[(&str, f32)]>) -> Mix {
+    let own = |w: &[(&str, f32)]| w.iter().map(|(n, x)| ((*n).to_owned(), *x)).collect::<Vec<_>>();
+    let geometry = geometry.map(own);
+    Mix::from_names(model, &own(style), &own(expression), geometry.as_deref()).unwrap()
+}
+
+/// The requests of the issue: a fixed mix, an expression transition (Fig. 6), a geometry
+/// transition (Eq. 18), and a style + expression transition (quadratic in lambda).
+fn requests(model: &Model) -> Vec<(&'static str, Synthesis)> {
+    let fixed = mix(model, &[("alice", 0.7), ("chen", 0.3)], &[("soft_affection", 0.6), ("devious_smirk", 0.4)], None);
+    let smirk = mix(model, &[("alice", 0.7), ("chen", 0.3)], &[("devious_smirk", 1.0)], None);
+    let bruno_geometry =
+        mix(model, &[("alice", 0.7), ("chen", 0.3)], &[("soft_affection", 0.6), ("devious_smirk", 0.4)], Some(&[("bruno", 1.0)]));
+    let chen_smirk = mix(model, &[("chen", 1.0)], &[("devious_smirk", 1.0)], None);
+    let request = |from: &Mix, to: Option<&Mix>, frames: usize, head_motion: bool| Synthesis {
+        from: from.clone(),
+        to: to.cloned(),
+        frames,
+        timing: None,
+        head_motion,
+    };
+    vec![
+        ("fixed", request(&fixed, None, 37, true)),
+        ("fixed_no_head", request(&fixed, None, 12, false)),
+        ("expression_transition", request(&fixed, Some(&smirk), 41, true)),
+        ("geometry_transition", request(&fixed, Some(&bruno_geometry), 30, true)),
+        ("style_and_expression_transition", request(&fixed, Some(&chen_smirk), 45, true)),
+    ]
+}
+
+/// Column-major 4x4 product `a b`.
+fn mul(a: &[[f32; 4]; 4], b: &[[f32; 4]; 4]) -> [[f32; 4]; 4] {
+    let mut out = [[0.0_f32; 4]; 4];
+    for (c, col) in out.iter_mut().enumerate() {
+        for (r, x) in col.iter_mut().enumerate() {
+            *x = (0..4).map(|k| a[k][r] * b[c][k]).sum();
+        }
+    }
+    out
+}
+
+/// Evaluates every keyframe of a facegen export with the `gltf` crate (see the module docs).
+fn evaluate(path: &Path) -> (Vec<Vec<f32>>, Vec<f32>, gltf::Document) {
+    let (doc, buffers, _) = gltf::import(path).unwrap();
+    let data = |b: gltf::Buffer| Some(&*buffers[b.index()]);
+    let mesh_node = doc.nodes().find(|n| n.mesh().is_some()).unwrap();
+    let primitive = mesh_node.mesh().unwrap().primitives().next().unwrap();
+    let reader = primitive.reader(data);
+    let base: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+    let targets: Vec<Vec<[f32; 3]>> =
+        reader.read_morph_targets().map(|(positions, _, _)| positions.unwrap().collect()).collect();
+
+    let animation = doc.animations().next().unwrap();
+    let mut times = Vec::new();
+    let mut weights = Vec::new();
+    let mut translations: Vec<(usize, Vec<[f32; 3]>)> = Vec::new();
+    let mut rotations: Vec<(usize, Vec<[f32; 4]>)> = Vec::new();
+    for channel in animation.channels() {
+        assert_eq!(channel.sampler().interpolation(), gltf::animation::Interpolation::Linear);
+        let r = channel.reader(data);
+        times = r.read_inputs().unwrap().collect();
+        let node = channel.target().node().index();
+        match r.read_outputs().unwrap() {
+            gltf::animation::util::ReadOutputs::MorphTargetWeights(w) => {
+                assert_eq!(node, mesh_node.index());
+                weights = w.into_f32().collect();
+            }
+            gltf::animation::util::ReadOutputs::Translations(t) => translations.push((node, t.collect())),
+            gltf::animation::util::ReadOutputs::Rotations(q) => rotations.push((node, q.into_f32().collect())),
+            gltf::animation::util::ReadOutputs::Scales(_) => panic!("facegen writes no scale channel"),
+        }
+    }
+    assert_eq!(weights.len(), times.len() * targets.len());
+
+    // Ancestors of the mesh node, root first.
+    let parent_of = |i: usize| doc.nodes().find(|n| n.children().any(|c| c.index() == i));
+    let mut chain = vec![mesh_node.clone()];
+    while let Some(p) = parent_of(chain[0].index()) {
+        chain.insert(0, p);
+    }
+
+    let frames = (0..times.len())
+        .map(|t| {
+            let mut world = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+            for node in &chain {
+                let (mut translation, mut rotation, scale) = node.transform().decomposed();
+                if let Some((_, keys)) = translations.iter().find(|(n, _)| *n == node.index()) {
+                    translation = keys[t];
+                }
+                if let Some((_, keys)) = rotations.iter().find(|(n, _)| *n == node.index()) {
+                    rotation = keys[t];
+                }
+                let local = gltf::scene::Transform::Decomposed { translation, rotation, scale }.matrix();
+                world = mul(&world, &local);
+            }
+            let w = &weights[t * targets.len()..(t + 1) * targets.len()];
+            base.iter()
+                .enumerate()
+                .flat_map(|(v, p)| {
+                    let mut q = *p;
+                    for (target, &wi) in targets.iter().zip(w) {
+                        for k in 0..3 {
+                            q[k] += wi * target[v][k];
+                        }
+                    }
+                    (0..3).map(move |r| world[0][r] * q[0] + world[1][r] * q[1] + world[2][r] * q[2] + world[3][r])
+                })
+                .collect()
+        })
+        .collect();
+    (frames, times, doc)
+}
+
+/// The frames `write_npy` writes for `request`, read back from the file.
+fn npy_frames(model: &Model, request: &Synthesis, dir: &Path) -> Array3<f32> {
+    let path = dir.join("frames.npy");
+    facegen_core::export::write_npy(&path, &model.synthesize(request).unwrap()).unwrap();
+    Array3::<f32>::read_npy(std::fs::File::open(&path).unwrap()).unwrap()
+}
+
+fn max_deviation(frames: &[Vec<f32>], npy: &Array3<f32>) -> f32 {
+    let (t, v, _) = npy.dim();
+    assert_eq!(frames.len(), t, "keyframes vs npy frames");
+    let mut worst = 0.0_f32;
+    for (i, frame) in frames.iter().enumerate() {
+        assert_eq!(frame.len(), 3 * v);
+        for (j, p) in frame.chunks_exact(3).enumerate() {
+            let d = (0..3).map(|k| (p[k] - npy[[i, j, k]]).powi(2)).sum::<f32>().sqrt();
+            worst = worst.max(d);
+        }
+    }
+    worst
+}
+
+#[test]
+fn glb_and_gltf_reproduce_the_npy_export_at_every_keyframe() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut report = Vec::new();
+    for (model_name, model) in [("gaussian", demo_model()), ("thin-plate", thin_plate_model())] {
+        for (name, request) in requests(model) {
+            let npy = npy_frames(model, &request, dir.path());
+            for format in [GltfFormat::Glb, GltfFormat::Gltf] {
+                let ext = if format == GltfFormat::Glb { "glb" } else { "gltf" };
+                let path = dir.path().join(format!("{name}.{ext}"));
+                let options = GltfOptions { format, fps: 24.0 };
+                let summary = write_gltf(&path, model, &request, &options).unwrap();
+                assert_eq!(summary.frames, request.frames);
+                assert_eq!(std::fs::metadata(&path).unwrap().len() as usize, summary.bytes);
+                let (frames, times, doc) = evaluate(&path);
+                let worst = max_deviation(&frames, &npy);
+                report.push(format!("{model_name} {name}.{ext}: {} targets, max deviation {worst:.3e}", summary.targets));
+                assert!(worst < TOLERANCE, "{model_name} {name}.{ext}: max deviation {worst} from the npy export");
+
+                // Keyframe times t / fps; names and metadata present.
+                for (t, &time) in times.iter().enumerate() {
+                    assert!((time - t as f32 / 24.0).abs() < 1e-6, "{name}: key {t} at {time} s");
+                }
+                let json = doc.as_json();
+                let names = json.meshes[0].extras.as_ref().unwrap().get();
+                let names: serde_json::Value = serde_json::from_str(names).unwrap();
+                assert_eq!(names["targetNames"].as_array().unwrap().len(), summary.targets);
+                let extras: serde_json::Value = serde_json::from_str(json.asset.extras.as_ref().unwrap().get()).unwrap();
+                assert_eq!(extras["facegen"]["persons"], serde_json::json!(["alice", "bruno", "chen"]));
+                assert_eq!(extras["facegen"]["frames"], request.frames);
+                assert_eq!(extras["facegen"]["from"]["style"]["alice"], 0.7_f32);
+            }
+        }
+    }
+    println!("{}", report.join("\n"));
+}
+
+#[test]
+fn every_weight_lies_in_the_unit_interval_and_keyframes_match_synthesis() {
+    for model in [demo_model(), thin_plate_model()] {
+        for (name, request) in requests(model) {
+            let animation = MorphAnimation::new(model, &request, 30.0).unwrap();
+            assert!(
+                animation.weights.iter().all(|w| (0.0..=1.0).contains(w)),
+                "{name}: a weight outside [0, 1]"
+            );
+            assert_eq!(animation.weights.len(), request.frames * animation.targets.len());
+            let frames = model.synthesize(&request).unwrap();
+            let mut out = vec![0.0_f32; 3 * model.vertex_count()];
+            for t in 0..request.frames {
+                animation.frame_into(t, &mut out);
+                let (_, max) = facegen_core::mesh::vertex_errors(&out, frames.frame(t));
+                assert!(max < f64::from(TOLERANCE), "{name} frame {t}: {max}");
+                assert!((animation.times_secs[t] - t as f32 / 30.0).abs() < 1e-6);
+            }
+        }
+    }
+}
+
+#[test]
+fn target_count_follows_what_moves() {
+    let model = demo_model();
+    let k = model.kernel_len();
+    let counts: Vec<(&str, usize)> =
+        requests(model).iter().map(|(n, r)| (*n, MorphAnimation::new(model, r, 30.0).unwrap().targets.len())).collect();
+    // K - 1 terms (the constant folds into the base) per power of lambda, plus one offset per
+    // power >= 1.
+    assert_eq!(
+        counts,
+        [
+            ("fixed", k - 1),
+            ("fixed_no_head", k - 1),
+            ("expression_transition", 2 * (k - 1) + 1),
+            ("geometry_transition", k - 1 + 1),
+            ("style_and_expression_transition", 3 * (k - 1) + 2),
+        ]
+    );
+}
+
+#[test]
+fn bad_requests_and_paths_are_errors_that_leave_nothing() {
+    let model = demo_model();
+    let dir = tempfile::tempdir().unwrap();
+    let (_, request) = requests(model).remove(0);
+    let options = GltfOptions { format: GltfFormat::Glb, fps: 0.0 };
+    let e = write_gltf(&dir.path().join("a.glb"), model, &request, &options).unwrap_err().to_string();
+    assert!(e.contains("fps"), "{e}");
+    let short = Synthesis { frames: 1, ..request.clone() };
+    assert!(write_gltf(&dir.path().join("a.glb"), model, &short, &GltfOptions::default()).is_err());
+    let missing = dir.path().join("no/such/folder/a.glb");
+    let e = write_gltf(&missing, model, &request, &GltfOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("a.glb"), "{e}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing is left behind");
+}

@@ -1,0 +1,105 @@
+//! A wgpu device without a window: for `--screenshot`, `--bench` and the tests.
+//!
+//! The backend follows `WGPU_BACKEND` (`vulkan`, `gl`, ...) when it is set. Without a GPU,
+//! Mesa's lavapipe (package `mesa-vulkan-drivers`) is a Vulkan adapter running on the CPU.
+
+use crate::{Error, Result};
+
+/// Instance, adapter, device and queue.
+pub struct GpuContext {
+    pub instance: wgpu::Instance,
+    pub adapter: wgpu::Adapter,
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+}
+
+impl GpuContext {
+    /// Opens the best adapter there is (a GPU before a software one), headless.
+    pub fn headless() -> Result<Self> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            apply_limit_buckets: false,
+        }))
+        .map_err(|e| Error::NoAdapter(e.to_string()))?;
+        let (device, queue) = pollster::block_on(adapter.request_device(&device_descriptor(&adapter)))
+            .map_err(|e| Error::NoAdapter(format!("{} would not open a device: {e}", adapter.get_info().name)))?;
+        Ok(Self { instance, adapter, device, queue })
+    }
+
+    /// "name (backend, device type)".
+    #[must_use]
+    pub fn adapter_summary(&self) -> String {
+        adapter_summary(&self.adapter)
+    }
+
+    /// Waits until the GPU has finished everything submitted.
+    pub fn wait(&self) -> Result<()> {
+        wait(&self.device)
+    }
+}
+
+/// The device the viewer asks for: default features, and the adapter's own buffer limits (so
+/// that large meshes fit where the hardware allows).
+#[must_use]
+pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'static> {
+    let supported = adapter.limits();
+    wgpu::DeviceDescriptor {
+        label: Some("facegen viewer"),
+        required_limits: wgpu::Limits {
+            max_buffer_size: supported.max_buffer_size,
+            max_storage_buffer_binding_size: supported.max_storage_buffer_binding_size,
+            ..wgpu::Limits::default().using_resolution(supported.clone())
+        },
+        ..Default::default()
+    }
+}
+
+/// "name (backend, device type, driver)".
+#[must_use]
+pub fn adapter_summary(adapter: &wgpu::Adapter) -> String {
+    let info = adapter.get_info();
+    let driver = if info.driver_info.is_empty() { String::new() } else { format!(", {}", info.driver_info) };
+    format!("{} ({:?}, {:?}{driver})", info.name, info.backend, info.device_type)
+}
+
+/// Blocks until the device is idle (at most 60 s: a software adapter can be slow).
+pub fn wait(device: &wgpu::Device) -> Result<()> {
+    device
+        .poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(std::time::Duration::from_secs(60)) })
+        .map(|_| ())
+        .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))
+}
+
+/// Copies a buffer's first `len` bytes back to the CPU (for tests and screenshots).
+pub fn read_buffer(device: &wgpu::Device, queue: &wgpu::Queue, source: &wgpu::Buffer, len: u64) -> Result<Vec<u8>> {
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: len,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+    encoder.copy_buffer_to_buffer(source, 0, &staging, 0, len);
+    queue.submit([encoder.finish()]);
+    map_read(device, &staging)
+}
+
+/// Maps a `MAP_READ` buffer and returns its bytes.
+pub fn map_read(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u8>> {
+    let slice = buffer.slice(..);
+    let (send, receive) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = send.send(r);
+    });
+    wait(device)?;
+    receive
+        .recv()
+        .map_err(|e| Error::Gpu(format!("buffer mapping never completed: {e}")))?
+        .map_err(|e| Error::Gpu(format!("mapping a buffer for reading: {e}")))?;
+    let bytes = slice.get_mapped_range().map_err(|e| Error::Gpu(format!("reading a mapped buffer: {e}")))?.to_vec();
+    buffer.unmap();
+    Ok(bytes)
+}

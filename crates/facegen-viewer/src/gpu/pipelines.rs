@@ -1,0 +1,275 @@
+//! Every bind group layout and pipeline of the viewer, built once per device (and, for the
+//! render pipelines, per target format and sample count).
+
+use super::shaders;
+
+/// Formats of the offscreen face image.
+pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// Threads per workgroup of `deform.wgsl` and `normals.wgsl` (per vertex) and of
+/// `contract.wgsl` (per float).
+pub const VERTEX_GROUP: u32 = 64;
+pub const CONTRACT_GROUP: u32 = 256;
+
+/// Workgroup grid for `n` threads of `per_group` each: one row while it fits in the 65,535
+/// groups a dimension allows, more rows beyond (the shaders read the row from `id.y`).
+#[must_use]
+pub fn workgroups(n: u32, per_group: u32) -> (u32, u32) {
+    const MAX: u32 = 65_535;
+    let groups = n.div_ceil(per_group).max(1);
+    if groups <= MAX { (groups, 1) } else { (MAX, groups.div_ceil(MAX)) }
+}
+
+/// The compute and render pipelines that draw a face.
+pub struct Pipelines {
+    pub deform_layout: wgpu::BindGroupLayout,
+    pub normals_layout: wgpu::BindGroupLayout,
+    pub frame_layout: wgpu::BindGroupLayout,
+    pub deform: wgpu::ComputePipeline,
+    pub normals: wgpu::ComputePipeline,
+    pub surface: wgpu::RenderPipeline,
+    pub wire: wgpu::RenderPipeline,
+    pub samples: u32,
+}
+
+fn entry(binding: u32, visibility: wgpu::ShaderStages, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
+        count: None,
+    }
+}
+
+fn uniform(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
+    entry(binding, visibility, wgpu::BufferBindingType::Uniform)
+}
+
+fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    entry(binding, wgpu::ShaderStages::COMPUTE, wgpu::BufferBindingType::Storage { read_only })
+}
+
+fn layout(device: &wgpu::Device, label: &str, entries: &[wgpu::BindGroupLayoutEntry]) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries })
+}
+
+fn module(device: &wgpu::Device, name: &str) -> wgpu::ShaderModule {
+    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(name),
+        source: wgpu::ShaderSource::Wgsl(shaders::source(name).into()),
+    })
+}
+
+/// A compute pipeline with one bind group.
+pub fn compute(device: &wgpu::Device, name: &str, group: &wgpu::BindGroupLayout) -> wgpu::ComputePipeline {
+    let module = module(device, name);
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(name),
+        bind_group_layouts: &[Some(group)],
+        immediate_size: 0,
+    });
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(name),
+        layout: Some(&layout),
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: wgpu::PipelineCompilationOptions::default(),
+        cache: None,
+    })
+}
+
+impl Pipelines {
+    /// Pipelines drawing into [`COLOR_FORMAT`] + [`DEPTH_FORMAT`] targets of `samples` samples.
+    #[must_use]
+    pub fn new(device: &wgpu::Device, samples: u32) -> Self {
+        use wgpu::BufferBindingType as B;
+        let deform_layout = layout(
+            device,
+            "deform",
+            &[
+                uniform(0, wgpu::ShaderStages::COMPUTE),
+                storage(1, true),
+                storage(2, true),
+                storage(3, true),
+                storage(4, false),
+            ],
+        );
+        let normals_layout = layout(
+            device,
+            "normals",
+            &[
+                uniform(0, wgpu::ShaderStages::COMPUTE),
+                storage(1, true),
+                storage(2, true),
+                storage(3, true),
+                storage(4, true),
+                storage(5, false),
+            ],
+        );
+        let frame_layout =
+            layout(device, "frame", &[entry(0, wgpu::ShaderStages::VERTEX_FRAGMENT, B::Uniform)]);
+        let deform = compute(device, "deform.wgsl", &deform_layout);
+        let normals = compute(device, "normals.wgsl", &normals_layout);
+
+        let shade = module(device, "shade.wgsl");
+        let render_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("shade"),
+            bind_group_layouts: &[Some(&frame_layout)],
+            immediate_size: 0,
+        });
+        let vertex_buffers = [
+            Some(wgpu::VertexBufferLayout {
+                array_stride: 16,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &wgpu::vertex_attr_array![0 => Float32x4],
+            }),
+            Some(wgpu::VertexBufferLayout {
+                array_stride: 16,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &wgpu::vertex_attr_array![1 => Float32x4],
+            }),
+        ];
+        let render = |label: &str, vs: &str, fs: &str, topology, depth: wgpu::DepthStencilState, blend| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&render_layout),
+                vertex: wgpu::VertexState {
+                    module: &shade,
+                    entry_point: Some(vs),
+                    compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    buffers: &vertex_buffers,
+                },
+                primitive: wgpu::PrimitiveState { topology, cull_mode: None, ..Default::default() },
+                depth_stencil: Some(depth),
+                multisample: wgpu::MultisampleState { count: samples, ..Default::default() },
+                fragment: Some(wgpu::FragmentState {
+                    module: &shade,
+                    entry_point: Some(fs),
+                    compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: COLOR_FORMAT,
+                        blend,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        // The surface is pushed back a little so that the wireframe drawn over it wins the depth test.
+        let surface = render(
+            "surface",
+            "vs_surface",
+            "fs_surface",
+            wgpu::PrimitiveTopology::TriangleList,
+            wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: wgpu::StencilState::default(),
+                bias: wgpu::DepthBiasState { constant: 2, slope_scale: 1.5, clamp: 0.0 },
+            },
+            None,
+        );
+        let wire = render(
+            "wire",
+            "vs_wire",
+            "fs_wire",
+            wgpu::PrimitiveTopology::LineList,
+            wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(false),
+                depth_compare: Some(wgpu::CompareFunction::LessEqual),
+                stencil: wgpu::StencilState::default(),
+                bias: wgpu::DepthBiasState::default(),
+            },
+            Some(wgpu::BlendState::ALPHA_BLENDING),
+        );
+        Self { deform_layout, normals_layout, frame_layout, deform, normals, surface, wire, samples }
+    }
+}
+
+/// The bind group layout of `contract.wgsl`.
+#[must_use]
+pub fn contract_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    layout(
+        device,
+        "contract",
+        &[uniform(0, wgpu::ShaderStages::COMPUTE), storage(1, true), storage(2, true), storage(3, false)],
+    )
+}
+
+/// The pipeline that shows the face image in egui's render pass (`target_format`, 1 sample).
+pub struct BlitPipeline {
+    pub layout: wgpu::BindGroupLayout,
+    pub pipeline: wgpu::RenderPipeline,
+    pub sampler: wgpu::Sampler,
+}
+
+impl BlitPipeline {
+    #[must_use]
+    pub fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Self {
+        let layout = layout(
+            device,
+            "blit",
+            &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+                uniform(2, wgpu::ShaderStages::FRAGMENT),
+            ],
+        );
+        let module = module(device, "blit.wgsl");
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("blit"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("blit"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_main"),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_main"),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: target_format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("blit"),
+            mag_filter: wgpu::FilterMode::Nearest,
+            min_filter: wgpu::FilterMode::Nearest,
+            ..Default::default()
+        });
+        Self { layout, pipeline, sampler }
+    }
+}

@@ -1,0 +1,267 @@
+//! The face renderer: GPU buffers of one model and the three passes of a frame.
+//!
+//! 1. `deform.wgsl` (compute): positions of every vertex from the coefficient blocks and this
+//!    frame's weights (`p = n + B psi`, see [`crate::animation`]), plus the displacement `|B psi|`.
+//! 2. `normals.wgsl` (compute): vertex normals of the deformed mesh.
+//! 3. `shade.wgsl` (render): the lit surface (and optionally the wireframe), head pose as the
+//!    model matrix, into a [`RenderTarget`].
+//!
+//! Per frame only the weights (J + J K floats) and the [`FrameUniforms`] (240 bytes) are
+//! written; vertex data never leaves the GPU. Coefficients are written once per mix change.
+
+use std::sync::Arc;
+
+use bytemuck::cast_slice;
+use facegen_core::Model;
+use wgpu::util::DeviceExt as _;
+
+use super::buffers::{DeformParams, FrameUniforms, NormalParams, Vec4};
+use super::context;
+use super::mesh::MeshIndices;
+use super::pipelines::{Pipelines, VERTEX_GROUP, workgroups};
+use super::target::RenderTarget;
+use crate::animation::Coefficients;
+use crate::{Error, Result};
+
+/// Everything one frame needs: coefficients (uploaded when their generation is new), the
+/// frame's weights and uniforms.
+#[derive(Clone, Debug)]
+pub struct FrameRequest {
+    pub coefficients: Arc<Coefficients>,
+    pub weights: Vec<f32>,
+    pub uniforms: FrameUniforms,
+    pub wireframe: bool,
+    /// Background, sRGB-encoded RGBA.
+    pub clear: [f64; 4],
+}
+
+struct CoefficientBuffers {
+    blocks: usize,
+    neutral: wgpu::Buffer,
+    motion: wgpu::Buffer,
+    weights: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+}
+
+/// GPU buffers and pipelines of one model.
+pub struct FaceRenderer {
+    pipelines: Pipelines,
+    vertex_count: u32,
+    terms: usize,
+    triangle_indices: u32,
+    edge_indices: u32,
+    triangles: wgpu::Buffer,
+    edges: wgpu::Buffer,
+    deformed: wgpu::Buffer,
+    normals: wgpu::Buffer,
+    deform_params: wgpu::Buffer,
+    frame: wgpu::Buffer,
+    frame_group: wgpu::BindGroup,
+    normals_group: wgpu::BindGroup,
+    coefficients: Option<CoefficientBuffers>,
+    uploaded: u64,
+}
+
+fn buffer(device: &wgpu::Device, label: &str, bytes: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+    // Bindings may not be empty: pad to 16 bytes.
+    let mut padded = bytes.to_vec();
+    padded.resize(bytes.len().max(16).next_multiple_of(4), 0);
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: &padded, usage })
+}
+
+fn empty(device: &wgpu::Device, label: &str, size: u64, usage: wgpu::BufferUsages) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size: size.max(16), usage, mapped_at_creation: false })
+}
+
+fn check_size(device: &wgpu::Device, what: &str, bytes: u64) -> Result<()> {
+    let limits = device.limits();
+    let max = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+    if bytes > max {
+        return Err(Error::TooLarge(format!(
+            "{what} needs {:.1} MiB, the device binds at most {:.1} MiB",
+            bytes as f64 / 1_048_576.0,
+            max as f64 / 1_048_576.0
+        )));
+    }
+    Ok(())
+}
+
+impl FaceRenderer {
+    /// Buffers for `model`'s mesh and pipelines drawing with `samples` samples per pixel.
+    pub fn new(device: &wgpu::Device, model: &Model, samples: u32) -> Result<Self> {
+        use wgpu::BufferUsages as U;
+        let v = model.vertex_count();
+        let vertex_count = u32::try_from(v).map_err(|_| Error::TooLarge(format!("{v} vertices")))?;
+        let mesh = MeshIndices::new(model.topology());
+        check_size(device, "the vertex positions", 16 * v as u64)?;
+        let pipelines = Pipelines::new(device, samples);
+        let triangles = buffer(device, "triangles", cast_slice(&mesh.triangles), U::STORAGE | U::INDEX);
+        let offsets = buffer(device, "incident offsets", cast_slice(&mesh.offsets), U::STORAGE);
+        let incident = buffer(device, "incident triangles", cast_slice(&mesh.incident), U::STORAGE);
+        let edges = buffer(device, "edges", cast_slice(&mesh.edges), U::INDEX);
+        let per_vertex = U::STORAGE | U::VERTEX | U::COPY_SRC;
+        let deformed = empty(device, "deformed", 16 * v as u64, per_vertex);
+        let normals = empty(device, "normals", 16 * v as u64, per_vertex);
+        let deform_params = empty(device, "deform params", std::mem::size_of::<DeformParams>() as u64, U::UNIFORM | U::COPY_DST);
+        let normal_params = buffer(
+            device,
+            "normal params",
+            bytemuck::bytes_of(&NormalParams { vertex_count, _pad: [0; 3] }),
+            U::UNIFORM,
+        );
+        let frame = empty(device, "frame", std::mem::size_of::<FrameUniforms>() as u64, U::UNIFORM | U::COPY_DST);
+        let frame_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("frame"),
+            layout: &pipelines.frame_layout,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: frame.as_entire_binding() }],
+        });
+        let normals_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("normals"),
+            layout: &pipelines.normals_layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: normal_params.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: deformed.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: triangles.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: offsets.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 4, resource: incident.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 5, resource: normals.as_entire_binding() },
+            ],
+        });
+        Ok(Self {
+            pipelines,
+            vertex_count,
+            terms: model.kernel_len(),
+            triangle_indices: mesh.triangles.len() as u32,
+            edge_indices: mesh.edges.len() as u32,
+            triangles,
+            edges,
+            deformed,
+            normals,
+            deform_params,
+            frame,
+            frame_group,
+            normals_group,
+            coefficients: None,
+            uploaded: 0,
+        })
+    }
+
+    /// Samples per pixel the render pipelines draw with.
+    #[must_use]
+    pub fn samples(&self) -> u32 {
+        self.pipelines.samples
+    }
+
+    /// Writes the coefficient blocks to the GPU (new buffers only when the block count changes).
+    pub fn upload(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, c: &Coefficients) -> Result<()> {
+        use wgpu::BufferUsages as U;
+        if c.vertex_count != self.vertex_count as usize || c.terms != self.terms {
+            return Err(Error::Gpu(format!(
+                "coefficients for {} vertices x {} terms given to a renderer of {} x {}",
+                c.vertex_count, c.terms, self.vertex_count, self.terms
+            )));
+        }
+        if self.coefficients.as_ref().is_none_or(|b| b.blocks != c.blocks) {
+            check_size(device, "the motion coefficients", 4 * c.motion.len() as u64)?;
+            let neutral = empty(device, "neutral", 4 * c.neutral.len() as u64, U::STORAGE | U::COPY_DST);
+            let motion = empty(device, "motion", 4 * c.motion.len() as u64, U::STORAGE | U::COPY_DST);
+            let weights = empty(device, "weights", 4 * (c.blocks * (1 + c.terms)) as u64, U::STORAGE | U::COPY_DST);
+            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("deform"),
+                layout: &self.pipelines.deform_layout,
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: self.deform_params.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 1, resource: weights.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 2, resource: neutral.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 3, resource: motion.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 4, resource: self.deformed.as_entire_binding() },
+                ],
+            });
+            self.coefficients = Some(CoefficientBuffers { blocks: c.blocks, neutral, motion, weights, bind_group });
+        }
+        let b = self.coefficients.as_ref().expect("just created");
+        queue.write_buffer(&b.neutral, 0, cast_slice(&c.neutral));
+        queue.write_buffer(&b.motion, 0, cast_slice(&c.motion));
+        let params = DeformParams {
+            vertex_count: self.vertex_count,
+            blocks: c.blocks as u32,
+            terms: c.terms as u32,
+            row_len: 3 * self.vertex_count,
+        };
+        queue.write_buffer(&self.deform_params, 0, bytemuck::bytes_of(&params));
+        self.uploaded = c.generation;
+        Ok(())
+    }
+
+    /// Records the compute passes (positions, then normals) for `weights`.
+    pub fn encode_compute(&self, queue: &wgpu::Queue, encoder: &mut wgpu::CommandEncoder, weights: &[f32]) -> Result<()> {
+        let b = self.coefficients.as_ref().ok_or_else(|| Error::Gpu("no coefficients uploaded".into()))?;
+        if weights.len() != b.blocks * (1 + self.terms) {
+            return Err(Error::Gpu(format!("{} frame weights for {} blocks of {} terms", weights.len(), b.blocks, self.terms)));
+        }
+        queue.write_buffer(&b.weights, 0, cast_slice(weights));
+        let (x, y) = workgroups(self.vertex_count, VERTEX_GROUP);
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("deform + normals"), timestamp_writes: None });
+        pass.set_pipeline(&self.pipelines.deform);
+        pass.set_bind_group(0, &b.bind_group, &[]);
+        pass.dispatch_workgroups(x, y, 1);
+        pass.set_pipeline(&self.pipelines.normals);
+        pass.set_bind_group(0, &self.normals_group, &[]);
+        pass.dispatch_workgroups(x, y, 1);
+        Ok(())
+    }
+
+    /// Records drawing the deformed face into an open render pass whose attachments match
+    /// [`Pipelines`] (the frame uniforms must have been written).
+    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, wireframe: bool) {
+        pass.set_bind_group(0, &self.frame_group, &[]);
+        pass.set_vertex_buffer(0, self.deformed.slice(..));
+        pass.set_vertex_buffer(1, self.normals.slice(..));
+        pass.set_pipeline(&self.pipelines.surface);
+        pass.set_index_buffer(self.triangles.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..self.triangle_indices, 0, 0..1);
+        if wireframe && self.edge_indices > 0 {
+            pass.set_pipeline(&self.pipelines.wire);
+            pass.set_index_buffer(self.edges.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..self.edge_indices, 0, 0..1);
+        }
+    }
+
+    /// One whole frame into `target`: uploads new coefficients, writes the frame's weights and
+    /// uniforms, records the compute passes and the render pass. The window (egui callback) and
+    /// the headless modes both draw through this.
+    pub fn encode_frame(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        request: &FrameRequest,
+    ) -> Result<()> {
+        if target.samples != self.pipelines.samples {
+            return Err(Error::Gpu(format!(
+                "target has {} samples per pixel, the pipelines {}",
+                target.samples, self.pipelines.samples
+            )));
+        }
+        if self.uploaded != request.coefficients.generation {
+            self.upload(device, queue, &request.coefficients)?;
+        }
+        queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&request.uniforms));
+        self.encode_compute(queue, encoder, &request.weights)?;
+        let mut pass = target.begin_pass(encoder, request.clear);
+        self.draw(&mut pass, request.wireframe);
+        Ok(())
+    }
+
+    /// The compute output, `[x, y, z, displacement]` and `[nx, ny, nz, 0]` per vertex (blocks
+    /// until the GPU is done; for tests and inspection).
+    pub fn read_vertices(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<(Vec<Vec4>, Vec<Vec4>)> {
+        let len = 16 * u64::from(self.vertex_count);
+        let read = |b: &wgpu::Buffer| -> Result<Vec<Vec4>> {
+            let bytes = context::read_buffer(device, queue, b, len)?;
+            Ok(bytemuck::pod_collect_to_vec(&bytes))
+        };
+        Ok((read(&self.deformed)?, read(&self.normals)?))
+    }
+}

@@ -1,0 +1,249 @@
+//! Offscreen rendering without a window or X server: `facegen view --screenshot` and
+//! `--bench`, and the tests. The GPU work goes through the same
+//! [`FaceRenderer::encode_frame`] as the window.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use facegen_core::{Mix, Model};
+
+use crate::gpu::context::GpuContext;
+use crate::gpu::contract::GpuContraction;
+use crate::gpu::renderer::FaceRenderer;
+use crate::gpu::target::RenderTarget;
+use crate::state::{ViewOptions, ViewerState};
+use crate::{Error, Result};
+
+/// Samples per pixel of the face image (window and headless alike).
+pub const SAMPLES: u32 = 4;
+
+/// A device, a face renderer and an offscreen image.
+pub struct Headless {
+    pub ctx: GpuContext,
+    pub renderer: FaceRenderer,
+    pub target: RenderTarget,
+}
+
+impl Headless {
+    pub fn new(model: &Model, size: [u32; 2]) -> Result<Self> {
+        let ctx = GpuContext::headless()?;
+        let renderer = FaceRenderer::new(&ctx.device, model, SAMPLES)?;
+        let target = RenderTarget::new(&ctx.device, size, SAMPLES)?;
+        Ok(Self { ctx, renderer, target })
+    }
+
+    /// Draws the state's current frame and waits for the GPU.
+    pub fn draw(&mut self, state: &ViewerState) -> Result<()> {
+        let [w, h] = self.target.size;
+        let request = state.frame_request(w as f32 / h as f32);
+        let mut encoder = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
+        self.renderer.encode_frame(&self.ctx.device, &self.ctx.queue, &mut encoder, &self.target, &request)?;
+        self.ctx.queue.submit([encoder.finish()]);
+        self.ctx.wait()
+    }
+
+    /// Draws the state's current frame and reads the image back.
+    pub fn render(&mut self, state: &ViewerState) -> Result<image::RgbaImage> {
+        self.draw(state)?;
+        self.target.read_image(&self.ctx.device, &self.ctx.queue)
+    }
+}
+
+/// `WxH` -> `[W, H]`.
+pub fn parse_size(text: &str) -> Result<[u32; 2]> {
+    let bad = || Error::Settings(format!("--size: '{text}' is not WIDTHxHEIGHT (for example 1280x720)"));
+    let (w, h) = text.split_once(['x', 'X']).ok_or_else(bad)?;
+    let w: u32 = w.trim().parse().map_err(|_| bad())?;
+    let h: u32 = h.trim().parse().map_err(|_| bad())?;
+    if w == 0 || h == 0 || w > 16_384 || h > 16_384 {
+        return Err(Error::Settings(format!("--size: {w}x{h} is out of range (1 to 16384 pixels a side)")));
+    }
+    Ok([w, h])
+}
+
+/// Renders one frame of `options` at `size` and writes it to `path` as PNG (atomically).
+/// Returns the adapter's description.
+pub fn screenshot(model: Arc<Model>, options: ViewOptions, size: [u32; 2], path: &Path) -> Result<String> {
+    let mut headless = Headless::new(&model, size)?;
+    let state = ViewerState::new(model, options);
+    let image = headless.render(&state)?;
+    let mut png = Vec::new();
+    image
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| Error::Write { path: path.into(), message: format!("encoding PNG: {e}") })?;
+    facegen_core::export::write_atomically(path, |w| w.write_all(&png))?;
+    Ok(headless.ctx.adapter_summary())
+}
+
+/// Mean and 95th percentile of durations, in milliseconds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timing {
+    pub mean_ms: f64,
+    pub p95_ms: f64,
+    pub count: usize,
+}
+
+impl Timing {
+    #[must_use]
+    pub fn of(samples: &[Duration]) -> Self {
+        let mut ms: Vec<f64> = samples.iter().map(|d| d.as_secs_f64() * 1e3).collect();
+        ms.sort_by(f64::total_cmp);
+        let mean_ms = ms.iter().sum::<f64>() / ms.len().max(1) as f64;
+        let p95_ms = ms.get(((ms.len() as f64 * 0.95).ceil() as usize).saturating_sub(1)).copied().unwrap_or(0.0);
+        Self { mean_ms, p95_ms, count: ms.len() }
+    }
+}
+
+/// What `facegen view --bench` measures.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchReport {
+    pub adapter: String,
+    pub size: [u32; 2],
+    pub samples: u32,
+    pub vertices: usize,
+    pub triangles: usize,
+    pub terms: usize,
+    /// Compute + draw of one frame, submitted and waited for (no readback, no present).
+    pub frame: Timing,
+    /// The two compute passes alone (positions, normals).
+    pub compute: Timing,
+    /// Baseline: one frame on the CPU, `Face::frame_into` (positions with head motion, no normals).
+    pub cpu_frame: Timing,
+    /// A mix change the viewer's way: `coefficients_into` on the CPU + upload of K x 3V floats.
+    pub mix_cpu: Timing,
+    /// The CPU part of `mix_cpu`.
+    pub mix_cpu_compute: Timing,
+    /// The alternative: contraction of the resident basis on the GPU.
+    pub mix_gpu: Timing,
+    /// Bytes uploaded per mix change (CPU way) and kept resident (GPU way).
+    pub upload_bytes: usize,
+    pub basis_bytes: usize,
+}
+
+impl std::fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mb = |b: usize| b as f64 / 1e6;
+        writeln!(f, "adapter: {}", self.adapter)?;
+        writeln!(
+            f,
+            "model: {} vertices, {} triangles, K = {} kernel terms; image {}x{}, {} samples per pixel",
+            self.vertices, self.triangles, self.terms, self.size[0], self.size[1], self.samples
+        )?;
+        let t = |x: &Timing| format!("mean {:.3} ms, p95 {:.3} ms ({} runs)", x.mean_ms, x.p95_ms, x.count);
+        writeln!(f, "frame (compute + draw, waited for): {}, {:.1} fps", t(&self.frame), 1e3 / self.frame.mean_ms)?;
+        writeln!(f, "compute only (positions + normals) per evaluation: {}", t(&self.compute))?;
+        writeln!(f, "  baseline, CPU Face::frame_into (positions only): {}", t(&self.cpu_frame))?;
+        writeln!(
+            f,
+            "mix change, B(s,e) on the CPU + upload of {:.1} MB (used): {} [CPU part: mean {:.3} ms]",
+            mb(self.upload_bytes),
+            t(&self.mix_cpu),
+            self.mix_cpu_compute.mean_ms
+        )?;
+        write!(f, "mix change, GPU contraction of the resident {:.1} MB basis (alternative): {}", mb(self.basis_bytes), t(&self.mix_gpu))
+    }
+}
+
+/// Renders `frames` frames offscreen at `size` while playing, and times the parts.
+pub fn bench(model: Arc<Model>, options: ViewOptions, size: [u32; 2], frames: usize) -> Result<BenchReport> {
+    let frames = frames.max(1);
+    let mut headless = Headless::new(&model, size)?;
+    let mut state = ViewerState::new(Arc::clone(&model), options);
+    state.playback.playing = true;
+    let step = 1.0 / 60.0;
+    for _ in 0..10 {
+        state.playback.advance(step, state.animation.duration_secs());
+        headless.draw(&state)?;
+    }
+    let mut frame_times = Vec::with_capacity(frames);
+    for _ in 0..frames {
+        let start = Instant::now();
+        state.playback.advance(step, state.animation.duration_secs());
+        headless.draw(&state)?;
+        frame_times.push(start.elapsed());
+    }
+
+    let (device, queue) = (&headless.ctx.device, &headless.ctx.queue);
+    let mut compute_times = Vec::with_capacity(frames);
+    for i in 0..frames {
+        let start = Instant::now();
+        let inputs = state.animation.frame(i as f64 / frames as f64, true);
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("compute") });
+        headless.renderer.encode_compute(queue, &mut encoder, &inputs.weights)?;
+        queue.submit([encoder.finish()]);
+        headless.ctx.wait()?;
+        compute_times.push(start.elapsed());
+    }
+
+    let face = model.face(state.animation.from());
+    let mut out = vec![0.0_f32; 3 * model.vertex_count()];
+    let cpu_times: Vec<Duration> = (0..frames)
+        .map(|i| {
+            let start = Instant::now();
+            face.frame_into(i as f64 / frames as f64, true, &mut out);
+            start.elapsed()
+        })
+        .collect();
+
+    // Mix changes: alternate between two mixes so that every change is real.
+    let p = model.persons().len();
+    let x = model.expressions().len();
+    let mixes = [Mix::cell(&model, 0, 0), Mix::cell(&model, p - 1, x - 1)];
+    let changes = 20;
+    let (mut mix_total, mut mix_cpu) = (Vec::new(), Vec::new());
+    for i in 0..changes {
+        let start = Instant::now();
+        state.animation.set_mix(mixes[i % 2].clone(), None);
+        headless.renderer.upload(device, queue, state.animation.coefficients())?;
+        queue.submit([]);
+        headless.ctx.wait()?;
+        mix_total.push(start.elapsed());
+        mix_cpu.push(state.animation.last_update);
+    }
+    let contraction = GpuContraction::new(device, &model)?;
+    let mut mix_gpu = Vec::new();
+    for i in 0..changes {
+        let start = Instant::now();
+        contraction.run(device, queue, &model, &mixes[i % 2])?;
+        mix_gpu.push(start.elapsed());
+    }
+    Ok(BenchReport {
+        adapter: headless.ctx.adapter_summary(),
+        size,
+        samples: headless.renderer.samples(),
+        vertices: model.vertex_count(),
+        triangles: model.topology().triangles().len(),
+        terms: model.kernel_len(),
+        frame: Timing::of(&frame_times),
+        compute: Timing::of(&compute_times),
+        cpu_frame: Timing::of(&cpu_times),
+        mix_cpu: Timing::of(&mix_total),
+        mix_cpu_compute: Timing::of(&mix_cpu),
+        mix_gpu: Timing::of(&mix_gpu),
+        upload_bytes: 4 * state.animation.coefficients().motion.len(),
+        basis_bytes: 4 * model.motion_decomposition().basis.len(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse_and_bad_ones_are_named() {
+        assert_eq!(parse_size("1280x720").unwrap(), [1280, 720]);
+        assert_eq!(parse_size("64X48").unwrap(), [64, 48]);
+        for bad in ["1280", "0x10", "ax3", "100000x10"] {
+            let e = parse_size(bad).unwrap_err().to_string();
+            assert!(e.contains("--size"), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn percentiles() {
+        let d: Vec<Duration> = (1..=100).map(Duration::from_millis).collect();
+        let t = Timing::of(&d);
+        assert!((t.mean_ms - 50.5).abs() < 1e-9 && (t.p95_ms - 95.0).abs() < 1e-9, "{t:?}");
+    }
+}

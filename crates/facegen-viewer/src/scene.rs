@@ -1,0 +1,239 @@
+//! Camera and lights. World frame = the model's canonical frame (the data's units; for the
+//! ICT and demo data centimetres, y up, the face looking along +z), which the head pose moves
+//! the face within.
+//!
+//! The camera orbits a target point: `eye = target + distance * R(yaw about up, pitch about
+//! right) * front`. On open ([`Camera::frame`]) the target is the centre of the neutral face's
+//! bounding box and the distance fits its bounding sphere in the vertical field of view.
+//! `front` is where the face moves: the mean vertex normal weighted by each vertex's motion
+//! amplitude (on any face model the expressive part is the front; without motion, the
+//! area-weighted mean normal; +z when that vanishes too, as for a closed head), snapped to the
+//! nearest coordinate axis, since tracked data is stored axis-aligned and an asymmetric
+//! expression would otherwise turn the camera sideways. `up` is +y, or +z when front is +-y.
+
+use facegen_core::{Pose, Topology};
+use glam::{Mat4, Quat, Vec3, Vec4};
+
+use crate::gpu::buffers::FrameUniforms;
+
+/// An orbit camera.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub target: Vec3,
+    pub distance: f32,
+    /// Radians about `up`, and about the camera's right axis (positive: from above).
+    pub yaw: f32,
+    pub pitch: f32,
+    /// Vertical field of view, radians.
+    pub fov_y: f32,
+    front: Vec3,
+    up: Vec3,
+    radius: f32,
+    home: (Vec3, f32),
+}
+
+/// How the face is lit and coloured.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Look {
+    /// Colour by displacement from neutral.
+    pub colormap: bool,
+    /// Displacement at the top of the colour map, data units.
+    pub colormap_max: f32,
+}
+
+impl Camera {
+    /// Frames the neutral face `positions` (3V) of `topology`; `amplitude` (V) is how far
+    /// each vertex moves (may be all zero).
+    #[must_use]
+    pub fn frame(topology: &Topology, positions: &[f32], amplitude: &[f32]) -> Self {
+        let points = || positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2]));
+        let (lo, hi) = points().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(p), hi.max(p)));
+        let target = if lo.x <= hi.x { (lo + hi) / 2.0 } else { Vec3::ZERO };
+        let radius = points().map(|p| p.distance(target)).fold(0.0_f32, f32::max).max(1e-6);
+
+        let normals = topology.vertex_normals(positions);
+        let mean = |weight: &dyn Fn(usize) -> f32| {
+            normals.chunks_exact(3).enumerate().map(|(i, n)| weight(i) * Vec3::new(n[0], n[1], n[2])).sum::<Vec3>()
+        };
+        // A mean direction counts when it is at least 1% of the total weight behind it.
+        let total_amplitude: f32 = amplitude.iter().sum();
+        let moving = mean(&|i| amplitude.get(i).copied().unwrap_or(0.0));
+        let all = mean(&|_| 1.0);
+        let front = [(moving, total_amplitude), (all, normals.len() as f32 / 3.0)]
+            .into_iter()
+            .find(|(v, total)| v.is_finite() && v.length() > 0.01 * total)
+            .map_or(Vec3::Z, |(v, _)| nearest_axis(v));
+        let up = if front.y == 0.0 { Vec3::Y } else { Vec3::Z };
+        let fov_y = 30.0_f32.to_radians();
+        let distance = radius / (fov_y / 2.0).sin() * 1.02;
+        Self { target, distance, yaw: 0.0, pitch: 0.0, fov_y, front, up, radius, home: (target, distance) }
+    }
+
+    /// Unit vector from the target toward the eye.
+    fn direction(&self) -> Vec3 {
+        let right = self.up.cross(self.front);
+        Quat::from_axis_angle(self.up, self.yaw) * Quat::from_axis_angle(right, -self.pitch) * self.front
+    }
+
+    #[must_use]
+    pub fn eye(&self) -> Vec3 {
+        self.target + self.distance * self.direction()
+    }
+
+    /// Camera right and up axes (world).
+    fn axes(&self) -> (Vec3, Vec3) {
+        let back = self.direction();
+        let right = self.up.cross(back).normalize();
+        (right, back.cross(right))
+    }
+
+    /// `clip_from_world` for a viewport of `aspect` = width / height (depth 0..1).
+    #[must_use]
+    pub fn clip_from_world(&self, aspect: f32) -> Mat4 {
+        let (_, up) = self.axes();
+        let near = (self.distance - 2.0 * self.radius).max(self.distance * 0.01);
+        let far = self.distance + 2.0 * self.radius;
+        perspective(self.fov_y, aspect.max(1e-3), near, far) * look_at(self.eye(), self.target, up)
+    }
+
+    /// Turns the camera by a mouse drag of `dx, dy` pixels.
+    pub fn orbit(&mut self, dx: f32, dy: f32) {
+        self.yaw -= dx * 0.008;
+        self.pitch = (self.pitch + dy * 0.008).clamp(-1.45, 1.45);
+    }
+
+    /// Moves the target with a drag of `dx, dy` pixels in a viewport `height` pixels high, so
+    /// that the point under the cursor stays under it (at the target's depth).
+    pub fn pan(&mut self, dx: f32, dy: f32, height: f32) {
+        let per_pixel = 2.0 * self.distance * (self.fov_y / 2.0).tan() / height.max(1.0);
+        let (right, up) = self.axes();
+        self.target += (-dx * right + dy * up) * per_pixel;
+    }
+
+    /// Moves toward (factor < 1) or away from the target.
+    pub fn zoom(&mut self, factor: f32) {
+        self.distance = (self.distance * factor).clamp(self.radius * 0.05, self.radius * 50.0);
+    }
+
+    /// Back to the framing on open.
+    pub fn reset(&mut self) {
+        (self.target, self.distance) = self.home;
+        self.yaw = 0.0;
+        self.pitch = 0.0;
+    }
+
+    /// The uniforms of one frame: camera, head pose (`None`: no head motion), lights, look.
+    #[must_use]
+    pub fn uniforms(&self, aspect: f32, pose: &Pose, wire_on_map: bool, look: Look) -> FrameUniforms {
+        let (right, up) = self.axes();
+        let back = self.direction();
+        let key = (-0.5 * right + 0.7 * up + 0.9 * back).normalize();
+        let fill = (0.8 * right - 0.1 * up + 0.5 * back).normalize();
+        let v4 = |v: Vec3, w: f32| [v.x, v.y, v.z, w];
+        let wire = if wire_on_map { [0.9, 0.9, 0.9, 0.35] } else { [0.02, 0.02, 0.03, 0.45] };
+        FrameUniforms {
+            clip_from_world: self.clip_from_world(aspect).to_cols_array_2d(),
+            world_from_canonical: pose.matrix(),
+            eye: v4(self.eye(), 1.0),
+            key_light: v4(key, 0.0),
+            fill_light: v4(fill, 0.0),
+            up: v4(self.up, 0.0),
+            surface: [0.62, 0.46, 0.38, 0.12],
+            wire,
+            map: [if look.colormap { 1.0 } else { 0.0 }, look.colormap_max, 0.0, 0.0],
+        }
+    }
+}
+
+/// The signed coordinate axis closest to `v`'s direction.
+fn nearest_axis(v: Vec3) -> Vec3 {
+    let a = v.abs();
+    if a.x >= a.y && a.x >= a.z {
+        Vec3::X * v.x.signum()
+    } else if a.y >= a.z {
+        Vec3::Y * v.y.signum()
+    } else {
+        Vec3::Z * v.z.signum()
+    }
+}
+
+/// `camera_from_world` of a camera at `eye` looking at `target` (right-handed: the camera looks
+/// along its -z, x right, y up).
+#[must_use]
+pub fn look_at(eye: Vec3, target: Vec3, up: Vec3) -> Mat4 {
+    let f = (target - eye).normalize();
+    let s = f.cross(up).normalize();
+    let u = s.cross(f);
+    Mat4::from_cols(
+        Vec4::new(s.x, u.x, -f.x, 0.0),
+        Vec4::new(s.y, u.y, -f.y, 0.0),
+        Vec4::new(s.z, u.z, -f.z, 0.0),
+        Vec4::new(-s.dot(eye), -u.dot(eye), f.dot(eye), 1.0),
+    )
+}
+
+/// `clip_from_camera`: perspective with vertical field of view `fov_y` (radians), depth 0 at
+/// `near` and 1 at `far` (wgpu's clip space).
+#[must_use]
+pub fn perspective(fov_y: f32, aspect: f32, near: f32, far: f32) -> Mat4 {
+    let h = 1.0 / (fov_y / 2.0).tan();
+    let r = far / (near - far);
+    Mat4::from_cols(
+        Vec4::new(h / aspect, 0.0, 0.0, 0.0),
+        Vec4::new(0.0, h, 0.0, 0.0),
+        Vec4::new(0.0, 0.0, r, -1.0),
+        Vec4::new(0.0, 0.0, r * near, 0.0),
+    )
+}
+
+/// Background of the face image (sRGB-encoded).
+pub const BACKGROUND: [f64; 4] = [0.105, 0.11, 0.125, 1.0];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A unit square facing +z (or +x): its front is its normal.
+    fn plate(normal_z: bool) -> (Topology, Vec<f32>) {
+        let topology = Topology { vertex_count: 4, faces: vec![vec![0, 1, 2, 3]] };
+        let p: Vec<f32> = if normal_z {
+            vec![-1.0, -1.0, 0.0, 1.0, -1.0, 0.0, 1.0, 1.0, 0.0, -1.0, 1.0, 0.0]
+        } else {
+            // Facing +x.
+            vec![0.0, -1.0, 1.0, 0.0, -1.0, -1.0, 0.0, 1.0, -1.0, 0.0, 1.0, 1.0]
+        };
+        (topology, p)
+    }
+
+    #[test]
+    fn framing_looks_at_the_front_and_fits_the_mesh() {
+        for facing_z in [true, false] {
+            let (topology, p) = plate(facing_z);
+            let camera = Camera::frame(&topology, &p, &[1.0; 4]);
+            let expected = if facing_z { Vec3::Z } else { Vec3::X };
+            assert!((camera.direction() - expected).length() < 1e-5, "{:?}", camera.direction());
+            // Every vertex projects inside the view.
+            let m = camera.clip_from_world(1.0);
+            for v in p.chunks_exact(3) {
+                let c = m * Vec4::new(v[0], v[1], v[2], 1.0);
+                let ndc = c / c.w;
+                assert!(ndc.x.abs() <= 1.0 && ndc.y.abs() <= 1.0 && (0.0..=1.0).contains(&ndc.z), "{ndc:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn orbit_pan_zoom_and_reset() {
+        let (topology, p) = plate(true);
+        let mut camera = Camera::frame(&topology, &p, &[0.0; 4]);
+        let home = camera;
+        camera.orbit(100.0, 50.0);
+        assert!(camera.eye().y > 0.0, "dragging down looks from above");
+        camera.zoom(0.5);
+        assert!((camera.distance - home.distance * 0.5).abs() < 1e-5);
+        camera.pan(10.0, 0.0, 100.0);
+        assert!(camera.target != home.target);
+        camera.reset();
+        assert_eq!(camera, home);
+    }
+}

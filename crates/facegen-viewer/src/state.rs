@@ -1,0 +1,247 @@
+//! What the animator edits: mix weights, playback, display options; and what they produce (an
+//! [`Animation`] and, per frame, a [`FrameRequest`]). No egui or wgpu calls here: the panel
+//! (`ui/`), the window (`app.rs`) and the headless modes (`headless.rs`) share this state.
+
+use std::sync::Arc;
+
+use facegen_core::{Mix, Model};
+
+use crate::animation::{Animation, training_amplitudes};
+use crate::gpu::renderer::FrameRequest;
+use crate::scene::{BACKGROUND, Camera, Look};
+
+/// How the viewer starts (`facegen view` options; [`ViewOptions::new`] for the defaults).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewOptions {
+    pub mix: Mix,
+    /// Transition / geometry-morph target over one cycle (Fig. 6, Eq. 18).
+    pub to: Option<Mix>,
+    /// Normalized time `tau` in [0, 1].
+    pub phase: f64,
+    pub playing: bool,
+    pub speed: f64,
+    pub head_motion: bool,
+    pub colormap: bool,
+    pub wireframe: bool,
+}
+
+impl ViewOptions {
+    /// The first person performing the first expression, playing, with head motion.
+    #[must_use]
+    pub fn new(model: &Model) -> Self {
+        Self {
+            mix: Mix::cell(model, 0, 0),
+            to: None,
+            phase: 0.0,
+            playing: true,
+            speed: 1.0,
+            head_motion: true,
+            colormap: false,
+            wireframe: false,
+        }
+    }
+}
+
+/// Raw slider values (normalized when a [`Mix`] is made of them).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MixControls {
+    pub style: Vec<f32>,
+    pub expression: Vec<f32>,
+    pub geometry: Vec<f32>,
+    /// Geometry weights = style weights.
+    pub geometry_follows_style: bool,
+    /// Expression A -> B within one cycle (Fig. 6).
+    pub transition: bool,
+    pub to_expression: Vec<f32>,
+    /// Geometry morph over one cycle (Eq. 18).
+    pub morph: bool,
+    pub to_geometry: Vec<f32>,
+}
+
+impl MixControls {
+    #[must_use]
+    pub fn new(from: &Mix, to: Option<&Mix>) -> Self {
+        let transition = to.is_some_and(|t| t.expression != from.expression);
+        let morph = to.is_some_and(|t| t.geometry != from.geometry);
+        Self {
+            style: from.style.clone(),
+            expression: from.expression.clone(),
+            geometry: from.geometry.clone(),
+            geometry_follows_style: from.geometry == from.style,
+            transition,
+            to_expression: to.filter(|_| transition).map_or_else(|| last_one_hot(from.expression.len()), |t| t.expression.clone()),
+            morph,
+            to_geometry: to.filter(|_| morph).map_or_else(|| last_one_hot(from.geometry.len()), |t| t.geometry.clone()),
+        }
+    }
+
+    /// The mixes the sliders describe (weights normalized), or why there is none.
+    pub fn mixes(&self, model: &Model) -> facegen_core::Result<(Mix, Option<Mix>)> {
+        let geometry = if self.geometry_follows_style { &self.style } else { &self.geometry };
+        let from = Mix::new(model, &self.style, &self.expression, geometry)?;
+        let to = if self.transition || self.morph {
+            let expression = if self.transition { &self.to_expression } else { &self.expression };
+            let geometry = if self.morph { &self.to_geometry } else { geometry };
+            Some(Mix::new(model, &self.style, expression, geometry)?)
+        } else {
+            None
+        };
+        Ok((from, to))
+    }
+}
+
+fn last_one_hot(n: usize) -> Vec<f32> {
+    (0..n).map(|i| if i + 1 == n { 1.0 } else { 0.0 }).collect()
+}
+
+/// Normalized time and how it advances.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Playback {
+    /// Normalized time `tau` in [0, 1].
+    pub tau: f64,
+    pub playing: bool,
+    /// Multiple of the training frame rate.
+    pub speed: f64,
+    pub looping: bool,
+}
+
+impl Playback {
+    /// Advances by `dt_secs` of wall time through a cycle of `duration_secs`.
+    pub fn advance(&mut self, dt_secs: f64, duration_secs: f64) {
+        if !self.playing {
+            return;
+        }
+        self.tau += dt_secs * self.speed / duration_secs.max(1e-6);
+        if self.tau > 1.0 {
+            if self.looping {
+                self.tau = self.tau.fract();
+            } else {
+                self.tau = 1.0;
+                self.playing = false;
+            }
+        }
+    }
+}
+
+/// Display options.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Display {
+    pub head_motion: bool,
+    pub colormap: bool,
+    pub wireframe: bool,
+    /// Displacement at the top of the colour map, data units.
+    pub colormap_max: f32,
+}
+
+/// The viewer's whole state.
+pub struct ViewerState {
+    pub controls: MixControls,
+    pub playback: Playback,
+    pub display: Display,
+    pub camera: Camera,
+    pub animation: Animation,
+    /// Why the sliders do not describe a mix (all weights zero), if they do not.
+    pub mix_error: Option<String>,
+    initial: ViewOptions,
+    /// The largest displacement of the initial mix over its cycle (data units).
+    pub max_displacement: f32,
+}
+
+impl ViewerState {
+    #[must_use]
+    pub fn new(model: Arc<Model>, options: ViewOptions) -> Self {
+        let animation = Animation::new(model, options.mix.clone(), options.to.clone());
+        let max_displacement = animation.displacement_amplitudes().into_iter().fold(0.0_f32, f32::max);
+        let c = animation.coefficients();
+        let model = animation.model();
+        let camera = Camera::frame(model.topology(), &c.neutral[..3 * c.vertex_count], &training_amplitudes(model));
+        Self {
+            controls: MixControls::new(&options.mix, options.to.as_ref()),
+            playback: Playback { tau: options.phase.clamp(0.0, 1.0), playing: options.playing, speed: options.speed, looping: true },
+            display: Display {
+                head_motion: options.head_motion,
+                colormap: options.colormap,
+                wireframe: options.wireframe,
+                colormap_max: max_displacement.max(1e-6),
+            },
+            camera,
+            animation,
+            mix_error: None,
+            initial: options,
+            max_displacement,
+        }
+    }
+
+    #[must_use]
+    pub fn model(&self) -> &Arc<Model> {
+        self.animation.model()
+    }
+
+    /// Recomputes the coefficients if the sliders describe a different mix than the one shown.
+    /// Returns whether they changed.
+    pub fn apply_controls(&mut self) -> bool {
+        match self.controls.mixes(self.model()) {
+            Ok((from, to)) => {
+                self.mix_error = None;
+                let to = to.filter(|t| *t != from);
+                if from == *self.animation.from() && to.as_ref() == self.animation.to() {
+                    return false;
+                }
+                self.animation.set_mix(from, to);
+                true
+            }
+            Err(e) => {
+                self.mix_error = Some(e.to_string());
+                false
+            }
+        }
+    }
+
+    /// Back to how the viewer opened (mix, playback, display, camera).
+    pub fn reset(&mut self) {
+        let o = self.initial.clone();
+        self.animation.set_mix(o.mix.clone(), o.to.clone());
+        self.controls = MixControls::new(&o.mix, o.to.as_ref());
+        self.playback = Playback { tau: o.phase.clamp(0.0, 1.0), playing: o.playing, speed: o.speed, looping: true };
+        self.display = Display {
+            head_motion: o.head_motion,
+            colormap: o.colormap,
+            wireframe: o.wireframe,
+            colormap_max: self.max_displacement.max(1e-6),
+        };
+        self.camera.reset();
+        self.mix_error = None;
+    }
+
+    /// What the GPU draws now, in a viewport of `aspect` = width / height.
+    #[must_use]
+    pub fn frame_request(&self, aspect: f32) -> FrameRequest {
+        let inputs = self.animation.frame(self.playback.tau, self.display.head_motion);
+        let look = Look { colormap: self.display.colormap, colormap_max: self.display.colormap_max };
+        FrameRequest {
+            coefficients: Arc::clone(self.animation.coefficients()),
+            weights: inputs.weights,
+            uniforms: self.camera.uniforms(aspect, &inputs.pose, self.display.colormap, look),
+            wireframe: self.display.wireframe,
+            clear: BACKGROUND,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn playback_loops_or_stops() {
+        let mut p = Playback { tau: 0.9, playing: true, speed: 2.0, looping: true };
+        p.advance(0.1, 1.0);
+        assert!((p.tau - 0.1).abs() < 1e-12 && p.playing);
+        p.looping = false;
+        p.tau = 0.95;
+        p.advance(0.1, 1.0);
+        assert!((p.tau - 1.0).abs() < 1e-12 && !p.playing);
+        p.advance(1.0, 1.0);
+        assert!((p.tau - 1.0).abs() < 1e-12, "paused playback does not move");
+    }
+}

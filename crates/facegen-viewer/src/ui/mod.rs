@@ -1,0 +1,23 @@
+//! The egui side: the control panel ([`panel`]) and the 3D view ([`viewport`]). Functions that
+//! draw widgets end in `_ui`.
+
+pub mod panel;
+pub mod viewport;
+
+/// Frame time as the panel shows it (exponential moving average of wall time between frames).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameStats {
+    pub frame_ms: f64,
+}
+
+impl FrameStats {
+    pub fn record(&mut self, dt_secs: f64) {
+        let ms = dt_secs * 1e3;
+        self.frame_ms = if self.frame_ms == 0.0 { ms } else { 0.9 * self.frame_ms + 0.1 * ms };
+    }
+
+    #[must_use]
+    pub fn fps(&self) -> f64 {
+        if self.frame_ms > 0.0 { 1e3 / self.frame_ms } else { 0.0 }
+    }
+}

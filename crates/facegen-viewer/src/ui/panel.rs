@@ -1,0 +1,191 @@
+//! The control panel: mix sliders (shown normalized), transition and geometry morph,
+//! playback, display options, export, and timings.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, channel};
+
+use egui::{RichText, Slider, Ui};
+
+use super::FrameStats;
+use crate::state::ViewerState;
+
+/// The export box: where to write, and the result of the last export.
+pub struct ExportUi {
+    pub path: String,
+    pub status: Option<String>,
+    running: Option<Receiver<String>>,
+}
+
+impl Default for ExportUi {
+    fn default() -> Self {
+        Self { path: "viewer-export".into(), status: None, running: None }
+    }
+}
+
+/// The whole panel. `adapter` names the GPU.
+pub fn panel_ui(ui: &mut Ui, state: &mut ViewerState, export: &mut ExportUi, stats: &FrameStats, adapter: &str) {
+    let model = Arc::clone(state.model());
+    ui.heading("facegen viewer");
+    ui.label(format!(
+        "{} persons x {} expressions, {} vertices",
+        model.persons().len(),
+        model.expressions().len(),
+        model.vertex_count()
+    ));
+    ui.separator();
+    mix_ui(ui, state);
+    ui.separator();
+    playback_ui(ui, state);
+    ui.separator();
+    display_ui(ui, state);
+    ui.separator();
+    ui.horizontal(|ui| {
+        if ui.button("Reset").on_hover_text("mix, playback, display and camera as on open").clicked() {
+            state.reset();
+        }
+        if ui.button("Reset camera").clicked() {
+            state.camera.reset();
+        }
+    });
+    ui.separator();
+    export_ui(ui, state, export);
+    ui.separator();
+    egui::CollapsingHeader::new("Timings").default_open(true).show(ui, |ui| stats_ui(ui, state, stats, adapter));
+}
+
+/// Sliders for one weight vector, each followed by its normalized value.
+fn weights_ui(ui: &mut Ui, prefix: &str, names: &[String], weights: &mut [f32]) -> bool {
+    let total: f32 = weights.iter().sum();
+    let mut changed = false;
+    for (name, w) in names.iter().zip(weights.iter_mut()) {
+        ui.horizontal(|ui| {
+            changed |= ui.add(Slider::new(w, 0.0..=1.0).text(format!("{prefix} {name}"))).changed();
+            let normalized = if total > 0.0 { *w / total } else { 0.0 };
+            ui.label(RichText::new(format!("{normalized:.2}")).weak()).on_hover_text("normalized weight");
+        });
+    }
+    changed
+}
+
+/// Style, expression and geometry weights, transition and geometry morph.
+pub fn mix_ui(ui: &mut Ui, state: &mut ViewerState) {
+    let model = Arc::clone(state.model());
+    let c = &mut state.controls;
+    let mut changed = false;
+    ui.label(RichText::new("Style (person)").strong());
+    changed |= weights_ui(ui, "style", model.persons(), &mut c.style);
+    ui.label(RichText::new("Expression").strong());
+    changed |= weights_ui(ui, "expression", model.expressions(), &mut c.expression);
+    ui.label(RichText::new("Geometry (neutral face)").strong());
+    changed |= ui.checkbox(&mut c.geometry_follows_style, "same as style").changed();
+    if !c.geometry_follows_style {
+        changed |= weights_ui(ui, "geometry", model.persons(), &mut c.geometry);
+    }
+    changed |= ui
+        .checkbox(&mut c.transition, "Transition within the cycle (Fig. 6)")
+        .on_hover_text("the expression weights move from the ones above to these over one cycle")
+        .changed();
+    if c.transition {
+        changed |= weights_ui(ui, "to expression", model.expressions(), &mut c.to_expression);
+    }
+    changed |= ui
+        .checkbox(&mut c.morph, "Geometry morph (Eq. 18)")
+        .on_hover_text("the geometry weights move to these over one cycle")
+        .changed();
+    if c.morph {
+        changed |= weights_ui(ui, "to geometry", model.persons(), &mut c.to_geometry);
+    }
+    if changed {
+        state.apply_controls();
+    }
+    if let Some(e) = &state.mix_error {
+        ui.colored_label(ui.visuals().error_fg_color, e);
+    }
+}
+
+/// Play / pause, phase scrub, speed, loop, head motion.
+pub fn playback_ui(ui: &mut Ui, state: &mut ViewerState) {
+    let p = &mut state.playback;
+    ui.horizontal(|ui| {
+        let label = if p.playing { "Pause" } else { "Play" };
+        if ui.button(label).clicked() {
+            p.playing = !p.playing;
+            if p.playing && p.tau >= 1.0 && !p.looping {
+                p.tau = 0.0;
+            }
+        }
+        ui.checkbox(&mut p.looping, "loop");
+        ui.checkbox(&mut state.display.head_motion, "head motion");
+    });
+    ui.add(Slider::new(&mut p.tau, 0.0..=1.0).text("phase").fixed_decimals(3))
+        .on_hover_text("normalized time over one performance, neutral (0) to neutral (1)");
+    ui.add(Slider::new(&mut p.speed, 0.1..=4.0).logarithmic(true).text("speed"));
+    ui.label(format!(
+        "facial phase u = {:.3}; cycle {:.2} s ({} frames)",
+        state.animation.frame(p.tau, false).phase,
+        state.animation.duration_secs(),
+        state.animation.frames()
+    ));
+}
+
+/// Colour map of displacement and wireframe.
+pub fn display_ui(ui: &mut Ui, state: &mut ViewerState) {
+    let d = &mut state.display;
+    ui.horizontal(|ui| {
+        ui.checkbox(&mut d.colormap, "displacement colours");
+        ui.checkbox(&mut d.wireframe, "wireframe");
+    });
+    if d.colormap {
+        let top = (3.0 * state.max_displacement).max(1e-6);
+        ui.add(Slider::new(&mut d.colormap_max, top * 1e-3..=top).logarithmic(true).text("red at"))
+            .on_hover_text("displacement from neutral shown in red, data units");
+    }
+}
+
+/// Export of the current mix, as `facegen export` writes it (obj folder, or .npy file).
+pub fn export_ui(ui: &mut Ui, state: &ViewerState, export: &mut ExportUi) {
+    ui.label(RichText::new("Export the current mix").strong());
+    ui.horizontal(|ui| {
+        ui.text_edit_singleline(&mut export.path).on_hover_text("a folder (obj frames) or a file ending in .npy");
+    });
+    if let Some(rx) = &export.running {
+        if let Ok(message) = rx.try_recv() {
+            export.status = Some(message);
+            export.running = None;
+        } else {
+            ui.ctx().request_repaint();
+        }
+    }
+    let idle = export.running.is_none();
+    if ui.add_enabled(idle, egui::Button::new("Export")).clicked() {
+        let (tx, rx) = channel();
+        let model = Arc::clone(state.model());
+        let request = state.animation.synthesis(state.display.head_motion);
+        let path = PathBuf::from(export.path.trim());
+        std::thread::spawn(move || {
+            let message = match crate::export::export(&model, &request, &path) {
+                Ok(summary) => summary,
+                Err(e) => format!("Error: {e}"),
+            };
+            let _ = tx.send(message);
+        });
+        export.running = Some(rx);
+        export.status = Some("exporting...".into());
+    }
+    if let Some(s) = &export.status {
+        ui.label(s);
+    }
+}
+
+/// Frame time, fps, cost of the last mix change.
+pub fn stats_ui(ui: &mut Ui, state: &ViewerState, stats: &FrameStats, adapter: &str) {
+    ui.label(format!("frame {:.1} ms, {:.0} fps", stats.frame_ms, stats.fps()));
+    ui.label(format!(
+        "last mix change: {:.1} ms on the CPU ({} coefficient blocks)",
+        state.animation.last_update.as_secs_f64() * 1e3,
+        state.animation.coefficients().blocks
+    ));
+    ui.label(RichText::new(adapter).weak().small());
+    ui.label(RichText::new("drag: orbit, right/middle drag or shift: pan, scroll: zoom, double-click: reset camera").weak().small());
+}

@@ -1,0 +1,36 @@
+//! Shared by the GPU tests: an adapter (or a loud skip) and the demo model.
+
+use std::sync::Arc;
+
+use facegen_core::demo::{DemoConfig, demo_dataset};
+use facegen_core::{Model, TrainConfig};
+use facegen_viewer::gpu::context::GpuContext;
+
+/// A headless device, or `None` after saying plainly that the test is skipped.
+pub fn gpu() -> Option<GpuContext> {
+    match GpuContext::headless() {
+        Ok(ctx) => {
+            eprintln!("GPU adapter: {}", ctx.adapter_summary());
+            Some(ctx)
+        }
+        Err(e) => {
+            eprintln!("SKIPPED: no GPU adapter (install mesa-vulkan-drivers): {e}");
+            None
+        }
+    }
+}
+
+/// The model trained on the built-in demo data (3 persons x 3 smiles, 2,232 vertices).
+pub fn demo_model() -> Arc<Model> {
+    let dataset = demo_dataset(&DemoConfig::default());
+    Arc::new(facegen_core::train(&dataset, &TrainConfig::default()).expect("the demo data trains"))
+}
+
+/// `max |a - b| / max |b|` over all values.
+#[allow(dead_code)] // not every test binary uses every helper
+pub fn relative_error(a: &[f32], b: &[f32]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let diff = a.iter().zip(b).map(|(x, y)| f64::from((x - y).abs())).fold(0.0, f64::max);
+    let scale = b.iter().map(|y| f64::from(y.abs())).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    diff / scale
+}

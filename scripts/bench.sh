@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Bakes the ICT-FaceKit smile data (4 persons x 3 smiles, 11,248 vertices; needs ../shared and
+# python3 with numpy) into target/bench-data once, then runs the training benchmark, which
+# prints each stage beside a numpy baseline measured in the same run.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+shared=../shared
+out=target/bench-data
+if [ ! -d "$out/ict_npy" ] || [ ! -d "$out/ict_obj" ]; then
+  [ -f "$shared/tools/ict_bake.py" ] || { echo "SKIPPED: $shared/tools/ict_bake.py not found (the ICT data lives in ../shared)"; exit 0; }
+  python3 -c "import numpy" 2>/dev/null || pip install -q numpy
+  mkdir -p "$out"
+  [ -d "$out/ict_npy" ] || python3 "$shared/tools/ict_bake.py" "$shared/tools/ict_smiles.json" "$out/ict_npy" --format npy >/dev/null
+  [ -d "$out/ict_obj" ] || python3 "$shared/tools/ict_bake.py" "$shared/tools/ict_smiles.json" "$out/ict_obj" --format obj >/dev/null
+fi
+cargo bench -p facegen-core --bench train

@@ -1,0 +1,139 @@
+#!/usr/bin/env node
+// Renders frames of a glTF animation (a facegen export) with three.js's own GLTFLoader and
+// AnimationMixer in headless Chromium, side by side in one PNG: what a web viewer plays.
+//
+// Usage: node tools/render/render-gltf.mjs FILE.glb OUT.png [--frames N] [--size WxH] [--yaw DEG]
+//                                          [--chromium PATH]
+//   --frames N   frames spread evenly over the animation, first and last included (default 5)
+//   --size WxH   size of each frame (default 320x400)
+//   --yaw DEG    camera turned about the vertical axis from straight ahead (+z) (default 20)
+//   --chromium   the browser (default /usr/bin/chromium; Debian: apt-get install chromium)
+//
+// Needs `npm ci` in tools/render (three, playwright-core; tools/render-screenshots.sh does it).
+// For documentation pictures only: the tests do not use it.
+
+import { readFile, writeFile } from "node:fs/promises";
+import path from "node:path";
+import { fileURLToPath } from "node:url";
+import { chromium } from "playwright-core";
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const args = process.argv.slice(2);
+const option = (name, fallback) => {
+  const i = args.indexOf(name);
+  if (i < 0) return fallback;
+  const value = args[i + 1];
+  args.splice(i, 2);
+  return value;
+};
+const frames = Number(option("--frames", "5"));
+const [width, height] = option("--size", "320x400").split("x").map(Number);
+const yaw = Number(option("--yaw", "20"));
+const executablePath = option("--chromium", "/usr/bin/chromium");
+if (args.length !== 2 || !(frames >= 1) || !(width > 0) || !(height > 0)) {
+  console.error("usage: node tools/render/render-gltf.mjs FILE.glb OUT.png [--frames N] [--size WxH] [--yaw DEG] [--chromium PATH]");
+  process.exit(2);
+}
+const [input, output] = args;
+const model = await readFile(input);
+
+// The page: one canvas, `frames` viewports, a caption under each.
+const page_html = `<!doctype html>
+<html><head><meta charset="utf-8">
+<style>
+  body { margin: 0; background: #f4f4f2; font: 14px/1.3 sans-serif; color: #333; }
+  #stage { display: inline-block; padding: 8px; background: #f4f4f2; }
+  #title { padding: 2px 4px 6px; font-weight: bold; }
+  #captions { display: flex; }
+  #captions div { width: ${width}px; text-align: center; }
+</style>
+<script type="importmap">{ "imports": { "three": "/three/build/three.module.js", "three/addons/": "/three/examples/jsm/" } }</script>
+</head><body><div id="stage"><div id="title"></div><canvas id="c"></canvas><div id="captions"></div></div>
+<script type="module">
+import * as THREE from "three";
+import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
+try {
+  const frames = ${frames}, width = ${width}, height = ${height}, yaw = ${yaw} * Math.PI / 180;
+  const canvas = document.getElementById("c");
+  const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+  renderer.setPixelRatio(1);
+  renderer.setSize(width * frames, height);
+  renderer.setClearColor(0xf4f4f2);
+  const gltf = await new GLTFLoader().loadAsync("/model.glb");
+  const scene = new THREE.Scene();
+  scene.add(gltf.scene);
+  scene.add(new THREE.HemisphereLight(0xffffff, 0x505050, 1.6));
+  const key = new THREE.DirectionalLight(0xffffff, 2.2);
+  key.position.set(0.6, 0.8, 1.0);
+  scene.add(key);
+  const clip = gltf.animations[0];
+  if (!clip) throw new Error("the file has no animation");
+  const mixer = new THREE.AnimationMixer(gltf.scene);
+  mixer.clipAction(clip).play();
+
+  // Frame the first keyframe's bounds, seen from the front (+z), turned by yaw.
+  mixer.setTime(0);
+  gltf.scene.updateMatrixWorld(true);
+  const box = new THREE.Box3();
+  gltf.scene.traverse((o) => { if (o.isMesh) { o.geometry.computeBoundingBox(); box.union(o.geometry.boundingBox.clone().applyMatrix4(o.matrixWorld)); } });
+  const centre = box.getCenter(new THREE.Vector3());
+  const size = box.getSize(new THREE.Vector3());
+  const camera = new THREE.PerspectiveCamera(22, width / height, 0.01 * size.length(), 100 * size.length());
+  const distance = 1.15 * Math.max(size.y, size.x * height / width) / (2 * Math.tan(THREE.MathUtils.degToRad(11)));
+  camera.position.set(centre.x + distance * Math.sin(yaw), centre.y, centre.z + distance * Math.cos(yaw));
+  camera.lookAt(centre);
+
+  const extras = gltf.parser.json.asset.extras?.facegen;
+  const describe = (mix) => mix ? Object.entries(mix.expression).filter(([, w]) => w > 0).map(([n, w]) => w === 1 ? n : n + " " + w.toFixed(2)).join(" + ") : "";
+  document.getElementById("title").textContent = extras
+    ? describe(extras.from) + (extras.to ? "  \\u2192  " + describe(extras.to) : "") + "   (" + clip.duration.toFixed(2) + " s, three.js " + THREE.REVISION + ")"
+    : "three.js " + THREE.REVISION;
+  renderer.setScissorTest(true);
+  const captions = document.getElementById("captions");
+  for (let i = 0; i < frames; i++) {
+    const t = frames === 1 ? 0 : clip.duration * i / (frames - 1);
+    mixer.setTime(t);
+    renderer.setViewport(i * width, 0, width, height);
+    renderer.setScissor(i * width, 0, width, height);
+    renderer.render(scene, camera);
+    const label = document.createElement("div");
+    label.textContent = "t = " + t.toFixed(2) + " s";
+    captions.appendChild(label);
+  }
+  window.renderDone = "ok";
+} catch (err) {
+  window.renderDone = "error: " + (err && err.stack || err);
+}
+</script></body></html>`;
+
+const browser = await chromium.launch({
+  executablePath,
+  args: ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"],
+});
+try {
+  const page = await browser.newPage({ viewport: { width: width * frames + 16, height: height + 80 } });
+  // Serve the page, three.js and the model from a made-up origin (modules do not load from file://).
+  await page.route("http://facegen.local/**", async (route) => {
+    const url = new URL(route.request().url());
+    if (url.pathname === "/index.html") return route.fulfill({ body: page_html, contentType: "text/html" });
+    if (url.pathname === "/model.glb") return route.fulfill({ body: model, contentType: "model/gltf-binary" });
+    if (url.pathname.startsWith("/three/")) {
+      const file = path.join(here, "node_modules", url.pathname);
+      try {
+        return route.fulfill({ body: await readFile(file), contentType: "text/javascript" });
+      } catch {
+        return route.fulfill({ status: 404, body: "not found" });
+      }
+    }
+    return route.fulfill({ status: 404, body: "not found" });
+  });
+  page.on("console", (m) => { if (m.type() === "error") console.error("page:", m.text()); });
+  await page.goto("http://facegen.local/index.html");
+  await page.waitForFunction(() => window.renderDone !== undefined, null, { timeout: 120000 });
+  const done = await page.evaluate(() => window.renderDone);
+  if (done !== "ok") throw new Error(done);
+  await writeFile(output, await page.locator("#stage").screenshot());
+  console.log(`render-gltf: ${input} -> ${output} (${frames} frames of ${width}x${height})`);
+} finally {
+  await browser.close();
+}
