@@ -40,15 +40,30 @@ for format in npy obj; do
   $facegen train "$root" -o "$out/mdk_$format.facegen" >/dev/null
   $facegen eval "$out/mdk_$format.facegen" "$out/ict_clean_npy" --json > "$out/eval_$format.json"
 done
+# The same through `facegen export`, literally: K's devious smirk at its frame count.
+$facegen export "$out/mdk_npy.facegen" --style K=1 --expression devious_smirk=1 --frames 108 --format npy \
+  -o "$out/export_K_devious_smirk.npy" >/dev/null
+python3 - "$out" <<'PY'
+import numpy as np, sys
+out = sys.argv[1]
+a = np.load(f"{out}/export_K_devious_smirk.npy").astype(np.float64)
+b = np.load(f"{out}/ict_clean_npy/K/devious_smirk.npy").astype(np.float64)
+print(f"facegen export K / devious_smirk (108 frames) vs the noise-free bake: mean {10 * np.linalg.norm(a - b, axis=2).mean():.3f} mm")
+PY
 python3 - "$out" <<'PY'
 import json, sys
+import numpy as np
 out = sys.argv[1]
 rows = {f: {(r["person"], r["expression"]): r for r in json.load(open(f"{out}/eval_{f}.json"))["sequences"]} for f in ("npy", "obj")}
-print("| sequence | frames | mean error, from npy (mm) | mean error, from obj (mm) | max error, from npy (mm) |")
-print("|---|---|---|---|---|")
+def input_noise(p, e):
+    noisy = np.load(f"{out}/ict_npy/{p}/{e}.npy").astype(np.float64)
+    clean = np.load(f"{out}/ict_clean_npy/{p}/{e}.npy").astype(np.float64)
+    return 10 * np.linalg.norm(noisy - clean, axis=2).mean()
+print("| sequence | frames | model, trained from npy (mm) | model, trained from obj (mm) | max, from npy (mm) | noisy input itself (mm) |")
+print("|---|---|---|---|---|---|")
 for key in sorted(rows["npy"]):
     a, b = rows["npy"][key], rows["obj"][key]
-    print(f"| {key[0]} / {key[1]} | {a['frames']} | {10*a['mean_error']:.3f} | {10*b['mean_error']:.3f} | {10*a['max_error']:.3f} |")
+    print(f"| {key[0]} / {key[1]} | {a['frames']} | {10*a['mean_error']:.3f} | {10*b['mean_error']:.3f} | {10*a['max_error']:.3f} | {input_noise(*key):.3f} |")
 worst = max(10 * r["mean_error"] for f in rows for r in rows[f].values())
 print(f"\nworst mean error {worst:.3f} mm (target <= 0.15 mm): {'met' if worst <= 0.15 else 'MISSED'}")
 PY

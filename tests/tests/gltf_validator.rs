@@ -64,4 +64,15 @@ fn demo_exports_have_no_validator_errors_or_warnings() {
     // One summary line per file, each with 0 errors and 0 warnings.
     let clean = report.lines().filter(|l| l.ends_with("hints") && l.contains(": 0 errors, 0 warnings,")).count();
     assert_eq!(clean, files.len(), "{report}");
+
+    // The check can fail: the same file without the POSITION bounds glTF requires is refused.
+    let text = std::fs::read_to_string(dir.path().join("fixed.gltf")).unwrap();
+    let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let position = doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize;
+    doc["accessors"][position].as_object_mut().unwrap().remove("min");
+    let broken = dir.path().join("broken.gltf");
+    std::fs::write(&broken, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let out = Command::new("node").arg(root.join("tools/validate-gltf.mjs")).arg(&broken).output().unwrap();
+    let report = String::from_utf8_lossy(&out.stdout);
+    assert!(!out.status.success() && report.contains("1 errors"), "{report}");
 }

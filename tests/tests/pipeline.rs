@@ -158,3 +158,21 @@ fn model_is_send_and_sync() {
     fn check<T: Send + Sync>() {}
     check::<Model>();
 }
+
+#[test]
+fn committed_demo_assets_are_what_the_generator_makes() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/demo");
+    let committed = facegen_core::read::read_dataset(&dir).unwrap();
+    let generated = demo_dataset(&DemoConfig::default());
+    assert_eq!(committed.topology, generated.topology, "assets/demo/topology.obj is stale: run `facegen demo-data assets/demo`");
+    assert_eq!(committed.sequences.len(), generated.sequences.len());
+    for g in &generated.sequences {
+        let c = committed.sequence(&g.person, &g.expression).unwrap();
+        assert!(
+            c.frames == g.frames,
+            "assets/demo/{}/{}.npy is stale: run `facegen demo-data assets/demo`",
+            g.person,
+            g.expression
+        );
+    }
+}

@@ -269,6 +269,10 @@ pub struct CrossvalArgs {
     /// Ridge smoothing of each fold's model.
     #[arg(long)]
     pub smoothing: Option<f64>,
+    /// Where the model's style estimation (Eq. 17) measures its residual: in motion space
+    /// (the GRBF Gram matrix over the cycle) or between raw coefficients.
+    #[arg(long, value_enum, default_value_t = MetricArg::Motion)]
+    pub metric: MetricArg,
     /// Print JSON: folds (person, sequences with classification and transfers), overall, accuracy.
     #[arg(long)]
     pub json: bool,
@@ -330,4 +334,15 @@ pub struct ViewArgs {
     /// Image size of --screenshot and --bench, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720")]
     pub size: String,
+    /// Samples per pixel of the face image: 4 (smooth edges) or 1 (faster without a GPU).
+    #[arg(long, default_value_t = 4)]
+    pub samples: u32,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MetricArg {
+    /// Motion over one cycle: tr(X^T G X) with G the Gram matrix of psi.
+    Motion,
+    /// Raw GRBF coefficients: tr(X^T X) (Eq. 17 taken literally).
+    Coefficients,
 }

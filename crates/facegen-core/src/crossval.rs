@@ -24,7 +24,7 @@
 
 use crate::config::TrainConfig;
 use crate::decompose::{Tucker, hosvd};
-use crate::estimate::{CellSpace, Estimator, Observation, PersonObservation, Projection, dot, error_at_phases, model_motion, observe};
+use crate::estimate::{CellSpace, Estimator, Metric, Observation, PersonObservation, Projection, dot, error_at_phases, model_motion, observe};
 use crate::model::Model;
 use crate::read::{Dataset, Sequence};
 use crate::train::train;
@@ -40,11 +40,13 @@ pub struct CrossvalConfig {
     pub linear_samples: usize,
     /// Hold out only these persons (default: each person in turn).
     pub hold_out: Option<Vec<String>>,
+    /// Where the model's style estimation measures its residual.
+    pub metric: Metric,
 }
 
 impl Default for CrossvalConfig {
     fn default() -> Self {
-        Self { train: TrainConfig::default(), linear_samples: 64, hold_out: None }
+        Self { train: TrainConfig::default(), linear_samples: 64, hold_out: None, metric: Metric::Motion }
     }
 }
 
@@ -220,7 +222,7 @@ fn fold(dataset: &Dataset, held: &str, config: &CrossvalConfig, progress: &dyn F
     let model = train(&training, &config.train)?;
     drop(training);
     let expressions = model.expressions().to_vec();
-    let estimator = Estimator::new(&model)?;
+    let estimator = Estimator::with_metric(&model, config.metric)?;
     progress(&format!("  trained on {}; observing {held}", model.persons().join(", ")));
     let observed = observe(&model, &row(dataset, held, &expressions)?)?;
     progress("  building the linear baseline");

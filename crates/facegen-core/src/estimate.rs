@@ -195,6 +195,17 @@ pub fn error_at_equal_phase(model: &Model, sequence: &Observation, reference: &O
 // ---------------------------------------------------------------------------------------------
 // The motion-space metric and the cells under it
 
+/// The inner product Eq. 17's residual is measured in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Metric {
+    /// Motion space, `\mathrm{tr}(X^T G X)`: the motion of `X` over one cycle.
+    #[default]
+    Motion,
+    /// Raw coefficients, `\mathrm{tr}(X^T X)`: Eq. 17 taken literally, which weighs kernel terms
+    /// rather than motion (kept to measure the difference).
+    Coefficients,
+}
+
 /// `\langle X, Y \rangle_G = \mathrm{tr}(X^T G Y)` for term-major K x D coefficient matrices.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MotionMetric {
@@ -203,9 +214,18 @@ pub struct MotionMetric {
 }
 
 impl MotionMetric {
+    /// The motion-space metric of `kernel`.
     #[must_use]
     pub fn new(kernel: &KernelSpace) -> Self {
-        Self { gram: cycle_gram(kernel, GRAM_SAMPLES) }
+        Self::of(kernel, Metric::Motion)
+    }
+
+    #[must_use]
+    pub fn of(kernel: &KernelSpace, metric: Metric) -> Self {
+        match metric {
+            Metric::Motion => Self { gram: cycle_gram(kernel, GRAM_SAMPLES) },
+            Metric::Coefficients => Self { gram: DMatrix::identity(kernel.len(), kernel.len()) },
+        }
     }
 
     /// `G X` (K x D).
@@ -520,13 +540,19 @@ pub struct Analysis {
 impl<'a> Estimator<'a> {
     /// Needs a model with at least two persons: with one, there is no style to estimate.
     pub fn new(model: &'a Model) -> Result<Self> {
+        Self::with_metric(model, Metric::Motion)
+    }
+
+    /// [`Estimator::new`] with residuals measured in `metric` (with [`Metric::Coefficients`],
+    /// the reported residuals are in coefficient units, not motion).
+    pub fn with_metric(model: &'a Model, metric: Metric) -> Result<Self> {
         if model.persons().len() < 2 {
             return Err(Error::Config(format!(
                 "the model has one person ({}); estimating a style needs a model trained on at least two",
                 model.persons().join(", ")
             )));
         }
-        let metric = MotionMetric::new(&model.kernel);
+        let metric = MotionMetric::of(&model.kernel, metric);
         Ok(Self {
             model,
             motion: TuckerCells::new(&model.motion, metric.clone()),

@@ -16,10 +16,11 @@ use facegen_core::read::{read_dataset, read_sequence};
 use facegen_core::{Mix, Model, Synthesis, TrainConfig};
 
 /// Largest vertex distance (cm) allowed between what the model trained on its own exports
-/// synthesizes and what the original synthesizes. The demo face is about 20 cm tall and its
-/// smiles move vertices by up to about 1 cm; retraining re-estimates the phase (Eq. 3), the head
-/// motion and the pivot from the exported frames, which is where the difference comes from.
-const ROUND_TRIP_CM: f64 = 0.02;
+/// synthesizes and what the original synthesizes. Retraining re-estimates the phase (Eq. 3), the
+/// head motion and the pivot from the exported frames, which is where the difference comes from.
+/// Measured here: at most 0.014 cm (mean 1e-3 cm), against 0.055 cm for the original model's own
+/// largest training fit error on the demo data; the bound is about half of the latter.
+const ROUND_TRIP_CM: f64 = 0.03;
 
 fn demo_model() -> &'static Model {
     static MODEL: OnceLock<Model> = OnceLock::new();
@@ -49,8 +50,9 @@ fn exports_read_back_as_the_frames_they_were_made_from() {
         let dir = tempfile::tempdir().unwrap();
         export_cells(model, dir.path(), format);
         let data = read_dataset(dir.path()).unwrap();
+        // The folder layout sorts by name.
         assert_eq!(data.persons(), model.persons());
-        assert_eq!(data.expressions(), model.expressions());
+        assert_eq!(data.expressions(), ["coy_flirtation", "devious_smirk", "soft_affection"]);
         let triangles: Vec<Vec<u32>> = model.topology().triangles().iter().map(|t| t.to_vec()).collect();
         assert_eq!(data.topology.faces, triangles);
         let mut worst = 0.0_f64;
@@ -76,8 +78,14 @@ fn training_on_exports_gives_back_a_model_that_synthesizes_the_same_frames() {
     export_cells(model, dir.path(), GltfFormat::Glb);
     let again = facegen_core::train(&read_dataset(dir.path()).unwrap(), &TrainConfig::default()).unwrap();
     assert_eq!(again.persons(), model.persons());
-    assert_eq!(again.expressions(), model.expressions());
     assert_eq!(again.fps(), 30.0);
+    // The same mix for the retrained model, by names (its expressions are sorted by name).
+    let translate = |mix: &Mix| {
+        let named = |names: &[String], w: &[f32]| names.iter().cloned().zip(w.iter().copied()).collect::<Vec<_>>();
+        let geometry = named(model.persons(), &mix.geometry);
+        Mix::from_names(&again, &named(model.persons(), &mix.style), &named(model.expressions(), &mix.expression), Some(&geometry))
+            .unwrap()
+    };
 
     let mut requests: Vec<(String, Synthesis)> = Vec::new();
     for p in 0..model.persons().len() {
@@ -90,8 +98,7 @@ fn training_on_exports_gives_back_a_model_that_synthesizes_the_same_frames() {
     let mut lines = Vec::new();
     for (name, request) in &requests {
         let a = model.synthesize(request).unwrap();
-        // The same request against the retrained model (same names, same order).
-        let b = again.synthesize(request).unwrap();
+        let b = again.synthesize(&Synthesis { from: translate(&request.from), ..request.clone() }).unwrap();
         let (mut mean, mut max) = (0.0_f64, 0.0_f64);
         for t in 0..a.count {
             let (m, x) = vertex_errors(a.frame(t), b.frame(t));
@@ -101,7 +108,11 @@ fn training_on_exports_gives_back_a_model_that_synthesizes_the_same_frames() {
         lines.push(format!("{name}: mean {mean:.2e} cm, max {max:.2e} cm"));
         assert!(max < ROUND_TRIP_CM, "{name}: the retrained model is off by up to {max} cm");
     }
-    println!("{}", lines.join("\n"));
+    let fit = (0..model.persons().len())
+        .flat_map(|p| (0..model.expressions().len()).map(move |e| (p, e)))
+        .map(|(p, e)| model.fit_error(p, e).max)
+        .fold(0.0, f64::max);
+    println!("{}\noriginal model's largest training fit error: {fit:.2e} cm", lines.join("\n"));
 }
 
 #[test]

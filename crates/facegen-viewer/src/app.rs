@@ -7,7 +7,6 @@ use facegen_core::Model;
 
 use crate::gpu::context;
 use crate::gpu::renderer::FaceRenderer;
-use crate::headless::SAMPLES;
 use crate::state::{ViewOptions, ViewerState};
 use crate::ui::FrameStats;
 use crate::ui::panel::{ExportUi, panel_ui};
@@ -29,7 +28,7 @@ pub struct ViewerApp {
 impl ViewerApp {
     /// Builds the GPU side in `render_state` (eframe's, or a test's) and the state.
     pub fn new(render_state: &egui_wgpu::RenderState, model: Arc<Model>, options: ViewOptions) -> Result<Self> {
-        let renderer = FaceRenderer::new(&render_state.device, &model, SAMPLES)?;
+        let renderer = FaceRenderer::new(&render_state.device, &model, options.samples)?;
         let resources = ViewerResources::new(&render_state.device, renderer, render_state.target_format);
         render_state.renderer.write().callback_resources.insert(resources);
         Ok(Self {

@@ -15,9 +15,6 @@ use crate::gpu::target::RenderTarget;
 use crate::state::{ViewOptions, ViewerState};
 use crate::{Error, Result};
 
-/// Samples per pixel of the face image (window and headless alike).
-pub const SAMPLES: u32 = 4;
-
 /// A device, a face renderer and an offscreen image.
 pub struct Headless {
     pub ctx: GpuContext,
@@ -26,10 +23,11 @@ pub struct Headless {
 }
 
 impl Headless {
-    pub fn new(model: &Model, size: [u32; 2]) -> Result<Self> {
+    /// `samples`: per pixel (1 or 4, [`crate::ViewOptions::samples`]).
+    pub fn new(model: &Model, size: [u32; 2], samples: u32) -> Result<Self> {
         let ctx = GpuContext::headless()?;
-        let renderer = FaceRenderer::new(&ctx.device, model, SAMPLES)?;
-        let target = RenderTarget::new(&ctx.device, size, SAMPLES)?;
+        let renderer = FaceRenderer::new(&ctx.device, model, samples)?;
+        let target = RenderTarget::new(&ctx.device, size, samples)?;
         Ok(Self { ctx, renderer, target })
     }
 
@@ -65,7 +63,7 @@ pub fn parse_size(text: &str) -> Result<[u32; 2]> {
 /// Renders one frame of `options` at `size` and writes it to `path` as PNG (atomically).
 /// Returns the adapter's description.
 pub fn screenshot(model: Arc<Model>, options: ViewOptions, size: [u32; 2], path: &Path) -> Result<String> {
-    let mut headless = Headless::new(&model, size)?;
+    let mut headless = Headless::new(&model, size, options.samples)?;
     let state = ViewerState::new(model, options);
     let image = headless.render(&state)?;
     let mut png = Vec::new();
@@ -148,7 +146,7 @@ impl std::fmt::Display for BenchReport {
 /// Renders `frames` frames offscreen at `size` while playing, and times the parts.
 pub fn bench(model: Arc<Model>, options: ViewOptions, size: [u32; 2], frames: usize) -> Result<BenchReport> {
     let frames = frames.max(1);
-    let mut headless = Headless::new(&model, size)?;
+    let mut headless = Headless::new(&model, size, options.samples)?;
     let mut state = ViewerState::new(Arc::clone(&model), options);
     state.playback.playing = true;
     let step = 1.0 / 60.0;

@@ -23,6 +23,9 @@ pub struct ViewOptions {
     pub head_motion: bool,
     pub colormap: bool,
     pub wireframe: bool,
+    /// Samples per pixel of the face image: 4 (smooth edges) or 1 (faster on a software
+    /// rasterizer).
+    pub samples: u32,
 }
 
 impl ViewOptions {
@@ -38,6 +41,7 @@ impl ViewOptions {
             head_motion: true,
             colormap: false,
             wireframe: false,
+            samples: 4,
         }
     }
 }

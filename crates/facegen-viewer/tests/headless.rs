@@ -30,7 +30,7 @@ fn headless_frames_show_the_face_and_follow_the_settings() {
         return;
     }
     let model = demo_model();
-    let mut headless = Headless::new(&model, [320, 240]).unwrap();
+    let mut headless = Headless::new(&model, [320, 240], 4).unwrap();
     let mut options = ViewOptions::new(&model);
     options.phase = 0.5;
     let mut state = ViewerState::new(Arc::clone(&model), options);

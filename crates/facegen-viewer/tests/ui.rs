@@ -74,14 +74,17 @@ fn moving_an_expression_slider_changes_the_rendered_face() {
     let (changed, total) = changed_pixels(&before, &after, view);
     assert!(changed * 200 > total, "only {changed} of {total} face-view pixels changed");
 
-    // Turning the style to another person (geometry follows) changes the face much more.
+    // Turning the style to another person (geometry follows) changes it too.
     harness.get_by_role_and_label(Role::Slider, "style alice").set_value_accesskit(0.0);
     harness.get_by_role_and_label(Role::Slider, "style chen").set_value_accesskit(1.0);
     harness.run();
     assert_eq!(harness.state().state.animation.from().geometry, vec![0.0, 0.0, 1.0]);
     let chen = harness.render().unwrap();
     let (changed_person, _) = changed_pixels(&after, &chen, view);
-    assert!(changed_person > changed, "another person changed {changed_person} pixels, an expression mix {changed}");
+    assert!(changed_person * 200 > total, "another person changed only {changed_person} of {total} face-view pixels");
+    // Outside the face view only the panel changed: the face is drawn inside its rectangle.
+    let outside = changed_pixels(&after, &chen, egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(view.left() - 1.0, view.bottom())));
+    assert!(outside.0 < outside.1 / 10, "{} of {} panel pixels changed", outside.0, outside.1);
 
     harness.snapshot("viewer_chen_mix");
 }

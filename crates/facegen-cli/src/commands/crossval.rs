@@ -3,10 +3,11 @@
 use anyhow::{Context, Result};
 use facegen_core::TrainConfig;
 use facegen_core::crossval::{Crossval, CrossvalConfig, Errors, crossval};
+use facegen_core::estimate::Metric;
 use serde_json::{Value, json};
 
 use super::analyze::named;
-use crate::cli::CrossvalArgs;
+use crate::cli::{CrossvalArgs, MetricArg};
 
 pub fn run(args: &CrossvalArgs) -> Result<()> {
     let dataset = super::read_dataset(&args.data)?;
@@ -17,7 +18,11 @@ pub fn run(args: &CrossvalArgs) -> Result<()> {
     if let Some(s) = args.smoothing {
         train = train.with_smoothing(s);
     }
-    let config = CrossvalConfig { train, linear_samples: args.linear_samples, hold_out: args.hold_out.clone() };
+    let metric = match args.metric {
+        MetricArg::Motion => Metric::Motion,
+        MetricArg::Coefficients => Metric::Coefficients,
+    };
+    let config = CrossvalConfig { train, linear_samples: args.linear_samples, hold_out: args.hold_out.clone(), metric };
     eprintln!("read {}: {}", args.data.display(), dataset.summary());
     let result = crossval(&dataset, &config, &|line| eprintln!("{line}"))
         .with_context(|| format!("cross-validation on {} failed", args.data.display()))?;

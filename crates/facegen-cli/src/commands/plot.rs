@@ -37,14 +37,16 @@ pub fn run(args: &PlotArgs) -> Result<()> {
         x: "time (s)".into(),
         y: "|m_t - m_(t-1)| (data units)".into(),
         series: sequences.iter().map(|s| s.with_points(s.steps.clone())).collect(),
-        markers: false,
+        bars: false,
+        legend: SeriesLabelPosition::UpperRight,
     };
     let cumulative = Panel {
         title: "Cumulative displacement q_t (Eq. 3)".into(),
         x: "time (s)".into(),
         y: "q_t (data units)".into(),
         series: sequences.iter().map(|s| s.with_points(s.cumulative.clone())).collect(),
-        markers: false,
+        bars: false,
+        legend: SeriesLabelPosition::UpperLeft,
     };
     write_figure(&args.out, "displacement", (1600, 650), &[frame_to_frame, cumulative])?;
 
@@ -59,7 +61,8 @@ pub fn run(args: &PlotArgs) -> Result<()> {
                 Series::cell(&model, p, e, points)
             })
             .collect(),
-        markers: false,
+        bars: false,
+        legend: SeriesLabelPosition::LowerRight,
     };
     write_figure(&args.out, "timing", (900, 650), &[timing])?;
 
@@ -77,7 +80,8 @@ pub fn run(args: &PlotArgs) -> Result<()> {
             .enumerate()
             .map(|(p, (points, name))| Series { label: name.clone(), color: color(p), dash: 0, points })
             .collect(),
-        markers: true,
+        bars: true,
+        legend: SeriesLabelPosition::UpperRight,
     };
     write_figure(&args.out, "style_vectors", (900, 650), &[style])?;
     let expression = Panel {
@@ -88,9 +92,10 @@ pub fn run(args: &PlotArgs) -> Result<()> {
             .into_iter()
             .zip(model.expressions())
             .enumerate()
-            .map(|(e, (points, name))| Series { label: name.clone(), color: color(e), dash: e % 3, points })
+            .map(|(e, (points, name))| Series { label: name.clone(), color: color(e), dash: 0, points })
             .collect(),
-        markers: true,
+        bars: true,
+        legend: SeriesLabelPosition::UpperRight,
     };
     write_figure(&args.out, "expression_vectors", (900, 650), &[expression])?;
     println!(
@@ -216,7 +221,9 @@ struct Panel {
     x: String,
     y: String,
     series: Vec<Series>,
-    markers: bool,
+    /// Grouped bars over integer x (one group per component) instead of lines.
+    bars: bool,
+    legend: SeriesLabelPosition,
 }
 
 fn color(i: usize) -> RGBColor {
@@ -268,41 +275,58 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, panels: &[Panel]) -> 
             .y_label_area_size(72)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc(panel.x.as_str())
+        let decimals = label_decimals(y1 - y0);
+        let y_format = move |v: &f64| {
+            let text = format!("{v:.decimals$}");
+            if text.trim_start_matches(['-', '0', '.']).is_empty() { format!("{:.decimals$}", 0.0) } else { text }
+        };
+        let x_format = |v: &f64| if panel.bars { format!("{v:.0}") } else { format!("{v:.1}") };
+        let mut mesh = chart.configure_mesh();
+        mesh.x_desc(panel.x.as_str())
             .y_desc(panel.y.as_str())
+            .y_label_formatter(&y_format)
+            .x_label_formatter(&x_format)
             .label_style((FONT, 15))
             .axis_desc_style((FONT, 17))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(err)?;
-        for s in &panel.series {
+            .light_line_style(RGBColor(235, 235, 235));
+        if panel.bars {
+            // One tick per component.
+            mesh.x_labels(((x1 - x0).round() as usize).max(1)).disable_x_mesh();
+        }
+        mesh.draw().map_err(err)?;
+        let groups = panel.series.len().max(1) as f64;
+        for (k, s) in panel.series.iter().enumerate() {
             let style = s.color.stroke_width(2);
             let color = s.color;
             let dash = s.dash;
+            let bars = panel.bars;
             let legend = move |(x, y): (i32, i32)| -> DynElement<'static, DB, (i32, i32)> {
-                match dash {
-                    0 => PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2)).into_dyn(),
-                    1 => DashedPathElement::new(vec![(x, y), (x + 24, y)], 6, 4, color.stroke_width(2)).into_dyn(),
-                    _ => DashedPathElement::new(vec![(x, y), (x + 24, y)], 2, 3, color.stroke_width(2)).into_dyn(),
+                match (bars, dash) {
+                    (true, _) => Rectangle::new([(x, y - 6), (x + 16, y + 6)], color.filled()).into_dyn(),
+                    (false, 0) => PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2)).into_dyn(),
+                    (false, 1) => DashedPathElement::new(vec![(x, y), (x + 24, y)], 6, 4, color.stroke_width(2)).into_dyn(),
+                    (false, _) => DashedPathElement::new(vec![(x, y), (x + 24, y)], 2, 3, color.stroke_width(2)).into_dyn(),
                 }
             };
             let points = s.points.iter().copied();
-            let drawn = match s.dash {
-                0 => chart.draw_series(LineSeries::new(points, style)),
-                1 => chart.draw_series(DashedLineSeries::new(points, 8, 5, style)),
-                _ => chart.draw_series(DashedLineSeries::new(points, 2, 4, style)),
+            let drawn = if panel.bars {
+                // Bar k of each group: a slice of [x - 0.4, x + 0.4].
+                let width = 0.8 / groups;
+                let left = move |x: f64| x - 0.4 + k as f64 * width;
+                chart.draw_series(points.map(|(x, y)| Rectangle::new([(left(x), 0.0), (left(x) + 0.9 * width, y)], color.filled())))
+            } else {
+                match s.dash {
+                    0 => chart.draw_series(LineSeries::new(points, style)),
+                    1 => chart.draw_series(DashedLineSeries::new(points, 8, 5, style)),
+                    _ => chart.draw_series(DashedLineSeries::new(points, 2, 4, style)),
+                }
             }
             .map_err(err)?;
             drawn.label(s.label.as_str()).legend(legend);
-            if panel.markers {
-                chart.draw_series(s.points.iter().map(|&p| Circle::new(p, 4, color.filled()))).map_err(err)?;
-            }
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(panel.legend.clone())
             .label_font((FONT, 14))
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(160, 160, 160))
@@ -329,7 +353,19 @@ fn bounds(panel: &Panel) -> (f64, f64, f64, f64) {
         let span = (b - a).abs().max(1e-9);
         (a - f * span, b + f * span)
     };
-    let (x0, x1) = if panel.markers { pad(x0, x1, 0.05) } else { (x0, x1.max(x0 + 1e-9)) };
+    if panel.bars {
+        // Integer groups with room for the legend above the bars, and the zero line in view.
+        let (y0, y1) = (y0.min(0.0), y1.max(0.0));
+        let span = (y1 - y0).max(1e-9);
+        return (x0 - 0.5, x1 + 0.5, y0 - 0.05 * span, y1 + 0.45 * span);
+    }
+    let (x0, x1) = (x0, x1.max(x0 + 1e-9));
     let (y0, y1) = pad(y0, y1, 0.08);
     (x0, x1, y0, y1)
+}
+
+/// Decimals that tell tick labels over a span apart.
+fn label_decimals(span: f64) -> usize {
+    let magnitude = span.abs().max(1e-12).log10().floor();
+    (1.0 - magnitude).clamp(0.0, 6.0) as usize
 }

@@ -66,6 +66,10 @@ fn options(model: &Model, args: &ViewArgs, offscreen: bool) -> Result<ViewOption
     options.head_motion = !args.no_head_motion;
     options.colormap = args.colormap;
     options.wireframe = args.wireframe;
+    if ![1, 4].contains(&args.samples) {
+        bail!("--samples must be 1 or 4, got {}", args.samples);
+    }
+    options.samples = args.samples;
     Ok(options)
 }
 

@@ -90,6 +90,9 @@ impl FaceRenderer {
     /// Buffers for `model`'s mesh and pipelines drawing with `samples` samples per pixel.
     pub fn new(device: &wgpu::Device, model: &Model, samples: u32) -> Result<Self> {
         use wgpu::BufferUsages as U;
+        if ![1, 4].contains(&samples) {
+            return Err(Error::Settings(format!("{samples} samples per pixel: 1 or 4 are supported")));
+        }
         let v = model.vertex_count();
         let vertex_count = u32::try_from(v).map_err(|_| Error::TooLarge(format!("{v} vertices")))?;
         let mesh = MeshIndices::new(model.topology());
