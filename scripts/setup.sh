@@ -4,6 +4,7 @@
 #  - mesa-vulkan-drivers + libvulkan1: lavapipe, a software Vulkan adapter, so the viewer's GPU
 #    tests and headless screenshots run without a GPU.
 #  - gltf-validator (npm, into tools/node_modules): the Khronos glTF validator the export tests use.
+#  - numpy, safetensors (pip): a test reads the model file from Python.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -18,6 +19,12 @@ if [ ${#missing[@]} -gt 0 ]; then
   echo "setup: installing ${missing[*]}"
   $sudo_cmd apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+
+# numpy + safetensors: a test reads the model file from Python, as users will.
+if ! python3 -c "import numpy, safetensors" >/dev/null 2>&1; then
+  echo "setup: installing python packages (numpy, safetensors)"
+  python3 -m pip install -q numpy safetensors
 fi
 
 if [ -f tools/package.json ] && [ ! -d tools/node_modules/gltf-validator ]; then

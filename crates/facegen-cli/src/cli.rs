@@ -33,22 +33,29 @@ or a <DATA>/dataset.toml naming the sequences.")]
     #[command(after_help = "Example:\n  facegen info smiles.facegen --json")]
     Info(InfoArgs),
     /// Per-sequence reconstruction error of a model against a dataset.
-    #[command(after_help = "Example:\n  facegen eval smiles.facegen data/ --json\n\n\
-Sequences whose person or expression the model does not know are listed as skipped.")]
+    #[command(
+        after_help = "Example:\n  facegen eval smiles.facegen data/ --json\n\n\
+Sequences whose person or expression the model does not know are listed as skipped."
+    )]
     Eval(EvalArgs),
     /// Synthesize a sequence for a mix of styles, expressions and geometries and write it.
-    #[command(after_help = "Examples:\n  facegen export smiles.facegen --style alice=1 --expression soft_affection=1 -o out/\n  \
+    #[command(
+        after_help = "Examples:\n  facegen export smiles.facegen --style alice=1 --expression soft_affection=1 -o out/\n  \
 facegen export smiles.facegen --style alice=0.5,bruno=0.5 --expression soft_affection=0.75,devious_smirk=0.25 --format npy -o mix.npy\n  \
 facegen export smiles.facegen --style chen=1 --expression soft_affection=1 --to-expression devious_smirk=1 -o transition/\n  \
 facegen export smiles.facegen --style alice=1 --expression soft_affection=1 --to-geometry bruno=1 --fps 30 -o morph.glb\n\n\
 Weights are normalized to sum 1; names not given get weight 0. glb / gltf exports are one mesh with morph \
-targets and an animation of their weights (plus head motion), not baked frames.")]
+targets and an animation of their weights (plus head motion), not baked frames."
+    )]
     Export(ExportArgs),
     /// Train on the built-in demo data and export a few sequences.
     #[command(after_help = "Example:\n  facegen demo --out demo-out")]
     Demo(DemoArgs),
     /// Regenerate the built-in demo data (deterministic) into a folder.
-    #[command(name = "demo-data", after_help = "Example:\n  facegen demo-data assets/demo")]
+    #[command(
+        name = "demo-data",
+        after_help = "Example:\n  facegen demo-data assets/demo"
+    )]
     DemoData(DemoDataArgs),
     /// Open the live viewer: play and edit an expression (or render offscreen with --screenshot / --bench).
     #[command(after_help = "Examples:\n  facegen view smiles.facegen\n  \
@@ -60,37 +67,46 @@ reset the camera. --screenshot and --bench need no window or X server (a softwar
 Mesa's lavapipe works). --phase is normalized time, 0 (neutral) to 1 (neutral again).")]
     View(ViewArgs),
     /// Estimate the expression type and style of a new performance (Eq. 17).
-    #[command(after_help = "Examples:\n  facegen analyze smiles.facegen new/smile_01/\n  \
+    #[command(
+        after_help = "Examples:\n  facegen analyze smiles.facegen new/smile_01/\n  \
 facegen analyze smiles.facegen data/S/coy_flirtation.npy --json\n  \
 facegen analyze smiles+sam.facegen sam_smirk/ --reference sam/devious_smirk/ sam/coy_flirtation.npy\n\n\
 The sequence (a folder of obj frames, or an npy with a topology.obj beside it or one folder up) must be \
 tracked on the model's mesh. It goes through the training stages (head motion removed, embedding, GRBF \
 mapping), then the expression type with the smallest motion-space residual is reported with convex style \
-and expression weights.")]
+and expression weights."
+    )]
     Analyze(AnalyzeArgs),
     /// Learn a new person's style from their sequences and add them to a model as a named style.
-    #[command(name = "add-person", after_help = "Examples:\n  \
+    #[command(
+        name = "add-person",
+        after_help = "Examples:\n  \
 facegen add-person smiles.facegen --name sam sam/coy_flirtation.npy -o smiles+sam.facegen\n  \
 facegen add-person smiles.facegen --name sam soft_affection=sam/take3/ sam/smirk.npy -o smiles+sam.facegen\n  \
 facegen export smiles+sam.facegen --style sam=1 --expression devious_smirk=1 -o sam_smirk/\n\n\
 Each SEQUENCE is a path, whose expression type is classified (Eq. 17), or TYPE=PATH. Each type at most \
 once. The new person gets a motion style and a head-motion style (convex mixes of the model's), their \
-neutral geometry, and timing: their own for the types they performed, the training persons' mean otherwise.")]
+neutral geometry, and timing: their own for the types they performed, the training persons' mean otherwise."
+    )]
     AddPerson(AddPersonArgs),
     /// Leave-one-person-out cross-validation of style transfer, against two baselines.
-    #[command(after_help = "Examples:\n  facegen crossval data/\n  facegen crossval data/ --hold-out S --json\n\n\
+    #[command(
+        after_help = "Examples:\n  facegen crossval data/\n  facegen crossval data/ --hold-out S --json\n\n\
 For each held-out person a model is trained on the others; each of their sequences is classified and \
 its style estimated, then their other expression types are predicted and compared with their real \
 sequences at equal phase (facial motion, head motion removed; mean per-vertex distance, data units). \
 Baselines on the same splits: the mean of the training persons, and a linear multilinear model (HOSVD \
-of phase-aligned frames, the same style estimation). `floor` is the real sequence against its own fit.")]
+of phase-aligned frames, the same style estimation). `floor` is the real sequence against its own fit."
+    )]
     Crossval(CrossvalArgs),
     /// Figures of a model for a paper: displacement (Fig. 1), style and expression vectors (Fig. 4), timing.
-    #[command(after_help = "Examples:\n  facegen plot smiles.facegen --out figures/\n  \
+    #[command(
+        after_help = "Examples:\n  facegen plot smiles.facegen --out figures/\n  \
 facegen plot smiles.facegen --data data/ --out figures/\n\n\
 Writes displacement, style_vectors, expression_vectors and timing, each as .png and .svg. Displacement \
 is of the model's reconstruction of each training sequence, or of the real sequences with --data. \
-PNG text needs DejaVu Sans (Debian: fonts-dejavu-core; or set FACEGEN_FONT to a .ttf).")]
+PNG text needs DejaVu Sans (Debian: fonts-dejavu-core; or set FACEGEN_FONT to a .ttf)."
+    )]
     Plot(PlotArgs),
 }
 
@@ -145,7 +161,7 @@ pub struct EvalArgs {
     pub model: PathBuf,
     /// Dataset folder to compare with.
     pub data: PathBuf,
-    /// Print JSON: {"sequences": [{"person", "expression", "mean_error", "max_error"}]}.
+    /// Print JSON: a list of sequences with person, expression, mean and max error.
     #[arg(long)]
     pub json: bool,
 }

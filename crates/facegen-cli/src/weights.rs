@@ -9,7 +9,10 @@ pub fn parse(what: &str, text: &str) -> Result<Vec<(String, f32)>> {
         let Some((name, w)) = item.split_once('=') else {
             bail!("{what}: '{item}' is not NAME=WEIGHT");
         };
-        let w: f32 = w.trim().parse().with_context(|| format!("{what}: weight of '{name}' is not a number: '{w}'"))?;
+        let w: f32 = w
+            .trim()
+            .parse()
+            .with_context(|| format!("{what}: weight of '{name}' is not a number: '{w}'"))?;
         out.push((name.trim().to_owned(), w));
     }
     if out.is_empty() {
@@ -26,8 +29,18 @@ mod tests {
     fn parses_lists_and_rejects_malformed_items() {
         let w = parse("--style", "a=1, b=0.5").unwrap();
         assert_eq!(w, vec![("a".into(), 1.0), ("b".into(), 0.5)]);
-        assert!(parse("--style", "a").unwrap_err().to_string().contains("NAME=WEIGHT"));
-        assert!(parse("--style", "a=x").unwrap_err().to_string().contains("not a number"));
+        assert!(
+            parse("--style", "a")
+                .unwrap_err()
+                .to_string()
+                .contains("NAME=WEIGHT")
+        );
+        assert!(
+            parse("--style", "a=x")
+                .unwrap_err()
+                .to_string()
+                .contains("not a number")
+        );
         assert!(parse("--style", "").is_err());
     }
 }

@@ -5,7 +5,10 @@ use std::process::{Command, Output};
 use std::sync::OnceLock;
 
 fn facegen(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_facegen")).args(args).output().expect("the facegen binary runs")
+    Command::new(env!("CARGO_BIN_EXE_facegen"))
+        .args(args)
+        .output()
+        .expect("the facegen binary runs")
 }
 
 fn ok(args: &[&str]) -> String {
@@ -24,10 +27,19 @@ fn fails(args: &[&str], needles: &[&str]) {
     let out = facegen(args);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "facegen {args:?} should fail");
-    assert!(stderr.starts_with("Error: "), "no 'Error:' line for {args:?}: {stderr}");
-    assert!(!stderr.contains("panicked"), "facegen {args:?} panicked: {stderr}");
+    assert!(
+        stderr.starts_with("Error: "),
+        "no 'Error:' line for {args:?}: {stderr}"
+    );
+    assert!(
+        !stderr.contains("panicked"),
+        "facegen {args:?} panicked: {stderr}"
+    );
     for n in needles {
-        assert!(stderr.contains(n), "error for {args:?} does not mention '{n}': {stderr}");
+        assert!(
+            stderr.contains(n),
+            "error for {args:?} does not mention '{n}': {stderr}"
+        );
     }
 }
 
@@ -56,12 +68,30 @@ fn json(text: &str) -> serde_json::Value {
 fn train_prints_a_summary_and_info_describes_the_model() {
     let (dir, data, _) = fixture();
     let model = dir.path().join("again.facegen");
-    let out = ok(&["train", s(data), "-o", s(&model), "--centers", "12", "--kernel", "thin-plate"]);
-    assert!(out.contains("9 sequences") && out.contains("reconstruction error"), "{out}");
+    let out = ok(&[
+        "train",
+        s(data),
+        "-o",
+        s(&model),
+        "--centers",
+        "12",
+        "--kernel",
+        "thin-plate",
+    ]);
+    assert!(
+        out.contains("9 sequences") && out.contains("reconstruction error"),
+        "{out}"
+    );
     let info = json(&ok(&["info", s(&model), "--json"]));
-    assert_eq!(info["persons"], serde_json::json!(["alice", "bruno", "chen"]));
+    assert_eq!(
+        info["persons"],
+        serde_json::json!(["alice", "bruno", "chen"])
+    );
     // A folder without dataset.toml is read in natural name order.
-    assert_eq!(info["expressions"], serde_json::json!(["coy_flirtation", "devious_smirk", "soft_affection"]));
+    assert_eq!(
+        info["expressions"],
+        serde_json::json!(["coy_flirtation", "devious_smirk", "soft_affection"])
+    );
     assert!(info["vertices"].as_u64().unwrap() >= 2000);
     assert!(info["faces"].as_u64().unwrap() > 0);
     assert_eq!(info["centers"], 12);
@@ -90,7 +120,16 @@ fn eval_reports_small_errors_on_the_training_data() {
 fn export_writes_obj_frames_and_npy_in_the_training_vertex_order() {
     let (dir, data, model) = fixture();
     let obj = dir.path().join("alice_soft");
-    let out = ok(&["export", s(model), "--style", "alice=1", "--expression", "soft_affection=1", "-o", s(&obj)]);
+    let out = ok(&[
+        "export",
+        s(model),
+        "--style",
+        "alice=1",
+        "--expression",
+        "soft_affection=1",
+        "-o",
+        s(&obj),
+    ]);
     assert!(out.contains("32 frames"), "{out}");
     let (topology, frames) = facegen_core::read::read_sequence(&obj).unwrap();
     let training = facegen_core::read::read_dataset(data).unwrap();
@@ -100,25 +139,53 @@ fn export_writes_obj_frames_and_npy_in_the_training_vertex_order() {
     let n = 3 * topology.vertex_count;
     let (mut mean, mut worst) = (0.0, 0.0_f64);
     for t in 0..frames.count {
-        let (m, x) = facegen_core::mesh::vertex_errors(&frames.positions[t * n..(t + 1) * n], real.frames.frame(t));
+        let (m, x) = facegen_core::mesh::vertex_errors(
+            &frames.positions[t * n..(t + 1) * n],
+            real.frames.frame(t),
+        );
         mean += m / frames.count as f64;
         worst = worst.max(x);
     }
-    assert!(mean < 0.01 && worst < 0.1, "export differs from the training sequence: mean {mean} max {worst} cm");
+    assert!(
+        mean < 0.01 && worst < 0.1,
+        "export differs from the training sequence: mean {mean} max {worst} cm"
+    );
 
     let npy = dir.path().join("mix.npy");
     ok(&[
-        "export", s(model), "--style", "alice=1,bruno=1", "--expression", "soft_affection=3,devious_smirk=1",
-        "--frames", "17", "--no-head-motion", "-o", s(&npy),
+        "export",
+        s(model),
+        "--style",
+        "alice=1,bruno=1",
+        "--expression",
+        "soft_affection=3,devious_smirk=1",
+        "--frames",
+        "17",
+        "--no-head-motion",
+        "-o",
+        s(&npy),
     ]);
     let bytes = std::fs::read(&npy).unwrap();
     let header = String::from_utf8_lossy(&bytes[..128]);
-    assert!(header.contains("'<f4'") && header.contains(&format!("(17, {}, 3)", topology.vertex_count)), "{header}");
+    assert!(
+        header.contains("'<f4'") && header.contains(&format!("(17, {}, 3)", topology.vertex_count)),
+        "{header}"
+    );
 
     let transition = dir.path().join("transition.npy");
     ok(&[
-        "export", s(model), "--style", "chen=1", "--expression", "soft_affection=1",
-        "--to-expression", "devious_smirk=1", "--to-geometry", "alice=1", "-o", s(&transition),
+        "export",
+        s(model),
+        "--style",
+        "chen=1",
+        "--expression",
+        "soft_affection=1",
+        "--to-expression",
+        "devious_smirk=1",
+        "--to-geometry",
+        "alice=1",
+        "-o",
+        s(&transition),
     ]);
     assert!(transition.exists());
 }
@@ -128,24 +195,93 @@ fn bad_input_gets_one_clear_error_and_leaves_nothing_behind() {
     let (dir, data, model) = fixture();
     let out = dir.path().join("never");
     let m = s(model);
-    fails(&["export", m, "--style", "nobody=1", "--expression", "soft_affection=1", "-o", s(&out)], &["nobody", "alice"]);
-    fails(&["export", m, "--style", "alice=-1", "--expression", "soft_affection=1", "-o", s(&out)], &["non-negative"]);
-    fails(&["export", m, "--style", "alice=0", "--expression", "soft_affection=1", "-o", s(&out)], &["all zero"]);
-    fails(&["export", m, "--style", "alice", "--expression", "soft_affection=1", "-o", s(&out)], &["NAME=WEIGHT"]);
-    fails(&["export", m, "--style", "alice=1", "--expression", "soft_affection=1", "--frames", "1", "-o", s(&out)], &["--frames"]);
+    fails(
+        &[
+            "export",
+            m,
+            "--style",
+            "nobody=1",
+            "--expression",
+            "soft_affection=1",
+            "-o",
+            s(&out),
+        ],
+        &["nobody", "alice"],
+    );
+    fails(
+        &[
+            "export",
+            m,
+            "--style",
+            "alice=-1",
+            "--expression",
+            "soft_affection=1",
+            "-o",
+            s(&out),
+        ],
+        &["non-negative"],
+    );
+    fails(
+        &[
+            "export",
+            m,
+            "--style",
+            "alice=0",
+            "--expression",
+            "soft_affection=1",
+            "-o",
+            s(&out),
+        ],
+        &["all zero"],
+    );
+    fails(
+        &[
+            "export",
+            m,
+            "--style",
+            "alice",
+            "--expression",
+            "soft_affection=1",
+            "-o",
+            s(&out),
+        ],
+        &["NAME=WEIGHT"],
+    );
+    fails(
+        &[
+            "export",
+            m,
+            "--style",
+            "alice=1",
+            "--expression",
+            "soft_affection=1",
+            "--frames",
+            "1",
+            "-o",
+            s(&out),
+        ],
+        &["--frames"],
+    );
     assert!(!out.exists(), "a failed export left {}", out.display());
 
     let missing = dir.path().join("no-such-folder");
     fails(&["train", s(&missing), "-o", s(&out)], &["no-such-folder"]);
     let broken = dir.path().join("broken.facegen");
-    std::fs::write(&broken, b"\x10\x00\x00\x00\x00\x00\x00\x00{not json at all}").unwrap();
+    std::fs::write(
+        &broken,
+        b"\x10\x00\x00\x00\x00\x00\x00\x00{not json at all}",
+    )
+    .unwrap();
     fails(&["info", s(&broken)], &["broken.facegen"]);
 
     // A dataset with a missing (person, expression) cell names it.
     let partial = dir.path().join("partial");
     ok(&["demo-data", s(&partial)]);
     std::fs::remove_file(partial.join("bruno").join("coy_flirtation.npy")).unwrap();
-    fails(&["train", s(&partial), "-o", s(&out)], &["bruno/coy_flirtation"]);
+    fails(
+        &["train", s(&partial), "-o", s(&out)],
+        &["bruno/coy_flirtation"],
+    );
     // A sequence with another vertex count names the file.
     let other = dir.path().join("other");
     ok(&["demo-data", s(&other)]);
@@ -162,7 +298,10 @@ fn bad_input_gets_one_clear_error_and_leaves_nothing_behind() {
     let new_header = format!("{new_header:<width$}", width = header.len());
     bytes.splice(10..header_end, new_header.into_bytes());
     std::fs::write(&bad, bytes).unwrap();
-    fails(&["train", s(&other), "-o", s(&out)], &["soft_affection.npy"]);
+    fails(
+        &["train", s(&other), "-o", s(&out)],
+        &["soft_affection.npy"],
+    );
     assert!(!out.exists(), "a failed training left {}", out.display());
     let _ = data;
 }
@@ -176,11 +315,20 @@ fn demo_trains_and_exports_the_fig5_sequences() {
     let out = ok(&["demo", "--data", s(&data), "--out", s(&out_dir)]);
     assert!(out.contains("done"), "{out}");
     assert!(out_dir.join("demo.facegen").exists());
-    let exported: Vec<_> = std::fs::read_dir(&out_dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.path().is_dir()).collect();
+    let exported: Vec<_> = std::fs::read_dir(&out_dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().is_dir())
+        .collect();
     assert_eq!(exported.len(), 5, "{out}");
     for e in exported {
         let (_, frames) = facegen_core::read::read_sequence(&e.path()).unwrap();
-        assert!(frames.count >= 30, "{}: {} frames", e.path().display(), frames.count);
+        assert!(
+            frames.count >= 30,
+            "{}: {} frames",
+            e.path().display(),
+            frames.count
+        );
     }
 }
 
@@ -188,6 +336,9 @@ fn demo_trains_and_exports_the_fig5_sequences() {
 fn help_has_an_example_for_each_subcommand() {
     for sub in ["train", "info", "eval", "export", "demo", "demo-data"] {
         let out = ok(&[sub, "--help"]);
-        assert!(out.contains("Example"), "`facegen {sub} --help` has no example:\n{out}");
+        assert!(
+            out.contains("Example"),
+            "`facegen {sub} --help` has no example:\n{out}"
+        );
     }
 }

@@ -14,11 +14,16 @@ use facegen_core::read::read_dataset;
 use facegen_core::{Dataset, Mix, TrainConfig, train_with};
 
 fn main() {
-    let root = std::env::var_os("FACEGEN_BENCH_DATA")
-        .map_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/bench-data"), PathBuf::from);
+    let root = std::env::var_os("FACEGEN_BENCH_DATA").map_or_else(
+        || Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/bench-data"),
+        PathBuf::from,
+    );
     let npy_dir = root.join("ict_npy");
     if !npy_dir.exists() {
-        println!("SKIPPED: no benchmark data at {} (run scripts/bench.sh, which bakes it)", npy_dir.display());
+        println!(
+            "SKIPPED: no benchmark data at {} (run scripts/bench.sh, which bakes it)",
+            npy_dir.display()
+        );
         return;
     }
 
@@ -27,7 +32,12 @@ fn main() {
     let mut data = dataset;
     data.sequences.retain(|s| s.person != "S");
     let train_f32 = data.frame_count() * data.topology.vertex_count * 12;
-    println!("data: {} ({:.1} MB float32 read, {:.1} MB used for training)", data.summary(), mb(f32_bytes), mb(train_f32));
+    println!(
+        "data: {} ({:.1} MB float32 read, {:.1} MB used for training)",
+        data.summary(),
+        mb(f32_bytes),
+        mb(train_f32)
+    );
 
     let t = Instant::now();
     let (model, report) = train_with(&data, &TrainConfig::default(), &|_| {}).expect("training");
@@ -68,26 +78,60 @@ fn main() {
     let baseline = numpy_baseline(&[p, x, tucker.dim, 3 * model.vertex_count(), k]);
 
     println!();
-    println!("{:<44} {:>12}  {}", "stage", "this run", "baseline / target");
-    row("read npy", npy_secs, &format!("{:.0} MB/s", mb(npy_bytes) / npy_secs));
+    println!("{:<44} {:>12}  baseline / target", "stage", "this run");
+    row(
+        "read npy",
+        npy_secs,
+        &format!("{:.0} MB/s", mb(npy_bytes) / npy_secs),
+    );
     if let Some((_, secs, bytes)) = &obj {
         let rate = mb(*bytes) / secs;
-        row("read obj", *secs, &format!("{rate:.0} MB/s of input (target >= 200 MB/s: {})", pass(rate >= 200.0)));
+        row(
+            "read obj",
+            *secs,
+            &format!(
+                "{rate:.0} MB/s of input (target >= 200 MB/s: {})",
+                pass(rate >= 200.0)
+            ),
+        );
     } else {
-        println!("{:<44} {:>12}  (no {} : obj read not measured)", "read obj", "-", obj_dir.display());
+        println!(
+            "{:<44} {:>12}  (no {} : obj read not measured)",
+            "read obj",
+            "-",
+            obj_dir.display()
+        );
     }
-    row("align (thread time, all sequences)", times.align_cpu.as_secs_f64(), "");
+    row(
+        "align (thread time, all sequences)",
+        times.align_cpu.as_secs_f64(),
+        "",
+    );
     row("embed (thread time)", times.embed_cpu.as_secs_f64(), "");
     row("map (thread time)", times.map_cpu.as_secs_f64(), "");
-    row("decompose: motion + head + geometry HOSVD", times.decompose.as_secs_f64(), "");
-    row("evaluate (training reconstruction error)", times.evaluate.as_secs_f64(), "");
+    row(
+        "decompose: motion + head + geometry HOSVD",
+        times.decompose.as_secs_f64(),
+        "",
+    );
+    row(
+        "evaluate (training reconstruction error)",
+        times.evaluate.as_secs_f64(),
+        "",
+    );
     row("train wall-clock", train_secs, "");
     let whole = npy_secs + train_secs;
-    row("whole training from npy (read + train)", whole, &format!("target < 1 s: {}", pass(whole < 1.0)));
+    row(
+        "whole training from npy (read + train)",
+        whole,
+        &format!("target < 1 s: {}", pass(whole < 1.0)),
+    );
     let shape = format!("{p} x {x} x {}", tucker.dim);
-    match &baseline {
-        Some(b) => {
-            row(&format!("HOSVD of {shape}"), hosvd_secs, &format!(
+    if let Some(b) = &baseline {
+        row(
+            &format!("HOSVD of {shape}"),
+            hosvd_secs,
+            &format!(
                 "numpy {}: {:.4} s float64 ({:.1}x; target >= 5x: {}), {:.4} s float32 ({:.1}x)",
                 b.version,
                 b.hosvd64,
@@ -95,22 +139,37 @@ fn main() {
                 pass(b.hosvd64 / hosvd_secs >= 5.0),
                 b.hosvd32,
                 b.hosvd32 / hosvd_secs
-            ));
-            row_ms("one frame's product n + B psi (positions_into)", product_secs, &format!(
+            ),
+        );
+        row_ms(
+            "one frame's product n + B psi (positions_into)",
+            product_secs,
+            &format!(
                 "numpy base + B @ psi: {:.4} ms float64 ({:.2}x; target > 1x: {}), {:.4} ms float32 ({:.2}x)",
                 b.frame64 * 1e3,
                 b.frame64 / product_secs,
                 pass(b.frame64 > product_secs),
                 b.frame32 * 1e3,
                 b.frame32 / product_secs
-            ));
-        }
-        None => {
-            row(&format!("HOSVD of {shape}"), hosvd_secs, "numpy baseline SKIPPED (python3 with numpy not found)");
-            row_ms("one frame's product (positions_into)", product_secs, "numpy baseline SKIPPED");
-        }
+            ),
+        );
+    } else {
+        row(
+            &format!("HOSVD of {shape}"),
+            hosvd_secs,
+            "numpy baseline SKIPPED (python3 with numpy not found)",
+        );
+        row_ms(
+            "one frame's product (positions_into)",
+            product_secs,
+            "numpy baseline SKIPPED",
+        );
     }
-    row_ms("one whole frame with head pose (frame_into)", frame_secs, "");
+    row_ms(
+        "one whole frame with head pose (frame_into)",
+        frame_secs,
+        "",
+    );
     let ratio = peak as f64 / f32_bytes as f64;
     println!(
         "{:<44} {:>9.1} MB  {:.2}x the dataset's float32 size {:.1} MB (target <= 2x: {})",
@@ -135,7 +194,10 @@ fn folder_bytes(dir: &Path) -> usize {
         let path = entry.path();
         if path.is_dir() {
             total += folder_bytes(&path);
-        } else if matches!(path.extension().and_then(|e| e.to_str()), Some("obj" | "npy")) {
+        } else if matches!(
+            path.extension().and_then(|e| e.to_str()),
+            Some("obj" | "npy")
+        ) {
             total += entry.metadata().map_or(0, |m| m.len() as usize);
         }
     }
@@ -162,9 +224,16 @@ struct Baseline {
 
 fn numpy_baseline(shape: &[usize]) -> Option<Baseline> {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/baseline.py");
-    let out = Command::new("python3").arg(script).args(shape.iter().map(ToString::to_string)).output().ok()?;
+    let out = Command::new("python3")
+        .arg(script)
+        .args(shape.iter().map(ToString::to_string))
+        .output()
+        .ok()?;
     if !out.status.success() {
-        eprintln!("numpy baseline failed: {}", String::from_utf8_lossy(&out.stderr));
+        eprintln!(
+            "numpy baseline failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         return None;
     }
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).ok()?;
@@ -180,7 +249,11 @@ fn numpy_baseline(shape: &[usize]) -> Option<Baseline> {
 fn peak_rss_bytes() -> usize {
     std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<usize>().ok()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<usize>().ok())
+        })
         .map_or(0, |kb| kb * 1024)
 }
 

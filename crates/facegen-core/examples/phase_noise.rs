@@ -3,7 +3,7 @@
 //! same sequences baked without noise.
 //!
 //! `cargo run --release -p facegen-core --example phase_noise -- NOISY_DIR CLEAN_DIR`
-//! (`scripts/ict_accuracy.sh` bakes both into target/bench-data/ict_npy, ict_clean_npy).
+//! (`scripts/ict_accuracy.sh` bakes both into `target/bench-data/ict_npy`, `ict_clean_npy`).
 
 use std::path::Path;
 
@@ -27,17 +27,37 @@ fn main() {
     println!("|---|---|---|");
     let (mut worst_raw, mut worst_robust) = (0.0_f64, 0.0_f64);
     for s in &noisy.sequences {
-        let c = clean.sequence(&s.person, &s.expression).expect("same sequences in both folders");
-        let deviation = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        let c = clean
+            .sequence(&s.person, &s.expression)
+            .expect("same sequences in both folders");
+        let deviation = |a: &[f64], b: &[f64]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max)
+        };
         let raw = deviation(&raw_aligned(&s.frames), &raw_aligned(&c.frames));
         let p = noisy_model.person_index(&s.person).unwrap();
         let e = noisy_model.expression_index(&s.expression).unwrap();
-        let a: Vec<f64> = noisy_model.timing(p, e).samples.iter().map(|&u| f64::from(u)).collect();
-        let b: Vec<f64> = clean_model.timing(p, e).samples.iter().map(|&u| f64::from(u)).collect();
+        let a: Vec<f64> = noisy_model
+            .timing(p, e)
+            .samples
+            .iter()
+            .map(|&u| f64::from(u))
+            .collect();
+        let b: Vec<f64> = clean_model
+            .timing(p, e)
+            .samples
+            .iter()
+            .map(|&u| f64::from(u))
+            .collect();
         let robust = deviation(&a, &b);
         worst_raw = worst_raw.max(raw);
         worst_robust = worst_robust.max(robust);
-        println!("| {} / {} | {raw:.3} | {robust:.3} |", s.person, s.expression);
+        println!(
+            "| {} / {} | {raw:.3} | {robust:.3} |",
+            s.person, s.expression
+        );
     }
     println!("\nworst: raw {worst_raw:.3}, facegen {worst_robust:.3}");
 }

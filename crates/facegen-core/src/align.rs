@@ -51,7 +51,11 @@ impl Rigid {
 
     /// Applies the transform to packed `x, y, z` positions.
     pub fn apply_into(&self, source: &[f32], out: &mut [f32]) {
-        let m = self.rotation.to_rotation_matrix().into_inner().cast::<f32>();
+        let m = self
+            .rotation
+            .to_rotation_matrix()
+            .into_inner()
+            .cast::<f32>();
         let t = self.translation.cast::<f32>();
         for (p, o) in source.chunks_exact(3).zip(out.chunks_exact_mut(3)) {
             let v = m * Vector3::new(p[0], p[1], p[2]) + t;
@@ -63,9 +67,21 @@ impl Rigid {
 /// Robust rigid fit `target ≈ R source + t` over every `stride`-th vertex, starting at `init`.
 /// Cauchy weights `1 / (1 + (r / c)^2)` with `c = 2.385 * 1.4826 * median(r)`.
 #[must_use]
-pub fn robust_fit(source: &[f32], target: &[f32], stride: usize, iterations: usize, init: &Rigid) -> Rigid {
+pub fn robust_fit(
+    source: &[f32],
+    target: &[f32],
+    stride: usize,
+    iterations: usize,
+    init: &Rigid,
+) -> Rigid {
     let points: Vec<usize> = (0..source.len() / 3).step_by(stride.max(1)).collect();
-    let get = |s: &[f32], i: usize| Vector3::new(f64::from(s[3 * i]), f64::from(s[3 * i + 1]), f64::from(s[3 * i + 2]));
+    let get = |s: &[f32], i: usize| {
+        Vector3::new(
+            f64::from(s[3 * i]),
+            f64::from(s[3 * i + 1]),
+            f64::from(s[3 * i + 2]),
+        )
+    };
     let src: Vec<Vector3<f64>> = points.iter().map(|&i| get(source, i)).collect();
     let dst: Vec<Vector3<f64>> = points.iter().map(|&i| get(target, i)).collect();
     let mut weights = vec![1.0_f64; src.len()];
@@ -95,8 +111,18 @@ pub fn robust_fit(source: &[f32], target: &[f32], stride: usize, iterations: usi
 #[must_use]
 pub fn weighted_kabsch(src: &[Vector3<f64>], dst: &[Vector3<f64>], weights: &[f64]) -> Rigid {
     let total: f64 = weights.iter().sum::<f64>().max(f64::MIN_POSITIVE);
-    let cs = src.iter().zip(weights).map(|(p, w)| p * *w).sum::<Vector3<f64>>() / total;
-    let cd = dst.iter().zip(weights).map(|(p, w)| p * *w).sum::<Vector3<f64>>() / total;
+    let cs = src
+        .iter()
+        .zip(weights)
+        .map(|(p, w)| p * *w)
+        .sum::<Vector3<f64>>()
+        / total;
+    let cd = dst
+        .iter()
+        .zip(weights)
+        .map(|(p, w)| p * *w)
+        .sum::<Vector3<f64>>()
+        / total;
     let mut h = Matrix3::<f64>::zeros();
     for ((s, d), w) in src.iter().zip(dst).zip(weights) {
         h += (s - cs) * (d - cd).transpose() * *w;
@@ -130,7 +156,11 @@ mod tests {
             .flat_map(|i| {
                 let a = i as f32 * 0.37;
                 let b = i as f32 * 0.11;
-                [8.0 * a.cos() * b.sin(), 10.0 * b.cos(), 9.0 * a.sin() * b.sin()]
+                [
+                    8.0 * a.cos() * b.sin(),
+                    10.0 * b.cos(),
+                    9.0 * a.sin() * b.sin(),
+                ]
             })
             .collect()
     }
@@ -158,7 +188,10 @@ mod tests {
         // Plain least squares is pulled by the deforming region far more.
         let plain = robust_fit(&source, &target, 1, 0, &Rigid::identity());
         let plain_offset = (plain.translation - truth.translation).norm();
-        assert!(plain_offset > 5.0 * offset, "robust {offset} vs plain {plain_offset}");
+        assert!(
+            plain_offset > 5.0 * offset,
+            "robust {offset} vs plain {plain_offset}"
+        );
     }
 
     #[test]

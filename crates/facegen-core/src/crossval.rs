@@ -24,7 +24,10 @@
 
 use crate::config::TrainConfig;
 use crate::decompose::{Tucker, hosvd};
-use crate::estimate::{CellSpace, Estimator, Metric, Observation, PersonObservation, Projection, dot, error_at_phases, model_motion, observe};
+use crate::estimate::{
+    CellSpace, Estimator, Metric, Observation, PersonObservation, Projection, dot, error_at_phases,
+    model_motion, observe,
+};
 use crate::model::Model;
 use crate::read::{Dataset, Sequence};
 use crate::train::train;
@@ -46,7 +49,12 @@ pub struct CrossvalConfig {
 
 impl Default for CrossvalConfig {
     fn default() -> Self {
-        Self { train: TrainConfig::default(), linear_samples: 64, hold_out: None, metric: Metric::Motion }
+        Self {
+            train: TrainConfig::default(),
+            linear_samples: 64,
+            hold_out: None,
+            metric: Metric::Motion,
+        }
     }
 }
 
@@ -63,7 +71,12 @@ impl Errors {
     fn average(all: &[Self]) -> Self {
         let n = all.len().max(1) as f64;
         let sum = |f: fn(&Self) -> f64| all.iter().map(f).sum::<f64>() / n;
-        Self { model: sum(|e| e.model), mean: sum(|e| e.mean), linear: sum(|e| e.linear), floor: sum(|e| e.floor) }
+        Self {
+            model: sum(|e| e.model),
+            mean: sum(|e| e.mean),
+            linear: sum(|e| e.linear),
+            floor: sum(|e| e.floor),
+        }
     }
 }
 
@@ -103,7 +116,11 @@ impl Fold {
     /// Mean over every (observed, predicted) pair of this person.
     #[must_use]
     pub fn errors(&self) -> Errors {
-        let all: Vec<Errors> = self.sequences.iter().flat_map(|s| s.transfers.iter().map(|t| t.errors)).collect();
+        let all: Vec<Errors> = self
+            .sequences
+            .iter()
+            .flat_map(|s| s.transfers.iter().map(|t| t.errors))
+            .collect();
         Errors::average(&all)
     }
 
@@ -111,7 +128,10 @@ impl Fold {
     #[must_use]
     pub fn transfer(&self, observed: &str, predicted: &str) -> Option<Errors> {
         let s = self.sequences.iter().find(|s| s.expression == observed)?;
-        s.transfers.iter().find(|t| t.expression == predicted).map(|t| t.errors)
+        s.transfers
+            .iter()
+            .find(|t| t.expression == predicted)
+            .map(|t| t.errors)
     }
 }
 
@@ -129,7 +149,11 @@ impl Crossval {
         let all: Vec<Errors> = self
             .folds
             .iter()
-            .flat_map(|f| f.sequences.iter().flat_map(|s| s.transfers.iter().map(|t| t.errors)))
+            .flat_map(|f| {
+                f.sequences
+                    .iter()
+                    .flat_map(|s| s.transfers.iter().map(|t| t.errors))
+            })
             .collect();
         Errors::average(&all)
     }
@@ -140,7 +164,9 @@ impl Crossval {
         let all = || self.folds.iter().flat_map(|f| f.sequences.iter());
         (
             all().filter(|s| s.classified == s.expression).count(),
-            all().filter(|s| s.linear_classified == s.expression).count(),
+            all()
+                .filter(|s| s.linear_classified == s.expression)
+                .count(),
             all().count(),
         )
     }
@@ -148,7 +174,11 @@ impl Crossval {
 
 /// Leave-one-person-out over `dataset` (a full persons x expressions grid, at least 3 persons
 /// and 2 expression types). `progress` hears one line per step.
-pub fn crossval(dataset: &Dataset, config: &CrossvalConfig, progress: &dyn Fn(&str)) -> Result<Crossval> {
+pub fn crossval(
+    dataset: &Dataset,
+    config: &CrossvalConfig,
+    progress: &dyn Fn(&str),
+) -> Result<Crossval> {
     let persons = dataset.persons();
     let expressions = dataset.expressions();
     if persons.len() < 3 {
@@ -168,7 +198,10 @@ pub fn crossval(dataset: &Dataset, config: &CrossvalConfig, progress: &dyn Fn(&s
         )));
     }
     if config.linear_samples < 4 {
-        return Err(Error::Config(format!("linear baseline samples must be at least 4, got {}", config.linear_samples)));
+        return Err(Error::Config(format!(
+            "linear baseline samples must be at least 4, got {}",
+            config.linear_samples
+        )));
     }
     config.train.validate()?;
     let held: Vec<String> = match &config.hold_out {
@@ -191,18 +224,31 @@ pub fn crossval(dataset: &Dataset, config: &CrossvalConfig, progress: &dyn Fn(&s
         progress(&format!("fold {}/{}: holding out {h}", i + 1, held.len()));
         folds.push(fold(dataset, h, config, progress)?);
     }
-    Ok(Crossval { folds, linear_samples: config.linear_samples })
+    Ok(Crossval {
+        folds,
+        linear_samples: config.linear_samples,
+    })
 }
 
 /// A person's sequences in the order of `expressions`; every type must be there once.
-fn row<'a>(dataset: &'a Dataset, person: &str, expressions: &[String]) -> Result<Vec<&'a Sequence>> {
+fn row<'a>(
+    dataset: &'a Dataset,
+    person: &str,
+    expressions: &[String],
+) -> Result<Vec<&'a Sequence>> {
     expressions
         .iter()
         .map(|e| {
-            let mut found = dataset.sequences.iter().filter(|s| s.person == person && &s.expression == e);
+            let mut found = dataset
+                .sequences
+                .iter()
+                .filter(|s| s.person == person && &s.expression == e);
             match (found.next(), found.next()) {
                 (Some(s), None) => Ok(s),
-                (None, _) => Err(Error::Dataset(format!("{}: {person} has no '{e}' sequence", dataset.root.display()))),
+                (None, _) => Err(Error::Dataset(format!(
+                    "{}: {person} has no '{e}' sequence",
+                    dataset.root.display()
+                ))),
                 (Some(a), Some(b)) => Err(Error::Dataset(format!(
                     "two sequences for {person} / {e}: {} and {}",
                     a.source.display(),
@@ -213,17 +259,30 @@ fn row<'a>(dataset: &'a Dataset, person: &str, expressions: &[String]) -> Result
         .collect()
 }
 
-fn fold(dataset: &Dataset, held: &str, config: &CrossvalConfig, progress: &dyn Fn(&str)) -> Result<Fold> {
+fn fold(
+    dataset: &Dataset,
+    held: &str,
+    config: &CrossvalConfig,
+    progress: &dyn Fn(&str),
+) -> Result<Fold> {
     let training = Dataset {
         root: dataset.root.clone(),
         topology: dataset.topology.clone(),
-        sequences: dataset.sequences.iter().filter(|s| s.person != held).cloned().collect(),
+        sequences: dataset
+            .sequences
+            .iter()
+            .filter(|s| s.person != held)
+            .cloned()
+            .collect(),
     };
     let model = train(&training, &config.train)?;
     drop(training);
     let expressions = model.expressions().to_vec();
     let estimator = Estimator::with_metric(&model, config.metric)?;
-    progress(&format!("  trained on {}; observing {held}", model.persons().join(", ")));
+    progress(&format!(
+        "  trained on {}; observing {held}",
+        model.persons().join(", ")
+    ));
     let observed = observe(&model, &row(dataset, held, &expressions)?)?;
     progress("  building the linear baseline");
     let linear = LinearModel::new(&model, dataset, config.linear_samples)?;
@@ -231,7 +290,11 @@ fn fold(dataset: &Dataset, held: &str, config: &CrossvalConfig, progress: &dyn F
     let x = expressions.len();
     let persons = model.persons().len();
     let uniform = vec![1.0 / persons as f64; persons];
-    let floors: Vec<f64> = observed.sequences.iter().map(|o| error_at_phases(o, |u, out| model_motion(&model, &o.coefficients, u, out))).collect();
+    let floors: Vec<f64> = observed
+        .sequences
+        .iter()
+        .map(|o| error_at_phases(o, |u, out| model_motion(&model, &o.coefficients, u, out)))
+        .collect();
     let mut sequences = Vec::with_capacity(x);
     for (j, obs) in observed.sequences.iter().enumerate() {
         let analysis = estimator.analyze(obs);
@@ -246,10 +309,15 @@ fn fold(dataset: &Dataset, held: &str, config: &CrossvalConfig, progress: &dyn F
                 let errors = Errors {
                     model: error_at_phases(real, |u, out| model_motion(&model, &b, u, out)),
                     mean: error_at_phases(real, |u, out| linear.predict_into(&uniform, k, u, out)),
-                    linear: error_at_phases(real, |u, out| linear.predict_into(linear_alpha, k, u, out)),
+                    linear: error_at_phases(real, |u, out| {
+                        linear.predict_into(linear_alpha, k, u, out)
+                    }),
                     floor: floors[k],
                 };
-                Transfer { expression: expressions[k].clone(), errors }
+                Transfer {
+                    expression: expressions[k].clone(),
+                    errors,
+                }
             })
             .collect();
         sequences.push(Observed {
@@ -261,7 +329,12 @@ fn fold(dataset: &Dataset, held: &str, config: &CrossvalConfig, progress: &dyn F
             transfers,
         });
     }
-    Ok(Fold { person: held.to_owned(), trained_on: model.persons().to_vec(), expressions, sequences })
+    Ok(Fold {
+        person: held.to_owned(),
+        trained_on: model.persons().to_vec(),
+        expressions,
+        sequences,
+    })
 }
 
 /// The linear baseline: HOSVD of phase-aligned frames.
@@ -281,12 +354,17 @@ impl LinearModel {
             .iter()
             .map(|p| observe(model, &row(dataset, p, expressions)?))
             .collect::<Result<_>>()?;
-        let frames: Vec<Vec<f32>> = rows.iter().flat_map(|r| r.sequences.iter().map(|o| resample(o, samples))).collect();
+        let frames: Vec<Vec<f32>> = rows
+            .iter()
+            .flat_map(|r| r.sequences.iter().map(|o| resample(o, samples)))
+            .collect();
         let refs: Vec<&[f32]> = frames.iter().map(Vec::as_slice).collect();
         let tucker = hosvd(&refs, model.persons().len(), expressions.len(), [None; 3])?;
         drop(frames);
         let x = expressions.len();
-        let cells: Vec<Vec<f32>> = (0..model.persons().len() * x).map(|c| tucker.cell(c / x, c % x)).collect();
+        let cells: Vec<Vec<f32>> = (0..model.persons().len() * x)
+            .map(|c| tucker.cell(c / x, c % x))
+            .collect();
         let n = cells.len();
         let scale = 1.0 / samples as f64;
         let mut gram = DMatrix::<f64>::zeros(n, n);
@@ -297,13 +375,25 @@ impl LinearModel {
                 gram[(b, a)] = v;
             }
         }
-        Ok(Self { samples, tucker, cells, space: CellSpace { persons: model.persons().len(), expressions: x, gram } })
+        Ok(Self {
+            samples,
+            tucker,
+            cells,
+            space: CellSpace {
+                persons: model.persons().len(),
+                expressions: x,
+                gram,
+            },
+        })
     }
 
     fn project(&self, observation: &Observation) -> Projection {
         let r = resample(observation, self.samples);
         let scale = 1.0 / self.samples as f64;
-        Projection { cross: self.cells.iter().map(|c| scale * dot(c, &r)).collect(), norm2: scale * dot(&r, &r) }
+        Projection {
+            cross: self.cells.iter().map(|c| scale * dot(c, &r)).collect(),
+            norm2: scale * dot(&r, &r),
+        }
     }
 
     /// `\sum_p \alpha_p T_{pj}` at phase `u`.
@@ -339,9 +429,16 @@ fn resample(observation: &Observation, n: usize) -> Vec<f32> {
     for (i, o) in out.chunks_exact_mut(d).enumerate() {
         let phase = i as f64 / n as f64;
         // The last frame t with u_t <= phase, and the next one.
-        let t = u.partition_point(|&v| v <= phase).saturating_sub(1).min(last - 1);
+        let t = u
+            .partition_point(|&v| v <= phase)
+            .saturating_sub(1)
+            .min(last - 1);
         let span = u[t + 1] - u[t];
-        let f = if span > 0.0 { ((phase - u[t]) / span).clamp(0.0, 1.0) as f32 } else { 0.0 };
+        let f = if span > 0.0 {
+            ((phase - u[t]) / span).clamp(0.0, 1.0) as f32
+        } else {
+            0.0
+        };
         let (a, b) = (observation.motion_frame(t), observation.motion_frame(t + 1));
         for ((o, &x), &y) in o.iter_mut().zip(a).zip(b) {
             *o = (1.0 - f) * x + f * y;

@@ -40,7 +40,12 @@ pub struct Tucker {
 
 /// HOSVD of the tensor whose cell `(p, e)` is `cells[p * expressions + e]` (each of length D).
 /// `ranks[m] = None` keeps the full numerical rank of mode m.
-pub fn hosvd(cells: &[&[f32]], persons: usize, expressions: usize, ranks: [Option<usize>; 3]) -> Result<Tucker> {
+pub fn hosvd(
+    cells: &[&[f32]],
+    persons: usize,
+    expressions: usize,
+    ranks: [Option<usize>; 3],
+) -> Result<Tucker> {
     let n = persons * expressions;
     if n == 0 || cells.len() != n {
         return Err(Error::Numeric(format!(
@@ -56,10 +61,14 @@ pub fn hosvd(cells: &[&[f32]], persons: usize, expressions: usize, ranks: [Optio
 
     // Mode 1 and 2 Grams as partial traces of the cell Gram.
     let g1 = DMatrix::from_fn(persons, persons, |p, q| {
-        (0..expressions).map(|e| gram[(p * expressions + e, q * expressions + e)]).sum()
+        (0..expressions)
+            .map(|e| gram[(p * expressions + e, q * expressions + e)])
+            .sum()
     });
     let g2 = DMatrix::from_fn(expressions, expressions, |e, f| {
-        (0..persons).map(|p| gram[(p * expressions + e, p * expressions + f)]).sum()
+        (0..persons)
+            .map(|p| gram[(p * expressions + e, p * expressions + f)])
+            .sum()
     });
     let (s, sv1) = leading_eigenvectors(&g1, ranks[0], "style")?;
     let (e, sv2) = leading_eigenvectors(&g2, ranks[1], "expression")?;
@@ -69,9 +78,13 @@ pub fn hosvd(cells: &[&[f32]], persons: usize, expressions: usize, ranks: [Optio
 
     // F = M V Sigma^{-1}, row k of the stored basis is column k of F. Computed chunk by chunk
     // of D, so that each chunk of the cells is read from cache for every row.
-    let weights: Vec<Vec<f32>> = (0..r[2]).map(|k| (0..n).map(|c| (v[(c, k)] / sigma[k]) as f32).collect()).collect();
+    let weights: Vec<Vec<f32>> = (0..r[2])
+        .map(|k| (0..n).map(|c| (v[(c, k)] / sigma[k]) as f32).collect())
+        .collect();
     let mut basis = vec![0.0_f32; r[2] * dim];
-    let mut pieces: Vec<Vec<&mut [f32]>> = (0..dim.div_ceil(CHUNK)).map(|_| Vec::with_capacity(r[2])).collect();
+    let mut pieces: Vec<Vec<&mut [f32]>> = (0..dim.div_ceil(CHUNK))
+        .map(|_| Vec::with_capacity(r[2]))
+        .collect();
     for row in basis.chunks_mut(dim) {
         for (i, piece) in row.chunks_mut(CHUNK).enumerate() {
             pieces[i].push(piece);
@@ -157,9 +170,9 @@ impl Tucker {
     pub fn basis_weights(&self, s: &[f64], e: &[f64]) -> Vec<f64> {
         let [r1, r2, r3] = self.ranks;
         let mut w = vec![0.0; r3];
-        for i in 0..r1 {
-            for j in 0..r2 {
-                let se = s[i] * e[j];
+        for (i, &si) in s.iter().enumerate().take(r1) {
+            for (j, &ej) in e.iter().enumerate().take(r2) {
+                let se = si * ej;
                 if se == 0.0 {
                     continue;
                 }
@@ -246,7 +259,12 @@ fn dot(x: &[f32], y: &[f32]) -> f64 {
     for (a, b) in x.chunks(512).zip(y.chunks(512)) {
         let mut lanes = [0.0_f32; 8];
         let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-        let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(p, q)| p * q).sum();
+        let tail: f32 = ca
+            .remainder()
+            .iter()
+            .zip(cb.remainder())
+            .map(|(p, q)| p * q)
+            .sum();
         for (pa, pb) in ca.zip(cb) {
             for l in 0..8 {
                 lanes[l] += pa[l] * pb[l];
@@ -259,14 +277,24 @@ fn dot(x: &[f32], y: &[f32]) -> f64 {
 
 /// Eigenvectors of a symmetric PSD matrix for its largest eigenvalues, sorted descending,
 /// signs fixed; returns them with the singular values `sqrt(lambda)` of every eigenvalue.
-fn leading_eigenvectors(g: &DMatrix<f64>, rank: Option<usize>, mode: &str) -> Result<(DMatrix<f64>, Vec<f64>)> {
+fn leading_eigenvectors(
+    g: &DMatrix<f64>,
+    rank: Option<usize>,
+    mode: &str,
+) -> Result<(DMatrix<f64>, Vec<f64>)> {
     let n = g.nrows();
     let eig = SymmetricEigen::new(g.clone());
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-    let values: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i].max(0.0).sqrt()).collect();
+    let values: Vec<f64> = order
+        .iter()
+        .map(|&i| eig.eigenvalues[i].max(0.0).sqrt())
+        .collect();
     let top = values.first().copied().unwrap_or(0.0);
-    let numerical = values.iter().filter(|&&v| v > top * 1e-6 && v > 0.0).count();
+    let numerical = values
+        .iter()
+        .filter(|&&v| v > top * 1e-6 && v > 0.0)
+        .count();
     if numerical == 0 {
         return Err(Error::Numeric(format!(
             "the {mode} mode is all zeros (no motion in the data?)"
@@ -284,7 +312,9 @@ fn leading_eigenvectors(g: &DMatrix<f64>, rank: Option<usize>, mode: &str) -> Re
     let mut out = DMatrix::<f64>::zeros(n, r);
     for (k, &i) in order.iter().take(r).enumerate() {
         let col = eig.eigenvectors.column(i);
-        let pivot = (0..n).max_by(|&a, &b| col[a].abs().total_cmp(&col[b].abs())).unwrap_or(0);
+        let pivot = (0..n)
+            .max_by(|&a, &b| col[a].abs().total_cmp(&col[b].abs()))
+            .unwrap_or(0);
         let sign = if col[pivot] < 0.0 { -1.0 } else { 1.0 };
         for row in 0..n {
             out[(row, k)] = sign * col[row];
@@ -311,7 +341,9 @@ mod tests {
             .map(|_| {
                 (0..d)
                     .map(|_| {
-                        state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+                        state = state
+                            .wrapping_mul(6_364_136_223_846_793_005)
+                            .wrapping_add(1_442_695_040_888_963_407);
                         ((state >> 33) as f32 / (1u64 << 31) as f32) - 0.5
                     })
                     .collect()
@@ -339,7 +371,10 @@ mod tests {
             }
         }
         let rel = (err / norm).sqrt();
-        assert!(rel < tol, "relative reconstruction error {rel} above eps*sqrt(n) = {tol}");
+        assert!(
+            rel < tol,
+            "relative reconstruction error {rel} above eps*sqrt(n) = {tol}"
+        );
     }
 
     #[test]
@@ -380,7 +415,11 @@ mod tests {
         assert_eq!(a, b);
         for k in 0..a.ranks[0] {
             let col: Vec<f64> = (0..2).map(|p| a.style[p * a.ranks[0] + k]).collect();
-            let big = col.iter().copied().max_by(|u, v| u.abs().total_cmp(&v.abs())).unwrap();
+            let big = col
+                .iter()
+                .copied()
+                .max_by(|u, v| u.abs().total_cmp(&v.abs()))
+                .unwrap();
             assert!(big > 0.0, "style column {k} has a negative largest entry");
         }
     }
@@ -394,14 +433,22 @@ mod tests {
         let cells: Vec<Vec<f32>> = (0..p * x)
             .map(|c| {
                 let scale = 1.0 + (c / x) as f32;
-                base[c % x].iter().zip(&noise[c]).map(|(b, n)| scale * b + 1e-3 * n).collect()
+                base[c % x]
+                    .iter()
+                    .zip(&noise[c])
+                    .map(|(b, n)| scale * b + 1e-3 * n)
+                    .collect()
             })
             .collect();
         let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
         let t = hosvd(&refs, p, x, [Some(1), None, None]).unwrap();
         assert_eq!(t.ranks[0], 1);
         let r = t.cell(2, 1);
-        let err: f32 = r.iter().zip(&cells[5]).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+        let err: f32 = r
+            .iter()
+            .zip(&cells[5])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f32::max);
         assert!(err < 1e-2, "rank-1 truncation error {err}");
         assert!(hosvd(&refs, p, x, [Some(4), None, None]).is_err());
     }

@@ -24,7 +24,11 @@ const NOISE_FACTOR: f64 = 4.0;
 /// most `components` leading principal components (those above the noise level).
 #[must_use]
 pub fn phases(motion: &[f32], frames: usize, dim: usize, components: usize) -> Vec<f64> {
-    assert_eq!(motion.len(), frames * dim, "motion does not have frames x dim values");
+    assert_eq!(
+        motion.len(),
+        frames * dim,
+        "motion does not have frames x dim values"
+    );
     if frames < 2 {
         return vec![0.0; frames];
     }
@@ -35,7 +39,10 @@ pub fn phases(motion: &[f32], frames: usize, dim: usize, components: usize) -> V
     // Noise level: with far more coordinates than frames, a noise-only component of the centred
     // Gram has eigenvalue about dim * sigma^2, and most components are noise-only, so the median
     // eigenvalue measures it. Components well above it carry the motion.
-    let values: Vec<f64> = order[..frames - 1].iter().map(|&i| eig.eigenvalues[i].max(0.0)).collect();
+    let values: Vec<f64> = order[..frames - 1]
+        .iter()
+        .map(|&i| eig.eigenvalues[i].max(0.0))
+        .collect();
     let median = values[values.len() / 2];
     let k = values
         .iter()
@@ -74,7 +81,9 @@ pub fn phases(motion: &[f32], frames: usize, dim: usize, components: usize) -> V
     }
     let total = q[frames - 1];
     if total <= f64::EPSILON {
-        return (0..frames).map(|t| t as f64 / (frames - 1) as f64).collect();
+        return (0..frames)
+            .map(|t| t as f64 / (frames - 1) as f64)
+            .collect();
     }
     q.iter().map(|&v| v / total).collect()
 }
@@ -111,9 +120,9 @@ fn smooth(x: &[f64], kernel: &[f64; 3]) -> Vec<f64> {
     let n = x.len();
     (0..n)
         .map(|t| {
-            let at = |i: isize| x[i.clamp(0, n as isize - 1) as usize];
-            let t = t as isize;
-            kernel[0] * at(t - 1) + kernel[1] * at(t) + kernel[2] * at(t + 1)
+            let before = x[t.saturating_sub(1)];
+            let after = x[(t + 1).min(n - 1)];
+            kernel[0] * before + kernel[1] * x[t] + kernel[2] * after
         })
         .collect()
 }
@@ -145,7 +154,9 @@ impl TimingCurve {
     /// Uniform timing `u = \tau`.
     #[must_use]
     pub fn uniform() -> Self {
-        Self { samples: vec![0.0, 1.0] }
+        Self {
+            samples: vec![0.0, 1.0],
+        }
     }
 
     /// Phase at normalized time `tau` (clamped to [0, 1]), monotone cubic interpolation.
@@ -163,7 +174,10 @@ impl TimingCurve {
         let (y0, y1) = (f64::from(y[i]), f64::from(y[i + 1]));
         let (m0, m1) = (self.slope(i), self.slope(i + 1));
         let (s2, s3) = (s * s, s * s * s);
-        (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (s3 - 2.0 * s2 + s) * m0 + (-2.0 * s3 + 3.0 * s2) * y1 + (s3 - s2) * m1
+        (2.0 * s3 - 3.0 * s2 + 1.0) * y0
+            + (s3 - 2.0 * s2 + s) * m0
+            + (-2.0 * s3 + 3.0 * s2) * y1
+            + (s3 - s2) * m1
     }
 
     /// Fritsch-Carlson tangent at sample i, in units of "per sample step".
@@ -194,7 +208,11 @@ impl TimingCurve {
         if let [(only, _)] = live.as_slice() {
             return (*only).clone();
         }
-        let total: f64 = live.iter().map(|(_, w)| w).sum::<f64>().max(f64::MIN_POSITIVE);
+        let total: f64 = live
+            .iter()
+            .map(|(_, w)| w)
+            .sum::<f64>()
+            .max(f64::MIN_POSITIVE);
         let n = samples.max(2);
         let phases: Vec<f64> = (0..n)
             .map(|i| {
@@ -243,7 +261,11 @@ mod tests {
     fn noise_free_phase_matches_cumulative_displacement() {
         let (motion, truth) = sequence(60, 3000, 0.0);
         let u = phases(&motion, 60, 3000, 4);
-        let worst = u.iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let worst = u
+            .iter()
+            .zip(&truth)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(worst < 0.03, "phase off by {worst}");
         assert!(u[0] == 0.0 && (u[59] - 1.0).abs() < 1e-12);
         assert!(u.windows(2).all(|w| w[1] >= w[0]));
@@ -254,9 +276,19 @@ mod tests {
         let (motion, truth) = sequence(60, 20_000, 0.004);
         let robust = phases(&motion, 60, 20_000, 4);
         let raw = raw_phases(&motion, 60, 20_000);
-        let err = |u: &[f64]| u.iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let err = |u: &[f64]| {
+            u.iter()
+                .zip(&truth)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        };
         assert!(err(&robust) < 0.06, "robust phase off by {}", err(&robust));
-        assert!(err(&raw) > 2.0 * err(&robust), "raw {} vs robust {}", err(&raw), err(&robust));
+        assert!(
+            err(&raw) > 2.0 * err(&robust),
+            "raw {} vs robust {}",
+            err(&raw),
+            err(&robust)
+        );
     }
 
     #[test]

@@ -43,7 +43,10 @@ use crate::map::{KernelSpace, cycle_gram, evaluate_into};
 use crate::mesh::vertex_errors;
 use crate::model::{FitError, Model};
 use crate::read::{MIN_FRAMES, Sequence};
-use crate::train::{POSE_VERTICES, fit_sequence, head_coefficients, onto_canonical, person_neutral, reconstruction_error};
+use crate::train::{
+    POSE_VERTICES, fit_sequence, head_coefficients, onto_canonical, person_neutral,
+    reconstruction_error,
+};
 use crate::{Error, Result};
 
 /// Points on the circle that [`cycle_gram`] averages over.
@@ -102,7 +105,12 @@ pub fn mean_neutral(model: &Model) -> Vec<f32> {
 
 /// Checks that `sequence` can be analyzed with `model`: the same vertex count, enough frames.
 pub fn check_sequence(model: &Model, sequence: &Sequence) -> Result<()> {
-    check_frames(model, &sequence.source, sequence.frames.vertex_count, sequence.frames.count)
+    check_frames(
+        model,
+        &sequence.source,
+        sequence.frames.vertex_count,
+        sequence.frames.count,
+    )
 }
 
 fn check_frames(model: &Model, source: &Path, vertices: usize, frames: usize) -> Result<()> {
@@ -117,7 +125,10 @@ fn check_frames(model: &Model, source: &Path, vertices: usize, frames: usize) ->
         ));
     }
     if frames < MIN_FRAMES {
-        return Err(Error::format(source, format!("{frames} frames, at least {MIN_FRAMES} are needed")));
+        return Err(Error::format(
+            source,
+            format!("{frames} frames, at least {MIN_FRAMES} are needed"),
+        ));
     }
     Ok(())
 }
@@ -134,7 +145,13 @@ pub fn observe(model: &Model, sequences: &[&Sequence]) -> Result<PersonObservati
     let config = &model.config;
     let stride = stride_for(model.vertex_count(), POSE_VERTICES);
     let (neutral, poses) = person_neutral(sequences, stride, config.align_iterations);
-    let (neutral, firsts) = onto_canonical(&neutral, &poses, &mean_neutral(model), stride, config.align_iterations);
+    let (neutral, firsts) = onto_canonical(
+        &neutral,
+        &poses,
+        &mean_neutral(model),
+        stride,
+        config.align_iterations,
+    );
     let pivot = Vector3::from(model.pivot);
     let observed = sequences
         .par_iter()
@@ -145,12 +162,19 @@ pub fn observe(model: &Model, sequences: &[&Sequence]) -> Result<PersonObservati
             let n = neutral.len();
             let mut motion = vec![0.0_f32; s.frames.count * n];
             for (t, m) in motion.chunks_exact_mut(n).enumerate() {
-                fit.world_from_canonical[t].inverse().apply_into(s.frames.frame(t), m);
+                fit.world_from_canonical[t]
+                    .inverse()
+                    .apply_into(s.frames.frame(t), m);
                 for (x, &b) in m.iter_mut().zip(&neutral) {
                     *x -= b;
                 }
             }
-            let head = head_coefficients(&fit.world_from_canonical, pivot, &model.kernel, config.smoothing)?;
+            let head = head_coefficients(
+                &fit.world_from_canonical,
+                pivot,
+                &model.kernel,
+                config.smoothing,
+            )?;
             Ok(Observation {
                 source: s.source.clone(),
                 frames: s.frames.count,
@@ -161,7 +185,10 @@ pub fn observe(model: &Model, sequences: &[&Sequence]) -> Result<PersonObservati
             })
         })
         .collect::<Result<Vec<_>>>()?;
-    Ok(PersonObservation { neutral, sequences: observed })
+    Ok(PersonObservation {
+        neutral,
+        sequences: observed,
+    })
 }
 
 /// Mean over frames of the mean per-vertex distance (data units) between `observation`'s motion
@@ -189,7 +216,9 @@ pub fn model_motion(model: &Model, coefficients: &[f32], u: f64, out: &mut [f32]
 /// per-vertex distance, data units. Timing, head motion and neutral geometry do not enter.
 #[must_use]
 pub fn error_at_equal_phase(model: &Model, sequence: &Observation, reference: &Observation) -> f64 {
-    error_at_phases(reference, |u, out| model_motion(model, &sequence.coefficients, u, out))
+    error_at_phases(reference, |u, out| {
+        model_motion(model, &sequence.coefficients, u, out)
+    })
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -223,8 +252,12 @@ impl MotionMetric {
     #[must_use]
     pub fn of(kernel: &KernelSpace, metric: Metric) -> Self {
         match metric {
-            Metric::Motion => Self { gram: cycle_gram(kernel, GRAM_SAMPLES) },
-            Metric::Coefficients => Self { gram: DMatrix::identity(kernel.len(), kernel.len()) },
+            Metric::Motion => Self {
+                gram: cycle_gram(kernel, GRAM_SAMPLES),
+            },
+            Metric::Coefficients => Self {
+                gram: DMatrix::identity(kernel.len(), kernel.len()),
+            },
         }
     }
 
@@ -234,7 +267,9 @@ impl MotionMetric {
         let k = self.gram.nrows();
         let d = x.len() / k;
         assert_eq!(x.len(), k * d, "coefficients do not have K rows");
-        let g: Vec<f32> = (0..k * k).map(|i| self.gram[(i / k, i % k)] as f32).collect();
+        let g: Vec<f32> = (0..k * k)
+            .map(|i| self.gram[(i / k, i % k)] as f32)
+            .collect();
         let mut out = vec![0.0_f32; k * d];
         // Column blocks in parallel: out[r, block] = sum_l G[r, l] x[l, block].
         const BLOCK: usize = 2048;
@@ -277,7 +312,12 @@ impl MotionMetric {
 pub(crate) fn dot(x: &[f32], y: &[f32]) -> f64 {
     x.par_chunks(8192)
         .zip(y.par_chunks(8192))
-        .map(|(a, b)| a.iter().zip(b).map(|(p, q)| f64::from(*p) * f64::from(*q)).sum::<f64>())
+        .map(|(a, b)| {
+            a.iter()
+                .zip(b)
+                .map(|(p, q)| f64::from(*p) * f64::from(*q))
+                .sum::<f64>()
+        })
         .sum()
 }
 
@@ -322,20 +362,46 @@ impl<'a> TuckerCells<'a> {
         let m = DMatrix::from_fn(r3, r3, |a, b| dot(&g_rows[a], rows[b]));
         let m = (&m + m.transpose()) * 0.5;
         let weights: Vec<Vec<f64>> = (0..persons * expressions)
-            .map(|c| tucker.basis_weights(tucker.style_of(c / expressions), tucker.expression_of(c % expressions)))
+            .map(|c| {
+                tucker.basis_weights(
+                    tucker.style_of(c / expressions),
+                    tucker.expression_of(c % expressions),
+                )
+            })
             .collect();
         let w = DMatrix::from_fn(r3, weights.len(), |k, c| weights[c][k]);
         let gram = w.transpose() * m * w;
-        Self { tucker, metric, weights, space: CellSpace { persons, expressions, gram } }
+        Self {
+            tucker,
+            metric,
+            weights,
+            space: CellSpace {
+                persons,
+                expressions,
+                gram,
+            },
+        }
     }
 
     /// Inner products of coefficients `x` (K x D) with every cell, and `|x|_G^2`.
     #[must_use]
     pub fn project(&self, x: &[f32]) -> Projection {
         let gx = self.metric.apply(x);
-        let c: Vec<f64> = self.tucker.basis.chunks_exact(self.tucker.dim).map(|row| dot(row, &gx)).collect();
-        let cross = self.weights.iter().map(|w| w.iter().zip(&c).map(|(a, b)| a * b).sum()).collect();
-        Projection { cross, norm2: dot(x, &gx) }
+        let c: Vec<f64> = self
+            .tucker
+            .basis
+            .chunks_exact(self.tucker.dim)
+            .map(|row| dot(row, &gx))
+            .collect();
+        let cross = self
+            .weights
+            .iter()
+            .map(|w| w.iter().zip(&c).map(|(a, b)| a * b).sum())
+            .collect();
+        Projection {
+            cross,
+            norm2: dot(x, &gx),
+        }
     }
 }
 
@@ -356,18 +422,31 @@ pub fn simplex_least_squares(h: &DMatrix<f64>, b: &[f64]) -> Vec<f64> {
         return vec![1.0 / n as f64; n];
     }
     let step = 0.5 / lmax;
-    let gradient = |x: &[f64]| -> Vec<f64> { (0..n).map(|i| 2.0 * ((0..n).map(|j| h[(i, j)] * x[j]).sum::<f64>() - b[i])).collect() };
+    let gradient = |x: &[f64]| -> Vec<f64> {
+        (0..n)
+            .map(|i| 2.0 * ((0..n).map(|j| h[(i, j)] * x[j]).sum::<f64>() - b[i]))
+            .collect()
+    };
     let mut x = vec![1.0 / n as f64; n];
     let mut y = x.clone();
     let mut t = 1.0_f64;
     for _ in 0..100_000 {
         let g = gradient(&y);
-        let next = project_simplex(&y.iter().zip(&g).map(|(v, d)| v - step * d).collect::<Vec<_>>());
+        let next = project_simplex(
+            &y.iter()
+                .zip(&g)
+                .map(|(v, d)| v - step * d)
+                .collect::<Vec<_>>(),
+        );
         let moved: Vec<f64> = next.iter().zip(&x).map(|(a, b)| a - b).collect();
         let change = moved.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
         // Restart the momentum when it points uphill.
         let uphill = g.iter().zip(&moved).map(|(a, b)| a * b).sum::<f64>() > 0.0;
-        let t_next = if uphill { 1.0 } else { f64::midpoint(1.0, (1.0 + 4.0 * t * t).sqrt()) };
+        let t_next = if uphill {
+            1.0
+        } else {
+            f64::midpoint(1.0, (1.0 + 4.0 * t * t).sqrt())
+        };
         let beta = if uphill { 0.0 } else { (t - 1.0) / t_next };
         y = next.iter().zip(&moved).map(|(a, d)| a + beta * d).collect();
         x = next;
@@ -438,7 +517,10 @@ impl CellSpace {
             }
         }
         let alpha = simplex_least_squares(&h, &b);
-        let r = observations.iter().map(|(proj, beta)| self.residual2(proj, &alpha, beta)).sum();
+        let r = observations
+            .iter()
+            .map(|(proj, beta)| self.residual2(proj, &alpha, beta))
+            .sum();
         (alpha, r)
     }
 
@@ -468,7 +550,9 @@ impl CellSpace {
         let candidates: Vec<(Vec<f64>, f64)> = (0..self.expressions)
             .map(|j| self.fit_style(&[(proj, one_hot(self.expressions, j).as_slice())]))
             .collect();
-        let best = (0..self.expressions).min_by(|&a, &b| candidates[a].1.total_cmp(&candidates[b].1)).unwrap_or(0);
+        let best = (0..self.expressions)
+            .min_by(|&a, &b| candidates[a].1.total_cmp(&candidates[b].1))
+            .unwrap_or(0);
         let mut alpha = candidates[best].0.clone();
         let mut beta = one_hot(self.expressions, best);
         let mut r = candidates[best].1;
@@ -484,7 +568,13 @@ impl CellSpace {
                 break;
             }
         }
-        Fit { expression: best, candidates, style_weights: alpha, expression_weights: beta, residual2: r }
+        Fit {
+            expression: best,
+            candidates,
+            style_weights: alpha,
+            expression_weights: beta,
+            residual2: r,
+        }
     }
 }
 
@@ -573,7 +663,9 @@ impl<'a> Estimator<'a> {
         Analysis {
             expression: fit.expression,
             style_vector: self.model.style_vector(&weights32(&fit.style_weights)),
-            expression_vector: self.model.expression_vector(&weights32(&fit.expression_weights)),
+            expression_vector: self
+                .model
+                .expression_vector(&weights32(&fit.expression_weights)),
             residual: self.rms(fit.residual2),
             residuals: fit.candidates.iter().map(|(_, r)| self.rms(*r)).collect(),
             candidate_styles: fit.candidates.into_iter().map(|(a, _)| a).collect(),
@@ -628,10 +720,17 @@ pub struct AddedPerson {
 ///
 /// The new person's cells for types they did not perform take the training persons' mean timing
 /// curve and frame count, and a fit error of zero (there is nothing to compare with).
-pub fn add_person(model: &Model, name: &str, sequences: &[&Sequence], expressions: &[Option<usize>]) -> Result<(Model, AddedPerson)> {
+pub fn add_person(
+    model: &Model,
+    name: &str,
+    sequences: &[&Sequence],
+    expressions: &[Option<usize>],
+) -> Result<(Model, AddedPerson)> {
     let name = name.trim();
     if name.is_empty() {
-        return Err(Error::Config("the new person needs a non-empty name".into()));
+        return Err(Error::Config(
+            "the new person needs a non-empty name".into(),
+        ));
     }
     if model.person_index(name).is_some() {
         return Err(Error::Config(format!(
@@ -640,17 +739,30 @@ pub fn add_person(model: &Model, name: &str, sequences: &[&Sequence], expression
         )));
     }
     if expressions.len() != sequences.len() {
-        return Err(Error::Config(format!("{} sequences but {} expression labels", sequences.len(), expressions.len())));
+        return Err(Error::Config(format!(
+            "{} sequences but {} expression labels",
+            sequences.len(),
+            expressions.len()
+        )));
     }
-    if let Some(&Some(j)) = expressions.iter().find(|e| e.is_some_and(|j| j >= model.expressions().len())) {
-        return Err(Error::Config(format!("expression index {j} is out of range")));
+    if let Some(&Some(j)) = expressions
+        .iter()
+        .find(|e| e.is_some_and(|j| j >= model.expressions().len()))
+    {
+        return Err(Error::Config(format!(
+            "expression index {j} is out of range"
+        )));
     }
     let estimator = Estimator::new(model)?;
     let observed = observe(model, sequences)?;
 
     // Types: given, or the best one by Eq. 17.
     let cells = &estimator.motion;
-    let projections: Vec<Projection> = observed.sequences.iter().map(|o| cells.project(&o.coefficients)).collect();
+    let projections: Vec<Projection> = observed
+        .sequences
+        .iter()
+        .map(|o| cells.project(&o.coefficients))
+        .collect();
     let types: Vec<usize> = projections
         .iter()
         .zip(expressions)
@@ -663,25 +775,43 @@ pub fn add_person(model: &Model, name: &str, sequences: &[&Sequence], expression
                 sequences[k].source.display(),
                 sequences[i].source.display(),
                 model.expressions[j],
-                if expressions[i].is_some() && expressions[k].is_some() { "as labelled" } else { "as classified" }
+                if expressions[i].is_some() && expressions[k].is_some() {
+                    "as labelled"
+                } else {
+                    "as classified"
+                }
             )));
         }
     }
     let x = model.expressions().len();
     let betas: Vec<Vec<f64>> = types.iter().map(|&j| one_hot(x, j)).collect();
-    let pairs: Vec<(&Projection, &[f64])> = projections.iter().zip(&betas).map(|(p, b)| (p, b.as_slice())).collect();
+    let pairs: Vec<(&Projection, &[f64])> = projections
+        .iter()
+        .zip(&betas)
+        .map(|(p, b)| (p, b.as_slice()))
+        .collect();
     let (alpha, r2) = cells.space.fit_style(&pairs);
 
     let head_cells = &estimator.head;
-    let head_projections: Vec<Projection> = observed.sequences.iter().map(|o| head_cells.project(&o.head)).collect();
-    let head_pairs: Vec<(&Projection, &[f64])> = head_projections.iter().zip(&betas).map(|(p, b)| (p, b.as_slice())).collect();
+    let head_projections: Vec<Projection> = observed
+        .sequences
+        .iter()
+        .map(|o| head_cells.project(&o.head))
+        .collect();
+    let head_pairs: Vec<(&Projection, &[f64])> = head_projections
+        .iter()
+        .zip(&betas)
+        .map(|(p, b)| (p, b.as_slice()))
+        .collect();
     let (head_alpha, _) = head_cells.space.fit_style(&head_pairs);
 
     let mut new = model.clone();
     new.persons.push(name.to_owned());
     append_style(&mut new.motion, &alpha);
     append_style(&mut new.head, &head_alpha);
-    let mut neutrals: Vec<Vec<f32>> = (0..model.persons().len()).map(|p| model.geometry.cell(p, 0)).collect();
+    let mut neutrals: Vec<Vec<f32>> = (0..model.persons().len())
+        .map(|p| model.geometry.cell(p, 0))
+        .collect();
     neutrals.push(observed.neutral.clone());
     new.geometry = geometry_model(&neutrals, model.config.style_rank)?;
     let samples = model.frame_counts.iter().copied().max().unwrap_or(2);
@@ -691,9 +821,11 @@ pub fn add_person(model: &Model, name: &str, sequences: &[&Sequence], expression
             new.timing.push(observed.sequences[i].timing());
             new.frame_counts.push(observed.sequences[i].frames);
         } else {
-            let curves: Vec<(&TimingCurve, f64)> = (0..persons).map(|p| (model.timing(p, j), 1.0)).collect();
+            let curves: Vec<(&TimingCurve, f64)> =
+                (0..persons).map(|p| (model.timing(p, j), 1.0)).collect();
             new.timing.push(TimingCurve::blend(&curves, samples));
-            let mean = (0..persons).map(|p| model.frame_count(p, j)).sum::<usize>() as f64 / persons as f64;
+            let mean = (0..persons).map(|p| model.frame_count(p, j)).sum::<usize>() as f64
+                / persons as f64;
             new.frame_counts.push((mean.round() as usize).max(2));
         }
         new.fit.push(FitError::default());
@@ -732,11 +864,125 @@ fn append_style(t: &mut Tucker, alpha: &[f64]) {
 mod tests {
     use super::*;
 
+    use crate::demo::{DemoConfig, demo_dataset};
+    use crate::read::Dataset;
+    use crate::{Mix, TrainConfig, train};
+
+    fn demo_subset(keep: &[&str]) -> Dataset {
+        let mut d = demo_dataset(&DemoConfig::default());
+        d.sequences.retain(|s| keep.contains(&s.person.as_str()));
+        d
+    }
+
+    #[test]
+    fn training_sequences_are_classified_and_attributed_to_their_person() {
+        let data = demo_subset(&["alice", "bruno", "chen"]);
+        let model = train(&data, &TrainConfig::default()).unwrap();
+        let estimator = Estimator::new(&model).unwrap();
+        for (p, person) in model.persons().iter().enumerate() {
+            let row: Vec<&Sequence> = data.sequences.iter().filter(|s| &s.person == person).collect();
+            let observed = observe(&model, &row).unwrap();
+            for (s, o) in row.iter().zip(&observed.sequences) {
+                let a = estimator.analyze(o);
+                assert_eq!(model.expressions()[a.expression], s.expression, "{person}/{}", s.expression);
+                assert!(a.style_weights[p] > 0.95, "{person}/{}: style weights {:?}", s.expression, a.style_weights);
+                let sum: f64 = a.style_weights.iter().sum::<f64>();
+                assert!((sum - 1.0).abs() < 1e-9 && a.style_weights.iter().all(|&w| w >= 0.0));
+                assert!((a.expression_weights.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+                // The right type fits far better than the others.
+                for (j, r) in a.residuals.iter().enumerate() {
+                    if j != a.expression {
+                        assert!(*r > 3.0 * a.residuals[a.expression], "{person}/{}: residuals {:?}", s.expression, a.residuals);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn added_person_carries_the_estimated_style_and_survives_the_model_file() {
+        let data = demo_dataset(&DemoConfig::default());
+        let model = train(&demo_subset(&["alice", "bruno"]), &TrainConfig::default()).unwrap();
+        let coy = data.sequence("chen", "coy_flirtation").unwrap();
+        let (added_model, added) = add_person(&model, "chen", &[coy], &[None]).unwrap();
+        let j = model.expression_index("coy_flirtation").unwrap();
+        let k = model.expression_index("devious_smirk").unwrap();
+        assert_eq!(added.expressions, vec![j]);
+        assert_eq!(added.classified, vec![true]);
+        assert_eq!(added_model.persons(), ["alice", "bruno", "chen"]);
+
+        // Its style is Eq. 17's estimate: its cell of an unseen type is the prediction from it.
+        let estimator = Estimator::new(&model).unwrap();
+        let observed = observe(&model, &[coy]).unwrap();
+        let analysis = estimator.analyze(&observed.sequences[0]);
+        let alpha = &analysis.candidate_styles[j];
+        for (a, b) in alpha.iter().zip(&added.style_weights) {
+            assert!((a - b).abs() < 1e-9, "{alpha:?} vs {:?}", added.style_weights);
+        }
+        let predicted = estimator.predict(alpha, k);
+        let cell = added_model.motion_decomposition().cell(2, k);
+        let scale = predicted.iter().fold(0.0_f32, |m, v| m.max(v.abs()));
+        let diff = predicted.iter().zip(&cell).fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
+        assert!(diff < 1e-5 * scale, "new cell differs from the prediction by {diff} (scale {scale})");
+
+        // Neutral geometry, timing and frame count of the performed type are the person's own;
+        // the training persons are unchanged.
+        let face = added_model.face(&Mix::cell(&added_model, 2, k));
+        let neutral_err = face.neutral.iter().zip(&observed.neutral).fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
+        assert!(neutral_err < 1e-4, "neutral differs by {neutral_err} cm");
+        assert_eq!(added_model.timing(2, j), &observed.sequences[0].timing());
+        assert_eq!(added_model.frame_count(2, j), coy.frames.count);
+        for p in 0..2 {
+            let before = model.face(&Mix::cell(&model, p, k));
+            let after = added_model.face(&Mix::cell(&added_model, p, k));
+            let d = before.motion.iter().zip(&after.motion).fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
+            let n = before.neutral.iter().zip(&after.neutral).fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
+            assert!(d < 1e-6 && n < 1e-4, "person {p} changed: motion {d}, neutral {n}");
+        }
+        assert!(added.fit[0].mean > 0.0 && added.fit[0].mean.is_finite());
+
+        let reread = Model::from_bytes(&added_model.to_bytes().unwrap()).unwrap();
+        assert_eq!(reread, added_model);
+    }
+
+    #[test]
+    fn unusable_inputs_are_clear_errors() {
+        let data = demo_dataset(&DemoConfig::default());
+        let one = train(&demo_subset(&["alice"]), &TrainConfig::default()).unwrap();
+        let coy = data.sequence("chen", "coy_flirtation").unwrap();
+        let err = add_person(&one, "chen", &[coy], &[None]).unwrap_err().to_string();
+        assert!(err.contains("one person") && err.contains("alice"), "{err}");
+        assert!(Estimator::new(&one).is_err());
+
+        let two = train(&demo_subset(&["alice", "bruno"]), &TrainConfig::default()).unwrap();
+        let err = add_person(&two, "bruno", &[coy], &[None]).unwrap_err().to_string();
+        assert!(err.contains("already") && err.contains("bruno"), "{err}");
+
+        let mut short = coy.clone();
+        short.source = "elsewhere/smile.npy".into();
+        short.frames.vertex_count = 100;
+        short.frames.positions = vec![0.0; short.frames.count * 300];
+        let err = add_person(&two, "chen", &[&short], &[None]).unwrap_err().to_string();
+        assert!(err.contains("elsewhere/smile.npy") && err.contains("100") && err.contains(&two.vertex_count().to_string()), "{err}");
+
+        let smirk = data.sequence("chen", "devious_smirk").unwrap();
+        let err = add_person(&two, "chen", &[coy, smirk], &[Some(0), Some(0)]).unwrap_err().to_string();
+        assert!(err.contains("at most once"), "{err}");
+    }
+
     #[test]
     fn simplex_projection_lands_on_the_simplex() {
-        for v in [vec![0.2, 0.3, 0.5], vec![3.0, -1.0, 0.5], vec![-2.0, -2.0, -2.0], vec![0.9, 0.9]] {
+        for v in [
+            vec![0.2, 0.3, 0.5],
+            vec![3.0, -1.0, 0.5],
+            vec![-2.0, -2.0, -2.0],
+            vec![0.9, 0.9],
+        ] {
             let x = project_simplex(&v);
-            assert!((x.iter().sum::<f64>() - 1.0).abs() < 1e-12, "{v:?} -> {x:?}");
+            assert!(
+                (x.iter().sum::<f64>() - 1.0).abs() < 1e-12,
+                "{v:?} -> {x:?}"
+            );
             assert!(x.iter().all(|&a| a >= 0.0));
         }
         // A point already on the simplex stays where it is.
@@ -747,13 +993,22 @@ mod tests {
     /// Random-ish vectors as cells, the Euclidean inner product.
     fn space_of(cells: &[Vec<f64>], persons: usize, expressions: usize) -> CellSpace {
         let n = cells.len();
-        let gram = DMatrix::from_fn(n, n, |a, b| cells[a].iter().zip(&cells[b]).map(|(x, y)| x * y).sum());
-        CellSpace { persons, expressions, gram }
+        let gram = DMatrix::from_fn(n, n, |a, b| {
+            cells[a].iter().zip(&cells[b]).map(|(x, y)| x * y).sum()
+        });
+        CellSpace {
+            persons,
+            expressions,
+            gram,
+        }
     }
 
     fn project(cells: &[Vec<f64>], x: &[f64]) -> Projection {
         Projection {
-            cross: cells.iter().map(|c| c.iter().zip(x).map(|(a, b)| a * b).sum()).collect(),
+            cross: cells
+                .iter()
+                .map(|c| c.iter().zip(x).map(|(a, b)| a * b).sum())
+                .collect(),
             norm2: x.iter().map(|a| a * a).sum(),
         }
     }
@@ -764,7 +1019,9 @@ mod tests {
             .map(|_| {
                 (0..d)
                     .map(|_| {
-                        state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+                        state = state
+                            .wrapping_mul(6_364_136_223_846_793_005)
+                            .wrapping_add(1_442_695_040_888_963_407);
                         ((state >> 33) as f64 / f64::from(1u32 << 31)) - 0.5
                     })
                     .collect()
@@ -779,19 +1036,33 @@ mod tests {
         let space = space_of(&c, p, x);
         let alpha = [0.1, 0.6, 0.0, 0.3];
         let j = 2;
-        let obs: Vec<f64> = (0..d).map(|i| (0..p).map(|q| alpha[q] * c[q * x + j][i]).sum()).collect();
+        let obs: Vec<f64> = (0..d)
+            .map(|i| (0..p).map(|q| alpha[q] * c[q * x + j][i]).sum())
+            .collect();
         let fit = space.analyze(&project(&c, &obs));
         assert_eq!(fit.expression, j);
         for (a, b) in fit.candidates[j].0.iter().zip(&alpha) {
-            assert!((a - b).abs() < 1e-6, "style weights {:?} vs {alpha:?}", fit.candidates[j].0);
+            assert!(
+                (a - b).abs() < 1e-6,
+                "style weights {:?} vs {alpha:?}",
+                fit.candidates[j].0
+            );
         }
-        assert!(fit.candidates[j].1 < 1e-9, "residual of the right type {}", fit.candidates[j].1);
+        assert!(
+            fit.candidates[j].1 < 1e-9,
+            "residual of the right type {}",
+            fit.candidates[j].1
+        );
         for (k, (_, r)) in fit.candidates.iter().enumerate() {
             if k != j {
                 assert!(*r > 1.0, "type {k} fits too well: {r}");
             }
         }
-        assert!((fit.expression_weights[j] - 1.0).abs() < 1e-6, "{:?}", fit.expression_weights);
+        assert!(
+            (fit.expression_weights[j] - 1.0).abs() < 1e-6,
+            "{:?}",
+            fit.expression_weights
+        );
     }
 
     #[test]
@@ -801,7 +1072,10 @@ mod tests {
         let c = vec![vec![0.0, 1.0], vec![1.0, 1.0]];
         let space = space_of(&c, 2, 1);
         let (alpha, r) = space.fit_style(&[(&project(&c, &[1.5, 1.0]), &[1.0][..])]);
-        assert!((alpha[1] - 1.0).abs() < 1e-9 && alpha[0].abs() < 1e-9, "{alpha:?}");
+        assert!(
+            (alpha[1] - 1.0).abs() < 1e-9 && alpha[0].abs() < 1e-9,
+            "{alpha:?}"
+        );
         assert!((r - 0.25).abs() < 1e-9, "residual {r}");
     }
 
@@ -812,7 +1086,9 @@ mod tests {
         let metric = MotionMetric::new(&kernel);
         let k = kernel.len();
         let d = 5;
-        let x: Vec<f32> = (0..k * d).map(|i| ((i * 7 % 13) as f32 - 6.0) * 0.1).collect();
+        let x: Vec<f32> = (0..k * d)
+            .map(|i| ((i * 7 % 13) as f32 - 6.0) * 0.1)
+            .collect();
         let mut direct = 0.0;
         let n = 4096;
         let mut out = vec![0.0_f32; d];
@@ -822,6 +1098,9 @@ mod tests {
         }
         direct /= f64::from(n);
         let via_g = metric.inner(&x, &x);
-        assert!((via_g - direct).abs() < 1e-4 * direct, "{via_g} vs {direct}");
+        assert!(
+            (via_g - direct).abs() < 1e-4 * direct,
+            "{via_g} vs {direct}"
+        );
     }
 }

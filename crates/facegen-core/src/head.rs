@@ -15,7 +15,7 @@ use crate::align::Rigid;
 /// Floats per head-pose sample.
 pub const POSE_DIM: usize = 7;
 
-/// A head pose: `world = rotation (x - pivot) + pivot + translation` (world_from_canonical).
+/// A head pose: `world = rotation (x - pivot) + pivot + translation` (`world_from_canonical`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
     /// Unit quaternion, `x, y, z, w`.
@@ -41,7 +41,11 @@ impl Pose {
     #[must_use]
     pub fn from_sample(sample: &[f32], pivot: [f32; 3]) -> Self {
         let q = Quaternion::new(sample[6], sample[3], sample[4], sample[5]);
-        let unit = if q.norm() > 1e-12 { UnitQuaternion::from_quaternion(q) } else { UnitQuaternion::identity() };
+        let unit = if q.norm() > 1e-12 {
+            UnitQuaternion::from_quaternion(q)
+        } else {
+            UnitQuaternion::identity()
+        };
         Self {
             rotation: [unit.i, unit.j, unit.k, unit.w],
             translation: [sample[0], sample[1], sample[2]],
@@ -65,7 +69,7 @@ impl Pose {
         }
     }
 
-    /// The 4 x 4 world_from_canonical matrix, column-major (`m[column][row]`).
+    /// The 4 x 4 `world_from_canonical` matrix, column-major (`m[column][row]`).
     #[must_use]
     pub fn matrix(&self) -> [[f32; 4]; 4] {
         let m = self.unit().to_rotation_matrix().into_inner();
@@ -80,7 +84,7 @@ impl Pose {
     }
 }
 
-/// The point `c` that makes the translations of all `poses` (world_from_canonical) smallest
+/// The point `c` that makes the translations of all `poses` (`world_from_canonical`) smallest
 /// when written as rotations about `c`: least squares of `t_i = (I - R_i) c + r_i`, pulled
 /// weakly toward `prior` (the face's centroid) along axes no rotation constrains.
 #[must_use]
@@ -129,15 +133,25 @@ mod tests {
         let poses: Vec<Rigid> = (0..20)
             .map(|i| {
                 let a = f64::from(i) * 0.1;
-                let rotation = UnitQuaternion::from_euler_angles(0.1 * a.sin(), 0.2 * a.cos(), 0.05 * (2.0 * a).sin());
-                Rigid { rotation, translation: c - rotation * c }
+                let rotation = UnitQuaternion::from_euler_angles(
+                    0.1 * a.sin(),
+                    0.2 * a.cos(),
+                    0.05 * (2.0 * a).sin(),
+                );
+                Rigid {
+                    rotation,
+                    translation: c - rotation * c,
+                }
             })
             .collect();
         let found = estimate_pivot(&poses, Vector3::zeros());
         assert!((found - c).norm() < 0.05, "pivot {found:?}");
         let samples = pose_samples(&poses, found);
         for s in samples.chunks(7) {
-            assert!(s[..3].iter().all(|v| v.abs() < 5e-3), "residual translation {s:?}");
+            assert!(
+                s[..3].iter().all(|v| v.abs() < 5e-3),
+                "residual translation {s:?}"
+            );
         }
     }
 
@@ -145,10 +159,25 @@ mod tests {
     fn pose_sample_round_trip_and_hemisphere() {
         let c = Vector3::new(1.0, 2.0, 3.0);
         let rotation = UnitQuaternion::from_euler_angles(0.2, -0.1, 0.3);
-        let rigid = Rigid { rotation, translation: Vector3::new(0.5, -0.5, 0.25) };
-        let flipped = Rigid { rotation: UnitQuaternion::new_unchecked(-rotation.into_inner()), ..rigid };
+        let rigid = Rigid {
+            rotation,
+            translation: Vector3::new(0.5, -0.5, 0.25),
+        };
+        let flipped = Rigid {
+            rotation: UnitQuaternion::new_unchecked(-rotation.into_inner()),
+            ..rigid
+        };
         let s = pose_samples(&[rigid, flipped], c);
-        assert!((s[3..7].iter().zip(&s[10..14]).map(|(a, b)| a * b).sum::<f32>() - 1.0).abs() < 1e-6);
+        assert!(
+            (s[3..7]
+                .iter()
+                .zip(&s[10..14])
+                .map(|(a, b)| a * b)
+                .sum::<f32>()
+                - 1.0)
+                .abs()
+                < 1e-6
+        );
         let pose = Pose::from_sample(&s[..7], [1.0, 2.0, 3.0]);
         let mut p = vec![4.0_f32, -1.0, 2.0];
         let mut want = vec![0.0_f32; 3];

@@ -14,27 +14,27 @@ pub mod demo;
 pub mod error;
 pub mod mesh;
 
-pub mod read;
 pub mod align;
-pub mod embed;
-pub mod map;
+pub mod crossval;
 pub mod decompose;
+pub mod embed;
+pub mod estimate;
+pub mod export;
 pub mod geometry;
 pub mod head;
+pub mod map;
+pub mod read;
 pub mod synthesize;
-pub mod estimate;
-pub mod crossval;
-pub mod export;
 
 pub mod config;
 pub mod model;
 pub mod train;
 
-pub use error::{Error, Result};
-pub use mesh::Topology;
 pub use config::{Kernel, TrainConfig};
 pub use embed::TimingCurve;
+pub use error::{Error, Result};
 pub use head::Pose;
+pub use mesh::Topology;
 pub use model::{FitError, Model, ModelInfo};
 pub use read::{Dataset, Frames, Sequence};
 pub use synthesize::{Face, Mix, Synthesis};

@@ -56,7 +56,10 @@ impl KernelSpace {
         let angle = std::f64::consts::TAU * phase;
         for (j, o) in out[..n].iter_mut().enumerate() {
             // |x - z_j| on the unit circle is the chord 2 |sin((angle - a_j) / 2)|.
-            let r = 2.0 * ((angle - std::f64::consts::TAU * j as f64 / n as f64) / 2.0).sin().abs();
+            let r = 2.0
+                * ((angle - std::f64::consts::TAU * j as f64 / n as f64) / 2.0)
+                    .sin()
+                    .abs();
             *o = self.phi(r) as f32;
         }
         out[n] = 1.0;
@@ -99,7 +102,8 @@ impl KernelSpace {
             }
         }
         let mut normal = psi.transpose() * &psi;
-        let energy: f64 = (0..self.centers).map(|j| normal[(j, j)]).sum::<f64>() / self.centers as f64;
+        let energy: f64 =
+            (0..self.centers).map(|j| normal[(j, j)]).sum::<f64>() / self.centers as f64;
         let ridge = smoothing * energy.max(f64::EPSILON) + 1e-12 * energy.max(1.0);
         for j in 0..self.centers {
             normal[(j, j)] += ridge;
@@ -138,7 +142,9 @@ pub fn apply_solver(solver: &DMatrix<f64>, samples: &[f32], d: usize) -> Vec<f32
     assert_eq!(samples.len(), t * d, "samples do not match the solver");
     let p_t = solver.transpose();
     let mut out = vec![0.0_f32; k * d];
-    let mut pieces: Vec<Vec<&mut [f32]>> = (0..d.div_ceil(CHUNK)).map(|_| Vec::with_capacity(k)).collect();
+    let mut pieces: Vec<Vec<&mut [f32]>> = (0..d.div_ceil(CHUNK))
+        .map(|_| Vec::with_capacity(k))
+        .collect();
     for row in out.chunks_mut(d.max(1)) {
         for (i, piece) in row.chunks_mut(CHUNK).enumerate() {
             pieces[i].push(piece);
@@ -147,7 +153,9 @@ pub fn apply_solver(solver: &DMatrix<f64>, samples: &[f32], d: usize) -> Vec<f32
     pieces.into_par_iter().enumerate().for_each(|(i, rows)| {
         let start = i * CHUNK;
         let width = rows.first().map_or(0, |r| r.len());
-        let x = DMatrix::<f64>::from_fn(width, t, |c, frame| f64::from(samples[frame * d + start + c]));
+        let x = DMatrix::<f64>::from_fn(width, t, |c, frame| {
+            f64::from(samples[frame * d + start + c])
+        });
         let product = x * &p_t;
         for (term, row) in rows.into_iter().enumerate() {
             for (o, &v) in row.iter_mut().zip(product.column(term).iter()) {
@@ -165,7 +173,11 @@ pub fn evaluate_into(coefficients: &[f32], psi: &[f32], base: Option<&[f32]>, ou
     /// Below this many outputs one thread is faster than waking others.
     const PARALLEL_FROM: usize = 16_384;
     let d = out.len();
-    assert_eq!(coefficients.len(), psi.len() * d, "coefficients do not match the output");
+    assert_eq!(
+        coefficients.len(),
+        psi.len() * d,
+        "coefficients do not match the output"
+    );
     let part = |start: usize, out: &mut [f32]| {
         let end = start + out.len();
         match base {
@@ -176,7 +188,10 @@ pub fn evaluate_into(coefficients: &[f32], psi: &[f32], base: Option<&[f32]>, ou
             if w == 0.0 {
                 continue;
             }
-            for (o, &c) in out.iter_mut().zip(&coefficients[k * d + start..k * d + end]) {
+            for (o, &c) in out
+                .iter_mut()
+                .zip(&coefficients[k * d + start..k * d + end])
+            {
                 *o += w * c;
             }
         }
@@ -184,8 +199,12 @@ pub fn evaluate_into(coefficients: &[f32], psi: &[f32], base: Option<&[f32]>, ou
     if d < PARALLEL_FROM {
         part(0, out);
     } else {
-        let chunk = d.div_ceil(rayon::current_num_threads()).next_multiple_of(64);
-        out.par_chunks_mut(chunk).enumerate().for_each(|(i, o)| part(i * chunk, o));
+        let chunk = d
+            .div_ceil(rayon::current_num_threads())
+            .next_multiple_of(64);
+        out.par_chunks_mut(chunk)
+            .enumerate()
+            .for_each(|(i, o)| part(i * chunk, o));
     }
 }
 
@@ -221,7 +240,10 @@ mod tests {
         assert!(a[9].abs() < 1e-6 && (a[10] - 1.0).abs() < 1e-6);
         let b = space.psi(1.25);
         for (x, y) in a.iter().zip(&b) {
-            assert!((x - y).abs() < 1e-5, "phase 0.25 and 1.25 differ: {x} vs {y}");
+            assert!(
+                (x - y).abs() < 1e-5,
+                "phase 0.25 and 1.25 differ: {x} vs {y}"
+            );
         }
         // A Gaussian centre at phase 2/8 = 0.25 is at its peak there.
         assert!((a[2] - 1.0).abs() < 1e-6);
@@ -235,10 +257,17 @@ mod tests {
             let t = 40;
             let ph = phases(t);
             let d = 5;
-            let truth: Vec<f32> = (0..space.len() * d).map(|i| ((i * 37 % 11) as f32 - 5.0) * 0.1).collect();
+            let truth: Vec<f32> = (0..space.len() * d)
+                .map(|i| ((i * 37 % 11) as f32 - 5.0) * 0.1)
+                .collect();
             let mut samples = vec![0.0_f32; t * d];
             for (i, &u) in ph.iter().enumerate() {
-                evaluate_into(&truth, &space.psi(u), None, &mut samples[i * d..(i + 1) * d]);
+                evaluate_into(
+                    &truth,
+                    &space.psi(u),
+                    None,
+                    &mut samples[i * d..(i + 1) * d],
+                );
             }
             let fitted = space.fit(&ph, &samples, 0.0).unwrap();
             let mut out = vec![0.0_f32; d];
@@ -269,9 +298,14 @@ mod tests {
         let mut worst = 0.0_f32;
         for (i, &u) in ph.iter().enumerate() {
             evaluate_into(&fitted, &space.psi(u), None, &mut out);
-            worst = worst.max((out[0] - samples[2 * i]).abs()).max((out[1] - samples[2 * i + 1]).abs());
+            worst = worst
+                .max((out[0] - samples[2 * i]).abs())
+                .max((out[1] - samples[2 * i + 1]).abs());
         }
-        assert!(worst < 2e-3, "worst fit error {worst} on a unit-amplitude bump");
+        assert!(
+            worst < 2e-3,
+            "worst fit error {worst} on a unit-amplitude bump"
+        );
     }
 
     #[test]
@@ -282,6 +316,10 @@ mod tests {
         let fitted = space.fit(&ph, &samples, 10.0).unwrap();
         let mut out = [0.0_f32];
         evaluate_into(&fitted, &space.psi(0.37), None, &mut out);
-        assert!((out[0] - 7.5).abs() < 1e-4, "constant came back as {}", out[0]);
+        assert!(
+            (out[0] - 7.5).abs() < 1e-4,
+            "constant came back as {}",
+            out[0]
+        );
     }
 }

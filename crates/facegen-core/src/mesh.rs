@@ -52,7 +52,9 @@ impl Topology {
         for n in normals.chunks_exact_mut(3) {
             let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
             if len > 0.0 {
-                n.iter_mut().for_each(|x| *x /= len);
+                for x in n.iter_mut() {
+                    *x /= len;
+                }
             } else {
                 n.copy_from_slice(&[0.0, 0.0, 1.0]);
             }

@@ -203,42 +203,107 @@ impl Model {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
         Self::from_bytes(&bytes).map_err(|e| match e {
             Error::Format { message, .. } => Error::format(path, message),
-            Error::ModelVersion { found, supported, .. } => Error::ModelVersion { path: path.into(), found, supported },
+            Error::ModelVersion {
+                found, supported, ..
+            } => Error::ModelVersion {
+                path: path.into(),
+                found,
+                supported,
+            },
             other => other,
         })
     }
 
     /// The file's bytes.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
-        let info = serde_json::to_string(&self.info()).map_err(|e| Error::Numeric(e.to_string()))?;
+        let info =
+            serde_json::to_string(&self.info()).map_err(|e| Error::Numeric(e.to_string()))?;
         let metadata = HashMap::from([
             ("format".to_owned(), FORMAT_NAME.to_owned()),
             ("version".to_owned(), FORMAT_VERSION.to_string()),
             ("model".to_owned(), info),
         ]);
         let mut tensors: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = Vec::new();
-        for (name, t) in [("motion", &self.motion), ("head", &self.head), ("geometry", &self.geometry)] {
+        for (name, t) in [
+            ("motion", &self.motion),
+            ("head", &self.head),
+            ("geometry", &self.geometry),
+        ] {
             let [r1, r2, r3] = t.ranks;
-            tensors.push((format!("{name}.style"), Dtype::F64, vec![t.persons(), r1], le_f64(&t.style)));
-            tensors.push((format!("{name}.expression"), Dtype::F64, vec![t.expressions(), r2], le_f64(&t.expression)));
-            tensors.push((format!("{name}.core"), Dtype::F64, vec![r1, r2, r3], le_f64(&t.core)));
-            tensors.push((format!("{name}.basis"), Dtype::F32, vec![r3, t.dim], le_f32(&t.basis)));
+            tensors.push((
+                format!("{name}.style"),
+                Dtype::F64,
+                vec![t.persons(), r1],
+                le_f64(&t.style),
+            ));
+            tensors.push((
+                format!("{name}.expression"),
+                Dtype::F64,
+                vec![t.expressions(), r2],
+                le_f64(&t.expression),
+            ));
+            tensors.push((
+                format!("{name}.core"),
+                Dtype::F64,
+                vec![r1, r2, r3],
+                le_f64(&t.core),
+            ));
+            tensors.push((
+                format!("{name}.basis"),
+                Dtype::F32,
+                vec![r3, t.dim],
+                le_f32(&t.basis),
+            ));
             let sv: Vec<f64> = t.singular_values.iter().flatten().copied().collect();
             let sizes: Vec<u32> = t.singular_values.iter().map(|v| v.len() as u32).collect();
-            tensors.push((format!("{name}.singular_values"), Dtype::F64, vec![sv.len()], le_f64(&sv)));
-            tensors.push((format!("{name}.singular_value_counts"), Dtype::U32, vec![3], le_u32(&sizes)));
+            tensors.push((
+                format!("{name}.singular_values"),
+                Dtype::F64,
+                vec![sv.len()],
+                le_f64(&sv),
+            ));
+            tensors.push((
+                format!("{name}.singular_value_counts"),
+                Dtype::U32,
+                vec![3],
+                le_u32(&sizes),
+            ));
         }
-        let samples: Vec<f32> = self.timing.iter().flat_map(|c| c.samples.iter().copied()).collect();
+        let samples: Vec<f32> = self
+            .timing
+            .iter()
+            .flat_map(|c| c.samples.iter().copied())
+            .collect();
         let mut offsets = vec![0_u32];
         for c in &self.timing {
             offsets.push(offsets[offsets.len() - 1] + c.samples.len() as u32);
         }
-        tensors.push(("timing.samples".into(), Dtype::F32, vec![samples.len()], le_f32(&samples)));
-        tensors.push(("timing.offsets".into(), Dtype::U32, vec![offsets.len()], le_u32(&offsets)));
+        tensors.push((
+            "timing.samples".into(),
+            Dtype::F32,
+            vec![samples.len()],
+            le_f32(&samples),
+        ));
+        tensors.push((
+            "timing.offsets".into(),
+            Dtype::U32,
+            vec![offsets.len()],
+            le_u32(&offsets),
+        ));
         let indices: Vec<u32> = self.topology.faces.iter().flatten().copied().collect();
         let sizes: Vec<u32> = self.topology.faces.iter().map(|f| f.len() as u32).collect();
-        tensors.push(("topology.indices".into(), Dtype::U32, vec![indices.len()], le_u32(&indices)));
-        tensors.push(("topology.sizes".into(), Dtype::U32, vec![sizes.len()], le_u32(&sizes)));
+        tensors.push((
+            "topology.indices".into(),
+            Dtype::U32,
+            vec![indices.len()],
+            le_u32(&indices),
+        ));
+        tensors.push((
+            "topology.sizes".into(),
+            Dtype::U32,
+            vec![sizes.len()],
+            le_u32(&sizes),
+        ));
 
         let views = tensors
             .iter()
@@ -248,32 +313,49 @@ impl Model {
                     .map_err(|e| Error::Numeric(format!("tensor {name}: {e}")))
             })
             .collect::<Result<Vec<_>>>()?;
-        safetensors::serialize(views, Some(metadata)).map_err(|e| Error::Numeric(format!("serializing the model: {e}")))
+        safetensors::serialize(views, Some(metadata))
+            .map_err(|e| Error::Numeric(format!("serializing the model: {e}")))
     }
 
     /// Parses a model file's bytes (errors carry an empty path; [`Model::load`] fills it in).
+    #[allow(clippy::too_many_lines)] // one linear walk over the file's tensors, checked as read
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
         let bad = |m: String| Error::format("", m);
-        let (_, header) = SafeTensors::read_metadata(bytes)
-            .map_err(|e| bad(format!("not a facegen model file (safetensors header unreadable: {e})")))?;
+        let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| {
+            bad(format!(
+                "not a facegen model file (safetensors header unreadable: {e})"
+            ))
+        })?;
         let meta = header.metadata().clone().unwrap_or_default();
         if meta.get("format").map(String::as_str) != Some(FORMAT_NAME) {
-            return Err(bad("not a facegen model file (no 'format: facegen-model' in its header)".into()));
+            return Err(bad(
+                "not a facegen model file (no 'format: facegen-model' in its header)".into(),
+            ));
         }
         let version: u32 = meta
             .get("version")
             .and_then(|v| v.parse().ok())
             .ok_or_else(|| bad("model file has no readable format version".into()))?;
         if version > FORMAT_VERSION {
-            return Err(Error::ModelVersion { path: "".into(), found: version, supported: FORMAT_VERSION });
+            return Err(Error::ModelVersion {
+                path: "".into(),
+                found: version,
+                supported: FORMAT_VERSION,
+            });
         }
         let info: ModelInfo = serde_json::from_str(meta.get("model").map_or("", String::as_str))
             .map_err(|e| bad(format!("model description in the header is damaged: {e}")))?;
-        let st = SafeTensors::deserialize(bytes).map_err(|e| bad(format!("tensor data damaged: {e}")))?;
+        let st = SafeTensors::deserialize(bytes)
+            .map_err(|e| bad(format!("tensor data damaged: {e}")))?;
         let get = |name: &str, dtype: Dtype| -> Result<TensorView<'_>> {
-            let t = st.tensor(name).map_err(|_| bad(format!("tensor '{name}' is missing")))?;
+            let t = st
+                .tensor(name)
+                .map_err(|_| bad(format!("tensor '{name}' is missing")))?;
             if t.dtype() != dtype {
-                return Err(bad(format!("tensor '{name}' has dtype {:?}, expected {dtype:?}", t.dtype())));
+                return Err(bad(format!(
+                    "tensor '{name}' has dtype {:?}, expected {dtype:?}",
+                    t.dtype()
+                )));
             }
             Ok(t)
         };
@@ -283,14 +365,21 @@ impl Model {
 
         let tucker = |name: &str, ranks: [usize; 3]| -> Result<Tucker> {
             let basis = f32s(&format!("{name}.basis"))?;
-            let dim = get(&format!("{name}.basis"), Dtype::F32)?.shape().get(1).copied().unwrap_or(0);
+            let dim = get(&format!("{name}.basis"), Dtype::F32)?
+                .shape()
+                .get(1)
+                .copied()
+                .unwrap_or(0);
             let sv = f64s(&format!("{name}.singular_values"))?;
             let counts = u32s(&format!("{name}.singular_value_counts"))?;
             let mut singular_values: [Vec<f64>; 3] = Default::default();
             let mut at = 0;
             for (m, &c) in counts.iter().take(3).enumerate() {
                 let c = c as usize;
-                singular_values[m] = sv.get(at..at + c).ok_or_else(|| bad(format!("{name}: singular values truncated")))?.to_vec();
+                singular_values[m] = sv
+                    .get(at..at + c)
+                    .ok_or_else(|| bad(format!("{name}: singular values truncated")))?
+                    .to_vec();
                 at += c;
             }
             let t = Tucker {
@@ -303,8 +392,14 @@ impl Model {
                 singular_values,
             };
             let [r1, r2, r3] = ranks;
-            if t.core.len() != r1 * r2 * r3 || t.basis.len() != r3 * dim || t.style.len() % r1.max(1) != 0 || t.expression.len() % r2.max(1) != 0 {
-                return Err(bad(format!("{name} tensors do not match the ranks {ranks:?} in the header")));
+            if t.core.len() != r1 * r2 * r3
+                || t.basis.len() != r3 * dim
+                || !t.style.len().is_multiple_of(r1.max(1))
+                || !t.expression.len().is_multiple_of(r2.max(1))
+            {
+                return Err(bad(format!(
+                    "{name} tensors do not match the ranks {ranks:?} in the header"
+                )));
             }
             Ok(t)
         };
@@ -319,7 +414,9 @@ impl Model {
             .map(|w| {
                 samples
                     .get(w[0] as usize..w[1] as usize)
-                    .map(|s| TimingCurve { samples: s.to_vec() })
+                    .map(|s| TimingCurve {
+                        samples: s.to_vec(),
+                    })
                     .ok_or_else(|| bad("timing curves truncated".into()))
             })
             .collect::<Result<Vec<_>>>()?;
@@ -328,9 +425,13 @@ impl Model {
         let mut faces = Vec::with_capacity(sizes.len());
         let mut at = 0;
         for &s in &sizes {
-            let face = indices.get(at..at + s as usize).ok_or_else(|| bad("topology truncated".into()))?;
+            let face = indices
+                .get(at..at + s as usize)
+                .ok_or_else(|| bad("topology truncated".into()))?;
             if face.iter().any(|&i| i as usize >= info.vertices) {
-                return Err(bad("topology refers to a vertex beyond the vertex count".into()));
+                return Err(bad(
+                    "topology refers to a vertex beyond the vertex count".into()
+                ));
             }
             faces.push(face.to_vec());
             at += s as usize;
@@ -349,12 +450,18 @@ impl Model {
             && info.frame_counts.len() == cells
             && info.fit.len() == cells;
         if !consistent {
-            return Err(bad("tensor sizes do not match the persons, expressions and vertices in the header".into()));
+            return Err(bad(
+                "tensor sizes do not match the persons, expressions and vertices in the header"
+                    .into(),
+            ));
         }
         Ok(Self {
             persons: info.persons,
             expressions: info.expressions,
-            topology: Topology { vertex_count: info.vertices, faces },
+            topology: Topology {
+                vertex_count: info.vertices,
+                faces,
+            },
             config: info.config,
             kernel: info.kernel,
             motion,
@@ -382,13 +489,19 @@ fn le_u32(v: &[u32]) -> Vec<u8> {
 }
 
 fn from_le_f64(b: &[u8]) -> Vec<f64> {
-    b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect()
+    b.chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
+        .collect()
 }
 
 fn from_le_f32(b: &[u8]) -> Vec<f32> {
-    b.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap_or([0; 4]))).collect()
+    b.chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().unwrap_or([0; 4])))
+        .collect()
 }
 
 fn from_le_u32(b: &[u8]) -> Vec<u32> {
-    b.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap_or([0; 4]))).collect()
+    b.chunks_exact(4)
+        .map(|c| u32::from_le_bytes(c.try_into().unwrap_or([0; 4])))
+        .collect()
 }

@@ -13,9 +13,9 @@
 
 use rayon::prelude::*;
 
+use crate::decompose::Tucker;
 use crate::embed::TimingCurve;
 use crate::head::{POSE_DIM, Pose};
-use crate::decompose::Tucker;
 use crate::map::{KernelSpace, evaluate_into};
 use crate::model::Model;
 use crate::read::Frames;
@@ -34,7 +34,11 @@ impl Mix {
     /// The training cell of person `p` performing expression `e`.
     #[must_use]
     pub fn cell(model: &Model, p: usize, e: usize) -> Self {
-        let one_hot = |n: usize, i: usize| (0..n).map(|j| if j == i { 1.0 } else { 0.0 }).collect::<Vec<f32>>();
+        let one_hot = |n: usize, i: usize| {
+            (0..n)
+                .map(|j| if j == i { 1.0 } else { 0.0 })
+                .collect::<Vec<f32>>()
+        };
         Self {
             style: one_hot(model.persons().len(), p),
             expression: one_hot(model.expressions().len(), e),
@@ -56,7 +60,11 @@ impl Mix {
             Some(g) => weights("geometry", model.persons(), g)?,
             None => style.clone(),
         };
-        Ok(Self { style, expression, geometry })
+        Ok(Self {
+            style,
+            expression,
+            geometry,
+        })
     }
 
     /// Weights from raw vectors (checked and normalized like [`Mix::from_names`]).
@@ -83,7 +91,12 @@ impl Mix {
     /// `(1 - t) self + t other`.
     #[must_use]
     pub fn lerp(&self, other: &Self, t: f32) -> Self {
-        let mix = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(x, y)| (1.0 - t) * x + t * y).collect();
+        let mix = |a: &[f32], b: &[f32]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (1.0 - t) * x + t * y)
+                .collect()
+        };
         Self {
             style: mix(&self.style, &other.style),
             expression: mix(&self.expression, &other.expression),
@@ -102,7 +115,9 @@ fn weights(kind: &str, names: &[String], given: &[(String, f32)]) -> Result<Vec<
             )));
         };
         if !w.is_finite() || *w < 0.0 {
-            return Err(Error::Weights(format!("{kind} weight for '{name}' must be a non-negative number, got {w}")));
+            return Err(Error::Weights(format!(
+                "{kind} weight for '{name}' must be a non-negative number, got {w}"
+            )));
         }
         out[i] += w;
     }
@@ -110,7 +125,9 @@ fn weights(kind: &str, names: &[String], given: &[(String, f32)]) -> Result<Vec<
     if total <= 0.0 {
         return Err(Error::Weights(format!("{kind} weights are all zero")));
     }
-    out.iter_mut().for_each(|w| *w /= total);
+    for w in &mut out {
+        *w /= total;
+    }
     Ok(out)
 }
 
@@ -224,7 +241,11 @@ impl Model {
         face.head.resize(self.head.dim, 0.0);
         self.head.cell_into(&hs, &he, &mut face.head);
         face.neutral.resize(self.geometry.dim, 0.0);
-        crate::geometry::neutral_into(&self.geometry, &self.geometry_vector(&mix.geometry), &mut face.neutral);
+        crate::geometry::neutral_into(
+            &self.geometry,
+            &self.geometry_vector(&mix.geometry),
+            &mut face.neutral,
+        );
     }
 
     /// Style vector of convex person weights (Eq. 15).
@@ -290,12 +311,19 @@ impl Model {
     /// Synthesizes a whole sequence.
     pub fn synthesize(&self, request: &Synthesis) -> Result<Frames> {
         if request.frames < 2 {
-            return Err(Error::Config(format!("at least 2 frames are needed, got {}", request.frames)));
+            return Err(Error::Config(format!(
+                "at least 2 frames are needed, got {}",
+                request.frames
+            )));
         }
         let n = 3 * self.vertex_count();
         let mut positions = vec![0.0_f32; request.frames * n];
         self.synthesize_into(request, &mut positions)?;
-        Ok(Frames { count: request.frames, vertex_count: self.vertex_count(), positions })
+        Ok(Frames {
+            count: request.frames,
+            vertex_count: self.vertex_count(),
+            positions,
+        })
     }
 
     /// Synthesizes into `out` (frames x 3V).

@@ -84,7 +84,11 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<Model> {
 }
 
 /// [`train`] with progress reports and a report of timings and training errors.
-pub fn train_with(dataset: &Dataset, config: &TrainConfig, progress: &(dyn Fn(Progress) + Sync)) -> Result<(Model, TrainReport)> {
+pub fn train_with(
+    dataset: &Dataset,
+    config: &TrainConfig,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<(Model, TrainReport)> {
     let start = Instant::now();
     config.validate()?;
     let persons = dataset.persons();
@@ -108,20 +112,42 @@ pub fn train_with(dataset: &Dataset, config: &TrainConfig, progress: &(dyn Fn(Pr
         neutrals.push(n);
         person_frames.push(frames);
     }
-    let mut times = StageTimes { align_cpu: t_align.elapsed(), ..StageTimes::default() };
-    progress(Progress { stage: Stage::Align, done: 1, total: 1 });
+    let mut times = StageTimes {
+        align_cpu: t_align.elapsed(),
+        ..StageTimes::default()
+    };
+    progress(Progress {
+        stage: Stage::Align,
+        done: 1,
+        total: 1,
+    });
 
     // Stage 2, per sequence: head pose of every frame, motion, phase, GRBF coefficients.
     let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width);
-    let cells: Vec<(usize, usize)> = (0..persons.len()).flat_map(|p| (0..expressions.len()).map(move |e| (p, e))).collect();
+    let cells: Vec<(usize, usize)> = (0..persons.len())
+        .flat_map(|p| (0..expressions.len()).map(move |e| (p, e)))
+        .collect();
     let done = Mutex::new(0_usize);
     let fitted: Vec<CellFit> = cells
         .par_iter()
         .map(|&(p, e)| {
-            let fit = fit_sequence(grid[p][e], &neutrals[p], &person_frames[p][e], &kernel, config, stride);
-            let mut d = done.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            let fit = fit_sequence(
+                grid[p][e],
+                &neutrals[p],
+                &person_frames[p][e],
+                &kernel,
+                config,
+                stride,
+            );
+            let mut d = done
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
             *d += 1;
-            progress(Progress { stage: Stage::Map, done: *d, total: cells.len() });
+            progress(Progress {
+                stage: Stage::Map,
+                done: *d,
+                total: cells.len(),
+            });
             fit
         })
         .collect::<Result<Vec<_>>>()?;
@@ -133,7 +159,10 @@ pub fn train_with(dataset: &Dataset, config: &TrainConfig, progress: &(dyn Fn(Pr
 
     // Stage 3: head-pose tracks about one pivot, then the three decompositions.
     let t_dec = Instant::now();
-    let all_poses: Vec<Rigid> = fitted.iter().flat_map(|f| f.world_from_canonical.iter().copied()).collect();
+    let all_poses: Vec<Rigid> = fitted
+        .iter()
+        .flat_map(|f| f.world_from_canonical.iter().copied())
+        .collect();
     let pivot = estimate_pivot(&all_poses, centroid(canonical));
     // The head keeps moving while the face holds still, so its track is mapped at normalized
     // time rather than at the face's phase.
@@ -141,14 +170,22 @@ pub fn train_with(dataset: &Dataset, config: &TrainConfig, progress: &(dyn Fn(Pr
         .iter()
         .map(|f| head_coefficients(&f.world_from_canonical, pivot, &kernel, config.smoothing))
         .collect::<Result<_>>()?;
-    let ranks = [config.style_rank, config.expression_rank, config.coefficient_rank];
+    let ranks = [
+        config.style_rank,
+        config.expression_rank,
+        config.coefficient_rank,
+    ];
     let motion_refs: Vec<&[f32]> = fitted.iter().map(|f| f.motion.as_slice()).collect();
     let motion = hosvd(&motion_refs, persons.len(), expressions.len(), ranks)?;
     let head_refs: Vec<&[f32]> = head_cells.iter().map(Vec::as_slice).collect();
     let head = hosvd(&head_refs, persons.len(), expressions.len(), ranks)?;
     let geometry = geometry_model(&neutrals, config.style_rank)?;
     times.decompose = t_dec.elapsed();
-    progress(Progress { stage: Stage::Decompose, done: 1, total: 1 });
+    progress(Progress {
+        stage: Stage::Decompose,
+        done: 1,
+        total: 1,
+    });
 
     let fps = dataset.sequences.iter().find_map(|s| s.fps).unwrap_or(30.0);
     let mut model = Model {
@@ -162,7 +199,10 @@ pub fn train_with(dataset: &Dataset, config: &TrainConfig, progress: &(dyn Fn(Pr
         geometry,
         pivot: [pivot.x, pivot.y, pivot.z],
         timing: fitted.iter().map(|f| f.timing.clone()).collect(),
-        frame_counts: cells.iter().map(|&(p, e)| grid[p][e].frames.count).collect(),
+        frame_counts: cells
+            .iter()
+            .map(|&(p, e)| grid[p][e].frames.count)
+            .collect(),
         fit: vec![FitError::default(); cells.len()],
         fps,
     };
@@ -176,7 +216,11 @@ pub fn train_with(dataset: &Dataset, config: &TrainConfig, progress: &(dyn Fn(Pr
         .collect::<Result<Vec<_>>>()?;
     model.fit.clone_from(&errors);
     times.evaluate = t_eval.elapsed();
-    progress(Progress { stage: Stage::Evaluate, done: 1, total: 1 });
+    progress(Progress {
+        stage: Stage::Evaluate,
+        done: 1,
+        total: 1,
+    });
     times.total = start.elapsed();
 
     let sequences = cells
@@ -194,7 +238,12 @@ pub fn train_with(dataset: &Dataset, config: &TrainConfig, progress: &(dyn Fn(Pr
 
 /// Mean / max per-vertex error of the model's synthesis of cell (p, e) against `sequence`,
 /// world coordinates, at the sequence's frame count.
-pub fn reconstruction_error(model: &Model, p: usize, e: usize, sequence: &Sequence) -> Result<FitError> {
+pub fn reconstruction_error(
+    model: &Model,
+    p: usize,
+    e: usize,
+    sequence: &Sequence,
+) -> Result<FitError> {
     let frames = sequence.frames.count;
     let synth = model.synthesize(&Synthesis {
         from: Mix::cell(model, p, e),
@@ -206,24 +255,40 @@ pub fn reconstruction_error(model: &Model, p: usize, e: usize, sequence: &Sequen
     let n = 3 * model.vertex_count();
     let (mut mean, mut max) = (0.0_f64, 0.0_f64);
     for t in 0..frames {
-        let (m, x) = vertex_errors(&synth.positions[t * n..(t + 1) * n], sequence.frames.frame(t));
+        let (m, x) = vertex_errors(
+            &synth.positions[t * n..(t + 1) * n],
+            sequence.frames.frame(t),
+        );
         mean += m;
         max = max.max(x);
     }
-    Ok(FitError { mean: mean / frames as f64, max })
+    Ok(FitError {
+        mean: mean / frames as f64,
+        max,
+    })
 }
 
 /// The dataset's sequences as a persons x expressions grid; every cell must be filled once.
-fn cell_grid<'a>(dataset: &'a Dataset, persons: &[String], expressions: &[String]) -> Result<Vec<Vec<&'a Sequence>>> {
+fn cell_grid<'a>(
+    dataset: &'a Dataset,
+    persons: &[String],
+    expressions: &[String],
+) -> Result<Vec<Vec<&'a Sequence>>> {
     if dataset.sequences.is_empty() {
-        return Err(Error::Dataset(format!("{}: no sequences to train on", dataset.root.display())));
+        return Err(Error::Dataset(format!(
+            "{}: no sequences to train on",
+            dataset.root.display()
+        )));
     }
     let mut missing = Vec::new();
     let mut grid = Vec::with_capacity(persons.len());
     for p in persons {
         let mut row = Vec::with_capacity(expressions.len());
         for e in expressions {
-            let mut found = dataset.sequences.iter().filter(|s| &s.person == p && &s.expression == e);
+            let mut found = dataset
+                .sequences
+                .iter()
+                .filter(|s| &s.person == p && &s.expression == e);
             match (found.next(), found.next()) {
                 (Some(s), None) => row.push(s),
                 (Some(a), Some(b)) => {
@@ -256,7 +321,11 @@ fn cell_grid<'a>(dataset: &'a Dataset, persons: &[String], expressions: &[String
             )));
         }
         if s.frames.count < 3 {
-            return Err(Error::Dataset(format!("{}: {} frames, at least 3 are needed", s.source.display(), s.frames.count)));
+            return Err(Error::Dataset(format!(
+                "{}: {} frames, at least 3 are needed",
+                s.source.display(),
+                s.frames.count
+            )));
         }
     }
     Ok(grid)
@@ -264,10 +333,17 @@ fn cell_grid<'a>(dataset: &'a Dataset, persons: &[String], expressions: &[String
 
 /// A person's neutral face: the robust mean of the first and last frames of all their
 /// sequences, each aligned onto the first one; also each sequence's first-frame pose
-/// (neutral_from_world).
-pub(crate) fn person_neutral(row: &[&Sequence], stride: usize, iters: usize) -> (Vec<f32>, Vec<Rigid>) {
+/// (`neutral_from_world`).
+pub(crate) fn person_neutral(
+    row: &[&Sequence],
+    stride: usize,
+    iters: usize,
+) -> (Vec<f32>, Vec<Rigid>) {
     let reference = row[0].frames.frame(0);
-    let ends: Vec<&[f32]> = row.iter().flat_map(|s| [s.frames.frame(0), s.frames.frame(s.frames.count - 1)]).collect();
+    let ends: Vec<&[f32]> = row
+        .iter()
+        .flat_map(|s| [s.frames.frame(0), s.frames.frame(s.frames.count - 1)])
+        .collect();
     let mut neutral = reference.to_vec();
     let mut poses = vec![Rigid::identity(); ends.len()];
     // Twice: onto the first frame, then onto the mean of the aligned neutral frames.
@@ -291,11 +367,20 @@ pub(crate) fn person_neutral(row: &[&Sequence], stride: usize, iters: usize) -> 
 /// A person's neutral face moved onto the `canonical` face (robust rigid fit), and each
 /// sequence's first-frame pose (`neutral_from_world`) turned into `canonical_from_world`: a warm
 /// start for its track.
-pub(crate) fn onto_canonical(neutral: &[f32], poses: &[Rigid], canonical: &[f32], stride: usize, iters: usize) -> (Vec<f32>, Vec<Rigid>) {
+pub(crate) fn onto_canonical(
+    neutral: &[f32],
+    poses: &[Rigid],
+    canonical: &[f32],
+    stride: usize,
+    iters: usize,
+) -> (Vec<f32>, Vec<Rigid>) {
     let to_canonical = robust_fit(neutral, canonical, stride, iters, &Rigid::identity());
     let mut n = vec![0.0; neutral.len()];
     to_canonical.apply_into(neutral, &mut n);
-    (n, poses.iter().map(|p| to_canonical.then_after(p)).collect())
+    (
+        n,
+        poses.iter().map(|p| to_canonical.then_after(p)).collect(),
+    )
 }
 
 pub(crate) struct CellFit {
@@ -308,7 +393,14 @@ pub(crate) struct CellFit {
     map: Duration,
 }
 
-pub(crate) fn fit_sequence(sequence: &Sequence, neutral: &[f32], first: &Rigid, kernel: &KernelSpace, config: &TrainConfig, stride: usize) -> Result<CellFit> {
+pub(crate) fn fit_sequence(
+    sequence: &Sequence,
+    neutral: &[f32],
+    first: &Rigid,
+    kernel: &KernelSpace,
+    config: &TrainConfig,
+    stride: usize,
+) -> Result<CellFit> {
     let t0 = Instant::now();
     let frames = sequence.frames.count;
     let n = neutral.len();
@@ -347,11 +439,22 @@ pub(crate) fn fit_sequence(sequence: &Sequence, neutral: &[f32], first: &Rigid, 
 
 /// GRBF coefficients (K x 7) of a head-pose track (`world_from_canonical` per frame) about
 /// `pivot`, mapped at normalized time `t / (T - 1)`.
-pub(crate) fn head_coefficients(world_from_canonical: &[Rigid], pivot: Vector3<f64>, kernel: &KernelSpace, smoothing: f64) -> Result<Vec<f32>> {
+pub(crate) fn head_coefficients(
+    world_from_canonical: &[Rigid],
+    pivot: Vector3<f64>,
+    kernel: &KernelSpace,
+    smoothing: f64,
+) -> Result<Vec<f32>> {
     let frames = world_from_canonical.len();
-    let tau: Vec<f64> = (0..frames).map(|t| t as f64 / (frames - 1) as f64).collect();
+    let tau: Vec<f64> = (0..frames)
+        .map(|t| t as f64 / (frames - 1) as f64)
+        .collect();
     let solver = kernel.solver(&tau, smoothing)?;
-    Ok(apply_solver(&solver, &pose_samples(world_from_canonical, pivot), POSE_DIM))
+    Ok(apply_solver(
+        &solver,
+        &pose_samples(world_from_canonical, pivot),
+        POSE_DIM,
+    ))
 }
 
 fn centroid(positions: &[f32]) -> Vector3<f64> {

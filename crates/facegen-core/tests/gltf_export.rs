@@ -259,3 +259,48 @@ fn bad_requests_and_paths_are_errors_that_leave_nothing() {
     assert!(e.contains("a.glb"), "{e}");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing is left behind");
 }
+
+/// The ICT-FaceKit smiles (`../shared/tools/ict_smiles.json` baked as npy), if present:
+/// `FACEGEN_ICT_NPY`, else `target/bench-data/ict_npy` (scripts/bench.sh bakes it), else
+/// `../data/ict_npy` beside the repository.
+fn ict_data() -> Option<std::path::PathBuf> {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    std::env::var_os("FACEGEN_ICT_NPY")
+        .map(std::path::PathBuf::from)
+        .into_iter()
+        .chain([repo.join("target/bench-data/ict_npy"), repo.join("../data/ict_npy")])
+        .find(|p| p.join("topology.obj").is_file())
+}
+
+#[test]
+fn ict_exports_of_100_frames_reproduce_the_npy_export_and_stay_small() {
+    let Some(root) = ict_data() else {
+        eprintln!("\n!!!!!!!! SKIPPED ict glTF check: no ICT data (set FACEGEN_ICT_NPY or run scripts/bench.sh) !!!!!!!!\n");
+        return;
+    };
+    let model = facegen_core::train(&facegen_core::read::read_dataset(&root).unwrap(), &TrainConfig::default()).unwrap();
+    let m = |e: &[(&str, f32)], g: Option<&[(&str, f32)]>| mix(&model, &[("M", 1.0)], e, g);
+    let soft = m(&[("soft_affection", 1.0)], None);
+    let cases = [
+        ("fixed", None),
+        ("expression_transition", Some(m(&[("devious_smirk", 1.0)], None))),
+        ("geometry_transition", Some(m(&[("soft_affection", 1.0)], Some(&[("S", 1.0)])))),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    for (name, to) in cases {
+        let request = Synthesis { from: soft.clone(), to, frames: 100, timing: None, head_motion: true };
+        let npy = npy_frames(&model, &request, dir.path());
+        let path = dir.path().join(format!("{name}.glb"));
+        let summary = write_gltf(&path, &model, &request, &GltfOptions::default()).unwrap();
+        let (frames, _, _) = evaluate(&path);
+        let worst = max_deviation(&frames, &npy);
+        println!(
+            "ICT {name}: {} vertices, 100 frames, {} targets, {} bytes, max deviation from npy {worst:.3e} cm",
+            summary.vertices, summary.targets, summary.bytes
+        );
+        assert!(worst < TOLERANCE, "ICT {name}: {worst}");
+        if name == "fixed" {
+            assert!(summary.bytes < 5_000_000, "a 100-frame fixed-mix export is {} bytes", summary.bytes);
+        }
+    }
+}

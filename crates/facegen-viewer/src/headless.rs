@@ -147,7 +147,8 @@ impl std::fmt::Display for BenchReport {
 pub fn bench(model: Arc<Model>, options: ViewOptions, size: [u32; 2], frames: usize) -> Result<BenchReport> {
     let frames = frames.max(1);
     let mut headless = Headless::new(&model, size, options.samples)?;
-    let mut state = ViewerState::new(Arc::clone(&model), options);
+    let mut state = ViewerState::new(model, options);
+    let model = Arc::clone(state.model());
     state.playback.playing = true;
     let step = 1.0 / 60.0;
     for _ in 0..10 {

@@ -12,6 +12,7 @@ use crate::scene::{BACKGROUND, Camera, Look};
 
 /// How the viewer starts (`facegen view` options; [`ViewOptions::new`] for the defaults).
 #[derive(Clone, Debug, PartialEq)]
+#[allow(clippy::struct_excessive_bools, reason = "independent switches, as on the command line")]
 pub struct ViewOptions {
     pub mix: Mix,
     /// Transition / geometry-morph target over one cycle (Fig. 6, Eq. 18).

@@ -21,7 +21,7 @@ const TOLERANCE: f64 = 1e-4;
 fn gpu_frame(ctx: &GpuContext, renderer: &mut FaceRenderer, animation: &Animation, tau: f64) -> (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>) {
     renderer.upload(&ctx.device, &ctx.queue, animation.coefficients()).unwrap();
     let inputs = animation.frame(tau, true);
-    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
     renderer.encode_compute(&ctx.queue, &mut encoder, &inputs.weights).unwrap();
     ctx.queue.submit([encoder.finish()]);
     let (deformed, normals) = renderer.read_vertices(&ctx.device, &ctx.queue).unwrap();

@@ -21,7 +21,7 @@ fn every_shader_file_is_listed_and_validates() {
     let mut on_disk: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.ends_with(".wgsl"))
+        .filter(|n| Path::new(n).extension().is_some_and(|e| e == "wgsl"))
         .collect();
     on_disk.sort();
     let mut listed: Vec<String> = shaders::ALL.iter().map(|(n, _)| (*n).to_owned()).collect();

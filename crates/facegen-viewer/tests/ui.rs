@@ -1,5 +1,5 @@
 //! Layer (c) of the GPU tests: the egui app, driven through its accessibility tree with
-//! egui_kittest and rendered with wgpu. Moving a slider must change the rendered face; one
+//! `egui_kittest` and rendered with wgpu. Moving a slider must change the rendered face; one
 //! small snapshot (threshold in `kittest.toml`, the one place for it). Needs an adapter;
 //! says SKIPPED without one.
 

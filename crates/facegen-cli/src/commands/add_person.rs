@@ -13,13 +13,19 @@ pub fn run(args: &AddPersonArgs) -> Result<()> {
     let mut labels = Vec::with_capacity(args.sequences.len());
     for item in &args.sequences {
         let (label, path) = split_label(&model, item)?;
-        sequences.push(read_sequence(std::path::Path::new(path), &args.name, label.map_or("", |j| model.expressions()[j].as_str()))?);
+        sequences.push(read_sequence(
+            std::path::Path::new(path),
+            &args.name,
+            label.map_or("", |j| model.expressions()[j].as_str()),
+        )?);
         labels.push(label);
     }
     let refs: Vec<&facegen_core::Sequence> = sequences.iter().collect();
-    let (added_model, added) =
-        add_person(&model, &args.name, &refs, &labels).with_context(|| format!("cannot add {} to {}", args.name, args.model.display()))?;
-    added_model.save(&args.output).with_context(|| format!("cannot write model {}", args.output.display()))?;
+    let (added_model, added) = add_person(&model, &args.name, &refs, &labels)
+        .with_context(|| format!("cannot add {} to {}", args.name, args.model.display()))?;
+    added_model
+        .save(&args.output)
+        .with_context(|| format!("cannot write model {}", args.output.display()))?;
     let expressions = model.expressions();
     if args.json {
         return super::print_json(&json!({
@@ -33,7 +39,12 @@ pub fn run(args: &AddPersonArgs) -> Result<()> {
             "output": args.output,
         }));
     }
-    for (((s, &j), &classified), fit) in sequences.iter().zip(&added.expressions).zip(&added.classified).zip(&added.fit) {
+    for (((s, &j), &classified), fit) in sequences
+        .iter()
+        .zip(&added.expressions)
+        .zip(&added.classified)
+        .zip(&added.fit)
+    {
         println!(
             "{}: {} ({}), reconstruction error mean {:.6} max {:.6}",
             s.source.display(),
@@ -44,12 +55,25 @@ pub fn run(args: &AddPersonArgs) -> Result<()> {
         );
     }
     let weights = |w: &[f64]| {
-        model.persons().iter().zip(w).map(|(n, w)| format!("{n}={w:.4}")).collect::<Vec<_>>().join(", ")
+        model
+            .persons()
+            .iter()
+            .zip(w)
+            .map(|(n, w)| format!("{n}={w:.4}"))
+            .collect::<Vec<_>>()
+            .join(", ")
     };
     println!("style of {}: {}", args.name, weights(&added.style_weights));
     println!("head-motion style: {}", weights(&added.head_style_weights));
-    println!("style residual {:.6} (RMS per vertex over the cycle, data units)", added.residual);
-    println!("wrote {} with persons {}", args.output.display(), added_model.persons().join(", "));
+    println!(
+        "style residual {:.6} (RMS per vertex over the cycle, data units)",
+        added.residual
+    );
+    println!(
+        "wrote {} with persons {}",
+        args.output.display(),
+        added_model.persons().join(", ")
+    );
     Ok(())
 }
 

@@ -22,7 +22,12 @@ pub fn run(args: &CrossvalArgs) -> Result<()> {
         MetricArg::Motion => Metric::Motion,
         MetricArg::Coefficients => Metric::Coefficients,
     };
-    let config = CrossvalConfig { train, linear_samples: args.linear_samples, hold_out: args.hold_out.clone(), metric };
+    let config = CrossvalConfig {
+        train,
+        linear_samples: args.linear_samples,
+        hold_out: args.hold_out.clone(),
+        metric,
+    };
     eprintln!("read {}: {}", args.data.display(), dataset.summary());
     let result = crossval(&dataset, &config, &|line| eprintln!("{line}"))
         .with_context(|| format!("cross-validation on {} failed", args.data.display()))?;
@@ -64,10 +69,16 @@ fn result_json(r: &Crossval) -> Value {
 }
 
 fn print_tables(r: &Crossval) {
-    println!("Transfer error at equal phase: mean per-vertex distance of the facial motion, data units.");
+    println!(
+        "Transfer error at equal phase: mean per-vertex distance of the facial motion, data units."
+    );
     for f in &r.folds {
         println!();
-        println!("held out {} (trained on {})", f.person, f.trained_on.join(", "));
+        println!(
+            "held out {} (trained on {})",
+            f.person,
+            f.trained_on.join(", ")
+        );
         println!(
             "{:<18} {:<18} {:<18} {:>10} {:>10} {:>10} {:>10}",
             "observed", "classified as", "predicted", "model", "mean", "linear", "floor"
@@ -83,10 +94,17 @@ fn print_tables(r: &Crossval) {
         }
     }
     println!();
-    println!("{:<12} {:>10} {:>10} {:>10} {:>10} {:>12}", "person", "model", "mean", "linear", "floor", "classified");
+    println!(
+        "{:<12} {:>10} {:>10} {:>10} {:>10} {:>12}",
+        "person", "model", "mean", "linear", "floor", "classified"
+    );
     for f in &r.folds {
         let e = f.errors();
-        let right = f.sequences.iter().filter(|s| s.classified == s.expression).count();
+        let right = f
+            .sequences
+            .iter()
+            .filter(|s| s.classified == s.expression)
+            .count();
         println!(
             "{:<12} {:>10.5} {:>10.5} {:>10.5} {:>10.5} {:>12}",
             f.person,
@@ -99,7 +117,15 @@ fn print_tables(r: &Crossval) {
     }
     let e = r.errors();
     let (model, linear, total) = r.accuracy();
-    println!("{:<12} {:>10.5} {:>10.5} {:>10.5} {:>10.5} {:>12}", "overall", e.model, e.mean, e.linear, e.floor, format!("{model}/{total}"));
+    println!(
+        "{:<12} {:>10.5} {:>10.5} {:>10.5} {:>10.5} {:>12}",
+        "overall",
+        e.model,
+        e.mean,
+        e.linear,
+        e.floor,
+        format!("{model}/{total}")
+    );
     println!();
     println!(
         "classification: model {model}/{total}, linear baseline {linear}/{total} (linear baseline: {} phase samples)",

@@ -13,12 +13,23 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         // An installed binary far from its repository: the same data, built in memory.
         None => demo_dataset(&DemoConfig::default()),
     };
-    println!("demo data {}: {}", dataset.root.display(), dataset.summary());
+    println!(
+        "demo data {}: {}",
+        dataset.root.display(),
+        dataset.summary()
+    );
     let (model, report) = super::train::train_with_bar(&dataset, &TrainConfig::default())?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
     let model_path = args.out.join("demo.facegen");
-    model.save(&model_path).with_context(|| format!("cannot write {}", model_path.display()))?;
-    let worst = report.sequences.iter().map(|s| s.error.mean).fold(0.0, f64::max);
+    model
+        .save(&model_path)
+        .with_context(|| format!("cannot write {}", model_path.display()))?;
+    let worst = report
+        .sequences
+        .iter()
+        .map(|s| s.error.mean)
+        .fold(0.0, f64::max);
     println!(
         "trained: {} sequences, mean reconstruction error at most {worst:.4} cm; model {}",
         report.sequences.len(),
@@ -33,16 +44,36 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let one = |name: &str| vec![(name.to_owned(), 1.0_f32)];
     let mixes: Vec<(String, Vec<(String, f32)>, Option<Vec<(String, f32)>>)> = vec![
         (format!("{person}_{first}"), one(first), None),
-        (format!("{person}_75_25"), vec![(first.clone(), 0.75), (last.clone(), 0.25)], None),
-        (format!("{person}_25_75"), vec![(first.clone(), 0.25), (last.clone(), 0.75)], None),
+        (
+            format!("{person}_75_25"),
+            vec![(first.clone(), 0.75), (last.clone(), 0.25)],
+            None,
+        ),
+        (
+            format!("{person}_25_75"),
+            vec![(first.clone(), 0.25), (last.clone(), 0.75)],
+            None,
+        ),
         (format!("{person}_{last}"), one(last), None),
-        (format!("{person}_{first}_to_{last}"), one(first), Some(one(last))),
+        (
+            format!("{person}_{first}_to_{last}"),
+            one(first),
+            Some(one(last)),
+        ),
     ];
     for (name, expression, to) in mixes {
         let from = Mix::from_names(&model, &one(person), &expression, None)?;
-        let to = to.map(|t| Mix::from_names(&model, &one(person), &t, None)).transpose()?;
+        let to = to
+            .map(|t| Mix::from_names(&model, &one(person), &t, None))
+            .transpose()?;
         let frames = model.default_frames(&from);
-        let request = Synthesis { from, to, frames, timing: None, head_motion: true };
+        let request = Synthesis {
+            from,
+            to,
+            frames,
+            timing: None,
+            head_motion: true,
+        };
         let seq = model.synthesize(&request)?;
         let out = args.out.join(&name);
         super::export::write(&model, &seq, FormatArg::Obj, &out)?;
@@ -55,12 +86,18 @@ pub fn run(args: &DemoArgs) -> Result<()> {
 
 pub fn write_data(args: &DemoDataArgs) -> Result<()> {
     let dataset = demo_dataset(&DemoConfig::default());
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
     let first = &dataset.sequences[0].frames;
-    facegen_core::export::write_topology_obj(&args.out.join("topology.obj"), &dataset.topology, first.frame(0))?;
+    facegen_core::export::write_topology_obj(
+        &args.out.join("topology.obj"),
+        &dataset.topology,
+        first.frame(0),
+    )?;
     for s in &dataset.sequences {
         let dir = args.out.join(&s.person);
-        std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
         facegen_core::export::write_npy(&dir.join(format!("{}.npy", s.expression)), &s.frames)?;
     }
     println!("wrote {} ({})", args.out.display(), dataset.summary());

@@ -21,7 +21,10 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let mut rows = Vec::new();
     let mut skipped = Vec::new();
     for s in &data.sequences {
-        match (model.person_index(&s.person), model.expression_index(&s.expression)) {
+        match (
+            model.person_index(&s.person),
+            model.expression_index(&s.expression),
+        ) {
             (Some(p), Some(e)) => rows.push((s, reconstruction_error(&model, p, e, s)?)),
             _ => skipped.push(format!("{}/{}", s.person, s.expression)),
         }
@@ -35,9 +38,15 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             "skipped": skipped,
         }));
     }
-    println!("{:<12} {:<20} {:>6} {:>12} {:>12}", "person", "expression", "frames", "mean_error", "max_error");
+    println!(
+        "{:<12} {:<20} {:>6} {:>12} {:>12}",
+        "person", "expression", "frames", "mean_error", "max_error"
+    );
     for (s, err) in &rows {
-        println!("{:<12} {:<20} {:>6} {:>12.6} {:>12.6}", s.person, s.expression, s.frames.count, err.mean, err.max);
+        println!(
+            "{:<12} {:<20} {:>6} {:>12.6} {:>12.6}",
+            s.person, s.expression, s.frames.count, err.mean, err.max
+        );
     }
     if !skipped.is_empty() {
         eprintln!(

@@ -18,7 +18,10 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         if !(args.fps.is_finite() && args.fps > 0.0) {
             anyhow::bail!("--fps must be a positive number, got {}", args.fps);
         }
-        let options = GltfOptions { format: gltf_format, fps: args.fps };
+        let options = GltfOptions {
+            format: gltf_format,
+            fps: args.fps,
+        };
         let summary = facegen_core::export::write_gltf(&args.output, &model, &request, &options)
             .with_context(|| format!("cannot write {}", args.output.display()))?;
         println!(
@@ -49,25 +52,57 @@ pub fn run(args: &ExportArgs) -> Result<()> {
 pub fn request(model: &Model, args: &ExportArgs) -> Result<Synthesis> {
     let style = weights::parse("--style", &args.style)?;
     let expression = weights::parse("--expression", &args.expression)?;
-    let geometry = args.geometry.as_deref().map(|g| weights::parse("--geometry", g)).transpose()?;
+    let geometry = args
+        .geometry
+        .as_deref()
+        .map(|g| weights::parse("--geometry", g))
+        .transpose()?;
     let from = Mix::from_names(model, &style, &expression, geometry.as_deref())?;
-    let to = if args.to_style.is_some() || args.to_expression.is_some() || args.to_geometry.is_some() {
-        let to_style = args.to_style.as_deref().map(|s| weights::parse("--to-style", s)).transpose()?;
-        let to_expression = args.to_expression.as_deref().map(|s| weights::parse("--to-expression", s)).transpose()?;
-        let to_geometry = args.to_geometry.as_deref().map(|s| weights::parse("--to-geometry", s)).transpose()?;
-        // Unchanged parts keep the starting mix; geometry follows the style unless given.
-        let target_style = to_style.unwrap_or(style);
-        let target_geometry = to_geometry.or(if args.to_style.is_some() { None } else { geometry });
-        Some(Mix::from_names(model, &target_style, &to_expression.unwrap_or(expression), target_geometry.as_deref())?)
-    } else {
-        None
-    };
+    let to =
+        if args.to_style.is_some() || args.to_expression.is_some() || args.to_geometry.is_some() {
+            let to_style = args
+                .to_style
+                .as_deref()
+                .map(|s| weights::parse("--to-style", s))
+                .transpose()?;
+            let to_expression = args
+                .to_expression
+                .as_deref()
+                .map(|s| weights::parse("--to-expression", s))
+                .transpose()?;
+            let to_geometry = args
+                .to_geometry
+                .as_deref()
+                .map(|s| weights::parse("--to-geometry", s))
+                .transpose()?;
+            // Unchanged parts keep the starting mix; geometry follows the style unless given.
+            let target_style = to_style.unwrap_or(style);
+            let target_geometry = to_geometry.or(if args.to_style.is_some() {
+                None
+            } else {
+                geometry
+            });
+            Some(Mix::from_names(
+                model,
+                &target_style,
+                &to_expression.unwrap_or(expression),
+                target_geometry.as_deref(),
+            )?)
+        } else {
+            None
+        };
     let frames = match args.frames {
         Some(n) if n < 2 => anyhow::bail!("--frames must be at least 2, got {n}"),
         Some(n) => n,
         None => model.default_frames(&from),
     };
-    Ok(Synthesis { from, to, frames, timing: None, head_motion: !args.no_head_motion })
+    Ok(Synthesis {
+        from,
+        to,
+        frames,
+        timing: None,
+        head_motion: !args.no_head_motion,
+    })
 }
 
 /// The format named, or the one the output's extension implies (a folder: obj).
@@ -105,7 +140,10 @@ pub fn write(model: &Model, frames: &Frames, format: FormatArg, output: &Path) -
         FormatArg::Obj => facegen_core::export::write_obj_frames(output, model.topology(), frames),
         FormatArg::Npy => facegen_core::export::write_npy(output, frames),
         FormatArg::Glb | FormatArg::Gltf => {
-            anyhow::bail!("{} is written from the model and the request, not from frames", format_name(format))
+            anyhow::bail!(
+                "{} is written from the model and the request, not from frames",
+                format_name(format)
+            )
         }
     }
     .with_context(|| format!("cannot write {}", output.display()))

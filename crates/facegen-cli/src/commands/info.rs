@@ -32,10 +32,17 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     println!("  expressions: {}", info.expressions.join(", "));
     println!("  vertices:    {}", info.vertices);
     println!("  faces:       {}", info.faces);
-    println!("  centres:     {} ({} kernel, smoothing {})", info.centers, info.kernel.kernel, info.config.smoothing);
+    println!(
+        "  centres:     {} ({} kernel, smoothing {})",
+        info.centers, info.kernel.kernel, info.config.smoothing
+    );
     println!(
         "  ranks:       style {}, expression {}, coefficients {} (head {:?}, geometry {:?})",
-        info.motion_ranks[0], info.motion_ranks[1], info.motion_ranks[2], info.head_ranks, info.geometry_ranks
+        info.motion_ranks[0],
+        info.motion_ranks[1],
+        info.motion_ranks[2],
+        info.head_ranks,
+        info.geometry_ranks
     );
     println!("  fps:         {}", info.fps);
     Ok(())

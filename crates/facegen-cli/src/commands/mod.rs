@@ -41,7 +41,8 @@ pub fn load_model(path: &Path) -> Result<Model> {
 
 /// Reads a dataset folder with the path in the error.
 pub fn read_dataset(path: &Path) -> Result<Dataset> {
-    facegen_core::read::read_dataset(path).with_context(|| format!("cannot read dataset {}", path.display()))
+    facegen_core::read::read_dataset(path)
+        .with_context(|| format!("cannot read dataset {}", path.display()))
 }
 
 /// The built-in demo data shipped in the repository's `assets/demo`.

@@ -28,15 +28,23 @@ const FONT: &str = "sans-serif";
 pub fn run(args: &PlotArgs) -> Result<()> {
     let model = super::load_model(&args.model)?;
     register_font()?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
     let sequences = displacement_data(&model, args.data.as_deref())?;
-    let source = if args.data.is_some() { "data, head motion removed" } else { "model reconstruction" };
+    let source = if args.data.is_some() {
+        "data, head motion removed"
+    } else {
+        "model reconstruction"
+    };
 
     let frame_to_frame = Panel {
         title: format!("Frame-to-frame displacement ({source})"),
         x: "time (s)".into(),
         y: "|m_t - m_(t-1)| (data units)".into(),
-        series: sequences.iter().map(|s| s.with_points(s.steps.clone())).collect(),
+        series: sequences
+            .iter()
+            .map(|s| s.with_points(s.steps.clone()))
+            .collect(),
         bars: false,
         legend: SeriesLabelPosition::UpperRight,
     };
@@ -44,11 +52,19 @@ pub fn run(args: &PlotArgs) -> Result<()> {
         title: "Cumulative displacement q_t (Eq. 3)".into(),
         x: "time (s)".into(),
         y: "q_t (data units)".into(),
-        series: sequences.iter().map(|s| s.with_points(s.cumulative.clone())).collect(),
+        series: sequences
+            .iter()
+            .map(|s| s.with_points(s.cumulative.clone()))
+            .collect(),
         bars: false,
         legend: SeriesLabelPosition::UpperLeft,
     };
-    write_figure(&args.out, "displacement", (1600, 650), &[frame_to_frame, cumulative])?;
+    write_figure(
+        &args.out,
+        "displacement",
+        (1600, 650),
+        &[frame_to_frame, cumulative],
+    )?;
 
     let timing = Panel {
         title: "Timing curves u(tau)".into(),
@@ -57,7 +73,10 @@ pub fn run(args: &PlotArgs) -> Result<()> {
         series: cells(&model)
             .map(|(p, e)| {
                 let curve = model.timing(p, e);
-                let points = (0..=200).map(|i| f64::from(i) / 200.0).map(|t| (t, curve.phase_at(t))).collect();
+                let points = (0..=200)
+                    .map(|i| f64::from(i) / 200.0)
+                    .map(|t| (t, curve.phase_at(t)))
+                    .collect();
                 Series::cell(&model, p, e, points)
             })
             .collect(),
@@ -68,7 +87,15 @@ pub fn run(args: &PlotArgs) -> Result<()> {
 
     let motion = model.motion_decomposition();
     let rows = |factor: &[f64], rank: usize| -> Vec<Vec<(f64, f64)>> {
-        factor.chunks_exact(rank).map(|row| row.iter().enumerate().map(|(i, &v)| ((i + 1) as f64, v)).collect()).collect()
+        factor
+            .chunks_exact(rank)
+            .map(|row| {
+                row.iter()
+                    .enumerate()
+                    .map(|(i, &v)| ((i + 1) as f64, v))
+                    .collect()
+            })
+            .collect()
     };
     let style = Panel {
         title: "Style vectors (rows of S)".into(),
@@ -78,7 +105,12 @@ pub fn run(args: &PlotArgs) -> Result<()> {
             .into_iter()
             .zip(model.persons())
             .enumerate()
-            .map(|(p, (points, name))| Series { label: name.clone(), color: color(p), dash: 0, points })
+            .map(|(p, (points, name))| Series {
+                label: name.clone(),
+                color: color(p),
+                dash: 0,
+                points,
+            })
             .collect(),
         bars: true,
         legend: SeriesLabelPosition::UpperRight,
@@ -92,7 +124,12 @@ pub fn run(args: &PlotArgs) -> Result<()> {
             .into_iter()
             .zip(model.expressions())
             .enumerate()
-            .map(|(e, (points, name))| Series { label: name.clone(), color: color(e), dash: 0, points })
+            .map(|(e, (points, name))| Series {
+                label: name.clone(),
+                color: color(e),
+                dash: 0,
+                points,
+            })
             .collect(),
         bars: true,
         legend: SeriesLabelPosition::UpperRight,
@@ -106,12 +143,14 @@ pub fn run(args: &PlotArgs) -> Result<()> {
 }
 
 fn cells(model: &Model) -> impl Iterator<Item = (usize, usize)> + '_ {
-    (0..model.persons().len()).flat_map(move |p| (0..model.expressions().len()).map(move |e| (p, e)))
+    (0..model.persons().len())
+        .flat_map(move |p| (0..model.expressions().len()).map(move |e| (p, e)))
 }
 
 /// Registers the font plotters lays text out with (PNG and SVG alike).
 fn register_font() -> Result<()> {
-    let path = std::env::var_os("FACEGEN_FONT").map_or_else(|| PathBuf::from(DEFAULT_FONT), PathBuf::from);
+    let path =
+        std::env::var_os("FACEGEN_FONT").map_or_else(|| PathBuf::from(DEFAULT_FONT), PathBuf::from);
     let bytes = std::fs::read(&path).map_err(|e| {
         anyhow!(
             "figures need a TrueType font for their text; cannot read {}: {e} (on Debian: apt-get install \
@@ -121,8 +160,12 @@ fn register_font() -> Result<()> {
     })?;
     // plotters keeps fonts for the life of the process.
     let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    plotters::style::register_font(FONT, FontStyle::Normal, bytes)
-        .map_err(|_| anyhow!("{} is not a usable TrueType / OpenType font", path.display()))
+    plotters::style::register_font(FONT, FontStyle::Normal, bytes).map_err(|_| {
+        anyhow!(
+            "{} is not a usable TrueType / OpenType font",
+            path.display()
+        )
+    })
 }
 
 /// One sequence's displacement curves.
@@ -136,7 +179,12 @@ struct Displacement {
 
 impl Displacement {
     fn with_points(&self, points: Vec<(f64, f64)>) -> Series {
-        Series { label: self.label.clone(), color: self.color, dash: self.dash, points }
+        Series {
+            label: self.label.clone(),
+            color: self.color,
+            dash: self.dash,
+            points,
+        }
     }
 }
 
@@ -160,7 +208,13 @@ fn displacement_data(model: &Model, data: Option<&Path>) -> Result<Vec<Displacem
             steps.push((t as f64 / fps, d));
             cumulative.push((t as f64 / fps, q));
         }
-        Displacement { label, color: color(p), dash: e % 3, steps, cumulative }
+        Displacement {
+            label,
+            color: color(p),
+            dash: e % 3,
+            steps,
+            cumulative,
+        }
     };
     let label = |p: usize, e: usize| format!("{} / {}", model.persons()[p], model.expressions()[e]);
     let mut out = Vec::new();
@@ -169,7 +223,13 @@ fn displacement_data(model: &Model, data: Option<&Path>) -> Result<Vec<Displacem
             for (p, e) in cells(model) {
                 let frames = model.frame_count(p, e);
                 let synth = model
-                    .synthesize(&Synthesis { from: Mix::cell(model, p, e), to: None, frames, timing: None, head_motion: false })
+                    .synthesize(&Synthesis {
+                        from: Mix::cell(model, p, e),
+                        to: None,
+                        frames,
+                        timing: None,
+                        head_motion: false,
+                    })
                     .context("synthesis failed")?;
                 out.push(curves(label(p, e), p, e, &synth.positions, frames));
             }
@@ -184,17 +244,25 @@ fn displacement_data(model: &Model, data: Option<&Path>) -> Result<Vec<Displacem
                     .filter_map(|(e, name)| dataset.sequence(person, name).map(|s| (e, s)))
                     .collect();
                 if found.is_empty() {
-                    eprintln!("{}: no sequences of {person}, left out of the displacement figure", dir.display());
+                    eprintln!(
+                        "{}: no sequences of {person}, left out of the displacement figure",
+                        dir.display()
+                    );
                     continue;
                 }
                 let refs: Vec<&facegen_core::Sequence> = found.iter().map(|(_, s)| *s).collect();
-                let observed = observe(model, &refs).with_context(|| format!("cannot process {person}'s sequences in {}", dir.display()))?;
+                let observed = observe(model, &refs).with_context(|| {
+                    format!("cannot process {person}'s sequences in {}", dir.display())
+                })?;
                 for ((e, _), o) in found.iter().zip(&observed.sequences) {
                     out.push(curves(label(p, *e), p, *e, &o.motion, o.frames));
                 }
             }
             if out.is_empty() {
-                bail!("{}: none of the model's persons and expressions are in this dataset", dir.display());
+                bail!(
+                    "{}: none of the model's persons and expressions are in this dataset",
+                    dir.display()
+                );
             }
         }
     }
@@ -212,7 +280,12 @@ struct Series {
 
 impl Series {
     fn cell(model: &Model, p: usize, e: usize, points: Vec<(f64, f64)>) -> Self {
-        Self { label: format!("{} / {}", model.persons()[p], model.expressions()[e]), color: color(p), dash: e % 3, points }
+        Self {
+            label: format!("{} / {}", model.persons()[p], model.expressions()[e]),
+            color: color(p),
+            dash: e % 3,
+            points,
+        }
     }
 }
 
@@ -249,7 +322,9 @@ fn write_figure(dir: &Path, name: &str, size: (u32, u32), panels: &[Panel]) -> R
         draw(&root, panels)?;
         root.present().map_err(|e| anyhow!("{e}"))
     })();
-    if let Err(e) = drawn.and_then(|()| std::fs::rename(&partial, &png).map_err(anyhow::Error::from)) {
+    if let Err(e) =
+        drawn.and_then(|()| std::fs::rename(&partial, &png).map_err(anyhow::Error::from))
+    {
         let _ = std::fs::remove_file(&partial);
         return Err(e.context(format!("cannot write {}", png.display())));
     }
@@ -260,7 +335,8 @@ fn write_figure(dir: &Path, name: &str, size: (u32, u32), panels: &[Panel]) -> R
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     let path = dir.join(format!("{name}.svg"));
-    facegen_core::export::write_atomically(&path, |w| w.write_all(svg.as_bytes())).with_context(|| format!("cannot write {}", path.display()))
+    facegen_core::export::write_atomically(&path, |w| w.write_all(svg.as_bytes()))
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, panels: &[Panel]) -> Result<()> {
@@ -278,9 +354,19 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, panels: &[Panel]) -> 
         let decimals = label_decimals(y1 - y0);
         let y_format = move |v: &f64| {
             let text = format!("{v:.decimals$}");
-            if text.trim_start_matches(['-', '0', '.']).is_empty() { format!("{:.decimals$}", 0.0) } else { text }
+            if text.trim_start_matches(['-', '0', '.']).is_empty() {
+                format!("{:.decimals$}", 0.0)
+            } else {
+                text
+            }
         };
-        let x_format = |v: &f64| if panel.bars { format!("{v:.0}") } else { format!("{v:.1}") };
+        let x_format = |v: &f64| {
+            if panel.bars {
+                format!("{v:.0}")
+            } else {
+                format!("{v:.1}")
+            }
+        };
         let mut mesh = chart.configure_mesh();
         mesh.x_desc(panel.x.as_str())
             .y_desc(panel.y.as_str())
@@ -291,7 +377,8 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, panels: &[Panel]) -> 
             .light_line_style(RGBColor(235, 235, 235));
         if panel.bars {
             // One tick per component.
-            mesh.x_labels(((x1 - x0).round() as usize).max(1)).disable_x_mesh();
+            mesh.x_labels(((x1 - x0).round() as usize).max(1))
+                .disable_x_mesh();
         }
         mesh.draw().map_err(err)?;
         let groups = panel.series.len().max(1) as f64;
@@ -302,10 +389,27 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, panels: &[Panel]) -> 
             let bars = panel.bars;
             let legend = move |(x, y): (i32, i32)| -> DynElement<'static, DB, (i32, i32)> {
                 match (bars, dash) {
-                    (true, _) => Rectangle::new([(x, y - 6), (x + 16, y + 6)], color.filled()).into_dyn(),
-                    (false, 0) => PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2)).into_dyn(),
-                    (false, 1) => DashedPathElement::new(vec![(x, y), (x + 24, y)], 6, 4, color.stroke_width(2)).into_dyn(),
-                    (false, _) => DashedPathElement::new(vec![(x, y), (x + 24, y)], 2, 3, color.stroke_width(2)).into_dyn(),
+                    (true, _) => {
+                        Rectangle::new([(x, y - 6), (x + 16, y + 6)], color.filled()).into_dyn()
+                    }
+                    (false, 0) => {
+                        PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+                            .into_dyn()
+                    }
+                    (false, 1) => DashedPathElement::new(
+                        vec![(x, y), (x + 24, y)],
+                        6,
+                        4,
+                        color.stroke_width(2),
+                    )
+                    .into_dyn(),
+                    (false, _) => DashedPathElement::new(
+                        vec![(x, y), (x + 24, y)],
+                        2,
+                        3,
+                        color.stroke_width(2),
+                    )
+                    .into_dyn(),
                 }
             };
             let points = s.points.iter().copied();
@@ -313,7 +417,9 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, panels: &[Panel]) -> 
                 // Bar k of each group: a slice of [x - 0.4, x + 0.4].
                 let width = 0.8 / groups;
                 let left = move |x: f64| x - 0.4 + k as f64 * width;
-                chart.draw_series(points.map(|(x, y)| Rectangle::new([(left(x), 0.0), (left(x) + 0.9 * width, y)], color.filled())))
+                chart.draw_series(points.map(|(x, y)| {
+                    Rectangle::new([(left(x), 0.0), (left(x) + 0.9 * width, y)], color.filled())
+                }))
             } else {
                 match s.dash {
                     0 => chart.draw_series(LineSeries::new(points, style)),

@@ -18,7 +18,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         println!("read {}: {}", args.data.display(), dataset.summary());
     }
     let (model, report) = train_with_bar(&dataset, &config)?;
-    model.save(&args.output).with_context(|| format!("cannot write model {}", args.output.display()))?;
+    model
+        .save(&args.output)
+        .with_context(|| format!("cannot write model {}", args.output.display()))?;
     if args.json {
         super::print_json(&summary_json(&model, &report, read_secs))?;
     } else {
@@ -47,7 +49,10 @@ fn config(args: &TrainArgs) -> TrainConfig {
 }
 
 /// Trains with a progress bar on a terminal (hidden otherwise).
-pub fn train_with_bar(dataset: &facegen_core::Dataset, config: &TrainConfig) -> Result<(Model, TrainReport)> {
+pub fn train_with_bar(
+    dataset: &facegen_core::Dataset,
+    config: &TrainConfig,
+) -> Result<(Model, TrainReport)> {
     let bar = ProgressBar::new(dataset.sequences.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{spinner} {msg:<22} [{bar:30}] {pos}/{len} {elapsed}")
@@ -66,7 +71,8 @@ pub fn train_with_bar(dataset: &facegen_core::Dataset, config: &TrainConfig) -> 
             bar.set_position(p.done as u64);
         }
     };
-    let result = train_with(dataset, config, &progress).with_context(|| format!("training on {} failed", dataset.root.display()));
+    let result = train_with(dataset, config, &progress)
+        .with_context(|| format!("training on {} failed", dataset.root.display()));
     bar.finish_and_clear();
     result
 }
@@ -85,7 +91,10 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
     );
     println!("reconstruction error per sequence (world coordinates, data units):");
     for s in &report.sequences {
-        println!("  {:<12} {:<20} {:>4} frames  mean {:.5}  max {:.5}", s.person, s.expression, s.frames, s.error.mean, s.error.max);
+        println!(
+            "  {:<12} {:<20} {:>4} frames  mean {:.5}  max {:.5}",
+            s.person, s.expression, s.frames, s.error.mean, s.error.max
+        );
     }
     let t = &report.times;
     println!(

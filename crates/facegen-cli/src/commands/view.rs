@@ -19,13 +19,19 @@ pub fn run(args: &ViewArgs) -> Result<()> {
         let size = facegen_viewer::parse_size(&args.size)?;
         let adapter = facegen_viewer::screenshot(model, options, size, path)
             .with_context(|| format!("cannot render the screenshot {}", path.display()))?;
-        println!("wrote {} ({}x{}, {adapter})", path.display(), size[0], size[1]);
+        println!(
+            "wrote {} ({}x{}, {adapter})",
+            path.display(),
+            size[0],
+            size[1]
+        );
     } else if args.bench {
         if args.frames == 0 {
             bail!("--frames must be at least 1");
         }
         let size = facegen_viewer::parse_size(&args.size)?;
-        let report = facegen_viewer::bench(model, options, size, args.frames).context("benchmark failed")?;
+        let report =
+            facegen_viewer::bench(model, options, size, args.frames).context("benchmark failed")?;
         println!("{report}");
     } else {
         open_window(model, options)?;
@@ -37,10 +43,13 @@ pub fn run(args: &ViewArgs) -> Result<()> {
 /// first expression; offscreen at phase 0.5, in the window playing from 0).
 fn options(model: &Model, args: &ViewArgs, offscreen: bool) -> Result<ViewOptions> {
     let mut options = ViewOptions::new(model);
-    let parse = |what: &str, text: &Option<String>| text.as_deref().map(|t| weights::parse(what, t)).transpose();
+    let parse = |what: &str, text: &Option<String>| {
+        text.as_deref().map(|t| weights::parse(what, t)).transpose()
+    };
     let first = |names: &[String]| vec![(names[0].clone(), 1.0_f32)];
     let style = parse("--style", &args.style)?.unwrap_or_else(|| first(model.persons()));
-    let expression = parse("--expression", &args.expression)?.unwrap_or_else(|| first(model.expressions()));
+    let expression =
+        parse("--expression", &args.expression)?.unwrap_or_else(|| first(model.expressions()));
     let geometry = parse("--geometry", &args.geometry)?;
     options.mix = Mix::from_names(model, &style, &expression, geometry.as_deref())?;
     let to_expression = parse("--to-expression", &args.to_expression)?;

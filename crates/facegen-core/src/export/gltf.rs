@@ -96,7 +96,10 @@ pub struct GltfOptions {
 
 impl Default for GltfOptions {
     fn default() -> Self {
-        Self { format: GltfFormat::Glb, fps: 30.0 }
+        Self {
+            format: GltfFormat::Glb,
+            fps: 30.0,
+        }
     }
 }
 
@@ -150,7 +153,12 @@ pub struct GltfSummary {
 
 /// Synthesizes `request` as a morph-target animation and writes it to `path` (temporary file +
 /// rename: never half-written).
-pub fn write_gltf(path: &Path, model: &Model, request: &Synthesis, options: &GltfOptions) -> Result<GltfSummary> {
+pub fn write_gltf(
+    path: &Path,
+    model: &Model,
+    request: &Synthesis,
+    options: &GltfOptions,
+) -> Result<GltfSummary> {
     let animation = MorphAnimation::new(model, request, options.fps)?;
     let bytes = animation.to_bytes(options.format)?;
     crate::export::write_atomically(path, |w| w.write_all(&bytes))?;
@@ -203,20 +211,32 @@ impl MorphAnimation {
     /// The morph animation of `request` at `fps` keyframes per second (module docs).
     pub fn new(model: &Model, request: &Synthesis, fps: f32) -> Result<Self> {
         if request.frames < 2 {
-            return Err(Error::Config(format!("at least 2 frames are needed, got {}", request.frames)));
+            return Err(Error::Config(format!(
+                "at least 2 frames are needed, got {}",
+                request.frames
+            )));
         }
         if !(fps.is_finite() && fps > 0.0) {
-            return Err(Error::Config(format!("fps must be a positive number, got {fps}")));
+            return Err(Error::Config(format!(
+                "fps must be a positive number, got {fps}"
+            )));
         }
         let frames = request.frames;
         let v3 = 3 * model.vertex_count();
         let space = model.kernel_space();
         let k_len = space.len();
         let from = &request.from;
-        let moves = |part: fn(&Mix) -> &Vec<f32>| request.to.as_ref().is_some_and(|to| part(to) != part(from));
+        let moves = |part: fn(&Mix) -> &Vec<f32>| {
+            request.to.as_ref().is_some_and(|to| part(to) != part(from))
+        };
         let degree = usize::from(moves(|m| &m.style)) + usize::from(moves(|m| &m.expression));
         let geometry_moves = moves(|m| &m.geometry);
-        let mix_at = |lambda: f32| request.to.as_ref().map_or_else(|| from.clone(), |to| from.lerp(to, lambda));
+        let mix_at = |lambda: f32| {
+            request
+                .to
+                .as_ref()
+                .map_or_else(|| from.clone(), |to| from.lerp(to, lambda))
+        };
 
         // B, the head coefficients and n at lambda = 0, 1/2, 1 (as needed), then the polynomial
         // coefficients C_j (module docs).
@@ -242,7 +262,10 @@ impl MorphAnimation {
         };
         let (motion, head) = if degree == 2 {
             model.coefficients_into(&mix_at(0.5), &mut face);
-            (polynomial(&b0, &b1, Some(&face.motion)), polynomial(&h0, &h1, Some(&face.head)))
+            (
+                polynomial(&b0, &b1, Some(&face.motion)),
+                polynomial(&h0, &h1, Some(&face.head)),
+            )
         } else {
             (polynomial(&b0, &b1, None), polynomial(&h0, &h1, None))
         };
@@ -250,7 +273,8 @@ impl MorphAnimation {
 
         // Base, offsets and targets.
         let mut base: Vec<f64> = n0.iter().map(|&x| f64::from(x)).collect();
-        let mut offsets: Vec<Vec<f64>> = vec![vec![0.0; v3]; degree.max(usize::from(geometry_moves)) + 1];
+        let mut offsets: Vec<Vec<f64>> =
+            vec![vec![0.0; v3]; degree.max(usize::from(geometry_moves)) + 1];
         if geometry_moves {
             for ((o, a), b) in offsets[1].iter_mut().zip(&n0).zip(&n1) {
                 *o += f64::from(*b) - f64::from(*a);
@@ -286,7 +310,11 @@ impl MorphAnimation {
         }
         for (j, offset) in offsets.into_iter().enumerate().skip(1) {
             targets.push(MorphTarget {
-                name: if j == 1 { "lambda".to_owned() } else { format!("lambda^{j}") },
+                name: if j == 1 {
+                    "lambda".to_owned()
+                } else {
+                    format!("lambda^{j}")
+                },
                 displacement: offset.iter().map(|&x| x as f32).collect(),
             });
             meaning.push(Weight::Offset { power: j as i32 });
@@ -305,7 +333,11 @@ impl MorphAnimation {
             space.psi_into(face.phase_at(tau), &mut psi);
             for (k, (wk, &p)) in w.iter_mut().zip(&psi).enumerate() {
                 let (lo, hi) = term_range(space, k);
-                *wk = if hi > lo { ((f64::from(p) - lo) / (hi - lo)).clamp(0.0, 1.0) } else { 0.0 };
+                *wk = if hi > lo {
+                    ((f64::from(p) - lo) / (hi - lo)).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
             }
             for m in &meaning {
                 weights.push(match *m {
@@ -317,12 +349,16 @@ impl MorphAnimation {
                 face.head = evaluate_polynomial(&head, tau);
                 let pose = face.pose_at(tau);
                 let mut q = pose.rotation;
-                if previous.is_some_and(|p| p.iter().zip(&q).map(|(a, b)| a * b).sum::<f32>() < 0.0) {
+                if previous.is_some_and(|p| p.iter().zip(&q).map(|(a, b)| a * b).sum::<f32>() < 0.0)
+                {
                     q = q.map(|x| -x);
                 }
                 previous = Some(q);
                 let translation = [0, 1, 2].map(|i| pose.pivot[i] + pose.translation[i]);
-                head_keys.push(HeadKey { rotation: q, translation });
+                head_keys.push(HeadKey {
+                    rotation: q,
+                    translation,
+                });
             }
         }
 
@@ -331,7 +367,9 @@ impl MorphAnimation {
             triangles: model.topology().triangles(),
             base,
             normals: Vec::new(),
-            times_secs: (0..frames).map(|t| (t as f64 / f64::from(fps)) as f32).collect(),
+            times_secs: (0..frames)
+                .map(|t| (t as f64 / f64::from(fps)) as f32)
+                .collect(),
             weights,
             targets,
             pivot: face.pivot,
@@ -388,25 +426,38 @@ impl MorphAnimation {
     /// The file's bytes in `format`.
     pub fn to_bytes(&self, format: GltfFormat) -> Result<Vec<u8>> {
         let (mut root, bin) = self.document()?;
-        let failed = |e: &dyn std::fmt::Display| Error::Numeric(format!("serializing the glTF document: {e}"));
+        let failed = |e: &dyn std::fmt::Display| {
+            Error::Numeric(format!("serializing the glTF document: {e}"))
+        };
         match format {
             GltfFormat::Glb => {
                 let json_bytes = root.to_vec().map_err(|e| failed(&e))?;
-                let total = 12 + 8 + json_bytes.len().next_multiple_of(4) + 8 + bin.len().next_multiple_of(4);
+                let total = 12
+                    + 8
+                    + json_bytes.len().next_multiple_of(4)
+                    + 8
+                    + bin.len().next_multiple_of(4);
                 if u32::try_from(total).is_err() {
                     return Err(Error::Config(format!(
                         "the export would be {total} bytes, more than a .glb can hold (4 GiB); use fewer frames"
                     )));
                 }
                 let glb = ::gltf::binary::Glb {
-                    header: ::gltf::binary::Header { magic: *b"glTF", version: 2, length: total as u32 },
+                    header: ::gltf::binary::Header {
+                        magic: *b"glTF",
+                        version: 2,
+                        length: total as u32,
+                    },
                     json: Cow::Owned(json_bytes),
                     bin: Some(Cow::Owned(bin)),
                 };
                 glb.to_vec().map_err(|e| failed(&e))
             }
             GltfFormat::Gltf => {
-                root.buffers[0].uri = Some(format!("data:application/octet-stream;base64,{}", base64(&bin)));
+                root.buffers[0].uri = Some(format!(
+                    "data:application/octet-stream;base64,{}",
+                    base64(&bin)
+                ));
                 root.to_vec_pretty().map_err(|e| failed(&e))
             }
         }
@@ -419,14 +470,22 @@ impl MorphAnimation {
         let n_targets = self.targets.len();
 
         let positions = b.vec3(&self.base, Some(json::buffer::Target::ArrayBuffer), true);
-        let normals = b.vec3(&self.normals, Some(json::buffer::Target::ArrayBuffer), false);
+        let normals = b.vec3(
+            &self.normals,
+            Some(json::buffer::Target::ArrayBuffer),
+            false,
+        );
         let flat: Vec<u32> = self.triangles.iter().flatten().copied().collect();
         let indices = b.indices(&flat);
         let targets = self
             .targets
             .iter()
             .map(|t| json::mesh::MorphTarget {
-                positions: Some(b.vec3(&t.displacement, Some(json::buffer::Target::ArrayBuffer), true)),
+                positions: Some(b.vec3(
+                    &t.displacement,
+                    Some(json::buffer::Target::ArrayBuffer),
+                    true,
+                )),
                 normals: None,
                 tangents: None,
             })
@@ -483,7 +542,12 @@ impl MorphAnimation {
             translation: Some(translation),
             ..Default::default()
         });
-        let scene = b.root.push(json::Scene { extensions: None, extras: None, name: Some("facegen".into()), nodes: vec![head] });
+        let scene = b.root.push(json::Scene {
+            extensions: None,
+            extras: None,
+            name: Some("facegen".into()),
+            nodes: vec![head],
+        });
         b.root.scene = Some(scene);
 
         let mut samplers = Vec::new();
@@ -491,11 +555,22 @@ impl MorphAnimation {
         let mut channel = |output, node, property| {
             let sampler = json::Index::push(
                 &mut samplers,
-                json::animation::Sampler { extensions: None, extras: None, input: times, interpolation: Valid(json::animation::Interpolation::Linear), output },
+                json::animation::Sampler {
+                    extensions: None,
+                    extras: None,
+                    input: times,
+                    interpolation: Valid(json::animation::Interpolation::Linear),
+                    output,
+                },
             );
             channels.push(json::animation::Channel {
                 sampler,
-                target: json::animation::Target { extensions: None, extras: None, node, path: Valid(property) },
+                target: json::animation::Target {
+                    extensions: None,
+                    extras: None,
+                    node,
+                    path: Valid(property),
+                },
                 extensions: None,
                 extras: None,
             });
@@ -512,7 +587,13 @@ impl MorphAnimation {
             channel(r, head, json::animation::Property::Rotation);
         }
         if !channels.is_empty() {
-            b.root.push(json::Animation { extensions: None, extras: None, channels, name: Some("facegen".into()), samplers });
+            b.root.push(json::Animation {
+                extensions: None,
+                extras: None,
+                channels,
+                name: Some("facegen".into()),
+                samplers,
+            });
         }
         debug_assert_eq!(frames, self.times_secs.len());
 
@@ -522,7 +603,13 @@ impl MorphAnimation {
             ..Default::default()
         };
         let bin = std::mem::take(&mut b.bin);
-        b.root.push(json::Buffer { byte_length: USize64::from(bin.len()), name: None, uri: None, extensions: None, extras: None });
+        b.root.push(json::Buffer {
+            byte_length: USize64::from(bin.len()),
+            name: None,
+            uri: None,
+            extensions: None,
+            extras: None,
+        });
         Ok((b.root, bin))
     }
 }
@@ -530,18 +617,30 @@ impl MorphAnimation {
 /// `out = \sum_i a_i x_i`, accumulated in f64.
 fn combine(terms: &[(f64, &[f32])]) -> Vec<f32> {
     let n = terms[0].1.len();
-    (0..n).map(|i| terms.iter().map(|(a, x)| a * f64::from(x[i])).sum::<f64>() as f32).collect()
+    (0..n)
+        .map(|i| terms.iter().map(|(a, x)| a * f64::from(x[i])).sum::<f64>() as f32)
+        .collect()
 }
 
 /// `\sum_j \lambda^j c_j`.
 fn evaluate_polynomial(c: &[Vec<f32>], lambda: f64) -> Vec<f32> {
-    let terms: Vec<(f64, &[f32])> = c.iter().enumerate().map(|(j, cj)| (lambda.powi(j as i32), cj.as_slice())).collect();
+    let terms: Vec<(f64, &[f32])> = c
+        .iter()
+        .enumerate()
+        .map(|(j, cj)| (lambda.powi(j as i32), cj.as_slice()))
+        .collect();
     combine(&terms)
 }
 
 /// The weights of a mix by name.
 fn named(names: &[String], weights: &[f32]) -> Value {
-    Value::Object(names.iter().cloned().zip(weights.iter().map(|&w| value!(w))).collect())
+    Value::Object(
+        names
+            .iter()
+            .cloned()
+            .zip(weights.iter().map(|&w| value!(w)))
+            .collect(),
+    )
 }
 
 fn mix_json(model: &Model, mix: &Mix) -> Value {
@@ -552,7 +651,13 @@ fn mix_json(model: &Model, mix: &Mix) -> Value {
     })
 }
 
-fn metadata(model: &Model, request: &Synthesis, fps: f32, degree: usize, geometry_moves: bool) -> Value {
+fn metadata(
+    model: &Model,
+    request: &Synthesis,
+    fps: f32,
+    degree: usize,
+    geometry_moves: bool,
+) -> Value {
     value!({
         "version": env!("CARGO_PKG_VERSION"),
         "persons": model.persons(),
@@ -574,7 +679,9 @@ fn metadata(model: &Model, request: &Synthesis, fps: f32, degree: usize, geometr
 }
 
 fn raw(v: &Value) -> Result<json::Extras> {
-    serde_json::value::to_raw_value(v).map(Some).map_err(|e| Error::Numeric(format!("glTF extras: {e}")))
+    serde_json::value::to_raw_value(v)
+        .map(Some)
+        .map_err(|e| Error::Numeric(format!("glTF extras: {e}")))
 }
 
 /// Accumulates buffer views and accessors over one binary buffer (buffer 0).
@@ -586,7 +693,11 @@ struct Builder {
 
 impl Builder {
     /// A buffer view over `bytes` (4-byte aligned).
-    fn view(&mut self, bytes: &[u8], target: Option<json::buffer::Target>) -> json::Index<json::buffer::View> {
+    fn view(
+        &mut self,
+        bytes: &[u8],
+        target: Option<json::buffer::Target>,
+    ) -> json::Index<json::buffer::View> {
         let offset = self.bin.len();
         self.bin.extend_from_slice(bytes);
         self.bin.resize(self.bin.len().next_multiple_of(4), 0);
@@ -603,12 +714,23 @@ impl Builder {
     }
 
     /// A float accessor of `count = data.len() / dims` elements, with min/max when `bounds`.
-    fn floats(&mut self, data: &[f32], type_: json::accessor::Type, dims: usize, bounds: bool) -> json::Index<json::Accessor> {
+    fn floats(
+        &mut self,
+        data: &[f32],
+        type_: json::accessor::Type,
+        dims: usize,
+        bounds: bool,
+    ) -> json::Index<json::Accessor> {
         self.float_accessor(data, type_, dims, bounds, None)
     }
 
     /// A VEC3 float accessor for vertex data.
-    fn vec3(&mut self, data: &[f32], target: Option<json::buffer::Target>, bounds: bool) -> json::Index<json::Accessor> {
+    fn vec3(
+        &mut self,
+        data: &[f32],
+        target: Option<json::buffer::Target>,
+        bounds: bool,
+    ) -> json::Index<json::Accessor> {
         self.float_accessor(data, json::accessor::Type::Vec3, 3, bounds, target)
     }
 
@@ -632,7 +754,8 @@ impl Builder {
                 }
             }
             // f64 of the f32: the decimal the JSON holds is exactly the value in the buffer.
-            let json_of = |v: Vec<f32>| Value::from(v.into_iter().map(f64::from).collect::<Vec<f64>>());
+            let json_of =
+                |v: Vec<f32>| Value::from(v.into_iter().map(f64::from).collect::<Vec<f64>>());
             (Some(json_of(lo)), Some(json_of(hi)))
         } else {
             (None, None)
@@ -641,7 +764,9 @@ impl Builder {
             buffer_view: Some(view),
             byte_offset: None,
             count: USize64::from(data.len() / dims),
-            component_type: Valid(json::accessor::GenericComponentType(json::accessor::ComponentType::F32)),
+            component_type: Valid(json::accessor::GenericComponentType(
+                json::accessor::ComponentType::F32,
+            )),
             extensions: None,
             extras: None,
             type_: Valid(type_),
@@ -657,9 +782,17 @@ impl Builder {
     fn indices(&mut self, flat: &[u32]) -> json::Index<json::Accessor> {
         let wide = flat.iter().any(|&i| i > u32::from(u16::MAX - 1));
         let (bytes, component): (Vec<u8>, _) = if wide {
-            (flat.iter().flat_map(|i| i.to_le_bytes()).collect(), json::accessor::ComponentType::U32)
+            (
+                flat.iter().flat_map(|i| i.to_le_bytes()).collect(),
+                json::accessor::ComponentType::U32,
+            )
         } else {
-            (flat.iter().flat_map(|&i| (i as u16).to_le_bytes()).collect(), json::accessor::ComponentType::U16)
+            (
+                flat.iter()
+                    .flat_map(|&i| (i as u16).to_le_bytes())
+                    .collect(),
+                json::accessor::ComponentType::U16,
+            )
         };
         let view = self.view(&bytes, Some(json::buffer::Target::ElementArrayBuffer));
         self.root.push(json::Accessor {
@@ -684,7 +817,11 @@ fn base64(bytes: &[u8]) -> String {
     const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
     for chunk in bytes.chunks(3) {
-        let b = [chunk[0], chunk.get(1).copied().unwrap_or(0), chunk.get(2).copied().unwrap_or(0)];
+        let b = [
+            chunk[0],
+            chunk.get(1).copied().unwrap_or(0),
+            chunk.get(2).copied().unwrap_or(0),
+        ];
         let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
         for i in 0..4 {
             if i <= chunk.len() {
@@ -704,9 +841,15 @@ mod tests {
     #[test]
     fn base64_matches_rfc_4648_vectors() {
         // RFC 4648 section 10.
-        for (plain, encoded) in
-            [("", ""), ("f", "Zg=="), ("fo", "Zm8="), ("foo", "Zm9v"), ("foob", "Zm9vYg=="), ("fooba", "Zm9vYmE="), ("foobar", "Zm9vYmFy")]
-        {
+        for (plain, encoded) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
             assert_eq!(base64(plain.as_bytes()), encoded, "{plain}");
         }
     }
@@ -721,16 +864,25 @@ mod tests {
                 for (k, &p) in psi.iter().enumerate() {
                     let (lo, hi) = term_range(&space, k);
                     let p = f64::from(p);
-                    assert!(p >= lo - 1e-6 && p <= hi + 1e-6, "{kernel} term {k}: {p} outside [{lo}, {hi}]");
+                    assert!(
+                        p >= lo - 1e-6 && p <= hi + 1e-6,
+                        "{kernel} term {k}: {p} outside [{lo}, {hi}]"
+                    );
                     seen[k] = (seen[k].0.min(p), seen[k].1.max(p));
                 }
             }
             // The ranges are tight where the kernel reaches them (so targets are not inflated).
             for (k, (lo_seen, hi_seen)) in seen.iter().enumerate() {
                 let (lo, hi) = term_range(&space, k);
-                assert!((hi - hi_seen).abs() < 1e-3, "{kernel} term {k}: max {hi_seen} vs {hi}");
+                assert!(
+                    (hi - hi_seen).abs() < 1e-3,
+                    "{kernel} term {k}: max {hi_seen} vs {hi}"
+                );
                 if kernel == Kernel::ThinPlate || k >= space.centers {
-                    assert!((lo - lo_seen).abs() < 1e-3, "{kernel} term {k}: min {lo_seen} vs {lo}");
+                    assert!(
+                        (lo - lo_seen).abs() < 1e-3,
+                        "{kernel} term {k}: min {lo_seen} vs {lo}"
+                    );
                 }
             }
         }

@@ -53,14 +53,20 @@ impl GltfHeader {
                 let n = ((last - first) / step + 1e-6).floor() as usize + 1;
                 ((0..n).map(|i| first + i as f64 * step).collect(), Some(fps))
             }
-            None => (keys.iter().map(|&t| f64::from(t)).collect(), even_rate(keys)),
+            None => (
+                keys.iter().map(|&t| f64::from(t)).collect(),
+                even_rate(keys),
+            ),
         };
         Ok(Self {
             path: path.to_path_buf(),
             frames: times.len(),
             vertices: scene.base.len() / 3,
             fps,
-            topology: Topology { vertex_count: scene.base.len() / 3, faces: scene.triangles.iter().map(|t| t.to_vec()).collect() },
+            topology: Topology {
+                vertex_count: scene.base.len() / 3,
+                faces: scene.triangles.iter().map(|t| t.to_vec()).collect(),
+            },
             times,
         })
     }
@@ -70,7 +76,10 @@ impl GltfHeader {
         let scene = Animated::load(&self.path)?;
         let v3 = scene.base.len();
         if v3 != 3 * self.vertices || out.len() != self.times.len() * v3 {
-            return Err(Error::format(&self.path, "the file changed while the dataset was being read"));
+            return Err(Error::format(
+                &self.path,
+                "the file changed while the dataset was being read",
+            ));
         }
         let mut weights = vec![0.0_f32; scene.targets.len()];
         let mut local = vec![0.0_f64; v3];
@@ -87,14 +96,21 @@ impl GltfHeader {
                 }
             }
             let m = scene.world_from_mesh(t);
-            for (v, (o, p)) in dest.chunks_exact_mut(3).zip(local.chunks_exact(3)).enumerate() {
+            for (v, (o, p)) in dest
+                .chunks_exact_mut(3)
+                .zip(local.chunks_exact(3))
+                .enumerate()
+            {
                 let y = m * Vector4::new(p[0], p[1], p[2], 1.0);
                 for (k, slot) in o.iter_mut().enumerate() {
                     let value = y[k] as f32;
                     if !value.is_finite() {
                         return Err(Error::format(
                             &self.path,
-                            format!("frame {frame} (t = {t:.4} s), vertex {v}: the {} coordinate is not finite", ["x", "y", "z"][k]),
+                            format!(
+                                "frame {frame} (t = {t:.4} s), vertex {v}: the {} coordinate is not finite",
+                                ["x", "y", "z"][k]
+                            ),
                         ));
                     }
                     *slot = value;
@@ -112,7 +128,10 @@ fn even_rate(times: &[f32]) -> Option<f32> {
         return None;
     }
     let step = (f64::from(times[n - 1]) - f64::from(times[0])) / (n - 1) as f64;
-    let even = step > 0.0 && times.windows(2).all(|w| (f64::from(w[1]) - f64::from(w[0]) - step).abs() <= 1e-3 * step);
+    let even = step > 0.0
+        && times
+            .windows(2)
+            .all(|w| (f64::from(w[1]) - f64::from(w[0]) - step).abs() <= 1e-3 * step);
     even.then(|| ((1000.0 / step).round() / 1000.0) as f32)
 }
 
@@ -151,7 +170,12 @@ impl Track {
             Interpolation::Linear if self.rotation => {
                 let q = |k: usize| {
                     let v = value(k);
-                    UnitQuaternion::new_normalize(Quaternion::new(f64::from(v[3]), f64::from(v[0]), f64::from(v[1]), f64::from(v[2])))
+                    UnitQuaternion::new_normalize(Quaternion::new(
+                        f64::from(v[3]),
+                        f64::from(v[0]),
+                        f64::from(v[1]),
+                        f64::from(v[2]),
+                    ))
                 };
                 let (a, mut b) = (q(i), q(j));
                 if a.coords.dot(&b.coords) < 0.0 {
@@ -168,7 +192,12 @@ impl Track {
             _ => {
                 let dt = t1 - t0;
                 let (s2, s3) = (s * s, s * s * s);
-                let (h00, h10, h01, h11) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2);
+                let (h00, h10, h01, h11) = (
+                    2.0 * s3 - 3.0 * s2 + 1.0,
+                    s3 - 2.0 * s2 + s,
+                    -2.0 * s3 + 3.0 * s2,
+                    s3 - s2,
+                );
                 let out_tangent = &self.values[i * stride + 2 * d..i * stride + 3 * d];
                 let in_tangent = &self.values[j * stride..j * stride + d];
                 for c in 0..d {
@@ -204,7 +233,12 @@ impl Local {
     fn at(&self, t: f64) -> Matrix4<f64> {
         match self {
             Local::Matrix(m) => *m,
-            Local::Trs { translation, rotation, scale, tracks } => {
+            Local::Trs {
+                translation,
+                rotation,
+                scale,
+                tracks,
+            } => {
                 let (mut tr, mut r, mut s) = (*translation, *rotation, *scale);
                 if let Some(track) = &tracks[0] {
                     track.sample(t, &mut tr);
@@ -215,9 +249,17 @@ impl Local {
                 if let Some(track) = &tracks[2] {
                     track.sample(t, &mut s);
                 }
-                let v = |a: [f32; 3]| Vector3::new(f64::from(a[0]), f64::from(a[1]), f64::from(a[2]));
-                let q = UnitQuaternion::new_normalize(Quaternion::new(f64::from(r[3]), f64::from(r[0]), f64::from(r[1]), f64::from(r[2])));
-                Matrix4::new_translation(&v(tr)) * q.to_homogeneous() * Matrix4::new_nonuniform_scaling(&v(s))
+                let v =
+                    |a: [f32; 3]| Vector3::new(f64::from(a[0]), f64::from(a[1]), f64::from(a[2]));
+                let q = UnitQuaternion::new_normalize(Quaternion::new(
+                    f64::from(r[3]),
+                    f64::from(r[0]),
+                    f64::from(r[1]),
+                    f64::from(r[2]),
+                ));
+                Matrix4::new_translation(&v(tr))
+                    * q.to_homogeneous()
+                    * Matrix4::new_nonuniform_scaling(&v(s))
             }
         }
     }
@@ -237,7 +279,9 @@ struct Animated {
 
 impl Animated {
     fn world_from_mesh(&self, t: f64) -> Matrix4<f64> {
-        self.chain.iter().fold(Matrix4::identity(), |m, local| m * local.at(t))
+        self.chain
+            .iter()
+            .fold(Matrix4::identity(), |m, local| m * local.at(t))
     }
 
     fn load(path: &Path) -> Result<Self> {
@@ -245,16 +289,23 @@ impl Animated {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
         let (json_bytes, blob) = if bytes.starts_with(b"glTF") {
             // The gltf crate subtracts the 12-byte header from the announced length unchecked.
-            let announced = bytes.get(8..12).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+            let announced = bytes
+                .get(8..12)
+                .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
             if announced.is_none_or(|n| n < 12) {
                 return Err(bad("not a readable .glb file: the 12-byte header is truncated or announces too short a file".into()));
             }
-            let glb = gltf::binary::Glb::from_slice(&bytes).map_err(|e| bad(format!("not a readable .glb file: {e}")))?;
-            (glb.json.into_owned(), glb.bin.map(std::borrow::Cow::into_owned))
+            let glb = gltf::binary::Glb::from_slice(&bytes)
+                .map_err(|e| bad(format!("not a readable .glb file: {e}")))?;
+            (
+                glb.json.into_owned(),
+                glb.bin.map(std::borrow::Cow::into_owned),
+            )
         } else {
             (bytes, None)
         };
-        let root = gltf::json::Root::from_slice(&json_bytes).map_err(|e| bad(format!("not a readable glTF file: {e}")))?;
+        let root = gltf::json::Root::from_slice(&json_bytes)
+            .map_err(|e| bad(format!("not a readable glTF file: {e}")))?;
         // The gltf crate's validation indexes POSITION accessors unchecked.
         for (m, mesh) in root.meshes.iter().enumerate() {
             for (p, primitive) in mesh.primitives.iter().enumerate() {
@@ -269,42 +320,74 @@ impl Animated {
                 }
             }
         }
-        let doc = gltf::Document::from_json(root).map_err(|e| bad(format!("not a valid glTF file: {e}")))?;
+        let doc = gltf::Document::from_json(root)
+            .map_err(|e| bad(format!("not a valid glTF file: {e}")))?;
         let base_dir = path.parent().unwrap_or(Path::new("."));
-        let buffers = gltf::import_buffers(&doc, Some(base_dir), blob).map_err(|e| bad(format!("cannot load its buffers: {e}")))?;
+        let buffers = gltf::import_buffers(&doc, Some(base_dir), blob)
+            .map_err(|e| bad(format!("cannot load its buffers: {e}")))?;
         let buffers: Vec<&[u8]> = buffers.iter().map(|b| &b.0[..]).collect();
 
         let node = pick_mesh_node(&doc).map_err(bad)?;
         let animation = doc
             .animations()
-            .find(|a| a.channels().any(|c| c.target().node().index() == node.index() && c.target().property() == Property::MorphTargetWeights))
-            .ok_or_else(|| bad(format!("{} has morph targets but no animation of their weights", describe(&node))))?;
+            .find(|a| {
+                a.channels().any(|c| {
+                    c.target().node().index() == node.index()
+                        && c.target().property() == Property::MorphTargetWeights
+                })
+            })
+            .ok_or_else(|| {
+                bad(format!(
+                    "{} has morph targets but no animation of their weights",
+                    describe(&node)
+                ))
+            })?;
         if node.skin().is_some() {
-            return Err(bad(format!("{} is skinned; facegen reads morph targets and node transforms, not skeletons", describe(&node))));
+            return Err(bad(format!(
+                "{} is skinned; facegen reads morph targets and node transforms, not skeletons",
+                describe(&node)
+            )));
         }
-        let mesh = node.mesh().ok_or_else(|| bad("internal: the chosen node has no mesh".into()))?;
+        let mesh = node
+            .mesh()
+            .ok_or_else(|| bad("internal: the chosen node has no mesh".into()))?;
         let (base, targets, triangles) = read_mesh(&mesh, &buffers).map_err(bad)?;
 
         let channel = animation
             .channels()
-            .find(|c| c.target().node().index() == node.index() && c.target().property() == Property::MorphTargetWeights)
+            .find(|c| {
+                c.target().node().index() == node.index()
+                    && c.target().property() == Property::MorphTargetWeights
+            })
             .ok_or_else(|| bad("internal: the weights channel vanished".into()))?;
         let weights = read_track(&channel, targets.len(), &buffers).map_err(bad)?;
 
         let mut chain = Vec::new();
         for n in ancestors(&doc, node.index()).map_err(bad)? {
-            let Some(n) = doc.nodes().nth(n) else { continue };
-            let tracks = [Property::Translation, Property::Rotation, Property::Scale].map(|property| {
-                animation.channels().find(|c| c.target().node().index() == n.index() && c.target().property() == property)
-            });
+            let Some(n) = doc.nodes().nth(n) else {
+                continue;
+            };
+            let tracks =
+                [Property::Translation, Property::Rotation, Property::Scale].map(|property| {
+                    animation.channels().find(|c| {
+                        c.target().node().index() == n.index() && c.target().property() == property
+                    })
+                });
             let local = match n.transform() {
                 gltf::scene::Transform::Matrix { matrix } => {
                     if tracks.iter().any(Option::is_some) {
-                        return Err(bad(format!("{} has a matrix and is also animated, which glTF forbids", describe(&n))));
+                        return Err(bad(format!(
+                            "{} has a matrix and is also animated, which glTF forbids",
+                            describe(&n)
+                        )));
                     }
                     Local::Matrix(Matrix4::from_fn(|r, c| f64::from(matrix[c][r])))
                 }
-                gltf::scene::Transform::Decomposed { translation, rotation, scale } => {
+                gltf::scene::Transform::Decomposed {
+                    translation,
+                    rotation,
+                    scale,
+                } => {
                     let dims = [3, 4, 3];
                     let mut read = [None, None, None];
                     for (slot, (channel, dim)) in read.iter_mut().zip(tracks.iter().zip(dims)) {
@@ -312,12 +395,23 @@ impl Animated {
                             *slot = Some(read_track(c, dim, &buffers).map_err(bad)?);
                         }
                     }
-                    Local::Trs { translation, rotation, scale, tracks: read }
+                    Local::Trs {
+                        translation,
+                        rotation,
+                        scale,
+                        tracks: read,
+                    }
                 }
             };
             chain.push(local);
         }
-        Ok(Self { base, targets, triangles, weights, chain })
+        Ok(Self {
+            base,
+            targets,
+            triangles,
+            weights,
+            chain,
+        })
     }
 }
 
@@ -331,10 +425,18 @@ fn describe(node: &gltf::Node) -> String {
 
 /// The node whose mesh has morph targets; when several have, the one whose weights are animated.
 fn pick_mesh_node(doc: &gltf::Document) -> Result<gltf::Node<'_>, String> {
-    let morphs = |n: &gltf::Node| n.mesh().is_some_and(|m| m.primitives().any(|p| p.morph_targets().len() > 0));
+    let morphs = |n: &gltf::Node| {
+        n.mesh()
+            .is_some_and(|m| m.primitives().any(|p| p.morph_targets().len() > 0))
+    };
     let candidates: Vec<gltf::Node> = doc.nodes().filter(morphs).collect();
     let animated = |n: &gltf::Node| {
-        doc.animations().any(|a| a.channels().any(|c| c.target().node().index() == n.index() && c.target().property() == Property::MorphTargetWeights))
+        doc.animations().any(|a| {
+            a.channels().any(|c| {
+                c.target().node().index() == n.index()
+                    && c.target().property() == Property::MorphTargetWeights
+            })
+        })
     };
     match candidates.len() {
         0 => {
@@ -343,13 +445,20 @@ fn pick_mesh_node(doc: &gltf::Document) -> Result<gltf::Node<'_>, String> {
                 "no mesh with morph targets ({meshes} mesh node(s) without): a glTF sequence is a mesh whose morph-target weights are animated"
             ))
         }
-        1 => Ok(candidates.into_iter().next().ok_or("internal: no candidate")?),
+        1 => Ok(candidates
+            .into_iter()
+            .next()
+            .ok_or("internal: no candidate")?),
         _ => {
-            let live: Vec<gltf::Node> = candidates.iter().filter(|n| animated(n)).cloned().collect();
+            let live: Vec<gltf::Node> =
+                candidates.iter().filter(|n| animated(n)).cloned().collect();
             if live.len() == 1 {
                 return Ok(live.into_iter().next().ok_or("internal: no candidate")?);
             }
-            let names: Vec<String> = (if live.is_empty() { &candidates } else { &live }).iter().map(describe).collect();
+            let names: Vec<String> = (if live.is_empty() { &candidates } else { &live })
+                .iter()
+                .map(describe)
+                .collect();
             Err(format!(
                 "{} meshes with morph targets ({}); facegen reads one face mesh per file",
                 names.len(),
@@ -366,7 +475,11 @@ fn ancestors(doc: &gltf::Document, node: usize) -> Result<Vec<usize>, String> {
     for n in doc.nodes() {
         for c in n.children() {
             if let Some(other) = parent[c.index()].replace(n.index()) {
-                return Err(format!("node {} has two parents ({other} and {}), which glTF forbids", c.index(), n.index()));
+                return Err(format!(
+                    "node {} has two parents ({other} and {}), which glTF forbids",
+                    c.index(),
+                    n.index()
+                ));
             }
         }
     }
@@ -385,16 +498,24 @@ type MeshData = (Vec<f32>, Vec<Vec<f32>>, Vec<[u32; 3]>);
 
 /// Base positions, target displacements and triangles of all primitives, concatenated.
 fn read_mesh(mesh: &gltf::Mesh, buffers: &[&[u8]]) -> Result<MeshData, String> {
-    let name = mesh.name().map_or_else(|| format!("mesh {}", mesh.index()), |n| format!("mesh '{n}'"));
+    let name = mesh.name().map_or_else(
+        || format!("mesh {}", mesh.index()),
+        |n| format!("mesh '{n}'"),
+    );
     let mut base: Vec<f32> = Vec::new();
     let mut targets: Vec<Vec<f32>> = Vec::new();
     let mut triangles = Vec::new();
     for (p, primitive) in mesh.primitives().enumerate() {
         let what = format!("{name} primitive {p}");
         if primitive.mode() != gltf::mesh::Mode::Triangles {
-            return Err(format!("{what}: mode {:?}; facegen reads triangle meshes", primitive.mode()));
+            return Err(format!(
+                "{what}: mode {:?}; facegen reads triangle meshes",
+                primitive.mode()
+            ));
         }
-        let positions = primitive.get(&gltf::Semantic::Positions).ok_or_else(|| format!("{what} has no POSITION"))?;
+        let positions = primitive
+            .get(&gltf::Semantic::Positions)
+            .ok_or_else(|| format!("{what} has no POSITION"))?;
         let positions = read_vec3(&positions, buffers, &format!("{what} POSITION"))?;
         let count = positions.len() / 3;
         let offset = base.len() / 3;
@@ -402,14 +523,21 @@ fn read_mesh(mesh: &gltf::Mesh, buffers: &[&[u8]]) -> Result<MeshData, String> {
         if p == 0 {
             targets = vec![Vec::new(); morph.len()];
         } else if morph.len() != targets.len() {
-            return Err(format!("{what} has {} morph targets, primitive 0 has {}; glTF requires the same number", morph.len(), targets.len()));
+            return Err(format!(
+                "{what} has {} morph targets, primitive 0 has {}; glTF requires the same number",
+                morph.len(),
+                targets.len()
+            ));
         }
         for (i, (target, out)) in morph.iter().zip(&mut targets).enumerate() {
             match target.positions() {
                 Some(a) => {
                     let d = read_vec3(&a, buffers, &format!("{what} target {i} POSITION"))?;
                     if d.len() != positions.len() {
-                        return Err(format!("{what} target {i}: {} displacements for {count} vertices", d.len() / 3));
+                        return Err(format!(
+                            "{what} target {i}: {} displacements for {count} vertices",
+                            d.len() / 3
+                        ));
                     }
                     out.extend_from_slice(&d);
                 }
@@ -418,21 +546,33 @@ fn read_mesh(mesh: &gltf::Mesh, buffers: &[&[u8]]) -> Result<MeshData, String> {
         }
         let indices: Vec<u32> = match primitive.indices() {
             Some(a) => {
-                if !matches!(a.dimensions(), Dimensions::Scalar) || !matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32) {
+                if !matches!(a.dimensions(), Dimensions::Scalar)
+                    || !matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32)
+                {
                     return Err(format!("{what}: indices must be unsigned integer scalars"));
                 }
-                let values = read_components(&a, buffers).map_err(|e| format!("{what} indices: {e}"))?;
+                let values =
+                    read_components(&a, buffers).map_err(|e| format!("{what} indices: {e}"))?;
                 values.iter().map(|&i| i as u32).collect()
             }
             None => (0..count as u32).collect(),
         };
         if indices.len() % 3 != 0 {
-            return Err(format!("{what}: {} indices do not form triangles", indices.len()));
+            return Err(format!(
+                "{what}: {} indices do not form triangles",
+                indices.len()
+            ));
         }
         if let Some(&bad) = indices.iter().find(|&&i| i as usize >= count) {
-            return Err(format!("{what}: index {bad} refers beyond its {count} vertices"));
+            return Err(format!(
+                "{what}: index {bad} refers beyond its {count} vertices"
+            ));
         }
-        triangles.extend(indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]].map(|i| i + offset as u32)));
+        triangles.extend(
+            indices
+                .chunks_exact(3)
+                .map(|t| [t[0], t[1], t[2]].map(|i| i + offset as u32)),
+        );
         base.extend_from_slice(&positions);
     }
     if base.is_empty() {
@@ -443,34 +583,65 @@ fn read_mesh(mesh: &gltf::Mesh, buffers: &[&[u8]]) -> Result<MeshData, String> {
 
 fn read_vec3(accessor: &gltf::Accessor, buffers: &[&[u8]], what: &str) -> Result<Vec<f32>, String> {
     if !matches!(accessor.dimensions(), Dimensions::Vec3) || accessor.data_type() != DataType::F32 {
-        return Err(format!("{what}: expected float VEC3, found {:?} {:?}", accessor.data_type(), accessor.dimensions()));
+        return Err(format!(
+            "{what}: expected float VEC3, found {:?} {:?}",
+            accessor.data_type(),
+            accessor.dimensions()
+        ));
     }
     let values = read_components(accessor, buffers).map_err(|e| format!("{what}: {e}"))?;
     Ok(values.into_iter().map(|v| v as f32).collect())
 }
 
 /// A channel's sampler, `dim` values per key (x 3 for CUBICSPLINE).
-fn read_track(channel: &gltf::animation::Channel, dim: usize, buffers: &[&[u8]]) -> Result<Track, String> {
+fn read_track(
+    channel: &gltf::animation::Channel,
+    dim: usize,
+    buffers: &[&[u8]],
+) -> Result<Track, String> {
     let sampler = channel.sampler();
-    let what = format!("animation {} channel {} ({:?})", channel.animation().index(), channel.index(), channel.target().property());
+    let what = format!(
+        "animation {} channel {} ({:?})",
+        channel.animation().index(),
+        channel.index(),
+        channel.target().property()
+    );
     let input = sampler.input();
     if !matches!(input.dimensions(), Dimensions::Scalar) || input.data_type() != DataType::F32 {
         return Err(format!("{what}: keyframe times must be float scalars"));
     }
-    let times: Vec<f32> = read_components(&input, buffers).map_err(|e| format!("{what} times: {e}"))?.into_iter().map(|t| t as f32).collect();
+    let times: Vec<f32> = read_components(&input, buffers)
+        .map_err(|e| format!("{what} times: {e}"))?
+        .into_iter()
+        .map(|t| t as f32)
+        .collect();
     if times.is_empty() {
         return Err(format!("{what} has no keyframes"));
     }
     if let Some(i) = times.windows(2).position(|w| !(w[1] > w[0])) {
-        return Err(format!("{what}: keyframe times must increase, but key {} is at {} s and key {} at {} s", i, times[i], i + 1, times[i + 1]));
+        return Err(format!(
+            "{what}: keyframe times must increase, but key {} is at {} s and key {} at {} s",
+            i,
+            times[i],
+            i + 1,
+            times[i + 1]
+        ));
     }
     if times.iter().any(|t| !t.is_finite()) {
         return Err(format!("{what}: a keyframe time is not finite"));
     }
     let output = sampler.output();
-    let values: Vec<f32> = read_components(&output, buffers).map_err(|e| format!("{what} values: {e}"))?.into_iter().map(|v| v as f32).collect();
+    let values: Vec<f32> = read_components(&output, buffers)
+        .map_err(|e| format!("{what} values: {e}"))?
+        .into_iter()
+        .map(|v| v as f32)
+        .collect();
     let interpolation = sampler.interpolation();
-    let per_key = if interpolation == Interpolation::CubicSpline { 3 * dim } else { dim };
+    let per_key = if interpolation == Interpolation::CubicSpline {
+        3 * dim
+    } else {
+        dim
+    };
     if values.len() != times.len() * per_key {
         return Err(format!(
             "{what}: {} values for {} keyframes of {dim} (expected {})",
@@ -482,7 +653,13 @@ fn read_track(channel: &gltf::animation::Channel, dim: usize, buffers: &[&[u8]])
     if values.iter().any(|v| !v.is_finite()) {
         return Err(format!("{what}: a value is not finite"));
     }
-    Ok(Track { times, values, dim, interpolation, rotation: channel.target().property() == Property::Rotation })
+    Ok(Track {
+        times,
+        values,
+        dim,
+        interpolation,
+        rotation: channel.target().property() == Property::Rotation,
+    })
 }
 
 /// The most components one accessor may hold (1 GiB as f64): a guard against absurd counts.
@@ -514,10 +691,18 @@ fn read_components(accessor: &gltf::Accessor, buffers: &[&[u8]]) -> Result<Vec<f
             _ => raw,
         }
     };
-    if matches!(accessor.dimensions(), Dimensions::Mat2 | Dimensions::Mat3 | Dimensions::Mat4) {
+    if matches!(
+        accessor.dimensions(),
+        Dimensions::Mat2 | Dimensions::Mat3 | Dimensions::Mat4
+    ) {
         return Err("matrix accessors are not read".into());
     }
-    if ty != DataType::F32 && !normalized && ty != DataType::U32 && ty != DataType::U16 && ty != DataType::U8 {
+    if ty != DataType::F32
+        && !normalized
+        && ty != DataType::U32
+        && ty != DataType::U16
+        && ty != DataType::U8
+    {
         return Err(format!("{ty:?} components that are not normalized"));
     }
     let element = size * dims;
@@ -526,23 +711,41 @@ fn read_components(accessor: &gltf::Accessor, buffers: &[&[u8]]) -> Result<Vec<f
     })?;
     let view = accessor.view();
     let view_data = view.as_ref().map(|v| view_bytes(v, buffers)).transpose()?;
-    let stride = view.as_ref().and_then(gltf::buffer::View::stride).unwrap_or(element);
+    let stride = view
+        .as_ref()
+        .and_then(gltf::buffer::View::stride)
+        .unwrap_or(element);
     if let Some(data) = view_data {
         // Checked before allocating: the elements must fit in the view.
-        let needed = count.checked_sub(1).map(|n| n.checked_mul(stride).and_then(|b| b.checked_add(accessor.offset() + element)));
+        let needed = count.checked_sub(1).map(|n| {
+            n.checked_mul(stride)
+                .and_then(|b| b.checked_add(accessor.offset() + element))
+        });
         if let Some(needed) = needed
             && needed.is_none_or(|n| n > data.len())
         {
-            return Err(format!("{count} elements do not fit in its buffer view ({} bytes)", data.len()));
+            return Err(format!(
+                "{count} elements do not fit in its buffer view ({} bytes)",
+                data.len()
+            ));
         }
     }
     let mut out = vec![0.0_f64; total];
     if let Some(data) = view_data {
         for i in 0..count {
-            let start = i.checked_mul(stride).and_then(|s| s.checked_add(accessor.offset())).ok_or("offset overflow")?;
-            let bytes = start.checked_add(element).and_then(|end| data.get(start..end)).ok_or_else(|| {
-                format!("element {i} lies beyond its buffer view ({} bytes)", data.len())
-            })?;
+            let start = i
+                .checked_mul(stride)
+                .and_then(|s| s.checked_add(accessor.offset()))
+                .ok_or("offset overflow")?;
+            let bytes = start
+                .checked_add(element)
+                .and_then(|end| data.get(start..end))
+                .ok_or_else(|| {
+                    format!(
+                        "element {i} lies beyond its buffer view ({} bytes)",
+                        data.len()
+                    )
+                })?;
             for (c, o) in out[i * dims..(i + 1) * dims].iter_mut().enumerate() {
                 *o = decode(&bytes[c * size..(c + 1) * size]);
             }
@@ -555,17 +758,23 @@ fn read_components(accessor: &gltf::Accessor, buffers: &[&[u8]]) -> Result<Vec<f
         let value_data = view_bytes(&sparse.values().view(), buffers)?;
         for j in 0..sparse.count() {
             let at = indices.offset() + j * index_size;
-            let b = index_data.get(at..at + index_size).ok_or("sparse indices lie beyond their buffer view")?;
+            let b = index_data
+                .get(at..at + index_size)
+                .ok_or("sparse indices lie beyond their buffer view")?;
             let index = match index_size {
                 1 => usize::from(b[0]),
                 2 => usize::from(u16::from_le_bytes([b[0], b[1]])),
                 _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
             };
             if index >= count {
-                return Err(format!("sparse index {index} beyond the accessor's {count} elements"));
+                return Err(format!(
+                    "sparse index {index} beyond the accessor's {count} elements"
+                ));
             }
             let at = sparse.values().offset() + j * element;
-            let bytes = value_data.get(at..at + element).ok_or("sparse values lie beyond their buffer view")?;
+            let bytes = value_data
+                .get(at..at + element)
+                .ok_or("sparse values lie beyond their buffer view")?;
             for (c, o) in out[index * dims..(index + 1) * dims].iter_mut().enumerate() {
                 *o = decode(&bytes[c * size..(c + 1) * size]);
             }
@@ -575,10 +784,20 @@ fn read_components(accessor: &gltf::Accessor, buffers: &[&[u8]]) -> Result<Vec<f
 }
 
 fn view_bytes<'a>(view: &gltf::buffer::View, buffers: &[&'a [u8]]) -> Result<&'a [u8], String> {
-    let buffer = buffers.get(view.buffer().index()).ok_or("a buffer view refers to a missing buffer")?;
-    let end = view.offset().checked_add(view.length()).ok_or("buffer view overflow")?;
+    let buffer = buffers
+        .get(view.buffer().index())
+        .ok_or("a buffer view refers to a missing buffer")?;
+    let end = view
+        .offset()
+        .checked_add(view.length())
+        .ok_or("buffer view overflow")?;
     buffer.get(view.offset()..end).ok_or_else(|| {
-        format!("buffer view {} (bytes {}..{end}) lies beyond its buffer ({} bytes)", view.index(), view.offset(), buffer.len())
+        format!(
+            "buffer view {} (bytes {}..{end}) lies beyond its buffer ({} bytes)",
+            view.index(),
+            view.offset(),
+            buffer.len()
+        )
     })
 }
 
@@ -603,7 +822,15 @@ mod tests {
         let moves = f(&[0.0, 0.0, 0.0, 2.0, 0.0, 0.0]);
         let mut bin = Vec::new();
         let mut views = Vec::new();
-        for part in [&positions, &lift, &push, &times, &weights, &move_times, &moves] {
+        for part in [
+            &positions,
+            &lift,
+            &push,
+            &times,
+            &weights,
+            &move_times,
+            &moves,
+        ] {
             views.push(json!({ "buffer": 0, "byteOffset": bin.len(), "byteLength": part.len() }));
             bin.extend_from_slice(part);
         }
@@ -669,17 +896,39 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = triangle(dir.path(), "LINEAR");
         let (topology, frames) = read_sequence(&path).unwrap();
-        assert_eq!(topology, Topology { vertex_count: 3, faces: vec![vec![0, 1, 2]] });
+        assert_eq!(
+            topology,
+            Topology {
+                vertex_count: 3,
+                faces: vec![vec![0, 1, 2]]
+            }
+        );
         assert_eq!(frames.count, 3);
         // t = 1 s: weights (1, 0.5): vertex 0 = (0,0,0) + (0,0,1) + 0.5 (1,0,0).
         let expected = |t: f32, w: [f32; 2]| -> Vec<f32> {
             let local = [[w[1], 0.0, w[0]], [1.0, 0.0, w[0]], [0.0, 1.0, w[0]]];
             local.iter().flat_map(|&p| by_hand(p, t)).collect()
         };
-        assert!(close(frames.frame(0), &expected(0.0, [0.0, 0.0])), "{:?}", frames.frame(0));
-        assert!(close(frames.frame(1), &expected(1.0, [1.0, 0.5])), "{:?}", frames.frame(1));
-        assert!(close(frames.frame(2), &expected(2.0, [0.0, 1.0])), "{:?}", frames.frame(2));
-        assert!(close(&frames.frame(1)[..3], &[1.0, 1.0, 2.0]), "{:?}", &frames.frame(1)[..3]);
+        assert!(
+            close(frames.frame(0), &expected(0.0, [0.0, 0.0])),
+            "{:?}",
+            frames.frame(0)
+        );
+        assert!(
+            close(frames.frame(1), &expected(1.0, [1.0, 0.5])),
+            "{:?}",
+            frames.frame(1)
+        );
+        assert!(
+            close(frames.frame(2), &expected(2.0, [0.0, 1.0])),
+            "{:?}",
+            frames.frame(2)
+        );
+        assert!(
+            close(&frames.frame(1)[..3], &[1.0, 1.0, 2.0]),
+            "{:?}",
+            &frames.frame(1)[..3]
+        );
     }
 
     #[test]
@@ -697,16 +946,31 @@ mod tests {
         let s = &data.sequences[0];
         assert_eq!((s.frames.count, s.fps), (9, Some(4.0)));
         // t = 0.5 s: weights (0.5, 0.25), head at (0.5, 0, 0): vertex 0 local (0.25, 0, 0.5).
-        assert!(close(&s.frames.frame(2)[..3], &by_hand([0.25, 0.0, 0.5], 0.5)), "{:?}", &s.frames.frame(2)[..3]);
+        assert!(
+            close(&s.frames.frame(2)[..3], &by_hand([0.25, 0.0, 0.5], 0.5)),
+            "{:?}",
+            &s.frames.frame(2)[..3]
+        );
         // Without a manifest fps the evenly spaced keys give the rate.
         let (_, frames) = read_sequence(&seq.join("triangle.gltf")).unwrap();
         assert_eq!(frames.count, 3);
-        assert_eq!(GltfHeader::read(&seq.join("triangle.gltf"), None).unwrap().fps, Some(1.0));
+        assert_eq!(
+            GltfHeader::read(&seq.join("triangle.gltf"), None)
+                .unwrap()
+                .fps,
+            Some(1.0)
+        );
     }
 
     #[test]
     fn step_and_cubic_spline_follow_the_gltf_spec() {
-        let step = Track { times: vec![0.0, 1.0], values: vec![1.0, 3.0], dim: 1, interpolation: Interpolation::Step, rotation: false };
+        let step = Track {
+            times: vec![0.0, 1.0],
+            values: vec![1.0, 3.0],
+            dim: 1,
+            interpolation: Interpolation::Step,
+            rotation: false,
+        };
         let mut out = [0.0_f32];
         step.sample(0.99, &mut out);
         assert!((out[0] - 1.0).abs() < 1e-7);
@@ -730,7 +994,13 @@ mod tests {
         // Rotation LINEAR is slerp on the short arc: halfway between identity and -identity's
         // neighbour (90 degrees about z, stored with negative w) is 45 degrees about z.
         let h = std::f32::consts::FRAC_1_SQRT_2;
-        let rot = Track { times: vec![0.0, 1.0], values: vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -h, -h], dim: 4, interpolation: Interpolation::Linear, rotation: true };
+        let rot = Track {
+            times: vec![0.0, 1.0],
+            values: vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -h, -h],
+            dim: 4,
+            interpolation: Interpolation::Linear,
+            rotation: true,
+        };
         let mut q = [0.0_f32; 4];
         rot.sample(0.5, &mut q);
         let half = (std::f32::consts::PI / 8.0).sin_cos();
@@ -744,27 +1014,78 @@ mod tests {
         let text = std::fs::read_to_string(&path).unwrap();
         let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
         let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>)> = vec![
-            ("accessor 99", Box::new(|d| d["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99))),
-            ("no mesh with morph targets", Box::new(|d| d["meshes"][0]["primitives"][0].as_object_mut().unwrap().retain(|k, _| k != "targets"))),
-            ("no animation of their weights", Box::new(|d| d.as_object_mut().unwrap().retain(|k, _| k != "animations"))),
-            ("do not fit in its buffer view", Box::new(|d| d["bufferViews"][0]["byteLength"] = json!(4))),
-            ("lies beyond its buffer", Box::new(|d| d["bufferViews"][0]["byteOffset"] = json!(1000))),
-            ("keyframe times must increase", Box::new(|d| d["bufferViews"][3]["byteOffset"] = d["bufferViews"][4]["byteOffset"].clone())),
-            ("values for 3 keyframes", Box::new(|d| d["accessors"][4]["count"] = json!(5))),
-            ("two parents", Box::new(|d| d["nodes"][1]["children"] = json!([1]))),
-            ("skinned", Box::new(|d| { d["nodes"][1]["skin"] = json!(0); d["skins"] = json!([{ "joints": [0] }]); })),
-            ("not a valid glTF file", Box::new(|d| d["animations"][0]["samplers"][0]["interpolation"] = json!("SMOOTH"))),
-            ("cannot load its buffers", Box::new(|d| d["buffers"][0]["uri"] = json!("missing.bin"))),
+            (
+                "accessor 99",
+                Box::new(|d| d["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99)),
+            ),
+            (
+                "no mesh with morph targets",
+                Box::new(|d| {
+                    d["meshes"][0]["primitives"][0]
+                        .as_object_mut()
+                        .unwrap()
+                        .retain(|k, _| k != "targets")
+                }),
+            ),
+            (
+                "no animation of their weights",
+                Box::new(|d| d.as_object_mut().unwrap().retain(|k, _| k != "animations")),
+            ),
+            (
+                "do not fit in its buffer view",
+                Box::new(|d| d["bufferViews"][0]["byteLength"] = json!(4)),
+            ),
+            (
+                "lies beyond its buffer",
+                Box::new(|d| d["bufferViews"][0]["byteOffset"] = json!(1000)),
+            ),
+            (
+                "keyframe times must increase",
+                Box::new(|d| {
+                    d["bufferViews"][3]["byteOffset"] = d["bufferViews"][4]["byteOffset"].clone()
+                }),
+            ),
+            (
+                "values for 3 keyframes",
+                Box::new(|d| d["accessors"][4]["count"] = json!(5)),
+            ),
+            (
+                "two parents",
+                Box::new(|d| d["nodes"][1]["children"] = json!([1])),
+            ),
+            (
+                "skinned",
+                Box::new(|d| {
+                    d["nodes"][1]["skin"] = json!(0);
+                    d["skins"] = json!([{ "joints": [0] }]);
+                }),
+            ),
+            (
+                "not a valid glTF file",
+                Box::new(|d| d["animations"][0]["samplers"][0]["interpolation"] = json!("SMOOTH")),
+            ),
+            (
+                "cannot load its buffers",
+                Box::new(|d| d["buffers"][0]["uri"] = json!("missing.bin")),
+            ),
         ];
         for (expected, damage) in cases {
             let original = doc.clone();
             damage(&mut doc);
             std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
             let e = read_sequence(&path).unwrap_err().to_string();
-            assert!(e.contains("triangle.gltf") && e.contains(expected), "expected '{expected}', got: {e}");
+            assert!(
+                e.contains("triangle.gltf") && e.contains(expected),
+                "expected '{expected}', got: {e}"
+            );
             doc = original;
         }
         std::fs::write(&path, "{ not json").unwrap();
-        assert!(read_sequence(&path).unwrap_err().to_string().contains("not a readable glTF file"));
+        assert!(
+            read_sequence(&path)
+                .unwrap_err()
+                .to_string()
+                .contains("not a readable glTF file")
+        );
     }
 }

@@ -22,7 +22,7 @@ pub struct DeformParams {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct NormalParams {
     pub vertex_count: u32,
-    pub _pad: [u32; 3],
+    pub pad: [u32; 3],
 }
 
 /// `contract.wgsl` `Params`.
@@ -33,7 +33,7 @@ pub struct ContractParams {
     pub len: u32,
     /// r3: basis rows.
     pub rank: u32,
-    pub _pad: [u32; 2],
+    pub pad: [u32; 2],
 }
 
 /// `shade.wgsl` `Frame`: camera, head pose, lights and display options of one frame.
@@ -60,7 +60,7 @@ pub struct FrameUniforms {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct BlitParams {
     pub decode_srgb: u32,
-    pub _pad: [u32; 3],
+    pub pad: [u32; 3],
 }
 
 /// One vertex as the compute passes write it and the render pass reads it: `deformed` holds

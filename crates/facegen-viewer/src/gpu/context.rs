@@ -68,7 +68,7 @@ pub fn adapter_summary(adapter: &wgpu::Adapter) -> String {
 /// Blocks until the device is idle (at most 60 s: a software adapter can be slow).
 pub fn wait(device: &wgpu::Device) -> Result<()> {
     device
-        .poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(std::time::Duration::from_secs(60)) })
+        .poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(std::time::Duration::from_mins(1)) })
         .map(|_| ())
         .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))
 }

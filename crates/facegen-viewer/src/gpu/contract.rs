@@ -40,7 +40,7 @@ impl GpuContraction {
         };
         let params = init(
             "contract params",
-            bytemuck::bytes_of(&ContractParams { len, rank: rank as u32, _pad: [0; 2] }),
+            bytemuck::bytes_of(&ContractParams { len, rank: rank as u32, pad: [0; 2] }),
             U::UNIFORM,
         );
         let basis = init("motion basis", cast_slice(&tucker.basis), U::STORAGE);

@@ -62,6 +62,7 @@ fn module(device: &wgpu::Device, name: &str) -> wgpu::ShaderModule {
 }
 
 /// A compute pipeline with one bind group.
+#[must_use]
 pub fn compute(device: &wgpu::Device, name: &str, group: &wgpu::BindGroupLayout) -> wgpu::ComputePipeline {
     let module = module(device, name);
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -83,32 +84,7 @@ impl Pipelines {
     /// Pipelines drawing into [`COLOR_FORMAT`] + [`DEPTH_FORMAT`] targets of `samples` samples.
     #[must_use]
     pub fn new(device: &wgpu::Device, samples: u32) -> Self {
-        use wgpu::BufferBindingType as B;
-        let deform_layout = layout(
-            device,
-            "deform",
-            &[
-                uniform(0, wgpu::ShaderStages::COMPUTE),
-                storage(1, true),
-                storage(2, true),
-                storage(3, true),
-                storage(4, false),
-            ],
-        );
-        let normals_layout = layout(
-            device,
-            "normals",
-            &[
-                uniform(0, wgpu::ShaderStages::COMPUTE),
-                storage(1, true),
-                storage(2, true),
-                storage(3, true),
-                storage(4, true),
-                storage(5, false),
-            ],
-        );
-        let frame_layout =
-            layout(device, "frame", &[entry(0, wgpu::ShaderStages::VERTEX_FRAGMENT, B::Uniform)]);
+        let [deform_layout, normals_layout, frame_layout] = layouts(device);
         let deform = compute(device, "deform.wgsl", &deform_layout);
         let normals = compute(device, "normals.wgsl", &normals_layout);
 
@@ -188,6 +164,29 @@ impl Pipelines {
         );
         Self { deform_layout, normals_layout, frame_layout, deform, normals, surface, wire, samples }
     }
+}
+
+/// Bind group layouts of `deform.wgsl`, `normals.wgsl` and `shade.wgsl`.
+fn layouts(device: &wgpu::Device) -> [wgpu::BindGroupLayout; 3] {
+    let deform = layout(
+        device,
+        "deform",
+        &[uniform(0, wgpu::ShaderStages::COMPUTE), storage(1, true), storage(2, true), storage(3, true), storage(4, false)],
+    );
+    let normals = layout(
+        device,
+        "normals",
+        &[
+            uniform(0, wgpu::ShaderStages::COMPUTE),
+            storage(1, true),
+            storage(2, true),
+            storage(3, true),
+            storage(4, true),
+            storage(5, false),
+        ],
+    );
+    let frame = layout(device, "frame", &[uniform(0, wgpu::ShaderStages::VERTEX_FRAGMENT)]);
+    [deform, normals, frame]
 }
 
 /// The bind group layout of `contract.wgsl`.

@@ -109,7 +109,7 @@ impl FaceRenderer {
         let normal_params = buffer(
             device,
             "normal params",
-            bytemuck::bytes_of(&NormalParams { vertex_count, _pad: [0; 3] }),
+            bytemuck::bytes_of(&NormalParams { vertex_count, pad: [0; 3] }),
             U::UNIFORM,
         );
         let frame = empty(device, "frame", std::mem::size_of::<FrameUniforms>() as u64, U::UNIFORM | U::COPY_DST);

@@ -1,6 +1,8 @@
 //! The offscreen image a face is drawn into: colour ([`COLOR_FORMAT`], sRGB-encoded values),
 //! depth, and a multisampled colour buffer resolved into the image when `samples > 1`.
 
+use wgpu::TextureUsages as U;
+
 use super::context;
 use super::pipelines::{COLOR_FORMAT, DEPTH_FORMAT};
 use crate::{Error, Result};
@@ -37,13 +39,12 @@ impl RenderTarget {
                 view_formats: &[],
             })
         };
-        use wgpu::TextureUsages as U;
         let color = texture("face image", COLOR_FORMAT, 1, U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC);
         let multisampled_view = (samples > 1).then(|| {
-            texture("face image (multisampled)", COLOR_FORMAT, samples, U::RENDER_ATTACHMENT).create_view(&Default::default())
+            texture("face image (multisampled)", COLOR_FORMAT, samples, U::RENDER_ATTACHMENT).create_view(&wgpu::TextureViewDescriptor::default())
         });
-        let depth_view = texture("face depth", DEPTH_FORMAT, samples, U::RENDER_ATTACHMENT).create_view(&Default::default());
-        let color_view = color.create_view(&Default::default());
+        let depth_view = texture("face depth", DEPTH_FORMAT, samples, U::RENDER_ATTACHMENT).create_view(&wgpu::TextureViewDescriptor::default());
+        let color_view = color.create_view(&wgpu::TextureViewDescriptor::default());
         Ok(Self { size, samples, color, color_view, multisampled_view, depth_view })
     }
 

@@ -31,7 +31,7 @@ impl ViewerResources {
         use wgpu::util::DeviceExt as _;
         let blit_params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("blit params"),
-            contents: bytemuck::bytes_of(&BlitParams { decode_srgb: u32::from(target_format.is_srgb()), _pad: [0; 3] }),
+            contents: bytemuck::bytes_of(&BlitParams { decode_srgb: u32::from(target_format.is_srgb()), pad: [0; 3] }),
             usage: wgpu::BufferUsages::UNIFORM,
         });
         Self { renderer, blit: BlitPipeline::new(device, target_format), blit_params, target: None, error: None }
@@ -103,7 +103,7 @@ pub fn viewport_ui(ui: &mut Ui, state: &mut ViewerState) -> egui::Rect {
         if scroll != 0.0 {
             state.camera.zoom((-scroll * 0.002).exp());
         }
-        if pinch != 1.0 {
+        if (pinch - 1.0).abs() > f32::EPSILON {
             state.camera.zoom(1.0 / pinch);
         }
     }

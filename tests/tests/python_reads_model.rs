@@ -1,0 +1,71 @@
+//! The model file is readable from Python with the `safetensors` package alone: a script
+//! rebuilds a training cell's coefficients from the stored Tucker factors and they match.
+
+use std::process::Command;
+
+use facegen_core::demo::{DemoConfig, demo_dataset};
+use facegen_core::{TrainConfig, train};
+
+const SCRIPT: &str = r#"
+import json, sys
+import numpy as np
+from safetensors import safe_open
+from safetensors.numpy import load_file
+path = sys.argv[1]
+with safe_open(path, "np") as f:
+    meta = f.metadata()
+assert meta["format"] == "facegen-model", meta
+info = json.loads(meta["model"])
+t = load_file(path)
+S, E, A, F = t["motion.style"], t["motion.expression"], t["motion.core"], t["motion.basis"]
+p, e = 1, 2
+w = np.einsum("i,j,ijk->k", S[p], E[e], A)
+cell = w @ F.astype(np.float64)
+print(json.dumps({"persons": info["persons"], "vertices": info["vertices"], "cell": cell[:50].tolist()}))
+"#;
+
+#[test]
+fn python_rebuilds_a_training_cell_from_the_file() {
+    let probe = Command::new("python3")
+        .args(["-c", "import numpy, safetensors"])
+        .output();
+    if !matches!(&probe, Ok(o) if o.status.success()) {
+        eprintln!(
+            "SKIPPED: python3 with numpy and safetensors not found (scripts/setup.sh installs them)"
+        );
+        return;
+    }
+    let model = train(
+        &demo_dataset(&DemoConfig::default()),
+        &TrainConfig::default(),
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("demo.facegen");
+    model.save(&path).unwrap();
+    let out = Command::new("python3")
+        .args(["-c", SCRIPT])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "python failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["persons"], serde_json::json!(["alice", "bruno", "chen"]));
+    assert_eq!(
+        v["vertices"].as_u64().unwrap() as usize,
+        model.vertex_count()
+    );
+    let rust = model.motion_decomposition().cell(1, 2);
+    for (i, x) in v["cell"].as_array().unwrap().iter().enumerate() {
+        let x = x.as_f64().unwrap();
+        assert!(
+            (x - f64::from(rust[i])).abs() < 1e-5 * (1.0 + x.abs()),
+            "value {i}: python {x} vs rust {}",
+            rust[i]
+        );
+    }
+}
