@@ -3,10 +3,14 @@
 // AnimationMixer in headless Chromium, side by side in one PNG: what a web viewer plays.
 //
 // Usage: node tools/render/render-gltf.mjs FILE.glb OUT.png [--frames N] [--size WxH] [--yaw DEG]
-//                                          [--chromium PATH]
+//                                          [--compare FRAMES.npy] [--chromium PATH]
 //   --frames N   frames spread evenly over the animation, first and last included (default 5)
 //   --size WxH   size of each frame (default 320x400)
 //   --yaw DEG    camera turned about the vertical axis from straight ahead (+z) (default 20)
+//   --compare    also play every keyframe in three.js (Mesh.getVertexPosition: morph targets on the
+//                CPU, then the node transforms) and print the largest distance to these frames
+//                (float32 npy, frames x vertices x 3, e.g. `facegen export --format npy`, same
+//                options); exits non-zero above 1e-4
 //   --chromium   the browser (default /usr/bin/chromium; Debian: apt-get install chromium)
 //
 // Needs `npm ci` in tools/render (three, playwright-core; tools/render-screenshots.sh does it).
@@ -30,12 +34,14 @@ const frames = Number(option("--frames", "5"));
 const [width, height] = option("--size", "320x400").split("x").map(Number);
 const yaw = Number(option("--yaw", "20"));
 const executablePath = option("--chromium", "/usr/bin/chromium");
+const compare = option("--compare", null);
 if (args.length !== 2 || !(frames >= 1) || !(width > 0) || !(height > 0)) {
   console.error("usage: node tools/render/render-gltf.mjs FILE.glb OUT.png [--frames N] [--size WxH] [--yaw DEG] [--chromium PATH]");
   process.exit(2);
 }
 const [input, output] = args;
 const model = await readFile(input);
+const reference = compare ? await readFile(compare) : null;
 
 // The page: one canvas, `frames` viewports, a caption under each.
 const page_html = `<!doctype html>
@@ -52,6 +58,37 @@ const page_html = `<!doctype html>
 <script type="module">
 import * as THREE from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
+
+// Largest distance between three.js's playback at each keyframe and the reference npy frames.
+async function compareFrames(gltf, clip, mixer) {
+  const bytes = await (await fetch("/reference.npy")).arrayBuffer();
+  const view = new DataView(bytes);
+  const major = view.getUint8(6);
+  const headerLength = major === 1 ? view.getUint16(8, true) : view.getUint32(8, true);
+  const start = (major === 1 ? 10 : 12) + headerLength;
+  const header = new TextDecoder().decode(new Uint8Array(bytes, 0, start));
+  if (!header.includes("'<f4'") || header.includes("'fortran_order': True")) throw new Error("the reference must be C-order float32 npy");
+  const [frames, vertices] = header.match(/'shape': \\((\\d+), (\\d+), 3\\)/).slice(1).map(Number);
+  const want = new Float32Array(bytes, start, frames * vertices * 3);
+  let mesh = null;
+  gltf.scene.traverse((o) => { if (o.isMesh) mesh = o; });
+  if (mesh.geometry.attributes.position.count !== vertices) throw new Error("vertex counts differ: " + mesh.geometry.attributes.position.count + " vs " + vertices);
+  const times = clip.tracks[0].times;
+  if (times.length !== frames) throw new Error(times.length + " keyframes vs " + frames + " reference frames");
+  const p = new THREE.Vector3();
+  let worst = 0;
+  for (let t = 0; t < frames; t++) {
+    mixer.setTime(times[t]);
+    gltf.scene.updateMatrixWorld(true);
+    for (let v = 0; v < vertices; v++) {
+      mesh.getVertexPosition(v, p).applyMatrix4(mesh.matrixWorld);
+      const i = 3 * (t * vertices + v);
+      worst = Math.max(worst, Math.hypot(p.x - want[i], p.y - want[i + 1], p.z - want[i + 2]));
+    }
+  }
+  return { frames, vertices, worst };
+}
+
 try {
   const frames = ${frames}, width = ${width}, height = ${height}, yaw = ${yaw} * Math.PI / 180;
   const canvas = document.getElementById("c");
@@ -100,6 +137,7 @@ try {
     label.textContent = "t = " + t.toFixed(2) + " s";
     captions.appendChild(label);
   }
+  if (${reference !== null}) window.compareResult = await compareFrames(gltf, clip, mixer);
   window.renderDone = "ok";
 } catch (err) {
   window.renderDone = "error: " + (err && err.stack || err);
@@ -117,6 +155,7 @@ try {
     const url = new URL(route.request().url());
     if (url.pathname === "/index.html") return route.fulfill({ body: page_html, contentType: "text/html" });
     if (url.pathname === "/model.glb") return route.fulfill({ body: model, contentType: "model/gltf-binary" });
+    if (url.pathname === "/reference.npy" && reference) return route.fulfill({ body: reference, contentType: "application/octet-stream" });
     if (url.pathname.startsWith("/three/")) {
       const file = path.join(here, "node_modules", url.pathname);
       try {
@@ -134,6 +173,11 @@ try {
   if (done !== "ok") throw new Error(done);
   await writeFile(output, await page.locator("#stage").screenshot());
   console.log(`render-gltf: ${input} -> ${output} (${frames} frames of ${width}x${height})`);
+  if (reference) {
+    const r = await page.evaluate(() => window.compareResult);
+    console.log(`render-gltf: three.js playback vs ${compare}: largest vertex distance ${r.worst.toExponential(3)} over ${r.frames} keyframes of ${r.vertices} vertices`);
+    if (!(r.worst < 1e-4)) process.exitCode = 1;
+  }
 } finally {
   await browser.close();
 }

@@ -192,7 +192,7 @@ fn export_writes_obj_frames_and_npy_in_the_training_vertex_order() {
 
 #[test]
 fn bad_input_gets_one_clear_error_and_leaves_nothing_behind() {
-    let (dir, data, model) = fixture();
+    let (dir, _, model) = fixture();
     let out = dir.path().join("never");
     let m = s(model);
     fails(
@@ -263,7 +263,12 @@ fn bad_input_gets_one_clear_error_and_leaves_nothing_behind() {
         &["--frames"],
     );
     assert!(!out.exists(), "a failed export left {}", out.display());
+}
 
+#[test]
+fn bad_data_and_model_files_get_one_clear_error() {
+    let (dir, _, _) = fixture();
+    let out = dir.path().join("never-trained");
     let missing = dir.path().join("no-such-folder");
     fails(&["train", s(&missing), "-o", s(&out)], &["no-such-folder"]);
     let broken = dir.path().join("broken.facegen");
@@ -303,7 +308,6 @@ fn bad_input_gets_one_clear_error_and_leaves_nothing_behind() {
         &["soft_affection.npy"],
     );
     assert!(!out.exists(), "a failed training left {}", out.display());
-    let _ = data;
 }
 
 #[test]
@@ -317,7 +321,7 @@ fn demo_trains_and_exports_the_fig5_sequences() {
     assert!(out_dir.join("demo.facegen").exists());
     let exported: Vec<_> = std::fs::read_dir(&out_dir)
         .unwrap()
-        .filter_map(|e| e.ok())
+        .filter_map(Result::ok)
         .filter(|e| e.path().is_dir())
         .collect();
     assert_eq!(exported.len(), 5, "{out}");
