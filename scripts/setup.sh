@@ -3,16 +3,19 @@
 # installs only what is missing. Needs root (or sudo) for apt.
 #  - mesa-vulkan-drivers + libvulkan1: lavapipe, a software Vulkan adapter, so the viewer's GPU
 #    tests and headless screenshots run without a GPU.
+#  - fonts-dejavu-core: DejaVu Sans, the font `facegen plot` lays out figure text with.
 #  - gltf-validator (npm, into tools/node_modules): the Khronos glTF validator the export tests use.
 #  - numpy, safetensors (pip): a test reads the model file from Python.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-apt_packages=(mesa-vulkan-drivers libvulkan1)
+apt_packages=(mesa-vulkan-drivers libvulkan1 fonts-dejavu-core)
 missing=()
 for p in "${apt_packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
 done
+# node + npm (Debian's, when there is none): they run the glTF validator.
+command -v npm >/dev/null 2>&1 || missing+=(nodejs npm)
 if [ ${#missing[@]} -gt 0 ]; then
   sudo_cmd=""
   [ "$(id -u)" -ne 0 ] && sudo_cmd="sudo"

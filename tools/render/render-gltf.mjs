@@ -3,10 +3,12 @@
 // AnimationMixer in headless Chromium, side by side in one PNG: what a web viewer plays.
 //
 // Usage: node tools/render/render-gltf.mjs FILE.glb OUT.png [--frames N] [--size WxH] [--yaw DEG]
-//                                          [--compare FRAMES.npy] [--chromium PATH]
+//                                          [--zoom Z] [--aim F] [--compare FRAMES.npy] [--chromium PATH]
 //   --frames N   frames spread evenly over the animation, first and last included (default 5)
 //   --size WxH   size of each frame (default 320x400)
 //   --yaw DEG    camera turned about the vertical axis from straight ahead (+z) (default 20)
+//   --zoom Z     closer than the framing of the whole first frame by this factor (default 1)
+//   --aim F      aim at this fraction of the first frame's height, 0 bottom, 1 top (default 0.5)
 //   --compare    also play every keyframe in three.js (Mesh.getVertexPosition: morph targets on the
 //                CPU, then the node transforms) and print the largest distance to these frames
 //                (float32 npy, frames x vertices x 3, e.g. `facegen export --format npy`, same
@@ -33,10 +35,12 @@ const option = (name, fallback) => {
 const frames = Number(option("--frames", "5"));
 const [width, height] = option("--size", "320x400").split("x").map(Number);
 const yaw = Number(option("--yaw", "20"));
+const zoom = Number(option("--zoom", "1"));
+const aim = Number(option("--aim", "0.5"));
 const executablePath = option("--chromium", "/usr/bin/chromium");
 const compare = option("--compare", null);
-if (args.length !== 2 || !(frames >= 1) || !(width > 0) || !(height > 0)) {
-  console.error("usage: node tools/render/render-gltf.mjs FILE.glb OUT.png [--frames N] [--size WxH] [--yaw DEG] [--chromium PATH]");
+if (args.length !== 2 || !(frames >= 1) || !(width > 0) || !(height > 0) || !(zoom > 0) || !(aim >= 0 && aim <= 1)) {
+  console.error("usage: node tools/render/render-gltf.mjs FILE.glb OUT.png [--frames N] [--size WxH] [--yaw DEG] [--zoom Z] [--aim F] [--compare FRAMES.npy] [--chromium PATH]");
   process.exit(2);
 }
 const [input, output] = args;
@@ -60,7 +64,7 @@ import * as THREE from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 
 // Largest distance between three.js's playback at each keyframe and the reference npy frames.
-async function compareFrames(gltf, clip, mixer) {
+async function compareFrames(gltf, clip, show) {
   const bytes = await (await fetch("/reference.npy")).arrayBuffer();
   const view = new DataView(bytes);
   const major = view.getUint8(6);
@@ -78,8 +82,7 @@ async function compareFrames(gltf, clip, mixer) {
   const p = new THREE.Vector3();
   let worst = 0;
   for (let t = 0; t < frames; t++) {
-    mixer.setTime(times[t]);
-    gltf.scene.updateMatrixWorld(true);
+    show(times[t]);
     for (let v = 0; v < vertices; v++) {
       mesh.getVertexPosition(v, p).applyMatrix4(mesh.matrixWorld);
       const i = 3 * (t * vertices + v);
@@ -106,30 +109,37 @@ try {
   const clip = gltf.animations[0];
   if (!clip) throw new Error("the file has no animation");
   const mixer = new THREE.AnimationMixer(gltf.scene);
-  mixer.clipAction(clip).play();
+  // Played once and held: with the default loop, t = duration would wrap to the first frame.
+  const action = mixer.clipAction(clip);
+  action.setLoop(THREE.LoopOnce, 1);
+  action.clampWhenFinished = true;
+  action.play();
+  // Shows time t: restarts the action (a finished LoopOnce action no longer advances).
+  const show = (t) => { action.reset().play(); mixer.setTime(t); gltf.scene.updateMatrixWorld(true); };
 
   // Frame the first keyframe's bounds, seen from the front (+z), turned by yaw.
-  mixer.setTime(0);
-  gltf.scene.updateMatrixWorld(true);
+  show(0);
   const box = new THREE.Box3();
   gltf.scene.traverse((o) => { if (o.isMesh) { o.geometry.computeBoundingBox(); box.union(o.geometry.boundingBox.clone().applyMatrix4(o.matrixWorld)); } });
   const centre = box.getCenter(new THREE.Vector3());
+  centre.y = box.min.y + ${aim} * (box.max.y - box.min.y);
   const size = box.getSize(new THREE.Vector3());
   const camera = new THREE.PerspectiveCamera(22, width / height, 0.01 * size.length(), 100 * size.length());
-  const distance = 1.15 * Math.max(size.y, size.x * height / width) / (2 * Math.tan(THREE.MathUtils.degToRad(11)));
+  const distance = 1.1 / ${zoom} * Math.max(size.y, size.x * height / width) / (2 * Math.tan(THREE.MathUtils.degToRad(11)));
   camera.position.set(centre.x + distance * Math.sin(yaw), centre.y, centre.z + distance * Math.cos(yaw));
   camera.lookAt(centre);
 
   const extras = gltf.parser.json.asset.extras?.facegen;
-  const describe = (mix) => mix ? Object.entries(mix.expression).filter(([, w]) => w > 0).map(([n, w]) => w === 1 ? n : n + " " + w.toFixed(2)).join(" + ") : "";
-  document.getElementById("title").textContent = extras
-    ? describe(extras.from) + (extras.to ? "  \\u2192  " + describe(extras.to) : "") + "   (" + clip.duration.toFixed(2) + " s, three.js " + THREE.REVISION + ")"
-    : "three.js " + THREE.REVISION;
+  const weights = (named) => Object.entries(named).filter(([, w]) => w > 0).map(([n, w]) => w === 1 ? n : n + " " + w.toFixed(2)).join(" + ");
+  const describe = (mix) => "style " + weights(mix.style) + ", geometry " + weights(mix.geometry) + ", " + weights(mix.expression);
+  document.getElementById("title").textContent = (extras
+    ? describe(extras.from) + (extras.to ? "  \\u2192  " + describe(extras.to) : "")
+    : "") + "   (" + clip.duration.toFixed(2) + " s, played by three.js r" + THREE.REVISION + ")";
   renderer.setScissorTest(true);
   const captions = document.getElementById("captions");
   for (let i = 0; i < frames; i++) {
     const t = frames === 1 ? 0 : clip.duration * i / (frames - 1);
-    mixer.setTime(t);
+    show(t);
     renderer.setViewport(i * width, 0, width, height);
     renderer.setScissor(i * width, 0, width, height);
     renderer.render(scene, camera);
@@ -137,7 +147,7 @@ try {
     label.textContent = "t = " + t.toFixed(2) + " s";
     captions.appendChild(label);
   }
-  if (${reference !== null}) window.compareResult = await compareFrames(gltf, clip, mixer);
+  if (${reference !== null}) window.compareResult = await compareFrames(gltf, clip, show);
   window.renderDone = "ok";
 } catch (err) {
   window.renderDone = "error: " + (err && err.stack || err);

@@ -27,6 +27,7 @@ pub enum Command {
     #[command(after_help = "Example:\n  facegen train data/ -o smiles.facegen\n\n\
 Data layouts: <DATA>/<person>/<expression>/*.obj (one obj per frame), or \
 <DATA>/<person>/<expression>.npy (frames x vertices x 3) with <DATA>/topology.obj, \
+<DATA>/<person>/<expression>.glb (a morph-target animation, e.g. a facegen glb export), \
 or a <DATA>/dataset.toml naming the sequences.")]
     Train(TrainArgs),
     /// Show what a model contains.
@@ -245,8 +246,13 @@ pub struct AnalyzeArgs {
     /// person: their neutral face is estimated from all of them.
     #[arg(long, num_args = 1..)]
     pub reference: Vec<PathBuf>,
-    /// Print JSON: expression, expression_weights, style_weights (name -> weight), style_vector,
-    /// expression_vector, residuals (type -> RMS residual), residual, motion_rms, reference_errors (path -> error).
+    /// Print JSON with keys "expression" (the type), "expression_weights" and "style_weights"
+    /// (name -> weight), "style_vector", "expression_vector", "residuals" (type -> RMS residual),
+    /// "residual", "motion_rms" and, with --reference, "reference_errors" (path -> error).
+    #[allow(
+        clippy::doc_markdown,
+        reason = "--help text: JSON keys are shown as they are spelled"
+    )]
     #[arg(long)]
     pub json: bool,
 }
@@ -308,6 +314,7 @@ pub struct PlotArgs {
 }
 
 #[derive(Debug, Args)]
+#[allow(clippy::struct_excessive_bools, reason = "independent command-line switches")]
 pub struct ViewArgs {
     /// Model file.
     pub model: PathBuf,
@@ -338,21 +345,27 @@ pub struct ViewArgs {
     /// Draw the polygon edges.
     #[arg(long)]
     pub wireframe: bool,
+    /// Camera magnification over the framing on open (1: the whole mesh in view).
+    #[arg(long, default_value_t = 1.0)]
+    pub zoom: f32,
     /// Render one frame offscreen (no window) and write it to this PNG file.
     #[arg(long, conflicts_with = "bench")]
     pub screenshot: Option<PathBuf>,
     /// Render offscreen and print the adapter, frame times, fps and compute time.
     #[arg(long)]
     pub bench: bool,
-    /// Frames to time with --bench.
-    #[arg(long, default_value_t = 300)]
-    pub frames: usize,
+    /// Frames to time with --bench (default 300); in the window: close after this many frames
+    /// and print the frame times (for scripted checks).
+    #[arg(long)]
+    pub frames: Option<usize>,
     /// Image size of --screenshot and --bench, WIDTHxHEIGHT.
+    #[allow(clippy::doc_markdown, reason = "--help text")]
     #[arg(long, default_value = "1280x720")]
     pub size: String,
-    /// Samples per pixel of the face image: 4 (smooth edges) or 1 (faster without a GPU).
-    #[arg(long, default_value_t = 4)]
-    pub samples: u32,
+    /// Samples per pixel of the face image, 1 or 4 (default: 4 on a GPU and for --screenshot,
+    /// 1 on a software rasterizer).
+    #[arg(long)]
+    pub samples: Option<u32>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -9,7 +9,10 @@ use std::sync::OnceLock;
 use facegen_core::read::read_sequence;
 
 fn facegen(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_facegen")).args(args).output().expect("the facegen binary runs")
+    Command::new(env!("CARGO_BIN_EXE_facegen"))
+        .args(args)
+        .output()
+        .expect("the facegen binary runs")
 }
 
 fn ok(args: &[&str]) -> String {
@@ -45,7 +48,9 @@ fn max_distance(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
     a.chunks_exact(3)
         .zip(b.chunks_exact(3))
-        .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
+        .map(|(p, q)| {
+            ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+        })
         .fold(0.0, f32::max)
 }
 
@@ -53,7 +58,12 @@ fn max_distance(a: &[f32], b: &[f32]) -> f32 {
 fn glb_and_gltf_exports_reproduce_the_npy_export() {
     let (_, model) = fixture();
     let dir = tempfile::tempdir().unwrap();
-    let mix = ["--style", "alice=0.6,chen=0.4", "--expression", "soft_affection=0.7,coy_flirtation=0.3"];
+    let mix = [
+        "--style",
+        "alice=0.6,chen=0.4",
+        "--expression",
+        "soft_affection=0.7,coy_flirtation=0.3",
+    ];
     let cases: [(&str, &[&str]); 3] = [
         ("fixed", &[]),
         ("expression", &["--to-expression", "devious_smirk=1"]),
@@ -76,13 +86,24 @@ fn glb_and_gltf_exports_reproduce_the_npy_export() {
         with(&npy, &[]);
         // Format from the extension; and given explicitly for an unusual name.
         let said = with(&glb, &["--fps", "24"]);
-        assert!(said.contains("morph targets (glb") && said.contains("24 fps"), "{said}");
+        assert!(
+            said.contains("morph targets (glb") && said.contains("24 fps"),
+            "{said}"
+        );
         with(&gltf, &["--format", "gltf"]);
-        assert!(std::fs::read(&gltf).unwrap().starts_with(b"{"), "a .gltf is JSON");
+        assert!(
+            std::fs::read(&gltf).unwrap().starts_with(b"{"),
+            "a .gltf is JSON"
+        );
 
         let (topology, from_glb) = read_sequence(&glb).unwrap();
         // The npy reader takes its faces from a topology.obj beside the file.
-        facegen_core::export::write_topology_obj(&npy_dir.join("topology.obj"), &topology, from_glb.frame(0)).unwrap();
+        facegen_core::export::write_topology_obj(
+            &npy_dir.join("topology.obj"),
+            &topology,
+            from_glb.frame(0),
+        )
+        .unwrap();
         let (_, from_npy) = read_sequence(&npy).unwrap();
         // The reader goes by extension: a `.json` is no sequence.
         std::fs::copy(&gltf, gltf.with_extension("gltf")).unwrap();
@@ -102,16 +123,36 @@ fn bad_fps_and_unwritable_outputs_fail_cleanly() {
     let out = dir.path().join("a.glb");
     let args = |fps: &str, out: &Path| {
         let fps = format!("--fps={fps}");
-        facegen(&["export", s(model), "--style", "alice=1", "--expression", "soft_affection=1", &fps, "-o", s(out)])
+        facegen(&[
+            "export",
+            s(model),
+            "--style",
+            "alice=1",
+            "--expression",
+            "soft_affection=1",
+            &fps,
+            "-o",
+            s(out),
+        ])
     };
     for fps in ["0", "-3", "NaN"] {
         let r = args(fps, &out);
         let stderr = String::from_utf8_lossy(&r.stderr);
-        assert!(!r.status.success() && stderr.starts_with("Error: ") && stderr.contains("--fps"), "{fps}: {stderr}");
+        assert!(
+            !r.status.success() && stderr.starts_with("Error: ") && stderr.contains("--fps"),
+            "{fps}: {stderr}"
+        );
     }
     let missing = dir.path().join("no/such/dir/a.glb");
     let r = args("30", &missing);
     let stderr = String::from_utf8_lossy(&r.stderr);
-    assert!(!r.status.success() && stderr.contains("a.glb") && !stderr.contains("panicked"), "{stderr}");
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing is left behind");
+    assert!(
+        !r.status.success() && stderr.contains("a.glb") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "nothing is left behind"
+    );
 }

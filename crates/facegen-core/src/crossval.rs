@@ -310,7 +310,7 @@ fn fold(
                     model: error_at_phases(real, |u, out| model_motion(&model, &b, u, out)),
                     mean: error_at_phases(real, |u, out| linear.predict_into(&uniform, k, u, out)),
                     linear: error_at_phases(real, |u, out| {
-                        linear.predict_into(linear_alpha, k, u, out)
+                        linear.predict_into(linear_alpha, k, u, out);
                     }),
                     floor: floors[k],
                 };
@@ -460,6 +460,98 @@ mod tests {
             coefficients: Vec::new(),
             head: Vec::new(),
         }
+    }
+
+    #[test]
+    fn leave_one_out_on_the_demo_data_classifies_everything_and_beats_the_mean() {
+        let data = crate::demo::demo_dataset(&crate::demo::DemoConfig::default());
+        let lines = std::sync::Mutex::new(Vec::new());
+        let r = crossval(&data, &CrossvalConfig::default(), &|l| {
+            lines.lock().unwrap().push(l.to_owned());
+        })
+        .unwrap();
+        assert_eq!(r.folds.len(), 3);
+        assert!(
+            lines
+                .lock()
+                .unwrap()
+                .iter()
+                .any(|l| l.contains("holding out chen"))
+        );
+        let (model, linear, total) = r.accuracy();
+        assert_eq!((model, linear, total), (9, 9, 9), "{r:#?}");
+        for f in &r.folds {
+            assert_eq!(f.trained_on.len(), 2);
+            assert!(!f.trained_on.contains(&f.person));
+            assert_eq!(
+                f.sequences.iter().map(|s| s.transfers.len()).sum::<usize>(),
+                6
+            );
+            let e = f.errors();
+            assert!(
+                e.model < e.mean,
+                "{}: model {} vs mean {}",
+                f.person,
+                e.model,
+                e.mean
+            );
+            assert!(
+                e.floor < 0.1 * e.model,
+                "{}: floor {} vs model {}",
+                f.person,
+                e.floor,
+                e.model
+            );
+            for s in &f.sequences {
+                assert!((s.style_weights.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+            }
+        }
+        let o = r.errors();
+        assert!(o.model > 0.0 && o.model < o.mean);
+    }
+
+    #[test]
+    fn crossval_needs_three_persons_and_two_types() {
+        let mut data = crate::demo::demo_dataset(&crate::demo::DemoConfig::default());
+        data.sequences.retain(|s| s.person != "chen");
+        let err = crossval(&data, &CrossvalConfig::default(), &|_| {})
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("at least 3 persons") && err.contains("alice, bruno"),
+            "{err}"
+        );
+        let mut data = crate::demo::demo_dataset(&crate::demo::DemoConfig::default());
+        data.sequences.retain(|s| s.expression == "coy_flirtation");
+        let err = crossval(&data, &CrossvalConfig::default(), &|_| {})
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("only one"), "{err}");
+        let data = crate::demo::demo_dataset(&crate::demo::DemoConfig::default());
+        let config = CrossvalConfig {
+            hold_out: Some(vec!["zoe".into()]),
+            ..CrossvalConfig::default()
+        };
+        let err = crossval(&data, &config, &|_| {}).unwrap_err().to_string();
+        assert!(err.contains("'zoe'"), "{err}");
+    }
+
+    #[test]
+    fn a_perfect_prediction_has_zero_error() {
+        let phases = vec![0.0, 0.3, 0.6, 1.0];
+        let values: Vec<f32> = phases
+            .iter()
+            .flat_map(|&u: &f64| [u as f32, 2.0 * u as f32, 0.0])
+            .collect();
+        let o = observation(phases, &values);
+        let exact = error_at_phases(&o, |u, out| {
+            out.copy_from_slice(&[u as f32, 2.0 * u as f32, 0.0]);
+        });
+        assert!(exact < 1e-7);
+        let shifted = error_at_phases(&o, |u, out| {
+            out.copy_from_slice(&[u as f32, 2.0 * u as f32, 0.5]);
+        });
+        assert!((shifted - 0.5).abs() < 1e-6, "{shifted}");
     }
 
     #[test]

@@ -49,6 +49,9 @@ use crate::train::{
 };
 use crate::{Error, Result};
 
+/// Columns per parallel block of [`MotionMetric::apply`].
+const METRIC_BLOCK: usize = 2048;
+
 /// Points on the circle that [`cycle_gram`] averages over.
 const GRAM_SAMPLES: usize = 1024;
 
@@ -217,7 +220,7 @@ pub fn model_motion(model: &Model, coefficients: &[f32], u: f64, out: &mut [f32]
 #[must_use]
 pub fn error_at_equal_phase(model: &Model, sequence: &Observation, reference: &Observation) -> f64 {
     error_at_phases(reference, |u, out| {
-        model_motion(model, &sequence.coefficients, u, out)
+        model_motion(model, &sequence.coefficients, u, out);
     })
 }
 
@@ -272,13 +275,12 @@ impl MotionMetric {
             .collect();
         let mut out = vec![0.0_f32; k * d];
         // Column blocks in parallel: out[r, block] = sum_l G[r, l] x[l, block].
-        const BLOCK: usize = 2048;
         let blocks: Vec<(usize, Vec<f32>)> = (0..d)
-            .step_by(BLOCK)
+            .step_by(METRIC_BLOCK)
             .collect::<Vec<_>>()
             .into_par_iter()
             .map(|start| {
-                let w = BLOCK.min(d - start);
+                let w = METRIC_BLOCK.min(d - start);
                 let mut acc = vec![0.0_f32; k * w];
                 for l in 0..k {
                     let src = &x[l * d + start..l * d + start + w];
@@ -293,7 +295,7 @@ impl MotionMetric {
             })
             .collect();
         for (start, acc) in blocks {
-            let w = BLOCK.min(d - start);
+            let w = METRIC_BLOCK.min(d - start);
             for r in 0..k {
                 out[r * d + start..r * d + start + w].copy_from_slice(&acc[r * w..(r + 1) * w]);
             }
@@ -726,84 +728,22 @@ pub fn add_person(
     sequences: &[&Sequence],
     expressions: &[Option<usize>],
 ) -> Result<(Model, AddedPerson)> {
-    let name = name.trim();
-    if name.is_empty() {
-        return Err(Error::Config(
-            "the new person needs a non-empty name".into(),
-        ));
-    }
-    if model.person_index(name).is_some() {
-        return Err(Error::Config(format!(
-            "a person named '{name}' is already in the model ({}); choose another name",
-            model.persons().join(", ")
-        )));
-    }
-    if expressions.len() != sequences.len() {
-        return Err(Error::Config(format!(
-            "{} sequences but {} expression labels",
-            sequences.len(),
-            expressions.len()
-        )));
-    }
-    if let Some(&Some(j)) = expressions
-        .iter()
-        .find(|e| e.is_some_and(|j| j >= model.expressions().len()))
-    {
-        return Err(Error::Config(format!(
-            "expression index {j} is out of range"
-        )));
-    }
+    let name = check_new_person(model, name, sequences.len(), expressions)?;
     let estimator = Estimator::new(model)?;
     let observed = observe(model, sequences)?;
-
-    // Types: given, or the best one by Eq. 17.
-    let cells = &estimator.motion;
-    let projections: Vec<Projection> = observed
+    let types = expression_types(model, &estimator, &observed, sequences, expressions)?;
+    let motion: Vec<&[f32]> = observed
         .sequences
         .iter()
-        .map(|o| cells.project(&o.coefficients))
+        .map(|o| o.coefficients.as_slice())
         .collect();
-    let types: Vec<usize> = projections
-        .iter()
-        .zip(expressions)
-        .map(|(p, given)| given.unwrap_or_else(|| cells.space.analyze(p).expression))
-        .collect();
-    for (i, &j) in types.iter().enumerate() {
-        if let Some(k) = types[..i].iter().position(|&t| t == j) {
-            return Err(Error::Dataset(format!(
-                "{} and {} are both '{}' ({}); give each expression type at most once",
-                sequences[k].source.display(),
-                sequences[i].source.display(),
-                model.expressions[j],
-                if expressions[i].is_some() && expressions[k].is_some() {
-                    "as labelled"
-                } else {
-                    "as classified"
-                }
-            )));
-        }
-    }
-    let x = model.expressions().len();
-    let betas: Vec<Vec<f64>> = types.iter().map(|&j| one_hot(x, j)).collect();
-    let pairs: Vec<(&Projection, &[f64])> = projections
-        .iter()
-        .zip(&betas)
-        .map(|(p, b)| (p, b.as_slice()))
-        .collect();
-    let (alpha, r2) = cells.space.fit_style(&pairs);
-
-    let head_cells = &estimator.head;
-    let head_projections: Vec<Projection> = observed
+    let (alpha, r2) = style_of(&estimator.motion, &motion, &types);
+    let head: Vec<&[f32]> = observed
         .sequences
         .iter()
-        .map(|o| head_cells.project(&o.head))
+        .map(|o| o.head.as_slice())
         .collect();
-    let head_pairs: Vec<(&Projection, &[f64])> = head_projections
-        .iter()
-        .zip(&betas)
-        .map(|(p, b)| (p, b.as_slice()))
-        .collect();
-    let (head_alpha, _) = head_cells.space.fit_style(&head_pairs);
+    let (head_alpha, _) = style_of(&estimator.head, &head, &types);
 
     let mut new = model.clone();
     new.persons.push(name.to_owned());
@@ -816,6 +756,7 @@ pub fn add_person(
     new.geometry = geometry_model(&neutrals, model.config.style_rank)?;
     let samples = model.frame_counts.iter().copied().max().unwrap_or(2);
     let persons = model.persons().len();
+    let x = model.expressions().len();
     for j in 0..x {
         if let Some(i) = types.iter().position(|&t| t == j) {
             new.timing.push(observed.sequences[i].timing());
@@ -846,6 +787,88 @@ pub fn add_person(
         fit,
     };
     Ok((new, added))
+}
+
+/// The trimmed name, if it is new to the model and the labels fit the sequences.
+fn check_new_person<'n>(
+    model: &Model,
+    name: &'n str,
+    sequences: usize,
+    expressions: &[Option<usize>],
+) -> Result<&'n str> {
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(Error::Config(
+            "the new person needs a non-empty name".into(),
+        ));
+    }
+    if model.person_index(name).is_some() {
+        return Err(Error::Config(format!(
+            "a person named '{name}' is already in the model ({}); choose another name",
+            model.persons().join(", ")
+        )));
+    }
+    if expressions.len() != sequences {
+        return Err(Error::Config(format!(
+            "{sequences} sequences but {} expression labels",
+            expressions.len()
+        )));
+    }
+    if let Some(&Some(j)) = expressions
+        .iter()
+        .find(|e| e.is_some_and(|j| j >= model.expressions().len()))
+    {
+        return Err(Error::Config(format!(
+            "expression index {j} is out of range"
+        )));
+    }
+    Ok(name)
+}
+
+/// Each sequence's type: given, or the best one by Eq. 17; each type at most once.
+fn expression_types(
+    model: &Model,
+    estimator: &Estimator<'_>,
+    observed: &PersonObservation,
+    sequences: &[&Sequence],
+    expressions: &[Option<usize>],
+) -> Result<Vec<usize>> {
+    let types: Vec<usize> = observed
+        .sequences
+        .iter()
+        .zip(expressions)
+        .map(|(o, given)| given.unwrap_or_else(|| estimator.analyze(o).expression))
+        .collect();
+    for (i, &j) in types.iter().enumerate() {
+        if let Some(k) = types[..i].iter().position(|&t| t == j) {
+            return Err(Error::Dataset(format!(
+                "{} and {} are both '{}' ({}); give each expression type at most once",
+                sequences[k].source.display(),
+                sequences[i].source.display(),
+                model.expressions[j],
+                if expressions[i].is_some() && expressions[k].is_some() {
+                    "as labelled"
+                } else {
+                    "as classified"
+                }
+            )));
+        }
+    }
+    Ok(types)
+}
+
+/// Convex style weights for coefficient matrices of known types, together (Eq. 17), and the
+/// summed squared residual.
+fn style_of(cells: &TuckerCells<'_>, coefficients: &[&[f32]], types: &[usize]) -> (Vec<f64>, f64) {
+    let x = cells.space.expressions;
+    let projections: Vec<Projection> = coefficients.iter().map(|c| cells.project(c)).collect();
+    let betas: Vec<Vec<f64>> = types.iter().map(|&j| one_hot(x, j)).collect();
+    let pairs: Vec<(&Projection, &[f64])> = projections
+        .iter()
+        .zip(&betas)
+        .map(|(p, b)| (p, b.as_slice()))
+        .collect();
+    cells.space.fit_style(&pairs)
 }
 
 /// Appends the style row `S^T \alpha` (a convex mix of the existing rows).
@@ -880,19 +903,38 @@ mod tests {
         let model = train(&data, &TrainConfig::default()).unwrap();
         let estimator = Estimator::new(&model).unwrap();
         for (p, person) in model.persons().iter().enumerate() {
-            let row: Vec<&Sequence> = data.sequences.iter().filter(|s| &s.person == person).collect();
+            let row: Vec<&Sequence> = data
+                .sequences
+                .iter()
+                .filter(|s| &s.person == person)
+                .collect();
             let observed = observe(&model, &row).unwrap();
             for (s, o) in row.iter().zip(&observed.sequences) {
                 let a = estimator.analyze(o);
-                assert_eq!(model.expressions()[a.expression], s.expression, "{person}/{}", s.expression);
-                assert!(a.style_weights[p] > 0.95, "{person}/{}: style weights {:?}", s.expression, a.style_weights);
+                assert_eq!(
+                    model.expressions()[a.expression],
+                    s.expression,
+                    "{person}/{}",
+                    s.expression
+                );
+                assert!(
+                    a.style_weights[p] > 0.95,
+                    "{person}/{}: style weights {:?}",
+                    s.expression,
+                    a.style_weights
+                );
                 let sum: f64 = a.style_weights.iter().sum::<f64>();
                 assert!((sum - 1.0).abs() < 1e-9 && a.style_weights.iter().all(|&w| w >= 0.0));
                 assert!((a.expression_weights.iter().sum::<f64>() - 1.0).abs() < 1e-9);
                 // The right type fits far better than the others.
                 for (j, r) in a.residuals.iter().enumerate() {
                     if j != a.expression {
-                        assert!(*r > 3.0 * a.residuals[a.expression], "{person}/{}: residuals {:?}", s.expression, a.residuals);
+                        assert!(
+                            *r > 3.0 * a.residuals[a.expression],
+                            "{person}/{}: residuals {:?}",
+                            s.expression,
+                            a.residuals
+                        );
                     }
                 }
             }
@@ -917,27 +959,52 @@ mod tests {
         let analysis = estimator.analyze(&observed.sequences[0]);
         let alpha = &analysis.candidate_styles[j];
         for (a, b) in alpha.iter().zip(&added.style_weights) {
-            assert!((a - b).abs() < 1e-9, "{alpha:?} vs {:?}", added.style_weights);
+            assert!(
+                (a - b).abs() < 1e-9,
+                "{alpha:?} vs {:?}",
+                added.style_weights
+            );
         }
         let predicted = estimator.predict(alpha, k);
         let cell = added_model.motion_decomposition().cell(2, k);
         let scale = predicted.iter().fold(0.0_f32, |m, v| m.max(v.abs()));
-        let diff = predicted.iter().zip(&cell).fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
-        assert!(diff < 1e-5 * scale, "new cell differs from the prediction by {diff} (scale {scale})");
+        let diff = predicted
+            .iter()
+            .zip(&cell)
+            .fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
+        assert!(
+            diff < 1e-5 * scale,
+            "new cell differs from the prediction by {diff} (scale {scale})"
+        );
 
         // Neutral geometry, timing and frame count of the performed type are the person's own;
         // the training persons are unchanged.
         let face = added_model.face(&Mix::cell(&added_model, 2, k));
-        let neutral_err = face.neutral.iter().zip(&observed.neutral).fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
+        let neutral_err = face
+            .neutral
+            .iter()
+            .zip(&observed.neutral)
+            .fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
         assert!(neutral_err < 1e-4, "neutral differs by {neutral_err} cm");
         assert_eq!(added_model.timing(2, j), &observed.sequences[0].timing());
         assert_eq!(added_model.frame_count(2, j), coy.frames.count);
         for p in 0..2 {
             let before = model.face(&Mix::cell(&model, p, k));
             let after = added_model.face(&Mix::cell(&added_model, p, k));
-            let d = before.motion.iter().zip(&after.motion).fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
-            let n = before.neutral.iter().zip(&after.neutral).fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
-            assert!(d < 1e-6 && n < 1e-4, "person {p} changed: motion {d}, neutral {n}");
+            let d = before
+                .motion
+                .iter()
+                .zip(&after.motion)
+                .fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
+            let n = before
+                .neutral
+                .iter()
+                .zip(&after.neutral)
+                .fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
+            assert!(
+                d < 1e-6 && n < 1e-4,
+                "person {p} changed: motion {d}, neutral {n}"
+            );
         }
         assert!(added.fit[0].mean > 0.0 && added.fit[0].mean.is_finite());
 
@@ -950,23 +1017,36 @@ mod tests {
         let data = demo_dataset(&DemoConfig::default());
         let one = train(&demo_subset(&["alice"]), &TrainConfig::default()).unwrap();
         let coy = data.sequence("chen", "coy_flirtation").unwrap();
-        let err = add_person(&one, "chen", &[coy], &[None]).unwrap_err().to_string();
+        let err = add_person(&one, "chen", &[coy], &[None])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("one person") && err.contains("alice"), "{err}");
         assert!(Estimator::new(&one).is_err());
 
         let two = train(&demo_subset(&["alice", "bruno"]), &TrainConfig::default()).unwrap();
-        let err = add_person(&two, "bruno", &[coy], &[None]).unwrap_err().to_string();
+        let err = add_person(&two, "bruno", &[coy], &[None])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("already") && err.contains("bruno"), "{err}");
 
         let mut short = coy.clone();
         short.source = "elsewhere/smile.npy".into();
         short.frames.vertex_count = 100;
         short.frames.positions = vec![0.0; short.frames.count * 300];
-        let err = add_person(&two, "chen", &[&short], &[None]).unwrap_err().to_string();
-        assert!(err.contains("elsewhere/smile.npy") && err.contains("100") && err.contains(&two.vertex_count().to_string()), "{err}");
+        let err = add_person(&two, "chen", &[&short], &[None])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("elsewhere/smile.npy")
+                && err.contains("100")
+                && err.contains(&two.vertex_count().to_string()),
+            "{err}"
+        );
 
         let smirk = data.sequence("chen", "devious_smirk").unwrap();
-        let err = add_person(&two, "chen", &[coy, smirk], &[Some(0), Some(0)]).unwrap_err().to_string();
+        let err = add_person(&two, "chen", &[coy, smirk], &[Some(0), Some(0)])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("at most once"), "{err}");
     }
 
@@ -1090,10 +1170,10 @@ mod tests {
             .map(|i| ((i * 7 % 13) as f32 - 6.0) * 0.1)
             .collect();
         let mut direct = 0.0;
-        let n = 4096;
+        let n = 4096_u32;
         let mut out = vec![0.0_f32; d];
         for i in 0..n {
-            crate::map::evaluate_into(&x, &kernel.psi(i as f64 / n as f64), None, &mut out);
+            crate::map::evaluate_into(&x, &kernel.psi(f64::from(i) / f64::from(n)), None, &mut out);
             direct += out.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>();
         }
         direct /= f64::from(n);

@@ -20,19 +20,36 @@ const TOLERANCE: f32 = 1e-4;
 
 fn demo_model() -> &'static Model {
     static MODEL: OnceLock<Model> = OnceLock::new();
-    MODEL.get_or_init(|| facegen_core::train(&demo_dataset(&DemoConfig::default()), &TrainConfig::default()).unwrap())
+    MODEL.get_or_init(|| {
+        facegen_core::train(
+            &demo_dataset(&DemoConfig::default()),
+            &TrainConfig::default(),
+        )
+        .unwrap()
+    })
 }
 
 fn thin_plate_model() -> &'static Model {
     static MODEL: OnceLock<Model> = OnceLock::new();
     MODEL.get_or_init(|| {
-        let config = TrainConfig::default().with_kernel(Kernel::ThinPlate).with_centers(8);
+        let config = TrainConfig::default()
+            .with_kernel(Kernel::ThinPlate)
+            .with_centers(8);
         facegen_core::train(&demo_dataset(&DemoConfig::default()), &config).unwrap()
     })
 }
 
-fn mix(model: &Model, style: &[(&str, f32)], expression: &[(&str, f32)], geometry: Option<&[(&str, f32)]>) -> Mix {
-    let own = |w: &[(&str, f32)]| w.iter().map(|(n, x)| ((*n).to_owned(), *x)).collect::<Vec<_>>();
+fn mix(
+    model: &Model,
+    style: &[(&str, f32)],
+    expression: &[(&str, f32)],
+    geometry: Option<&[(&str, f32)]>,
+) -> Mix {
+    let own = |w: &[(&str, f32)]| {
+        w.iter()
+            .map(|(n, x)| ((*n).to_owned(), *x))
+            .collect::<Vec<_>>()
+    };
     let geometry = geometry.map(own);
     Mix::from_names(model, &own(style), &own(expression), geometry.as_deref()).unwrap()
 }
@@ -40,10 +57,24 @@ fn mix(model: &Model, style: &[(&str, f32)], expression: &[(&str, f32)], geometr
 /// The requests of the issue: a fixed mix, an expression transition (Fig. 6), a geometry
 /// transition (Eq. 18), and a style + expression transition (quadratic in lambda).
 fn requests(model: &Model) -> Vec<(&'static str, Synthesis)> {
-    let fixed = mix(model, &[("alice", 0.7), ("chen", 0.3)], &[("soft_affection", 0.6), ("devious_smirk", 0.4)], None);
-    let smirk = mix(model, &[("alice", 0.7), ("chen", 0.3)], &[("devious_smirk", 1.0)], None);
-    let bruno_geometry =
-        mix(model, &[("alice", 0.7), ("chen", 0.3)], &[("soft_affection", 0.6), ("devious_smirk", 0.4)], Some(&[("bruno", 1.0)]));
+    let fixed = mix(
+        model,
+        &[("alice", 0.7), ("chen", 0.3)],
+        &[("soft_affection", 0.6), ("devious_smirk", 0.4)],
+        None,
+    );
+    let smirk = mix(
+        model,
+        &[("alice", 0.7), ("chen", 0.3)],
+        &[("devious_smirk", 1.0)],
+        None,
+    );
+    let bruno_geometry = mix(
+        model,
+        &[("alice", 0.7), ("chen", 0.3)],
+        &[("soft_affection", 0.6), ("devious_smirk", 0.4)],
+        Some(&[("bruno", 1.0)]),
+    );
     let chen_smirk = mix(model, &[("chen", 1.0)], &[("devious_smirk", 1.0)], None);
     let request = |from: &Mix, to: Option<&Mix>, frames: usize, head_motion: bool| Synthesis {
         from: from.clone(),
@@ -55,9 +86,18 @@ fn requests(model: &Model) -> Vec<(&'static str, Synthesis)> {
     vec![
         ("fixed", request(&fixed, None, 37, true)),
         ("fixed_no_head", request(&fixed, None, 12, false)),
-        ("expression_transition", request(&fixed, Some(&smirk), 41, true)),
-        ("geometry_transition", request(&fixed, Some(&bruno_geometry), 30, true)),
-        ("style_and_expression_transition", request(&fixed, Some(&chen_smirk), 45, true)),
+        (
+            "expression_transition",
+            request(&fixed, Some(&smirk), 41, true),
+        ),
+        (
+            "geometry_transition",
+            request(&fixed, Some(&bruno_geometry), 30, true),
+        ),
+        (
+            "style_and_expression_transition",
+            request(&fixed, Some(&chen_smirk), 45, true),
+        ),
     ]
 }
 
@@ -80,8 +120,10 @@ fn evaluate(path: &Path) -> (Vec<Vec<f32>>, Vec<f32>, gltf::Document) {
     let primitive = mesh_node.mesh().unwrap().primitives().next().unwrap();
     let reader = primitive.reader(data);
     let base: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
-    let targets: Vec<Vec<[f32; 3]>> =
-        reader.read_morph_targets().map(|(positions, _, _)| positions.unwrap().collect()).collect();
+    let targets: Vec<Vec<[f32; 3]>> = reader
+        .read_morph_targets()
+        .map(|(positions, _, _)| positions.unwrap().collect())
+        .collect();
 
     let animation = doc.animations().next().unwrap();
     let mut times = Vec::new();
@@ -89,7 +131,10 @@ fn evaluate(path: &Path) -> (Vec<Vec<f32>>, Vec<f32>, gltf::Document) {
     let mut translations: Vec<(usize, Vec<[f32; 3]>)> = Vec::new();
     let mut rotations: Vec<(usize, Vec<[f32; 4]>)> = Vec::new();
     for channel in animation.channels() {
-        assert_eq!(channel.sampler().interpolation(), gltf::animation::Interpolation::Linear);
+        assert_eq!(
+            channel.sampler().interpolation(),
+            gltf::animation::Interpolation::Linear
+        );
         let r = channel.reader(data);
         times = r.read_inputs().unwrap().collect();
         let node = channel.target().node().index();
@@ -98,9 +143,15 @@ fn evaluate(path: &Path) -> (Vec<Vec<f32>>, Vec<f32>, gltf::Document) {
                 assert_eq!(node, mesh_node.index());
                 weights = w.into_f32().collect();
             }
-            gltf::animation::util::ReadOutputs::Translations(t) => translations.push((node, t.collect())),
-            gltf::animation::util::ReadOutputs::Rotations(q) => rotations.push((node, q.into_f32().collect())),
-            gltf::animation::util::ReadOutputs::Scales(_) => panic!("facegen writes no scale channel"),
+            gltf::animation::util::ReadOutputs::Translations(t) => {
+                translations.push((node, t.collect()));
+            }
+            gltf::animation::util::ReadOutputs::Rotations(q) => {
+                rotations.push((node, q.into_f32().collect()));
+            }
+            gltf::animation::util::ReadOutputs::Scales(_) => {
+                panic!("facegen writes no scale channel")
+            }
         }
     }
     assert_eq!(weights.len(), times.len() * targets.len());
@@ -114,7 +165,12 @@ fn evaluate(path: &Path) -> (Vec<Vec<f32>>, Vec<f32>, gltf::Document) {
 
     let frames = (0..times.len())
         .map(|t| {
-            let mut world = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+            let mut world = [
+                [1.0, 0.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0, 0.0],
+                [0.0, 0.0, 1.0, 0.0],
+                [0.0, 0.0, 0.0, 1.0],
+            ];
             for node in &chain {
                 let (mut translation, mut rotation, scale) = node.transform().decomposed();
                 if let Some((_, keys)) = translations.iter().find(|(n, _)| *n == node.index()) {
@@ -123,7 +179,12 @@ fn evaluate(path: &Path) -> (Vec<Vec<f32>>, Vec<f32>, gltf::Document) {
                 if let Some((_, keys)) = rotations.iter().find(|(n, _)| *n == node.index()) {
                     rotation = keys[t];
                 }
-                let local = gltf::scene::Transform::Decomposed { translation, rotation, scale }.matrix();
+                let local = gltf::scene::Transform::Decomposed {
+                    translation,
+                    rotation,
+                    scale,
+                }
+                .matrix();
                 world = mul(&world, &local);
             }
             let w = &weights[t * targets.len()..(t + 1) * targets.len()];
@@ -136,7 +197,9 @@ fn evaluate(path: &Path) -> (Vec<Vec<f32>>, Vec<f32>, gltf::Document) {
                             q[k] += wi * target[v][k];
                         }
                     }
-                    (0..3).map(move |r| world[0][r] * q[0] + world[1][r] * q[1] + world[2][r] * q[2] + world[3][r])
+                    (0..3).map(move |r| {
+                        world[0][r] * q[0] + world[1][r] * q[1] + world[2][r] * q[2] + world[3][r]
+                    })
                 })
                 .collect()
         })
@@ -158,7 +221,10 @@ fn max_deviation(frames: &[Vec<f32>], npy: &Array3<f32>) -> f32 {
     for (i, frame) in frames.iter().enumerate() {
         assert_eq!(frame.len(), 3 * v);
         for (j, p) in frame.chunks_exact(3).enumerate() {
-            let d = (0..3).map(|k| (p[k] - npy[[i, j, k]]).powi(2)).sum::<f32>().sqrt();
+            let d = (0..3)
+                .map(|k| (p[k] - npy[[i, j, k]]).powi(2))
+                .sum::<f32>()
+                .sqrt();
             worst = worst.max(d);
         }
     }
@@ -169,31 +235,57 @@ fn max_deviation(frames: &[Vec<f32>], npy: &Array3<f32>) -> f32 {
 fn glb_and_gltf_reproduce_the_npy_export_at_every_keyframe() {
     let dir = tempfile::tempdir().unwrap();
     let mut report = Vec::new();
-    for (model_name, model) in [("gaussian", demo_model()), ("thin-plate", thin_plate_model())] {
+    for (model_name, model) in [
+        ("gaussian", demo_model()),
+        ("thin-plate", thin_plate_model()),
+    ] {
         for (name, request) in requests(model) {
             let npy = npy_frames(model, &request, dir.path());
             for format in [GltfFormat::Glb, GltfFormat::Gltf] {
-                let ext = if format == GltfFormat::Glb { "glb" } else { "gltf" };
+                let ext = if format == GltfFormat::Glb {
+                    "glb"
+                } else {
+                    "gltf"
+                };
                 let path = dir.path().join(format!("{name}.{ext}"));
                 let options = GltfOptions { format, fps: 24.0 };
                 let summary = write_gltf(&path, model, &request, &options).unwrap();
                 assert_eq!(summary.frames, request.frames);
-                assert_eq!(std::fs::metadata(&path).unwrap().len() as usize, summary.bytes);
+                assert_eq!(
+                    std::fs::metadata(&path).unwrap().len() as usize,
+                    summary.bytes
+                );
                 let (frames, times, doc) = evaluate(&path);
                 let worst = max_deviation(&frames, &npy);
-                report.push(format!("{model_name} {name}.{ext}: {} targets, max deviation {worst:.3e}", summary.targets));
-                assert!(worst < TOLERANCE, "{model_name} {name}.{ext}: max deviation {worst} from the npy export");
+                report.push(format!(
+                    "{model_name} {name}.{ext}: {} targets, max deviation {worst:.3e}",
+                    summary.targets
+                ));
+                assert!(
+                    worst < TOLERANCE,
+                    "{model_name} {name}.{ext}: max deviation {worst} from the npy export"
+                );
 
                 // Keyframe times t / fps; names and metadata present.
                 for (t, &time) in times.iter().enumerate() {
-                    assert!((time - t as f32 / 24.0).abs() < 1e-6, "{name}: key {t} at {time} s");
+                    assert!(
+                        (time - t as f32 / 24.0).abs() < 1e-6,
+                        "{name}: key {t} at {time} s"
+                    );
                 }
                 let json = doc.as_json();
                 let names = json.meshes[0].extras.as_ref().unwrap().get();
                 let names: serde_json::Value = serde_json::from_str(names).unwrap();
-                assert_eq!(names["targetNames"].as_array().unwrap().len(), summary.targets);
-                let extras: serde_json::Value = serde_json::from_str(json.asset.extras.as_ref().unwrap().get()).unwrap();
-                assert_eq!(extras["facegen"]["persons"], serde_json::json!(["alice", "bruno", "chen"]));
+                assert_eq!(
+                    names["targetNames"].as_array().unwrap().len(),
+                    summary.targets
+                );
+                let extras: serde_json::Value =
+                    serde_json::from_str(json.asset.extras.as_ref().unwrap().get()).unwrap();
+                assert_eq!(
+                    extras["facegen"]["persons"],
+                    serde_json::json!(["alice", "bruno", "chen"])
+                );
                 assert_eq!(extras["facegen"]["frames"], request.frames);
                 assert_eq!(extras["facegen"]["from"]["style"]["alice"], 0.7_f32);
             }
@@ -211,7 +303,10 @@ fn every_weight_lies_in_the_unit_interval_and_keyframes_match_synthesis() {
                 animation.weights.iter().all(|w| (0.0..=1.0).contains(w)),
                 "{name}: a weight outside [0, 1]"
             );
-            assert_eq!(animation.weights.len(), request.frames * animation.targets.len());
+            assert_eq!(
+                animation.weights.len(),
+                request.frames * animation.targets.len()
+            );
             let frames = model.synthesize(&request).unwrap();
             let mut out = vec![0.0_f32; 3 * model.vertex_count()];
             for t in 0..request.frames {
@@ -228,8 +323,15 @@ fn every_weight_lies_in_the_unit_interval_and_keyframes_match_synthesis() {
 fn target_count_follows_what_moves() {
     let model = demo_model();
     let k = model.kernel_len();
-    let counts: Vec<(&str, usize)> =
-        requests(model).iter().map(|(n, r)| (*n, MorphAnimation::new(model, r, 30.0).unwrap().targets.len())).collect();
+    let counts: Vec<(&str, usize)> = requests(model)
+        .iter()
+        .map(|(n, r)| {
+            (
+                *n,
+                MorphAnimation::new(model, r, 30.0).unwrap().targets.len(),
+            )
+        })
+        .collect();
     // K - 1 terms (the constant folds into the base) per power of lambda, plus one offset per
     // power >= 1.
     assert_eq!(
@@ -249,15 +351,37 @@ fn bad_requests_and_paths_are_errors_that_leave_nothing() {
     let model = demo_model();
     let dir = tempfile::tempdir().unwrap();
     let (_, request) = requests(model).remove(0);
-    let options = GltfOptions { format: GltfFormat::Glb, fps: 0.0 };
-    let e = write_gltf(&dir.path().join("a.glb"), model, &request, &options).unwrap_err().to_string();
+    let options = GltfOptions {
+        format: GltfFormat::Glb,
+        fps: 0.0,
+    };
+    let e = write_gltf(&dir.path().join("a.glb"), model, &request, &options)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("fps"), "{e}");
-    let short = Synthesis { frames: 1, ..request.clone() };
-    assert!(write_gltf(&dir.path().join("a.glb"), model, &short, &GltfOptions::default()).is_err());
+    let short = Synthesis {
+        frames: 1,
+        ..request.clone()
+    };
+    assert!(
+        write_gltf(
+            &dir.path().join("a.glb"),
+            model,
+            &short,
+            &GltfOptions::default()
+        )
+        .is_err()
+    );
     let missing = dir.path().join("no/such/folder/a.glb");
-    let e = write_gltf(&missing, model, &request, &GltfOptions::default()).unwrap_err().to_string();
+    let e = write_gltf(&missing, model, &request, &GltfOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("a.glb"), "{e}");
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing is left behind");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "nothing is left behind"
+    );
 }
 
 /// The ICT-FaceKit smiles (`../shared/tools/ict_smiles.json` baked as npy), if present:
@@ -268,27 +392,48 @@ fn ict_data() -> Option<std::path::PathBuf> {
     std::env::var_os("FACEGEN_ICT_NPY")
         .map(std::path::PathBuf::from)
         .into_iter()
-        .chain([repo.join("target/bench-data/ict_npy"), repo.join("../data/ict_npy")])
+        .chain([
+            repo.join("target/bench-data/ict_npy"),
+            repo.join("../data/ict_npy"),
+        ])
         .find(|p| p.join("topology.obj").is_file())
 }
 
 #[test]
 fn ict_exports_of_100_frames_reproduce_the_npy_export_and_stay_small() {
     let Some(root) = ict_data() else {
-        eprintln!("\n!!!!!!!! SKIPPED ict glTF check: no ICT data (set FACEGEN_ICT_NPY or run scripts/bench.sh) !!!!!!!!\n");
+        eprintln!(
+            "\n!!!!!!!! SKIPPED ict glTF check: no ICT data (set FACEGEN_ICT_NPY or run scripts/bench.sh) !!!!!!!!\n"
+        );
         return;
     };
-    let model = facegen_core::train(&facegen_core::read::read_dataset(&root).unwrap(), &TrainConfig::default()).unwrap();
+    let model = facegen_core::train(
+        &facegen_core::read::read_dataset(&root).unwrap(),
+        &TrainConfig::default(),
+    )
+    .unwrap();
     let m = |e: &[(&str, f32)], g: Option<&[(&str, f32)]>| mix(&model, &[("M", 1.0)], e, g);
     let soft = m(&[("soft_affection", 1.0)], None);
     let cases = [
         ("fixed", None),
-        ("expression_transition", Some(m(&[("devious_smirk", 1.0)], None))),
-        ("geometry_transition", Some(m(&[("soft_affection", 1.0)], Some(&[("S", 1.0)])))),
+        (
+            "expression_transition",
+            Some(m(&[("devious_smirk", 1.0)], None)),
+        ),
+        (
+            "geometry_transition",
+            Some(m(&[("soft_affection", 1.0)], Some(&[("S", 1.0)]))),
+        ),
     ];
     let dir = tempfile::tempdir().unwrap();
     for (name, to) in cases {
-        let request = Synthesis { from: soft.clone(), to, frames: 100, timing: None, head_motion: true };
+        let request = Synthesis {
+            from: soft.clone(),
+            to,
+            frames: 100,
+            timing: None,
+            head_motion: true,
+        };
         let npy = npy_frames(&model, &request, dir.path());
         let path = dir.path().join(format!("{name}.glb"));
         let summary = write_gltf(&path, &model, &request, &GltfOptions::default()).unwrap();
@@ -300,7 +445,11 @@ fn ict_exports_of_100_frames_reproduce_the_npy_export_and_stay_small() {
         );
         assert!(worst < TOLERANCE, "ICT {name}: {worst}");
         if name == "fixed" {
-            assert!(summary.bytes < 5_000_000, "a 100-frame fixed-mix export is {} bytes", summary.bytes);
+            assert!(
+                summary.bytes < 5_000_000,
+                "a 100-frame fixed-mix export is {} bytes",
+                summary.bytes
+            );
         }
     }
 }

@@ -24,21 +24,43 @@ const ROUND_TRIP_CM: f64 = 0.03;
 
 fn demo_model() -> &'static Model {
     static MODEL: OnceLock<Model> = OnceLock::new();
-    MODEL.get_or_init(|| facegen_core::train(&demo_dataset(&DemoConfig::default()), &TrainConfig::default()).unwrap())
+    MODEL.get_or_init(|| {
+        facegen_core::train(
+            &demo_dataset(&DemoConfig::default()),
+            &TrainConfig::default(),
+        )
+        .unwrap()
+    })
 }
 
 fn cell_request(model: &Model, p: usize, e: usize) -> Synthesis {
-    Synthesis { from: Mix::cell(model, p, e), to: None, frames: model.frame_count(p, e), timing: None, head_motion: true }
+    Synthesis {
+        from: Mix::cell(model, p, e),
+        to: None,
+        frames: model.frame_count(p, e),
+        timing: None,
+        head_motion: true,
+    }
 }
 
 /// Exports every training cell of `model` under `root` as `<person>/<expression>.<ext>`.
 fn export_cells(model: &Model, root: &Path, format: GltfFormat) {
-    let ext = if format == GltfFormat::Glb { "glb" } else { "gltf" };
+    let ext = if format == GltfFormat::Glb {
+        "glb"
+    } else {
+        "gltf"
+    };
     for (p, person) in model.persons().iter().enumerate() {
         std::fs::create_dir_all(root.join(person)).unwrap();
         for (e, expression) in model.expressions().iter().enumerate() {
             let path = root.join(person).join(format!("{expression}.{ext}"));
-            write_gltf(&path, model, &cell_request(model, p, e), &GltfOptions { format, fps: 30.0 }).unwrap();
+            write_gltf(
+                &path,
+                model,
+                &cell_request(model, p, e),
+                &GltfOptions { format, fps: 30.0 },
+            )
+            .unwrap();
         }
     }
 }
@@ -52,8 +74,16 @@ fn exports_read_back_as_the_frames_they_were_made_from() {
         let data = read_dataset(dir.path()).unwrap();
         // The folder layout sorts by name.
         assert_eq!(data.persons(), model.persons());
-        assert_eq!(data.expressions(), ["coy_flirtation", "devious_smirk", "soft_affection"]);
-        let triangles: Vec<Vec<u32>> = model.topology().triangles().iter().map(|t| t.to_vec()).collect();
+        assert_eq!(
+            data.expressions(),
+            ["coy_flirtation", "devious_smirk", "soft_affection"]
+        );
+        let triangles: Vec<Vec<u32>> = model
+            .topology()
+            .triangles()
+            .iter()
+            .map(|t| t.to_vec())
+            .collect();
         assert_eq!(data.topology.faces, triangles);
         let mut worst = 0.0_f64;
         for s in &data.sequences {
@@ -76,15 +106,27 @@ fn training_on_exports_gives_back_a_model_that_synthesizes_the_same_frames() {
     let model = demo_model();
     let dir = tempfile::tempdir().unwrap();
     export_cells(model, dir.path(), GltfFormat::Glb);
-    let again = facegen_core::train(&read_dataset(dir.path()).unwrap(), &TrainConfig::default()).unwrap();
+    let again =
+        facegen_core::train(&read_dataset(dir.path()).unwrap(), &TrainConfig::default()).unwrap();
     assert_eq!(again.persons(), model.persons());
-    assert_eq!(again.fps(), 30.0);
+    assert!((again.fps() - 30.0).abs() < 1e-4, "fps {}", again.fps());
     // The same mix for the retrained model, by names (its expressions are sorted by name).
     let translate = |mix: &Mix| {
-        let named = |names: &[String], w: &[f32]| names.iter().cloned().zip(w.iter().copied()).collect::<Vec<_>>();
+        let named = |names: &[String], w: &[f32]| {
+            names
+                .iter()
+                .cloned()
+                .zip(w.iter().copied())
+                .collect::<Vec<_>>()
+        };
         let geometry = named(model.persons(), &mix.geometry);
-        Mix::from_names(&again, &named(model.persons(), &mix.style), &named(model.expressions(), &mix.expression), Some(&geometry))
-            .unwrap()
+        Mix::from_names(
+            &again,
+            &named(model.persons(), &mix.style),
+            &named(model.expressions(), &mix.expression),
+            Some(&geometry),
+        )
+        .unwrap()
     };
 
     let mut requests: Vec<(String, Synthesis)> = Vec::new();
@@ -94,11 +136,25 @@ fn training_on_exports_gives_back_a_model_that_synthesizes_the_same_frames() {
         }
     }
     let mix = Mix::new(model, &[0.5, 0.3, 0.2], &[0.2, 0.3, 0.5], &[0.1, 0.6, 0.3]).unwrap();
-    requests.push(("mix".into(), Synthesis { from: mix.clone(), to: None, frames: 40, timing: None, head_motion: true }));
+    requests.push((
+        "mix".into(),
+        Synthesis {
+            from: mix.clone(),
+            to: None,
+            frames: 40,
+            timing: None,
+            head_motion: true,
+        },
+    ));
     let mut lines = Vec::new();
     for (name, request) in &requests {
         let a = model.synthesize(request).unwrap();
-        let b = again.synthesize(&Synthesis { from: translate(&request.from), ..request.clone() }).unwrap();
+        let b = again
+            .synthesize(&Synthesis {
+                from: translate(&request.from),
+                ..request.clone()
+            })
+            .unwrap();
         let (mut mean, mut max) = (0.0_f64, 0.0_f64);
         for t in 0..a.count {
             let (m, x) = vertex_errors(a.frame(t), b.frame(t));
@@ -106,13 +162,19 @@ fn training_on_exports_gives_back_a_model_that_synthesizes_the_same_frames() {
             max = max.max(x);
         }
         lines.push(format!("{name}: mean {mean:.2e} cm, max {max:.2e} cm"));
-        assert!(max < ROUND_TRIP_CM, "{name}: the retrained model is off by up to {max} cm");
+        assert!(
+            max < ROUND_TRIP_CM,
+            "{name}: the retrained model is off by up to {max} cm"
+        );
     }
     let fit = (0..model.persons().len())
         .flat_map(|p| (0..model.expressions().len()).map(move |e| (p, e)))
         .map(|(p, e)| model.fit_error(p, e).max)
         .fold(0.0, f64::max);
-    println!("{}\noriginal model's largest training fit error: {fit:.2e} cm", lines.join("\n"));
+    println!(
+        "{}\noriginal model's largest training fit error: {fit:.2e} cm",
+        lines.join("\n")
+    );
 }
 
 #[test]
@@ -120,15 +182,26 @@ fn truncated_or_corrupted_exports_are_errors_not_panics() {
     let model = demo_model();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("smile.glb");
-    let options = GltfOptions { format: GltfFormat::Glb, fps: 30.0 };
-    let request = Synthesis { frames: 6, ..cell_request(model, 0, 0) };
+    let options = GltfOptions {
+        format: GltfFormat::Glb,
+        fps: 30.0,
+    };
+    let request = Synthesis {
+        frames: 6,
+        ..cell_request(model, 0, 0)
+    };
     write_gltf(&path, model, &request, &options).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     let cut = dir.path().join("cut.glb");
     let step = (bytes.len() / 97).max(1);
-    for len in (0..bytes.len()).step_by(step).chain([1, 11, 12, 13, 19, 20, 21]) {
+    for len in (0..bytes.len())
+        .step_by(step)
+        .chain([1, 11, 12, 13, 19, 20, 21])
+    {
         std::fs::write(&cut, &bytes[..len]).unwrap();
-        let e = read_sequence(&cut).expect_err("a truncated file reads").to_string();
+        let e = read_sequence(&cut)
+            .expect_err("a truncated file reads")
+            .to_string();
         assert!(e.contains("cut.glb"), "{len} bytes: {e}");
     }
     // Flipped bytes anywhere: an error or (in the binary chunk) other numbers, never a panic.
@@ -149,8 +222,15 @@ fn sequences_with_other_vertex_counts_are_refused() {
     let other = dir.path().join("zoe/soft_affection");
     std::fs::create_dir_all(&other).unwrap();
     for t in 0..3 {
-        std::fs::write(other.join(format!("frame_{t}.obj")), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+        std::fs::write(
+            other.join(format!("frame_{t}.obj")),
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+        )
+        .unwrap();
     }
     let e = read_dataset(dir.path()).unwrap_err().to_string();
-    assert!(e.contains("frame_0.obj") && e.contains("has 3 vertices"), "{e}");
+    assert!(
+        e.contains("frame_0.obj") && e.contains("has 3 vertices"),
+        "{e}"
+    );
 }

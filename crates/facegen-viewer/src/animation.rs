@@ -62,7 +62,11 @@ static GENERATION: AtomicU64 = AtomicU64::new(1);
 /// Lagrange polynomials through `0, 1/2, 1` at `t`.
 #[must_use]
 pub fn lagrange(t: f64) -> [f64; 3] {
-    [2.0 * (t - 0.5) * (t - 1.0), -4.0 * t * (t - 1.0), 2.0 * t * (t - 0.5)]
+    [
+        2.0 * (t - 0.5) * (t - 1.0),
+        -4.0 * t * (t - 1.0),
+        2.0 * t * (t - 0.5),
+    ]
 }
 
 /// The model, the mix being shown and its coefficients.
@@ -110,7 +114,11 @@ impl Animation {
         let to = to.filter(|t| *t != from);
         let k = self.model.kernel_len();
         let v = self.model.vertex_count();
-        let stops: &[f64] = if to.is_some() { &[0.0, 0.5, 1.0] } else { &[0.0] };
+        let stops: &[f64] = if to.is_some() {
+            &[0.0, 0.5, 1.0]
+        } else {
+            &[0.0]
+        };
         let mut neutral = Vec::with_capacity(stops.len() * 3 * v);
         let mut motion = Vec::with_capacity(stops.len() * k * 3 * v);
         let mut head = Vec::with_capacity(stops.len() * k * POSE_DIM);
@@ -175,7 +183,13 @@ impl Animation {
     /// The `facegen export` request for what is shown.
     #[must_use]
     pub fn synthesis(&self, head_motion: bool) -> Synthesis {
-        Synthesis { from: self.from.clone(), to: self.to.clone(), frames: self.frames, timing: None, head_motion }
+        Synthesis {
+            from: self.from.clone(),
+            to: self.to.clone(),
+            frames: self.frames,
+            timing: None,
+            head_motion,
+        }
     }
 
     /// The per-frame inputs at normalized time `tau` in [0, 1].
@@ -186,7 +200,11 @@ impl Animation {
         let phase = self.timing.phase_at(tau);
         let mut psi = vec![0.0_f32; k];
         self.model.kernel_into(phase, &mut psi);
-        let a: Vec<f64> = if c.blocks == 1 { vec![1.0] } else { lagrange(tau).to_vec() };
+        let a: Vec<f64> = if c.blocks == 1 {
+            vec![1.0]
+        } else {
+            lagrange(tau).to_vec()
+        };
         let mut weights: Vec<f32> = a.iter().map(|&x| x as f32).collect();
         for &aj in &a {
             weights.extend(psi.iter().map(|&p| aj as f32 * p));
@@ -198,7 +216,12 @@ impl Animation {
             let mut h = [0.0_f32; POSE_DIM];
             let mut hj = [0.0_f32; POSE_DIM];
             for (j, &aj) in a.iter().enumerate() {
-                evaluate_into(&c.head[j * k * POSE_DIM..(j + 1) * k * POSE_DIM], &psi, None, &mut hj);
+                evaluate_into(
+                    &c.head[j * k * POSE_DIM..(j + 1) * k * POSE_DIM],
+                    &psi,
+                    None,
+                    &mut hj,
+                );
                 for (x, y) in h.iter_mut().zip(hj) {
                     *x += aj as f32 * y;
                 }
@@ -207,7 +230,11 @@ impl Animation {
         } else {
             Pose::identity(pivot)
         };
-        FrameInputs { weights, pose, phase }
+        FrameInputs {
+            weights,
+            pose,
+            phase,
+        }
     }
 
     /// How far each vertex moves from its neutral position over the cycle (the maximum over 32

@@ -1,12 +1,13 @@
 //! The window: an eframe app with the control panel on the left and the face on the right.
 
-use std::sync::Arc;
-use std::time::Instant;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use facegen_core::Model;
 
 use crate::gpu::context;
 use crate::gpu::renderer::FaceRenderer;
+use crate::headless::Timing;
 use crate::state::{ViewOptions, ViewerState};
 use crate::ui::FrameStats;
 use crate::ui::panel::{ExportUi, panel_ui};
@@ -23,14 +24,30 @@ pub struct ViewerApp {
     last_frame: Option<Instant>,
     adapter: String,
     render_state: egui_wgpu::RenderState,
+    /// Close after this many frames (scripted checks), logging the time between frames.
+    exit_after: Option<usize>,
+    frame_log: Arc<Mutex<Vec<Duration>>>,
 }
 
 impl ViewerApp {
     /// Builds the GPU side in `render_state` (eframe's, or a test's) and the state.
-    pub fn new(render_state: &egui_wgpu::RenderState, model: Arc<Model>, options: ViewOptions) -> Result<Self> {
-        let renderer = FaceRenderer::new(&render_state.device, &model, options.samples)?;
-        let resources = ViewerResources::new(&render_state.device, renderer, render_state.target_format);
-        render_state.renderer.write().callback_resources.insert(resources);
+    pub fn new(
+        render_state: &egui_wgpu::RenderState,
+        model: Arc<Model>,
+        options: ViewOptions,
+    ) -> Result<Self> {
+        let renderer = FaceRenderer::new(
+            &render_state.device,
+            &model,
+            context::live_samples(&render_state.adapter, options.samples),
+        )?;
+        let resources =
+            ViewerResources::new(&render_state.device, renderer, render_state.target_format);
+        render_state
+            .renderer
+            .write()
+            .callback_resources
+            .insert(resources);
         Ok(Self {
             state: ViewerState::new(model, options),
             export: ExportUi::default(),
@@ -39,6 +56,8 @@ impl ViewerApp {
             last_frame: None,
             adapter: context::adapter_summary(&render_state.adapter),
             render_state: render_state.clone(),
+            exit_after: None,
+            frame_log: Arc::default(),
         })
     }
 
@@ -48,19 +67,46 @@ impl ViewerApp {
         if let Some(last) = self.last_frame {
             let dt = now.duration_since(last).as_secs_f64();
             self.stats.record(dt);
+            if let Some(n) = self.exit_after {
+                let mut log = self
+                    .frame_log
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner);
+                log.push(now.duration_since(last));
+                if log.len() >= n {
+                    ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+                }
+            }
             // A stalled frame (window moved, breakpoint) does not jump the animation.
-            self.state.playback.advance(dt.min(0.1), self.state.animation.duration_secs());
+            self.state
+                .playback
+                .advance(dt.min(0.1), self.state.animation.duration_secs());
         }
         self.last_frame = Some(now);
 
-        egui::Panel::left("controls").default_size(320.0).resizable(true).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| {
-                panel_ui(ui, &mut self.state, &mut self.export, &self.stats, &self.adapter);
+        egui::Panel::left("controls")
+            .default_size(320.0)
+            .resizable(true)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    panel_ui(
+                        ui,
+                        &mut self.state,
+                        &mut self.export,
+                        &self.stats,
+                        &self.adapter,
+                    );
+                });
             });
-        });
         egui::CentralPanel::no_frame().show(ui, |ui| {
             self.viewport = Some(viewport_ui(ui, &mut self.state));
-            let error = self.render_state.renderer.read().callback_resources.get::<ViewerResources>().and_then(|r| r.error.clone());
+            let error = self
+                .render_state
+                .renderer
+                .read()
+                .callback_resources
+                .get::<ViewerResources>()
+                .and_then(|r| r.error.clone());
             if let Some(e) = error {
                 ui.colored_label(ui.visuals().error_fg_color, e);
             }
@@ -80,25 +126,51 @@ impl eframe::App for ViewerApp {
     }
 }
 
-/// Opens the viewer window (blocks until it is closed).
-pub fn run_window(model: Arc<Model>, options: ViewOptions) -> Result<()> {
+/// Opens the viewer window (blocks until it is closed). With `exit_after`, the window closes
+/// itself after that many frames and the time between frames is returned.
+pub fn run_window(
+    model: Arc<Model>,
+    options: ViewOptions,
+    exit_after: Option<usize>,
+) -> Result<Option<Timing>> {
+    let frame_log: Arc<Mutex<Vec<Duration>>> = Arc::default();
+    let log = Arc::clone(&frame_log);
     let mut setup = egui_wgpu::WgpuSetupCreateNew::without_display_handle();
     setup.device_descriptor = Arc::new(context::device_descriptor);
     let native = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default().with_title("facegen viewer").with_inner_size([1280.0, 800.0]),
+        viewport: egui::ViewportBuilder::default()
+            .with_title("facegen viewer")
+            .with_inner_size([1280.0, 800.0]),
         renderer: eframe::Renderer::Wgpu,
         multisampling: 0,
         depth_buffer: 0,
-        wgpu_options: egui_wgpu::WgpuConfiguration { wgpu_setup: egui_wgpu::WgpuSetup::CreateNew(setup), ..Default::default() },
+        wgpu_options: egui_wgpu::WgpuConfiguration {
+            wgpu_setup: egui_wgpu::WgpuSetup::CreateNew(setup),
+            ..Default::default()
+        },
         ..Default::default()
     };
     eframe::run_native(
         "facegen viewer",
         native,
         Box::new(move |cc| {
-            let render_state = cc.wgpu_render_state.as_ref().ok_or("eframe started without wgpu")?;
-            Ok(Box::new(ViewerApp::new(render_state, model, options)?))
+            let render_state = cc
+                .wgpu_render_state
+                .as_ref()
+                .ok_or("eframe started without wgpu")?;
+            let mut app = ViewerApp::new(render_state, model, options)?;
+            if exit_after.is_some() {
+                // Keep the frames coming (and timed) even when paused.
+                app.state.playback.playing = true;
+            }
+            app.exit_after = exit_after;
+            app.frame_log = log;
+            Ok(Box::new(app))
         }),
     )
-    .map_err(|e| Error::Window(e.to_string()))
+    .map_err(|e| Error::Window(e.to_string()))?;
+    let log = frame_log
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    Ok(exit_after.map(|_| Timing::of(&log)))
 }

@@ -32,9 +32,20 @@ pub fn export(model: &Model, request: &Synthesis, path: &Path) -> Result<String>
     let frames = model.synthesize(request)?;
     let format = ExportFormat::for_path(path);
     match format {
-        ExportFormat::Obj => facegen_core::export::write_obj_frames(path, model.topology(), &frames)?,
+        ExportFormat::Obj => {
+            facegen_core::export::write_obj_frames(path, model.topology(), &frames)?
+        }
         ExportFormat::Npy => facegen_core::export::write_npy(path, &frames)?,
     }
-    let what = if format == ExportFormat::Obj { "obj frames" } else { "npy" };
-    Ok(format!("wrote {} frames of {} vertices ({what}) to {}", frames.count, frames.vertex_count, path.display()))
+    let what = if format == ExportFormat::Obj {
+        "obj frames"
+    } else {
+        "npy"
+    };
+    Ok(format!(
+        "wrote {} frames of {} vertices ({what}) to {}",
+        frames.count,
+        frames.vertex_count,
+        path.display()
+    ))
 }

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use facegen_core::{Mix, Model};
 
-use crate::gpu::context::GpuContext;
+use crate::gpu::context::{self, GpuContext};
 use crate::gpu::contract::GpuContraction;
 use crate::gpu::renderer::FaceRenderer;
 use crate::gpu::target::RenderTarget;
@@ -23,20 +23,36 @@ pub struct Headless {
 }
 
 impl Headless {
-    /// `samples`: per pixel (1 or 4, [`crate::ViewOptions::samples`]).
-    pub fn new(model: &Model, size: [u32; 2], samples: u32) -> Result<Self> {
+    /// `samples`: per pixel (1 or 4; `None`: [`context::live_samples`]).
+    pub fn new(model: &Model, size: [u32; 2], samples: Option<u32>) -> Result<Self> {
         let ctx = GpuContext::headless()?;
+        let samples = context::live_samples(&ctx.adapter, samples);
         let renderer = FaceRenderer::new(&ctx.device, model, samples)?;
         let target = RenderTarget::new(&ctx.device, size, samples)?;
-        Ok(Self { ctx, renderer, target })
+        Ok(Self {
+            ctx,
+            renderer,
+            target,
+        })
     }
 
     /// Draws the state's current frame and waits for the GPU.
     pub fn draw(&mut self, state: &ViewerState) -> Result<()> {
         let [w, h] = self.target.size;
         let request = state.frame_request(w as f32 / h as f32);
-        let mut encoder = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
-        self.renderer.encode_frame(&self.ctx.device, &self.ctx.queue, &mut encoder, &self.target, &request)?;
+        let mut encoder = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame"),
+            });
+        self.renderer.encode_frame(
+            &self.ctx.device,
+            &self.ctx.queue,
+            &mut encoder,
+            &self.target,
+            &request,
+        )?;
         self.ctx.queue.submit([encoder.finish()]);
         self.ctx.wait()
     }
@@ -50,26 +66,40 @@ impl Headless {
 
 /// `WxH` -> `[W, H]`.
 pub fn parse_size(text: &str) -> Result<[u32; 2]> {
-    let bad = || Error::Settings(format!("--size: '{text}' is not WIDTHxHEIGHT (for example 1280x720)"));
+    let bad = || {
+        Error::Settings(format!(
+            "--size: '{text}' is not WIDTHxHEIGHT (for example 1280x720)"
+        ))
+    };
     let (w, h) = text.split_once(['x', 'X']).ok_or_else(bad)?;
     let w: u32 = w.trim().parse().map_err(|_| bad())?;
     let h: u32 = h.trim().parse().map_err(|_| bad())?;
     if w == 0 || h == 0 || w > 16_384 || h > 16_384 {
-        return Err(Error::Settings(format!("--size: {w}x{h} is out of range (1 to 16384 pixels a side)")));
+        return Err(Error::Settings(format!(
+            "--size: {w}x{h} is out of range (1 to 16384 pixels a side)"
+        )));
     }
     Ok([w, h])
 }
 
 /// Renders one frame of `options` at `size` and writes it to `path` as PNG (atomically).
 /// Returns the adapter's description.
-pub fn screenshot(model: Arc<Model>, options: ViewOptions, size: [u32; 2], path: &Path) -> Result<String> {
-    let mut headless = Headless::new(&model, size, options.samples)?;
+pub fn screenshot(
+    model: Arc<Model>,
+    options: ViewOptions,
+    size: [u32; 2],
+    path: &Path,
+) -> Result<String> {
+    let mut headless = Headless::new(&model, size, Some(options.samples.unwrap_or(4)))?;
     let state = ViewerState::new(model, options);
     let image = headless.render(&state)?;
     let mut png = Vec::new();
     image
         .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-        .map_err(|e| Error::Write { path: path.into(), message: format!("encoding PNG: {e}") })?;
+        .map_err(|e| Error::Write {
+            path: path.into(),
+            message: format!("encoding PNG: {e}"),
+        })?;
     facegen_core::export::write_atomically(path, |w| w.write_all(&png))?;
     Ok(headless.ctx.adapter_summary())
 }
@@ -88,8 +118,15 @@ impl Timing {
         let mut ms: Vec<f64> = samples.iter().map(|d| d.as_secs_f64() * 1e3).collect();
         ms.sort_by(f64::total_cmp);
         let mean_ms = ms.iter().sum::<f64>() / ms.len().max(1) as f64;
-        let p95_ms = ms.get(((ms.len() as f64 * 0.95).ceil() as usize).saturating_sub(1)).copied().unwrap_or(0.0);
-        Self { mean_ms, p95_ms, count: ms.len() }
+        let p95_ms = ms
+            .get(((ms.len() as f64 * 0.95).ceil() as usize).saturating_sub(1))
+            .copied()
+            .unwrap_or(0.0);
+        Self {
+            mean_ms,
+            p95_ms,
+            count: ms.len(),
+        }
     }
 }
 
@@ -128,10 +165,28 @@ impl std::fmt::Display for BenchReport {
             "model: {} vertices, {} triangles, K = {} kernel terms; image {}x{}, {} samples per pixel",
             self.vertices, self.triangles, self.terms, self.size[0], self.size[1], self.samples
         )?;
-        let t = |x: &Timing| format!("mean {:.3} ms, p95 {:.3} ms ({} runs)", x.mean_ms, x.p95_ms, x.count);
-        writeln!(f, "frame (compute + draw, waited for): {}, {:.1} fps", t(&self.frame), 1e3 / self.frame.mean_ms)?;
-        writeln!(f, "compute only (positions + normals) per evaluation: {}", t(&self.compute))?;
-        writeln!(f, "  baseline, CPU Face::frame_into (positions only): {}", t(&self.cpu_frame))?;
+        let t = |x: &Timing| {
+            format!(
+                "mean {:.3} ms, p95 {:.3} ms ({} runs)",
+                x.mean_ms, x.p95_ms, x.count
+            )
+        };
+        writeln!(
+            f,
+            "frame (compute + draw, waited for): {}, {:.1} fps",
+            t(&self.frame),
+            1e3 / self.frame.mean_ms
+        )?;
+        writeln!(
+            f,
+            "compute only (positions + normals) per evaluation: {}",
+            t(&self.compute)
+        )?;
+        writeln!(
+            f,
+            "  baseline, CPU Face::frame_into (positions only): {}",
+            t(&self.cpu_frame)
+        )?;
         writeln!(
             f,
             "mix change, B(s,e) on the CPU + upload of {:.1} MB (used): {} [CPU part: mean {:.3} ms]",
@@ -139,12 +194,22 @@ impl std::fmt::Display for BenchReport {
             t(&self.mix_cpu),
             self.mix_cpu_compute.mean_ms
         )?;
-        write!(f, "mix change, GPU contraction of the resident {:.1} MB basis (alternative): {}", mb(self.basis_bytes), t(&self.mix_gpu))
+        write!(
+            f,
+            "mix change, GPU contraction of the resident {:.1} MB basis (alternative): {}",
+            mb(self.basis_bytes),
+            t(&self.mix_gpu)
+        )
     }
 }
 
 /// Renders `frames` frames offscreen at `size` while playing, and times the parts.
-pub fn bench(model: Arc<Model>, options: ViewOptions, size: [u32; 2], frames: usize) -> Result<BenchReport> {
+pub fn bench(
+    model: Arc<Model>,
+    options: ViewOptions,
+    size: [u32; 2],
+    frames: usize,
+) -> Result<BenchReport> {
     let frames = frames.max(1);
     let mut headless = Headless::new(&model, size, options.samples)?;
     let mut state = ViewerState::new(model, options);
@@ -152,13 +217,17 @@ pub fn bench(model: Arc<Model>, options: ViewOptions, size: [u32; 2], frames: us
     state.playback.playing = true;
     let step = 1.0 / 60.0;
     for _ in 0..10 {
-        state.playback.advance(step, state.animation.duration_secs());
+        state
+            .playback
+            .advance(step, state.animation.duration_secs());
         headless.draw(&state)?;
     }
     let mut frame_times = Vec::with_capacity(frames);
     for _ in 0..frames {
         let start = Instant::now();
-        state.playback.advance(step, state.animation.duration_secs());
+        state
+            .playback
+            .advance(step, state.animation.duration_secs());
         headless.draw(&state)?;
         frame_times.push(start.elapsed());
     }
@@ -168,8 +237,12 @@ pub fn bench(model: Arc<Model>, options: ViewOptions, size: [u32; 2], frames: us
     for i in 0..frames {
         let start = Instant::now();
         let inputs = state.animation.frame(i as f64 / frames as f64, true);
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("compute") });
-        headless.renderer.encode_compute(queue, &mut encoder, &inputs.weights)?;
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("compute"),
+        });
+        headless
+            .renderer
+            .encode_compute(queue, &mut encoder, &inputs.weights)?;
         queue.submit([encoder.finish()]);
         headless.ctx.wait()?;
         compute_times.push(start.elapsed());
@@ -194,7 +267,9 @@ pub fn bench(model: Arc<Model>, options: ViewOptions, size: [u32; 2], frames: us
     for i in 0..changes {
         let start = Instant::now();
         state.animation.set_mix(mixes[i % 2].clone(), None);
-        headless.renderer.upload(device, queue, state.animation.coefficients())?;
+        headless
+            .renderer
+            .upload(device, queue, state.animation.coefficients())?;
         queue.submit([]);
         headless.ctx.wait()?;
         mix_total.push(start.elapsed());
@@ -243,6 +318,9 @@ mod tests {
     fn percentiles() {
         let d: Vec<Duration> = (1..=100).map(Duration::from_millis).collect();
         let t = Timing::of(&d);
-        assert!((t.mean_ms - 50.5).abs() < 1e-9 && (t.p95_ms - 95.0).abs() < 1e-9, "{t:?}");
+        assert!(
+            (t.mean_ms - 50.5).abs() < 1e-9 && (t.p95_ms - 95.0).abs() < 1e-9,
+            "{t:?}"
+        );
     }
 }

@@ -4,7 +4,7 @@
 //!
 //! The camera orbits a target point: `eye = target + distance * R(yaw about up, pitch about
 //! right) * front`. On open ([`Camera::frame`]) the target is the centre of the neutral face's
-//! bounding box and the distance fits its bounding sphere in the vertical field of view.
+//! bounding box and the distance fits the box in the field of view (of a square view).
 //! `front` is where the face moves: the mean vertex normal weighted by each vertex's motion
 //! amplitude (on any face model the expressive part is the front; without motion, the
 //! area-weighted mean normal; +z when that vanishes too, as for a closed head), snapped to the
@@ -46,14 +46,32 @@ impl Camera {
     /// each vertex moves (may be all zero).
     #[must_use]
     pub fn frame(topology: &Topology, positions: &[f32], amplitude: &[f32]) -> Self {
-        let points = || positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2]));
-        let (lo, hi) = points().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(p), hi.max(p)));
-        let target = if lo.x <= hi.x { (lo + hi) / 2.0 } else { Vec3::ZERO };
-        let radius = points().map(|p| p.distance(target)).fold(0.0_f32, f32::max).max(1e-6);
+        let points = || {
+            positions
+                .chunks_exact(3)
+                .map(|p| Vec3::new(p[0], p[1], p[2]))
+        };
+        let (lo, hi) = points().fold(
+            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+            |(lo, hi), p| (lo.min(p), hi.max(p)),
+        );
+        let target = if lo.x <= hi.x {
+            (lo + hi) / 2.0
+        } else {
+            Vec3::ZERO
+        };
+        let radius = points()
+            .map(|p| p.distance(target))
+            .fold(0.0_f32, f32::max)
+            .max(1e-6);
 
         let normals = topology.vertex_normals(positions);
         let mean = |weight: &dyn Fn(usize) -> f32| {
-            normals.chunks_exact(3).enumerate().map(|(i, n)| weight(i) * Vec3::new(n[0], n[1], n[2])).sum::<Vec3>()
+            normals
+                .chunks_exact(3)
+                .enumerate()
+                .map(|(i, n)| weight(i) * Vec3::new(n[0], n[1], n[2]))
+                .sum::<Vec3>()
         };
         // A mean direction counts when it is at least 1% of the total weight behind it.
         let total_amplitude: f32 = amplitude.iter().sum();
@@ -64,15 +82,31 @@ impl Camera {
             .find(|(v, total)| v.is_finite() && v.length() > 0.01 * total)
             .map_or(Vec3::Z, |(v, _)| nearest_axis(v));
         let up = if front.y == 0.0 { Vec3::Y } else { Vec3::Z };
+        // Fit the box's extent across the view (for a square or wider view), from in front of it.
+        let half = (hi - lo).max(Vec3::ZERO) / 2.0;
+        let right = up.cross(front);
+        let across = half.dot(up.abs()).max(half.dot(right.abs()));
         let fov_y = 30.0_f32.to_radians();
-        let distance = radius / (fov_y / 2.0).sin() * 1.02;
-        Self { target, distance, yaw: 0.0, pitch: 0.0, fov_y, front, up, radius, home: (target, distance) }
+        let distance = (across / (fov_y / 2.0).tan() * 1.08 + half.dot(front.abs())).max(1e-6);
+        Self {
+            target,
+            distance,
+            yaw: 0.0,
+            pitch: 0.0,
+            fov_y,
+            front,
+            up,
+            radius,
+            home: (target, distance),
+        }
     }
 
     /// Unit vector from the target toward the eye.
     fn direction(&self) -> Vec3 {
         let right = self.up.cross(self.front);
-        Quat::from_axis_angle(self.up, self.yaw) * Quat::from_axis_angle(right, -self.pitch) * self.front
+        Quat::from_axis_angle(self.up, self.yaw)
+            * Quat::from_axis_angle(right, -self.pitch)
+            * self.front
     }
 
     #[must_use]
@@ -87,13 +121,26 @@ impl Camera {
         (right, back.cross(right))
     }
 
+    /// Vertical field of view in a viewport of `aspect` = width / height: `fov_y`, widened in a
+    /// portrait viewport so that the horizontal field stays that of a square one.
+    #[must_use]
+    pub fn fov_in(&self, aspect: f32) -> f32 {
+        let aspect = aspect.max(1e-3);
+        if aspect >= 1.0 {
+            self.fov_y
+        } else {
+            2.0 * ((self.fov_y / 2.0).tan() / aspect).atan()
+        }
+    }
+
     /// `clip_from_world` for a viewport of `aspect` = width / height (depth 0..1).
     #[must_use]
     pub fn clip_from_world(&self, aspect: f32) -> Mat4 {
         let (_, up) = self.axes();
         let near = (self.distance - 2.0 * self.radius).max(self.distance * 0.01);
         let far = self.distance + 2.0 * self.radius;
-        perspective(self.fov_y, aspect.max(1e-3), near, far) * look_at(self.eye(), self.target, up)
+        perspective(self.fov_in(aspect), aspect.max(1e-3), near, far)
+            * look_at(self.eye(), self.target, up)
     }
 
     /// Turns the camera by a mouse drag of `dx, dy` pixels.
@@ -102,10 +149,11 @@ impl Camera {
         self.pitch = (self.pitch + dy * 0.008).clamp(-1.45, 1.45);
     }
 
-    /// Moves the target with a drag of `dx, dy` pixels in a viewport `height` pixels high, so
-    /// that the point under the cursor stays under it (at the target's depth).
-    pub fn pan(&mut self, dx: f32, dy: f32, height: f32) {
-        let per_pixel = 2.0 * self.distance * (self.fov_y / 2.0).tan() / height.max(1.0);
+    /// Moves the target with a drag of `dx, dy` pixels in a `width` x `height` pixel viewport,
+    /// so that the point under the cursor stays under it (at the target's depth).
+    pub fn pan(&mut self, dx: f32, dy: f32, width: f32, height: f32) {
+        let height = height.max(1.0);
+        let per_pixel = 2.0 * self.distance * (self.fov_in(width / height) / 2.0).tan() / height;
         let (right, up) = self.axes();
         self.target += (-dx * right + dy * up) * per_pixel;
     }
@@ -113,6 +161,11 @@ impl Camera {
     /// Moves toward (factor < 1) or away from the target.
     pub fn zoom(&mut self, factor: f32) {
         self.distance = (self.distance * factor).clamp(self.radius * 0.05, self.radius * 50.0);
+    }
+
+    /// Makes the current target and distance the ones [`Camera::reset`] returns to.
+    pub fn set_home(&mut self) {
+        self.home = (self.target, self.distance);
     }
 
     /// Back to the framing on open.
@@ -124,13 +177,23 @@ impl Camera {
 
     /// The uniforms of one frame: camera, head pose (`None`: no head motion), lights, look.
     #[must_use]
-    pub fn uniforms(&self, aspect: f32, pose: &Pose, wire_on_map: bool, look: Look) -> FrameUniforms {
+    pub fn uniforms(
+        &self,
+        aspect: f32,
+        pose: &Pose,
+        wire_on_map: bool,
+        look: Look,
+    ) -> FrameUniforms {
         let (right, up) = self.axes();
         let back = self.direction();
         let key = (-0.5 * right + 0.7 * up + 0.9 * back).normalize();
         let fill = (0.8 * right - 0.1 * up + 0.5 * back).normalize();
         let v4 = |v: Vec3, w: f32| [v.x, v.y, v.z, w];
-        let wire = if wire_on_map { [0.9, 0.9, 0.9, 0.35] } else { [0.02, 0.02, 0.03, 0.45] };
+        let wire = if wire_on_map {
+            [0.9, 0.9, 0.9, 0.35]
+        } else {
+            [0.02, 0.02, 0.03, 0.45]
+        };
         FrameUniforms {
             clip_from_world: self.clip_from_world(aspect).to_cols_array_2d(),
             world_from_canonical: pose.matrix(),
@@ -140,7 +203,12 @@ impl Camera {
             up: v4(self.up, 0.0),
             surface: [0.62, 0.46, 0.38, 0.12],
             wire,
-            map: [if look.colormap { 1.0 } else { 0.0 }, look.colormap_max, 0.0, 0.0],
+            map: [
+                if look.colormap { 1.0 } else { 0.0 },
+                look.colormap_max,
+                0.0,
+                0.0,
+            ],
         }
     }
 }
@@ -195,12 +263,19 @@ mod tests {
 
     /// A unit square facing +z (or +x): its front is its normal.
     fn plate(normal_z: bool) -> (Topology, Vec<f32>) {
-        let topology = Topology { vertex_count: 4, faces: vec![vec![0, 1, 2, 3]] };
+        let topology = Topology {
+            vertex_count: 4,
+            faces: vec![vec![0, 1, 2, 3]],
+        };
         let p: Vec<f32> = if normal_z {
-            vec![-1.0, -1.0, 0.0, 1.0, -1.0, 0.0, 1.0, 1.0, 0.0, -1.0, 1.0, 0.0]
+            vec![
+                -1.0, -1.0, 0.0, 1.0, -1.0, 0.0, 1.0, 1.0, 0.0, -1.0, 1.0, 0.0,
+            ]
         } else {
             // Facing +x.
-            vec![0.0, -1.0, 1.0, 0.0, -1.0, -1.0, 0.0, 1.0, -1.0, 0.0, 1.0, 1.0]
+            vec![
+                0.0, -1.0, 1.0, 0.0, -1.0, -1.0, 0.0, 1.0, -1.0, 0.0, 1.0, 1.0,
+            ]
         };
         (topology, p)
     }
@@ -211,13 +286,25 @@ mod tests {
             let (topology, p) = plate(facing_z);
             let camera = Camera::frame(&topology, &p, &[1.0; 4]);
             let expected = if facing_z { Vec3::Z } else { Vec3::X };
-            assert!((camera.direction() - expected).length() < 1e-5, "{:?}", camera.direction());
-            // Every vertex projects inside the view.
-            let m = camera.clip_from_world(1.0);
-            for v in p.chunks_exact(3) {
-                let c = m * Vec4::new(v[0], v[1], v[2], 1.0);
-                let ndc = c / c.w;
-                assert!(ndc.x.abs() <= 1.0 && ndc.y.abs() <= 1.0 && (0.0..=1.0).contains(&ndc.z), "{ndc:?}");
+            assert!(
+                (camera.direction() - expected).length() < 1e-5,
+                "{:?}",
+                camera.direction()
+            );
+            // Every vertex projects inside the view, in portrait, square and landscape viewports,
+            // and the target is in the middle.
+            for aspect in [0.5, 1.0, 2.0] {
+                let m = camera.clip_from_world(aspect);
+                for v in p.chunks_exact(3) {
+                    let c = m * Vec4::new(v[0], v[1], v[2], 1.0);
+                    let ndc = c / c.w;
+                    assert!(
+                        ndc.x.abs() <= 1.0 && ndc.y.abs() <= 1.0 && (0.0..=1.0).contains(&ndc.z),
+                        "aspect {aspect}: {ndc:?}"
+                    );
+                }
+                let c = m * camera.target.extend(1.0);
+                assert!((c.x / c.w).abs() < 1e-5 && (c.y / c.w).abs() < 1e-5);
             }
         }
     }
@@ -231,7 +318,7 @@ mod tests {
         assert!(camera.eye().y > 0.0, "dragging down looks from above");
         camera.zoom(0.5);
         assert!((camera.distance - home.distance * 0.5).abs() < 1e-5);
-        camera.pan(10.0, 0.0, 100.0);
+        camera.pan(10.0, 0.0, 100.0, 100.0);
         assert!(camera.target != home.target);
         camera.reset();
         assert_eq!(camera, home);

@@ -12,7 +12,10 @@ use crate::scene::{BACKGROUND, Camera, Look};
 
 /// How the viewer starts (`facegen view` options; [`ViewOptions::new`] for the defaults).
 #[derive(Clone, Debug, PartialEq)]
-#[allow(clippy::struct_excessive_bools, reason = "independent switches, as on the command line")]
+#[allow(
+    clippy::struct_excessive_bools,
+    reason = "independent switches, as on the command line"
+)]
 pub struct ViewOptions {
     pub mix: Mix,
     /// Transition / geometry-morph target over one cycle (Fig. 6, Eq. 18).
@@ -24,9 +27,11 @@ pub struct ViewOptions {
     pub head_motion: bool,
     pub colormap: bool,
     pub wireframe: bool,
-    /// Samples per pixel of the face image: 4 (smooth edges) or 1 (faster on a software
-    /// rasterizer).
-    pub samples: u32,
+    /// Samples per pixel of the face image, 1 or 4; `None`: 4 on a GPU, 1 on a software
+    /// rasterizer (where 4 costs about 2.7x the frame time), and 4 for screenshots.
+    pub samples: Option<u32>,
+    /// Camera magnification over the framing on open (1: the whole mesh in view).
+    pub zoom: f32,
 }
 
 impl ViewOptions {
@@ -42,7 +47,8 @@ impl ViewOptions {
             head_motion: true,
             colormap: false,
             wireframe: false,
-            samples: 4,
+            samples: None,
+            zoom: 1.0,
         }
     }
 }
@@ -74,19 +80,36 @@ impl MixControls {
             geometry: from.geometry.clone(),
             geometry_follows_style: from.geometry == from.style,
             transition,
-            to_expression: to.filter(|_| transition).map_or_else(|| last_one_hot(from.expression.len()), |t| t.expression.clone()),
+            to_expression: to.filter(|_| transition).map_or_else(
+                || last_one_hot(from.expression.len()),
+                |t| t.expression.clone(),
+            ),
             morph,
-            to_geometry: to.filter(|_| morph).map_or_else(|| last_one_hot(from.geometry.len()), |t| t.geometry.clone()),
+            to_geometry: to
+                .filter(|_| morph)
+                .map_or_else(|| last_one_hot(from.geometry.len()), |t| t.geometry.clone()),
         }
     }
 
     /// The mixes the sliders describe (weights normalized), or why there is none.
     pub fn mixes(&self, model: &Model) -> facegen_core::Result<(Mix, Option<Mix>)> {
-        let geometry = if self.geometry_follows_style { &self.style } else { &self.geometry };
+        let geometry = if self.geometry_follows_style {
+            &self.style
+        } else {
+            &self.geometry
+        };
         let from = Mix::new(model, &self.style, &self.expression, geometry)?;
         let to = if self.transition || self.morph {
-            let expression = if self.transition { &self.to_expression } else { &self.expression };
-            let geometry = if self.morph { &self.to_geometry } else { geometry };
+            let expression = if self.transition {
+                &self.to_expression
+            } else {
+                &self.expression
+            };
+            let geometry = if self.morph {
+                &self.to_geometry
+            } else {
+                geometry
+            };
             Some(Mix::new(model, &self.style, expression, geometry)?)
         } else {
             None
@@ -156,13 +179,27 @@ impl ViewerState {
     #[must_use]
     pub fn new(model: Arc<Model>, options: ViewOptions) -> Self {
         let animation = Animation::new(model, options.mix.clone(), options.to.clone());
-        let max_displacement = animation.displacement_amplitudes().into_iter().fold(0.0_f32, f32::max);
+        let max_displacement = animation
+            .displacement_amplitudes()
+            .into_iter()
+            .fold(0.0_f32, f32::max);
         let c = animation.coefficients();
         let model = animation.model();
-        let camera = Camera::frame(model.topology(), &c.neutral[..3 * c.vertex_count], &training_amplitudes(model));
+        let mut camera = Camera::frame(
+            model.topology(),
+            &c.neutral[..3 * c.vertex_count],
+            &training_amplitudes(model),
+        );
+        camera.zoom(1.0 / options.zoom.max(1e-3));
+        camera.set_home();
         Self {
             controls: MixControls::new(&options.mix, options.to.as_ref()),
-            playback: Playback { tau: options.phase.clamp(0.0, 1.0), playing: options.playing, speed: options.speed, looping: true },
+            playback: Playback {
+                tau: options.phase.clamp(0.0, 1.0),
+                playing: options.playing,
+                speed: options.speed,
+                looping: true,
+            },
             display: Display {
                 head_motion: options.head_motion,
                 colormap: options.colormap,
@@ -207,7 +244,12 @@ impl ViewerState {
         let o = self.initial.clone();
         self.animation.set_mix(o.mix.clone(), o.to.clone());
         self.controls = MixControls::new(&o.mix, o.to.as_ref());
-        self.playback = Playback { tau: o.phase.clamp(0.0, 1.0), playing: o.playing, speed: o.speed, looping: true };
+        self.playback = Playback {
+            tau: o.phase.clamp(0.0, 1.0),
+            playing: o.playing,
+            speed: o.speed,
+            looping: true,
+        };
         self.display = Display {
             head_motion: o.head_motion,
             colormap: o.colormap,
@@ -221,12 +263,19 @@ impl ViewerState {
     /// What the GPU draws now, in a viewport of `aspect` = width / height.
     #[must_use]
     pub fn frame_request(&self, aspect: f32) -> FrameRequest {
-        let inputs = self.animation.frame(self.playback.tau, self.display.head_motion);
-        let look = Look { colormap: self.display.colormap, colormap_max: self.display.colormap_max };
+        let inputs = self
+            .animation
+            .frame(self.playback.tau, self.display.head_motion);
+        let look = Look {
+            colormap: self.display.colormap,
+            colormap_max: self.display.colormap_max,
+        };
         FrameRequest {
             coefficients: Arc::clone(self.animation.coefficients()),
             weights: inputs.weights,
-            uniforms: self.camera.uniforms(aspect, &inputs.pose, self.display.colormap, look),
+            uniforms: self
+                .camera
+                .uniforms(aspect, &inputs.pose, self.display.colormap, look),
             wireframe: self.display.wireframe,
             clear: BACKGROUND,
         }
@@ -239,7 +288,12 @@ mod tests {
 
     #[test]
     fn playback_loops_or_stops() {
-        let mut p = Playback { tau: 0.9, playing: true, speed: 2.0, looping: true };
+        let mut p = Playback {
+            tau: 0.9,
+            playing: true,
+            speed: 2.0,
+            looping: true,
+        };
         p.advance(0.1, 1.0);
         assert!((p.tau - 0.1).abs() < 1e-12 && p.playing);
         p.looping = false;

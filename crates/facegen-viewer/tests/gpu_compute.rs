@@ -18,11 +18,22 @@ const TOLERANCE: f64 = 1e-4;
 
 /// Runs the compute passes for `animation` at `tau`; returns positions (canonical), the head
 /// pose applied on the CPU (world), displacements and normals.
-fn gpu_frame(ctx: &GpuContext, renderer: &mut FaceRenderer, animation: &Animation, tau: f64) -> (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>) {
-    renderer.upload(&ctx.device, &ctx.queue, animation.coefficients()).unwrap();
+fn gpu_frame(
+    ctx: &GpuContext,
+    renderer: &mut FaceRenderer,
+    animation: &Animation,
+    tau: f64,
+) -> (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>) {
+    renderer
+        .upload(&ctx.device, &ctx.queue, animation.coefficients())
+        .unwrap();
     let inputs = animation.frame(tau, true);
-    let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
-    renderer.encode_compute(&ctx.queue, &mut encoder, &inputs.weights).unwrap();
+    let mut encoder = ctx
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+    renderer
+        .encode_compute(&ctx.queue, &mut encoder, &inputs.weights)
+        .unwrap();
     ctx.queue.submit([encoder.finish()]);
     let (deformed, normals) = renderer.read_vertices(&ctx.device, &ctx.queue).unwrap();
     let canonical: Vec<f32> = deformed.iter().flat_map(|v| [v[0], v[1], v[2]]).collect();
@@ -35,7 +46,11 @@ fn gpu_frame(ctx: &GpuContext, renderer: &mut FaceRenderer, animation: &Animatio
 
 fn mixes(model: &Model) -> Vec<(&'static str, Mix)> {
     let named = |s: &[(&str, f32)], e: &[(&str, f32)], g: Option<&[(&str, f32)]>| {
-        let own = |w: &[(&str, f32)]| w.iter().map(|(n, x)| ((*n).to_owned(), *x)).collect::<Vec<_>>();
+        let own = |w: &[(&str, f32)]| {
+            w.iter()
+                .map(|(n, x)| ((*n).to_owned(), *x))
+                .collect::<Vec<_>>()
+        };
         Mix::from_names(model, &own(s), &own(e), g.map(own).as_deref()).unwrap()
     };
     vec![
@@ -43,7 +58,11 @@ fn mixes(model: &Model) -> Vec<(&'static str, Mix)> {
         ("chen coy_flirtation", Mix::cell(model, 2, 1)),
         (
             "bruno 75/25 soft/devious",
-            named(&[("bruno", 1.0)], &[("soft_affection", 0.75), ("devious_smirk", 0.25)], None),
+            named(
+                &[("bruno", 1.0)],
+                &[("soft_affection", 0.75), ("devious_smirk", 0.25)],
+                None,
+            ),
         ),
         (
             "alice+chen, 25/75, bruno's geometry",
@@ -72,33 +91,60 @@ fn compute_matches_cpu_synthesis_for_mixes_and_phases() {
         let mut face = model.face(&mix);
         face.timing = model.request_timing(&animation.synthesis(true));
         for tau in [0.0, 0.13, 0.37, 0.5, 0.81, 1.0] {
-            let (canonical, world, displacement, normals) = gpu_frame(&ctx, &mut renderer, &animation, tau);
+            let (canonical, world, displacement, normals) =
+                gpu_frame(&ctx, &mut renderer, &animation, tau);
             face.frame_into(tau, false, &mut cpu);
             face.frame_into(tau, true, &mut cpu_world);
             let e = relative_error(&canonical, &cpu);
-            assert!(e <= TOLERANCE, "{name}, tau {tau}: positions off by {e:e} relative");
+            assert!(
+                e <= TOLERANCE,
+                "{name}, tau {tau}: positions off by {e:e} relative"
+            );
             let e = relative_error(&world, &cpu_world);
-            assert!(e <= TOLERANCE, "{name}, tau {tau}: world positions off by {e:e} relative");
+            assert!(
+                e <= TOLERANCE,
+                "{name}, tau {tau}: world positions off by {e:e} relative"
+            );
 
             // The motion alone, B psi (small next to the face), is right too, and so is its length.
             face.kernel.psi_into(face.phase_at(tau), &mut psi);
             evaluate_into(&face.motion, &psi, None, &mut cpu_motion);
-            let cpu_length: Vec<f32> = cpu_motion.chunks_exact(3).map(|m| (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt()).collect();
+            let cpu_length: Vec<f32> = cpu_motion
+                .chunks_exact(3)
+                .map(|m| (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt())
+                .collect();
             let largest = cpu_length.iter().copied().fold(0.0_f32, f32::max);
             assert!(largest > 0.0, "{name}, tau {tau}: no motion at all");
             let e = relative_error(&displacement, &cpu_length);
-            assert!(e <= TOLERANCE, "{name}, tau {tau}: displacement off by {e:e} relative");
+            assert!(
+                e <= TOLERANCE,
+                "{name}, tau {tau}: displacement off by {e:e} relative"
+            );
             // Positions minus the neutral face carry the f32 rounding of ~10 cm coordinates
             // (about 1e-6 cm): compared only where the motion is large enough for 1e-4 to resolve.
             if largest > 0.1 {
-                let gpu_motion: Vec<f32> = canonical.iter().zip(&face.neutral).map(|(p, n)| p - n).collect();
+                let gpu_motion: Vec<f32> = canonical
+                    .iter()
+                    .zip(&face.neutral)
+                    .map(|(p, n)| p - n)
+                    .collect();
                 let e = relative_error(&gpu_motion, &cpu_motion);
-                assert!(e <= TOLERANCE, "{name}, tau {tau}: motion off by {e:e} relative (largest {largest} cm)");
+                assert!(
+                    e <= TOLERANCE,
+                    "{name}, tau {tau}: motion off by {e:e} relative (largest {largest} cm)"
+                );
             }
 
             let cpu_normals = topology.vertex_normals(&cpu);
-            let worst = normals.iter().zip(&cpu_normals).map(|(a, b)| (a - b).abs()).fold(0.0_f32, f32::max);
-            assert!(worst <= 1e-3, "{name}, tau {tau}: a normal component is off by {worst}");
+            let worst = normals
+                .iter()
+                .zip(&cpu_normals)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0_f32, f32::max);
+            assert!(
+                worst <= 1e-3,
+                "{name}, tau {tau}: a normal component is off by {worst}"
+            );
         }
     }
 }
@@ -109,18 +155,36 @@ fn transitions_and_geometry_morphs_match_cpu_synthesis() {
     let model = demo_model();
     let mut renderer = FaceRenderer::new(&ctx.device, &model, 1).unwrap();
     let from = Mix::cell(&model, 1, 0);
-    let transition = Mix { expression: vec![0.0, 0.0, 1.0], ..from.clone() };
-    let morph = Mix { expression: vec![0.0, 1.0, 0.0], geometry: vec![0.0, 0.0, 1.0], ..from.clone() };
-    for (name, to) in [("transition soft -> devious", transition), ("transition + geometry morph to chen", morph)] {
+    let transition = Mix {
+        expression: vec![0.0, 0.0, 1.0],
+        ..from.clone()
+    };
+    let morph = Mix {
+        expression: vec![0.0, 1.0, 0.0],
+        geometry: vec![0.0, 0.0, 1.0],
+        ..from.clone()
+    };
+    for (name, to) in [
+        ("transition soft -> devious", transition),
+        ("transition + geometry morph to chen", morph),
+    ] {
         let animation = Animation::new(Arc::clone(&model), from.clone(), Some(to));
-        assert_eq!(animation.coefficients().blocks, 3, "{name}: a transition uploads three blocks");
+        assert_eq!(
+            animation.coefficients().blocks,
+            3,
+            "{name}: a transition uploads three blocks"
+        );
         let cpu = model.synthesize(&animation.synthesis(true)).unwrap();
         let last = cpu.count - 1;
         for t in [0, last / 4, last / 2, 2 * last / 3, last] {
             let tau = t as f64 / last as f64;
             let (_, world, _, _) = gpu_frame(&ctx, &mut renderer, &animation, tau);
             let e = relative_error(&world, cpu.frame(t));
-            assert!(e <= TOLERANCE, "{name}, frame {t} of {}: off by {e:e} relative", cpu.count);
+            assert!(
+                e <= TOLERANCE,
+                "{name}, frame {t} of {}: off by {e:e} relative",
+                cpu.count
+            );
         }
     }
 }
@@ -131,9 +195,14 @@ fn gpu_contraction_matches_cpu_coefficients() {
     let model = demo_model();
     let contraction = GpuContraction::new(&ctx.device, &model).unwrap();
     for (name, mix) in mixes(&model) {
-        contraction.run(&ctx.device, &ctx.queue, &model, &mix).unwrap();
+        contraction
+            .run(&ctx.device, &ctx.queue, &model, &mix)
+            .unwrap();
         let gpu = contraction.read(&ctx.device, &ctx.queue).unwrap();
         let e = relative_error(&gpu, &model.face(&mix).motion);
-        assert!(e <= TOLERANCE, "{name}: contracted coefficients off by {e:e} relative");
+        assert!(
+            e <= TOLERANCE,
+            "{name}: contracted coefficients off by {e:e} relative"
+        );
     }
 }

@@ -15,12 +15,19 @@ use facegen_viewer::{ViewOptions, ViewerState};
 /// Fraction of pixels that are not the background.
 fn coverage(image: &image::RgbaImage) -> f64 {
     let bg = BACKGROUND.map(|c| (c * 255.0).round() as i32);
-    let face = image.pixels().filter(|p| (0..3).any(|i| (i32::from(p.0[i]) - bg[i]).abs() > 3)).count();
+    let face = image
+        .pixels()
+        .filter(|p| (0..3).any(|i| (i32::from(p.0[i]) - bg[i]).abs() > 3))
+        .count();
     face as f64 / f64::from(image.width() * image.height())
 }
 
 fn difference(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
-    let changed = a.pixels().zip(b.pixels()).filter(|(p, q)| p.0.iter().zip(q.0).any(|(u, v)| u.abs_diff(v) > 8)).count();
+    let changed = a
+        .pixels()
+        .zip(b.pixels())
+        .filter(|(p, q)| p.0.iter().zip(q.0).any(|(u, v)| u.abs_diff(v) > 8))
+        .count();
     changed as f64 / f64::from(a.width() * a.height())
 }
 
@@ -30,17 +37,23 @@ fn headless_frames_show_the_face_and_follow_the_settings() {
         return;
     }
     let model = demo_model();
-    let mut headless = Headless::new(&model, [320, 240], 4).unwrap();
+    let mut headless = Headless::new(&model, [320, 240], Some(4)).unwrap();
     let mut options = ViewOptions::new(&model);
     options.phase = 0.5;
     let mut state = ViewerState::new(Arc::clone(&model), options);
     let plain = headless.render(&state).unwrap();
     let covered = coverage(&plain);
-    assert!((0.1..0.9).contains(&covered), "the framed face covers {covered:.2} of the image");
+    assert!(
+        (0.1..0.9).contains(&covered),
+        "the framed face covers {covered:.2} of the image"
+    );
 
     state.display.colormap = true;
     let colours = headless.render(&state).unwrap();
-    assert!(difference(&plain, &colours) > 0.05, "the colour map changes the image");
+    assert!(
+        difference(&plain, &colours) > 0.05,
+        "the colour map changes the image"
+    );
     state.display.colormap = false;
     state.display.wireframe = true;
     let wire = headless.render(&state).unwrap();
@@ -49,10 +62,16 @@ fn headless_frames_show_the_face_and_follow_the_settings() {
 
     state.animation.set_mix(Mix::cell(&model, 0, 2), None);
     let smirk = headless.render(&state).unwrap();
-    assert!(difference(&plain, &smirk) > 0.002, "another expression changes the image");
+    assert!(
+        difference(&plain, &smirk) > 0.002,
+        "another expression changes the image"
+    );
     state.playback.tau = 0.0;
     let neutral = headless.render(&state).unwrap();
-    assert!(difference(&smirk, &neutral) > 0.002, "the apex differs from the neutral face");
+    assert!(
+        difference(&smirk, &neutral) > 0.002,
+        "the apex differs from the neutral face"
+    );
 }
 
 #[test]
@@ -63,12 +82,24 @@ fn screenshot_writes_a_png_of_the_requested_size() {
     let model = demo_model();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("face.png");
-    let adapter = facegen_viewer::screenshot(Arc::clone(&model), ViewOptions::new(&model), [200, 150], &path).unwrap();
+    let adapter = facegen_viewer::screenshot(
+        Arc::clone(&model),
+        ViewOptions::new(&model),
+        [200, 150],
+        &path,
+    )
+    .unwrap();
     assert!(!adapter.is_empty());
     let image = image::open(&path).unwrap();
     assert_eq!((image.width(), image.height()), (200, 150));
     // A folder that does not exist: a clear error naming it, nothing written.
     let bad = dir.path().join("missing").join("face.png");
-    let e = facegen_viewer::screenshot(model, ViewOptions::new(&Arc::clone(&demo_model())), [20, 20], &bad).unwrap_err();
+    let e = facegen_viewer::screenshot(
+        model,
+        ViewOptions::new(&Arc::clone(&demo_model())),
+        [20, 20],
+        &bad,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("missing"), "{e}");
 }

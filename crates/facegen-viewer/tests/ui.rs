@@ -17,7 +17,8 @@ use facegen_viewer::{ViewOptions, ViewerApp};
 
 fn render_state(ctx: GpuContext) -> egui_wgpu::RenderState {
     let format = wgpu::TextureFormat::Rgba8Unorm;
-    let renderer = egui_wgpu::Renderer::new(&ctx.device, format, egui_wgpu::RendererOptions::PREDICTABLE);
+    let renderer =
+        egui_wgpu::Renderer::new(&ctx.device, format, egui_wgpu::RendererOptions::PREDICTABLE);
     egui_wgpu::RenderState {
         available_adapters: vec![ctx.adapter.clone()],
         adapter: ctx.adapter,
@@ -63,28 +64,65 @@ fn moving_an_expression_slider_changes_the_rendered_face() {
     harness.get_by_label("Timings").click();
     harness.run();
     let before = harness.render().unwrap();
-    let view = harness.state().viewport.expect("the face view was laid out");
-    assert!(view.width() > 200.0 && view.height() > 200.0, "face view {view:?}");
+    let view = harness
+        .state()
+        .viewport
+        .expect("the face view was laid out");
+    assert!(
+        view.width() > 200.0 && view.height() > 200.0,
+        "face view {view:?}"
+    );
 
-    harness.get_by_role_and_label(Role::Slider, "expression devious_smirk").set_value_accesskit(1.0);
+    harness
+        .get_by_role_and_label(Role::Slider, "expression devious_smirk")
+        .set_value_accesskit(1.0);
     harness.run();
     let mix = harness.state().state.animation.from().clone();
-    assert_eq!(mix.expression, vec![0.5, 0.0, 0.5], "the slider set devious_smirk to 1 next to soft_affection's 1");
+    assert_eq!(
+        mix.expression,
+        vec![0.5, 0.0, 0.5],
+        "the slider set devious_smirk to 1 next to soft_affection's 1"
+    );
     let after = harness.render().unwrap();
     let (changed, total) = changed_pixels(&before, &after, view);
-    assert!(changed * 200 > total, "only {changed} of {total} face-view pixels changed");
+    assert!(
+        changed * 200 > total,
+        "only {changed} of {total} face-view pixels changed"
+    );
 
     // Turning the style to another person (geometry follows) changes it too.
-    harness.get_by_role_and_label(Role::Slider, "style alice").set_value_accesskit(0.0);
-    harness.get_by_role_and_label(Role::Slider, "style chen").set_value_accesskit(1.0);
+    harness
+        .get_by_role_and_label(Role::Slider, "style alice")
+        .set_value_accesskit(0.0);
+    harness
+        .get_by_role_and_label(Role::Slider, "style chen")
+        .set_value_accesskit(1.0);
     harness.run();
-    assert_eq!(harness.state().state.animation.from().geometry, vec![0.0, 0.0, 1.0]);
+    assert_eq!(
+        harness.state().state.animation.from().geometry,
+        vec![0.0, 0.0, 1.0]
+    );
     let chen = harness.render().unwrap();
     let (changed_person, _) = changed_pixels(&after, &chen, view);
-    assert!(changed_person * 200 > total, "another person changed only {changed_person} of {total} face-view pixels");
+    assert!(
+        changed_person * 200 > total,
+        "another person changed only {changed_person} of {total} face-view pixels"
+    );
     // Outside the face view only the panel changed: the face is drawn inside its rectangle.
-    let outside = changed_pixels(&after, &chen, egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(view.left() - 1.0, view.bottom())));
-    assert!(outside.0 < outside.1 / 10, "{} of {} panel pixels changed", outside.0, outside.1);
+    let outside = changed_pixels(
+        &after,
+        &chen,
+        egui::Rect::from_min_max(
+            egui::pos2(0.0, 0.0),
+            egui::pos2(view.left() - 1.0, view.bottom()),
+        ),
+    );
+    assert!(
+        outside.0 < outside.1 / 10,
+        "{} of {} panel pixels changed",
+        outside.0,
+        outside.1
+    );
 
     harness.snapshot("viewer_chen_mix");
 }

@@ -28,7 +28,6 @@ pub fn run(args: &CrossvalArgs) -> Result<()> {
         hold_out: args.hold_out.clone(),
         metric,
     };
-    eprintln!("read {}: {}", args.data.display(), dataset.summary());
     let result = crossval(&dataset, &config, &|line| eprintln!("{line}"))
         .with_context(|| format!("cross-validation on {} failed", args.data.display()))?;
     if args.json {

@@ -5,10 +5,11 @@
 //!   and the cumulative displacement `q_t` (Eq. 3, Fig. 1), over time in seconds.
 //! - `timing`: the timing curves `u(\tau)` (phase over normalized time) the model keeps per cell.
 //! - `style_vectors`, `expression_vectors`: the rows of the motion decomposition's style and
-//!   expression factors, one line per person / expression type over the component index (Fig. 4).
+//!   expression factors as grouped bars, one bar per person / expression type for each component
+//!   (Fig. 4).
 //!
-//! Text is laid out with a TrueType font registered at run time: `FACEGEN_FONT`, or DejaVu Sans
-//! where Debian's `fonts-dejavu-core` puts it.
+//! Text is laid out with a font file registered at run time: `FACEGEN_FONT`, or
+//! `DejaVuSans.ttf` where Debian's `fonts-dejavu-core` puts it.
 
 use std::path::{Path, PathBuf};
 
@@ -21,7 +22,7 @@ use plotters::prelude::*;
 
 use crate::cli::PlotArgs;
 
-/// Where Debian's fonts-dejavu-core installs DejaVu Sans.
+/// Where Debian's `fonts-dejavu-core` installs `DejaVuSans.ttf`.
 const DEFAULT_FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 const FONT: &str = "sans-serif";
 
@@ -36,110 +37,108 @@ pub fn run(args: &PlotArgs) -> Result<()> {
     } else {
         "model reconstruction"
     };
-
-    let frame_to_frame = Panel {
-        title: format!("Frame-to-frame displacement ({source})"),
-        x: "time (s)".into(),
-        y: "|m_t - m_(t-1)| (data units)".into(),
-        series: sequences
-            .iter()
-            .map(|s| s.with_points(s.steps.clone()))
-            .collect(),
-        bars: false,
-        legend: SeriesLabelPosition::UpperRight,
-    };
-    let cumulative = Panel {
-        title: "Cumulative displacement q_t (Eq. 3)".into(),
-        x: "time (s)".into(),
-        y: "q_t (data units)".into(),
-        series: sequences
-            .iter()
-            .map(|s| s.with_points(s.cumulative.clone()))
-            .collect(),
-        bars: false,
-        legend: SeriesLabelPosition::UpperLeft,
-    };
     write_figure(
         &args.out,
         "displacement",
         (1600, 650),
-        &[frame_to_frame, cumulative],
+        &displacement_panels(&sequences, source),
     )?;
-
-    let timing = Panel {
-        title: "Timing curves u(tau)".into(),
-        x: "normalized time tau".into(),
-        y: "phase u".into(),
-        series: cells(&model)
-            .map(|(p, e)| {
-                let curve = model.timing(p, e);
-                let points = (0..=200)
-                    .map(|i| f64::from(i) / 200.0)
-                    .map(|t| (t, curve.phase_at(t)))
-                    .collect();
-                Series::cell(&model, p, e, points)
-            })
-            .collect(),
-        bars: false,
-        legend: SeriesLabelPosition::LowerRight,
-    };
-    write_figure(&args.out, "timing", (900, 650), &[timing])?;
-
+    write_figure(&args.out, "timing", (900, 650), &[timing_panel(&model)])?;
     let motion = model.motion_decomposition();
-    let rows = |factor: &[f64], rank: usize| -> Vec<Vec<(f64, f64)>> {
-        factor
-            .chunks_exact(rank)
-            .map(|row| {
-                row.iter()
-                    .enumerate()
-                    .map(|(i, &v)| ((i + 1) as f64, v))
-                    .collect()
-            })
-            .collect()
-    };
-    let style = Panel {
-        title: "Style vectors (rows of S)".into(),
-        x: "component".into(),
-        y: "value".into(),
-        series: rows(&motion.style, motion.ranks[0])
-            .into_iter()
-            .zip(model.persons())
-            .enumerate()
-            .map(|(p, (points, name))| Series {
-                label: name.clone(),
-                color: color(p),
-                dash: 0,
-                points,
-            })
-            .collect(),
-        bars: true,
-        legend: SeriesLabelPosition::UpperRight,
-    };
+    let style = factor_panel(
+        "Style vectors (rows of S)",
+        &motion.style,
+        motion.ranks[0],
+        model.persons(),
+    );
     write_figure(&args.out, "style_vectors", (900, 650), &[style])?;
-    let expression = Panel {
-        title: "Expression vectors (rows of E)".into(),
-        x: "component".into(),
-        y: "value".into(),
-        series: rows(&motion.expression, motion.ranks[1])
-            .into_iter()
-            .zip(model.expressions())
-            .enumerate()
-            .map(|(e, (points, name))| Series {
-                label: name.clone(),
-                color: color(e),
-                dash: 0,
-                points,
-            })
-            .collect(),
-        bars: true,
-        legend: SeriesLabelPosition::UpperRight,
-    };
+    let expression = factor_panel(
+        "Expression vectors (rows of E)",
+        &motion.expression,
+        motion.ranks[1],
+        model.expressions(),
+    );
     write_figure(&args.out, "expression_vectors", (900, 650), &[expression])?;
     println!(
         "wrote displacement, timing, style_vectors and expression_vectors (.png and .svg) to {}",
         args.out.display()
     );
     Ok(())
+}
+
+/// Fig. 1: frame-to-frame and cumulative displacement over time.
+fn displacement_panels(sequences: &[Displacement], source: &str) -> [Panel; 2] {
+    [
+        Panel {
+            title: format!("Frame-to-frame displacement ({source})"),
+            x: "time (s)".into(),
+            y: "|m_t - m_(t-1)| (data units)".into(),
+            series: sequences
+                .iter()
+                .map(|s| s.with_points(s.steps.clone()))
+                .collect(),
+            bars: false,
+            legend: SeriesLabelPosition::UpperRight,
+        },
+        Panel {
+            title: "Cumulative displacement q_t (Eq. 3)".into(),
+            x: "time (s)".into(),
+            y: "q_t (data units)".into(),
+            series: sequences
+                .iter()
+                .map(|s| s.with_points(s.cumulative.clone()))
+                .collect(),
+            bars: false,
+            legend: SeriesLabelPosition::UpperLeft,
+        },
+    ]
+}
+
+/// The timing curve `u(tau)` of every cell.
+fn timing_panel(model: &Model) -> Panel {
+    Panel {
+        title: "Timing curves u(tau)".into(),
+        x: "normalized time tau".into(),
+        y: "phase u".into(),
+        series: cells(model)
+            .map(|(p, e)| {
+                let curve = model.timing(p, e);
+                let points = (0..=200)
+                    .map(|i| f64::from(i) / 200.0)
+                    .map(|t| (t, curve.phase_at(t)))
+                    .collect();
+                Series::cell(model, p, e, points)
+            })
+            .collect(),
+        bars: false,
+        legend: SeriesLabelPosition::LowerRight,
+    }
+}
+
+/// Fig. 4: the rows of a factor matrix (`rank` columns), one bar group per component.
+fn factor_panel(title: &str, factor: &[f64], rank: usize, names: &[String]) -> Panel {
+    Panel {
+        title: title.into(),
+        x: "component".into(),
+        y: "value".into(),
+        series: factor
+            .chunks_exact(rank)
+            .zip(names)
+            .enumerate()
+            .map(|(i, (row, name))| Series {
+                label: name.clone(),
+                color: color(i),
+                dash: 0,
+                points: row
+                    .iter()
+                    .enumerate()
+                    .map(|(c, &v)| ((c + 1) as f64, v))
+                    .collect(),
+            })
+            .collect(),
+        bars: true,
+        legend: SeriesLabelPosition::UpperRight,
+    }
 }
 
 fn cells(model: &Model) -> impl Iterator<Item = (usize, usize)> + '_ {

@@ -7,6 +7,7 @@ use std::sync::Arc;
 use anyhow::{Context, Result, bail};
 use facegen_core::{Mix, Model};
 use facegen_viewer::ViewOptions;
+use facegen_viewer::headless::Timing;
 
 use crate::cli::ViewArgs;
 use crate::weights;
@@ -15,6 +16,9 @@ pub fn run(args: &ViewArgs) -> Result<()> {
     let model = Arc::new(super::load_model(&args.model)?);
     let offscreen = args.screenshot.is_some() || args.bench;
     let options = options(&model, args, offscreen)?;
+    if args.frames == Some(0) {
+        bail!("--frames must be at least 1");
+    }
     if let Some(path) = &args.screenshot {
         let size = facegen_viewer::parse_size(&args.size)?;
         let adapter = facegen_viewer::screenshot(model, options, size, path)
@@ -26,15 +30,19 @@ pub fn run(args: &ViewArgs) -> Result<()> {
             size[1]
         );
     } else if args.bench {
-        if args.frames == 0 {
-            bail!("--frames must be at least 1");
-        }
         let size = facegen_viewer::parse_size(&args.size)?;
+        let frames = args.frames.unwrap_or(300);
         let report =
-            facegen_viewer::bench(model, options, size, args.frames).context("benchmark failed")?;
+            facegen_viewer::bench(model, options, size, frames).context("benchmark failed")?;
         println!("{report}");
-    } else {
-        open_window(model, options)?;
+    } else if let Some(timing) = open_window(model, options, args.frames)? {
+        println!(
+            "window: {} frames, mean {:.3} ms, p95 {:.3} ms between frames, {:.1} fps",
+            timing.count,
+            timing.mean_ms,
+            timing.p95_ms,
+            1e3 / timing.mean_ms
+        );
     }
     Ok(())
 }
@@ -75,16 +83,24 @@ fn options(model: &Model, args: &ViewArgs, offscreen: bool) -> Result<ViewOption
     options.head_motion = !args.no_head_motion;
     options.colormap = args.colormap;
     options.wireframe = args.wireframe;
-    if ![1, 4].contains(&args.samples) {
-        bail!("--samples must be 1 or 4, got {}", args.samples);
+    if let Some(n) = args.samples.filter(|n| ![1, 4].contains(n)) {
+        bail!("--samples must be 1 or 4, got {n}");
     }
     options.samples = args.samples;
+    if !(args.zoom.is_finite() && args.zoom > 0.0) {
+        bail!("--zoom must be a positive number, got {}", args.zoom);
+    }
+    options.zoom = args.zoom;
     Ok(options)
 }
 
 /// Opens the viewer window (blocks until it is closed).
-pub fn open_window(model: Arc<Model>, options: ViewOptions) -> Result<()> {
-    facegen_viewer::run_window(model, options).context("the viewer failed")
+pub fn open_window(
+    model: Arc<Model>,
+    options: ViewOptions,
+    frames: Option<usize>,
+) -> Result<Option<Timing>> {
+    facegen_viewer::run_window(model, options, frames).context("the viewer failed")
 }
 
 /// The end of `facegen demo`: open the viewer when there is a display (and a person at a
@@ -100,7 +116,7 @@ pub fn after_demo(model: Model, model_path: &Path) {
     if display && interactive {
         println!("opening the viewer (close the window to finish)");
         let options = ViewOptions::new(&model);
-        if let Err(e) = open_window(Arc::new(model), options) {
+        if let Err(e) = open_window(Arc::new(model), options, None) {
             eprintln!("the viewer could not open: {e:#}\nopen it later with: {how}");
         }
     } else {

@@ -22,12 +22,16 @@
 //! and expression move. The `C_j` come exactly from `B` at `\lambda = 0, 1/2, 1`:
 //! `C_1 = 4 B_{1/2} - 3 B_0 - B_1`, `C_2 = 2 B_0 + 2 B_1 - 4 B_{1/2}` (one move:
 //! `C_1 = B_1 - B_0`). The neutral face is linear in the geometry weights (Eq. 18):
-//! `n(\lambda) = n_0 + \lambda (n_1 - n_0)`. So
-//! `y = n_0 + \sum_k lo_k C_{0k} + \sum_j \lambda^j \big(\sum_k lo_k C_{jk} [+ n_1 - n_0]_{j=1}\big)
-//!  + \sum_{j,k} (\lambda^j w_k)\,(hi_k - lo_k) C_{jk}`:
-//! one target per (power `j`, non-constant term `k`) with weight `\lambda^j w_k`, and one offset
-//! target per power `j \ge 1` with weight `\lambda^j`. Every weight is a product of numbers in
-//! [0, 1].
+//! `n(\lambda) = n_0 + \lambda (n_1 - n_0)`. So, before head motion,
+//!
+//! ```text
+//! y = n_0 + sum_k lo_k C_0k                                          base
+//!   + sum_{j >= 1} lambda^j (sum_k lo_k C_jk + [j = 1] (n_1 - n_0))    offset target j, weight lambda^j
+//!   + sum_{j, k} (lambda^j w_k) (hi_k - lo_k) C_jk                     term target (j, k), weight lambda^j w_k
+//! ```
+//!
+//! with one term target per power `j` and non-constant term `k`. Every weight is a product of
+//! numbers in [0, 1].
 //!
 //! # The file
 //!
@@ -125,7 +129,7 @@ pub struct HeadKey {
 pub struct MorphAnimation {
     pub vertex_count: usize,
     pub triangles: Vec<[u32; 3]>,
-    /// Base positions (3V, the mesh node's frame = the model's canonical frame minus nothing).
+    /// Base positions (3V, the mesh node's frame: the model's canonical frame).
     pub base: Vec<f32>,
     /// Unit vertex normals of the first frame's shape (3V).
     pub normals: Vec<f32>,
@@ -173,17 +177,14 @@ pub fn write_gltf(
 /// `[lo, hi]` that kernel term `k` takes over the circle (module docs).
 #[must_use]
 pub fn term_range(space: &KernelSpace, k: usize) -> (f64, f64) {
-    let n = space.centers;
-    if k < n {
-        match space.kernel {
-            Kernel::Gaussian => (0.0, 1.0),
-            // r^2 ln r over r in [0, 2]: minimum at r = e^{-1/2}, maximum at r = 2.
-            Kernel::ThinPlate => (-0.5 / std::f64::consts::E, 4.0 * std::f64::consts::LN_2),
+    match (k.cmp(&space.centers), space.kernel) {
+        (std::cmp::Ordering::Less, Kernel::Gaussian) => (0.0, 1.0),
+        // r^2 ln r over r in [0, 2]: minimum at r = e^{-1/2}, maximum at r = 2.
+        (std::cmp::Ordering::Less, Kernel::ThinPlate) => {
+            (-0.5 / std::f64::consts::E, 4.0 * std::f64::consts::LN_2)
         }
-    } else if k == n {
-        (1.0, 1.0)
-    } else {
-        (-1.0, 1.0)
+        (std::cmp::Ordering::Equal, _) => (1.0, 1.0),
+        (std::cmp::Ordering::Greater, _) => (-1.0, 1.0),
     }
 }
 
@@ -207,6 +208,170 @@ enum Weight {
     Offset { power: i32 },
 }
 
+/// `B`, the head coefficients and `n` of a request as polynomials in `\lambda` (module docs).
+struct Polynomials {
+    /// Degree of `B` and of the head coefficients: how many of style and expression move.
+    degree: usize,
+    /// `C_j` of the motion, K x 3V each, `j = 0..=degree`.
+    motion: Vec<Vec<f32>>,
+    /// The same for the head coefficients, K x 7 each.
+    head: Vec<Vec<f32>>,
+    /// `n_0`.
+    neutral: Vec<f32>,
+    /// `n_1 - n_0` when the geometry moves.
+    neutral_step: Option<Vec<f64>>,
+}
+
+impl Polynomials {
+    /// From `B`, the head coefficients and `n` at `\lambda = 0, 1/2, 1` (only those needed);
+    /// `face` is the model specialised to `request.from` and is overwritten.
+    fn new(model: &Model, request: &Synthesis, face: &mut crate::synthesize::Face) -> Self {
+        let from = &request.from;
+        let moves = |part: fn(&Mix) -> &Vec<f32>| {
+            request.to.as_ref().is_some_and(|to| part(to) != part(from))
+        };
+        let degree = usize::from(moves(|m| &m.style)) + usize::from(moves(|m| &m.expression));
+        let geometry_moves = moves(|m| &m.geometry);
+        let mix_at = |lambda: f32| {
+            request
+                .to
+                .as_ref()
+                .map_or_else(|| from.clone(), |to| from.lerp(to, lambda))
+        };
+
+        let (b0, h0, n0) = (face.motion.clone(), face.head.clone(), face.neutral.clone());
+        if degree == 0 && !geometry_moves {
+            return Self {
+                degree,
+                motion: vec![b0],
+                head: vec![h0],
+                neutral: n0,
+                neutral_step: None,
+            };
+        }
+        model.coefficients_into(&mix_at(1.0), face);
+        let (b1, h1) = (face.motion.clone(), face.head.clone());
+        let neutral_step = geometry_moves.then(|| {
+            n0.iter()
+                .zip(&face.neutral)
+                .map(|(a, b)| f64::from(*b) - f64::from(*a))
+                .collect()
+        });
+        let (motion, head) = match degree {
+            0 => (vec![b0], vec![h0]),
+            1 => {
+                let (db, dh) = (
+                    combine(&[(1.0, &b1), (-1.0, &b0)]),
+                    combine(&[(1.0, &h1), (-1.0, &h0)]),
+                );
+                (vec![b0, db], vec![h0, dh])
+            }
+            _ => {
+                model.coefficients_into(&mix_at(0.5), face);
+                let quadratic = |c0: &[f32], mid: &[f32], c1: &[f32]| {
+                    vec![
+                        c0.to_vec(),
+                        combine(&[(4.0, mid), (-3.0, c0), (-1.0, c1)]),
+                        combine(&[(2.0, c0), (2.0, c1), (-4.0, mid)]),
+                    ]
+                };
+                (
+                    quadratic(&b0, &face.motion, &b1),
+                    quadratic(&h0, &face.head, &h1),
+                )
+            }
+        };
+        Self {
+            degree,
+            motion,
+            head,
+            neutral: n0,
+            neutral_step,
+        }
+    }
+}
+
+/// The base, the targets and what each target's weight is.
+struct MorphSet {
+    base: Vec<f32>,
+    targets: Vec<MorphTarget>,
+    weights: Vec<Weight>,
+}
+
+/// Powers of `\lambda` with their target-name prefixes.
+const POWERS: [(i32, &str); 3] = [(0, ""), (1, "lambda*"), (2, "lambda^2*")];
+
+impl MorphSet {
+    /// Re-expresses `\sum_j \lambda^j C_j \psi + n(\lambda)` with weights in [0, 1] (module docs).
+    fn new(space: &KernelSpace, p: &Polynomials) -> Self {
+        let v3 = p.neutral.len();
+        let mut base: Vec<f64> = p.neutral.iter().map(|&x| f64::from(x)).collect();
+        let mut offsets: Vec<Vec<f64>> = vec![vec![0.0; v3]; p.motion.len()];
+        let mut targets = Vec::new();
+        let mut weights = Vec::new();
+        for ((c, (power, prefix)), offset) in p.motion.iter().zip(POWERS).zip(&mut offsets) {
+            for k in 0..space.len() {
+                let row = &c[k * v3..(k + 1) * v3];
+                let (lo, hi) = term_range(space, k);
+                let sink = if power == 0 { &mut base } else { &mut *offset };
+                if lo != 0.0 {
+                    for (s, &x) in sink.iter_mut().zip(row) {
+                        *s += lo * f64::from(x);
+                    }
+                }
+                if hi > lo {
+                    targets.push(MorphTarget {
+                        name: format!("{prefix}{}", term_name(space, k)),
+                        displacement: row
+                            .iter()
+                            .map(|&x| ((hi - lo) * f64::from(x)) as f32)
+                            .collect(),
+                    });
+                    weights.push(Weight::Term { power, k });
+                }
+            }
+        }
+        if let Some(step) = &p.neutral_step {
+            if offsets.len() < 2 {
+                offsets.push(vec![0.0; v3]);
+            }
+            for (o, s) in offsets[1].iter_mut().zip(step) {
+                *o += s;
+            }
+        }
+        for (offset, (power, _)) in offsets.iter().zip(POWERS).skip(1) {
+            targets.push(MorphTarget {
+                name: if power == 1 {
+                    "lambda".to_owned()
+                } else {
+                    format!("lambda^{power}")
+                },
+                displacement: offset.iter().map(|&x| x as f32).collect(),
+            });
+            weights.push(Weight::Offset { power });
+        }
+        Self {
+            base: base.iter().map(|&x| x as f32).collect(),
+            targets,
+            weights,
+        }
+    }
+
+    /// The weights of keyframe `tau` (normalized time = `\lambda`), into `out`.
+    fn weights_into(&self, space: &KernelSpace, psi: &[f32], tau: f64, out: &mut Vec<f32>) {
+        for m in &self.weights {
+            out.push(match *m {
+                Weight::Term { power, k } => {
+                    let (lo, hi) = term_range(space, k);
+                    let w = ((f64::from(psi[k]) - lo) / (hi - lo)).clamp(0.0, 1.0);
+                    (tau.powi(power) * w) as f32
+                }
+                Weight::Offset { power } => tau.powi(power) as f32,
+            });
+        }
+    }
+}
+
 impl MorphAnimation {
     /// The morph animation of `request` at `fps` keyframes per second (module docs).
     pub fn new(model: &Model, request: &Synthesis, fps: f32) -> Result<Self> {
@@ -222,159 +387,64 @@ impl MorphAnimation {
             )));
         }
         let frames = request.frames;
-        let v3 = 3 * model.vertex_count();
         let space = model.kernel_space();
-        let k_len = space.len();
-        let from = &request.from;
-        let moves = |part: fn(&Mix) -> &Vec<f32>| {
-            request.to.as_ref().is_some_and(|to| part(to) != part(from))
-        };
-        let degree = usize::from(moves(|m| &m.style)) + usize::from(moves(|m| &m.expression));
-        let geometry_moves = moves(|m| &m.geometry);
-        let mix_at = |lambda: f32| {
-            request
-                .to
-                .as_ref()
-                .map_or_else(|| from.clone(), |to| from.lerp(to, lambda))
-        };
-
-        // B, the head coefficients and n at lambda = 0, 1/2, 1 (as needed), then the polynomial
-        // coefficients C_j (module docs).
-        let mut face = model.face(from);
+        let mut face = model.face(&request.from);
         face.timing = model.request_timing(request);
-        let (b0, h0, n0) = (face.motion.clone(), face.head.clone(), face.neutral.clone());
-        let (b1, h1, n1) = if degree > 0 || geometry_moves {
-            model.coefficients_into(&mix_at(1.0), &mut face);
-            (face.motion.clone(), face.head.clone(), face.neutral.clone())
-        } else {
-            (b0.clone(), h0.clone(), n0.clone())
-        };
-        let polynomial = |c0: &[f32], c1: &[f32], mid: Option<&[f32]>| -> Vec<Vec<f32>> {
-            match (degree, mid) {
-                (0, _) => vec![c0.to_vec()],
-                (1, _) | (_, None) => vec![c0.to_vec(), combine(&[(1.0, c1), (-1.0, c0)])],
-                (_, Some(m)) => vec![
-                    c0.to_vec(),
-                    combine(&[(4.0, m), (-3.0, c0), (-1.0, c1)]),
-                    combine(&[(2.0, c0), (2.0, c1), (-4.0, m)]),
-                ],
-            }
-        };
-        let (motion, head) = if degree == 2 {
-            model.coefficients_into(&mix_at(0.5), &mut face);
-            (
-                polynomial(&b0, &b1, Some(&face.motion)),
-                polynomial(&h0, &h1, Some(&face.head)),
-            )
-        } else {
-            (polynomial(&b0, &b1, None), polynomial(&h0, &h1, None))
-        };
-        drop((b0, b1, h1));
+        let polynomials = Polynomials::new(model, request, &mut face);
+        let target_set = MorphSet::new(space, &polynomials);
 
-        // Base, offsets and targets.
-        let mut base: Vec<f64> = n0.iter().map(|&x| f64::from(x)).collect();
-        let mut offsets: Vec<Vec<f64>> =
-            vec![vec![0.0; v3]; degree.max(usize::from(geometry_moves)) + 1];
-        if geometry_moves {
-            for ((o, a), b) in offsets[1].iter_mut().zip(&n0).zip(&n1) {
-                *o += f64::from(*b) - f64::from(*a);
-            }
-        }
-        let mut targets = Vec::new();
-        let mut meaning = Vec::new();
-        for (j, c) in motion.iter().enumerate() {
-            let power = j as i32;
-            let prefix = match j {
-                0 => String::new(),
-                1 => "lambda*".to_owned(),
-                _ => format!("lambda^{j}*"),
-            };
-            for k in 0..k_len {
-                let row = &c[k * v3..(k + 1) * v3];
-                let (lo, hi) = term_range(space, k);
-                let sink = if j == 0 { &mut base } else { &mut offsets[j] };
-                if lo != 0.0 {
-                    for (s, &x) in sink.iter_mut().zip(row) {
-                        *s += lo * f64::from(x);
-                    }
-                }
-                if hi > lo {
-                    let scale = hi - lo;
-                    targets.push(MorphTarget {
-                        name: format!("{prefix}{}", term_name(space, k)),
-                        displacement: row.iter().map(|&x| (scale * f64::from(x)) as f32).collect(),
-                    });
-                    meaning.push(Weight::Term { power, k });
-                }
-            }
-        }
-        for (j, offset) in offsets.into_iter().enumerate().skip(1) {
-            targets.push(MorphTarget {
-                name: if j == 1 {
-                    "lambda".to_owned()
-                } else {
-                    format!("lambda^{j}")
-                },
-                displacement: offset.iter().map(|&x| x as f32).collect(),
-            });
-            meaning.push(Weight::Offset { power: j as i32 });
-        }
-        let base: Vec<f32> = base.iter().map(|&x| x as f32).collect();
-
-        // Per keyframe: weights and head pose.
+        // Per keyframe: weights at the facial phase, head pose at normalized time.
         let last = (frames - 1) as f64;
-        let mut weights = Vec::with_capacity(frames * targets.len());
-        let mut psi = vec![0.0_f32; k_len];
-        let mut w = vec![0.0_f64; k_len];
-        let mut head_keys = Vec::with_capacity(frames);
-        let mut previous: Option<[f32; 4]> = None;
+        let mut weights = Vec::with_capacity(frames * target_set.targets.len());
+        let mut psi = vec![0.0_f32; space.len()];
+        let mut head_keys: Vec<HeadKey> = Vec::with_capacity(frames);
         for t in 0..frames {
             let tau = t as f64 / last;
             space.psi_into(face.phase_at(tau), &mut psi);
-            for (k, (wk, &p)) in w.iter_mut().zip(&psi).enumerate() {
-                let (lo, hi) = term_range(space, k);
-                *wk = if hi > lo {
-                    ((f64::from(p) - lo) / (hi - lo)).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-            }
-            for m in &meaning {
-                weights.push(match *m {
-                    Weight::Term { power, k } => (tau.powi(power) * w[k]) as f32,
-                    Weight::Offset { power } => tau.powi(power) as f32,
-                });
-            }
+            target_set.weights_into(space, &psi, tau, &mut weights);
             if request.head_motion {
-                face.head = evaluate_polynomial(&head, tau);
+                face.head = evaluate_polynomial(&polynomials.head, tau);
                 let pose = face.pose_at(tau);
-                let mut q = pose.rotation;
-                if previous.is_some_and(|p| p.iter().zip(&q).map(|(a, b)| a * b).sum::<f32>() < 0.0)
-                {
-                    q = q.map(|x| -x);
+                // One hemisphere, so that slerp between keys takes the short way.
+                let mut rotation = pose.rotation;
+                if head_keys.last().is_some_and(|k| {
+                    k.rotation
+                        .iter()
+                        .zip(&rotation)
+                        .map(|(a, b)| a * b)
+                        .sum::<f32>()
+                        < 0.0
+                }) {
+                    rotation = rotation.map(|x| -x);
                 }
-                previous = Some(q);
                 let translation = [0, 1, 2].map(|i| pose.pivot[i] + pose.translation[i]);
                 head_keys.push(HeadKey {
-                    rotation: q,
+                    rotation,
                     translation,
                 });
             }
         }
 
+        let v3 = target_set.base.len();
         let mut animation = Self {
             vertex_count: model.vertex_count(),
             triangles: model.topology().triangles(),
-            base,
+            base: target_set.base,
             normals: Vec::new(),
             times_secs: (0..frames)
                 .map(|t| (t as f64 / f64::from(fps)) as f32)
                 .collect(),
             weights,
-            targets,
+            targets: target_set.targets,
             pivot: face.pivot,
             head: request.head_motion.then_some(head_keys),
-            metadata: metadata(model, request, fps, degree, geometry_moves),
+            metadata: metadata(
+                model,
+                request,
+                fps,
+                polynomials.degree,
+                polynomials.neutral_step.is_some(),
+            ),
         };
         let mut first = vec![0.0_f32; v3];
         animation.local_frame_into(0, &mut first);
@@ -466,65 +536,7 @@ impl MorphAnimation {
     /// The glTF document and its binary buffer.
     fn document(&self) -> Result<(json::Root, Vec<u8>)> {
         let mut b = Builder::default();
-        let frames = self.frame_count();
-        let n_targets = self.targets.len();
-
-        let positions = b.vec3(&self.base, Some(json::buffer::Target::ArrayBuffer), true);
-        let normals = b.vec3(
-            &self.normals,
-            Some(json::buffer::Target::ArrayBuffer),
-            false,
-        );
-        let flat: Vec<u32> = self.triangles.iter().flatten().copied().collect();
-        let indices = b.indices(&flat);
-        let targets = self
-            .targets
-            .iter()
-            .map(|t| json::mesh::MorphTarget {
-                positions: Some(b.vec3(
-                    &t.displacement,
-                    Some(json::buffer::Target::ArrayBuffer),
-                    true,
-                )),
-                normals: None,
-                tangents: None,
-            })
-            .collect::<Vec<_>>();
-        let times = b.floats(&self.times_secs, json::accessor::Type::Scalar, 1, true);
-        let weights = b.floats(&self.weights, json::accessor::Type::Scalar, 1, false);
-
-        let material = b.root.push(json::Material {
-            name: Some("skin".into()),
-            double_sided: true,
-            pbr_metallic_roughness: json::material::PbrMetallicRoughness {
-                base_color_factor: json::material::PbrBaseColorFactor([0.8, 0.62, 0.52, 1.0]),
-                metallic_factor: json::material::StrengthFactor(0.0),
-                roughness_factor: json::material::StrengthFactor(0.6),
-                ..Default::default()
-            },
-            ..Default::default()
-        });
-        let target_names = value!({ "targetNames": self.targets.iter().map(|t| t.name.as_str()).collect::<Vec<_>>() });
-        let mesh = b.root.push(json::Mesh {
-            extensions: None,
-            extras: raw(&target_names)?,
-            name: Some("face".into()),
-            primitives: vec![json::mesh::Primitive {
-                attributes: [
-                    (Valid(json::mesh::Semantic::Positions), positions),
-                    (Valid(json::mesh::Semantic::Normals), normals),
-                ]
-                .into_iter()
-                .collect(),
-                extensions: None,
-                extras: None,
-                indices: Some(indices),
-                material: Some(material),
-                mode: Valid(json::mesh::Mode::Triangles),
-                targets: (n_targets > 0).then_some(targets),
-            }],
-            weights: (n_targets > 0).then(|| self.weights_at(0).to_vec()),
-        });
+        let mesh = self.add_mesh(&mut b)?;
         let face = b.root.push(json::Node {
             mesh: Some(mesh),
             name: Some("face".into()),
@@ -549,7 +561,93 @@ impl MorphAnimation {
             nodes: vec![head],
         });
         b.root.scene = Some(scene);
+        self.add_animation(&mut b, face, head);
 
+        b.root.asset = json::Asset {
+            generator: Some(format!("facegen {}", env!("CARGO_PKG_VERSION"))),
+            extras: raw(&value!({ "facegen": self.metadata }))?,
+            ..Default::default()
+        };
+        let bin = std::mem::take(&mut b.bin);
+        b.root.push(json::Buffer {
+            byte_length: USize64::from(bin.len()),
+            name: None,
+            uri: None,
+            extensions: None,
+            extras: None,
+        });
+        Ok((b.root, bin))
+    }
+
+    /// The mesh: base positions and normals, triangles, material, morph targets and their names.
+    fn add_mesh(&self, b: &mut Builder) -> Result<json::Index<json::Mesh>> {
+        let n_targets = self.targets.len();
+        let positions = b.vec3(&self.base, Some(json::buffer::Target::ArrayBuffer), true);
+        let normals = b.vec3(
+            &self.normals,
+            Some(json::buffer::Target::ArrayBuffer),
+            false,
+        );
+        let flat: Vec<u32> = self.triangles.iter().flatten().copied().collect();
+        let indices = b.indices(&flat);
+        let targets = self
+            .targets
+            .iter()
+            .map(|t| json::mesh::MorphTarget {
+                positions: Some(b.vec3(
+                    &t.displacement,
+                    Some(json::buffer::Target::ArrayBuffer),
+                    true,
+                )),
+                normals: None,
+                tangents: None,
+            })
+            .collect::<Vec<_>>();
+
+        let material = b.root.push(json::Material {
+            name: Some("skin".into()),
+            double_sided: true,
+            pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                base_color_factor: json::material::PbrBaseColorFactor([0.8, 0.62, 0.52, 1.0]),
+                metallic_factor: json::material::StrengthFactor(0.0),
+                roughness_factor: json::material::StrengthFactor(0.6),
+                ..Default::default()
+            },
+            ..Default::default()
+        });
+        let target_names = value!({ "targetNames": self.targets.iter().map(|t| t.name.as_str()).collect::<Vec<_>>() });
+        Ok(b.root.push(json::Mesh {
+            extensions: None,
+            extras: raw(&target_names)?,
+            name: Some("face".into()),
+            primitives: vec![json::mesh::Primitive {
+                attributes: [
+                    (Valid(json::mesh::Semantic::Positions), positions),
+                    (Valid(json::mesh::Semantic::Normals), normals),
+                ]
+                .into_iter()
+                .collect(),
+                extensions: None,
+                extras: None,
+                indices: Some(indices),
+                material: Some(material),
+                mode: Valid(json::mesh::Mode::Triangles),
+                targets: (n_targets > 0).then_some(targets),
+            }],
+            weights: (n_targets > 0).then(|| self.weights_at(0).to_vec()),
+        }))
+    }
+
+    /// The animation: weights of `face`, translation and rotation of `head`, at every keyframe.
+    fn add_animation(
+        &self,
+        b: &mut Builder,
+        face: json::Index<json::Node>,
+        head: json::Index<json::Node>,
+    ) {
+        let n_targets = self.targets.len();
+        let times = b.floats(&self.times_secs, json::accessor::Type::Scalar, 1, true);
+        let weights = b.floats(&self.weights, json::accessor::Type::Scalar, 1, false);
         let mut samplers = Vec::new();
         let mut channels = Vec::new();
         let mut channel = |output, node, property| {
@@ -595,22 +693,6 @@ impl MorphAnimation {
                 samplers,
             });
         }
-        debug_assert_eq!(frames, self.times_secs.len());
-
-        b.root.asset = json::Asset {
-            generator: Some(format!("facegen {}", env!("CARGO_PKG_VERSION"))),
-            extras: raw(&value!({ "facegen": self.metadata }))?,
-            ..Default::default()
-        };
-        let bin = std::mem::take(&mut b.bin);
-        b.root.push(json::Buffer {
-            byte_length: USize64::from(bin.len()),
-            name: None,
-            uri: None,
-            extensions: None,
-            extras: None,
-        });
-        Ok((b.root, bin))
     }
 }
 
@@ -624,11 +706,12 @@ fn combine(terms: &[(f64, &[f32])]) -> Vec<f32> {
 
 /// `\sum_j \lambda^j c_j`.
 fn evaluate_polynomial(c: &[Vec<f32>], lambda: f64) -> Vec<f32> {
-    let terms: Vec<(f64, &[f32])> = c
-        .iter()
-        .enumerate()
-        .map(|(j, cj)| (lambda.powi(j as i32), cj.as_slice()))
-        .collect();
+    let mut power = 1.0;
+    let mut terms: Vec<(f64, &[f32])> = Vec::with_capacity(c.len());
+    for cj in c {
+        terms.push((power, cj));
+        power *= lambda;
+    }
     combine(&terms)
 }
 

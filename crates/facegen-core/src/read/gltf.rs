@@ -25,6 +25,9 @@ use nalgebra::{Matrix4, Quaternion, UnitQuaternion, Vector3, Vector4};
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
 
+/// The most frames sampled from one file at a given fps (an hour at 30 fps).
+const MAX_SAMPLED_FRAMES: usize = 108_000;
+
 /// What was learnt from a glTF sequence before its frames are read.
 #[derive(Debug)]
 pub(super) struct GltfHeader {
@@ -50,7 +53,18 @@ impl GltfHeader {
         let (times, fps): (Vec<f64>, _) = match fps {
             Some(fps) => {
                 let step = 1.0 / f64::from(fps);
-                let n = ((last - first) / step + 1e-6).floor() as usize + 1;
+                let n = ((last - first) / step + 1e-6).floor() + 1.0;
+                if n > MAX_SAMPLED_FRAMES as f64 {
+                    return Err(Error::format(
+                        path,
+                        format!(
+                            "sampling {:.3} s of animation at {fps} fps gives {n} frames, more than \
+                             the {MAX_SAMPLED_FRAMES} facegen samples from one file",
+                            last - first
+                        ),
+                    ));
+                }
+                let n = n as usize;
                 ((0..n).map(|i| first + i as f64 * step).collect(), Some(fps))
             }
             None => (
@@ -71,7 +85,8 @@ impl GltfHeader {
         })
     }
 
-    /// Samples every frame into `out` (frames x 3V, world coordinates).
+    /// Samples every frame into `out` (frames x 3V, world coordinates). Reads the file again:
+    /// the header keeps only the sample times and the topology, not the buffers.
     pub fn read_into(&self, out: &mut [f32]) -> Result<()> {
         let scene = Animated::load(&self.path)?;
         let v3 = scene.base.len();
@@ -209,7 +224,9 @@ impl Track {
                 if self.rotation {
                     let norm = out.iter().map(|x| x * x).sum::<f32>().sqrt();
                     if norm > 0.0 {
-                        out.iter_mut().for_each(|x| *x /= norm);
+                        for x in out.iter_mut() {
+                            *x /= norm;
+                        }
                     }
                 }
             }
@@ -286,45 +303,7 @@ impl Animated {
 
     fn load(path: &Path) -> Result<Self> {
         let bad = |m: String| Error::format(path, m);
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        let (json_bytes, blob) = if bytes.starts_with(b"glTF") {
-            // The gltf crate subtracts the 12-byte header from the announced length unchecked.
-            let announced = bytes
-                .get(8..12)
-                .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
-            if announced.is_none_or(|n| n < 12) {
-                return Err(bad("not a readable .glb file: the 12-byte header is truncated or announces too short a file".into()));
-            }
-            let glb = gltf::binary::Glb::from_slice(&bytes)
-                .map_err(|e| bad(format!("not a readable .glb file: {e}")))?;
-            (
-                glb.json.into_owned(),
-                glb.bin.map(std::borrow::Cow::into_owned),
-            )
-        } else {
-            (bytes, None)
-        };
-        let root = gltf::json::Root::from_slice(&json_bytes)
-            .map_err(|e| bad(format!("not a readable glTF file: {e}")))?;
-        // The gltf crate's validation indexes POSITION accessors unchecked.
-        for (m, mesh) in root.meshes.iter().enumerate() {
-            for (p, primitive) in mesh.primitives.iter().enumerate() {
-                for (semantic, index) in &primitive.attributes {
-                    if index.value() >= root.accessors.len() {
-                        return Err(bad(format!(
-                            "mesh {m} primitive {p}: attribute {semantic:?} refers to accessor {}, but the file has {}",
-                            index.value(),
-                            root.accessors.len()
-                        )));
-                    }
-                }
-            }
-        }
-        let doc = gltf::Document::from_json(root)
-            .map_err(|e| bad(format!("not a valid glTF file: {e}")))?;
-        let base_dir = path.parent().unwrap_or(Path::new("."));
-        let buffers = gltf::import_buffers(&doc, Some(base_dir), blob)
-            .map_err(|e| bad(format!("cannot load its buffers: {e}")))?;
+        let (doc, buffers) = parse(path)?;
         let buffers: Vec<&[u8]> = buffers.iter().map(|b| &b.0[..]).collect();
 
         let node = pick_mesh_node(&doc).map_err(bad)?;
@@ -362,49 +341,7 @@ impl Animated {
             .ok_or_else(|| bad("internal: the weights channel vanished".into()))?;
         let weights = read_track(&channel, targets.len(), &buffers).map_err(bad)?;
 
-        let mut chain = Vec::new();
-        for n in ancestors(&doc, node.index()).map_err(bad)? {
-            let Some(n) = doc.nodes().nth(n) else {
-                continue;
-            };
-            let tracks =
-                [Property::Translation, Property::Rotation, Property::Scale].map(|property| {
-                    animation.channels().find(|c| {
-                        c.target().node().index() == n.index() && c.target().property() == property
-                    })
-                });
-            let local = match n.transform() {
-                gltf::scene::Transform::Matrix { matrix } => {
-                    if tracks.iter().any(Option::is_some) {
-                        return Err(bad(format!(
-                            "{} has a matrix and is also animated, which glTF forbids",
-                            describe(&n)
-                        )));
-                    }
-                    Local::Matrix(Matrix4::from_fn(|r, c| f64::from(matrix[c][r])))
-                }
-                gltf::scene::Transform::Decomposed {
-                    translation,
-                    rotation,
-                    scale,
-                } => {
-                    let dims = [3, 4, 3];
-                    let mut read = [None, None, None];
-                    for (slot, (channel, dim)) in read.iter_mut().zip(tracks.iter().zip(dims)) {
-                        if let Some(c) = channel {
-                            *slot = Some(read_track(c, dim, &buffers).map_err(bad)?);
-                        }
-                    }
-                    Local::Trs {
-                        translation,
-                        rotation,
-                        scale,
-                        tracks: read,
-                    }
-                }
-            };
-            chain.push(local);
-        }
+        let chain = node_chain(&doc, &animation, node.index(), &buffers).map_err(bad)?;
         Ok(Self {
             base,
             targets,
@@ -413,6 +350,103 @@ impl Animated {
             chain,
         })
     }
+}
+
+/// The file's document (validated) and buffers.
+fn parse(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>)> {
+    let bad = |m: String| Error::format(path, m);
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let (json_bytes, blob) = if bytes.starts_with(b"glTF") {
+        // The gltf crate subtracts the 12-byte header from the announced length unchecked.
+        let announced = bytes
+            .get(8..12)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+        if announced.is_none_or(|n| n < 12) {
+            return Err(bad("not a readable .glb file: the 12-byte header is truncated or announces too short a file".into()));
+        }
+        let glb = gltf::binary::Glb::from_slice(&bytes)
+            .map_err(|e| bad(format!("not a readable .glb file: {e}")))?;
+        (
+            glb.json.into_owned(),
+            glb.bin.map(std::borrow::Cow::into_owned),
+        )
+    } else {
+        (bytes, None)
+    };
+    let root = gltf::json::Root::from_slice(&json_bytes)
+        .map_err(|e| bad(format!("not a readable glTF file: {e}")))?;
+    // The gltf crate's validation indexes POSITION accessors unchecked.
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            for (semantic, index) in &primitive.attributes {
+                if index.value() >= root.accessors.len() {
+                    return Err(bad(format!(
+                        "mesh {m} primitive {p}: attribute {semantic:?} refers to accessor {}, but the file has {}",
+                        index.value(),
+                        root.accessors.len()
+                    )));
+                }
+            }
+        }
+    }
+    let doc =
+        gltf::Document::from_json(root).map_err(|e| bad(format!("not a valid glTF file: {e}")))?;
+    let base_dir = path.parent().unwrap_or(Path::new("."));
+    let buffers = gltf::import_buffers(&doc, Some(base_dir), blob)
+        .map_err(|e| bad(format!("cannot load its buffers: {e}")))?;
+    Ok((doc, buffers))
+}
+
+/// The local transforms from the root down to node `node`, animated by `animation`.
+fn node_chain(
+    doc: &gltf::Document,
+    animation: &gltf::Animation,
+    node: usize,
+    buffers: &[&[u8]],
+) -> Result<Vec<Local>, String> {
+    let mut chain = Vec::new();
+    for n in ancestors(doc, node)? {
+        let Some(n) = doc.nodes().nth(n) else {
+            continue;
+        };
+        let tracks = [Property::Translation, Property::Rotation, Property::Scale].map(|property| {
+            animation.channels().find(|c| {
+                c.target().node().index() == n.index() && c.target().property() == property
+            })
+        });
+        let local = match n.transform() {
+            gltf::scene::Transform::Matrix { matrix } => {
+                if tracks.iter().any(Option::is_some) {
+                    return Err(format!(
+                        "{} has a matrix and is also animated, which glTF forbids",
+                        describe(&n)
+                    ));
+                }
+                Local::Matrix(Matrix4::from_fn(|r, c| f64::from(matrix[c][r])))
+            }
+            gltf::scene::Transform::Decomposed {
+                translation,
+                rotation,
+                scale,
+            } => {
+                let dims = [3, 4, 3];
+                let mut read = [None, None, None];
+                for (slot, (channel, dim)) in read.iter_mut().zip(tracks.iter().zip(dims)) {
+                    if let Some(c) = channel {
+                        *slot = Some(read_track(c, dim, buffers)?);
+                    }
+                }
+                Local::Trs {
+                    translation,
+                    rotation,
+                    scale,
+                    tracks: read,
+                }
+            }
+        };
+        chain.push(local);
+    }
+    Ok(chain)
 }
 
 /// `node 3 'face'`.
@@ -557,7 +591,7 @@ fn read_mesh(mesh: &gltf::Mesh, buffers: &[&[u8]]) -> Result<MeshData, String> {
             }
             None => (0..count as u32).collect(),
         };
-        if indices.len() % 3 != 0 {
+        if !indices.len().is_multiple_of(3) {
             return Err(format!(
                 "{what}: {} indices do not form triangles",
                 indices.len()
@@ -618,7 +652,10 @@ fn read_track(
     if times.is_empty() {
         return Err(format!("{what} has no keyframes"));
     }
-    if let Some(i) = times.windows(2).position(|w| !(w[1] > w[0])) {
+    if times.iter().any(|t| !t.is_finite()) {
+        return Err(format!("{what}: a keyframe time is not finite"));
+    }
+    if let Some(i) = times.windows(2).position(|w| w[1] <= w[0]) {
         return Err(format!(
             "{what}: keyframe times must increase, but key {} is at {} s and key {} at {} s",
             i,
@@ -626,9 +663,6 @@ fn read_track(
             i + 1,
             times[i + 1]
         ));
-    }
-    if times.iter().any(|t| !t.is_finite()) {
-        return Err(format!("{what}: a keyframe time is not finite"));
     }
     let output = sampler.output();
     let values: Vec<f32> = read_components(&output, buffers)
@@ -675,7 +709,7 @@ fn read_components(accessor: &gltf::Accessor, buffers: &[&[u8]]) -> Result<Vec<f
     let normalized = accessor.normalized();
     let decode = |b: &[u8]| -> f64 {
         let raw = match ty {
-            DataType::I8 => f64::from(b[0] as i8),
+            DataType::I8 => f64::from(i8::from_le_bytes([b[0]])),
             DataType::U8 => f64::from(b[0]),
             DataType::I16 => f64::from(i16::from_le_bytes([b[0], b[1]])),
             DataType::U16 => f64::from(u16::from_le_bytes([b[0], b[1]])),
@@ -752,35 +786,50 @@ fn read_components(accessor: &gltf::Accessor, buffers: &[&[u8]]) -> Result<Vec<f
         }
     }
     if let Some(sparse) = accessor.sparse() {
-        let indices = sparse.indices();
-        let index_size = indices.index_type().size();
-        let index_data = view_bytes(&indices.view(), buffers)?;
-        let value_data = view_bytes(&sparse.values().view(), buffers)?;
-        for j in 0..sparse.count() {
-            let at = indices.offset() + j * index_size;
-            let b = index_data
-                .get(at..at + index_size)
-                .ok_or("sparse indices lie beyond their buffer view")?;
-            let index = match index_size {
-                1 => usize::from(b[0]),
-                2 => usize::from(u16::from_le_bytes([b[0], b[1]])),
-                _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
-            };
-            if index >= count {
-                return Err(format!(
-                    "sparse index {index} beyond the accessor's {count} elements"
-                ));
-            }
-            let at = sparse.values().offset() + j * element;
-            let bytes = value_data
-                .get(at..at + element)
-                .ok_or("sparse values lie beyond their buffer view")?;
-            for (c, o) in out[index * dims..(index + 1) * dims].iter_mut().enumerate() {
-                *o = decode(&bytes[c * size..(c + 1) * size]);
-            }
-        }
+        apply_sparse(&sparse, buffers, (dims, size), &decode, &mut out)?;
     }
     Ok(out)
+}
+
+/// Replaces the elements a sparse accessor lists; `out` holds `count x dims` components of
+/// `size` bytes each.
+fn apply_sparse(
+    sparse: &gltf::accessor::sparse::Sparse,
+    buffers: &[&[u8]],
+    (dims, size): (usize, usize),
+    decode: &dyn Fn(&[u8]) -> f64,
+    out: &mut [f64],
+) -> Result<(), String> {
+    let count = out.len() / dims;
+    let element = dims * size;
+    let indices = sparse.indices();
+    let index_size = indices.index_type().size();
+    let index_data = view_bytes(&indices.view(), buffers)?;
+    let value_data = view_bytes(&sparse.values().view(), buffers)?;
+    for j in 0..sparse.count() {
+        let at = indices.offset() + j * index_size;
+        let b = index_data
+            .get(at..at + index_size)
+            .ok_or("sparse indices lie beyond their buffer view")?;
+        let index = match index_size {
+            1 => usize::from(b[0]),
+            2 => usize::from(u16::from_le_bytes([b[0], b[1]])),
+            _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
+        };
+        if index >= count {
+            return Err(format!(
+                "sparse index {index} beyond the accessor's {count} elements"
+            ));
+        }
+        let at = sparse.values().offset() + j * element;
+        let bytes = value_data
+            .get(at..at + element)
+            .ok_or("sparse values lie beyond their buffer view")?;
+        for (c, o) in out[index * dims..(index + 1) * dims].iter_mut().enumerate() {
+            *o = decode(&bytes[c * size..(c + 1) * size]);
+        }
+    }
+    Ok(())
 }
 
 fn view_bytes<'a>(view: &gltf::buffer::View, buffers: &[&'a [u8]]) -> Result<&'a [u8], String> {
@@ -1007,13 +1056,15 @@ mod tests {
         assert!(close(&q, &[0.0, 0.0, half.0, half.1]), "{q:?}");
     }
 
+    type Damage = Box<dyn Fn(&mut serde_json::Value)>;
+
     #[test]
     fn damaged_files_are_errors_that_name_the_file() {
         let dir = tempfile::tempdir().unwrap();
         let path = triangle(dir.path(), "LINEAR");
         let text = std::fs::read_to_string(&path).unwrap();
         let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
-        let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>)> = vec![
+        let cases: Vec<(&str, Damage)> = vec![
             (
                 "accessor 99",
                 Box::new(|d| d["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99)),
@@ -1024,7 +1075,7 @@ mod tests {
                     d["meshes"][0]["primitives"][0]
                         .as_object_mut()
                         .unwrap()
-                        .retain(|k, _| k != "targets")
+                        .retain(|k, _| k != "targets");
                 }),
             ),
             (
@@ -1042,7 +1093,7 @@ mod tests {
             (
                 "keyframe times must increase",
                 Box::new(|d| {
-                    d["bufferViews"][3]["byteOffset"] = d["bufferViews"][4]["byteOffset"].clone()
+                    d["bufferViews"][3]["byteOffset"] = d["bufferViews"][4]["byteOffset"].clone();
                 }),
             ),
             (

@@ -16,7 +16,8 @@ pub struct GpuContext {
 impl GpuContext {
     /// Opens the best adapter there is (a GPU before a software one), headless.
     pub fn headless() -> Result<Self> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::HighPerformance,
             force_fallback_adapter: false,
@@ -24,9 +25,21 @@ impl GpuContext {
             apply_limit_buckets: false,
         }))
         .map_err(|e| Error::NoAdapter(e.to_string()))?;
-        let (device, queue) = pollster::block_on(adapter.request_device(&device_descriptor(&adapter)))
-            .map_err(|e| Error::NoAdapter(format!("{} would not open a device: {e}", adapter.get_info().name)))?;
-        Ok(Self { instance, adapter, device, queue })
+        let (device, queue) = pollster::block_on(
+            adapter.request_device(&device_descriptor(&adapter)),
+        )
+        .map_err(|e| {
+            Error::NoAdapter(format!(
+                "{} would not open a device: {e}",
+                adapter.get_info().name
+            ))
+        })?;
+        Ok(Self {
+            instance,
+            adapter,
+            device,
+            queue,
+        })
     }
 
     /// "name (backend, device type)".
@@ -57,31 +70,58 @@ pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'sta
     }
 }
 
+/// Samples per pixel for live drawing: `requested`, or 4 on a GPU and 1 on a software adapter.
+#[must_use]
+pub fn live_samples(adapter: &wgpu::Adapter, requested: Option<u32>) -> u32 {
+    requested.unwrap_or(if adapter.get_info().device_type == wgpu::DeviceType::Cpu {
+        1
+    } else {
+        4
+    })
+}
+
 /// "name (backend, device type, driver)".
 #[must_use]
 pub fn adapter_summary(adapter: &wgpu::Adapter) -> String {
     let info = adapter.get_info();
-    let driver = if info.driver_info.is_empty() { String::new() } else { format!(", {}", info.driver_info) };
-    format!("{} ({:?}, {:?}{driver})", info.name, info.backend, info.device_type)
+    let driver = if info.driver_info.is_empty() {
+        String::new()
+    } else {
+        format!(", {}", info.driver_info)
+    };
+    format!(
+        "{} ({:?}, {:?}{driver})",
+        info.name, info.backend, info.device_type
+    )
 }
 
 /// Blocks until the device is idle (at most 60 s: a software adapter can be slow).
 pub fn wait(device: &wgpu::Device) -> Result<()> {
     device
-        .poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(std::time::Duration::from_mins(1)) })
+        .poll(wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: Some(std::time::Duration::from_mins(1)),
+        })
         .map(|_| ())
         .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))
 }
 
 /// Copies a buffer's first `len` bytes back to the CPU (for tests and screenshots).
-pub fn read_buffer(device: &wgpu::Device, queue: &wgpu::Queue, source: &wgpu::Buffer, len: u64) -> Result<Vec<u8>> {
+pub fn read_buffer(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    source: &wgpu::Buffer,
+    len: u64,
+) -> Result<Vec<u8>> {
     let staging = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback"),
         size: len,
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("readback"),
+    });
     encoder.copy_buffer_to_buffer(source, 0, &staging, 0, len);
     queue.submit([encoder.finish()]);
     map_read(device, &staging)
@@ -99,7 +139,10 @@ pub fn map_read(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u8>>
         .recv()
         .map_err(|e| Error::Gpu(format!("buffer mapping never completed: {e}")))?
         .map_err(|e| Error::Gpu(format!("mapping a buffer for reading: {e}")))?;
-    let bytes = slice.get_mapped_range().map_err(|e| Error::Gpu(format!("reading a mapped buffer: {e}")))?.to_vec();
+    let bytes = slice
+        .get_mapped_range()
+        .map_err(|e| Error::Gpu(format!("reading a mapped buffer: {e}")))?
+        .to_vec();
     buffer.unmap();
     Ok(bytes)
 }

@@ -29,22 +29,41 @@ impl GpuContraction {
         let rank = tucker.ranks[2];
         let bytes = 4 * tucker.basis.len() as u64;
         let limits = device.limits();
-        if bytes > limits.max_storage_buffer_binding_size.min(limits.max_buffer_size) {
-            return Err(Error::TooLarge(format!("the motion basis needs {bytes} bytes")));
+        if bytes
+            > limits
+                .max_storage_buffer_binding_size
+                .min(limits.max_buffer_size)
+        {
+            return Err(Error::TooLarge(format!(
+                "the motion basis needs {bytes} bytes"
+            )));
         }
-        let len = u32::try_from(tucker.dim).map_err(|_| Error::TooLarge(format!("{} coefficients", tucker.dim)))?;
+        let len = u32::try_from(tucker.dim)
+            .map_err(|_| Error::TooLarge(format!("{} coefficients", tucker.dim)))?;
         let layout = contract_layout(device);
         let pipeline = compute(device, "contract.wgsl", &layout);
         let init = |label, contents: &[u8], usage| {
-            device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage,
+            })
         };
         let params = init(
             "contract params",
-            bytemuck::bytes_of(&ContractParams { len, rank: rank as u32, pad: [0; 2] }),
+            bytemuck::bytes_of(&ContractParams {
+                len,
+                rank: rank as u32,
+                pad: [0; 2],
+            }),
             U::UNIFORM,
         );
         let basis = init("motion basis", cast_slice(&tucker.basis), U::STORAGE);
-        let weights = init("basis weights", cast_slice(&vec![0.0_f32; rank.max(4)]), U::STORAGE | U::COPY_DST);
+        let weights = init(
+            "basis weights",
+            cast_slice(&vec![0.0_f32; rank.max(4)]),
+            U::STORAGE | U::COPY_DST,
+        );
         let out = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("contracted motion"),
             size: bytes / rank.max(1) as u64,
@@ -55,13 +74,32 @@ impl GpuContraction {
             label: Some("contract"),
             layout: &layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: params.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: weights.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: basis.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: out.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: weights.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: basis.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: out.as_entire_binding(),
+                },
             ],
         });
-        Ok(Self { pipeline, bind_group, weights, out, len, rank })
+        Ok(Self {
+            pipeline,
+            bind_group,
+            weights,
+            out,
+            len,
+            rank,
+        })
     }
 
     /// The r3 basis weights of `mix`'s motion (Eq. 8 without the mode-3 product).
@@ -69,17 +107,33 @@ impl GpuContraction {
     pub fn basis_weights(model: &Model, mix: &Mix) -> Vec<f32> {
         let s = model.style_vector(&mix.style);
         let e = model.expression_vector(&mix.expression);
-        model.motion_decomposition().basis_weights(&s, &e).iter().map(|&w| w as f32).collect()
+        model
+            .motion_decomposition()
+            .basis_weights(&s, &e)
+            .iter()
+            .map(|&w| w as f32)
+            .collect()
     }
 
     /// Contracts the basis for `mix` on the GPU and waits for it.
-    pub fn run(&self, device: &wgpu::Device, queue: &wgpu::Queue, model: &Model, mix: &Mix) -> Result<()> {
+    pub fn run(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        model: &Model,
+        mix: &Mix,
+    ) -> Result<()> {
         let w = Self::basis_weights(model, mix);
         debug_assert_eq!(w.len(), self.rank);
         queue.write_buffer(&self.weights, 0, cast_slice(&w));
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("contract") });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("contract"),
+        });
         {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("contract"), timestamp_writes: None });
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("contract"),
+                timestamp_writes: None,
+            });
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &self.bind_group, &[]);
             let (x, y) = workgroups(self.len, CONTRACT_GROUP);

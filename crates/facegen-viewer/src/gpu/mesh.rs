@@ -51,7 +51,12 @@ impl MeshIndices {
         pairs.sort_unstable();
         pairs.dedup();
         let edges = pairs.into_iter().flat_map(|(a, b)| [a, b]).collect();
-        Self { triangles, offsets, incident, edges }
+        Self {
+            triangles,
+            offsets,
+            incident,
+            edges,
+        }
     }
 
     #[must_use]
@@ -67,11 +72,16 @@ mod tests {
     #[test]
     fn incident_rows_and_edges_of_a_quad_and_a_triangle() {
         // Quad 0-1-2-3 and triangle 3-2-4 sharing the edge 2-3.
-        let topology = Topology { vertex_count: 5, faces: vec![vec![0, 1, 2, 3], vec![3, 2, 4]] };
+        let topology = Topology {
+            vertex_count: 5,
+            faces: vec![vec![0, 1, 2, 3], vec![3, 2, 4]],
+        };
         let m = MeshIndices::new(&topology);
         assert_eq!(m.triangles, [0, 1, 2, 0, 2, 3, 3, 2, 4]);
         assert_eq!(m.offsets, [0, 2, 3, 6, 8, 9]);
-        let rows: Vec<&[u32]> = (0..5).map(|v| &m.incident[m.offsets[v] as usize..m.offsets[v + 1] as usize]).collect();
+        let rows: Vec<&[u32]> = (0..5)
+            .map(|v| &m.incident[m.offsets[v] as usize..m.offsets[v + 1] as usize])
+            .collect();
         assert_eq!(rows, [&[0, 1][..], &[0], &[0, 1, 2], &[1, 2], &[2]]);
         // 4 quad edges + 2 new triangle edges; the shared one once; the fan diagonal 0-2 is not a polygon edge.
         assert_eq!(m.edges, [0, 1, 0, 3, 1, 2, 2, 3, 2, 4, 3, 4]);

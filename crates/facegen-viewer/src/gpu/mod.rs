@@ -29,6 +29,8 @@ pub mod shaders {
     /// If `name` is not in [`ALL`] (a programming error: names are constants in this crate).
     #[must_use]
     pub fn source(name: &str) -> &'static str {
-        ALL.iter().find(|(n, _)| *n == name).map_or_else(|| panic!("no shader {name}"), |(_, s)| *s)
+        ALL.iter()
+            .find(|(n, _)| *n == name)
+            .map_or_else(|| panic!("no shader {name}"), |(_, s)| *s)
     }
 }

@@ -18,7 +18,11 @@ pub const CONTRACT_GROUP: u32 = 256;
 pub fn workgroups(n: u32, per_group: u32) -> (u32, u32) {
     const MAX: u32 = 65_535;
     let groups = n.div_ceil(per_group).max(1);
-    if groups <= MAX { (groups, 1) } else { (MAX, groups.div_ceil(MAX)) }
+    if groups <= MAX {
+        (groups, 1)
+    } else {
+        (MAX, groups.div_ceil(MAX))
+    }
 }
 
 /// The compute and render pipelines that draw a face.
@@ -33,11 +37,19 @@ pub struct Pipelines {
     pub samples: u32,
 }
 
-fn entry(binding: u32, visibility: wgpu::ShaderStages, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
+fn entry(
+    binding: u32,
+    visibility: wgpu::ShaderStages,
+    ty: wgpu::BufferBindingType,
+) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility,
-        ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
         count: None,
     }
 }
@@ -47,11 +59,22 @@ fn uniform(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayou
 }
 
 fn storage(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
-    entry(binding, wgpu::ShaderStages::COMPUTE, wgpu::BufferBindingType::Storage { read_only })
+    entry(
+        binding,
+        wgpu::ShaderStages::COMPUTE,
+        wgpu::BufferBindingType::Storage { read_only },
+    )
 }
 
-fn layout(device: &wgpu::Device, label: &str, entries: &[wgpu::BindGroupLayoutEntry]) -> wgpu::BindGroupLayout {
-    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries })
+fn layout(
+    device: &wgpu::Device,
+    label: &str,
+    entries: &[wgpu::BindGroupLayoutEntry],
+) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries,
+    })
 }
 
 fn module(device: &wgpu::Device, name: &str) -> wgpu::ShaderModule {
@@ -63,7 +86,11 @@ fn module(device: &wgpu::Device, name: &str) -> wgpu::ShaderModule {
 
 /// A compute pipeline with one bind group.
 #[must_use]
-pub fn compute(device: &wgpu::Device, name: &str, group: &wgpu::BindGroupLayout) -> wgpu::ComputePipeline {
+pub fn compute(
+    device: &wgpu::Device,
+    name: &str,
+    group: &wgpu::BindGroupLayout,
+) -> wgpu::ComputePipeline {
     let module = module(device, name);
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some(name),
@@ -106,33 +133,41 @@ impl Pipelines {
                 attributes: &wgpu::vertex_attr_array![1 => Float32x4],
             }),
         ];
-        let render = |label: &str, vs: &str, fs: &str, topology, depth: wgpu::DepthStencilState, blend| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(&render_layout),
-                vertex: wgpu::VertexState {
-                    module: &shade,
-                    entry_point: Some(vs),
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
-                    buffers: &vertex_buffers,
-                },
-                primitive: wgpu::PrimitiveState { topology, cull_mode: None, ..Default::default() },
-                depth_stencil: Some(depth),
-                multisample: wgpu::MultisampleState { count: samples, ..Default::default() },
-                fragment: Some(wgpu::FragmentState {
-                    module: &shade,
-                    entry_point: Some(fs),
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: COLOR_FORMAT,
-                        blend,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
+        let render =
+            |label: &str, vs: &str, fs: &str, topology, depth: wgpu::DepthStencilState, blend| {
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&render_layout),
+                    vertex: wgpu::VertexState {
+                        module: &shade,
+                        entry_point: Some(vs),
+                        compilation_options: wgpu::PipelineCompilationOptions::default(),
+                        buffers: &vertex_buffers,
+                    },
+                    primitive: wgpu::PrimitiveState {
+                        topology,
+                        cull_mode: None,
+                        ..Default::default()
+                    },
+                    depth_stencil: Some(depth),
+                    multisample: wgpu::MultisampleState {
+                        count: samples,
+                        ..Default::default()
+                    },
+                    fragment: Some(wgpu::FragmentState {
+                        module: &shade,
+                        entry_point: Some(fs),
+                        compilation_options: wgpu::PipelineCompilationOptions::default(),
+                        targets: &[Some(wgpu::ColorTargetState {
+                            format: COLOR_FORMAT,
+                            blend,
+                            write_mask: wgpu::ColorWrites::ALL,
+                        })],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
         // The surface is pushed back a little so that the wireframe drawn over it wins the depth test.
         let surface = render(
             "surface",
@@ -144,7 +179,11 @@ impl Pipelines {
                 depth_write_enabled: Some(true),
                 depth_compare: Some(wgpu::CompareFunction::Less),
                 stencil: wgpu::StencilState::default(),
-                bias: wgpu::DepthBiasState { constant: 2, slope_scale: 1.5, clamp: 0.0 },
+                bias: wgpu::DepthBiasState {
+                    constant: 2,
+                    slope_scale: 1.5,
+                    clamp: 0.0,
+                },
             },
             None,
         );
@@ -162,7 +201,16 @@ impl Pipelines {
             },
             Some(wgpu::BlendState::ALPHA_BLENDING),
         );
-        Self { deform_layout, normals_layout, frame_layout, deform, normals, surface, wire, samples }
+        Self {
+            deform_layout,
+            normals_layout,
+            frame_layout,
+            deform,
+            normals,
+            surface,
+            wire,
+            samples,
+        }
     }
 }
 
@@ -171,7 +219,13 @@ fn layouts(device: &wgpu::Device) -> [wgpu::BindGroupLayout; 3] {
     let deform = layout(
         device,
         "deform",
-        &[uniform(0, wgpu::ShaderStages::COMPUTE), storage(1, true), storage(2, true), storage(3, true), storage(4, false)],
+        &[
+            uniform(0, wgpu::ShaderStages::COMPUTE),
+            storage(1, true),
+            storage(2, true),
+            storage(3, true),
+            storage(4, false),
+        ],
     );
     let normals = layout(
         device,
@@ -185,7 +239,11 @@ fn layouts(device: &wgpu::Device) -> [wgpu::BindGroupLayout; 3] {
             storage(5, false),
         ],
     );
-    let frame = layout(device, "frame", &[uniform(0, wgpu::ShaderStages::VERTEX_FRAGMENT)]);
+    let frame = layout(
+        device,
+        "frame",
+        &[uniform(0, wgpu::ShaderStages::VERTEX_FRAGMENT)],
+    );
     [deform, normals, frame]
 }
 
@@ -195,7 +253,12 @@ pub fn contract_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     layout(
         device,
         "contract",
-        &[uniform(0, wgpu::ShaderStages::COMPUTE), storage(1, true), storage(2, true), storage(3, false)],
+        &[
+            uniform(0, wgpu::ShaderStages::COMPUTE),
+            storage(1, true),
+            storage(2, true),
+            storage(3, false),
+        ],
     )
 }
 
@@ -269,6 +332,10 @@ impl BlitPipeline {
             min_filter: wgpu::FilterMode::Nearest,
             ..Default::default()
         });
-        Self { layout, pipeline, sampler }
+        Self {
+            layout,
+            pipeline,
+            sampler,
+        }
     }
 }

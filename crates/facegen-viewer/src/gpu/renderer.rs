@@ -62,20 +62,36 @@ pub struct FaceRenderer {
     uploaded: u64,
 }
 
-fn buffer(device: &wgpu::Device, label: &str, bytes: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+fn buffer(
+    device: &wgpu::Device,
+    label: &str,
+    bytes: &[u8],
+    usage: wgpu::BufferUsages,
+) -> wgpu::Buffer {
     // Bindings may not be empty: pad to 16 bytes.
     let mut padded = bytes.to_vec();
     padded.resize(bytes.len().max(16).next_multiple_of(4), 0);
-    device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: &padded, usage })
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents: &padded,
+        usage,
+    })
 }
 
 fn empty(device: &wgpu::Device, label: &str, size: u64, usage: wgpu::BufferUsages) -> wgpu::Buffer {
-    device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size: size.max(16), usage, mapped_at_creation: false })
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size.max(16),
+        usage,
+        mapped_at_creation: false,
+    })
 }
 
 fn check_size(device: &wgpu::Device, what: &str, bytes: u64) -> Result<()> {
     let limits = device.limits();
-    let max = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+    let max = limits
+        .max_storage_buffer_binding_size
+        .min(limits.max_buffer_size);
     if bytes > max {
         return Err(Error::TooLarge(format!(
             "{what} needs {:.1} MiB, the device binds at most {:.1} MiB",
@@ -91,43 +107,95 @@ impl FaceRenderer {
     pub fn new(device: &wgpu::Device, model: &Model, samples: u32) -> Result<Self> {
         use wgpu::BufferUsages as U;
         if ![1, 4].contains(&samples) {
-            return Err(Error::Settings(format!("{samples} samples per pixel: 1 or 4 are supported")));
+            return Err(Error::Settings(format!(
+                "{samples} samples per pixel: 1 or 4 are supported"
+            )));
         }
         let v = model.vertex_count();
-        let vertex_count = u32::try_from(v).map_err(|_| Error::TooLarge(format!("{v} vertices")))?;
+        let vertex_count =
+            u32::try_from(v).map_err(|_| Error::TooLarge(format!("{v} vertices")))?;
         let mesh = MeshIndices::new(model.topology());
         check_size(device, "the vertex positions", 16 * v as u64)?;
         let pipelines = Pipelines::new(device, samples);
-        let triangles = buffer(device, "triangles", cast_slice(&mesh.triangles), U::STORAGE | U::INDEX);
-        let offsets = buffer(device, "incident offsets", cast_slice(&mesh.offsets), U::STORAGE);
-        let incident = buffer(device, "incident triangles", cast_slice(&mesh.incident), U::STORAGE);
+        let triangles = buffer(
+            device,
+            "triangles",
+            cast_slice(&mesh.triangles),
+            U::STORAGE | U::INDEX,
+        );
+        let offsets = buffer(
+            device,
+            "incident offsets",
+            cast_slice(&mesh.offsets),
+            U::STORAGE,
+        );
+        let incident = buffer(
+            device,
+            "incident triangles",
+            cast_slice(&mesh.incident),
+            U::STORAGE,
+        );
         let edges = buffer(device, "edges", cast_slice(&mesh.edges), U::INDEX);
         let per_vertex = U::STORAGE | U::VERTEX | U::COPY_SRC;
         let deformed = empty(device, "deformed", 16 * v as u64, per_vertex);
         let normals = empty(device, "normals", 16 * v as u64, per_vertex);
-        let deform_params = empty(device, "deform params", std::mem::size_of::<DeformParams>() as u64, U::UNIFORM | U::COPY_DST);
+        let deform_params = empty(
+            device,
+            "deform params",
+            std::mem::size_of::<DeformParams>() as u64,
+            U::UNIFORM | U::COPY_DST,
+        );
         let normal_params = buffer(
             device,
             "normal params",
-            bytemuck::bytes_of(&NormalParams { vertex_count, pad: [0; 3] }),
+            bytemuck::bytes_of(&NormalParams {
+                vertex_count,
+                pad: [0; 3],
+            }),
             U::UNIFORM,
         );
-        let frame = empty(device, "frame", std::mem::size_of::<FrameUniforms>() as u64, U::UNIFORM | U::COPY_DST);
+        let frame = empty(
+            device,
+            "frame",
+            std::mem::size_of::<FrameUniforms>() as u64,
+            U::UNIFORM | U::COPY_DST,
+        );
         let frame_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("frame"),
             layout: &pipelines.frame_layout,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: frame.as_entire_binding() }],
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame.as_entire_binding(),
+            }],
         });
         let normals_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("normals"),
             layout: &pipelines.normals_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: normal_params.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: deformed.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: triangles.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: offsets.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 4, resource: incident.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 5, resource: normals.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: normal_params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: deformed.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: triangles.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: offsets.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: incident.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: normals.as_entire_binding(),
+                },
             ],
         });
         Ok(Self {
@@ -156,7 +224,12 @@ impl FaceRenderer {
     }
 
     /// Writes the coefficient blocks to the GPU (new buffers only when the block count changes).
-    pub fn upload(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, c: &Coefficients) -> Result<()> {
+    pub fn upload(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        c: &Coefficients,
+    ) -> Result<()> {
         use wgpu::BufferUsages as U;
         if c.vertex_count != self.vertex_count as usize || c.terms != self.terms {
             return Err(Error::Gpu(format!(
@@ -164,23 +237,63 @@ impl FaceRenderer {
                 c.vertex_count, c.terms, self.vertex_count, self.terms
             )));
         }
-        if self.coefficients.as_ref().is_none_or(|b| b.blocks != c.blocks) {
+        if self
+            .coefficients
+            .as_ref()
+            .is_none_or(|b| b.blocks != c.blocks)
+        {
             check_size(device, "the motion coefficients", 4 * c.motion.len() as u64)?;
-            let neutral = empty(device, "neutral", 4 * c.neutral.len() as u64, U::STORAGE | U::COPY_DST);
-            let motion = empty(device, "motion", 4 * c.motion.len() as u64, U::STORAGE | U::COPY_DST);
-            let weights = empty(device, "weights", 4 * (c.blocks * (1 + c.terms)) as u64, U::STORAGE | U::COPY_DST);
+            let neutral = empty(
+                device,
+                "neutral",
+                4 * c.neutral.len() as u64,
+                U::STORAGE | U::COPY_DST,
+            );
+            let motion = empty(
+                device,
+                "motion",
+                4 * c.motion.len() as u64,
+                U::STORAGE | U::COPY_DST,
+            );
+            let weights = empty(
+                device,
+                "weights",
+                4 * (c.blocks * (1 + c.terms)) as u64,
+                U::STORAGE | U::COPY_DST,
+            );
             let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("deform"),
                 layout: &self.pipelines.deform_layout,
                 entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: self.deform_params.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 1, resource: weights.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 2, resource: neutral.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 3, resource: motion.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 4, resource: self.deformed.as_entire_binding() },
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: self.deform_params.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: weights.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: neutral.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: motion.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: self.deformed.as_entire_binding(),
+                    },
                 ],
             });
-            self.coefficients = Some(CoefficientBuffers { blocks: c.blocks, neutral, motion, weights, bind_group });
+            self.coefficients = Some(CoefficientBuffers {
+                blocks: c.blocks,
+                neutral,
+                motion,
+                weights,
+                bind_group,
+            });
         }
         let b = self.coefficients.as_ref().expect("just created");
         queue.write_buffer(&b.neutral, 0, cast_slice(&c.neutral));
@@ -197,14 +310,30 @@ impl FaceRenderer {
     }
 
     /// Records the compute passes (positions, then normals) for `weights`.
-    pub fn encode_compute(&self, queue: &wgpu::Queue, encoder: &mut wgpu::CommandEncoder, weights: &[f32]) -> Result<()> {
-        let b = self.coefficients.as_ref().ok_or_else(|| Error::Gpu("no coefficients uploaded".into()))?;
+    pub fn encode_compute(
+        &self,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        weights: &[f32],
+    ) -> Result<()> {
+        let b = self
+            .coefficients
+            .as_ref()
+            .ok_or_else(|| Error::Gpu("no coefficients uploaded".into()))?;
         if weights.len() != b.blocks * (1 + self.terms) {
-            return Err(Error::Gpu(format!("{} frame weights for {} blocks of {} terms", weights.len(), b.blocks, self.terms)));
+            return Err(Error::Gpu(format!(
+                "{} frame weights for {} blocks of {} terms",
+                weights.len(),
+                b.blocks,
+                self.terms
+            )));
         }
         queue.write_buffer(&b.weights, 0, cast_slice(weights));
         let (x, y) = workgroups(self.vertex_count, VERTEX_GROUP);
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("deform + normals"), timestamp_writes: None });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("deform + normals"),
+            timestamp_writes: None,
+        });
         pass.set_pipeline(&self.pipelines.deform);
         pass.set_bind_group(0, &b.bind_group, &[]);
         pass.dispatch_workgroups(x, y, 1);
@@ -259,7 +388,11 @@ impl FaceRenderer {
 
     /// The compute output, `[x, y, z, displacement]` and `[nx, ny, nz, 0]` per vertex (blocks
     /// until the GPU is done; for tests and inspection).
-    pub fn read_vertices(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<(Vec<Vec4>, Vec<Vec4>)> {
+    pub fn read_vertices(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+    ) -> Result<(Vec<Vec4>, Vec<Vec4>)> {
         let len = 16 * u64::from(self.vertex_count);
         let read = |b: &wgpu::Buffer| -> Result<Vec<Vec4>> {
             let bytes = context::read_buffer(device, queue, b, len)?;

@@ -26,7 +26,11 @@ impl RenderTarget {
                 size[0], size[1]
             )));
         }
-        let extent = wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 };
+        let extent = wgpu::Extent3d {
+            width: size[0],
+            height: size[1],
+            depth_or_array_layers: 1,
+        };
         let texture = |label, format, samples, usage| {
             device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
@@ -39,17 +43,40 @@ impl RenderTarget {
                 view_formats: &[],
             })
         };
-        let color = texture("face image", COLOR_FORMAT, 1, U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC);
+        let color = texture(
+            "face image",
+            COLOR_FORMAT,
+            1,
+            U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC,
+        );
         let multisampled_view = (samples > 1).then(|| {
-            texture("face image (multisampled)", COLOR_FORMAT, samples, U::RENDER_ATTACHMENT).create_view(&wgpu::TextureViewDescriptor::default())
+            texture(
+                "face image (multisampled)",
+                COLOR_FORMAT,
+                samples,
+                U::RENDER_ATTACHMENT,
+            )
+            .create_view(&wgpu::TextureViewDescriptor::default())
         });
-        let depth_view = texture("face depth", DEPTH_FORMAT, samples, U::RENDER_ATTACHMENT).create_view(&wgpu::TextureViewDescriptor::default());
+        let depth_view = texture("face depth", DEPTH_FORMAT, samples, U::RENDER_ATTACHMENT)
+            .create_view(&wgpu::TextureViewDescriptor::default());
         let color_view = color.create_view(&wgpu::TextureViewDescriptor::default());
-        Ok(Self { size, samples, color, color_view, multisampled_view, depth_view })
+        Ok(Self {
+            size,
+            samples,
+            color,
+            color_view,
+            multisampled_view,
+            depth_view,
+        })
     }
 
     /// Begins a render pass that clears to `clear` (sRGB-encoded) and draws into the image.
-    pub fn begin_pass<'e>(&self, encoder: &'e mut wgpu::CommandEncoder, clear: [f64; 4]) -> wgpu::RenderPass<'e> {
+    pub fn begin_pass<'e>(
+        &self,
+        encoder: &'e mut wgpu::CommandEncoder,
+        clear: [f64; 4],
+    ) -> wgpu::RenderPass<'e> {
         let [r, g, b, a] = clear;
         let (view, resolve_target) = match &self.multisampled_view {
             Some(ms) => (ms, Some(&self.color_view)),
@@ -64,12 +91,19 @@ impl RenderTarget {
                 ops: wgpu::Operations {
                     load: wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a }),
                     // The multisampled buffer is only needed until it is resolved.
-                    store: if resolve_target.is_some() { wgpu::StoreOp::Discard } else { wgpu::StoreOp::Store },
+                    store: if resolve_target.is_some() {
+                        wgpu::StoreOp::Discard
+                    } else {
+                        wgpu::StoreOp::Store
+                    },
                 },
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &self.depth_view,
-                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
                 stencil_ops: None,
             }),
             timestamp_writes: None,
@@ -79,29 +113,48 @@ impl RenderTarget {
     }
 
     /// Copies the image back to the CPU.
-    pub fn read_image(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<image::RgbaImage> {
+    pub fn read_image(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+    ) -> Result<image::RgbaImage> {
         let [w, h] = self.size;
         let row = 4 * w;
-        let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let padded =
+            row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let staging = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("image readback"),
             size: u64::from(padded) * u64::from(h),
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("image readback") });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("image readback"),
+        });
         encoder.copy_texture_to_buffer(
             self.color.as_image_copy(),
             wgpu::TexelCopyBufferInfo {
                 buffer: &staging,
-                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: None },
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(padded),
+                    rows_per_image: None,
+                },
             },
-            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
         );
         queue.submit([encoder.finish()]);
         let bytes = context::map_read(device, &staging)?;
-        let pixels: Vec<u8> =
-            bytes.chunks_exact(padded as usize).flat_map(|r| &r[..row as usize]).copied().collect();
-        image::RgbaImage::from_raw(w, h, pixels).ok_or_else(|| Error::Gpu("image readback has the wrong size".into()))
+        let pixels: Vec<u8> = bytes
+            .chunks_exact(padded as usize)
+            .flat_map(|r| &r[..row as usize])
+            .copied()
+            .collect();
+        image::RgbaImage::from_raw(w, h, pixels)
+            .ok_or_else(|| Error::Gpu("image readback has the wrong size".into()))
     }
 }

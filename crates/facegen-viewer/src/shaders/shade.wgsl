@@ -95,7 +95,12 @@ fn fs_surface(in: Varyings, @builtin(front_facing) front: bool) -> @location(0) 
     let key = max(dot(n, frame.key_light.xyz), 0.0);
     let fill = max(dot(n, frame.fill_light.xyz), 0.0);
     let half_vector = normalize(frame.key_light.xyz + view);
-    let highlight = frame.surface.a * pow(max(dot(n, half_vector), 0.0), 40.0) * step(0.0, key);
+    // (n . h)^40 by repeated squaring: x^32 x^8 (cheaper than pow on a software rasterizer).
+    let x = max(dot(n, half_vector), 0.0);
+    let x2 = x * x;
+    let x8 = x2 * x2 * x2 * x2;
+    let x32 = x8 * x8 * x8 * x8;
+    let highlight = frame.surface.a * x32 * x8 * step(0.0, key);
     let lit = base * (sky + 0.85 * key * vec3<f32>(1.0, 0.97, 0.92) + 0.30 * fill * vec3<f32>(0.85, 0.9, 1.0))
         + vec3<f32>(highlight);
     return vec4<f32>(srgb_encode(lit), 1.0);

@@ -13,11 +13,19 @@ pub struct FrameStats {
 impl FrameStats {
     pub fn record(&mut self, dt_secs: f64) {
         let ms = dt_secs * 1e3;
-        self.frame_ms = if self.frame_ms == 0.0 { ms } else { 0.9 * self.frame_ms + 0.1 * ms };
+        self.frame_ms = if self.frame_ms == 0.0 {
+            ms
+        } else {
+            0.9 * self.frame_ms + 0.1 * ms
+        };
     }
 
     #[must_use]
     pub fn fps(&self) -> f64 {
-        if self.frame_ms > 0.0 { 1e3 / self.frame_ms } else { 0.0 }
+        if self.frame_ms > 0.0 {
+            1e3 / self.frame_ms
+        } else {
+            0.0
+        }
     }
 }

@@ -19,12 +19,22 @@ pub struct ExportUi {
 
 impl Default for ExportUi {
     fn default() -> Self {
-        Self { path: "viewer-export".into(), status: None, running: None }
+        Self {
+            path: "viewer-export".into(),
+            status: None,
+            running: None,
+        }
     }
 }
 
 /// The whole panel. `adapter` names the GPU.
-pub fn panel_ui(ui: &mut Ui, state: &mut ViewerState, export: &mut ExportUi, stats: &FrameStats, adapter: &str) {
+pub fn panel_ui(
+    ui: &mut Ui,
+    state: &mut ViewerState,
+    export: &mut ExportUi,
+    stats: &FrameStats,
+    adapter: &str,
+) {
     let model = Arc::clone(state.model());
     ui.heading("facegen viewer");
     ui.label(format!(
@@ -41,7 +51,11 @@ pub fn panel_ui(ui: &mut Ui, state: &mut ViewerState, export: &mut ExportUi, sta
     display_ui(ui, state);
     ui.separator();
     ui.horizontal(|ui| {
-        if ui.button("Reset").on_hover_text("mix, playback, display and camera as on open").clicked() {
+        if ui
+            .button("Reset")
+            .on_hover_text("mix, playback, display and camera as on open")
+            .clicked()
+        {
             state.reset();
         }
         if ui.button("Reset camera").clicked() {
@@ -51,7 +65,9 @@ pub fn panel_ui(ui: &mut Ui, state: &mut ViewerState, export: &mut ExportUi, sta
     ui.separator();
     export_ui(ui, state, export);
     ui.separator();
-    egui::CollapsingHeader::new("Timings").default_open(true).show(ui, |ui| stats_ui(ui, state, stats, adapter));
+    egui::CollapsingHeader::new("Timings")
+        .default_open(true)
+        .show(ui, |ui| stats_ui(ui, state, stats, adapter));
 }
 
 /// Sliders for one weight vector, each followed by its normalized value.
@@ -60,9 +76,12 @@ fn weights_ui(ui: &mut Ui, prefix: &str, names: &[String], weights: &mut [f32]) 
     let mut changed = false;
     for (name, w) in names.iter().zip(weights.iter_mut()) {
         ui.horizontal(|ui| {
-            changed |= ui.add(Slider::new(w, 0.0..=1.0).text(format!("{prefix} {name}"))).changed();
+            changed |= ui
+                .add(Slider::new(w, 0.0..=1.0).text(format!("{prefix} {name}")))
+                .changed();
             let normalized = if total > 0.0 { *w / total } else { 0.0 };
-            ui.label(RichText::new(format!("{normalized:.2}")).weak()).on_hover_text("normalized weight");
+            ui.label(RichText::new(format!("{normalized:.2}")).weak())
+                .on_hover_text("normalized weight");
         });
     }
     changed
@@ -78,7 +97,9 @@ pub fn mix_ui(ui: &mut Ui, state: &mut ViewerState) {
     ui.label(RichText::new("Expression").strong());
     changed |= weights_ui(ui, "expression", model.expressions(), &mut c.expression);
     ui.label(RichText::new("Geometry (neutral face)").strong());
-    changed |= ui.checkbox(&mut c.geometry_follows_style, "same as style").changed();
+    changed |= ui
+        .checkbox(&mut c.geometry_follows_style, "same as style")
+        .changed();
     if !c.geometry_follows_style {
         changed |= weights_ui(ui, "geometry", model.persons(), &mut c.geometry);
     }
@@ -87,7 +108,12 @@ pub fn mix_ui(ui: &mut Ui, state: &mut ViewerState) {
         .on_hover_text("the expression weights move from the ones above to these over one cycle")
         .changed();
     if c.transition {
-        changed |= weights_ui(ui, "to expression", model.expressions(), &mut c.to_expression);
+        changed |= weights_ui(
+            ui,
+            "to expression",
+            model.expressions(),
+            &mut c.to_expression,
+        );
     }
     changed |= ui
         .checkbox(&mut c.morph, "Geometry morph (Eq. 18)")
@@ -118,9 +144,17 @@ pub fn playback_ui(ui: &mut Ui, state: &mut ViewerState) {
         ui.checkbox(&mut p.looping, "loop");
         ui.checkbox(&mut state.display.head_motion, "head motion");
     });
-    ui.add(Slider::new(&mut p.tau, 0.0..=1.0).text("phase").fixed_decimals(3))
-        .on_hover_text("normalized time over one performance, neutral (0) to neutral (1)");
-    ui.add(Slider::new(&mut p.speed, 0.1..=4.0).logarithmic(true).text("speed"));
+    ui.add(
+        Slider::new(&mut p.tau, 0.0..=1.0)
+            .text("phase")
+            .fixed_decimals(3),
+    )
+    .on_hover_text("normalized time over one performance, neutral (0) to neutral (1)");
+    ui.add(
+        Slider::new(&mut p.speed, 0.1..=4.0)
+            .logarithmic(true)
+            .text("speed"),
+    );
     ui.label(format!(
         "facial phase u = {:.3}; cycle {:.2} s ({} frames)",
         state.animation.frame(p.tau, false).phase,
@@ -138,8 +172,12 @@ pub fn display_ui(ui: &mut Ui, state: &mut ViewerState) {
     });
     if d.colormap {
         let top = (3.0 * state.max_displacement).max(1e-6);
-        ui.add(Slider::new(&mut d.colormap_max, top * 1e-3..=top).logarithmic(true).text("red at"))
-            .on_hover_text("displacement from neutral shown in red, data units");
+        ui.add(
+            Slider::new(&mut d.colormap_max, top * 1e-3..=top)
+                .logarithmic(true)
+                .text("red at"),
+        )
+        .on_hover_text("displacement from neutral shown in red, data units");
     }
 }
 
@@ -147,7 +185,8 @@ pub fn display_ui(ui: &mut Ui, state: &mut ViewerState) {
 pub fn export_ui(ui: &mut Ui, state: &ViewerState, export: &mut ExportUi) {
     ui.label(RichText::new("Export the current mix").strong());
     ui.horizontal(|ui| {
-        ui.text_edit_singleline(&mut export.path).on_hover_text("a folder (obj frames) or a file ending in .npy");
+        ui.text_edit_singleline(&mut export.path)
+            .on_hover_text("a folder (obj frames) or a file ending in .npy");
     });
     if let Some(rx) = &export.running {
         if let Ok(message) = rx.try_recv() {
@@ -180,7 +219,11 @@ pub fn export_ui(ui: &mut Ui, state: &ViewerState, export: &mut ExportUi) {
 
 /// Frame time, fps, cost of the last mix change.
 pub fn stats_ui(ui: &mut Ui, state: &ViewerState, stats: &FrameStats, adapter: &str) {
-    ui.label(format!("frame {:.1} ms, {:.0} fps", stats.frame_ms, stats.fps()));
+    ui.label(format!(
+        "frame {:.1} ms, {:.0} fps",
+        stats.frame_ms,
+        stats.fps()
+    ));
     ui.label(format!(
         "last mix change: {:.1} ms on the CPU ({} coefficient blocks)",
         state.animation.last_update.as_secs_f64() * 1e3,

@@ -27,32 +27,62 @@ pub struct ViewerResources {
 impl ViewerResources {
     /// `target_format`: the format of egui's render pass.
     #[must_use]
-    pub fn new(device: &wgpu::Device, renderer: FaceRenderer, target_format: wgpu::TextureFormat) -> Self {
+    pub fn new(
+        device: &wgpu::Device,
+        renderer: FaceRenderer,
+        target_format: wgpu::TextureFormat,
+    ) -> Self {
         use wgpu::util::DeviceExt as _;
         let blit_params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("blit params"),
-            contents: bytemuck::bytes_of(&BlitParams { decode_srgb: u32::from(target_format.is_srgb()), pad: [0; 3] }),
+            contents: bytemuck::bytes_of(&BlitParams {
+                decode_srgb: u32::from(target_format.is_srgb()),
+                pad: [0; 3],
+            }),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        Self { renderer, blit: BlitPipeline::new(device, target_format), blit_params, target: None, error: None }
+        Self {
+            renderer,
+            blit: BlitPipeline::new(device, target_format),
+            blit_params,
+            target: None,
+            error: None,
+        }
     }
 
-    fn prepare(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, encoder: &mut wgpu::CommandEncoder, size: [u32; 2], request: &FrameRequest) -> crate::Result<()> {
+    fn prepare(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        size: [u32; 2],
+        request: &FrameRequest,
+    ) -> crate::Result<()> {
         if self.target.as_ref().is_none_or(|(t, _)| t.size != size) {
             let target = RenderTarget::new(device, size, self.renderer.samples())?;
             let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("blit"),
                 layout: &self.blit.layout,
                 entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&target.color_view) },
-                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&self.blit.sampler) },
-                    wgpu::BindGroupEntry { binding: 2, resource: self.blit_params.as_entire_binding() },
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(&target.color_view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::Sampler(&self.blit.sampler),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: self.blit_params.as_entire_binding(),
+                    },
                 ],
             });
             self.target = Some((target, group));
         }
         let (target, _) = self.target.as_ref().expect("just created");
-        self.renderer.encode_frame(device, queue, encoder, target, request)
+        self.renderer
+            .encode_frame(device, queue, encoder, target, request)
     }
 }
 
@@ -72,13 +102,23 @@ impl CallbackTrait for FaceCallback {
         resources: &mut CallbackResources,
     ) -> Vec<wgpu::CommandBuffer> {
         if let Some(r) = resources.get_mut::<ViewerResources>() {
-            r.error = r.prepare(device, queue, encoder, self.size, &self.request).err().map(|e| e.to_string());
+            r.error = r
+                .prepare(device, queue, encoder, self.size, &self.request)
+                .err()
+                .map(|e| e.to_string());
         }
         Vec::new()
     }
 
-    fn paint(&self, _info: egui::PaintCallbackInfo, pass: &mut wgpu::RenderPass<'static>, resources: &CallbackResources) {
-        let Some(r) = resources.get::<ViewerResources>() else { return };
+    fn paint(
+        &self,
+        _info: egui::PaintCallbackInfo,
+        pass: &mut wgpu::RenderPass<'static>,
+        resources: &CallbackResources,
+    ) {
+        let Some(r) = resources.get::<ViewerResources>() else {
+            return;
+        };
         if let (Some((_, group)), None) = (&r.target, &r.error) {
             pass.set_pipeline(&r.blit.pipeline);
             pass.set_bind_group(0, group, &[]);
@@ -93,8 +133,13 @@ pub fn viewport_ui(ui: &mut Ui, state: &mut ViewerState) -> egui::Rect {
     let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
     let shift = ui.input(|i| i.modifiers.shift);
     let delta = response.drag_delta();
-    if response.dragged_by(PointerButton::Secondary) || response.dragged_by(PointerButton::Middle) || (shift && response.dragged_by(PointerButton::Primary)) {
-        state.camera.pan(delta.x, delta.y, rect.height());
+    if response.dragged_by(PointerButton::Secondary)
+        || response.dragged_by(PointerButton::Middle)
+        || (shift && response.dragged_by(PointerButton::Primary))
+    {
+        state
+            .camera
+            .pan(delta.x, delta.y, rect.width(), rect.height());
     } else if response.dragged_by(PointerButton::Primary) {
         state.camera.orbit(delta.x, delta.y);
     }
@@ -112,8 +157,14 @@ pub fn viewport_ui(ui: &mut Ui, state: &mut ViewerState) -> egui::Rect {
     }
 
     let ppp = ui.ctx().pixels_per_point();
-    let size = [((rect.width() * ppp).round() as u32).max(1), ((rect.height() * ppp).round() as u32).max(1)];
+    let size = [
+        ((rect.width() * ppp).round() as u32).max(1),
+        ((rect.height() * ppp).round() as u32).max(1),
+    ];
     let request = state.frame_request(size[0] as f32 / size[1] as f32);
-    ui.painter().add(egui_wgpu::Callback::new_paint_callback(rect, FaceCallback { request, size }));
+    ui.painter().add(egui_wgpu::Callback::new_paint_callback(
+        rect,
+        FaceCallback { request, size },
+    ));
     rect
 }

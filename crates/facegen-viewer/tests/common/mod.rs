@@ -30,7 +30,15 @@ pub fn demo_model() -> Arc<Model> {
 #[allow(dead_code)] // not every test binary uses every helper
 pub fn relative_error(a: &[f32], b: &[f32]) -> f64 {
     assert_eq!(a.len(), b.len());
-    let diff = a.iter().zip(b).map(|(x, y)| f64::from((x - y).abs())).fold(0.0, f64::max);
-    let scale = b.iter().map(|y| f64::from(y.abs())).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    let diff = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| f64::from((x - y).abs()))
+        .fold(0.0, f64::max);
+    let scale = b
+        .iter()
+        .map(|y| f64::from(y.abs()))
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
     diff / scale
 }

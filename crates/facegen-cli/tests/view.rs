@@ -1,0 +1,151 @@
+//! `facegen view`, the real binary: offscreen screenshots and benchmark (these need a GPU
+//! adapter, lavapipe will do, and say SKIPPED without one), and bad input (no adapter needed).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+fn facegen(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_facegen"))
+        .args(args)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("the facegen binary runs")
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A model trained on the demo data, made once.
+fn model() -> &'static (tempfile::TempDir, PathBuf) {
+    static MODEL: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    MODEL.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let data = dir.path().join("data");
+        let model = dir.path().join("demo.facegen");
+        assert!(facegen(&["demo-data", s(&data)]).status.success());
+        assert!(
+            facegen(&["train", s(&data), "-o", s(&model)])
+                .status
+                .success()
+        );
+        (dir, model)
+    })
+}
+
+/// Runs an offscreen command; `None` (after a loud SKIPPED) when there is no adapter.
+fn offscreen(args: &[&str]) -> Option<String> {
+    let out = facegen(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() && stderr.contains("no GPU adapter") {
+        eprintln!("SKIPPED: no GPU adapter (install mesa-vulkan-drivers): {stderr}");
+        return None;
+    }
+    assert!(out.status.success(), "facegen {args:?} failed: {stderr}");
+    Some(String::from_utf8(out.stdout).unwrap())
+}
+
+#[test]
+fn screenshot_writes_a_png_of_the_requested_size() {
+    let (dir, model) = model();
+    let png = dir.path().join("fig5_mix.png");
+    let args = [
+        "view",
+        s(model),
+        "--screenshot",
+        s(&png),
+        "--style",
+        "alice=1",
+        "--expression",
+        "soft_affection=0.75,devious_smirk=0.25",
+        "--phase",
+        "0.4",
+        "--size",
+        "160x120",
+        "--colormap",
+    ];
+    let Some(stdout) = offscreen(&args) else {
+        return;
+    };
+    assert!(
+        stdout.contains("fig5_mix.png") && stdout.contains("160x120"),
+        "{stdout}"
+    );
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "a PNG file");
+    // IHDR: width and height, big-endian, at bytes 16..24.
+    assert_eq!(u32::from_be_bytes(bytes[16..20].try_into().unwrap()), 160);
+    assert_eq!(u32::from_be_bytes(bytes[20..24].try_into().unwrap()), 120);
+}
+
+#[test]
+fn bench_prints_adapter_frame_times_fps_and_compute_time() {
+    let (_, model) = model();
+    let Some(stdout) = offscreen(&[
+        "view",
+        s(model),
+        "--bench",
+        "--frames",
+        "5",
+        "--size",
+        "64x48",
+    ]) else {
+        return;
+    };
+    for needle in [
+        "adapter:",
+        "frame (compute + draw",
+        "p95",
+        "fps",
+        "compute only",
+        "mix change",
+    ] {
+        assert!(
+            stdout.contains(needle),
+            "bench output lacks '{needle}':\n{stdout}"
+        );
+    }
+}
+
+#[test]
+fn bad_options_are_clear_errors_and_write_nothing() {
+    let (dir, model) = model();
+    let png = dir.path().join("never.png");
+    let cases: [(&[&str], &[&str]); 6] = [
+        (&["--phase", "1.5"], &["--phase", "1.5"]),
+        (&["--size", "640"], &["--size", "640"]),
+        (&["--samples", "3"], &["--samples", "3"]),
+        (&["--frames", "0"], &["--frames"]),
+        (&["--style", "nobody=1"], &["nobody", "alice"]),
+        (
+            &["--expression", "soft_affection=x"],
+            &["--expression", "not a number"],
+        ),
+    ];
+    for (extra, needles) in cases {
+        let mut args = vec!["view", s(model), "--screenshot", s(&png)];
+        args.extend_from_slice(extra);
+        let out = facegen(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{extra:?} should fail");
+        assert!(
+            stderr.starts_with("Error: ") && !stderr.contains("panicked"),
+            "{extra:?}: {stderr}"
+        );
+        for n in needles {
+            assert!(
+                stderr.contains(n),
+                "error for {extra:?} does not mention '{n}': {stderr}"
+            );
+        }
+        assert!(!png.exists(), "{extra:?} left a file behind");
+    }
+    let missing = dir.path().join("missing.facegen");
+    let out = facegen(&["view", s(&missing), "--screenshot", s(&png)]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("missing.facegen"),
+        "{stderr}"
+    );
+}
