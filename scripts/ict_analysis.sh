@@ -42,6 +42,13 @@ for e in soft_affection devious_smirk; do
     | sed -n '/^expression type:/p;/error at equal phase/,$p'
 done
 
+echo "-- the added person in world coordinates (head motion and timing included), facegen eval"
+$facegen eval "$work/dkms.facegen" "$npy" | grep -E '^(person|S) '
+$facegen export "$work/dkms.facegen" --style S=1 --expression coy_flirtation=1 -o "$work/S_coy" >/dev/null
+echo "-- export S / coy_flirtation (the type it was estimated from), facial motion at equal phase"
+$facegen analyze "$work/dkms.facegen" "$work/S_coy" \
+  --reference "$npy/S/coy_flirtation.npy" "$npy/S/soft_affection.npy" "$npy/S/devious_smirk.npy" | sed -n '/error at equal phase/,+1p'
+
 echo "== figures of a model trained on all of $npy -> assets/figures"
 $facegen train "$npy" -o "$work/ict.facegen" >/dev/null
 $facegen plot "$work/ict.facegen" --out assets/figures

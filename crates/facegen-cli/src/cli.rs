@@ -72,7 +72,8 @@ Mesa's lavapipe works). --phase is normalized time, 0 (neutral) to 1 (neutral ag
         after_help = "Examples:\n  facegen analyze smiles.facegen new/smile_01/\n  \
 facegen analyze smiles.facegen data/S/coy_flirtation.npy --json\n  \
 facegen analyze smiles+sam.facegen sam_smirk/ --reference sam/devious_smirk/ sam/coy_flirtation.npy\n\n\
-The sequence (a folder of obj frames, or an npy with a topology.obj beside it or one folder up) must be \
+The sequence (a folder of obj frames, an npy with a topology.obj beside it or one folder up, or a glb / gltf \
+animation) must be \
 tracked on the model's mesh. It goes through the training stages (head motion removed, embedding, GRBF \
 mapping), then the expression type with the smallest motion-space residual is reported with convex style \
 and expression weights."
@@ -238,7 +239,7 @@ pub struct DemoDataArgs {
 pub struct AnalyzeArgs {
     /// Model file.
     pub model: PathBuf,
-    /// The sequence: a folder of obj frames or an .npy file.
+    /// The sequence: a folder of obj frames, an .npy file, or a .glb / .gltf animation.
     pub sequence: PathBuf,
     /// Also compare the sequence at equal phase with each of these sequences of one person (e.g. a
     /// synthesized performance with their real ones): mean per-vertex distance of the facial
@@ -314,7 +315,10 @@ pub struct PlotArgs {
 }
 
 #[derive(Debug, Args)]
-#[allow(clippy::struct_excessive_bools, reason = "independent command-line switches")]
+#[allow(
+    clippy::struct_excessive_bools,
+    reason = "independent command-line switches"
+)]
 pub struct ViewArgs {
     /// Model file.
     pub model: PathBuf,

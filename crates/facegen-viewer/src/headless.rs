@@ -264,7 +264,8 @@ pub fn bench(
     let mixes = [Mix::cell(&model, 0, 0), Mix::cell(&model, p - 1, x - 1)];
     let changes = 20;
     let (mut mix_total, mut mix_cpu) = (Vec::new(), Vec::new());
-    for i in 0..changes {
+    // Index 0 is a warm-up (first use of buffers and pipelines), not timed.
+    for i in 0..=changes {
         let start = Instant::now();
         state.animation.set_mix(mixes[i % 2].clone(), None);
         headless
@@ -272,15 +273,19 @@ pub fn bench(
             .upload(device, queue, state.animation.coefficients())?;
         queue.submit([]);
         headless.ctx.wait()?;
-        mix_total.push(start.elapsed());
-        mix_cpu.push(state.animation.last_update);
+        if i > 0 {
+            mix_total.push(start.elapsed());
+            mix_cpu.push(state.animation.last_update);
+        }
     }
     let contraction = GpuContraction::new(device, &model)?;
     let mut mix_gpu = Vec::new();
-    for i in 0..changes {
+    for i in 0..=changes {
         let start = Instant::now();
         contraction.run(device, queue, &model, &mixes[i % 2])?;
-        mix_gpu.push(start.elapsed());
+        if i > 0 {
+            mix_gpu.push(start.elapsed());
+        }
     }
     Ok(BenchReport {
         adapter: headless.ctx.adapter_summary(),
