@@ -28,7 +28,7 @@ pub struct ViewOptions {
     pub colormap: bool,
     pub wireframe: bool,
     /// Samples per pixel of the face image, 1 or 4; `None`: 4 on a GPU, 1 on a software
-    /// rasterizer (where 4 costs about 2.7x the frame time), and 4 for screenshots.
+    /// rasterizer (where 4 cost 2.3-2.5x the frame time at 1280x720), and 4 for screenshots.
     pub samples: Option<u32>,
     /// Camera magnification over the framing on open (1: the whole mesh in view).
     pub zoom: f32,
