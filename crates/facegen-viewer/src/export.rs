@@ -33,10 +33,10 @@ pub fn export(model: &Model, request: &Synthesis, path: &Path) -> Result<String>
     let format = ExportFormat::for_path(path);
     match format {
         ExportFormat::Obj => {
-            facegen_core::export::write_obj_frames(path, model.topology(), &frames)?
+            facegen_core::export::write_obj_frames(path, model.topology(), &frames)
         }
-        ExportFormat::Npy => facegen_core::export::write_npy(path, &frames)?,
-    }
+        ExportFormat::Npy => facegen_core::export::write_npy(path, &frames),
+    }?;
     let what = if format == ExportFormat::Obj {
         "obj frames"
     } else {

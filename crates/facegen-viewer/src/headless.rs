@@ -162,7 +162,7 @@ impl std::fmt::Display for BenchReport {
         writeln!(f, "adapter: {}", self.adapter)?;
         writeln!(
             f,
-            "model: {} vertices, {} triangles, K = {} kernel terms; image {}x{}, {} samples per pixel",
+            "model: {} vertices, {} triangles, K = {} kernel terms; image {}x{}, samples per pixel: {}",
             self.vertices, self.triangles, self.terms, self.size[0], self.size[1], self.samples
         )?;
         let t = |x: &Timing| {

@@ -9,7 +9,7 @@ use wgpu::util::DeviceExt as _;
 
 use super::buffers::ContractParams;
 use super::context;
-use super::pipelines::{CONTRACT_GROUP, compute, contract_layout, workgroups};
+use super::pipelines::{CONTRACT_GROUP, bind_buffers, compute, contract_layout, workgroups};
 use crate::{Error, Result};
 
 pub struct GpuContraction {
@@ -70,28 +70,12 @@ impl GpuContraction {
             usage: U::STORAGE | U::COPY_SRC,
             mapped_at_creation: false,
         });
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("contract"),
-            layout: &layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: weights.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: basis.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: out.as_entire_binding(),
-                },
-            ],
-        });
+        let bind_group = bind_buffers(
+            device,
+            "contract",
+            &layout,
+            &[&params, &weights, &basis, &out],
+        );
         Ok(Self {
             pipeline,
             bind_group,

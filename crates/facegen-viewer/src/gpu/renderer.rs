@@ -18,7 +18,7 @@ use wgpu::util::DeviceExt as _;
 use super::buffers::{DeformParams, FrameUniforms, NormalParams, Vec4};
 use super::context;
 use super::mesh::MeshIndices;
-use super::pipelines::{Pipelines, VERTEX_GROUP, workgroups};
+use super::pipelines::{Pipelines, VERTEX_GROUP, bind_buffers, workgroups};
 use super::target::RenderTarget;
 use crate::animation::Coefficients;
 use crate::{Error, Result};
@@ -160,44 +160,20 @@ impl FaceRenderer {
             std::mem::size_of::<FrameUniforms>() as u64,
             U::UNIFORM | U::COPY_DST,
         );
-        let frame_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("frame"),
-            layout: &pipelines.frame_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: frame.as_entire_binding(),
-            }],
-        });
-        let normals_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("normals"),
-            layout: &pipelines.normals_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: normal_params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: deformed.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: triangles.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: offsets.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: incident.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 5,
-                    resource: normals.as_entire_binding(),
-                },
+        let frame_group = bind_buffers(device, "frame", &pipelines.frame_layout, &[&frame]);
+        let normals_group = bind_buffers(
+            device,
+            "normals",
+            &pipelines.normals_layout,
+            &[
+                &normal_params,
+                &deformed,
+                &triangles,
+                &offsets,
+                &incident,
+                &normals,
             ],
-        });
+        );
         Ok(Self {
             pipelines,
             vertex_count,
@@ -261,32 +237,18 @@ impl FaceRenderer {
                 4 * (c.blocks * (1 + c.terms)) as u64,
                 U::STORAGE | U::COPY_DST,
             );
-            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("deform"),
-                layout: &self.pipelines.deform_layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: self.deform_params.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: weights.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: neutral.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: motion.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 4,
-                        resource: self.deformed.as_entire_binding(),
-                    },
+            let bind_group = bind_buffers(
+                device,
+                "deform",
+                &self.pipelines.deform_layout,
+                &[
+                    &self.deform_params,
+                    &weights,
+                    &neutral,
+                    &motion,
+                    &self.deformed,
                 ],
-            });
+            );
             self.coefficients = Some(CoefficientBuffers {
                 blocks: c.blocks,
                 neutral,

@@ -225,9 +225,13 @@ pub fn stats_ui(ui: &mut Ui, state: &ViewerState, stats: &FrameStats, adapter: &
         stats.fps()
     ));
     ui.label(format!(
-        "last mix change: {:.1} ms on the CPU ({} coefficient blocks)",
+        "last mix change: {:.1} ms on the CPU ({})",
         state.animation.last_update.as_secs_f64() * 1e3,
-        state.animation.coefficients().blocks
+        if state.animation.coefficients().blocks == 1 {
+            "one coefficient block"
+        } else {
+            "three blocks: transition"
+        }
     ));
     ui.label(RichText::new(adapter).weak().small());
     ui.label(RichText::new("drag: orbit, right/middle drag or shift: pan, scroll: zoom, double-click: reset camera").weak().small());
