@@ -4,57 +4,13 @@
 //! `cargo test --release -p facegen-cli --test analysis -- --ignored --nocapture`.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 use std::sync::OnceLock;
 
 use serde_json::Value;
 
-fn facegen(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_facegen"))
-        .args(args)
-        .output()
-        .expect("the facegen binary runs")
-}
+mod common;
 
-fn ok(args: &[&str]) -> String {
-    let out = facegen(args);
-    assert!(
-        out.status.success(),
-        "facegen {args:?} failed:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-/// Fails, without a panic, with an `Error:` message that contains every one of `needles`.
-fn fails(args: &[&str], needles: &[&str]) {
-    let out = facegen(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "facegen {args:?} should fail");
-    assert!(
-        stderr.starts_with("Error: "),
-        "no 'Error:' line for {args:?}: {stderr}"
-    );
-    assert!(
-        !stderr.contains("panicked"),
-        "facegen {args:?} panicked: {stderr}"
-    );
-    for n in needles {
-        assert!(
-            stderr.contains(n),
-            "error for {args:?} does not mention '{n}': {stderr}"
-        );
-    }
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-fn json(text: &str) -> Value {
-    serde_json::from_str(text).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
-}
+use common::{fails, json, ok, s};
 
 const TYPES: [&str; 3] = ["soft_affection", "coy_flirtation", "devious_smirk"];
 

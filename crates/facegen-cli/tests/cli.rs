@@ -1,72 +1,12 @@
 //! The real `facegen` binary, end to end, in temporary folders, on the built-in demo data.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::OnceLock;
+mod common;
 
-fn facegen(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_facegen"))
-        .args(args)
-        .output()
-        .expect("the facegen binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = facegen(args);
-    assert!(
-        out.status.success(),
-        "facegen {args:?} failed:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-/// Fails with one `Error: ...` line that contains every one of `needles`.
-fn fails(args: &[&str], needles: &[&str]) {
-    let out = facegen(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "facegen {args:?} should fail");
-    assert!(
-        stderr.starts_with("Error: "),
-        "no 'Error:' line for {args:?}: {stderr}"
-    );
-    assert!(
-        !stderr.contains("panicked"),
-        "facegen {args:?} panicked: {stderr}"
-    );
-    for n in needles {
-        assert!(
-            stderr.contains(n),
-            "error for {args:?} does not mention '{n}': {stderr}"
-        );
-    }
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-/// Demo data and a model trained on it, made once for all tests.
-fn fixture() -> &'static (tempfile::TempDir, PathBuf, PathBuf) {
-    static FIXTURE: OnceLock<(tempfile::TempDir, PathBuf, PathBuf)> = OnceLock::new();
-    FIXTURE.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let data = dir.path().join("data");
-        let model = dir.path().join("demo.facegen");
-        ok(&["demo-data", s(&data)]);
-        ok(&["train", s(&data), "-o", s(&model)]);
-        (dir, data, model)
-    })
-}
-
-fn json(text: &str) -> serde_json::Value {
-    serde_json::from_str(text).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
-}
+use common::{demo, fails, json, ok, s};
 
 #[test]
 fn train_prints_a_summary_and_info_describes_the_model() {
-    let (dir, data, _) = fixture();
+    let (dir, data) = (&demo().dir, &demo().data);
     let model = dir.path().join("again.facegen");
     let out = ok(&[
         "train",
@@ -103,7 +43,7 @@ fn train_prints_a_summary_and_info_describes_the_model() {
 
 #[test]
 fn eval_reports_small_errors_on_the_training_data() {
-    let (_, data, model) = fixture();
+    let (data, model) = (&demo().data, &demo().model);
     let report = json(&ok(&["eval", s(model), s(data), "--json"]));
     let rows = report["sequences"].as_array().unwrap();
     assert_eq!(rows.len(), 9);
@@ -118,7 +58,7 @@ fn eval_reports_small_errors_on_the_training_data() {
 
 #[test]
 fn export_writes_obj_frames_and_npy_in_the_training_vertex_order() {
-    let (dir, data, model) = fixture();
+    let (dir, data, model) = (&demo().dir, &demo().data, &demo().model);
     let obj = dir.path().join("alice_soft");
     let out = ok(&[
         "export",
@@ -192,7 +132,7 @@ fn export_writes_obj_frames_and_npy_in_the_training_vertex_order() {
 
 #[test]
 fn bad_input_gets_one_clear_error_and_leaves_nothing_behind() {
-    let (dir, _, model) = fixture();
+    let (dir, model) = (&demo().dir, &demo().model);
     let out = dir.path().join("never");
     let m = s(model);
     fails(
@@ -267,7 +207,7 @@ fn bad_input_gets_one_clear_error_and_leaves_nothing_behind() {
 
 #[test]
 fn bad_data_and_model_files_get_one_clear_error() {
-    let (dir, _, _) = fixture();
+    let dir = &demo().dir;
     let out = dir.path().join("never-trained");
     let missing = dir.path().join("no-such-folder");
     fails(&["train", s(&missing), "-o", s(&out)], &["no-such-folder"]);

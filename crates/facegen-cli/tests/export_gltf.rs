@@ -2,48 +2,14 @@
 //! sequence reproduces `facegen export --format npy` with the same options (1e-4 cm at every
 //! vertex of every frame), for a fixed mix, an expression transition and a geometry transition.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::OnceLock;
+mod common;
+
+use common::{demo, facegen, ok, s};
+
+use std::path::Path;
 
 use facegen_core::read::read_sequence;
 
-fn facegen(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_facegen"))
-        .args(args)
-        .output()
-        .expect("the facegen binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = facegen(args);
-    assert!(
-        out.status.success(),
-        "facegen {args:?} failed:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-/// Demo data and a model trained on it, made once.
-fn fixture() -> &'static (tempfile::TempDir, PathBuf) {
-    static FIXTURE: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
-    FIXTURE.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let data = dir.path().join("data");
-        let model = dir.path().join("demo.facegen");
-        ok(&["demo-data", s(&data)]);
-        ok(&["train", s(&data), "-o", s(&model)]);
-        (dir, model)
-    })
-}
-
-/// Largest vertex distance over all frames of two position buffers of equal shape.
 fn max_distance(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
     a.chunks_exact(3)
@@ -56,7 +22,7 @@ fn max_distance(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn glb_and_gltf_exports_reproduce_the_npy_export() {
-    let (_, model) = fixture();
+    let model = &demo().model;
     let dir = tempfile::tempdir().unwrap();
     let mix = [
         "--style",
@@ -118,7 +84,7 @@ fn glb_and_gltf_exports_reproduce_the_npy_export() {
 
 #[test]
 fn bad_fps_and_unwritable_outputs_fail_cleanly() {
-    let (_, model) = fixture();
+    let model = &demo().model;
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("a.glb");
     let args = |fps: &str, out: &Path| {

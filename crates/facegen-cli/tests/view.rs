@@ -1,38 +1,9 @@
 //! `facegen view`, the real binary: offscreen screenshots and benchmark (these need a GPU
 //! adapter, lavapipe will do, and say SKIPPED without one), and bad input (no adapter needed).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::OnceLock;
+mod common;
 
-fn facegen(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_facegen"))
-        .args(args)
-        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
-        .output()
-        .expect("the facegen binary runs")
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-/// A model trained on the demo data, made once.
-fn model() -> &'static (tempfile::TempDir, PathBuf) {
-    static MODEL: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
-    MODEL.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let data = dir.path().join("data");
-        let model = dir.path().join("demo.facegen");
-        assert!(facegen(&["demo-data", s(&data)]).status.success());
-        assert!(
-            facegen(&["train", s(&data), "-o", s(&model)])
-                .status
-                .success()
-        );
-        (dir, model)
-    })
-}
+use common::{demo, facegen, s};
 
 /// Runs an offscreen command; `None` (after a loud SKIPPED) when there is no adapter.
 fn offscreen(args: &[&str]) -> Option<String> {
@@ -48,7 +19,7 @@ fn offscreen(args: &[&str]) -> Option<String> {
 
 #[test]
 fn screenshot_writes_a_png_of_the_requested_size() {
-    let (dir, model) = model();
+    let (dir, model) = (&demo().dir, &demo().model);
     let png = dir.path().join("fig5_mix.png");
     let args = [
         "view",
@@ -81,7 +52,7 @@ fn screenshot_writes_a_png_of_the_requested_size() {
 
 #[test]
 fn bench_prints_adapter_frame_times_fps_and_compute_time() {
-    let (_, model) = model();
+    let model = &demo().model;
     let Some(stdout) = offscreen(&[
         "view",
         s(model),
@@ -110,7 +81,7 @@ fn bench_prints_adapter_frame_times_fps_and_compute_time() {
 
 #[test]
 fn bad_options_are_clear_errors_and_write_nothing() {
-    let (dir, model) = model();
+    let (dir, model) = (&demo().dir, &demo().model);
     let png = dir.path().join("never.png");
     let cases: [(&[&str], &[&str]); 6] = [
         (&["--phase", "1.5"], &["--phase", "1.5"]),

@@ -178,22 +178,36 @@ pub fn evaluate_into(coefficients: &[f32], psi: &[f32], base: Option<&[f32]>, ou
         psi.len() * d,
         "coefficients do not match the output"
     );
+    // Blocks of 16 outputs stay in registers while every term's coefficients stream past once.
     let part = |start: usize, out: &mut [f32]| {
-        let end = start + out.len();
-        match base {
-            Some(b) => out.copy_from_slice(&b[start..end]),
-            None => out.fill(0.0),
-        }
-        for (k, &w) in psi.iter().enumerate() {
-            if w == 0.0 {
-                continue;
+        const LANES: usize = 16;
+        for (b, block) in out.chunks_mut(LANES).enumerate() {
+            let at = start + b * LANES;
+            let n = block.len();
+            let mut acc = [0.0_f32; LANES];
+            if let Some(base) = base {
+                acc[..n].copy_from_slice(&base[at..at + n]);
             }
-            for (o, &c) in out
-                .iter_mut()
-                .zip(&coefficients[k * d + start..k * d + end])
-            {
-                *o += w * c;
+            if n == LANES {
+                for (k, &w) in psi.iter().enumerate() {
+                    let row: &[f32; LANES] = coefficients[k * d + at..k * d + at + LANES]
+                        .try_into()
+                        .unwrap_or(&[0.0; LANES]);
+                    for l in 0..LANES {
+                        acc[l] += w * row[l];
+                    }
+                }
+            } else {
+                for (k, &w) in psi.iter().enumerate() {
+                    for (a, &c) in acc[..n]
+                        .iter_mut()
+                        .zip(&coefficients[k * d + at..k * d + at + n])
+                    {
+                        *a += w * c;
+                    }
+                }
             }
+            block.copy_from_slice(&acc[..n]);
         }
     };
     if d < PARALLEL_FROM {
