@@ -1,6 +1,6 @@
 //! Analysis end to end with the real binary: `analyze`, `add-person`, `crossval`, `plot`, on the
 //! built-in demo data in temporary folders. One test on the ICT data is `#[ignore]`d (it needs
-//! `/work/data/ict_npy` or `FACEGEN_ICT_DATA`, and a release build to be quick):
+//! `target/bench-data/ict_npy` (scripts/bench.sh bakes it) or `FACEGEN_ICT_DATA`, and a release build to be quick):
 //! `cargo test --release -p facegen-cli --test analysis -- --ignored --nocapture`.
 
 use std::path::{Path, PathBuf};
@@ -413,10 +413,10 @@ fn plot_writes_png_and_svg_figures() {
 /// The ICT smiles (4 persons x 3 types, 0.1 mm noise): every sequence classified, every held-out
 /// person's transfer below both baselines, and add-person + export as close as crossval says.
 #[test]
-#[ignore = "needs the baked ICT data (/work/data/ict_npy or FACEGEN_ICT_DATA); run with --release"]
+#[ignore = "needs the baked ICT data (target/bench-data/ict_npy, baked by scripts/bench.sh, or FACEGEN_ICT_DATA); run with --release"]
 fn ict_crossval_and_add_person() {
     let data = std::env::var_os("FACEGEN_ICT_DATA")
-        .map_or_else(|| PathBuf::from("/work/data/ict_npy"), PathBuf::from);
+        .map_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/bench-data/ict_npy"), PathBuf::from);
     if !data.join("topology.obj").is_file() {
         eprintln!(
             "SKIPPED ict_crossval_and_add_person: no ICT data at {} (set FACEGEN_ICT_DATA)",
