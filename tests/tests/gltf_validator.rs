@@ -5,6 +5,8 @@
 //! Needs node and `tools/node_modules/gltf-validator` (`scripts/setup.sh` installs it; CI runs
 //! that first). Without them the test prints a loud SKIPPED message and passes.
 
+use std::io::Write as _; // skip notes bypass the test harness's output capture
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -40,7 +42,11 @@ fn names(pairs: &[(&str, f32)]) -> Vec<(String, f32)> {
 fn demo_exports_have_no_validator_errors_or_warnings() {
     let root = repo_root();
     if let Some(why) = validator_missing(&root) {
-        eprintln!("\n!!!!!!!! SKIPPED gltf_validator: {why} !!!!!!!!\n");
+        writeln!(
+            std::io::stderr(),
+            "\n!!!!!!!! SKIPPED gltf_validator: {why} !!!!!!!!\n"
+        )
+        .ok();
         return;
     }
     let model = facegen_core::train(

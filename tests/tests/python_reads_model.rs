@@ -1,6 +1,8 @@
 //! The model file is readable from Python with the `safetensors` package alone: a script
 //! rebuilds a training cell's coefficients from the stored Tucker factors and they match.
 
+use std::io::Write as _; // skip notes bypass the test harness's output capture
+
 use std::process::Command;
 
 use facegen_core::demo::{DemoConfig, demo_dataset};
@@ -30,9 +32,11 @@ fn python_rebuilds_a_training_cell_from_the_file() {
         .args(["-c", "import numpy, safetensors"])
         .output();
     if !matches!(&probe, Ok(o) if o.status.success()) {
-        eprintln!(
+        writeln!(
+            std::io::stderr(),
             "SKIPPED: python3 with numpy and safetensors not found (scripts/setup.sh installs them)"
-        );
+        )
+        .ok();
         return;
     }
     let model = train(

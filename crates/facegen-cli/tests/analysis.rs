@@ -3,6 +3,8 @@
 //! `target/bench-data/ict_npy` (scripts/bench.sh bakes it) or `FACEGEN_ICT_DATA`, and a release build to be quick):
 //! `cargo test --release -p facegen-cli --test analysis -- --ignored --nocapture`.
 
+use std::io::Write as _; // skip notes bypass the test harness's output capture
+
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -360,10 +362,10 @@ fn plot_writes_png_and_svg_figures() {
         PathBuf::from,
     );
     if !font.is_file() {
-        eprintln!(
+        writeln!(std::io::stderr(),
             "SKIPPED plot_writes_png_and_svg_figures: no font at {} (scripts/setup.sh installs fonts-dejavu-core)",
             font.display()
-        );
+        ).ok();
         return;
     }
     let f = fixture();
@@ -415,13 +417,17 @@ fn plot_writes_png_and_svg_figures() {
 #[test]
 #[ignore = "needs the baked ICT data (target/bench-data/ict_npy, baked by scripts/bench.sh, or FACEGEN_ICT_DATA); run with --release"]
 fn ict_crossval_and_add_person() {
-    let data = std::env::var_os("FACEGEN_ICT_DATA")
-        .map_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/bench-data/ict_npy"), PathBuf::from);
+    let data = std::env::var_os("FACEGEN_ICT_DATA").map_or_else(
+        || Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/bench-data/ict_npy"),
+        PathBuf::from,
+    );
     if !data.join("topology.obj").is_file() {
-        eprintln!(
+        writeln!(
+            std::io::stderr(),
             "SKIPPED ict_crossval_and_add_person: no ICT data at {} (set FACEGEN_ICT_DATA)",
             data.display()
-        );
+        )
+        .ok();
         return;
     }
     let cv = json(&ok(&["crossval", s(&data), "--json"]));

@@ -1,6 +1,8 @@
 //! `facegen view`, the real binary: offscreen screenshots and benchmark (these need a GPU
 //! adapter, lavapipe will do, and say SKIPPED without one), and bad input (no adapter needed).
 
+use std::io::Write as _; // skip notes bypass the test harness's output capture
+
 mod common;
 
 use common::{demo, facegen, s};
@@ -10,7 +12,11 @@ fn offscreen(args: &[&str]) -> Option<String> {
     let out = facegen(args);
     let stderr = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() && stderr.contains("no GPU adapter") {
-        eprintln!("SKIPPED: no GPU adapter (install mesa-vulkan-drivers): {stderr}");
+        writeln!(
+            std::io::stderr(),
+            "SKIPPED: no GPU adapter (install mesa-vulkan-drivers): {stderr}"
+        )
+        .ok();
         return None;
     }
     assert!(out.status.success(), "facegen {args:?} failed: {stderr}");

@@ -9,6 +9,29 @@
 //! -> [`decompose`] (HOSVD, Eq. 7) -> [`geometry`] (Eq. 12-13) and [`head`] (Eq. 10-11)
 //! -> [`synthesize`] (Eq. 8-9, 14-16) -> [`estimate`] (Eq. 17) -> [`export`].
 //! [`train()`] runs the training stages; [`Model`] is the fitted, immutable result.
+//!
+//! ```
+//! use facegen_core::demo::{DemoConfig, demo_dataset};
+//! use facegen_core::{Mix, Synthesis, TrainConfig, train};
+//!
+//! let data = demo_dataset(&DemoConfig::default()); // or read::read_dataset(path)?
+//! let model = train(&data, &TrainConfig::default())?;
+//! let w = |n: &str, x: f32| (n.to_owned(), x);
+//! let mix = Mix::from_names(
+//!     &model,
+//!     &[w("alice", 0.5), w("bruno", 0.5)],
+//!     &[w("soft_affection", 0.75), w("devious_smirk", 0.25)],
+//!     None, // geometry weights: the style weights
+//! )?;
+//! let frames = model.synthesize(&Synthesis { from: mix.clone(), to: None, frames: 60, timing: None, head_motion: true })?;
+//! assert_eq!(frames.count, 60);
+//!
+//! // Per frame, allocation-free: the model specialised to the mix, at normalized time 0.4.
+//! let face = model.face(&mix);
+//! let mut out = vec![0.0; 3 * model.vertex_count()];
+//! face.frame_into(0.4, true, &mut out);
+//! # Ok::<(), facegen_core::Error>(())
+//! ```
 
 pub mod demo;
 pub mod error;

@@ -7,6 +7,8 @@
 //! [`Model::synthesize`] written as npy by [`facegen_core::export::write_npy`] and read back.
 //! Tolerance: 1e-4 data units (centimetres for the demo data) at every vertex of every frame.
 
+use std::io::Write as _; // skip notes bypass the test harness's output capture
+
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -402,9 +404,9 @@ fn ict_data() -> Option<std::path::PathBuf> {
 #[test]
 fn ict_exports_of_100_frames_reproduce_the_npy_export_and_stay_small() {
     let Some(root) = ict_data() else {
-        eprintln!(
+        writeln!(std::io::stderr(),
             "\n!!!!!!!! SKIPPED ict glTF check: no ICT data (set FACEGEN_ICT_NPY or run scripts/bench.sh) !!!!!!!!\n"
-        );
+        ).ok();
         return;
     };
     let model = facegen_core::train(

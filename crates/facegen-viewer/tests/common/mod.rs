@@ -1,5 +1,7 @@
 //! Shared by the GPU tests: an adapter (or a loud skip) and the demo model.
 
+use std::io::Write as _; // skip notes bypass the test harness's output capture
+
 use std::sync::Arc;
 
 use facegen_core::demo::{DemoConfig, demo_dataset};
@@ -14,7 +16,11 @@ pub fn gpu() -> Option<GpuContext> {
             Some(ctx)
         }
         Err(e) => {
-            eprintln!("SKIPPED: no GPU adapter (install mesa-vulkan-drivers): {e}");
+            writeln!(
+                std::io::stderr(),
+                "SKIPPED: no GPU adapter (install mesa-vulkan-drivers): {e}"
+            )
+            .ok();
             None
         }
     }
