@@ -40,7 +40,17 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     // within one cycle (Fig. 6).
     let person = &model.persons()[0];
     let exprs = model.expressions();
-    let (first, last) = (&exprs[0], &exprs[exprs.len() - 1]);
+    // The paper's pair where the data has it, else the first and last types.
+    let pick = |name: &str, fallback: usize| {
+        exprs
+            .iter()
+            .find(|e| *e == name)
+            .unwrap_or(&exprs[fallback])
+    };
+    let (first, last) = (
+        pick("soft_affection", 0),
+        pick("devious_smirk", exprs.len() - 1),
+    );
     let one = |name: &str| vec![(name.to_owned(), 1.0_f32)];
     let mixes: Vec<(String, Vec<(String, f32)>, Option<Vec<(String, f32)>>)> = vec![
         (format!("{person}_{first}"), one(first), None),

@@ -47,7 +47,8 @@ pub fn read_dataset(path: &Path) -> Result<Dataset> {
 
 /// The built-in demo data shipped in the repository's `assets/demo`.
 pub fn demo_data_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/demo")
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/demo");
+    dir.canonicalize().unwrap_or(dir)
 }
 
 /// Prints a value as pretty JSON on stdout.
