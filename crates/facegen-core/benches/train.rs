@@ -13,6 +13,7 @@ use facegen_core::decompose::hosvd;
 use facegen_core::read::read_dataset;
 use facegen_core::{Dataset, Mix, TrainConfig, train_with};
 
+#[allow(clippy::too_many_lines)] // one report, row after row
 fn main() {
     let root = std::env::var_os("FACEGEN_BENCH_DATA").map_or_else(
         || Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/bench-data"),

@@ -300,7 +300,7 @@ pub fn read_sequence(path: &Path) -> Result<(Topology, Frames)> {
     let format = if meta.is_dir() {
         SequenceFormat::ObjFolder
     } else {
-        SequenceFormat::of_file(path)?.ok_or_else(|| {
+        SequenceFormat::of_file(path).ok_or_else(|| {
             Error::format(
                 path,
                 "not a sequence: expected a folder of .obj frames, an .npy file or a .glb/.gltf file",
@@ -425,11 +425,11 @@ impl SequenceFormat {
     ///
     /// This match is the extension point for new formats: add a variant here, its header reader
     /// in [`plan_source`] and its frame reader in [`Job::run`].
-    fn of_file(path: &Path) -> Result<Option<Self>> {
+    fn of_file(path: &Path) -> Option<Self> {
         match extension(path).as_deref() {
-            Some("npy") => Ok(Some(Self::Npy)),
-            Some("glb" | "gltf") => Ok(Some(Self::Gltf)),
-            _ => Ok(None),
+            Some("npy") => Some(Self::Npy),
+            Some("glb" | "gltf") => Some(Self::Gltf),
+            _ => None,
         }
     }
 }
@@ -574,7 +574,7 @@ fn obj_frames(dir: &Path) -> Result<Vec<PathBuf>> {
         }
         if extension(&entry.path).as_deref() == Some("obj") {
             frames.push(entry.path);
-        } else if SequenceFormat::of_file(&entry.path)?.is_some() {
+        } else if SequenceFormat::of_file(&entry.path).is_some() {
             return Err(Error::format(
                 &entry.path,
                 "a sequence file inside an expression folder, which should hold only .obj frames",
@@ -612,7 +612,7 @@ fn plan_from_tree(root: &Path) -> Result<Vec<Plan>> {
             continue;
         }
         let is_data = extension(&entry.path).as_deref() == Some("obj")
-            || SequenceFormat::of_file(&entry.path)?.is_some();
+            || SequenceFormat::of_file(&entry.path).is_some();
         if is_data {
             return Err(Error::format(
                 &entry.path,
@@ -640,7 +640,7 @@ fn plan_person(dir: &Path, person: &str) -> Result<Vec<Plan>> {
     for entry in list_dir(dir)? {
         let format = if entry.is_dir {
             SequenceFormat::ObjFolder
-        } else if let Some(format) = SequenceFormat::of_file(&entry.path)? {
+        } else if let Some(format) = SequenceFormat::of_file(&entry.path) {
             format
         } else if extension(&entry.path).as_deref() == Some("obj") {
             return Err(Error::format(
@@ -752,7 +752,7 @@ fn plan_from_manifest(root: &Path, manifest_path: &Path) -> Result<(Vec<Plan>, O
         let format = if meta.is_dir() {
             SequenceFormat::ObjFolder
         } else {
-            SequenceFormat::of_file(&path)?.ok_or_else(|| {
+            SequenceFormat::of_file(&path).ok_or_else(|| {
                 bad(format!(
                     "{what}{} is neither a folder of .obj frames nor an .npy or .glb/.gltf file",
                     path.display()

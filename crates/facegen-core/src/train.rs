@@ -84,6 +84,7 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<Model> {
 }
 
 /// [`train`] with progress reports and a report of timings and training errors.
+#[allow(clippy::too_many_lines)] // the stages in the paper's order, one after the other
 pub fn train_with(
     dataset: &Dataset,
     config: &TrainConfig,

@@ -6,6 +6,9 @@ use facegen_core::{Mix, Synthesis, TrainConfig};
 
 use crate::cli::{DemoArgs, DemoDataArgs, FormatArg};
 
+/// Named weights, as `--expression` takes them.
+type Weights = Vec<(String, f32)>;
+
 pub fn run(args: &DemoArgs) -> Result<()> {
     let dataset = match &args.data {
         Some(dir) => super::read_dataset(dir)?,
@@ -52,7 +55,8 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         pick("devious_smirk", exprs.len() - 1),
     );
     let one = |name: &str| vec![(name.to_owned(), 1.0_f32)];
-    let mixes: Vec<(String, Vec<(String, f32)>, Option<Vec<(String, f32)>>)> = vec![
+    // (output name, expression weights, expression weights at the end of a transition)
+    let mixes: Vec<(String, Weights, Option<Weights>)> = vec![
         (format!("{person}_{first}"), one(first), None),
         (
             format!("{person}_75_25"),
