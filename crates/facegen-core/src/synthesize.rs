@@ -197,6 +197,17 @@ impl Face {
     }
 }
 
+/// The Lagrange polynomials through `0, 1/2, 1` at `t`: `q(t) = \sum_j L_j(t) q(t_j)` for any
+/// quadratic `q`, such as a transition's coefficients over normalized time.
+#[must_use]
+pub fn lagrange(t: f64) -> [f64; 3] {
+    [
+        2.0 * (t - 0.5) * (t - 1.0),
+        -4.0 * t * (t - 1.0),
+        2.0 * t * (t - 0.5),
+    ]
+}
+
 /// What to synthesize.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Synthesis {
@@ -347,11 +358,30 @@ impl Model {
                 });
             }
             Some(to) => {
+                // B and the head coefficients are bilinear in the style and expression vectors
+                // and n(g) is linear, so along the transition they are exactly quadratic in tau:
+                // three evaluations, then per frame a Lagrange combination of them.
+                let mut mid = face.clone();
+                self.coefficients_into(&request.from.lerp(to, 0.5), &mut mid);
+                let mut end = face.clone();
+                self.coefficients_into(to, &mut end);
+                let knots = [&face, &mid, &end];
                 out.par_chunks_mut(n).enumerate().for_each_init(
                     || face.clone(),
                     |local, (t, frame)| {
                         let tau = t as f64 / last;
-                        self.coefficients_into(&request.from.lerp(to, tau as f32), local);
+                        let w = lagrange(tau);
+                        let blend = |out: &mut [f32], part: fn(&Face) -> &[f32]| {
+                            for (i, o) in out.iter_mut().enumerate() {
+                                *o = (w[0] * f64::from(part(knots[0])[i])
+                                    + w[1] * f64::from(part(knots[1])[i])
+                                    + w[2] * f64::from(part(knots[2])[i]))
+                                    as f32;
+                            }
+                        };
+                        blend(&mut local.motion, |f| &f.motion);
+                        blend(&mut local.head, |f| &f.head);
+                        blend(&mut local.neutral, |f| &f.neutral);
                         local.frame_into(tau, request.head_motion, frame);
                     },
                 );
@@ -369,5 +399,22 @@ impl Model {
     #[must_use]
     pub fn kernel_len(&self) -> usize {
         self.kernel.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::lagrange;
+
+    #[test]
+    fn lagrange_weights_reproduce_quadratics() {
+        let q = |t: f64| 0.3 - 1.7 * t + 2.9 * t * t;
+        for i in 0..=10 {
+            let t = f64::from(i) / 10.0;
+            let w = lagrange(t);
+            let got = w[0] * q(0.0) + w[1] * q(0.5) + w[2] * q(1.0);
+            assert!((got - q(t)).abs() < 1e-12, "t = {t}: {got} vs {}", q(t));
+            assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        }
     }
 }

@@ -26,6 +26,7 @@ use std::time::{Duration, Instant};
 
 use facegen_core::head::POSE_DIM;
 use facegen_core::map::evaluate_into;
+use facegen_core::synthesize::lagrange;
 use facegen_core::{Face, Mix, Model, Pose, Synthesis, TimingCurve};
 
 /// The coefficient blocks of the current mix, as uploaded to the GPU.
@@ -58,16 +59,6 @@ pub struct FrameInputs {
 }
 
 static GENERATION: AtomicU64 = AtomicU64::new(1);
-
-/// Lagrange polynomials through `0, 1/2, 1` at `t`.
-#[must_use]
-pub fn lagrange(t: f64) -> [f64; 3] {
-    [
-        2.0 * (t - 0.5) * (t - 1.0),
-        -4.0 * t * (t - 1.0),
-        2.0 * t * (t - 0.5),
-    ]
-}
 
 /// The model, the mix being shown and its coefficients.
 pub struct Animation {
@@ -277,21 +268,4 @@ pub fn training_amplitudes(model: &Model) -> Vec<f32> {
         }
     }
     total
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn lagrange_weights_reproduce_quadratics() {
-        let q = |t: f64| 0.3 - 1.7 * t + 2.9 * t * t;
-        for i in 0..=10 {
-            let t = f64::from(i) / 10.0;
-            let w = lagrange(t);
-            let got = w[0] * q(0.0) + w[1] * q(0.5) + w[2] * q(1.0);
-            assert!((got - q(t)).abs() < 1e-12, "t = {t}: {got} vs {}", q(t));
-            assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
-        }
-    }
 }
