@@ -62,7 +62,7 @@ fn main() {
     let psi = model.kernel_space().psi(0.3);
     let product_secs = best_of(5, || {
         for _ in 0..200 {
-            face.positions_into(&psi, &mut out);
+            facegen_core::map::evaluate_into(&face.motion, &psi, Some(&face.neutral), &mut out);
         }
     }) / 200.0;
     let frame_secs = best_of(5, || {
@@ -143,7 +143,7 @@ fn main() {
             ),
         );
         row_ms(
-            "one frame's product n + B psi (positions_into)",
+            "one frame's product n + B psi (map::evaluate_into)",
             product_secs,
             &format!(
                 "numpy base + B @ psi: {:.4} ms float64 ({:.2}x; target > 1x: {}), {:.4} ms float32 ({:.2}x)",
@@ -161,7 +161,7 @@ fn main() {
             "numpy baseline SKIPPED (python3 with numpy not found)",
         );
         row_ms(
-            "one frame's product (positions_into)",
+            "one frame's product (map::evaluate_into)",
             product_secs,
             "numpy baseline SKIPPED",
         );

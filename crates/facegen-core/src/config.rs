@@ -3,26 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::kernel::{Kernel, MAX_CENTERS};
 use crate::{Error, Result};
-
-/// Radial basis function of the GRBF mapping (Eq. 4).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Kernel {
-    /// `phi(r) = exp(-r^2 / (2 sigma^2))`, sigma = `kernel_width` x the chord between centres.
-    Gaussian,
-    /// `phi(r) = r^2 ln r` (scale-free; `kernel_width` is ignored).
-    ThinPlate,
-}
-
-impl std::fmt::Display for Kernel {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Self::Gaussian => "gaussian",
-            Self::ThinPlate => "thin-plate",
-        })
-    }
-}
 
 /// Parameters of [`crate::train()`]. Build with `TrainConfig::default().with_...()`;
 /// `train` calls [`TrainConfig::validate`].
@@ -109,9 +91,9 @@ impl TrainConfig {
 
     /// Checks every parameter; the message says which one and what range it must lie in.
     pub fn validate(&self) -> Result<()> {
-        if !(3..=256).contains(&self.centers) {
+        if !(3..=MAX_CENTERS).contains(&self.centers) {
             return Err(Error::Config(format!(
-                "centers must be between 3 and 256, got {}",
+                "centers must be between 3 and {MAX_CENTERS}, got {}",
                 self.centers
             )));
         }

@@ -1,14 +1,14 @@
 //! Decomposition (Eq. 7): the coefficient tensor of all sequences and its HOSVD.
 //!
 //! The per-sequence coefficients (persons x expressions x D) form an order-3 tensor
-//! `\mathcal{B} = \mathcal{A} \times_1 S \times_2 E \times_3 F`. Rows of `S` are style vectors,
+//! `ℬ = 𝒜 ×₁ S ×₂ E ×₃ F`. Rows of `S` are style vectors,
 //! rows of `E` expression vectors, columns of `F` an orthonormal basis of the coefficient space,
-//! `\mathcal{A}` the core tensor.
+//! `𝒜` the core tensor.
 //!
-//! Everything is derived from the (persons x expressions)^2 Gram matrix `G = M^T M` of the
+//! Everything is derived from the (persons x expressions)² Gram matrix `G = Mᵀ M` of the
 //! mode-3 unfolding `M` (D x PE): the mode-1 and mode-2 Grams are partial traces of `G`,
-//! `M = F \Sigma V^T` gives `F = M V \Sigma^{-1}`, and the core follows from
-//! `F^T M = \Sigma V^T`. No (D x D) matrix is formed; `M` is read twice (Gram, then `F`).
+//! `M = F Σ Vᵀ` gives `F = M V Σ⁻¹`, and the core follows from
+//! `Fᵀ M = Σ Vᵀ`. No (D x D) matrix is formed; `M` is read twice (Gram, then `F`).
 //! Signs are deterministic: the largest-magnitude entry of each `S`, `E` and `V` column is positive.
 
 use nalgebra::{DMatrix, SymmetricEigen};
@@ -217,7 +217,7 @@ impl Tucker {
     }
 }
 
-/// `G = M^T M` over the cells, accumulated in f64, in parallel over chunks of D.
+/// `G = Mᵀ M` over the cells, accumulated in f64, in parallel over chunks of D.
 fn gram(cells: &[&[f32]]) -> DMatrix<f64> {
     let n = cells.len();
     let dim = cells[0].len();

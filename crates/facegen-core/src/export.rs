@@ -14,38 +14,195 @@
 //! frames is written to a temporary sibling folder and renamed into place. A failure leaves
 //! neither a half-written output nor a temporary file behind. Parent folders are not created.
 
-use std::ffi::OsString;
-use std::fs::{self, File, OpenOptions};
-use std::io::{self, BufWriter, Write};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::fs::{self, File};
+use std::io::{self, Write};
+use std::path::Path;
 
 use ndarray::ArrayView3;
 use ndarray_npy::WriteNpyExt;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::fs::{create_temp_dir, sibling, write_atomically, write_to};
 use crate::mesh::Topology;
+use crate::model::Model;
 use crate::read::Frames;
+use crate::synthesize::Synthesis;
 
 pub mod gltf;
+pub mod morph;
 
-pub use self::gltf::{GltfFormat, GltfOptions, GltfSummary, MorphAnimation, write_gltf};
+pub use self::gltf::{GltfFormat, GltfOptions, GltfSummary, write_gltf};
+pub use self::morph::MorphAnimation;
 
-/// Writes `path` atomically: `write` fills a buffered temporary file in the same folder, which is
-/// flushed, synced and renamed over `path`. If anything fails the temporary file is removed and
-/// `path` is left as it was.
-pub fn write_atomically(
-    path: &Path,
-    write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
-) -> Result<()> {
-    let (temp, file) = create_temp_file(path).map_err(|e| Error::io(path, e))?;
-    let written = write_to(file, write).and_then(|()| fs::rename(&temp, path));
-    if let Err(e) = written {
-        let _ = fs::remove_file(&temp);
-        return Err(Error::io(path, e));
+/// What an export writes: the one table from names and file extensions to writers, used by
+/// `facegen export` and the viewer's export button alike.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// A folder of `frame_0000.obj, ...` ([`write_obj_frames`]).
+    ObjFrames,
+    /// One float32 array (frames, vertices, 3) ([`write_npy`]).
+    Npy,
+    /// Binary glTF, morph targets + animation ([`write_gltf`]).
+    Glb,
+    /// glTF JSON with the buffer embedded ([`write_gltf`]).
+    Gltf,
+}
+
+impl Format {
+    /// Every format, in the order `--format` lists them.
+    pub const ALL: [Self; 4] = [Self::ObjFrames, Self::Npy, Self::Glb, Self::Gltf];
+
+    /// The format an output path implies: `.npy`, `.glb`, `.gltf` (any case); anything else is
+    /// a folder of obj frames.
+    #[must_use]
+    pub fn of_path(path: &Path) -> Self {
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+        Self::ALL
+            .into_iter()
+            .find(|f| f.extension().is_some_and(|x| x.eq_ignore_ascii_case(ext)))
+            .unwrap_or(Self::ObjFrames)
     }
-    Ok(())
+
+    /// The name `--format` takes: `obj`, `npy`, `glb`, `gltf`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::ObjFrames => "obj",
+            Self::Npy => "npy",
+            Self::Glb => "glb",
+            Self::Gltf => "gltf",
+        }
+    }
+
+    /// The file extension that implies this format (`None` for a folder of frames).
+    #[must_use]
+    pub fn extension(self) -> Option<&'static str> {
+        match self {
+            Self::ObjFrames => None,
+            other => Some(other.name()),
+        }
+    }
+
+    /// What a person reads: `obj frames`, `npy`, `glb`, `gltf`.
+    #[must_use]
+    pub fn description(self) -> &'static str {
+        match self {
+            Self::ObjFrames => "obj frames",
+            other => other.name(),
+        }
+    }
+}
+
+impl std::str::FromStr for Format {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|f| f.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|f| f.name()).collect();
+                format!("unknown format '{s}'; expected one of {}", names.join(", "))
+            })
+    }
+}
+
+/// How to write an export.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExportOptions {
+    /// `None`: the format the path implies ([`Format::of_path`]).
+    pub format: Option<Format>,
+    /// Keyframes per second of a glTF animation.
+    pub fps: f32,
+}
+
+impl Default for ExportOptions {
+    fn default() -> Self {
+        Self {
+            format: None,
+            fps: GltfOptions::default().fps,
+        }
+    }
+}
+
+/// What [`write`] wrote; its `Display` is the one-line summary the CLI and the viewer print.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExportSummary {
+    pub format: Format,
+    pub path: std::path::PathBuf,
+    pub frames: usize,
+    pub vertices: usize,
+    /// glTF only: morph targets, file size and keyframe rate.
+    pub gltf: Option<(GltfSummary, f32)>,
+}
+
+impl std::fmt::Display for ExportSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.gltf {
+            Some((g, fps)) => write!(
+                f,
+                "wrote {} keyframes at {fps} fps, {} vertices, {} morph targets ({}, {} bytes) to {}",
+                g.frames,
+                g.vertices,
+                g.targets,
+                self.format.description(),
+                g.bytes,
+                self.path.display()
+            ),
+            None => write!(
+                f,
+                "wrote {} frames of {} vertices ({}) to {}",
+                self.frames,
+                self.vertices,
+                self.format.description(),
+                self.path.display()
+            ),
+        }
+    }
+}
+
+/// Synthesizes `request` and writes it to `path` in the format `options` names (or the path
+/// implies): frames for obj and npy, the exact morph-target form for glTF. Atomic.
+pub fn write(
+    path: &Path,
+    model: &Model,
+    request: &Synthesis,
+    options: &ExportOptions,
+) -> Result<ExportSummary> {
+    let format = options.format.unwrap_or_else(|| Format::of_path(path));
+    let container = match format {
+        Format::Glb => Some(GltfFormat::Glb),
+        Format::Gltf => Some(GltfFormat::Gltf),
+        Format::ObjFrames | Format::Npy => None,
+    };
+    if let Some(container) = container {
+        let gltf_options = GltfOptions {
+            format: container,
+            fps: options.fps,
+        };
+        let summary = write_gltf(path, model, request, &gltf_options)?;
+        return Ok(ExportSummary {
+            format,
+            path: path.to_owned(),
+            frames: summary.frames,
+            vertices: summary.vertices,
+            gltf: Some((summary, options.fps)),
+        });
+    }
+    let frames = model.synthesize(request)?;
+    if format == Format::Npy {
+        write_npy(path, &frames)?;
+    } else {
+        write_obj_frames(path, model.topology(), &frames)?;
+    }
+    Ok(ExportSummary {
+        format,
+        path: path.to_owned(),
+        frames: frames.count,
+        vertices: frames.vertex_count,
+        gltf: None,
+    })
 }
 
 /// Writes one mesh as obj: `v x y z` lines with 6 decimals, then `f` lines, 1-based.
@@ -123,53 +280,6 @@ pub fn write_npy(path: &Path, frames: &Frames) -> Result<()> {
 }
 
 // ---------------------------------------------------------------------------------------------
-
-/// Buffers `write` into `file`, then flushes and syncs it.
-fn write_to(file: File, write: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
-    let mut buffered = BufWriter::with_capacity(256 * 1024, file);
-    write(&mut buffered)?;
-    let file = buffered
-        .into_inner()
-        .map_err(io::IntoInnerError::into_error)?;
-    file.sync_all()
-}
-
-/// Distinguishes the temporary names of concurrent writers in one process.
-static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// `.{name}.{tag}-{pid}-{n}` beside `path`: hidden, so a dataset reader skips it.
-fn sibling(path: &Path, tag: &str) -> io::Result<PathBuf> {
-    let name = path
-        .file_name()
-        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path has no file name"))?;
-    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    let mut temp = OsString::from(".");
-    temp.push(name);
-    temp.push(format!(".{tag}-{}-{n}", std::process::id()));
-    Ok(path.with_file_name(temp))
-}
-
-fn create_temp_file(path: &Path) -> io::Result<(PathBuf, File)> {
-    loop {
-        let temp = sibling(path, "facegen-tmp")?;
-        match OpenOptions::new().write(true).create_new(true).open(&temp) {
-            Ok(file) => return Ok((temp, file)),
-            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {}
-            Err(e) => return Err(e),
-        }
-    }
-}
-
-fn create_temp_dir(dir: &Path) -> io::Result<PathBuf> {
-    loop {
-        let temp = sibling(dir, "facegen-tmp")?;
-        match fs::create_dir(&temp) {
-            Ok(()) => return Ok(temp),
-            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {}
-            Err(e) => return Err(e),
-        }
-    }
-}
 
 fn frame_name(t: usize, digits: usize) -> String {
     format!("frame_{t:0digits$}.obj")

@@ -3,9 +3,9 @@
 //! With one content class (the neutral face) the asymmetric bilinear model
 //! `y^s = W^s` reduces to a linear map of a geometry style vector: stacking the neutral faces
 //! `n_p` (3 x vertices each, canonical frame, data units) as a persons x 1 x 3V tensor,
-//! its HOSVD gives geometry style vectors `g_p` (rows of S) and `n(g) = A \times_1 g \times_3 F`.
-//! A convex mix `g = \sum_p \alpha_p g_p` (Eq. 18 when the weights move over time) gives
-//! `n(g) = \sum_p \alpha_p n_p` at full rank.
+//! its HOSVD gives geometry style vectors `g_p` (rows of S) and `n(g) = A ×₁ g ×₃ F`.
+//! A convex mix `g = Σ_p α_p g_p` (Eq. 18 when the weights move over time) gives
+//! `n(g) = Σ_p α_p n_p` at full rank.
 
 use crate::Result;
 use crate::decompose::{Tucker, hosvd};

@@ -35,6 +35,8 @@
 
 pub mod demo;
 pub mod error;
+pub mod fs;
+pub mod kernel;
 pub mod mesh;
 
 pub mod align;
@@ -53,10 +55,11 @@ pub mod config;
 pub mod model;
 pub mod train;
 
-pub use config::{Kernel, TrainConfig};
+pub use config::TrainConfig;
 pub use embed::TimingCurve;
 pub use error::{Error, Result};
 pub use head::Pose;
+pub use kernel::Kernel;
 pub use mesh::Topology;
 pub use model::{FitError, Model, ModelInfo};
 pub use read::{Dataset, Frames, Sequence};

@@ -1,94 +1,22 @@
 //! Mapping (Eq. 4-6): a generalized radial basis function from the unit circle to the motion.
 //!
 //! For a manifold point `x = (cos 2 pi u, sin 2 pi u)` the kernel vector is
-//! `\psi(x) = [\phi(|x - z_1|), ..., \phi(|x - z_N|), 1, x_1, x_2]^T` with centres
+//! `ψ(x) = [φ(|x - z_1|), ..., φ(|x - z_N|), 1, x_1, x_2]ᵀ` with centres
 //! `z_j = (cos 2 pi j / N, sin 2 pi j / N)` (Eq. 4), and a sequence's motion is
-//! `m_t = B \psi(x_t)` (Eq. 5). `B` solves the ridge-regularized least squares
-//! `\min_B \sum_t |m_t - B \psi(x_t)|^2 + \lambda |B_\phi|^2` (Eq. 6), where only the
-//! kernel part `B_\phi` is penalised, so constants (the neutral face) are reproduced exactly.
+//! `m_t = B ψ(x_t)` (Eq. 5). `B` solves the ridge-regularized least squares
+//! `min_B Σ_t |m_t - B ψ(x_t)|² + λ |B_φ|²` (Eq. 6), where only the
+//! kernel part `B_φ` is penalised, so constants (the neutral face) are reproduced exactly.
 //! The system solved is (N+3) x (N+3), never one over vertices.
 //!
 //! Coefficients are stored term-major: row `k` of a `K x D` matrix is what kernel term `k`
 //! contributes to the `D` outputs (3 x vertices for motion, 7 for head pose).
 
-use nalgebra::{DMatrix, DVector};
-use serde::{Deserialize, Serialize};
-
-use crate::config::Kernel;
+use crate::kernel::KernelSpace;
 use crate::{Error, Result};
-
-/// The kernel space shared by every sequence of a model.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct KernelSpace {
-    pub kernel: Kernel,
-    pub centers: usize,
-    /// Gaussian sigma on the unit circle (chord length units).
-    pub sigma: f64,
-}
+use nalgebra::{DMatrix, DVector};
 
 impl KernelSpace {
-    #[must_use]
-    pub fn new(kernel: Kernel, centers: usize, width: f64) -> Self {
-        let chord = 2.0 * (std::f64::consts::PI / centers as f64).sin();
-        Self {
-            kernel,
-            centers,
-            sigma: width * chord,
-        }
-    }
-
-    /// Length K = N + 3 of the kernel vector.
-    #[must_use]
-    pub fn len(&self) -> usize {
-        self.centers + 3
-    }
-
-    /// Always false: a kernel space has at least the polynomial terms.
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        false
-    }
-
-    /// `psi(x(u))` for phase `u` (any real: the circle wraps) into `out` (length K).
-    pub fn psi_into(&self, phase: f64, out: &mut [f32]) {
-        assert_eq!(out.len(), self.len(), "kernel vector has the wrong length");
-        let n = self.centers;
-        let angle = std::f64::consts::TAU * phase;
-        for (j, o) in out[..n].iter_mut().enumerate() {
-            // |x - z_j| on the unit circle is the chord 2 |sin((angle - a_j) / 2)|.
-            let r = 2.0
-                * ((angle - std::f64::consts::TAU * j as f64 / n as f64) / 2.0)
-                    .sin()
-                    .abs();
-            *o = self.phi(r) as f32;
-        }
-        out[n] = 1.0;
-        out[n + 1] = angle.cos() as f32;
-        out[n + 2] = angle.sin() as f32;
-    }
-
-    /// `psi(x(u))` as a new vector.
-    #[must_use]
-    pub fn psi(&self, phase: f64) -> Vec<f32> {
-        let mut out = vec![0.0; self.len()];
-        self.psi_into(phase, &mut out);
-        out
-    }
-
-    fn phi(&self, r: f64) -> f64 {
-        match self.kernel {
-            Kernel::Gaussian => (-r * r / (2.0 * self.sigma * self.sigma)).exp(),
-            Kernel::ThinPlate => {
-                if r <= 1e-12 {
-                    0.0
-                } else {
-                    r * r * r.ln()
-                }
-            }
-        }
-    }
-
-    /// The (K x T) matrix `P = (\Psi^T \Psi + \lambda R)^{-1} \Psi^T` that maps T samples at
+    /// The (K x T) matrix `P = (Ψᵀ Ψ + λ R)⁻¹ Ψᵀ` that maps T samples at
     /// `phases` to GRBF coefficients (Eq. 6); `smoothing` is relative to the mean kernel energy.
     pub fn solver(&self, phases: &[f64], smoothing: f64) -> Result<DMatrix<f64>> {
         let k = self.len();
@@ -132,7 +60,7 @@ impl KernelSpace {
 
 /// `coefficients = P samples`: (K x T) times (T x D), as blocked f64 matrix products over
 /// chunks of D (P can be ill-conditioned when smoothing is tiny, so no f32 products).
-/// A chunk of row-major T x D samples is a column-major (chunk x T) matrix `X`, and `X P^T`
+/// A chunk of row-major T x D samples is a column-major (chunk x T) matrix `X`, and `X Pᵀ`
 /// gives that chunk of every term's row of the term-major K x D result.
 #[must_use]
 pub fn apply_solver(solver: &DMatrix<f64>, samples: &[f32], d: usize) -> Vec<f32> {
@@ -166,9 +94,31 @@ pub fn apply_solver(solver: &DMatrix<f64>, samples: &[f32], d: usize) -> Vec<f32
     out
 }
 
-/// `out = base + coefficients^T psi`: evaluates term-major coefficients (K x D) at one kernel
+/// `out = base + coefficientsᵀ psi`: evaluates term-major coefficients (K x D) at one kernel
 /// vector. The per-frame path: allocates nothing; large outputs are split across threads.
 pub fn evaluate_into(coefficients: &[f32], psi: &[f32], base: Option<&[f32]>, out: &mut [f32]) {
+    product_into(
+        coefficients,
+        psi,
+        base.map_or(Start::Zero, Start::Base),
+        out,
+    );
+}
+
+/// `out += coefficientsᵀ psi`, as [`evaluate_into`].
+pub fn accumulate_into(coefficients: &[f32], psi: &[f32], out: &mut [f32]) {
+    product_into(coefficients, psi, Start::Out, out);
+}
+
+/// What a product adds to.
+#[derive(Clone, Copy)]
+enum Start<'a> {
+    Zero,
+    Base(&'a [f32]),
+    Out,
+}
+
+fn product_into(coefficients: &[f32], psi: &[f32], start: Start<'_>, out: &mut [f32]) {
     use rayon::prelude::*;
     /// Below this many outputs one thread is faster than waking others.
     const PARALLEL_FROM: usize = 16_384;
@@ -179,14 +129,16 @@ pub fn evaluate_into(coefficients: &[f32], psi: &[f32], base: Option<&[f32]>, ou
         "coefficients do not match the output"
     );
     // Blocks of 16 outputs stay in registers while every term's coefficients stream past once.
-    let part = |start: usize, out: &mut [f32]| {
+    let part = |first: usize, out: &mut [f32]| {
         const LANES: usize = 16;
         for (b, block) in out.chunks_mut(LANES).enumerate() {
-            let at = start + b * LANES;
+            let at = first + b * LANES;
             let n = block.len();
             let mut acc = [0.0_f32; LANES];
-            if let Some(base) = base {
-                acc[..n].copy_from_slice(&base[at..at + n]);
+            match start {
+                Start::Zero => {}
+                Start::Base(base) => acc[..n].copy_from_slice(&base[at..at + n]),
+                Start::Out => acc[..n].copy_from_slice(block),
             }
             if n == LANES {
                 for (k, &w) in psi.iter().enumerate() {
@@ -222,7 +174,7 @@ pub fn evaluate_into(coefficients: &[f32], psi: &[f32], base: Option<&[f32]>, ou
     }
 }
 
-/// Mean kernel Gram matrix over the cycle, `\int_0^1 \psi(u) \psi(u)^T du` (K x K), by
+/// Mean kernel Gram matrix over the cycle, `∫₀¹ ψ(u) ψ(u)ᵀ du` (K x K), by
 /// `samples` points: the metric that turns coefficient differences into motion differences.
 #[must_use]
 pub fn cycle_gram(space: &KernelSpace, samples: usize) -> DMatrix<f64> {
@@ -240,27 +192,10 @@ pub fn cycle_gram(space: &KernelSpace, samples: usize) -> DMatrix<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kernel::Kernel;
 
     fn phases(t: usize) -> Vec<f64> {
         (0..t).map(|i| i as f64 / (t - 1) as f64).collect()
-    }
-
-    #[test]
-    fn kernel_vector_has_polynomial_tail_and_wraps() {
-        let space = KernelSpace::new(Kernel::Gaussian, 8, 1.0);
-        let a = space.psi(0.25);
-        assert_eq!(a.len(), 11);
-        assert!((a[8] - 1.0).abs() < 1e-7);
-        assert!(a[9].abs() < 1e-6 && (a[10] - 1.0).abs() < 1e-6);
-        let b = space.psi(1.25);
-        for (x, y) in a.iter().zip(&b) {
-            assert!(
-                (x - y).abs() < 1e-5,
-                "phase 0.25 and 1.25 differ: {x} vs {y}"
-            );
-        }
-        // A Gaussian centre at phase 2/8 = 0.25 is at its peak there.
-        assert!((a[2] - 1.0).abs() < 1e-6);
     }
 
     #[test]

@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::TrainConfig;
 use crate::decompose::Tucker;
 use crate::embed::TimingCurve;
-use crate::map::KernelSpace;
+use crate::kernel::KernelSpace;
 use crate::mesh::Topology;
 use crate::{Error, Result};
 
@@ -195,7 +195,7 @@ impl Model {
     /// Writes the model (temporary file + rename: never half-written).
     pub fn save(&self, path: &Path) -> Result<()> {
         let bytes = self.to_bytes()?;
-        crate::export::write_atomically(path, |w| w.write_all(&bytes))
+        crate::fs::write_atomically(path, |w| w.write_all(&bytes))
     }
 
     /// Reads a model file; a damaged file or one of a newer version is a clear error.

@@ -1,9 +1,9 @@
 //! Synthesis (Eq. 8-9, 14-16): new motion for any style / expression / geometry mix.
 //!
 //! Style and expression vectors of a mix are convex combinations of the training ones,
-//! `s = \sum_p \alpha_p s_p`, `e = \sum_j \beta_j e_j` (Eq. 15-16). The mix's coefficient matrix
-//! is `B(s, e) = \mathcal{A} \times_1 s \times_2 e \times_3 F` (Eq. 8), its motion at manifold
-//! point `x` is `m = B \psi(x)` (Eq. 9), and a frame in world coordinates is
+//! `s = Σ_p α_p s_p`, `e = Σ_j β_j e_j` (Eq. 15-16). The mix's coefficient matrix
+//! is `B(s, e) = 𝒜 ×₁ s ×₂ e ×₃ F` (Eq. 8), its motion at manifold
+//! point `x` is `m = B ψ(x)` (Eq. 9), and a frame in world coordinates is
 //! `y_t = T_t (n(g) + m_t)` (Eq. 14) with the neutral face `n(g)` of [`crate::geometry`] and the
 //! head pose `T_t` of [`crate::head`] synthesized from its own decomposition at the same `x_t`.
 //!
@@ -16,7 +16,8 @@ use rayon::prelude::*;
 use crate::decompose::Tucker;
 use crate::embed::TimingCurve;
 use crate::head::{POSE_DIM, Pose};
-use crate::map::{KernelSpace, evaluate_into};
+use crate::kernel::{KernelSpace, MAX_LEN};
+use crate::map::{accumulate_into, evaluate_into};
 use crate::model::Model;
 use crate::read::Frames;
 use crate::{Error, Result};
@@ -131,19 +132,44 @@ fn weights(kind: &str, names: &[String], given: &[(String, f32)]) -> Result<Vec<
     Ok(out)
 }
 
-/// The model specialised to one mix.
+/// Most coefficient blocks of a [`Face`]: a transition that moves both style and expression is
+/// quadratic in time.
+pub const MAX_BLOCKS: usize = 3;
+
+/// A face over time: the model specialised to one mix, or to a transition whose mix moves
+/// linearly from one mix to another over the performance (Fig. 6, Eq. 18). Core evaluates it
+/// ([`Face::frame_into`]); the glTF writer reads its polynomial blocks and the viewer uploads
+/// them and evaluates [`Face::weights_into`] on the GPU.
 ///
-/// Time enters as normalized time `tau` in [0, 1] over one performance. The face moves with
-/// its phase `u = timing(tau)` (Eq. 3); the head moves with `tau` itself, since the head keeps
+/// Time enters as normalized time `τ` in [0, 1] over one performance. The face moves with
+/// its phase `u = timing(τ)` (Eq. 3); the head moves with `τ` itself, since the head keeps
 /// moving while the face holds its apex (measured on the ICT data: the phase stalls for a third
 /// of the sequence while the head still sways).
+///
+/// The coefficients are polynomials in `τ`, stored as `J` blocks (`J` = [`Face::blocks`]):
+///
+/// ```text
+/// B(τ) = Σ_j τʲ B_j      motion, K x 3V per block (Eq. 8)
+/// H(τ) = Σ_j τʲ H_j      head pose, K x 7 per block (Eq. 10-11)
+/// n(τ) = Σ_j τʲ n_j      neutral face, 3V per block (Eq. 12-13)
+/// y(τ) = T(τ) (n(τ) + B(τ) ψ(x(u(τ))))      one frame in world coordinates (Eq. 9, 14)
+/// ```
+///
+/// A fixed mix has `J = 1`. Along a transition the style and expression vectors are linear in
+/// `τ` and `B(s, e)` is bilinear in them, so `B` is linear in `τ` when one of them moves and
+/// quadratic when both do (`J = 3`); `n(g)` is linear in the geometry weights. The blocks are
+/// exact, from evaluations of the mix at `τ = 0, 1/2, 1`; a block of a part that does not move
+/// is exactly zero.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Face {
-    /// `B(s, e)`, K x 3V term-major: row k is the motion of kernel term k (canonical frame).
+    /// `J`, 1 to [`MAX_BLOCKS`].
+    pub blocks: usize,
+    /// `B_j`, J x K x 3V, term-major: row `j K + k` is the motion of kernel term `k` times `τʲ`
+    /// (canonical frame).
     pub motion: Vec<f32>,
-    /// `n(g)`, 3V: the neutral face (canonical frame).
+    /// `n_j`, J x 3V (canonical frame).
     pub neutral: Vec<f32>,
-    /// Head-pose coefficients, K x 7 term-major, over normalized time.
+    /// `H_j`, J x K x 7 term-major, over normalized time.
     pub head: Vec<f32>,
     /// Head rotation centre.
     pub pivot: [f32; 3],
@@ -151,9 +177,6 @@ pub struct Face {
     pub timing: TimingCurve,
     pub kernel: KernelSpace,
 }
-
-/// Largest kernel vector (256 centres + 3 polynomial terms): per-frame buffers live on the stack.
-pub const MAX_KERNEL_LEN: usize = 259;
 
 impl Face {
     /// Facial phase `u` at normalized time `tau`.
@@ -168,44 +191,97 @@ impl Face {
         self.kernel.len()
     }
 
-    /// Positions without head motion at kernel vector `psi`: `n(g) + B(s, e) \psi` (3V).
-    pub fn positions_into(&self, psi: &[f32], out: &mut [f32]) {
-        evaluate_into(&self.motion, psi, Some(&self.neutral), out);
+    /// 3V: floats per frame.
+    #[must_use]
+    pub fn frame_len(&self) -> usize {
+        self.neutral.len() / self.blocks
+    }
+
+    /// Length `J (1 + K)` of [`Face::weights_into`]'s output.
+    #[must_use]
+    pub fn weights_len(&self) -> usize {
+        self.blocks * (1 + self.kernel.len())
+    }
+
+    /// `τʲ` for each block.
+    fn powers(&self, tau: f64) -> [f32; MAX_BLOCKS] {
+        let mut a = [0.0_f32; MAX_BLOCKS];
+        let mut power = 1.0_f64;
+        for x in &mut a[..self.blocks] {
+            *x = power as f32;
+            power *= tau;
+        }
+        a
+    }
+
+    /// `out[j K + k] = τʲ ψ_k` for the kernel vector `ψ` at `at`: the weights of the stacked
+    /// J K coefficient rows.
+    fn row_weights_into(&self, tau: f64, at: f64, out: &mut [f32]) {
+        let k = self.kernel.len();
+        self.kernel.psi_into(at, &mut out[..k]);
+        let a = self.powers(tau);
+        for j in (1..self.blocks).rev() {
+            let (psi, rest) = out.split_at_mut(k);
+            for (o, &p) in rest[(j - 1) * k..j * k].iter_mut().zip(psi.iter()) {
+                *o = a[j] * p;
+            }
+        }
+    }
+
+    /// The per-frame weights at normalized time `tau` into `out` (length [`Face::weights_len`]):
+    /// `[a_0 .. a_{J-1}, a_0 ψ_0 .. a_0 ψ_{K-1}, a_1 ψ_0 ..]` with `a_j = τʲ` and `ψ` at the facial
+    /// phase, so that the frame without head motion is `Σ_j a_j n_j + Σ_{j,k} a_j ψ_k B_jk`.
+    /// This is what the viewer's compute shader evaluates.
+    pub fn weights_into(&self, tau: f64, out: &mut [f32]) {
+        let j = self.blocks;
+        assert_eq!(
+            out.len(),
+            self.weights_len(),
+            "weights have the wrong length"
+        );
+        out[..j].copy_from_slice(&self.powers(tau)[..j]);
+        self.row_weights_into(tau, self.phase_at(tau), &mut out[j..]);
+    }
+
+    /// Positions without head motion at normalized time `tau` (3V): `n(τ) + B(τ) ψ(x(u(τ)))`.
+    /// Allocates nothing.
+    pub fn positions_into(&self, tau: f64, out: &mut [f32]) {
+        let mut w = [0.0_f32; MAX_BLOCKS * MAX_LEN];
+        let w = &mut w[..self.blocks * self.kernel.len()];
+        self.row_weights_into(tau, self.phase_at(tau), w);
+        if self.blocks == 1 {
+            evaluate_into(&self.motion, w, Some(&self.neutral), out);
+        } else {
+            let a = self.powers(tau);
+            let n = out.len();
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = (0..self.blocks)
+                    .map(|j| a[j] * self.neutral[j * n + i])
+                    .sum();
+            }
+            accumulate_into(&self.motion, w, out);
+        }
     }
 
     /// Head pose at normalized time `tau`.
     #[must_use]
     pub fn pose_at(&self, tau: f64) -> Pose {
-        let mut psi = [0.0_f32; MAX_KERNEL_LEN];
-        let psi = &mut psi[..self.kernel.len()];
-        self.kernel.psi_into(tau, psi);
+        let mut w = [0.0_f32; MAX_BLOCKS * MAX_LEN];
+        let w = &mut w[..self.blocks * self.kernel.len()];
+        self.row_weights_into(tau, tau, w);
         let mut h = [0.0_f32; POSE_DIM];
-        evaluate_into(&self.head, psi, None, &mut h);
+        evaluate_into(&self.head, w, None, &mut h);
         Pose::from_sample(&h, self.pivot)
     }
 
     /// One frame (Eq. 14) at normalized time `tau` into `out` (3V), with or without head
     /// motion. Allocates nothing.
     pub fn frame_into(&self, tau: f64, head_motion: bool, out: &mut [f32]) {
-        let mut psi = [0.0_f32; MAX_KERNEL_LEN];
-        let psi = &mut psi[..self.kernel.len()];
-        self.kernel.psi_into(self.phase_at(tau), psi);
-        self.positions_into(psi, out);
+        self.positions_into(tau, out);
         if head_motion {
             self.pose_at(tau).apply(out);
         }
     }
-}
-
-/// The Lagrange polynomials through `0, 1/2, 1` at `t`: `q(t) = \sum_j L_j(t) q(t_j)` for any
-/// quadratic `q`, such as a transition's coefficients over normalized time.
-#[must_use]
-pub fn lagrange(t: f64) -> [f64; 3] {
-    [
-        2.0 * (t - 0.5) * (t - 1.0),
-        -4.0 * t * (t - 1.0),
-        2.0 * t * (t - 0.5),
-    ]
 }
 
 /// What to synthesize.
@@ -224,27 +300,85 @@ pub struct Synthesis {
 }
 
 impl Model {
-    /// The model specialised to `mix`, with the training timing curves blended by the mix.
+    /// The model specialised to `mix` (one block), with the training timing curves blended by
+    /// the mix.
     #[must_use]
     pub fn face(&self, mix: &Mix) -> Face {
-        let samples = self.frame_counts.iter().copied().max().unwrap_or(2);
         let mut face = Face {
-            motion: vec![0.0; self.motion.dim],
-            neutral: vec![0.0; self.geometry.dim],
-            head: vec![0.0; self.head.dim],
+            blocks: 1,
+            motion: Vec::new(),
+            neutral: Vec::new(),
+            head: Vec::new(),
             pivot: self.pivot.map(|c| c as f32),
-            timing: self.default_timing(mix, samples),
+            timing: self.default_timing(mix, self.timing_samples()),
             kernel: self.kernel.clone(),
         };
         self.coefficients_into(mix, &mut face);
         face
     }
 
-    /// Recomputes `face`'s coefficients and neutral face for `mix`, reusing its buffers and
-    /// keeping its timing.
+    /// The transition from `from` to `to`: the mix at normalized time `τ` is
+    /// `from.lerp(to, τ)` (Fig. 6, Eq. 18), as exact polynomial blocks (see [`Face`]). Its
+    /// timing is the two mixes' training timing curves averaged.
+    #[must_use]
+    pub fn transition(&self, from: &Mix, to: &Mix) -> Face {
+        let moves = |part: fn(&Mix) -> &Vec<f32>| part(from) != part(to);
+        let degree = usize::from(moves(|m| &m.style)) + usize::from(moves(|m| &m.expression));
+        let geometry_moves = moves(|m| &m.geometry);
+        let blocks = 1 + degree.max(usize::from(geometry_moves));
+        let mut face = self.face(from);
+        if blocks == 1 {
+            return face;
+        }
+        let end = self.face(to);
+        face.timing = TimingCurve::blend(
+            &[(&face.timing, 0.5), (&end.timing, 0.5)],
+            self.timing_samples(),
+        );
+        let mid = (degree == 2).then(|| self.face(&from.lerp(to, 0.5)));
+        if degree > 0 {
+            face.motion = power_blocks(
+                blocks,
+                &face.motion,
+                mid.as_ref().map(|m| &m.motion[..]),
+                &end.motion,
+            );
+            face.head = power_blocks(
+                blocks,
+                &face.head,
+                mid.as_ref().map(|m| &m.head[..]),
+                &end.head,
+            );
+        } else {
+            face.motion.resize(blocks * face.motion.len(), 0.0);
+            face.head.resize(blocks * face.head.len(), 0.0);
+        }
+        if geometry_moves {
+            face.neutral = power_blocks(blocks, &face.neutral, None, &end.neutral);
+        } else {
+            face.neutral.resize(blocks * face.neutral.len(), 0.0);
+        }
+        face.blocks = blocks;
+        face
+    }
+
+    /// The face `request` describes (a mix or a transition) with the timing it asks for.
+    #[must_use]
+    pub fn face_of(&self, request: &Synthesis) -> Face {
+        let mut face = match &request.to {
+            None => self.face(&request.from),
+            Some(to) => self.transition(&request.from, to),
+        };
+        face.timing = self.request_timing(request);
+        face
+    }
+
+    /// Recomputes `face` for the fixed `mix` (one block), reusing its buffers and keeping its
+    /// timing.
     pub fn coefficients_into(&self, mix: &Mix, face: &mut Face) {
         let s = self.style_vector(&mix.style);
         let e = self.expression_vector(&mix.expression);
+        face.blocks = 1;
         face.motion.resize(self.motion.dim, 0.0);
         self.motion.cell_into(&s, &e, &mut face.motion);
         let hs = Tucker::combine(&self.head.style, self.head.ranks[0], &mix.style);
@@ -257,6 +391,11 @@ impl Model {
             &self.geometry_vector(&mix.geometry),
             &mut face.neutral,
         );
+    }
+
+    /// Samples of a timing curve made for a face: the longest training sequence's frames.
+    fn timing_samples(&self) -> usize {
+        self.frame_counts.iter().copied().max().unwrap_or(2)
     }
 
     /// Style vector of convex person weights (Eq. 15).
@@ -349,44 +488,10 @@ impl Model {
             )));
         }
         let last = (request.frames - 1) as f64;
-        let mut face = self.face(&request.from);
-        face.timing = self.request_timing(request);
-        match &request.to {
-            None => {
-                out.par_chunks_mut(n).enumerate().for_each(|(t, frame)| {
-                    face.frame_into(t as f64 / last, request.head_motion, frame);
-                });
-            }
-            Some(to) => {
-                // B and the head coefficients are bilinear in the style and expression vectors
-                // and n(g) is linear, so along the transition they are exactly quadratic in tau:
-                // three evaluations, then per frame a Lagrange combination of them.
-                let mut mid = face.clone();
-                self.coefficients_into(&request.from.lerp(to, 0.5), &mut mid);
-                let mut end = face.clone();
-                self.coefficients_into(to, &mut end);
-                let knots = [&face, &mid, &end];
-                out.par_chunks_mut(n).enumerate().for_each_init(
-                    || face.clone(),
-                    |local, (t, frame)| {
-                        let tau = t as f64 / last;
-                        let w = lagrange(tau);
-                        let blend = |out: &mut [f32], part: fn(&Face) -> &[f32]| {
-                            for (i, o) in out.iter_mut().enumerate() {
-                                *o = (w[0] * f64::from(part(knots[0])[i])
-                                    + w[1] * f64::from(part(knots[1])[i])
-                                    + w[2] * f64::from(part(knots[2])[i]))
-                                    as f32;
-                            }
-                        };
-                        blend(&mut local.motion, |f| &f.motion);
-                        blend(&mut local.head, |f| &f.head);
-                        blend(&mut local.neutral, |f| &f.neutral);
-                        local.frame_into(tau, request.head_motion, frame);
-                    },
-                );
-            }
-        }
+        let face = self.face_of(request);
+        out.par_chunks_mut(n).enumerate().for_each(|(t, frame)| {
+            face.frame_into(t as f64 / last, request.head_motion, frame);
+        });
         Ok(())
     }
 
@@ -402,19 +507,46 @@ impl Model {
     }
 }
 
+/// `blocks` power-form blocks `[c_0, c_1, c_2, 0 ..]` of the polynomial in `τ` with values `at0`,
+/// `mid` and `at1` at `τ = 0, 1/2, 1` (a line through the ends when `mid` is `None`):
+/// `c_1 = 4 m − 3 a − b`, `c_2 = 2 a + 2 b − 4 m` (a line: `c_1 = b − a`), in f64.
+fn power_blocks(blocks: usize, at0: &[f32], mid: Option<&[f32]>, at1: &[f32]) -> Vec<f32> {
+    let n = at0.len();
+    let mut out = vec![0.0_f32; blocks * n];
+    out[..n].copy_from_slice(at0);
+    let (linear, quadratic) = out[n..].split_at_mut(n);
+    for i in 0..n {
+        let (a, b) = (f64::from(at0[i]), f64::from(at1[i]));
+        match mid {
+            None => linear[i] = (b - a) as f32,
+            Some(m) => {
+                let m = f64::from(m[i]);
+                linear[i] = (4.0 * m - 3.0 * a - b) as f32;
+                quadratic[i] = (2.0 * a + 2.0 * b - 4.0 * m) as f32;
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
-    use super::lagrange;
+    use super::power_blocks;
 
     #[test]
-    fn lagrange_weights_reproduce_quadratics() {
-        let q = |t: f64| 0.3 - 1.7 * t + 2.9 * t * t;
+    fn power_blocks_reproduce_quadratics_and_lines() {
+        let q = |t: f64| [0.3 - 1.7 * t + 2.9 * t * t, -2.0 + 0.5 * t * t];
+        let at = |t: f64| q(t).map(|x| x as f32);
+        let c = power_blocks(3, &at(0.0), Some(&at(0.5)), &at(1.0));
+        let line = power_blocks(2, &[1.0, -3.0], None, &[2.5, 4.0]);
         for i in 0..=10 {
             let t = f64::from(i) / 10.0;
-            let w = lagrange(t);
-            let got = w[0] * q(0.0) + w[1] * q(0.5) + w[2] * q(1.0);
-            assert!((got - q(t)).abs() < 1e-12, "t = {t}: {got} vs {}", q(t));
-            assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+            for (d, want) in q(t).iter().enumerate() {
+                let got = f64::from(c[d]) + t * f64::from(c[2 + d]) + t * t * f64::from(c[4 + d]);
+                assert!((got - want).abs() < 1e-6, "t = {t}: {got} vs {want}");
+            }
+            let got = f64::from(line[0]) + t * f64::from(line[2]);
+            assert!((got - (1.0 + 1.5 * t)).abs() < 1e-6, "t = {t}: {got}");
         }
     }
 }

@@ -13,7 +13,8 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use facegen_core::demo::{DemoConfig, demo_dataset};
-use facegen_core::export::gltf::{GltfFormat, GltfOptions, MorphAnimation, write_gltf};
+use facegen_core::export::MorphAnimation;
+use facegen_core::export::gltf::{GltfFormat, GltfOptions, write_gltf};
 use facegen_core::{Kernel, Mix, Model, Synthesis, TrainConfig};
 use ndarray::Array3;
 use ndarray_npy::ReadNpyExt;

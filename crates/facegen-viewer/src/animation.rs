@@ -1,56 +1,51 @@
 //! The CPU side of the animation: what changes when the mix changes, and the few numbers that
-//! change every frame.
+//! change every frame. The maths is facegen-core's: this module only asks for it.
 //!
-//! **When the mix changes** ([`Animation::set_mix`]) the model is specialised on the CPU with
-//! [`Model::coefficients_into`]: the motion coefficients `B(s, e) = A x1 s x2 e x3 F`
-//! (Eq. 8, K x 3V), the neutral face `n(g)` (Eq. 12-13, 3V) and the head-pose coefficients
-//! (Eq. 10-11, K x 7). They go to the GPU once ([`Coefficients`]).
+//! **When the mix changes** ([`Animation::set_mix`]) the model is specialised to the mix or the
+//! transition with [`Model::face_of`]: a [`Face`] whose coefficients are `J` polynomial blocks in
+//! normalized time `τ` (one for a fixed mix; up to three for a transition, Fig. 6, or a geometry
+//! morph, Eq. 18). Its motion blocks (J x K x 3V) and neutral blocks (J x 3V) go to the GPU once
+//! ([`Coefficients`]).
 //!
-//! A **transition** (Fig. 6: expression A -> B within one cycle) or **geometry morph**
-//! (Eq. 18) moves the weights linearly from mix `from` to mix `to` over the cycle, so at
-//! normalized time `tau` the mix is `from.lerp(to, tau)` (as `facegen export` and
-//! [`Model::synthesize`] do). Style and expression vectors are linear in `tau` and `B` is
-//! bilinear in them, so `B(tau)` is a quadratic polynomial in `tau` (the neutral face is linear,
-//! the head coefficients quadratic too). It is therefore exactly
-//! `B(tau) = sum_j L_j(tau) B(tau_j)` with the Lagrange polynomials `L_j` through
-//! `tau_j = 0, 1/2, 1`: three coefficient blocks are uploaded once and every frame only the
-//! weights change.
-//!
-//! **Every frame** ([`Animation::frame`]) the CPU evaluates the facial phase `u = timing(tau)`
-//! (Eq. 3), the kernel vector `psi(x(u))` (Eq. 4, K floats) and the head pose at `tau`, and
-//! sends `J + J K` weights and one 4 x 4 matrix. The GPU does the rest (`deform.wgsl`).
+//! **Every frame** ([`Animation::frame`]) core's [`Face::weights_into`] gives the `J (1 + K)`
+//! weights `[τʲ, τʲ ψ_k(x(u(τ)))]` at the facial phase, and [`Face::pose_at`] the head pose at
+//! `τ` (one 4 x 4 matrix). The GPU does the rest (`deform.wgsl`): exactly what
+//! [`Face::frame_into`] computes on the CPU.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use facegen_core::head::POSE_DIM;
 use facegen_core::map::evaluate_into;
-use facegen_core::synthesize::lagrange;
-use facegen_core::{Face, Mix, Model, Pose, Synthesis, TimingCurve};
+use facegen_core::{Face, Mix, Model, Pose, Synthesis};
 
-/// The coefficient blocks of the current mix, as uploaded to the GPU.
+/// The face being shown, as uploaded to the GPU.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Coefficients {
     /// Unique per computed set (the renderer uploads each generation once).
     pub generation: u64,
-    /// J: 1 for a fixed mix, 3 for a transition (the mixes at `tau = 0, 1/2, 1`).
-    pub blocks: usize,
+    /// The mix or transition, specialised by core.
+    pub face: Face,
+}
+
+impl Coefficients {
     /// K: kernel terms.
-    pub terms: usize,
-    pub vertex_count: usize,
-    /// J x 3V: neutral faces (canonical frame, data units).
-    pub neutral: Vec<f32>,
-    /// J x K x 3V: motion coefficients, term-major.
-    pub motion: Vec<f32>,
-    /// J x K x 7: head-pose coefficients.
-    pub head: Vec<f32>,
+    #[must_use]
+    pub fn terms(&self) -> usize {
+        self.face.kernel_len()
+    }
+
+    /// V: vertices.
+    #[must_use]
+    pub fn vertex_count(&self) -> usize {
+        self.face.frame_len() / 3
+    }
 }
 
 /// What the GPU needs for one frame besides the coefficients.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrameInputs {
-    /// `[a_0 .. a_{J-1}, b_00 .. b_{J-1,K-1}]` (see `deform.wgsl`).
+    /// `[a_0 .. a_{J-1}, b_00 .. b_{J-1,K-1}]` ([`Face::weights_into`], `deform.wgsl`).
     pub weights: Vec<f32>,
     /// Head pose at this time (identity without head motion).
     pub pose: Pose,
@@ -66,9 +61,7 @@ pub struct Animation {
     from: Mix,
     to: Option<Mix>,
     frames: usize,
-    timing: TimingCurve,
     coefficients: Arc<Coefficients>,
-    scratch: Face,
     /// CPU time of the last [`Animation::set_mix`].
     pub last_update: Duration,
 }
@@ -76,65 +69,32 @@ pub struct Animation {
 impl Animation {
     #[must_use]
     pub fn new(model: Arc<Model>, from: Mix, to: Option<Mix>) -> Self {
-        let scratch = model.face(&from);
+        let face = model.face(&from);
         let mut animation = Self {
             model,
             from: from.clone(),
             to: None,
             frames: 2,
-            timing: TimingCurve::uniform(),
             coefficients: Arc::new(Coefficients {
                 generation: 0,
-                blocks: 0,
-                terms: 0,
-                vertex_count: 0,
-                neutral: Vec::new(),
-                motion: Vec::new(),
-                head: Vec::new(),
+                face,
             }),
-            scratch,
             last_update: Duration::ZERO,
         };
         animation.set_mix(from, to);
         animation
     }
 
-    /// Shows a new mix (and transition target); recomputes the coefficients on the CPU.
+    /// Shows a new mix (and transition target); core recomputes the face on the CPU.
     pub fn set_mix(&mut self, from: Mix, to: Option<Mix>) {
         let start = Instant::now();
-        let to = to.filter(|t| *t != from);
-        let k = self.model.kernel_len();
-        let v = self.model.vertex_count();
-        let stops: &[f64] = if to.is_some() {
-            &[0.0, 0.5, 1.0]
-        } else {
-            &[0.0]
-        };
-        let mut neutral = Vec::with_capacity(stops.len() * 3 * v);
-        let mut motion = Vec::with_capacity(stops.len() * k * 3 * v);
-        let mut head = Vec::with_capacity(stops.len() * k * POSE_DIM);
-        for &t in stops {
-            let mix = match &to {
-                Some(to) => from.lerp(to, t as f32),
-                None => from.clone(),
-            };
-            self.model.coefficients_into(&mix, &mut self.scratch);
-            neutral.extend_from_slice(&self.scratch.neutral);
-            motion.extend_from_slice(&self.scratch.motion);
-            head.extend_from_slice(&self.scratch.head);
-        }
+        self.to = to.filter(|t| *t != from);
         self.frames = self.model.default_frames(&from);
         self.from = from;
-        self.to = to;
-        self.timing = self.model.request_timing(&self.synthesis(true));
+        let face = self.model.face_of(&self.synthesis(true));
         self.coefficients = Arc::new(Coefficients {
             generation: GENERATION.fetch_add(1, Ordering::Relaxed),
-            blocks: stops.len(),
-            terms: k,
-            vertex_count: v,
-            neutral,
-            motion,
-            head,
+            face,
         });
         self.last_update = start.elapsed();
     }
@@ -186,45 +146,18 @@ impl Animation {
     /// The per-frame inputs at normalized time `tau` in [0, 1].
     #[must_use]
     pub fn frame(&self, tau: f64, head_motion: bool) -> FrameInputs {
-        let c = &self.coefficients;
-        let k = c.terms;
-        let phase = self.timing.phase_at(tau);
-        let mut psi = vec![0.0_f32; k];
-        self.model.kernel_into(phase, &mut psi);
-        let a: Vec<f64> = if c.blocks == 1 {
-            vec![1.0]
-        } else {
-            lagrange(tau).to_vec()
-        };
-        let mut weights: Vec<f32> = a.iter().map(|&x| x as f32).collect();
-        for &aj in &a {
-            weights.extend(psi.iter().map(|&p| aj as f32 * p));
-        }
-        let pivot = self.model.pivot().map(|x| x as f32);
+        let face = &self.coefficients.face;
+        let mut weights = vec![0.0_f32; face.weights_len()];
+        face.weights_into(tau, &mut weights);
         let pose = if head_motion {
-            // The head moves with tau itself (see `facegen_core::Face`).
-            self.model.kernel_into(tau, &mut psi);
-            let mut h = [0.0_f32; POSE_DIM];
-            let mut hj = [0.0_f32; POSE_DIM];
-            for (j, &aj) in a.iter().enumerate() {
-                evaluate_into(
-                    &c.head[j * k * POSE_DIM..(j + 1) * k * POSE_DIM],
-                    &psi,
-                    None,
-                    &mut hj,
-                );
-                for (x, y) in h.iter_mut().zip(hj) {
-                    *x += aj as f32 * y;
-                }
-            }
-            Pose::from_sample(&h, pivot)
+            face.pose_at(tau)
         } else {
-            Pose::identity(pivot)
+            Pose::identity(face.pivot)
         };
         FrameInputs {
             weights,
             pose,
-            phase,
+            phase: face.phase_at(tau),
         }
     }
 
@@ -233,7 +166,11 @@ impl Animation {
     #[must_use]
     pub fn displacement_amplitudes(&self) -> Vec<f32> {
         let c = &self.coefficients;
-        amplitudes(&self.model, &c.motion[..c.terms * 3 * c.vertex_count], 32)
+        amplitudes(
+            &self.model,
+            &c.face.motion[..c.terms() * 3 * c.vertex_count()],
+            32,
+        )
     }
 }
 

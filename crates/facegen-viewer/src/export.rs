@@ -1,53 +1,22 @@
-//! The viewer's export button: the current mix as the same files `facegen export` writes
-//! (through facegen-core's writers, atomically).
+//! The viewer's export button: the current mix as the same files `facegen export` writes,
+//! through facegen-core's one format dispatch ([`facegen_core::export::write`], atomically):
+//! obj frames, npy, glb or gltf by the file's extension.
 
 use std::path::Path;
 
+use facegen_core::export::ExportOptions;
 use facegen_core::{Model, Synthesis};
 
 use crate::Result;
 
-/// Output format, as `facegen export --format`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ExportFormat {
-    /// A folder of `frame_0000.obj, ...`.
-    Obj,
-    /// One float32 array (frames, vertices, 3).
-    Npy,
-}
-
-impl ExportFormat {
-    /// Npy for a `.npy` path, obj frames otherwise (as `facegen export`).
-    #[must_use]
-    pub fn for_path(path: &Path) -> Self {
-        match path.extension().and_then(|e| e.to_str()) {
-            Some(e) if e.eq_ignore_ascii_case("npy") => Self::Npy,
-            _ => Self::Obj,
-        }
-    }
-}
-
-/// Synthesizes `request` and writes it to `path`; returns a one-line summary.
+/// Synthesizes `request` and writes it to `path` in the format its extension implies
+/// ([`facegen_core::export::Format::of_path`]); returns a one-line summary.
 pub fn export(model: &Model, request: &Synthesis, path: &Path) -> Result<String> {
-    let frames = model.synthesize(request)?;
-    let format = ExportFormat::for_path(path);
-    match format {
-        ExportFormat::Obj => {
-            facegen_core::export::write_obj_frames(path, model.topology(), &frames)
-        }
-        ExportFormat::Npy => facegen_core::export::write_npy(path, &frames),
-    }?;
-    let what = if format == ExportFormat::Obj {
-        "obj frames"
-    } else {
-        "npy"
+    let options = ExportOptions {
+        fps: model.fps(),
+        ..ExportOptions::default()
     };
-    Ok(format!(
-        "wrote {} frames of {} vertices ({what}) to {}",
-        frames.count,
-        frames.vertex_count,
-        path.display()
-    ))
+    Ok(facegen_core::export::write(path, model, request, &options)?.to_string())
 }
 
 #[cfg(test)]
@@ -101,7 +70,7 @@ mod tests {
 
         let npy = dir.path().join("transition.npy");
         assert!(export(&model, &request, &npy).unwrap().contains("npy"));
-        let neutral = &animation.coefficients().neutral[..3 * model.vertex_count()];
+        let neutral = &animation.coefficients().face.neutral[..3 * model.vertex_count()];
         facegen_core::export::write_topology_obj(
             &dir.path().join("topology.obj"),
             model.topology(),
@@ -110,6 +79,13 @@ mod tests {
         .unwrap();
         let (_, read) = facegen_core::read::read_sequence(&npy).unwrap();
         assert_eq!(read, expected, "npy holds the synthesis exactly");
+
+        // glTF from the same dispatch as `facegen export`: the exact morph-target form.
+        let glb = dir.path().join("transition.glb");
+        let summary = export(&model, &request, &glb).unwrap();
+        assert!(summary.contains("morph targets (glb"), "{summary}");
+        let (document, _, _) = gltf::import(&glb).unwrap();
+        assert_eq!(document.meshes().count(), 1);
 
         // A folder that cannot be created: an error naming it, nothing left behind.
         let e = export(&model, &request, &dir.path().join("no/such/dir.npy"))

@@ -100,7 +100,7 @@ pub fn screenshot(
             path: path.into(),
             message: format!("encoding PNG: {e}"),
         })?;
-    facegen_core::export::write_atomically(path, |w| w.write_all(&png))?;
+    facegen_core::fs::write_atomically(path, |w| w.write_all(&png))?;
     Ok(headless.ctx.adapter_summary())
 }
 
@@ -300,7 +300,7 @@ pub fn bench(
         mix_cpu: Timing::of(&mix_total),
         mix_cpu_compute: Timing::of(&mix_cpu),
         mix_gpu: Timing::of(&mix_gpu),
-        upload_bytes: 4 * state.animation.coefficients().motion.len(),
+        upload_bytes: 4 * state.animation.coefficients().face.motion.len(),
         basis_bytes: 4 * model.motion_decomposition().basis.len(),
     })
 }

@@ -187,7 +187,7 @@ impl ViewerState {
         let model = animation.model();
         let mut camera = Camera::frame(
             model.topology(),
-            &c.neutral[..3 * c.vertex_count],
+            &c.face.neutral[..3 * c.vertex_count()],
             &training_amplitudes(model),
         );
         camera.zoom(1.0 / options.zoom.max(1e-3));

@@ -170,9 +170,9 @@ fn transitions_and_geometry_morphs_match_cpu_synthesis() {
     ] {
         let animation = Animation::new(Arc::clone(&model), from.clone(), Some(to));
         assert_eq!(
-            animation.coefficients().blocks,
-            3,
-            "{name}: a transition uploads three blocks"
+            animation.coefficients().face.blocks,
+            2,
+            "{name}: one moving part of style and expression is linear in tau: two blocks"
         );
         let cpu = model.synthesize(&animation.synthesis(true)).unwrap();
         let last = cpu.count - 1;
@@ -186,6 +186,39 @@ fn transitions_and_geometry_morphs_match_cpu_synthesis() {
                 cpu.count
             );
         }
+    }
+}
+
+/// Style and expression move together (the quadratic block is exercised on the GPU), geometry
+/// follows the style: every frame against the lerped mix evaluated on its own by core.
+#[test]
+fn compute_matches_a_direct_evaluation_inside_a_style_and_expression_transition() {
+    let Some(ctx) = gpu() else { return };
+    let model = demo_model();
+    let mut renderer = FaceRenderer::new(&ctx.device, &model, 1).unwrap();
+    let from = Mix::new(&model, &[1.0, 0.0, 0.0], &[1.0, 0.0, 0.0], &[1.0, 0.0, 0.0]).unwrap();
+    let to = Mix::new(&model, &[0.0, 0.3, 0.7], &[0.0, 0.4, 0.6], &[0.0, 0.3, 0.7]).unwrap();
+    let animation = Animation::new(Arc::clone(&model), from.clone(), Some(to.clone()));
+    assert_eq!(
+        animation.coefficients().face.blocks,
+        3,
+        "style x expression: three blocks"
+    );
+    let request = animation.synthesis(true);
+    let mut direct = vec![0.0_f32; 3 * model.vertex_count()];
+    let last = request.frames - 1;
+    for t in 0..=last {
+        let tau = t as f64 / last as f64;
+        let mut face = model.face(&from.lerp(&to, tau as f32));
+        face.timing = model.request_timing(&request);
+        face.frame_into(tau, true, &mut direct);
+        let (_, world, _, _) = gpu_frame(&ctx, &mut renderer, &animation, tau);
+        let e = relative_error(&world, &direct);
+        assert!(
+            e <= TOLERANCE,
+            "frame {t} of {}: GPU off the direct evaluation by {e:e} relative",
+            request.frames
+        );
     }
 }
 

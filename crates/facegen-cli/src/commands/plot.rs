@@ -334,7 +334,7 @@ fn write_figure(dir: &Path, name: &str, size: (u32, u32), panels: &[Panel]) -> R
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     let path = dir.join(format!("{name}.svg"));
-    facegen_core::export::write_atomically(&path, |w| w.write_all(svg.as_bytes()))
+    facegen_core::fs::write_atomically(&path, |w| w.write_all(svg.as_bytes()))
         .with_context(|| format!("cannot write {}", path.display()))
 }
 

@@ -1,37 +1,7 @@
 //! glTF 2.0 export: a synthesized sequence as one morph-target animation, nothing baked per frame.
 //!
-//! # The math
-//!
-//! A frame of a fixed mix is `y_t = T_t (n + B \psi(x_t))` (Eq. 9, 14): the neutral face `n`, the
-//! motion coefficients `B` (K x 3V, row `k` = the motion of kernel term `k`), the kernel vector
-//! `\psi` at the facial phase `u_t = u(\tau_t)` and the head pose `T_t` at normalized time
-//! `\tau_t = t / (T - 1)`. That is linear in `\psi`, so it is exactly a glTF morph animation:
-//! `POSITION = base + \sum_i w_i\, target_i`.
-//!
-//! Weights must lie in [0, 1] to play back as written (Blender clamps them), and kernel terms are
-//! signed. Each term `\psi_k` ranges over a known interval `[lo_k, hi_k]` on the circle
-//! (Gaussian: `(0, 1]`; thin-plate `r^2 \ln r` over chords `r \in [0, 2]`:
-//! `[-1/(2e), 4 \ln 2]`; the constant 1; `\cos`, `\sin`: `[-1, 1]`), so with
-//! `w_k = (\psi_k - lo_k) / (hi_k - lo_k) \in [0, 1]`,
-//! `B_k \psi_k = lo_k B_k + w_k (hi_k - lo_k) B_k`: the base takes `lo_k B_k`, target `k` is
-//! `(hi_k - lo_k) B_k`, and the constant term (`lo = hi = 1`) folds into the base.
-//!
-//! With a transition (`Synthesis::to`), the mix moves linearly in `\lambda = t / (T - 1)`. The
-//! style and expression vectors are then affine in `\lambda` and `B(s, e)` is bilinear in them
-//! (Eq. 8), so `B(\lambda) = C_0 + \lambda C_1 + \lambda^2 C_2` with `C_2 = 0` unless both style
-//! and expression move. The `C_j` come exactly from `B` at `\lambda = 0, 1/2, 1`:
-//! `C_1 = 4 B_{1/2} - 3 B_0 - B_1`, `C_2 = 2 B_0 + 2 B_1 - 4 B_{1/2}` (one move:
-//! `C_1 = B_1 - B_0`). The neutral face is linear in the geometry weights (Eq. 18):
-//! `n(\lambda) = n_0 + \lambda (n_1 - n_0)`. So, before head motion,
-//!
-//! ```text
-//! y = n_0 + sum_k lo_k C_0k                                          base
-//!   + sum_{j >= 1} lambda^j (sum_k lo_k C_jk + [j = 1] (n_1 - n_0))    offset target j, weight lambda^j
-//!   + sum_{j, k} (lambda^j w_k) (hi_k - lo_k) C_jk                     term target (j, k), weight lambda^j w_k
-//! ```
-//!
-//! with one term target per power `j` and non-constant term `k`. Every weight is a product of
-//! numbers in [0, 1].
+//! The morph targets, their weights and the head keys come from [`MorphAnimation`]
+//! ([`super::morph`]); this module lays them out as a glTF document.
 //!
 //! # The file
 //!
@@ -39,7 +9,7 @@
 //!   shape: normals are not linear in the weights, so targets carry `POSITION` only and
 //!   shading keeps the neutral face's normals), `indices` (the model's polygons, fan-triangulated),
 //!   one morph target per column above, named in `mesh.extras.targetNames` (`rbf07`,
-//!   `lambda*cos`, `lambda^2`, ...), initial `mesh.weights` = frame 0.
+//!   `lambda*cos`, `lambda²`, ...), initial `mesh.weights` = frame 0.
 //! - Two nodes: `head` (translation `c + r_t`, rotation `R_t`) above `face` (the mesh,
 //!   translation `-c`), so `world = R_t (x - c) + c + r_t`: the model's head pose about its pivot
 //!   `c` ([`crate::head`]). Without head motion `head` stays at translation `c`: the identity.
@@ -59,13 +29,11 @@ use std::path::Path;
 
 use gltf_json as json;
 use json::validation::{Checked::Valid, USize64};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde_json::{Value, json as value};
 
-use crate::config::Kernel;
-use crate::map::KernelSpace;
+use super::morph::MorphAnimation;
 use crate::model::Model;
-use crate::synthesize::{Mix, Synthesis};
+use crate::synthesize::Synthesis;
 use crate::{Error, Result};
 
 /// Which glTF container to write.
@@ -75,19 +43,6 @@ pub enum GltfFormat {
     Glb,
     /// glTF JSON (`.gltf`) with the buffer embedded as a base64 data URI.
     Gltf,
-}
-
-impl GltfFormat {
-    /// The format a file name implies (`.glb` / `.gltf`, any case).
-    #[must_use]
-    pub fn of_path(path: &Path) -> Option<Self> {
-        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
-        match ext.as_str() {
-            "glb" => Some(Self::Glb),
-            "gltf" => Some(Self::Gltf),
-            _ => None,
-        }
-    }
 }
 
 /// How to write a glTF export.
@@ -105,45 +60,6 @@ impl Default for GltfOptions {
             fps: 30.0,
         }
     }
-}
-
-/// One morph target: a displacement per vertex (3V, the mesh's frame, data units).
-#[derive(Clone, Debug, PartialEq)]
-pub struct MorphTarget {
-    pub name: String,
-    pub displacement: Vec<f32>,
-}
-
-/// The head node's transform at one keyframe.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HeadKey {
-    /// Unit quaternion `x, y, z, w`: `R_t`.
-    pub rotation: [f32; 4],
-    /// `c + r_t` (pivot plus the pose's translation), data units.
-    pub translation: [f32; 3],
-}
-
-/// A synthesized sequence as base mesh + morph targets + per-keyframe weights + head keys:
-/// everything a glTF export holds, before it is serialized.
-#[derive(Clone, Debug, PartialEq)]
-pub struct MorphAnimation {
-    pub vertex_count: usize,
-    pub triangles: Vec<[u32; 3]>,
-    /// Base positions (3V, the mesh node's frame: the model's canonical frame).
-    pub base: Vec<f32>,
-    /// Unit vertex normals of the first frame's shape (3V).
-    pub normals: Vec<f32>,
-    pub targets: Vec<MorphTarget>,
-    /// Keyframe times in seconds, `t / fps`.
-    pub times_secs: Vec<f32>,
-    /// Keyframes x targets, frame-major; every value in [0, 1].
-    pub weights: Vec<f32>,
-    /// Head rotation centre `c` (the mesh node is translated by `-c`).
-    pub pivot: [f32; 3],
-    /// Per keyframe, with head motion; `None` leaves the head at rest.
-    pub head: Option<Vec<HeadKey>>,
-    /// What the file is (`asset.extras.facegen`).
-    pub metadata: Value,
 }
 
 /// What [`write_gltf`] wrote.
@@ -165,7 +81,7 @@ pub fn write_gltf(
 ) -> Result<GltfSummary> {
     let animation = MorphAnimation::new(model, request, options.fps)?;
     let bytes = animation.to_bytes(options.format)?;
-    crate::export::write_atomically(path, |w| w.write_all(&bytes))?;
+    crate::fs::write_atomically(path, |w| w.write_all(&bytes))?;
     Ok(GltfSummary {
         frames: animation.frame_count(),
         targets: animation.targets.len(),
@@ -174,325 +90,7 @@ pub fn write_gltf(
     })
 }
 
-/// `[lo, hi]` that kernel term `k` takes over the circle (module docs).
-#[must_use]
-pub fn term_range(space: &KernelSpace, k: usize) -> (f64, f64) {
-    match (k.cmp(&space.centers), space.kernel) {
-        (std::cmp::Ordering::Less, Kernel::Gaussian) => (0.0, 1.0),
-        // r^2 ln r over r in [0, 2]: minimum at r = e^{-1/2}, maximum at r = 2.
-        (std::cmp::Ordering::Less, Kernel::ThinPlate) => {
-            (-0.5 / std::f64::consts::E, 4.0 * std::f64::consts::LN_2)
-        }
-        (std::cmp::Ordering::Equal, _) => (1.0, 1.0),
-        (std::cmp::Ordering::Greater, _) => (-1.0, 1.0),
-    }
-}
-
-/// Name of kernel term `k`: `rbf07` (centre 7 of N), `const`, `cos`, `sin`.
-fn term_name(space: &KernelSpace, k: usize) -> String {
-    let n = space.centers;
-    match k.checked_sub(n) {
-        None => format!("rbf{k:0width$}", width = (n - 1).to_string().len().max(2)),
-        Some(0) => "const".to_owned(),
-        Some(1) => "cos".to_owned(),
-        Some(_) => "sin".to_owned(),
-    }
-}
-
-/// What a target's weight is at a keyframe.
-#[derive(Clone, Copy, Debug)]
-enum Weight {
-    /// `\lambda^power w_k`.
-    Term { power: i32, k: usize },
-    /// `\lambda^power`.
-    Offset { power: i32 },
-}
-
-/// `B`, the head coefficients and `n` of a request as polynomials in `\lambda` (module docs).
-struct Polynomials {
-    /// Degree of `B` and of the head coefficients: how many of style and expression move.
-    degree: usize,
-    /// `C_j` of the motion, K x 3V each, `j = 0..=degree`.
-    motion: Vec<Vec<f32>>,
-    /// The same for the head coefficients, K x 7 each.
-    head: Vec<Vec<f32>>,
-    /// `n_0`.
-    neutral: Vec<f32>,
-    /// `n_1 - n_0` when the geometry moves.
-    neutral_step: Option<Vec<f64>>,
-}
-
-impl Polynomials {
-    /// From `B`, the head coefficients and `n` at `\lambda = 0, 1/2, 1` (only those needed);
-    /// `face` is the model specialised to `request.from` and is overwritten.
-    fn new(model: &Model, request: &Synthesis, face: &mut crate::synthesize::Face) -> Self {
-        let from = &request.from;
-        let moves = |part: fn(&Mix) -> &Vec<f32>| {
-            request.to.as_ref().is_some_and(|to| part(to) != part(from))
-        };
-        let degree = usize::from(moves(|m| &m.style)) + usize::from(moves(|m| &m.expression));
-        let geometry_moves = moves(|m| &m.geometry);
-        let mix_at = |lambda: f32| {
-            request
-                .to
-                .as_ref()
-                .map_or_else(|| from.clone(), |to| from.lerp(to, lambda))
-        };
-
-        let (b0, h0, n0) = (face.motion.clone(), face.head.clone(), face.neutral.clone());
-        if degree == 0 && !geometry_moves {
-            return Self {
-                degree,
-                motion: vec![b0],
-                head: vec![h0],
-                neutral: n0,
-                neutral_step: None,
-            };
-        }
-        model.coefficients_into(&mix_at(1.0), face);
-        let (b1, h1) = (face.motion.clone(), face.head.clone());
-        let neutral_step = geometry_moves.then(|| {
-            n0.iter()
-                .zip(&face.neutral)
-                .map(|(a, b)| f64::from(*b) - f64::from(*a))
-                .collect()
-        });
-        let (motion, head) = match degree {
-            0 => (vec![b0], vec![h0]),
-            1 => {
-                let (db, dh) = (
-                    combine(&[(1.0, &b1), (-1.0, &b0)]),
-                    combine(&[(1.0, &h1), (-1.0, &h0)]),
-                );
-                (vec![b0, db], vec![h0, dh])
-            }
-            _ => {
-                model.coefficients_into(&mix_at(0.5), face);
-                let quadratic = |c0: &[f32], mid: &[f32], c1: &[f32]| {
-                    vec![
-                        c0.to_vec(),
-                        combine(&[(4.0, mid), (-3.0, c0), (-1.0, c1)]),
-                        combine(&[(2.0, c0), (2.0, c1), (-4.0, mid)]),
-                    ]
-                };
-                (
-                    quadratic(&b0, &face.motion, &b1),
-                    quadratic(&h0, &face.head, &h1),
-                )
-            }
-        };
-        Self {
-            degree,
-            motion,
-            head,
-            neutral: n0,
-            neutral_step,
-        }
-    }
-}
-
-/// The base, the targets and what each target's weight is.
-struct MorphSet {
-    base: Vec<f32>,
-    targets: Vec<MorphTarget>,
-    weights: Vec<Weight>,
-}
-
-/// Powers of `\lambda` with their target-name prefixes.
-const POWERS: [(i32, &str); 3] = [(0, ""), (1, "lambda*"), (2, "lambda^2*")];
-
-impl MorphSet {
-    /// Re-expresses `\sum_j \lambda^j C_j \psi + n(\lambda)` with weights in [0, 1] (module docs).
-    fn new(space: &KernelSpace, p: &Polynomials) -> Self {
-        let v3 = p.neutral.len();
-        let mut base: Vec<f64> = p.neutral.iter().map(|&x| f64::from(x)).collect();
-        let mut offsets: Vec<Vec<f64>> = vec![vec![0.0; v3]; p.motion.len()];
-        let mut targets = Vec::new();
-        let mut weights = Vec::new();
-        for ((c, (power, prefix)), offset) in p.motion.iter().zip(POWERS).zip(&mut offsets) {
-            for k in 0..space.len() {
-                let row = &c[k * v3..(k + 1) * v3];
-                let (lo, hi) = term_range(space, k);
-                let sink = if power == 0 { &mut base } else { &mut *offset };
-                if lo != 0.0 {
-                    for (s, &x) in sink.iter_mut().zip(row) {
-                        *s += lo * f64::from(x);
-                    }
-                }
-                if hi > lo {
-                    targets.push(MorphTarget {
-                        name: format!("{prefix}{}", term_name(space, k)),
-                        displacement: row
-                            .iter()
-                            .map(|&x| ((hi - lo) * f64::from(x)) as f32)
-                            .collect(),
-                    });
-                    weights.push(Weight::Term { power, k });
-                }
-            }
-        }
-        if let Some(step) = &p.neutral_step {
-            if offsets.len() < 2 {
-                offsets.push(vec![0.0; v3]);
-            }
-            for (o, s) in offsets[1].iter_mut().zip(step) {
-                *o += s;
-            }
-        }
-        for (offset, (power, _)) in offsets.iter().zip(POWERS).skip(1) {
-            targets.push(MorphTarget {
-                name: if power == 1 {
-                    "lambda".to_owned()
-                } else {
-                    format!("lambda^{power}")
-                },
-                displacement: offset.iter().map(|&x| x as f32).collect(),
-            });
-            weights.push(Weight::Offset { power });
-        }
-        Self {
-            base: base.iter().map(|&x| x as f32).collect(),
-            targets,
-            weights,
-        }
-    }
-
-    /// The weights of keyframe `tau` (normalized time = `\lambda`), into `out`.
-    fn weights_into(&self, space: &KernelSpace, psi: &[f32], tau: f64, out: &mut Vec<f32>) {
-        for m in &self.weights {
-            out.push(match *m {
-                Weight::Term { power, k } => {
-                    let (lo, hi) = term_range(space, k);
-                    let w = ((f64::from(psi[k]) - lo) / (hi - lo)).clamp(0.0, 1.0);
-                    (tau.powi(power) * w) as f32
-                }
-                Weight::Offset { power } => tau.powi(power) as f32,
-            });
-        }
-    }
-}
-
 impl MorphAnimation {
-    /// The morph animation of `request` at `fps` keyframes per second (module docs).
-    pub fn new(model: &Model, request: &Synthesis, fps: f32) -> Result<Self> {
-        if request.frames < 2 {
-            return Err(Error::Config(format!(
-                "at least 2 frames are needed, got {}",
-                request.frames
-            )));
-        }
-        if !(fps.is_finite() && fps > 0.0) {
-            return Err(Error::Config(format!(
-                "fps must be a positive number, got {fps}"
-            )));
-        }
-        let frames = request.frames;
-        let space = model.kernel_space();
-        let mut face = model.face(&request.from);
-        face.timing = model.request_timing(request);
-        let polynomials = Polynomials::new(model, request, &mut face);
-        let target_set = MorphSet::new(space, &polynomials);
-
-        // Per keyframe: weights at the facial phase, head pose at normalized time.
-        let last = (frames - 1) as f64;
-        let mut weights = Vec::with_capacity(frames * target_set.targets.len());
-        let mut psi = vec![0.0_f32; space.len()];
-        let mut head_keys: Vec<HeadKey> = Vec::with_capacity(frames);
-        for t in 0..frames {
-            let tau = t as f64 / last;
-            space.psi_into(face.phase_at(tau), &mut psi);
-            target_set.weights_into(space, &psi, tau, &mut weights);
-            if request.head_motion {
-                face.head = evaluate_polynomial(&polynomials.head, tau);
-                let pose = face.pose_at(tau);
-                // One hemisphere, so that slerp between keys takes the short way.
-                let mut rotation = pose.rotation;
-                if head_keys.last().is_some_and(|k| {
-                    k.rotation
-                        .iter()
-                        .zip(&rotation)
-                        .map(|(a, b)| a * b)
-                        .sum::<f32>()
-                        < 0.0
-                }) {
-                    rotation = rotation.map(|x| -x);
-                }
-                let translation = [0, 1, 2].map(|i| pose.pivot[i] + pose.translation[i]);
-                head_keys.push(HeadKey {
-                    rotation,
-                    translation,
-                });
-            }
-        }
-
-        let v3 = target_set.base.len();
-        let mut animation = Self {
-            vertex_count: model.vertex_count(),
-            triangles: model.topology().triangles(),
-            base: target_set.base,
-            normals: Vec::new(),
-            times_secs: (0..frames)
-                .map(|t| (t as f64 / f64::from(fps)) as f32)
-                .collect(),
-            weights,
-            targets: target_set.targets,
-            pivot: face.pivot,
-            head: request.head_motion.then_some(head_keys),
-            metadata: metadata(
-                model,
-                request,
-                fps,
-                polynomials.degree,
-                polynomials.neutral_step.is_some(),
-            ),
-        };
-        let mut first = vec![0.0_f32; v3];
-        animation.local_frame_into(0, &mut first);
-        animation.normals = model.topology().vertex_normals(&first);
-        Ok(animation)
-    }
-
-    /// Number of keyframes.
-    #[must_use]
-    pub fn frame_count(&self) -> usize {
-        self.times_secs.len()
-    }
-
-    /// The weights of keyframe `t` (one per target).
-    #[must_use]
-    pub fn weights_at(&self, t: usize) -> &[f32] {
-        let n = self.targets.len();
-        &self.weights[t * n..(t + 1) * n]
-    }
-
-    /// Keyframe `t` in the mesh node's frame: `base + \sum_i w_i target_i` (3V).
-    pub fn local_frame_into(&self, t: usize, out: &mut [f32]) {
-        out.copy_from_slice(&self.base);
-        for (target, &w) in self.targets.iter().zip(self.weights_at(t)) {
-            if w != 0.0 {
-                for (o, &d) in out.iter_mut().zip(&target.displacement) {
-                    *o += w * d;
-                }
-            }
-        }
-    }
-
-    /// Keyframe `t` in world coordinates, as a glTF viewer computes it (3V).
-    pub fn frame_into(&self, t: usize, out: &mut [f32]) {
-        self.local_frame_into(t, out);
-        if let Some(head) = &self.head {
-            let key = head[t];
-            let [x, y, z, w] = key.rotation;
-            let r = UnitQuaternion::new_normalize(Quaternion::new(w, x, y, z));
-            let c = Vector3::from(self.pivot);
-            let shift = Vector3::from(key.translation);
-            for p in out.chunks_exact_mut(3) {
-                let v = r * (Vector3::new(p[0], p[1], p[2]) - c) + shift;
-                p.copy_from_slice(v.as_slice());
-            }
-        }
-    }
-
     /// The file's bytes in `format`.
     pub fn to_bytes(&self, format: GltfFormat) -> Result<Vec<u8>> {
         let (mut root, bin) = self.document()?;
@@ -696,71 +294,7 @@ impl MorphAnimation {
     }
 }
 
-/// `out = \sum_i a_i x_i`, accumulated in f64.
-fn combine(terms: &[(f64, &[f32])]) -> Vec<f32> {
-    let n = terms[0].1.len();
-    (0..n)
-        .map(|i| terms.iter().map(|(a, x)| a * f64::from(x[i])).sum::<f64>() as f32)
-        .collect()
-}
-
-/// `\sum_j \lambda^j c_j`.
-fn evaluate_polynomial(c: &[Vec<f32>], lambda: f64) -> Vec<f32> {
-    let mut power = 1.0;
-    let mut terms: Vec<(f64, &[f32])> = Vec::with_capacity(c.len());
-    for cj in c {
-        terms.push((power, cj));
-        power *= lambda;
-    }
-    combine(&terms)
-}
-
-/// The weights of a mix by name.
-fn named(names: &[String], weights: &[f32]) -> Value {
-    Value::Object(
-        names
-            .iter()
-            .cloned()
-            .zip(weights.iter().map(|&w| value!(w)))
-            .collect(),
-    )
-}
-
-fn mix_json(model: &Model, mix: &Mix) -> Value {
-    value!({
-        "style": named(model.persons(), &mix.style),
-        "expression": named(model.expressions(), &mix.expression),
-        "geometry": named(model.persons(), &mix.geometry),
-    })
-}
-
-fn metadata(
-    model: &Model,
-    request: &Synthesis,
-    fps: f32,
-    degree: usize,
-    geometry_moves: bool,
-) -> Value {
-    value!({
-        "version": env!("CARGO_PKG_VERSION"),
-        "persons": model.persons(),
-        "expressions": model.expressions(),
-        "from": mix_json(model, &request.from),
-        "to": request.to.as_ref().map(|to| mix_json(model, to)),
-        "frames": request.frames,
-        "fps": fps,
-        "head_motion": request.head_motion,
-        "kernel": model.kernel_space(),
-        "pivot": model.pivot(),
-        "units": "the training data's units (not rescaled)",
-        "morph": {
-            "lambda_degree": degree,
-            "geometry_moves": geometry_moves,
-            "weights": "target 'P*term' has weight lambda^P (psi_term - lo) / (hi - lo), target 'lambda^P' has weight lambda^P, lambda = t / (frames - 1); see facegen_core::export::gltf",
-        },
-    })
-}
-
+/// `v` as glTF extras.
 fn raw(v: &Value) -> Result<json::Extras> {
     serde_json::value::to_raw_value(v)
         .map(Some)
@@ -934,40 +468,6 @@ mod tests {
             ("foobar", "Zm9vYmFy"),
         ] {
             assert_eq!(base64(plain.as_bytes()), encoded, "{plain}");
-        }
-    }
-
-    #[test]
-    fn term_ranges_contain_every_kernel_value() {
-        for kernel in [Kernel::Gaussian, Kernel::ThinPlate] {
-            let space = KernelSpace::new(kernel, 12, 1.0);
-            let mut seen = vec![(f64::INFINITY, f64::NEG_INFINITY); space.len()];
-            for i in 0..=4000 {
-                let psi = space.psi(f64::from(i) / 4000.0);
-                for (k, &p) in psi.iter().enumerate() {
-                    let (lo, hi) = term_range(&space, k);
-                    let p = f64::from(p);
-                    assert!(
-                        p >= lo - 1e-6 && p <= hi + 1e-6,
-                        "{kernel} term {k}: {p} outside [{lo}, {hi}]"
-                    );
-                    seen[k] = (seen[k].0.min(p), seen[k].1.max(p));
-                }
-            }
-            // The ranges are tight where the kernel reaches them (so targets are not inflated).
-            for (k, (lo_seen, hi_seen)) in seen.iter().enumerate() {
-                let (lo, hi) = term_range(&space, k);
-                assert!(
-                    (hi - hi_seen).abs() < 1e-3,
-                    "{kernel} term {k}: max {hi_seen} vs {hi}"
-                );
-                if kernel == Kernel::ThinPlate || k >= space.centers {
-                    assert!(
-                        (lo - lo_seen).abs() < 1e-3,
-                        "{kernel} term {k}: min {lo_seen} vs {lo}"
-                    );
-                }
-            }
         }
     }
 }

@@ -207,34 +207,38 @@ impl FaceRenderer {
         c: &Coefficients,
     ) -> Result<()> {
         use wgpu::BufferUsages as U;
-        if c.vertex_count != self.vertex_count as usize || c.terms != self.terms {
+        let f = &c.face;
+        if c.vertex_count() != self.vertex_count as usize || c.terms() != self.terms {
             return Err(Error::Gpu(format!(
                 "coefficients for {} vertices x {} terms given to a renderer of {} x {}",
-                c.vertex_count, c.terms, self.vertex_count, self.terms
+                c.vertex_count(),
+                c.terms(),
+                self.vertex_count,
+                self.terms
             )));
         }
         if self
             .coefficients
             .as_ref()
-            .is_none_or(|b| b.blocks != c.blocks)
+            .is_none_or(|b| b.blocks != f.blocks)
         {
-            check_size(device, "the motion coefficients", 4 * c.motion.len() as u64)?;
+            check_size(device, "the motion coefficients", 4 * f.motion.len() as u64)?;
             let neutral = empty(
                 device,
                 "neutral",
-                4 * c.neutral.len() as u64,
+                4 * f.neutral.len() as u64,
                 U::STORAGE | U::COPY_DST,
             );
             let motion = empty(
                 device,
                 "motion",
-                4 * c.motion.len() as u64,
+                4 * f.motion.len() as u64,
                 U::STORAGE | U::COPY_DST,
             );
             let weights = empty(
                 device,
                 "weights",
-                4 * (c.blocks * (1 + c.terms)) as u64,
+                4 * f.weights_len() as u64,
                 U::STORAGE | U::COPY_DST,
             );
             let bind_group = bind_buffers(
@@ -250,7 +254,7 @@ impl FaceRenderer {
                 ],
             );
             self.coefficients = Some(CoefficientBuffers {
-                blocks: c.blocks,
+                blocks: f.blocks,
                 neutral,
                 motion,
                 weights,
@@ -258,12 +262,12 @@ impl FaceRenderer {
             });
         }
         let b = self.coefficients.as_ref().expect("just created");
-        queue.write_buffer(&b.neutral, 0, cast_slice(&c.neutral));
-        queue.write_buffer(&b.motion, 0, cast_slice(&c.motion));
+        queue.write_buffer(&b.neutral, 0, cast_slice(&f.neutral));
+        queue.write_buffer(&b.motion, 0, cast_slice(&f.motion));
         let params = DeformParams {
             vertex_count: self.vertex_count,
-            blocks: c.blocks as u32,
-            terms: c.terms as u32,
+            blocks: f.blocks as u32,
+            terms: c.terms() as u32,
             row_len: 3 * self.vertex_count,
         };
         queue.write_buffer(&self.deform_params, 0, bytemuck::bytes_of(&params));

@@ -181,12 +181,12 @@ pub fn display_ui(ui: &mut Ui, state: &mut ViewerState) {
     }
 }
 
-/// Export of the current mix, as `facegen export` writes it (obj folder, or .npy file).
+/// Export of the current mix, as `facegen export` writes it (obj folder, .npy, .glb or .gltf).
 pub fn export_ui(ui: &mut Ui, state: &ViewerState, export: &mut ExportUi) {
     ui.label(RichText::new("Export the current mix").strong());
     ui.horizontal(|ui| {
         ui.text_edit_singleline(&mut export.path)
-            .on_hover_text("a folder (obj frames) or a file ending in .npy");
+            .on_hover_text("a folder (obj frames) or a file ending in .npy, .glb or .gltf");
     });
     if let Some(rx) = &export.running {
         if let Ok(message) = rx.try_recv() {
@@ -227,10 +227,9 @@ pub fn stats_ui(ui: &mut Ui, state: &ViewerState, stats: &FrameStats, adapter: &
     ui.label(format!(
         "last mix change: {:.1} ms on the CPU ({})",
         state.animation.last_update.as_secs_f64() * 1e3,
-        if state.animation.coefficients().blocks == 1 {
-            "one coefficient block"
-        } else {
-            "three blocks: transition"
+        match state.animation.coefficients().face.blocks {
+            1 => "one coefficient block".to_owned(),
+            j => format!("{j} blocks: transition"),
         }
     ));
     ui.label(RichText::new(adapter).weak().small());
