@@ -23,13 +23,13 @@
 //!   leave even with the person's own coefficients.
 
 use crate::config::TrainConfig;
+use crate::dataset::{Dataset, Sequence};
 use crate::decompose::{Tucker, hosvd};
 use crate::estimate::{
     CellSpace, Estimator, Metric, Observation, PersonObservation, Projection, dot, error_at_phases,
     model_motion, observe,
 };
 use crate::model::Model;
-use crate::read::{Dataset, Sequence};
 use crate::train::train;
 use crate::{Error, Result};
 use nalgebra::DMatrix;

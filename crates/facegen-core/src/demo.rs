@@ -34,8 +34,8 @@
 use std::f64::consts::PI;
 use std::path::PathBuf;
 
+use crate::dataset::{Dataset, Frames, Sequence};
 use crate::mesh::Topology;
-use crate::read::{Dataset, Frames, Sequence};
 
 /// Person labels, in dataset order.
 pub const DEMO_PERSONS: [&str; 3] = ["alice", "bruno", "chen"];

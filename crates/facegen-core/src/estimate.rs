@@ -36,13 +36,13 @@ use nalgebra::{DMatrix, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 
 use crate::align::stride_for;
+use crate::dataset::{MIN_FRAMES, Sequence};
 use crate::decompose::Tucker;
 use crate::embed::TimingCurve;
 use crate::geometry::{geometry_model, neutral_into};
 use crate::map::{KernelSpace, cycle_gram, evaluate_into};
 use crate::mesh::vertex_errors;
 use crate::model::{FitError, Model};
-use crate::read::{MIN_FRAMES, Sequence};
 use crate::train::{
     POSE_VERTICES, fit_sequence, head_coefficients, onto_canonical, person_neutral,
     reconstruction_error,
@@ -887,8 +887,8 @@ fn append_style(t: &mut Tucker, alpha: &[f64]) {
 mod tests {
     use super::*;
 
+    use crate::dataset::Dataset;
     use crate::demo::{DemoConfig, demo_dataset};
-    use crate::read::Dataset;
     use crate::{Mix, TrainConfig, train};
 
     fn demo_subset(keep: &[&str]) -> Dataset {

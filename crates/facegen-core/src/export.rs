@@ -24,9 +24,9 @@ use ndarray::ArrayView3;
 use ndarray_npy::WriteNpyExt;
 use rayon::prelude::*;
 
+use crate::dataset::Frames;
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
-use crate::read::Frames;
 
 pub mod gltf;
 

@@ -33,6 +33,7 @@
 //! # Ok::<(), facegen_core::Error>(())
 //! ```
 
+pub mod dataset;
 pub mod demo;
 pub mod error;
 pub mod mesh;
@@ -54,11 +55,11 @@ pub mod model;
 pub mod train;
 
 pub use config::{Kernel, TrainConfig};
+pub use dataset::{Dataset, Frames, Sequence};
 pub use embed::TimingCurve;
 pub use error::{Error, Result};
 pub use head::Pose;
 pub use mesh::Topology;
 pub use model::{FitError, Model, ModelInfo};
-pub use read::{Dataset, Frames, Sequence};
 pub use synthesize::{Face, Mix, Synthesis};
 pub use train::{Progress, Stage, TrainReport, train, train_with};

@@ -13,12 +13,12 @@
 
 use rayon::prelude::*;
 
+use crate::dataset::Frames;
 use crate::decompose::Tucker;
 use crate::embed::TimingCurve;
 use crate::head::{POSE_DIM, Pose};
 use crate::map::{KernelSpace, evaluate_into};
 use crate::model::Model;
-use crate::read::Frames;
 use crate::{Error, Result};
 
 /// Convex weights over the model's persons (style and geometry) and expression types.

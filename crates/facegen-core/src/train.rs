@@ -14,6 +14,7 @@ use rayon::prelude::*;
 
 use crate::align::{Rigid, robust_fit, stride_for};
 use crate::config::TrainConfig;
+use crate::dataset::{Dataset, Sequence};
 use crate::decompose::hosvd;
 use crate::embed::{TimingCurve, phases};
 use crate::geometry::geometry_model;
@@ -21,7 +22,6 @@ use crate::head::{POSE_DIM, estimate_pivot, pose_samples};
 use crate::map::{KernelSpace, apply_solver};
 use crate::mesh::vertex_errors;
 use crate::model::{FitError, Model};
-use crate::read::{Dataset, Sequence};
 use crate::synthesize::{Mix, Synthesis};
 use crate::{Error, Result};
 

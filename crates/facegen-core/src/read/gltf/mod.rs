@@ -1,5 +1,22 @@
 //! glTF sequences (`.glb`, `.gltf`): a mesh with morph targets and an animation of their weights,
-//! sampled into frames (rules in the [`read`](super) module docs).
+//! sampled into frames.
+//!
+//! A `.glb` or `.gltf` (external buffers beside it, or data URIs) holding a mesh with morph targets
+//! and an animation of their weights, as ARKit-style captures exported from Blender or a capture
+//! app, and as `facegen export --format glb` writes. The mesh is the node whose mesh has morph
+//! targets (when several have, the one whose weights are animated; more than one is an error); its
+//! primitives (triangles) are concatenated, and the order of their `POSITION` accessors is the
+//! vertex order. The animation is the first one with a `weights` channel on that node. Frames are
+//! sampled at that channel's keyframe times, or, with an fps from `dataset.toml`, from its first
+//! to its last keyframe at that rate; at each time the morphed mesh is moved by the node
+//! transforms of the mesh node and its ancestors, animated by the same animation's translation,
+//! rotation and scale channels: that is the head motion, in world coordinates. Skinned meshes,
+//! other primitive modes and required extensions the `gltf` crate does not know are errors.
+//! The faces of a glTF sequence are its triangles; only its vertex count is checked against the
+//! dataset's topology. Without an fps from the manifest, a file whose keyframes are evenly spaced
+//! states its rate.
+//!
+//! # Sampling
 //!
 //! At time `t` a vertex is `y(t) = M(t) (p + \sum_i w_i(t) d_i)`: base `POSITION` `p`, target
 //! displacements `d_i`, weights `w_i(t)` from the animation's `weights` channel, and
@@ -10,35 +27,45 @@
 //! arc) and `CUBICSPLINE` (Hermite, rotations renormalized), held constant before the first and
 //! after the last key.
 //!
-//! Vertex order is the order of the `POSITION` accessor (primitives of the mesh concatenated):
-//! that order is the correspondence between frames and between files.
-//!
 //! The file is read with the `gltf` crate (JSON, validation, buffers); accessor bytes are decoded
 //! here, with every offset checked, so a damaged file is an error that names it, never a panic.
 
 use std::path::{Path, PathBuf};
 
 use gltf::accessor::{DataType, Dimensions};
-use gltf::animation::{Interpolation, Property};
-use nalgebra::{Matrix4, Quaternion, UnitQuaternion, Vector3, Vector4};
+use gltf::animation::Property;
+use nalgebra::{Matrix4, Vector4};
 
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
+
+use super::format::SequenceFile;
+use accessors::{read_components, read_vec3};
+use animation::{Local, Track, read_track};
+
+mod accessors;
+mod animation;
+
+/// Reads a glTF file's header: the glTF entry of the format table. `fps`: the rate to sample the
+/// animation at (`None`: at its keyframes).
+pub(super) fn open(path: &Path, fps: Option<f32>) -> Result<Box<dyn SequenceFile>> {
+    Ok(Box::new(GltfHeader::read(path, fps)?))
+}
 
 /// The most frames sampled from one file at a given fps (an hour at 30 fps).
 const MAX_SAMPLED_FRAMES: usize = 108_000;
 
 /// What was learnt from a glTF sequence before its frames are read.
 #[derive(Debug)]
-pub(super) struct GltfHeader {
-    pub path: PathBuf,
-    pub frames: usize,
-    pub vertices: usize,
+struct GltfHeader {
+    path: PathBuf,
+    frames: usize,
+    vertices: usize,
     /// The fps asked for (frames sampled at that rate), or the file's keyframe rate when its
     /// keyframes are evenly spaced.
-    pub fps: Option<f32>,
+    fps: Option<f32>,
     /// The file's triangles.
-    pub topology: Topology,
+    topology: Topology,
     /// Sample times, seconds.
     times: Vec<f64>,
 }
@@ -46,7 +73,7 @@ pub(super) struct GltfHeader {
 impl GltfHeader {
     /// Reads the file and decides the sample times: every keyframe of the `weights` channel, or,
     /// with `fps`, from its first to its last keyframe at that rate.
-    pub fn read(path: &Path, fps: Option<f32>) -> Result<Self> {
+    fn read(path: &Path, fps: Option<f32>) -> Result<Self> {
         let scene = Animated::load(path)?;
         let keys = &scene.weights.times;
         let (first, last) = (f64::from(keys[0]), f64::from(keys[keys.len() - 1]));
@@ -84,10 +111,28 @@ impl GltfHeader {
             times,
         })
     }
+}
+
+impl SequenceFile for GltfHeader {
+    fn frame_count(&self) -> usize {
+        self.frames
+    }
+
+    fn vertex_count(&self) -> usize {
+        self.vertices
+    }
+
+    fn fps(&self) -> Option<f32> {
+        self.fps
+    }
+
+    fn topology(&self) -> Option<&Topology> {
+        Some(&self.topology)
+    }
 
     /// Samples every frame into `out` (frames x 3V, world coordinates). Reads the file again:
     /// the header keeps only the sample times and the topology, not the buffers.
-    pub fn read_into(&self, out: &mut [f32]) -> Result<()> {
+    fn read_into(&self, out: &mut [f32], _scratch: &mut Vec<u8>) -> Result<()> {
         let scene = Animated::load(&self.path)?;
         let v3 = scene.base.len();
         if v3 != 3 * self.vertices || out.len() != self.times.len() * v3 {
@@ -148,138 +193,6 @@ fn even_rate(times: &[f32]) -> Option<f32> {
             .windows(2)
             .all(|w| (f64::from(w[1]) - f64::from(w[0]) - step).abs() <= 1e-3 * step);
     even.then(|| ((1000.0 / step).round() / 1000.0) as f32)
-}
-
-/// One animation sampler: keys and values (`dim` per key; 3 x `dim` for CUBICSPLINE: in-tangent,
-/// value, out-tangent).
-#[derive(Debug)]
-struct Track {
-    times: Vec<f32>,
-    values: Vec<f32>,
-    dim: usize,
-    interpolation: Interpolation,
-    rotation: bool,
-}
-
-impl Track {
-    /// The value at time `t` (seconds) into `out` (`dim`).
-    fn sample(&self, t: f64, out: &mut [f32]) {
-        let d = self.dim;
-        let cubic = self.interpolation == Interpolation::CubicSpline;
-        let stride = if cubic { 3 * d } else { d };
-        let value = |k: usize| {
-            let at = k * stride + if cubic { d } else { 0 };
-            &self.values[at..at + d]
-        };
-        let n = self.times.len();
-        // Keys at or before t.
-        let after = self.times.partition_point(|&k| f64::from(k) <= t);
-        if after == 0 || after == n || self.interpolation == Interpolation::Step {
-            out.copy_from_slice(value(after.max(1) - 1));
-            return;
-        }
-        let (i, j) = (after - 1, after);
-        let (t0, t1) = (f64::from(self.times[i]), f64::from(self.times[j]));
-        let s = (t - t0) / (t1 - t0);
-        match self.interpolation {
-            Interpolation::Linear if self.rotation => {
-                let q = |k: usize| {
-                    let v = value(k);
-                    UnitQuaternion::new_normalize(Quaternion::new(
-                        f64::from(v[3]),
-                        f64::from(v[0]),
-                        f64::from(v[1]),
-                        f64::from(v[2]),
-                    ))
-                };
-                let (a, mut b) = (q(i), q(j));
-                if a.coords.dot(&b.coords) < 0.0 {
-                    b = UnitQuaternion::new_unchecked(-b.into_inner());
-                }
-                let r = a.try_slerp(&b, s, 1e-12).unwrap_or(a);
-                out.copy_from_slice(&[r.i as f32, r.j as f32, r.k as f32, r.w as f32]);
-            }
-            Interpolation::Linear => {
-                for (o, (a, b)) in out.iter_mut().zip(value(i).iter().zip(value(j))) {
-                    *o = ((1.0 - s) * f64::from(*a) + s * f64::from(*b)) as f32;
-                }
-            }
-            _ => {
-                let dt = t1 - t0;
-                let (s2, s3) = (s * s, s * s * s);
-                let (h00, h10, h01, h11) = (
-                    2.0 * s3 - 3.0 * s2 + 1.0,
-                    s3 - 2.0 * s2 + s,
-                    -2.0 * s3 + 3.0 * s2,
-                    s3 - s2,
-                );
-                let out_tangent = &self.values[i * stride + 2 * d..i * stride + 3 * d];
-                let in_tangent = &self.values[j * stride..j * stride + d];
-                for c in 0..d {
-                    out[c] = (h00 * f64::from(value(i)[c])
-                        + h10 * dt * f64::from(out_tangent[c])
-                        + h01 * f64::from(value(j)[c])
-                        + h11 * dt * f64::from(in_tangent[c])) as f32;
-                }
-                if self.rotation {
-                    let norm = out.iter().map(|x| x * x).sum::<f32>().sqrt();
-                    if norm > 0.0 {
-                        for x in out.iter_mut() {
-                            *x /= norm;
-                        }
-                    }
-                }
-            }
-        }
-    }
-}
-
-/// A node's local transform: static, or TRS with animated parts.
-#[derive(Debug)]
-enum Local {
-    Matrix(Matrix4<f64>),
-    Trs {
-        translation: [f32; 3],
-        rotation: [f32; 4],
-        scale: [f32; 3],
-        tracks: [Option<Track>; 3],
-    },
-}
-
-impl Local {
-    fn at(&self, t: f64) -> Matrix4<f64> {
-        match self {
-            Local::Matrix(m) => *m,
-            Local::Trs {
-                translation,
-                rotation,
-                scale,
-                tracks,
-            } => {
-                let (mut tr, mut r, mut s) = (*translation, *rotation, *scale);
-                if let Some(track) = &tracks[0] {
-                    track.sample(t, &mut tr);
-                }
-                if let Some(track) = &tracks[1] {
-                    track.sample(t, &mut r);
-                }
-                if let Some(track) = &tracks[2] {
-                    track.sample(t, &mut s);
-                }
-                let v =
-                    |a: [f32; 3]| Vector3::new(f64::from(a[0]), f64::from(a[1]), f64::from(a[2]));
-                let q = UnitQuaternion::new_normalize(Quaternion::new(
-                    f64::from(r[3]),
-                    f64::from(r[0]),
-                    f64::from(r[1]),
-                    f64::from(r[2]),
-                ));
-                Matrix4::new_translation(&v(tr))
-                    * q.to_homogeneous()
-                    * Matrix4::new_nonuniform_scaling(&v(s))
-            }
-        }
-    }
 }
 
 /// The parts of a glTF file a sequence is made of.
@@ -615,241 +528,6 @@ fn read_mesh(mesh: &gltf::Mesh, buffers: &[&[u8]]) -> Result<MeshData, String> {
     Ok((base, targets, triangles))
 }
 
-fn read_vec3(accessor: &gltf::Accessor, buffers: &[&[u8]], what: &str) -> Result<Vec<f32>, String> {
-    if !matches!(accessor.dimensions(), Dimensions::Vec3) || accessor.data_type() != DataType::F32 {
-        return Err(format!(
-            "{what}: expected float VEC3, found {:?} {:?}",
-            accessor.data_type(),
-            accessor.dimensions()
-        ));
-    }
-    let values = read_components(accessor, buffers).map_err(|e| format!("{what}: {e}"))?;
-    Ok(values.into_iter().map(|v| v as f32).collect())
-}
-
-/// A channel's sampler, `dim` values per key (x 3 for CUBICSPLINE).
-fn read_track(
-    channel: &gltf::animation::Channel,
-    dim: usize,
-    buffers: &[&[u8]],
-) -> Result<Track, String> {
-    let sampler = channel.sampler();
-    let what = format!(
-        "animation {} channel {} ({:?})",
-        channel.animation().index(),
-        channel.index(),
-        channel.target().property()
-    );
-    let input = sampler.input();
-    if !matches!(input.dimensions(), Dimensions::Scalar) || input.data_type() != DataType::F32 {
-        return Err(format!("{what}: keyframe times must be float scalars"));
-    }
-    let times: Vec<f32> = read_components(&input, buffers)
-        .map_err(|e| format!("{what} times: {e}"))?
-        .into_iter()
-        .map(|t| t as f32)
-        .collect();
-    if times.is_empty() {
-        return Err(format!("{what} has no keyframes"));
-    }
-    if times.iter().any(|t| !t.is_finite()) {
-        return Err(format!("{what}: a keyframe time is not finite"));
-    }
-    if let Some(i) = times.windows(2).position(|w| w[1] <= w[0]) {
-        return Err(format!(
-            "{what}: keyframe times must increase, but key {} is at {} s and key {} at {} s",
-            i,
-            times[i],
-            i + 1,
-            times[i + 1]
-        ));
-    }
-    let output = sampler.output();
-    let values: Vec<f32> = read_components(&output, buffers)
-        .map_err(|e| format!("{what} values: {e}"))?
-        .into_iter()
-        .map(|v| v as f32)
-        .collect();
-    let interpolation = sampler.interpolation();
-    let per_key = if interpolation == Interpolation::CubicSpline {
-        3 * dim
-    } else {
-        dim
-    };
-    if values.len() != times.len() * per_key {
-        return Err(format!(
-            "{what}: {} values for {} keyframes of {dim} (expected {})",
-            values.len(),
-            times.len(),
-            times.len() * per_key
-        ));
-    }
-    if values.iter().any(|v| !v.is_finite()) {
-        return Err(format!("{what}: a value is not finite"));
-    }
-    Ok(Track {
-        times,
-        values,
-        dim,
-        interpolation,
-        rotation: channel.target().property() == Property::Rotation,
-    })
-}
-
-/// The most components one accessor may hold (1 GiB as f64): a guard against absurd counts.
-const MAX_COMPONENTS: usize = 1 << 27;
-
-/// Every component of an accessor (count x dimensions, decoded, sparse substitution applied),
-/// with each byte range checked against its buffer view.
-fn read_components(accessor: &gltf::Accessor, buffers: &[&[u8]]) -> Result<Vec<f64>, String> {
-    let dims = accessor.dimensions().multiplicity();
-    let ty = accessor.data_type();
-    let size = ty.size();
-    let count = accessor.count();
-    let normalized = accessor.normalized();
-    let decode = |b: &[u8]| -> f64 {
-        let raw = match ty {
-            DataType::I8 => f64::from(i8::from_le_bytes([b[0]])),
-            DataType::U8 => f64::from(b[0]),
-            DataType::I16 => f64::from(i16::from_le_bytes([b[0], b[1]])),
-            DataType::U16 => f64::from(u16::from_le_bytes([b[0], b[1]])),
-            DataType::U32 => f64::from(u32::from_le_bytes([b[0], b[1], b[2], b[3]])),
-            DataType::F32 => f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
-        };
-        // Normalized integers as the glTF spec defines them.
-        match (normalized, ty) {
-            (true, DataType::I8) => (raw / 127.0).max(-1.0),
-            (true, DataType::U8) => raw / 255.0,
-            (true, DataType::I16) => (raw / 32767.0).max(-1.0),
-            (true, DataType::U16) => raw / 65535.0,
-            _ => raw,
-        }
-    };
-    if matches!(
-        accessor.dimensions(),
-        Dimensions::Mat2 | Dimensions::Mat3 | Dimensions::Mat4
-    ) {
-        return Err("matrix accessors are not read".into());
-    }
-    if ty != DataType::F32
-        && !normalized
-        && ty != DataType::U32
-        && ty != DataType::U16
-        && ty != DataType::U8
-    {
-        return Err(format!("{ty:?} components that are not normalized"));
-    }
-    let element = size * dims;
-    let total = count.checked_mul(dims).filter(|&n| n <= MAX_COMPONENTS).ok_or_else(|| {
-        format!("{count} elements of {dims} components: more than facegen reads ({MAX_COMPONENTS} components)")
-    })?;
-    let view = accessor.view();
-    let view_data = view.as_ref().map(|v| view_bytes(v, buffers)).transpose()?;
-    let stride = view
-        .as_ref()
-        .and_then(gltf::buffer::View::stride)
-        .unwrap_or(element);
-    if let Some(data) = view_data {
-        // Checked before allocating: the elements must fit in the view.
-        let needed = count.checked_sub(1).map(|n| {
-            n.checked_mul(stride)
-                .and_then(|b| b.checked_add(accessor.offset() + element))
-        });
-        if let Some(needed) = needed
-            && needed.is_none_or(|n| n > data.len())
-        {
-            return Err(format!(
-                "{count} elements do not fit in its buffer view ({} bytes)",
-                data.len()
-            ));
-        }
-    }
-    let mut out = vec![0.0_f64; total];
-    if let Some(data) = view_data {
-        for i in 0..count {
-            let start = i
-                .checked_mul(stride)
-                .and_then(|s| s.checked_add(accessor.offset()))
-                .ok_or("offset overflow")?;
-            let bytes = start
-                .checked_add(element)
-                .and_then(|end| data.get(start..end))
-                .ok_or_else(|| {
-                    format!(
-                        "element {i} lies beyond its buffer view ({} bytes)",
-                        data.len()
-                    )
-                })?;
-            for (c, o) in out[i * dims..(i + 1) * dims].iter_mut().enumerate() {
-                *o = decode(&bytes[c * size..(c + 1) * size]);
-            }
-        }
-    }
-    if let Some(sparse) = accessor.sparse() {
-        apply_sparse(&sparse, buffers, (dims, size), &decode, &mut out)?;
-    }
-    Ok(out)
-}
-
-/// Replaces the elements a sparse accessor lists; `out` holds `count x dims` components of
-/// `size` bytes each.
-fn apply_sparse(
-    sparse: &gltf::accessor::sparse::Sparse,
-    buffers: &[&[u8]],
-    (dims, size): (usize, usize),
-    decode: &dyn Fn(&[u8]) -> f64,
-    out: &mut [f64],
-) -> Result<(), String> {
-    let count = out.len() / dims;
-    let element = dims * size;
-    let indices = sparse.indices();
-    let index_size = indices.index_type().size();
-    let index_data = view_bytes(&indices.view(), buffers)?;
-    let value_data = view_bytes(&sparse.values().view(), buffers)?;
-    for j in 0..sparse.count() {
-        let at = indices.offset() + j * index_size;
-        let b = index_data
-            .get(at..at + index_size)
-            .ok_or("sparse indices lie beyond their buffer view")?;
-        let index = match index_size {
-            1 => usize::from(b[0]),
-            2 => usize::from(u16::from_le_bytes([b[0], b[1]])),
-            _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
-        };
-        if index >= count {
-            return Err(format!(
-                "sparse index {index} beyond the accessor's {count} elements"
-            ));
-        }
-        let at = sparse.values().offset() + j * element;
-        let bytes = value_data
-            .get(at..at + element)
-            .ok_or("sparse values lie beyond their buffer view")?;
-        for (c, o) in out[index * dims..(index + 1) * dims].iter_mut().enumerate() {
-            *o = decode(&bytes[c * size..(c + 1) * size]);
-        }
-    }
-    Ok(())
-}
-
-fn view_bytes<'a>(view: &gltf::buffer::View, buffers: &[&'a [u8]]) -> Result<&'a [u8], String> {
-    let buffer = buffers
-        .get(view.buffer().index())
-        .ok_or("a buffer view refers to a missing buffer")?;
-    let end = view
-        .offset()
-        .checked_add(view.length())
-        .ok_or("buffer view overflow")?;
-    buffer.get(view.offset()..end).ok_or_else(|| {
-        format!(
-            "buffer view {} (bytes {}..{end}) lies beyond its buffer ({} bytes)",
-            view.index(),
-            view.offset(),
-            buffer.len()
-        )
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1009,51 +687,6 @@ mod tests {
                 .fps,
             Some(1.0)
         );
-    }
-
-    #[test]
-    fn step_and_cubic_spline_follow_the_gltf_spec() {
-        let step = Track {
-            times: vec![0.0, 1.0],
-            values: vec![1.0, 3.0],
-            dim: 1,
-            interpolation: Interpolation::Step,
-            rotation: false,
-        };
-        let mut out = [0.0_f32];
-        step.sample(0.99, &mut out);
-        assert!((out[0] - 1.0).abs() < 1e-7);
-        step.sample(1.0, &mut out);
-        assert!((out[0] - 3.0).abs() < 1e-7);
-        step.sample(-5.0, &mut out);
-        assert!((out[0] - 1.0).abs() < 1e-7, "held before the first key");
-        // Hermite with value 0 -> 1 and zero tangents at s = 0.5 is 0.5; with out-tangent 2 at
-        // the first key (dt = 2): 0.5 + h10 * dt * 2 = 0.5 + 0.125 * 4 = 1.0.
-        let cubic = |b0: f32| Track {
-            times: vec![0.0, 2.0],
-            values: vec![0.0, 0.0, b0, 0.0, 1.0, 0.0],
-            dim: 1,
-            interpolation: Interpolation::CubicSpline,
-            rotation: false,
-        };
-        cubic(0.0).sample(1.0, &mut out);
-        assert!((out[0] - 0.5).abs() < 1e-6, "{}", out[0]);
-        cubic(2.0).sample(1.0, &mut out);
-        assert!((out[0] - 1.0).abs() < 1e-6, "{}", out[0]);
-        // Rotation LINEAR is slerp on the short arc: halfway between identity and -identity's
-        // neighbour (90 degrees about z, stored with negative w) is 45 degrees about z.
-        let h = std::f32::consts::FRAC_1_SQRT_2;
-        let rot = Track {
-            times: vec![0.0, 1.0],
-            values: vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -h, -h],
-            dim: 4,
-            interpolation: Interpolation::Linear,
-            rotation: true,
-        };
-        let mut q = [0.0_f32; 4];
-        rot.sample(0.5, &mut q);
-        let half = (std::f32::consts::PI / 8.0).sin_cos();
-        assert!(close(&q, &[0.0, 0.0, half.0, half.1]), "{q:?}");
     }
 
     type Damage = Box<dyn Fn(&mut serde_json::Value)>;

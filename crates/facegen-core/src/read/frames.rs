@@ -1,0 +1,146 @@
+//! Reading the frames of planned sequences: every frame file and every sequence file is one
+//! job, run in parallel (rayon), each writing straight into its slot of its sequence's buffer.
+
+use std::fs::File;
+use std::io::Read;
+use std::path::Path;
+
+use rayon::prelude::*;
+
+use crate::dataset::Frames;
+use crate::error::{Error, Result};
+use crate::mesh::Topology;
+
+use super::format::{FrameReader, SequenceFile, Source};
+
+/// Reads the frames of every source, in parallel over frame files and sequence files.
+pub(super) fn read_sources(
+    topology: &Topology,
+    topology_source: &Path,
+    sources: &[&Source],
+) -> Result<Vec<Frames>> {
+    let v = topology.vertex_count;
+    let floats_per_frame = 3 * v;
+    for source in sources {
+        let Source::File { path, file, .. } = source else {
+            continue;
+        };
+        let vertices = file.vertex_count();
+        if vertices != v {
+            return Err(Error::format(
+                path,
+                format!(
+                    "has {vertices} vertices per frame, expected {v} (the vertex count of {})",
+                    topology_source.display()
+                ),
+            ));
+        }
+    }
+
+    // Zeroed allocations are lazy: pages are touched only when their frame is read.
+    let mut buffers: Vec<Vec<f32>> = sources
+        .iter()
+        .map(|s| vec![0.0; s.frame_count() * floats_per_frame])
+        .collect();
+    let mut jobs = Vec::new();
+    for (source, buffer) in sources.iter().zip(&mut buffers) {
+        match source {
+            Source::Frames { reader, paths } => {
+                for (frame, (path, out)) in paths
+                    .iter()
+                    .zip(buffer.chunks_exact_mut(floats_per_frame))
+                    .enumerate()
+                {
+                    jobs.push(Job::Frame {
+                        reader: *reader,
+                        path,
+                        frame,
+                        out,
+                    });
+                }
+            }
+            Source::File { file, .. } => jobs.push(Job::File {
+                file: file.as_ref(),
+                out: buffer,
+            }),
+        }
+    }
+    jobs.into_par_iter()
+        .try_for_each_init(Vec::new, |bytes, job| job.run(bytes, v, topology_source))?;
+
+    Ok(sources
+        .iter()
+        .zip(buffers)
+        .map(|(source, positions)| Frames {
+            count: source.frame_count(),
+            vertex_count: v,
+            positions,
+        })
+        .collect())
+}
+
+/// One unit of parallel reading: one frame file, or one whole sequence file.
+enum Job<'a> {
+    Frame {
+        reader: FrameReader,
+        path: &'a Path,
+        frame: usize,
+        out: &'a mut [f32],
+    },
+    File {
+        file: &'a dyn SequenceFile,
+        out: &'a mut [f32],
+    },
+}
+
+impl Job<'_> {
+    /// `bytes` is a per-thread buffer reused across jobs.
+    fn run(self, bytes: &mut Vec<u8>, vertex_count: usize, topology_source: &Path) -> Result<()> {
+        match self {
+            Job::Frame {
+                reader,
+                path,
+                frame,
+                out,
+            } => {
+                bytes.clear();
+                File::open(path)
+                    .and_then(|mut f| f.read_to_end(bytes))
+                    .map_err(|e| Error::io(path, e))?;
+                let found = (reader.frame)(bytes, path, frame, out)?;
+                if found != vertex_count {
+                    return Err(Error::format(
+                        path,
+                        format!(
+                            "has {found} vertices, expected {vertex_count} (the vertex count of \
+                             {})",
+                            topology_source.display()
+                        ),
+                    ));
+                }
+                Ok(())
+            }
+            Job::File { file, out } => file.read_into(out, bytes),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::read::fixtures::{err_text, frame_obj, obj_folder, write};
+    use crate::read::read_dataset;
+
+    #[test]
+    fn mismatched_vertex_count_names_file_and_counts() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        obj_folder(&root.join("A/smile"), 3, 4);
+        obj_folder(&root.join("B/smile"), 3, 4);
+        write(&root.join("B/smile/frame_2.obj"), &frame_obj(2, 5));
+        let e = err_text(read_dataset(root));
+        assert!(
+            e.contains("frame_2.obj") && e.contains("has 5 vertices") && e.contains("expected 4"),
+            "{e}"
+        );
+    }
+}

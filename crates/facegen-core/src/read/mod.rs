@@ -1,0 +1,822 @@
+//! Data in: tracked face-mesh sequences from a dataset folder.
+//!
+//! Every sequence of a dataset shares one [`Topology`]. Vertex correspondence is by the order of
+//! the `v` lines of an obj file, the rows of an npy array or the `POSITION` accessor of a glTF
+//! mesh, and that order is preserved exactly.
+//!
+//! # Layouts
+//!
+//! Without a `dataset.toml`, [`read_dataset`] walks the folder:
+//!
+//! ```text
+//! <root>/topology.obj                  optional: the faces (and vertex count) of every sequence
+//! <root>/<person>/<expression>/*.obj   one obj per frame, frames in natural sort order
+//! <root>/<person>/<expression>.npy     float32 or float64, shape (frames, vertices, 3)
+//! <root>/<person>/<expression>.glb     a morph-target animation (also .gltf)
+//! ```
+//!
+//! Sequences are sorted by person, then expression, in natural order (`p2` before `p10`); frames
+//! of an obj folder likewise (`frame_2.obj` before `frame_10.obj`). npy sequences take their faces
+//! from `<root>/topology.obj`, which must then exist; obj and glTF sequences take them from it
+//! when it exists and otherwise from the first sequence (its first frame; a glTF file's
+//! triangles). Only the `v` lines of the
+//! other frames are read (their `f` lines are skipped, not checked).
+//!
+//! With a [`dataset.toml`](manifest) at the root, exactly the sequences it names are read.
+//!
+//! # Formats
+//!
+//! Formats are told apart by their (lower-case) extension, in one table that every path goes
+//! through: the walker, the manifest and [`read_sequence`]. Each has its own module, with its
+//! rules:
+//!
+//! - [`obj`]: one file per frame, in an expression folder (the subset facegen parses);
+//! - [`npy`]: one array per sequence, byte orders and memory orders;
+//! - [`gltf`]: one morph-target animation per sequence (`.glb`, `.gltf`), how it is sampled and
+//!   where the head motion comes from.
+//!
+//! # What is read, what is ignored, what is an error
+//!
+//! Valid data is never silently dropped. While walking the folder facegen ignores only names that
+//! are never data: hidden files and folders (`.*`), `README*`, `LICENSE*`, `LICENCE*`, `COPYING*`,
+//! `CHANGELOG*`, `Thumbs.db`, `desktop.ini`, and files ending in `.json` (e.g.
+//! `ground_truth.json`), `.md`, `.mtl`, `.png`, `.jpg`, `.jpeg` (obj materials and textures), plus
+//! `dataset.toml` and `topology.obj` at the root. A name with a data extension (`.obj`, `.npy`,
+//! `.glb`, `.gltf`) is always data, whatever its stem. Anything else (a `.txt` frame list, a
+//! folder inside an expression folder, an `.npy` at the root) is an error that names it.
+//!
+//! # Cost
+//!
+//! Files and frames are read in parallel (rayon). Positions are stored once, as `f32`, in place:
+//! each obj frame is parsed straight into its slot of the sequence's buffer, and a float64 npy is
+//! converted in chunks of 64 Ki values, so no second full copy is ever held.
+
+use std::cmp::Ordering;
+use std::ffi::OsString;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use crate::dataset::{Dataset, Frames, MIN_FRAMES, Sequence};
+use crate::error::{Error, Result};
+use crate::mesh::Topology;
+
+use format::{FrameReader, OpenFile, Reader, SequenceFormat, Source};
+use frames::read_sources;
+
+mod format;
+mod frames;
+pub mod gltf;
+pub mod manifest;
+pub mod npy;
+pub mod obj;
+
+#[cfg(test)]
+mod fixtures;
+
+pub use manifest::MANIFEST_FILE;
+pub use obj::read_obj;
+
+/// Name of the file that holds the faces shared by the sequences of a folder.
+pub const TOPOLOGY_FILE: &str = "topology.obj";
+
+/// Every format facegen reads, told apart by extension: the one dispatch. A new format is its
+/// module plus one line here; the walker, the manifest, [`read_sequence`] and the messages that
+/// list the formats all read this table.
+static FORMATS: &[SequenceFormat] = &[
+    SequenceFormat::frames("obj", "an", &["obj"], obj::FRAMES),
+    SequenceFormat::file("npy", "an", &["npy"], "arrays", npy::open),
+    SequenceFormat::file("glTF", "a", &["glb", "gltf"], "glTF", gltf::open),
+];
+
+/// Reads every sequence of a dataset folder (layouts and rules in the [module docs](self)).
+pub fn read_dataset(root: &Path) -> Result<Dataset> {
+    let meta = fs::metadata(root).map_err(|e| Error::io(root, e))?;
+    if !meta.is_dir() {
+        return Err(Error::format(root, "a dataset is a folder, this is a file"));
+    }
+    let manifest_path = root.join(MANIFEST_FILE);
+    let (plans, topology_file) = if manifest_path.is_file() {
+        plan_from_manifest(root, &manifest_path)?
+    } else {
+        let topology = root.join(TOPOLOGY_FILE);
+        (
+            plan_from_tree(root)?,
+            topology.is_file().then_some(topology),
+        )
+    };
+
+    if topology_file.is_none()
+        && let Some((plan, format)) = plans
+            .iter()
+            .find_map(|p| Some((p, p.source.faces_from_topology_file()?)))
+    {
+        return Err(Error::format(
+            &plan.path,
+            format!(
+                "{} sequence takes its faces from {}, which does not exist",
+                format.a(),
+                root.join(TOPOLOGY_FILE).display()
+            ),
+        ));
+    }
+    let first = plans
+        .first()
+        .ok_or_else(|| Error::format(root, "no sequences found"))?;
+    let (topology, topology_source) = resolve_topology(topology_file, &first.source)?;
+
+    let sources: Vec<&Source> = plans.iter().map(|p| &p.source).collect();
+    let frames = read_sources(&topology, &topology_source, &sources)?;
+    let sequences = plans
+        .into_iter()
+        .zip(frames)
+        .map(|(plan, frames)| Sequence {
+            person: plan.person,
+            expression: plan.expression,
+            fps: plan.fps,
+            source: plan.path,
+            frames,
+        })
+        .collect();
+    Ok(Dataset {
+        root: root.to_path_buf(),
+        topology,
+        sequences,
+    })
+}
+
+/// Reads one sequence given directly: a folder of obj frames (faces from its first frame), a
+/// glTF file (its triangles), or an `.npy` file whose faces come from `topology.obj` in the same
+/// folder or, failing that, its parent.
+pub fn read_sequence(path: &Path) -> Result<(Topology, Frames)> {
+    let meta = fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    let stored = Stored::of(path, meta.is_dir()).ok_or_else(|| {
+        Error::format(path, format!("not a sequence: expected {}", any_sequence()))
+    })?;
+    let source = plan_source(path, stored, None)?;
+    let topology_file = match source.faces_from_topology_file() {
+        None => None,
+        Some(format) => {
+            let here = path.parent().unwrap_or(Path::new("")).join(TOPOLOGY_FILE);
+            let above = path
+                .parent()
+                .and_then(Path::parent)
+                .map(|p| p.join(TOPOLOGY_FILE));
+            let found = std::iter::once(&here)
+                .chain(above.as_ref())
+                .find(|p| p.is_file());
+            let Some(found) = found else {
+                let above = above.map_or_else(
+                    || "(no parent folder)".to_owned(),
+                    |p| p.display().to_string(),
+                );
+                return Err(Error::format(
+                    path,
+                    format!(
+                        "{} sequence takes its faces from a {TOPOLOGY_FILE}, found none \
+                         (looked at {} and {above})",
+                        format.a(),
+                        here.display()
+                    ),
+                ));
+            };
+            Some(found.clone())
+        }
+    };
+    let (topology, topology_source) = resolve_topology(topology_file, &source)?;
+    let mut frames = read_sources(&topology, &topology_source, &[&source])?;
+    let frames = frames
+        .pop()
+        .ok_or_else(|| Error::format(path, "no frames read"))?;
+    Ok((topology, frames))
+}
+
+/// Natural order: runs of ASCII digits compare as numbers (`frame_2` < `frame_10`), everything
+/// else byte-wise; names equal as numbers (`a01`, `a1`) fall back to byte order, so the order is
+/// total and deterministic.
+#[must_use]
+pub fn natural_cmp(a: &str, b: &str) -> Ordering {
+    let (mut x, mut y) = (a.as_bytes(), b.as_bytes());
+    loop {
+        match (x.first(), y.first()) {
+            (None, None) => return a.cmp(b),
+            (None, Some(_)) => return Ordering::Less,
+            (Some(_), None) => return Ordering::Greater,
+            (Some(p), Some(q)) if p.is_ascii_digit() && q.is_ascii_digit() => {
+                let (dx, rx) = split_digits(x);
+                let (dy, ry) = split_digits(y);
+                let (nx, ny) = (trim_zeros(dx), trim_zeros(dy));
+                let order = nx.len().cmp(&ny.len()).then_with(|| nx.cmp(ny));
+                if order != Ordering::Equal {
+                    return order;
+                }
+                (x, y) = (rx, ry);
+            }
+            (Some(p), Some(q)) => {
+                if p != q {
+                    return p.cmp(q);
+                }
+                (x, y) = (&x[1..], &y[1..]);
+            }
+        }
+    }
+}
+
+fn split_digits(s: &[u8]) -> (&[u8], &[u8]) {
+    let n = s.iter().take_while(|b| b.is_ascii_digit()).count();
+    s.split_at(n)
+}
+
+fn trim_zeros(s: &[u8]) -> &[u8] {
+    let n = s.iter().take_while(|&&b| b == b'0').count();
+    &s[n..]
+}
+
+// ---------------------------------------------------------------------------------------------
+// The dispatch by extension, and the messages that list the formats
+
+impl SequenceFormat {
+    /// The format of a data file, by its extension; `None` when it is not a data file.
+    fn of(path: &Path) -> Option<&'static Self> {
+        let extension = path.extension()?.to_str()?.to_ascii_lowercase();
+        FORMATS
+            .iter()
+            .find(|f| f.extensions.contains(&extension.as_str()))
+    }
+}
+
+/// How a sequence given by its path is stored.
+#[derive(Clone, Copy, Debug)]
+enum Stored {
+    /// A folder of frame files.
+    Folder,
+    /// One file of a one-sequence-per-file format.
+    File(&'static SequenceFormat, OpenFile),
+}
+
+impl Stored {
+    /// `None` when `path` (a folder when `is_dir`) is neither a folder nor a sequence file: a
+    /// frame file, or not data.
+    fn of(path: &Path, is_dir: bool) -> Option<Self> {
+        if is_dir {
+            return Some(Self::Folder);
+        }
+        let format = SequenceFormat::of(path)?;
+        match format.reader {
+            Reader::File { open, .. } => Some(Self::File(format, open)),
+            Reader::Frames(_) => None,
+        }
+    }
+}
+
+/// `a, b or c`.
+fn or_list(items: impl IntoIterator<Item = String>) -> String {
+    let mut items: Vec<String> = items.into_iter().collect();
+    match items.pop() {
+        None => String::new(),
+        Some(last) if items.is_empty() => last,
+        Some(last) => format!("{} or {last}", items.join(", ")),
+    }
+}
+
+fn frame_formats() -> impl Iterator<Item = &'static SequenceFormat> {
+    FORMATS
+        .iter()
+        .filter(|f| matches!(f.reader, Reader::Frames(_)))
+}
+
+fn file_formats() -> impl Iterator<Item = &'static SequenceFormat> {
+    FORMATS
+        .iter()
+        .filter(|f| matches!(f.reader, Reader::File { .. }))
+}
+
+/// The frame files an expression folder may hold: `.obj`.
+fn frame_kinds() -> String {
+    or_list(frame_formats().map(SequenceFormat::spelled))
+}
+
+/// The sequence files a person folder may hold: `.npy or .glb/.gltf`.
+fn file_kinds() -> String {
+    or_list(file_formats().map(SequenceFormat::spelled))
+}
+
+/// `an .npy or .glb/.gltf file`.
+fn a_file_kind() -> String {
+    let article = file_formats().next().map_or("a", |f| f.article);
+    format!("{article} {} file", file_kinds())
+}
+
+/// What a sequence may be: `a folder of .obj frames, an .npy file or a .glb/.gltf file`.
+fn any_sequence() -> String {
+    or_list(
+        std::iter::once(format!("a folder of {} frames", frame_kinds()))
+            .chain(file_formats().map(|f| format!("{} file", f.a()))),
+    )
+}
+
+/// Where each kind of sequence goes in a dataset folder.
+fn layout_hint() -> String {
+    let frames = or_list(frame_formats().map(|f| f.name.to_owned()));
+    std::iter::once(format!("<root>/<person>/<expression>/ for {frames} frames"))
+        .chain(file_formats().map(|f| {
+            let holds = match f.reader {
+                Reader::File { holds, .. } => holds,
+                Reader::Frames(_) => f.name,
+            };
+            format!(
+                "<root>/<person>/<expression>.{} for {holds}",
+                f.extensions[0]
+            )
+        }))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+// ---------------------------------------------------------------------------------------------
+// Finding the sequences
+
+/// One sequence to read, and its labels.
+#[derive(Debug)]
+struct Plan {
+    person: String,
+    expression: String,
+    fps: Option<f32>,
+    path: PathBuf,
+    source: Source,
+}
+
+/// Lists a sequence's frames or reads its file's header, and checks the frame count.
+/// `fps`: the rate a glTF animation is sampled at (`None`: at its keyframes).
+fn plan_source(path: &Path, stored: Stored, fps: Option<f32>) -> Result<Source> {
+    let source = match stored {
+        Stored::Folder => {
+            let (reader, paths) = frame_files(path)?;
+            Source::Frames { reader, paths }
+        }
+        Stored::File(format, open) => Source::File {
+            format,
+            path: path.to_path_buf(),
+            file: open(path, fps)?,
+        },
+    };
+    let n = source.frame_count();
+    if n < MIN_FRAMES {
+        return Err(Error::format(
+            path,
+            format!("a sequence needs at least {MIN_FRAMES} frames, found {n}"),
+        ));
+    }
+    Ok(source)
+}
+
+/// What the messages say about ignored names.
+const IGNORED: &str = "facegen ignores only hidden files, README*, LICENSE*, COPYING*, CHANGELOG*, \
+                       .json, .md, .mtl and image files";
+
+/// A folder entry that is not hidden.
+struct Entry {
+    name: OsString,
+    path: PathBuf,
+    is_dir: bool,
+}
+
+impl Entry {
+    fn lossy(&self) -> String {
+        self.name.to_string_lossy().into_owned()
+    }
+
+    /// The name as a person or expression label.
+    fn label(&self) -> Result<String> {
+        let name = if self.is_dir {
+            Some(self.name.as_os_str())
+        } else {
+            self.path.file_stem()
+        };
+        name.and_then(|n| n.to_str())
+            .map(str::to_owned)
+            .ok_or_else(|| Error::format(&self.path, "the name is not valid UTF-8"))
+    }
+}
+
+/// The entries of `dir` except hidden ones, in natural order of their names.
+fn list_dir(dir: &Path) -> Result<Vec<Entry>> {
+    let mut out = Vec::new();
+    for entry in fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let entry = entry.map_err(|e| Error::io(dir, e))?;
+        let name = entry.file_name();
+        if name.as_encoded_bytes().starts_with(b".") {
+            continue;
+        }
+        let path = entry.path();
+        // Follows symbolic links: a linked data folder is data.
+        let meta = fs::metadata(&path).map_err(|e| Error::io(&path, e))?;
+        out.push(Entry {
+            name,
+            path,
+            is_dir: meta.is_dir(),
+        });
+    }
+    out.sort_by(|a, b| natural_cmp(&a.lossy(), &b.lossy()));
+    Ok(out)
+}
+
+/// Names that are never data (see the module docs). Only asked about files whose extension is
+/// not a data extension.
+fn is_non_data_file(name: &str) -> bool {
+    const PREFIXES: &[&str] = &["readme", "license", "licence", "copying", "changelog"];
+    const NAMES: &[&str] = &["thumbs.db", "desktop.ini"];
+    const EXTENSIONS: &[&str] = &["json", "md", "mtl", "png", "jpg", "jpeg"];
+    let lower = name.to_ascii_lowercase();
+    NAMES.contains(&lower.as_str())
+        || PREFIXES.iter().any(|p| lower.starts_with(p))
+        || lower
+            .rsplit_once('.')
+            .is_some_and(|(_, ext)| EXTENSIONS.contains(&ext))
+}
+
+/// The frame files of an expression folder, in natural order, and their format's reader.
+fn frame_files(dir: &Path) -> Result<(FrameReader, Vec<PathBuf>)> {
+    let mut format: Option<&'static SequenceFormat> = None;
+    let mut reader = None;
+    let mut frames = Vec::new();
+    for entry in list_dir(dir)? {
+        if entry.is_dir {
+            return Err(Error::format(
+                &entry.path,
+                format!(
+                    "unexpected folder inside an expression folder, which should hold only {} \
+                     frames",
+                    frame_kinds()
+                ),
+            ));
+        }
+        match SequenceFormat::of(&entry.path) {
+            Some(found) => {
+                let Reader::Frames(frame_reader) = found.reader else {
+                    return Err(Error::format(
+                        &entry.path,
+                        format!(
+                            "a sequence file inside an expression folder, which should hold \
+                             only {} frames",
+                            frame_kinds()
+                        ),
+                    ));
+                };
+                if let Some(first) = format
+                    && first.name != found.name
+                {
+                    return Err(Error::format(
+                        &entry.path,
+                        format!(
+                            "{} frame in an expression folder of {} frames: one folder holds \
+                             the frames of one format",
+                            found.name, first.name
+                        ),
+                    ));
+                }
+                format = Some(found);
+                reader = Some(frame_reader);
+                frames.push(entry.path);
+            }
+            None if is_non_data_file(&entry.lossy()) => {}
+            None => {
+                return Err(Error::format(
+                    &entry.path,
+                    format!(
+                        "unexpected file in an expression folder, which should hold only {} \
+                         frames ({IGNORED})",
+                        frame_kinds()
+                    ),
+                ));
+            }
+        }
+    }
+    let Some(reader) = reader else {
+        return Err(Error::format(
+            dir,
+            format!("no {} frames in this expression folder", frame_kinds()),
+        ));
+    };
+    Ok((reader, frames))
+}
+
+/// The sequences of a dataset folder without a manifest, sorted by person, then expression.
+fn plan_from_tree(root: &Path) -> Result<Vec<Plan>> {
+    let mut plans = Vec::new();
+    for entry in list_dir(root)? {
+        if entry.is_dir {
+            let person = entry.label()?;
+            plans.extend(plan_person(&entry.path, &person)?);
+            continue;
+        }
+        let name = entry.lossy();
+        if name == TOPOLOGY_FILE || name == MANIFEST_FILE {
+            continue;
+        }
+        if SequenceFormat::of(&entry.path).is_some() {
+            return Err(Error::format(
+                &entry.path,
+                format!(
+                    "sequence files belong in a person folder: {}",
+                    layout_hint()
+                ),
+            ));
+        }
+        if !is_non_data_file(&name) {
+            return Err(Error::format(
+                &entry.path,
+                format!(
+                    "unexpected file at the dataset root, which should hold person folders, \
+                     topology.obj and dataset.toml ({IGNORED})"
+                ),
+            ));
+        }
+    }
+    Ok(plans)
+}
+
+/// The sequences of one person folder, sorted by expression.
+fn plan_person(dir: &Path, person: &str) -> Result<Vec<Plan>> {
+    let mut found: Vec<(String, PathBuf, Stored)> = Vec::new();
+    for entry in list_dir(dir)? {
+        let stored = if entry.is_dir {
+            Stored::Folder
+        } else {
+            match SequenceFormat::of(&entry.path) {
+                Some(format) => match format.reader {
+                    Reader::File { open, .. } => Stored::File(format, open),
+                    Reader::Frames(_) => {
+                        return Err(Error::format(
+                            &entry.path,
+                            format!(
+                                "{} frames belong in an expression folder: \
+                                 <person>/<expression>/<frame>.{}",
+                                format.name, format.extensions[0]
+                            ),
+                        ));
+                    }
+                },
+                None if is_non_data_file(&entry.lossy()) => continue,
+                None => {
+                    return Err(Error::format(
+                        &entry.path,
+                        format!(
+                            "unexpected file in a person folder, which should hold expression \
+                             folders of {} frames and {} sequences ({IGNORED})",
+                            frame_kinds(),
+                            file_kinds()
+                        ),
+                    ));
+                }
+            }
+        };
+        let expression = entry.label()?;
+        if let Some((_, other, _)) = found.iter().find(|(e, _, _)| *e == expression) {
+            return Err(Error::format(
+                &entry.path,
+                format!(
+                    "person {person} has two sequences of expression {expression}: this and {}",
+                    other.display()
+                ),
+            ));
+        }
+        found.push((expression, entry.path, stored));
+    }
+    if found.is_empty() {
+        return Err(Error::format(
+            dir,
+            format!(
+                "this person folder holds no sequences (expression folders of {} frames, {} \
+                 files)",
+                frame_kinds(),
+                file_kinds()
+            ),
+        ));
+    }
+    found.sort_by(|a, b| natural_cmp(&a.0, &b.0));
+    found
+        .into_iter()
+        .map(|(expression, path, stored)| {
+            let source = plan_source(&path, stored, None)?;
+            Ok(Plan {
+                person: person.to_owned(),
+                expression,
+                fps: source.fps(),
+                source,
+                path,
+            })
+        })
+        .collect()
+}
+
+/// The sequences a manifest names, in its order, and its topology file (by default
+/// `<root>/topology.obj` where it exists).
+fn plan_from_manifest(root: &Path, manifest_path: &Path) -> Result<(Vec<Plan>, Option<PathBuf>)> {
+    let manifest = manifest::read_manifest(root, manifest_path)?;
+    let mut plans = Vec::with_capacity(manifest.sequences.len());
+    for seq in manifest.sequences {
+        let stored = Stored::of(&seq.path, seq.is_dir).ok_or_else(|| {
+            Error::format(
+                manifest_path,
+                format!(
+                    "{}{} is neither a folder of {} frames nor {}",
+                    seq.what,
+                    seq.path.display(),
+                    frame_kinds(),
+                    a_file_kind()
+                ),
+            )
+        })?;
+        let source = plan_source(&seq.path, stored, seq.fps)?;
+        plans.push(Plan {
+            person: seq.person,
+            expression: seq.expression,
+            fps: seq.fps.or(source.fps()),
+            source,
+            path: seq.path,
+        });
+    }
+    let topology = manifest
+        .topology
+        .or_else(|| Some(root.join(TOPOLOGY_FILE)).filter(|p| p.is_file()));
+    Ok((plans, topology))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reading the frames
+
+/// The shared topology, from `file` or else from the first frame of `first` (a sequence file:
+/// its faces), and the file it came from (for messages).
+fn resolve_topology(file: Option<PathBuf>, first: &Source) -> Result<(Topology, PathBuf)> {
+    match (file, first) {
+        (Some(path), _) => Ok((obj::read_topology(&path)?, path)),
+        (None, Source::File { format, path, file }) => match file.topology() {
+            Some(topology) => Ok((topology.clone(), path.clone())),
+            None => Err(Error::format(
+                path,
+                format!(
+                    "{} sequence needs a {TOPOLOGY_FILE} for its faces",
+                    format.a()
+                ),
+            )),
+        },
+        (None, Source::Frames { reader, paths }) => {
+            let path = paths
+                .first()
+                .cloned()
+                .ok_or_else(|| Error::Dataset("a sequence folder without frames".to_owned()))?;
+            Ok(((reader.topology)(&path)?, path))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fixtures::{err_text, frame_obj, obj_folder, write};
+    use super::*;
+
+    #[test]
+    fn natural_order() {
+        let mut names = vec![
+            "frame_10",
+            "frame_2",
+            "frame_1",
+            "frame_02",
+            "a",
+            "frame_100",
+        ];
+        names.sort_by(|a, b| natural_cmp(a, b));
+        assert_eq!(
+            names,
+            [
+                "a",
+                "frame_1",
+                "frame_02",
+                "frame_2",
+                "frame_10",
+                "frame_100"
+            ]
+        );
+        assert_eq!(natural_cmp("p9x", "p10"), Ordering::Less);
+        assert_eq!(natural_cmp("same", "same"), Ordering::Equal);
+    }
+
+    #[test]
+    fn frames_are_read_in_natural_order() {
+        let dir = tempfile::tempdir().unwrap();
+        // Created in an order that is neither natural nor lexicographic.
+        for t in [10, 2, 1, 100] {
+            write(&dir.path().join(format!("frame_{t}.obj")), &frame_obj(t, 4));
+        }
+        let (_, frames) = read_sequence(dir.path()).unwrap();
+        assert_eq!(frames.count, 4);
+        let ts: Vec<f32> = (0..4).map(|t| frames.frame(t)[1]).collect();
+        assert_eq!(ts, [1.0, 2.0, 10.0, 100.0]);
+    }
+
+    #[test]
+    fn dataset_layout_sort_and_ignored_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        for person in ["p10", "p2"] {
+            for expression in ["smile", "frown"] {
+                obj_folder(&root.join(person).join(expression), 3, 4);
+            }
+        }
+        write(&root.join("ground_truth.json"), "{}");
+        write(&root.join("README.md"), "hello");
+        write(&root.join(".hidden"), "x");
+        write(&root.join("p2/smile/.DS_Store"), "x");
+        write(&root.join("p2/smile/material.mtl"), "newmtl m");
+        write(&root.join("p2/notes.json"), "{}");
+        let data = read_dataset(root).unwrap();
+        let labels: Vec<(&str, &str)> = data
+            .sequences
+            .iter()
+            .map(|s| (s.person.as_str(), s.expression.as_str()))
+            .collect();
+        assert_eq!(
+            labels,
+            [
+                ("p2", "frown"),
+                ("p2", "smile"),
+                ("p10", "frown"),
+                ("p10", "smile")
+            ]
+        );
+        assert_eq!(data.topology.faces, vec![vec![0, 1, 2, 3]]);
+        assert!(data.sequences.iter().all(|s| s.fps.is_none()));
+        assert_eq!(
+            data.summary(),
+            "4 sequences, 2 persons (p2, p10), 2 expressions (frown, smile), 12 frames, \
+             4 vertices, 1 face"
+        );
+    }
+
+    #[test]
+    fn unexpected_files_are_errors_not_skipped() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        obj_folder(&root.join("A/smile"), 3, 4);
+        write(&root.join("A/smile/frames.txt"), "0 1 2");
+        let e = err_text(read_dataset(root));
+        assert!(
+            e.contains("frames.txt") && e.contains("unexpected file"),
+            "{e}"
+        );
+
+        fs::remove_file(root.join("A/smile/frames.txt")).unwrap();
+        // A .glb is data, whatever it holds: a damaged one is an error, not a skip.
+        write(&root.join("A/frown.glb"), "glTF");
+        let e = err_text(read_dataset(root));
+        assert!(
+            e.contains("frown.glb") && e.contains("not a readable .glb file"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn empty_or_short_sequences_are_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        obj_folder(&root.join("A/smile"), 3, 4);
+        fs::create_dir_all(root.join("A/frown")).unwrap();
+        let e = err_text(read_dataset(root));
+        assert!(e.contains("frown") && e.contains("no .obj frames"), "{e}");
+
+        obj_folder(&root.join("A/frown"), 2, 4);
+        assert!(err_text(read_dataset(root)).contains("at least 3 frames, found 2"));
+    }
+
+    #[test]
+    fn the_format_table_is_the_one_dispatch_and_spells_the_messages() {
+        for (i, f) in FORMATS.iter().enumerate() {
+            for e in f.extensions {
+                assert_eq!(*e, e.to_ascii_lowercase(), "{}", f.name);
+                let path = PathBuf::from(format!("take.{}", e.to_ascii_uppercase()));
+                let found = SequenceFormat::of(&path).map(|g| g.name);
+                assert_eq!(found, Some(f.name), "{e} is claimed by one format only");
+                assert!(
+                    FORMATS[i + 1..].iter().all(|g| !g.extensions.contains(e)),
+                    "{e} twice"
+                );
+            }
+        }
+        assert!(SequenceFormat::of(Path::new("notes.txt")).is_none());
+        assert!(SequenceFormat::of(Path::new("obj")).is_none());
+        // The messages list the formats from the table; with today's three they read so.
+        assert_eq!(
+            any_sequence(),
+            "a folder of .obj frames, an .npy file or a .glb/.gltf file"
+        );
+        assert_eq!(frame_kinds(), ".obj");
+        assert_eq!(file_kinds(), ".npy or .glb/.gltf");
+        assert_eq!(a_file_kind(), "an .npy or .glb/.gltf file");
+        assert_eq!(
+            layout_hint(),
+            "<root>/<person>/<expression>/ for obj frames, <root>/<person>/<expression>.npy for \
+             arrays, <root>/<person>/<expression>.glb for glTF"
+        );
+        assert_eq!(or_list(["a".to_owned()]), "a");
+    }
+}

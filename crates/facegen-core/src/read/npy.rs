@@ -1,0 +1,279 @@
+//! npy sequences: one array per sequence, `<person>/<expression>.npy`, shape
+//! `(frames, vertices, 3)`, float32 or float64, in the data's units.
+//!
+//! npy files may be little- or big-endian, C or Fortran order; they must have exactly the
+//! `frames x vertices x 3` values their header announces. The array holds no faces: they come
+//! from the dataset's `topology.obj`, which must exist. Values are stored once, as `f32`: a
+//! float64 array is converted in chunks of 64 Ki values, so no second full copy is ever held;
+//! a value that is not finite (or outside the float32 range) is an error naming its frame,
+//! vertex and coordinate.
+
+use std::fs::File;
+use std::io::{Read, Seek, SeekFrom};
+use std::path::{Path, PathBuf};
+
+use ndarray_npy::npy::header::Header as NpyFileHeader;
+
+use crate::error::{Error, Result};
+
+use super::format::SequenceFile;
+
+/// Reads an npy header: the npy entry of the format table. An fps asked for does not change
+/// what is read.
+pub(super) fn open(path: &Path, _fps: Option<f32>) -> Result<Box<dyn SequenceFile>> {
+    Ok(Box::new(NpyHeader::read(path)?))
+}
+
+/// How many values an npy chunk converts at once.
+const NPY_CHUNK: usize = 64 * 1024;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum NpyFloat {
+    F32,
+    F64,
+}
+
+/// What an npy header says, checked against the file's size.
+#[derive(Debug)]
+struct NpyHeader {
+    path: PathBuf,
+    float: NpyFloat,
+    little_endian: bool,
+    fortran: bool,
+    frames: usize,
+    vertices: usize,
+    data_offset: u64,
+}
+
+impl NpyHeader {
+    fn read(path: &Path) -> Result<Self> {
+        let mut file = File::open(path).map_err(|e| Error::io(path, e))?;
+        let header = NpyFileHeader::from_reader(&mut file)
+            .map_err(|e| Error::format(path, format!("not a readable .npy file: {e}")))?;
+        let data_offset = file.stream_position().map_err(|e| Error::io(path, e))?;
+        let file_len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+
+        let descr = header.type_descriptor.as_string().map(String::as_str);
+        let (order, float) = match descr.map(|d| d.split_at_checked(1)) {
+            Some(Some((order @ ("<" | ">" | "="), "f4"))) => (order, NpyFloat::F32),
+            Some(Some((order @ ("<" | ">" | "="), "f8"))) => (order, NpyFloat::F64),
+            _ => {
+                return Err(Error::format(
+                    path,
+                    format!(
+                        "expected float32 or float64 values (dtype '<f4' or '<f8'), found dtype {}",
+                        header.type_descriptor
+                    ),
+                ));
+            }
+        };
+        let little_endian = match order {
+            "<" => true,
+            ">" => false,
+            _ => cfg!(target_endian = "little"),
+        };
+        let [frames, vertices, 3] = header.shape[..] else {
+            return Err(Error::format(
+                path,
+                format!(
+                    "expected shape (frames, vertices, 3), found {:?}",
+                    header.shape
+                ),
+            ));
+        };
+        let size = match float {
+            NpyFloat::F32 => 4,
+            NpyFloat::F64 => 8,
+        };
+        let data_len = frames
+            .checked_mul(vertices)
+            .and_then(|n| n.checked_mul(3 * size))
+            .and_then(|n| u64::try_from(n).ok());
+        let found = file_len.saturating_sub(data_offset);
+        if data_len != Some(found) {
+            return Err(Error::format(
+                path,
+                format!(
+                    "the header announces shape ({frames}, {vertices}, 3), which needs {} bytes \
+                     of data, but the file holds {found}",
+                    data_len.map_or_else(|| "too many".to_owned(), |n| n.to_string())
+                ),
+            ));
+        }
+        if vertices == 0 {
+            return Err(Error::format(path, "the frames have no vertices"));
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            float,
+            little_endian,
+            fortran: header.layout.is_fortran(),
+            frames,
+            vertices,
+            data_offset,
+        })
+    }
+
+    fn convert<const N: usize>(
+        &self,
+        file: &mut File,
+        out: &mut [f32],
+        buf: &mut Vec<u8>,
+        decode: impl Fn([u8; N]) -> f64,
+    ) -> Result<()> {
+        let (frames, vertices) = (self.frames, self.vertices);
+        let total = out.len();
+        let mut done = 0;
+        while done < total {
+            let n = NPY_CHUNK.min(total - done);
+            buf.resize(n * N, 0);
+            file.read_exact(&mut buf[..n * N])
+                .map_err(|e| Error::io(&self.path, e))?;
+            let (values, _) = buf[..n * N].as_chunks::<N>();
+            for (i, bytes) in values.iter().enumerate() {
+                let index = done + i;
+                // In file order; Fortran order runs the frame index fastest.
+                let dest = if self.fortran {
+                    let (t, rest) = (index % frames, index / frames);
+                    let (v, k) = (rest % vertices, rest / vertices);
+                    (t * vertices + v) * 3 + k
+                } else {
+                    index
+                };
+                let wide = decode(*bytes);
+                let value = wide as f32;
+                if !value.is_finite() {
+                    return Err(self.non_finite(dest, wide));
+                }
+                out[dest] = value;
+            }
+            done += n;
+        }
+        Ok(())
+    }
+
+    fn non_finite(&self, dest: usize, value: f64) -> Error {
+        let per_frame = 3 * self.vertices;
+        let (frame, vertex, axis) = (
+            dest / per_frame,
+            dest % per_frame / 3,
+            ["x", "y", "z"][dest % 3],
+        );
+        let what = if value.is_finite() {
+            "is outside the float32 range"
+        } else {
+            "is not finite"
+        };
+        Error::format(
+            &self.path,
+            format!(
+                "frame {frame}, vertex {vertex} (0-based): the {axis} coordinate {value} {what}"
+            ),
+        )
+    }
+}
+
+impl SequenceFile for NpyHeader {
+    fn frame_count(&self) -> usize {
+        self.frames
+    }
+
+    fn vertex_count(&self) -> usize {
+        self.vertices
+    }
+
+    /// Reads all values into `out` (C order, `f32`), converting chunk by chunk.
+    fn read_into(&self, out: &mut [f32], buf: &mut Vec<u8>) -> Result<()> {
+        let io = |e| Error::io(&self.path, e);
+        let mut file = File::open(&self.path).map_err(io)?;
+        file.seek(SeekFrom::Start(self.data_offset)).map_err(io)?;
+        let little = self.little_endian;
+        match self.float {
+            NpyFloat::F32 => self.convert::<4>(&mut file, out, buf, |b| {
+                f64::from(if little {
+                    f32::from_le_bytes(b)
+                } else {
+                    f32::from_be_bytes(b)
+                })
+            }),
+            NpyFloat::F64 => self.convert::<8>(&mut file, out, buf, |b| {
+                if little {
+                    f64::from_le_bytes(b)
+                } else {
+                    f64::from_be_bytes(b)
+                }
+            }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use ndarray::{Array3, ShapeBuilder};
+
+    use crate::read::fixtures::{err_text, frame_obj, npy, write};
+    use crate::read::{TOPOLOGY_FILE, read_dataset, read_sequence};
+
+    #[test]
+    fn npy_f32_f64_and_fortran_order_are_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        write(&root.join(TOPOLOGY_FILE), &frame_obj(0, 4));
+        let values = |t: usize, v: usize, k: usize| (t * 100 + v * 10 + k) as f64 + 0.25;
+        let f64s = Array3::from_shape_fn((3, 4, 3), |(t, v, k)| values(t, v, k));
+        let f32s = f64s.mapv(|x| x as f32);
+        let fortran = Array3::from_shape_fn((3, 4, 3).f(), |(t, v, k)| values(t, v, k) as f32);
+        assert!(!fortran.is_standard_layout());
+        npy(&root.join("A/wide.npy"), &f64s);
+        npy(&root.join("A/narrow.npy"), &f32s);
+        npy(&root.join("A/fortran.npy"), &fortran);
+        let data = read_dataset(root).unwrap();
+        let expected = f32s.as_slice().unwrap();
+        assert_eq!(data.sequences.len(), 3);
+        for s in &data.sequences {
+            assert_eq!((s.frames.count, s.frames.vertex_count), (3, 4));
+            assert_eq!(s.frames.positions, expected, "{}", s.expression);
+        }
+        // Given directly, the topology is found in the parent folder.
+        let (topology, frames) = read_sequence(&root.join("A/wide.npy")).unwrap();
+        assert_eq!(topology.faces, vec![vec![0, 1, 2, 3]]);
+        assert_eq!(frames.positions, expected);
+    }
+
+    #[test]
+    fn npy_problems_are_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        let seq = Array3::<f32>::zeros((3, 4, 3));
+        npy(&root.join("A/smile.npy"), &seq);
+        let e = err_text(read_dataset(root));
+        assert!(e.contains("smile.npy") && e.contains(TOPOLOGY_FILE), "{e}");
+        let e = err_text(read_sequence(&root.join("A/smile.npy")));
+        let here = root.join("A").join(TOPOLOGY_FILE);
+        let above = root.join(TOPOLOGY_FILE);
+        assert!(
+            e.contains(&here.display().to_string()) && e.contains(&above.display().to_string()),
+            "{e}"
+        );
+
+        write(&root.join(TOPOLOGY_FILE), &frame_obj(0, 5));
+        let e = err_text(read_dataset(root));
+        assert!(
+            e.contains("smile.npy") && e.contains("has 4 vertices") && e.contains("expected 5"),
+            "{e}"
+        );
+
+        write(&root.join(TOPOLOGY_FILE), &frame_obj(0, 4));
+        let mut bad = Array3::<f64>::zeros((3, 4, 3));
+        bad[[2, 1, 2]] = f64::NAN;
+        npy(&root.join("A/smile.npy"), &bad);
+        let e = err_text(read_dataset(root));
+        assert!(
+            e.contains("frame 2, vertex 1") && e.contains("z coordinate"),
+            "{e}"
+        );
+
+        npy(&root.join("A/smile.npy"), &Array3::<f32>::zeros((2, 4, 3)));
+        assert!(err_text(read_dataset(root)).contains("at least 3 frames, found 2"));
+    }
+}
