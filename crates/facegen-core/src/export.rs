@@ -22,11 +22,11 @@ use ndarray::ArrayView3;
 use ndarray_npy::WriteNpyExt;
 use rayon::prelude::*;
 
+use crate::dataset::Frames;
 use crate::error::{Error, Result};
 use crate::fs::{create_temp_dir, sibling, write_atomically, write_to};
 use crate::mesh::Topology;
 use crate::model::Model;
-use crate::read::Frames;
 use crate::synthesize::Synthesis;
 
 pub mod gltf;

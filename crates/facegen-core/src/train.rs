@@ -14,6 +14,7 @@ use rayon::prelude::*;
 
 use crate::align::{Rigid, robust_fit, stride_for};
 use crate::config::TrainConfig;
+use crate::dataset::{Dataset, Sequence};
 use crate::decompose::hosvd;
 use crate::embed::{TimingCurve, phases};
 use crate::geometry::geometry_model;
@@ -22,7 +23,6 @@ use crate::kernel::KernelSpace;
 use crate::map::apply_solver;
 use crate::mesh::vertex_errors;
 use crate::model::{FitError, Model};
-use crate::read::{Dataset, Sequence};
 use crate::synthesize::{Mix, Synthesis};
 use crate::{Error, Result};
 
