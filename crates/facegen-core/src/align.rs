@@ -9,6 +9,12 @@
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
+use crate::read::Sequence;
+
+/// Vertices used per frame for pose estimation (every k-th vertex of the mesh, see
+/// [`stride_for`]).
+pub const POSE_VERTICES: usize = 4000;
+
 /// A rigid transform `y = R x + t`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Rigid {
@@ -145,6 +151,96 @@ pub fn weighted_kabsch(src: &[Vector3<f64>], dst: &[Vector3<f64>], weights: &[f6
 #[must_use]
 pub fn stride_for(vertex_count: usize, target: usize) -> usize {
     vertex_count.div_ceil(target.max(1)).max(1)
+}
+
+/// A person's neutral face: the robust mean of the first and last frames of all their
+/// sequences (`row`), each aligned onto the first one; also each sequence's first-frame pose
+/// (`neutral_from_world`).
+#[must_use]
+pub fn person_neutral(row: &[&Sequence], stride: usize, iters: usize) -> (Vec<f32>, Vec<Rigid>) {
+    let reference = row[0].frames.frame(0);
+    let ends: Vec<&[f32]> = row
+        .iter()
+        .flat_map(|s| [s.frames.frame(0), s.frames.frame(s.frames.count - 1)])
+        .collect();
+    let mut neutral = reference.to_vec();
+    let mut poses = vec![Rigid::identity(); ends.len()];
+    // Twice: onto the first frame, then onto the mean of the aligned neutral frames.
+    for _ in 0..2 {
+        let target = neutral.clone();
+        let mut sum = vec![0.0_f64; neutral.len()];
+        let mut aligned = vec![0.0_f32; neutral.len()];
+        for (frame, pose) in ends.iter().zip(poses.iter_mut()) {
+            *pose = robust_fit(frame, &target, stride, iters, pose);
+            pose.apply_into(frame, &mut aligned);
+            for (s, a) in sum.iter_mut().zip(&aligned) {
+                *s += f64::from(*a);
+            }
+        }
+        neutral = sum.iter().map(|s| (s / ends.len() as f64) as f32).collect();
+    }
+    let first_frames = poses.iter().step_by(2).copied().collect();
+    (neutral, first_frames)
+}
+
+/// A person's neutral face moved onto the `canonical` face (robust rigid fit), and each
+/// sequence's first-frame pose (`neutral_from_world`) turned into `canonical_from_world`: a warm
+/// start for its [`track`].
+#[must_use]
+pub fn onto_canonical(
+    neutral: &[f32],
+    poses: &[Rigid],
+    canonical: &[f32],
+    stride: usize,
+    iters: usize,
+) -> (Vec<f32>, Vec<Rigid>) {
+    let to_canonical = robust_fit(neutral, canonical, stride, iters, &Rigid::identity());
+    let mut n = vec![0.0; neutral.len()];
+    to_canonical.apply_into(neutral, &mut n);
+    (
+        n,
+        poses.iter().map(|p| to_canonical.then_after(p)).collect(),
+    )
+}
+
+/// A sequence with its head motion removed (Eq. 1-2).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Track {
+    /// Facial motion `m_t = T_t^{-1} y_t - n` relative to the neutral face `n`, canonical frame,
+    /// T x 3V row-major, data units.
+    pub motion: Vec<f32>,
+    /// `T_t` of every frame.
+    pub world_from_canonical: Vec<Rigid>,
+}
+
+/// Tracks every frame of `sequence` onto `neutral` (canonical frame): a robust fit per frame,
+/// warm-started from the previous frame's pose, the first from `first` (`canonical_from_world`,
+/// from [`onto_canonical`]).
+#[must_use]
+pub fn track(
+    sequence: &Sequence,
+    neutral: &[f32],
+    first: &Rigid,
+    stride: usize,
+    iters: usize,
+) -> Track {
+    let n = neutral.len();
+    let mut motion = vec![0.0_f32; sequence.frames.count * n];
+    let mut world_from_canonical = Vec::with_capacity(sequence.frames.count);
+    let mut pose = *first;
+    for (t, m) in motion.chunks_exact_mut(n).enumerate() {
+        let frame = sequence.frames.frame(t);
+        pose = robust_fit(frame, neutral, stride, iters, &pose);
+        pose.apply_into(frame, m);
+        for (x, &b) in m.iter_mut().zip(neutral) {
+            *x -= b;
+        }
+        world_from_canonical.push(pose.inverse());
+    }
+    Track {
+        motion,
+        world_from_canonical,
+    }
 }
 
 #[cfg(test)]

@@ -10,7 +10,9 @@
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
+use crate::Result;
 use crate::align::Rigid;
+use crate::map::{KernelSpace, apply_solver};
 
 /// Floats per head-pose sample.
 pub const POSE_DIM: usize = 7;
@@ -121,6 +123,27 @@ pub fn pose_samples(poses: &[Rigid], pivot: Vector3<f64>) -> Vec<f32> {
         out.extend([r.x, r.y, r.z, q.i, q.j, q.k, q.w].map(|v| v as f32));
     }
     out
+}
+
+/// GRBF coefficients (K x 7, Eq. 6) of a head-pose track (`world_from_canonical` per frame)
+/// about `pivot`, mapped at normalized time `t / (T - 1)`: the head keeps moving while the face
+/// holds still, so its track is not mapped at the face's phase.
+pub fn head_coefficients(
+    world_from_canonical: &[Rigid],
+    pivot: Vector3<f64>,
+    kernel: &KernelSpace,
+    smoothing: f64,
+) -> Result<Vec<f32>> {
+    let frames = world_from_canonical.len();
+    let tau: Vec<f64> = (0..frames)
+        .map(|t| t as f64 / (frames - 1) as f64)
+        .collect();
+    let solver = kernel.solver(&tau, smoothing)?;
+    Ok(apply_solver(
+        &solver,
+        &pose_samples(world_from_canonical, pivot),
+        POSE_DIM,
+    ))
 }
 
 #[cfg(test)]

@@ -42,6 +42,7 @@ pub mod crossval;
 pub mod decompose;
 pub mod embed;
 pub mod estimate;
+pub mod evaluate;
 pub mod export;
 pub mod geometry;
 pub mod head;

@@ -12,21 +12,19 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
-use crate::align::{Rigid, robust_fit, stride_for};
+use crate::align::{
+    POSE_VERTICES, Rigid, Track, onto_canonical, person_neutral, stride_for, track,
+};
 use crate::config::TrainConfig;
 use crate::decompose::hosvd;
 use crate::embed::{TimingCurve, phases};
+use crate::evaluate::reconstruction_error;
 use crate::geometry::geometry_model;
-use crate::head::{POSE_DIM, estimate_pivot, pose_samples};
-use crate::map::{KernelSpace, apply_solver};
-use crate::mesh::vertex_errors;
+use crate::head::{estimate_pivot, head_coefficients};
+use crate::map::KernelSpace;
 use crate::model::{FitError, Model};
 use crate::read::{Dataset, Sequence};
-use crate::synthesize::{Mix, Synthesis};
 use crate::{Error, Result};
-
-/// Vertices used per frame for pose estimation (every k-th vertex of the mesh).
-pub(crate) const POSE_VERTICES: usize = 4000;
 
 /// A training stage, for progress reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -237,38 +235,6 @@ pub fn train_with(
     Ok((model, TrainReport { times, sequences }))
 }
 
-/// Mean / max per-vertex error of the model's synthesis of cell (p, e) against `sequence`,
-/// world coordinates, at the sequence's frame count.
-pub fn reconstruction_error(
-    model: &Model,
-    p: usize,
-    e: usize,
-    sequence: &Sequence,
-) -> Result<FitError> {
-    let frames = sequence.frames.count;
-    let synth = model.synthesize(&Synthesis {
-        from: Mix::cell(model, p, e),
-        to: None,
-        frames,
-        timing: None,
-        head_motion: true,
-    })?;
-    let n = 3 * model.vertex_count();
-    let (mut mean, mut max) = (0.0_f64, 0.0_f64);
-    for t in 0..frames {
-        let (m, x) = vertex_errors(
-            &synth.positions[t * n..(t + 1) * n],
-            sequence.frames.frame(t),
-        );
-        mean += m;
-        max = max.max(x);
-    }
-    Ok(FitError {
-        mean: mean / frames as f64,
-        max,
-    })
-}
-
 /// The dataset's sequences as a persons x expressions grid; every cell must be filled once.
 fn cell_grid<'a>(
     dataset: &'a Dataset,
@@ -332,69 +298,21 @@ fn cell_grid<'a>(
     Ok(grid)
 }
 
-/// A person's neutral face: the robust mean of the first and last frames of all their
-/// sequences, each aligned onto the first one; also each sequence's first-frame pose
-/// (`neutral_from_world`).
-pub(crate) fn person_neutral(
-    row: &[&Sequence],
-    stride: usize,
-    iters: usize,
-) -> (Vec<f32>, Vec<Rigid>) {
-    let reference = row[0].frames.frame(0);
-    let ends: Vec<&[f32]> = row
-        .iter()
-        .flat_map(|s| [s.frames.frame(0), s.frames.frame(s.frames.count - 1)])
-        .collect();
-    let mut neutral = reference.to_vec();
-    let mut poses = vec![Rigid::identity(); ends.len()];
-    // Twice: onto the first frame, then onto the mean of the aligned neutral frames.
-    for _ in 0..2 {
-        let target = neutral.clone();
-        let mut sum = vec![0.0_f64; neutral.len()];
-        let mut aligned = vec![0.0_f32; neutral.len()];
-        for (frame, pose) in ends.iter().zip(poses.iter_mut()) {
-            *pose = robust_fit(frame, &target, stride, iters, pose);
-            pose.apply_into(frame, &mut aligned);
-            for (s, a) in sum.iter_mut().zip(&aligned) {
-                *s += f64::from(*a);
-            }
-        }
-        neutral = sum.iter().map(|s| (s / ends.len() as f64) as f32).collect();
-    }
-    let first_frames = poses.iter().step_by(2).copied().collect();
-    (neutral, first_frames)
-}
-
-/// A person's neutral face moved onto the `canonical` face (robust rigid fit), and each
-/// sequence's first-frame pose (`neutral_from_world`) turned into `canonical_from_world`: a warm
-/// start for its track.
-pub(crate) fn onto_canonical(
-    neutral: &[f32],
-    poses: &[Rigid],
-    canonical: &[f32],
-    stride: usize,
-    iters: usize,
-) -> (Vec<f32>, Vec<Rigid>) {
-    let to_canonical = robust_fit(neutral, canonical, stride, iters, &Rigid::identity());
-    let mut n = vec![0.0; neutral.len()];
-    to_canonical.apply_into(neutral, &mut n);
-    (
-        n,
-        poses.iter().map(|p| to_canonical.then_after(p)).collect(),
-    )
-}
-
-pub(crate) struct CellFit {
+/// One training sequence after stages 1-2 (Eq. 1-6), with the thread time each took.
+struct CellFit {
     /// GRBF coefficients, K x 3V.
-    pub(crate) motion: Vec<f32>,
-    pub(crate) world_from_canonical: Vec<Rigid>,
-    pub(crate) timing: TimingCurve,
+    motion: Vec<f32>,
+    world_from_canonical: Vec<Rigid>,
+    timing: TimingCurve,
     align: Duration,
     embed: Duration,
     map: Duration,
 }
 
-pub(crate) fn fit_sequence(
+/// Head pose of every frame and motion ([`track`]), phase ([`phases`], Eq. 3) and GRBF
+/// coefficients (Eq. 6) of one sequence. The aligned motion lives only while its coefficients
+/// are fitted.
+fn fit_sequence(
     sequence: &Sequence,
     neutral: &[f32],
     first: &Rigid,
@@ -403,30 +321,26 @@ pub(crate) fn fit_sequence(
     stride: usize,
 ) -> Result<CellFit> {
     let t0 = Instant::now();
-    let frames = sequence.frames.count;
-    let n = neutral.len();
-    let mut motion = vec![0.0_f32; frames * n];
-    let mut world_from_canonical = Vec::with_capacity(frames);
-    let mut pose = *first;
-    for (t, m) in motion.chunks_exact_mut(n).enumerate() {
-        let frame = sequence.frames.frame(t);
-        pose = robust_fit(frame, neutral, stride, config.align_iterations, &pose);
-        pose.apply_into(frame, m);
-        for (x, &b) in m.iter_mut().zip(neutral) {
-            *x -= b;
-        }
-        world_from_canonical.push(pose.inverse());
-    }
+    let Track {
+        motion,
+        world_from_canonical,
+    } = track(sequence, neutral, first, stride, config.align_iterations);
     let align = t0.elapsed();
     let t1 = Instant::now();
-    let u = phases(&motion, frames, n, config.phase_components);
+    let u = phases(
+        &motion,
+        sequence.frames.count,
+        neutral.len(),
+        config.phase_components,
+    );
     let embed = t1.elapsed();
     let t2 = Instant::now();
-    let solver = kernel.solver(&u, config.smoothing).map_err(|e| match e {
-        Error::Numeric(m) => Error::Numeric(format!("{}: {m}", sequence.source.display())),
-        other => other,
-    })?;
-    let coefficients = apply_solver(&solver, &motion, n);
+    let coefficients = kernel
+        .fit(&u, &motion, config.smoothing)
+        .map_err(|e| match e {
+            Error::Numeric(m) => Error::Numeric(format!("{}: {m}", sequence.source.display())),
+            other => other,
+        })?;
     let map = t2.elapsed();
     Ok(CellFit {
         motion: coefficients,
@@ -436,26 +350,6 @@ pub(crate) fn fit_sequence(
         embed,
         map,
     })
-}
-
-/// GRBF coefficients (K x 7) of a head-pose track (`world_from_canonical` per frame) about
-/// `pivot`, mapped at normalized time `t / (T - 1)`.
-pub(crate) fn head_coefficients(
-    world_from_canonical: &[Rigid],
-    pivot: Vector3<f64>,
-    kernel: &KernelSpace,
-    smoothing: f64,
-) -> Result<Vec<f32>> {
-    let frames = world_from_canonical.len();
-    let tau: Vec<f64> = (0..frames)
-        .map(|t| t as f64 / (frames - 1) as f64)
-        .collect();
-    let solver = kernel.solver(&tau, smoothing)?;
-    Ok(apply_solver(
-        &solver,
-        &pose_samples(world_from_canonical, pivot),
-        POSE_DIM,
-    ))
 }
 
 fn centroid(positions: &[f32]) -> Vector3<f64> {

@@ -30,23 +30,26 @@
 //! the person's neutral face in a re-decomposed geometry model (Eq. 12-13), and per-cell timing
 //! curves and frame counts.
 
+mod add_person;
+mod simplex;
+
+pub use add_person::{AddedPerson, add_person};
+pub use simplex::simplex_least_squares;
+
 use std::path::{Path, PathBuf};
 
-use nalgebra::{DMatrix, SymmetricEigen, Vector3};
+use nalgebra::{DMatrix, Vector3};
 use rayon::prelude::*;
 
-use crate::align::stride_for;
+use crate::align::{POSE_VERTICES, Track, onto_canonical, person_neutral, stride_for, track};
 use crate::decompose::Tucker;
-use crate::embed::TimingCurve;
-use crate::geometry::{geometry_model, neutral_into};
+use crate::embed::{TimingCurve, phases};
+use crate::geometry::neutral_into;
+use crate::head::head_coefficients;
 use crate::map::{KernelSpace, cycle_gram, evaluate_into};
 use crate::mesh::vertex_errors;
-use crate::model::{FitError, Model};
+use crate::model::Model;
 use crate::read::{MIN_FRAMES, Sequence};
-use crate::train::{
-    POSE_VERTICES, fit_sequence, head_coefficients, onto_canonical, person_neutral,
-    reconstruction_error,
-};
 use crate::{Error, Result};
 
 /// Columns per parallel block of [`MotionMetric::apply`].
@@ -160,20 +163,25 @@ pub fn observe(model: &Model, sequences: &[&Sequence]) -> Result<PersonObservati
         .par_iter()
         .zip(firsts.par_iter())
         .map(|(s, first)| {
-            let fit = fit_sequence(s, &neutral, first, &model.kernel, config, stride)?;
-            // The aligned motion again, from the fitted poses (training does not keep it).
-            let n = neutral.len();
-            let mut motion = vec![0.0_f32; s.frames.count * n];
-            for (t, m) in motion.chunks_exact_mut(n).enumerate() {
-                fit.world_from_canonical[t]
-                    .inverse()
-                    .apply_into(s.frames.frame(t), m);
-                for (x, &b) in m.iter_mut().zip(&neutral) {
-                    *x -= b;
-                }
-            }
+            let Track {
+                motion,
+                world_from_canonical,
+            } = track(s, &neutral, first, stride, config.align_iterations);
+            let phases = phases(
+                &motion,
+                s.frames.count,
+                neutral.len(),
+                config.phase_components,
+            );
+            let coefficients = model
+                .kernel
+                .fit(&phases, &motion, config.smoothing)
+                .map_err(|e| match e {
+                    Error::Numeric(m) => Error::Numeric(format!("{}: {m}", s.source.display())),
+                    other => other,
+                })?;
             let head = head_coefficients(
-                &fit.world_from_canonical,
+                &world_from_canonical,
                 pivot,
                 &model.kernel,
                 config.smoothing,
@@ -181,9 +189,14 @@ pub fn observe(model: &Model, sequences: &[&Sequence]) -> Result<PersonObservati
             Ok(Observation {
                 source: s.source.clone(),
                 frames: s.frames.count,
-                phases: fit.timing.samples.iter().map(|&u| f64::from(u)).collect(),
+                // The phases as the model stores them (f32), as training keeps them.
+                phases: TimingCurve::new(&phases)
+                    .samples
+                    .iter()
+                    .map(|&u| f64::from(u))
+                    .collect(),
                 motion,
-                coefficients: fit.motion,
+                coefficients,
                 head,
             })
         })
@@ -408,73 +421,7 @@ impl<'a> TuckerCells<'a> {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Eq. 17 on a cell space
-
-/// `\min_\alpha \alpha^T H \alpha - 2 b^T \alpha` over the probability simplex
-/// (`\alpha \ge 0`, `\sum \alpha = 1`): accelerated projected gradient (FISTA with restart),
-/// step `1 / (2 \lambda_{max}(H))`, until no weight moves by more than 1e-12.
-#[must_use]
-pub fn simplex_least_squares(h: &DMatrix<f64>, b: &[f64]) -> Vec<f64> {
-    let n = b.len();
-    if n == 1 {
-        return vec![1.0];
-    }
-    let lmax = SymmetricEigen::new(h.clone()).eigenvalues.max();
-    if !(lmax.is_finite() && lmax > 0.0) {
-        return vec![1.0 / n as f64; n];
-    }
-    let step = 0.5 / lmax;
-    let gradient = |x: &[f64]| -> Vec<f64> {
-        (0..n)
-            .map(|i| 2.0 * ((0..n).map(|j| h[(i, j)] * x[j]).sum::<f64>() - b[i]))
-            .collect()
-    };
-    let mut x = vec![1.0 / n as f64; n];
-    let mut y = x.clone();
-    let mut t = 1.0_f64;
-    for _ in 0..100_000 {
-        let g = gradient(&y);
-        let next = project_simplex(
-            &y.iter()
-                .zip(&g)
-                .map(|(v, d)| v - step * d)
-                .collect::<Vec<_>>(),
-        );
-        let moved: Vec<f64> = next.iter().zip(&x).map(|(a, b)| a - b).collect();
-        let change = moved.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
-        // Restart the momentum when it points uphill.
-        let uphill = g.iter().zip(&moved).map(|(a, b)| a * b).sum::<f64>() > 0.0;
-        let t_next = if uphill {
-            1.0
-        } else {
-            f64::midpoint(1.0, (1.0 + 4.0 * t * t).sqrt())
-        };
-        let beta = if uphill { 0.0 } else { (t - 1.0) / t_next };
-        y = next.iter().zip(&moved).map(|(a, d)| a + beta * d).collect();
-        x = next;
-        t = t_next;
-        if change < 1e-12 {
-            break;
-        }
-    }
-    x
-}
-
-/// Euclidean projection onto the probability simplex (sort-based, Duchi et al. 2008).
-fn project_simplex(v: &[f64]) -> Vec<f64> {
-    let mut u = v.to_vec();
-    u.sort_by(|a, b| b.total_cmp(a));
-    let mut sum = 0.0;
-    let mut theta = 0.0;
-    for (j, &uj) in u.iter().enumerate() {
-        sum += uj;
-        let candidate = (sum - 1.0) / (j + 1) as f64;
-        if uj - candidate > 0.0 {
-            theta = candidate;
-        }
-    }
-    v.iter().map(|x| (x - theta).max(0.0)).collect()
-}
+// Eq. 17 on a cell space (convex weights by [`simplex_least_squares`])
 
 impl CellSpace {
     fn cell(&self, p: usize, j: usize) -> usize {
@@ -695,380 +642,10 @@ impl<'a> Estimator<'a> {
     }
 }
 
-// ---------------------------------------------------------------------------------------------
-// A new person
-
-/// What [`add_person`] estimated.
-#[derive(Clone, Debug, PartialEq)]
-pub struct AddedPerson {
-    /// Expression type of each sequence (given, or classified by Eq. 17).
-    pub expressions: Vec<usize>,
-    /// Whether each type was classified (true) or given (false).
-    pub classified: Vec<bool>,
-    /// Convex weights over the model's persons of the new motion style and head-motion style.
-    pub style_weights: Vec<f64>,
-    pub head_style_weights: Vec<f64>,
-    /// RMS per-vertex motion residual of the style fit over all the sequences (data units).
-    pub residual: f64,
-    /// Reconstruction error of the new model's cells for the performed types (world
-    /// coordinates, head motion included, data units), in the order of `expressions`.
-    pub fit: Vec<FitError>,
-}
-
-/// A copy of `model` with a new person `name` whose style (motion and head motion), neutral
-/// geometry and timing are estimated from their `sequences`. `expressions[i]` names the type of
-/// sequence `i` (an index into the model's expressions) or `None` to classify it (Eq. 17).
-/// Each type may be performed at most once.
-///
-/// The new person's cells for types they did not perform take the training persons' mean timing
-/// curve and frame count, and a fit error of zero (there is nothing to compare with).
-pub fn add_person(
-    model: &Model,
-    name: &str,
-    sequences: &[&Sequence],
-    expressions: &[Option<usize>],
-) -> Result<(Model, AddedPerson)> {
-    let name = check_new_person(model, name, sequences.len(), expressions)?;
-    let estimator = Estimator::new(model)?;
-    let observed = observe(model, sequences)?;
-    let types = expression_types(model, &estimator, &observed, sequences, expressions)?;
-    let motion: Vec<&[f32]> = observed
-        .sequences
-        .iter()
-        .map(|o| o.coefficients.as_slice())
-        .collect();
-    let (alpha, r2) = style_of(&estimator.motion, &motion, &types);
-    let head: Vec<&[f32]> = observed
-        .sequences
-        .iter()
-        .map(|o| o.head.as_slice())
-        .collect();
-    let (head_alpha, _) = style_of(&estimator.head, &head, &types);
-
-    let mut new = model.clone();
-    new.persons.push(name.to_owned());
-    append_style(&mut new.motion, &alpha);
-    append_style(&mut new.head, &head_alpha);
-    let mut neutrals: Vec<Vec<f32>> = (0..model.persons().len())
-        .map(|p| model.geometry.cell(p, 0))
-        .collect();
-    neutrals.push(observed.neutral.clone());
-    new.geometry = geometry_model(&neutrals, model.config.style_rank)?;
-    let samples = model.frame_counts.iter().copied().max().unwrap_or(2);
-    let persons = model.persons().len();
-    let x = model.expressions().len();
-    for j in 0..x {
-        if let Some(i) = types.iter().position(|&t| t == j) {
-            new.timing.push(observed.sequences[i].timing());
-            new.frame_counts.push(observed.sequences[i].frames);
-        } else {
-            let curves: Vec<(&TimingCurve, f64)> =
-                (0..persons).map(|p| (model.timing(p, j), 1.0)).collect();
-            new.timing.push(TimingCurve::blend(&curves, samples));
-            let mean = (0..persons).map(|p| model.frame_count(p, j)).sum::<usize>() as f64
-                / persons as f64;
-            new.frame_counts.push((mean.round() as usize).max(2));
-        }
-        new.fit.push(FitError::default());
-    }
-    let mut fit = Vec::with_capacity(types.len());
-    for (s, &j) in sequences.iter().zip(&types) {
-        let e = reconstruction_error(&new, persons, j, s)?;
-        new.fit[persons * x + j] = e;
-        fit.push(e);
-    }
-    let vertices = sequences.len() as f64 * model.vertex_count() as f64;
-    let added = AddedPerson {
-        classified: expressions.iter().map(Option::is_none).collect(),
-        expressions: types,
-        style_weights: alpha,
-        head_style_weights: head_alpha,
-        residual: (r2.max(0.0) / vertices).sqrt(),
-        fit,
-    };
-    Ok((new, added))
-}
-
-/// The trimmed name, if it is new to the model and the labels fit the sequences.
-fn check_new_person<'n>(
-    model: &Model,
-    name: &'n str,
-    sequences: usize,
-    expressions: &[Option<usize>],
-) -> Result<&'n str> {
-    let name = name.trim();
-    if name.is_empty() {
-        return Err(Error::Config(
-            "the new person needs a non-empty name".into(),
-        ));
-    }
-    if model.person_index(name).is_some() {
-        return Err(Error::Config(format!(
-            "a person named '{name}' is already in the model ({}); choose another name",
-            model.persons().join(", ")
-        )));
-    }
-    if expressions.len() != sequences {
-        return Err(Error::Config(format!(
-            "{sequences} sequences but {} expression labels",
-            expressions.len()
-        )));
-    }
-    if let Some(&Some(j)) = expressions
-        .iter()
-        .find(|e| e.is_some_and(|j| j >= model.expressions().len()))
-    {
-        return Err(Error::Config(format!(
-            "expression index {j} is out of range"
-        )));
-    }
-    Ok(name)
-}
-
-/// Each sequence's type: given, or the best one by Eq. 17; each type at most once.
-fn expression_types(
-    model: &Model,
-    estimator: &Estimator<'_>,
-    observed: &PersonObservation,
-    sequences: &[&Sequence],
-    expressions: &[Option<usize>],
-) -> Result<Vec<usize>> {
-    let types: Vec<usize> = observed
-        .sequences
-        .iter()
-        .zip(expressions)
-        .map(|(o, given)| given.unwrap_or_else(|| estimator.analyze(o).expression))
-        .collect();
-    for (i, &j) in types.iter().enumerate() {
-        if let Some(k) = types[..i].iter().position(|&t| t == j) {
-            return Err(Error::Dataset(format!(
-                "{} and {} are both '{}' ({}); give each expression type at most once",
-                sequences[k].source.display(),
-                sequences[i].source.display(),
-                model.expressions[j],
-                if expressions[i].is_some() && expressions[k].is_some() {
-                    "as labelled"
-                } else {
-                    "as classified"
-                }
-            )));
-        }
-    }
-    Ok(types)
-}
-
-/// Convex style weights for coefficient matrices of known types, together (Eq. 17), and the
-/// summed squared residual.
-fn style_of(cells: &TuckerCells<'_>, coefficients: &[&[f32]], types: &[usize]) -> (Vec<f64>, f64) {
-    let x = cells.space.expressions;
-    let projections: Vec<Projection> = coefficients.iter().map(|c| cells.project(c)).collect();
-    let betas: Vec<Vec<f64>> = types.iter().map(|&j| one_hot(x, j)).collect();
-    let pairs: Vec<(&Projection, &[f64])> = projections
-        .iter()
-        .zip(&betas)
-        .map(|(p, b)| (p, b.as_slice()))
-        .collect();
-    cells.space.fit_style(&pairs)
-}
-
-/// Appends the style row `S^T \alpha` (a convex mix of the existing rows).
-fn append_style(t: &mut Tucker, alpha: &[f64]) {
-    let r1 = t.ranks[0];
-    let mut row = vec![0.0; r1];
-    for (p, &a) in alpha.iter().enumerate() {
-        for (o, &v) in row.iter_mut().zip(t.style_of(p)) {
-            *o += a * v;
-        }
-    }
-    t.style.extend(row);
-}
-
 #[cfg(test)]
 mod tests {
+    // Tests on the demo data (classification, add-person) are in tests/it/estimate.rs.
     use super::*;
-
-    use crate::demo::{DemoConfig, demo_dataset};
-    use crate::read::Dataset;
-    use crate::{Mix, TrainConfig, train};
-
-    fn demo_subset(keep: &[&str]) -> Dataset {
-        let mut d = demo_dataset(&DemoConfig::default());
-        d.sequences.retain(|s| keep.contains(&s.person.as_str()));
-        d
-    }
-
-    #[test]
-    fn training_sequences_are_classified_and_attributed_to_their_person() {
-        let data = demo_subset(&["alice", "bruno", "chen"]);
-        let model = train(&data, &TrainConfig::default()).unwrap();
-        let estimator = Estimator::new(&model).unwrap();
-        for (p, person) in model.persons().iter().enumerate() {
-            let row: Vec<&Sequence> = data
-                .sequences
-                .iter()
-                .filter(|s| &s.person == person)
-                .collect();
-            let observed = observe(&model, &row).unwrap();
-            for (s, o) in row.iter().zip(&observed.sequences) {
-                let a = estimator.analyze(o);
-                assert_eq!(
-                    model.expressions()[a.expression],
-                    s.expression,
-                    "{person}/{}",
-                    s.expression
-                );
-                assert!(
-                    a.style_weights[p] > 0.95,
-                    "{person}/{}: style weights {:?}",
-                    s.expression,
-                    a.style_weights
-                );
-                let sum: f64 = a.style_weights.iter().sum::<f64>();
-                assert!((sum - 1.0).abs() < 1e-9 && a.style_weights.iter().all(|&w| w >= 0.0));
-                assert!((a.expression_weights.iter().sum::<f64>() - 1.0).abs() < 1e-9);
-                // The right type fits far better than the others.
-                for (j, r) in a.residuals.iter().enumerate() {
-                    if j != a.expression {
-                        assert!(
-                            *r > 3.0 * a.residuals[a.expression],
-                            "{person}/{}: residuals {:?}",
-                            s.expression,
-                            a.residuals
-                        );
-                    }
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn added_person_carries_the_estimated_style_and_survives_the_model_file() {
-        let data = demo_dataset(&DemoConfig::default());
-        let model = train(&demo_subset(&["alice", "bruno"]), &TrainConfig::default()).unwrap();
-        let coy = data.sequence("chen", "coy_flirtation").unwrap();
-        let (added_model, added) = add_person(&model, "chen", &[coy], &[None]).unwrap();
-        let j = model.expression_index("coy_flirtation").unwrap();
-        let k = model.expression_index("devious_smirk").unwrap();
-        assert_eq!(added.expressions, vec![j]);
-        assert_eq!(added.classified, vec![true]);
-        assert_eq!(added_model.persons(), ["alice", "bruno", "chen"]);
-
-        // Its style is Eq. 17's estimate: its cell of an unseen type is the prediction from it.
-        let estimator = Estimator::new(&model).unwrap();
-        let observed = observe(&model, &[coy]).unwrap();
-        let analysis = estimator.analyze(&observed.sequences[0]);
-        let alpha = &analysis.candidate_styles[j];
-        for (a, b) in alpha.iter().zip(&added.style_weights) {
-            assert!(
-                (a - b).abs() < 1e-9,
-                "{alpha:?} vs {:?}",
-                added.style_weights
-            );
-        }
-        let predicted = estimator.predict(alpha, k);
-        let cell = added_model.motion_decomposition().cell(2, k);
-        let scale = predicted.iter().fold(0.0_f32, |m, v| m.max(v.abs()));
-        let diff = predicted
-            .iter()
-            .zip(&cell)
-            .fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
-        assert!(
-            diff < 1e-5 * scale,
-            "new cell differs from the prediction by {diff} (scale {scale})"
-        );
-
-        // Neutral geometry, timing and frame count of the performed type are the person's own;
-        // the training persons are unchanged.
-        let face = added_model.face(&Mix::cell(&added_model, 2, k));
-        let neutral_err = face
-            .neutral
-            .iter()
-            .zip(&observed.neutral)
-            .fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
-        assert!(neutral_err < 1e-4, "neutral differs by {neutral_err} cm");
-        assert_eq!(added_model.timing(2, j), &observed.sequences[0].timing());
-        assert_eq!(added_model.frame_count(2, j), coy.frames.count);
-        for p in 0..2 {
-            let before = model.face(&Mix::cell(&model, p, k));
-            let after = added_model.face(&Mix::cell(&added_model, p, k));
-            let d = before
-                .motion
-                .iter()
-                .zip(&after.motion)
-                .fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
-            let n = before
-                .neutral
-                .iter()
-                .zip(&after.neutral)
-                .fold(0.0_f32, |m, (a, b)| m.max((a - b).abs()));
-            assert!(
-                d < 1e-6 && n < 1e-4,
-                "person {p} changed: motion {d}, neutral {n}"
-            );
-        }
-        assert!(added.fit[0].mean > 0.0 && added.fit[0].mean.is_finite());
-
-        let reread = Model::from_bytes(&added_model.to_bytes().unwrap()).unwrap();
-        assert_eq!(reread, added_model);
-    }
-
-    #[test]
-    fn unusable_inputs_are_clear_errors() {
-        let data = demo_dataset(&DemoConfig::default());
-        let one = train(&demo_subset(&["alice"]), &TrainConfig::default()).unwrap();
-        let coy = data.sequence("chen", "coy_flirtation").unwrap();
-        let err = add_person(&one, "chen", &[coy], &[None])
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("one person") && err.contains("alice"), "{err}");
-        assert!(Estimator::new(&one).is_err());
-
-        let two = train(&demo_subset(&["alice", "bruno"]), &TrainConfig::default()).unwrap();
-        let err = add_person(&two, "bruno", &[coy], &[None])
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("already") && err.contains("bruno"), "{err}");
-
-        let mut short = coy.clone();
-        short.source = "elsewhere/smile.npy".into();
-        short.frames.vertex_count = 100;
-        short.frames.positions = vec![0.0; short.frames.count * 300];
-        let err = add_person(&two, "chen", &[&short], &[None])
-            .unwrap_err()
-            .to_string();
-        assert!(
-            err.contains("elsewhere/smile.npy")
-                && err.contains("100")
-                && err.contains(&two.vertex_count().to_string()),
-            "{err}"
-        );
-
-        let smirk = data.sequence("chen", "devious_smirk").unwrap();
-        let err = add_person(&two, "chen", &[coy, smirk], &[Some(0), Some(0)])
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("at most once"), "{err}");
-    }
-
-    #[test]
-    fn simplex_projection_lands_on_the_simplex() {
-        for v in [
-            vec![0.2, 0.3, 0.5],
-            vec![3.0, -1.0, 0.5],
-            vec![-2.0, -2.0, -2.0],
-            vec![0.9, 0.9],
-        ] {
-            let x = project_simplex(&v);
-            assert!(
-                (x.iter().sum::<f64>() - 1.0).abs() < 1e-12,
-                "{v:?} -> {x:?}"
-            );
-            assert!(x.iter().all(|&a| a >= 0.0));
-        }
-        // A point already on the simplex stays where it is.
-        let x = project_simplex(&[0.2, 0.3, 0.5]);
-        assert!((x[0] - 0.2).abs() < 1e-12 && (x[2] - 0.5).abs() < 1e-12);
-    }
 
     /// Random-ish vectors as cells, the Euclidean inner product.
     fn space_of(cells: &[Vec<f64>], persons: usize, expressions: usize) -> CellSpace {

@@ -1,0 +1,203 @@
+//! A new person from their performances: their style estimated by Eq. 17 and stored in a copy of
+//! the model as a new named person.
+//!
+//! The new style row is `S^T \alpha` in the motion decomposition with `\alpha` the convex weights
+//! that fit all the person's sequences together (each at its given or classified type); the
+//! head-motion style row is estimated the same way from the head tracks (Eq. 10-11); the person's
+//! neutral face joins a re-decomposed geometry model (Eq. 12-13); each performed type keeps the
+//! sequence's own timing curve and frame count, the others take the training persons' mean.
+
+use crate::decompose::Tucker;
+use crate::embed::TimingCurve;
+use crate::evaluate::reconstruction_error;
+use crate::geometry::geometry_model;
+use crate::model::{FitError, Model};
+use crate::read::Sequence;
+use crate::{Error, Result};
+
+use super::{Estimator, PersonObservation, Projection, TuckerCells, observe, one_hot};
+
+/// What [`add_person`] estimated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AddedPerson {
+    /// Expression type of each sequence (given, or classified by Eq. 17).
+    pub expressions: Vec<usize>,
+    /// Whether each type was classified (true) or given (false).
+    pub classified: Vec<bool>,
+    /// Convex weights over the model's persons of the new motion style and head-motion style.
+    pub style_weights: Vec<f64>,
+    pub head_style_weights: Vec<f64>,
+    /// RMS per-vertex motion residual of the style fit over all the sequences (data units).
+    pub residual: f64,
+    /// Reconstruction error of the new model's cells for the performed types (world
+    /// coordinates, head motion included, data units), in the order of `expressions`.
+    pub fit: Vec<FitError>,
+}
+
+/// A copy of `model` with a new person `name` whose style (motion and head motion), neutral
+/// geometry and timing are estimated from their `sequences`. `expressions[i]` names the type of
+/// sequence `i` (an index into the model's expressions) or `None` to classify it (Eq. 17).
+/// Each type may be performed at most once.
+///
+/// The new person's cells for types they did not perform take the training persons' mean timing
+/// curve and frame count, and a fit error of zero (there is nothing to compare with).
+pub fn add_person(
+    model: &Model,
+    name: &str,
+    sequences: &[&Sequence],
+    expressions: &[Option<usize>],
+) -> Result<(Model, AddedPerson)> {
+    let name = check_new_person(model, name, sequences.len(), expressions)?;
+    let estimator = Estimator::new(model)?;
+    let observed = observe(model, sequences)?;
+    let types = expression_types(model, &estimator, &observed, sequences, expressions)?;
+    let motion: Vec<&[f32]> = observed
+        .sequences
+        .iter()
+        .map(|o| o.coefficients.as_slice())
+        .collect();
+    let (alpha, r2) = style_of(&estimator.motion, &motion, &types);
+    let head: Vec<&[f32]> = observed
+        .sequences
+        .iter()
+        .map(|o| o.head.as_slice())
+        .collect();
+    let (head_alpha, _) = style_of(&estimator.head, &head, &types);
+
+    let mut new = model.clone();
+    new.persons.push(name.to_owned());
+    append_style(&mut new.motion, &alpha);
+    append_style(&mut new.head, &head_alpha);
+    let mut neutrals: Vec<Vec<f32>> = (0..model.persons().len())
+        .map(|p| model.geometry.cell(p, 0))
+        .collect();
+    neutrals.push(observed.neutral.clone());
+    new.geometry = geometry_model(&neutrals, model.config.style_rank)?;
+    let samples = model.frame_counts.iter().copied().max().unwrap_or(2);
+    let persons = model.persons().len();
+    let x = model.expressions().len();
+    for j in 0..x {
+        if let Some(i) = types.iter().position(|&t| t == j) {
+            new.timing.push(observed.sequences[i].timing());
+            new.frame_counts.push(observed.sequences[i].frames);
+        } else {
+            let curves: Vec<(&TimingCurve, f64)> =
+                (0..persons).map(|p| (model.timing(p, j), 1.0)).collect();
+            new.timing.push(TimingCurve::blend(&curves, samples));
+            let mean = (0..persons).map(|p| model.frame_count(p, j)).sum::<usize>() as f64
+                / persons as f64;
+            new.frame_counts.push((mean.round() as usize).max(2));
+        }
+        new.fit.push(FitError::default());
+    }
+    let mut fit = Vec::with_capacity(types.len());
+    for (s, &j) in sequences.iter().zip(&types) {
+        let e = reconstruction_error(&new, persons, j, s)?;
+        new.fit[persons * x + j] = e;
+        fit.push(e);
+    }
+    let vertices = sequences.len() as f64 * model.vertex_count() as f64;
+    let added = AddedPerson {
+        classified: expressions.iter().map(Option::is_none).collect(),
+        expressions: types,
+        style_weights: alpha,
+        head_style_weights: head_alpha,
+        residual: (r2.max(0.0) / vertices).sqrt(),
+        fit,
+    };
+    Ok((new, added))
+}
+
+/// The trimmed name, if it is new to the model and the labels fit the sequences.
+fn check_new_person<'n>(
+    model: &Model,
+    name: &'n str,
+    sequences: usize,
+    expressions: &[Option<usize>],
+) -> Result<&'n str> {
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(Error::Config(
+            "the new person needs a non-empty name".into(),
+        ));
+    }
+    if model.person_index(name).is_some() {
+        return Err(Error::Config(format!(
+            "a person named '{name}' is already in the model ({}); choose another name",
+            model.persons().join(", ")
+        )));
+    }
+    if expressions.len() != sequences {
+        return Err(Error::Config(format!(
+            "{sequences} sequences but {} expression labels",
+            expressions.len()
+        )));
+    }
+    if let Some(&Some(j)) = expressions
+        .iter()
+        .find(|e| e.is_some_and(|j| j >= model.expressions().len()))
+    {
+        return Err(Error::Config(format!(
+            "expression index {j} is out of range"
+        )));
+    }
+    Ok(name)
+}
+
+/// Each sequence's type: given, or the best one by Eq. 17; each type at most once.
+fn expression_types(
+    model: &Model,
+    estimator: &Estimator<'_>,
+    observed: &PersonObservation,
+    sequences: &[&Sequence],
+    expressions: &[Option<usize>],
+) -> Result<Vec<usize>> {
+    let types: Vec<usize> = observed
+        .sequences
+        .iter()
+        .zip(expressions)
+        .map(|(o, given)| given.unwrap_or_else(|| estimator.analyze(o).expression))
+        .collect();
+    for (i, &j) in types.iter().enumerate() {
+        if let Some(k) = types[..i].iter().position(|&t| t == j) {
+            return Err(Error::Dataset(format!(
+                "{} and {} are both '{}' ({}); give each expression type at most once",
+                sequences[k].source.display(),
+                sequences[i].source.display(),
+                model.expressions[j],
+                if expressions[i].is_some() && expressions[k].is_some() {
+                    "as labelled"
+                } else {
+                    "as classified"
+                }
+            )));
+        }
+    }
+    Ok(types)
+}
+
+/// Convex style weights for coefficient matrices of known types, together (Eq. 17), and the
+/// summed squared residual.
+fn style_of(cells: &TuckerCells<'_>, coefficients: &[&[f32]], types: &[usize]) -> (Vec<f64>, f64) {
+    let x = cells.space.expressions;
+    let projections: Vec<Projection> = coefficients.iter().map(|c| cells.project(c)).collect();
+    let betas: Vec<Vec<f64>> = types.iter().map(|&j| one_hot(x, j)).collect();
+    let pairs: Vec<(&Projection, &[f64])> = projections
+        .iter()
+        .zip(&betas)
+        .map(|(p, b)| (p, b.as_slice()))
+        .collect();
+    cells.space.fit_style(&pairs)
+}
+
+/// Appends the style row `S^T \alpha` (a convex mix of the existing rows).
+fn append_style(t: &mut Tucker, alpha: &[f64]) {
+    let r1 = t.ranks[0];
+    let mut row = vec![0.0; r1];
+    for (p, &a) in alpha.iter().enumerate() {
+        for (o, &v) in row.iter_mut().zip(t.style_of(p)) {
+            *o += a * v;
+        }
+    }
+    t.style.extend(row);
+}
