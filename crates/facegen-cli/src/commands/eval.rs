@@ -1,7 +1,7 @@
 //! `facegen eval`: per-sequence reconstruction error of a model against a dataset.
 
 use anyhow::{Result, bail};
-use facegen_core::train::reconstruction_error;
+use facegen_core::evaluate::reconstruction_error;
 use serde_json::json;
 
 use crate::cli::EvalArgs;
