@@ -449,6 +449,7 @@ fn resample(observation: &Observation, n: usize) -> Vec<f32> {
 
 #[cfg(test)]
 mod tests {
+    // Cross-validation on the demo data is tested in tests/it/crossval.rs.
     use super::*;
 
     fn observation(phases: Vec<f64>, values: &[f32]) -> Observation {
@@ -460,80 +461,6 @@ mod tests {
             coefficients: Vec::new(),
             head: Vec::new(),
         }
-    }
-
-    #[test]
-    fn leave_one_out_on_the_demo_data_classifies_everything_and_beats_the_mean() {
-        let data = crate::demo::demo_dataset(&crate::demo::DemoConfig::default());
-        let lines = std::sync::Mutex::new(Vec::new());
-        let r = crossval(&data, &CrossvalConfig::default(), &|l| {
-            lines.lock().unwrap().push(l.to_owned());
-        })
-        .unwrap();
-        assert_eq!(r.folds.len(), 3);
-        assert!(
-            lines
-                .lock()
-                .unwrap()
-                .iter()
-                .any(|l| l.contains("holding out chen"))
-        );
-        let (model, linear, total) = r.accuracy();
-        assert_eq!((model, linear, total), (9, 9, 9), "{r:#?}");
-        for f in &r.folds {
-            assert_eq!(f.trained_on.len(), 2);
-            assert!(!f.trained_on.contains(&f.person));
-            assert_eq!(
-                f.sequences.iter().map(|s| s.transfers.len()).sum::<usize>(),
-                6
-            );
-            let e = f.errors();
-            assert!(
-                e.model < e.mean,
-                "{}: model {} vs mean {}",
-                f.person,
-                e.model,
-                e.mean
-            );
-            assert!(
-                e.floor < 0.1 * e.model,
-                "{}: floor {} vs model {}",
-                f.person,
-                e.floor,
-                e.model
-            );
-            for s in &f.sequences {
-                assert!((s.style_weights.iter().sum::<f64>() - 1.0).abs() < 1e-9);
-            }
-        }
-        let o = r.errors();
-        assert!(o.model > 0.0 && o.model < o.mean);
-    }
-
-    #[test]
-    fn crossval_needs_three_persons_and_two_types() {
-        let mut data = crate::demo::demo_dataset(&crate::demo::DemoConfig::default());
-        data.sequences.retain(|s| s.person != "chen");
-        let err = crossval(&data, &CrossvalConfig::default(), &|_| {})
-            .unwrap_err()
-            .to_string();
-        assert!(
-            err.contains("at least 3 persons") && err.contains("alice, bruno"),
-            "{err}"
-        );
-        let mut data = crate::demo::demo_dataset(&crate::demo::DemoConfig::default());
-        data.sequences.retain(|s| s.expression == "coy_flirtation");
-        let err = crossval(&data, &CrossvalConfig::default(), &|_| {})
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("only one"), "{err}");
-        let data = crate::demo::demo_dataset(&crate::demo::DemoConfig::default());
-        let config = CrossvalConfig {
-            hold_out: Some(vec!["zoe".into()]),
-            ..CrossvalConfig::default()
-        };
-        let err = crossval(&data, &config, &|_| {}).unwrap_err().to_string();
-        assert!(err.contains("'zoe'"), "{err}");
     }
 
     #[test]

@@ -11,7 +11,7 @@
 //! [`train()`] runs the training stages; [`Model`] is the fitted, immutable result.
 //!
 //! ```
-//! use facegen_core::demo::{DemoConfig, demo_dataset};
+//! use facegen_demo::{DemoConfig, demo_dataset}; // the built-in demo data (crate facegen-demo)
 //! use facegen_core::{Mix, Synthesis, TrainConfig, train};
 //!
 //! let data = demo_dataset(&DemoConfig::default()); // or read::read_dataset(path)?
@@ -33,7 +33,6 @@
 //! # Ok::<(), facegen_core::Error>(())
 //! ```
 
-pub mod demo;
 pub mod error;
 pub mod mesh;
 

@@ -5,8 +5,8 @@
 
 use std::sync::Arc;
 
-use facegen_core::demo::{DemoConfig, demo_dataset};
 use facegen_core::{TrainConfig, train};
+use facegen_demo::{DemoConfig, demo_dataset};
 use facegen_viewer::{ViewOptions, bench};
 
 fn main() {

@@ -54,8 +54,8 @@ pub fn export(model: &Model, request: &Synthesis, path: &Path) -> Result<String>
 mod tests {
     use std::sync::Arc;
 
-    use facegen_core::demo::{DemoConfig, demo_dataset};
     use facegen_core::{Mix, TrainConfig};
+    use facegen_demo::{DemoConfig, demo_dataset};
 
     use super::*;
     use crate::animation::Animation;

@@ -1,8 +1,8 @@
 //! `facegen demo`: the main job on the built-in data. `facegen demo-data`: regenerate that data.
 
 use anyhow::{Context, Result};
-use facegen_core::demo::{DemoConfig, demo_dataset};
 use facegen_core::{Mix, Synthesis, TrainConfig};
+use facegen_demo::{DemoConfig, demo_dataset};
 
 use crate::cli::{DemoArgs, DemoDataArgs, FormatArg};
 

@@ -4,8 +4,7 @@ use std::io::Write as _; // skip notes bypass the test harness's output capture
 
 use std::sync::Arc;
 
-use facegen_core::demo::{DemoConfig, demo_dataset};
-use facegen_core::{Model, TrainConfig};
+use facegen_core::Model;
 use facegen_viewer::gpu::context::GpuContext;
 
 /// A headless device, or `None` after saying plainly that the test is skipped.
@@ -26,10 +25,10 @@ pub fn gpu() -> Option<GpuContext> {
     }
 }
 
-/// The model trained on the built-in demo data (3 persons x 3 smiles, 2,232 vertices).
+/// The model trained on the built-in demo data (3 persons x 3 smiles, 2,278 vertices), trained
+/// once per test binary ([`facegen_demo::trained`]).
 pub fn demo_model() -> Arc<Model> {
-    let dataset = demo_dataset(&DemoConfig::default());
-    Arc::new(facegen_core::train(&dataset, &TrainConfig::default()).expect("the demo data trains"))
+    Arc::new(facegen_demo::trained().clone())
 }
 
 /// `max |a - b| / max |b|` over all values.

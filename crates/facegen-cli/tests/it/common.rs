@@ -1,8 +1,5 @@
 //! Helpers shared by the CLI end-to-end tests: run the real binary, check its failures, and a
-//! demo dataset with a model trained on it, made once per test binary.
-
-// Each test binary uses a different subset of these helpers.
-#![allow(dead_code)]
+//! demo dataset with a model trained on it, made once for the test binary.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

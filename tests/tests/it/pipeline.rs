@@ -1,14 +1,16 @@
 //! End-to-end properties of the library on the built-in demo data: train, synthesize, save,
 //! load. Tolerances are in centimetres (the demo rig's unit).
 
-use facegen_core::demo::{DemoConfig, demo_dataset};
 use facegen_core::mesh::vertex_errors;
 use facegen_core::{Dataset, Error, Mix, Model, Synthesis, TrainConfig, train};
+use facegen_demo::{DemoConfig, demo_dataset};
 
+/// The demo data and the model trained on it (once per test binary, [`facegen_demo::trained`]).
 fn demo() -> (Dataset, Model) {
-    let data = demo_dataset(&DemoConfig::default());
-    let model = train(&data, &TrainConfig::default()).expect("training on the demo data");
-    (data, model)
+    (
+        demo_dataset(&DemoConfig::default()),
+        facegen_demo::trained().clone(),
+    )
 }
 
 fn cell_request(model: &Model, p: usize, e: usize, frames: usize) -> Synthesis {

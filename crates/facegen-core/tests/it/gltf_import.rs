@@ -7,13 +7,12 @@
 //! expressions that is no training cell, within [`ROUND_TRIP_CM`].
 
 use std::path::Path;
-use std::sync::OnceLock;
 
-use facegen_core::demo::{DemoConfig, demo_dataset};
 use facegen_core::export::gltf::{GltfFormat, GltfOptions, write_gltf};
 use facegen_core::mesh::vertex_errors;
 use facegen_core::read::{read_dataset, read_sequence};
 use facegen_core::{Mix, Model, Synthesis, TrainConfig};
+use facegen_demo::trained;
 
 /// Largest vertex distance (cm) allowed between what the model trained on its own exports
 /// synthesizes and what the original synthesizes. Retraining re-estimates the phase (Eq. 3), the
@@ -21,17 +20,6 @@ use facegen_core::{Mix, Model, Synthesis, TrainConfig};
 /// Measured here: at most 0.014 cm (mean 1e-3 cm), against 0.055 cm for the original model's own
 /// largest training fit error on the demo data; the bound is about half of the latter.
 const ROUND_TRIP_CM: f64 = 0.03;
-
-fn demo_model() -> &'static Model {
-    static MODEL: OnceLock<Model> = OnceLock::new();
-    MODEL.get_or_init(|| {
-        facegen_core::train(
-            &demo_dataset(&DemoConfig::default()),
-            &TrainConfig::default(),
-        )
-        .unwrap()
-    })
-}
 
 fn cell_request(model: &Model, p: usize, e: usize) -> Synthesis {
     Synthesis {
@@ -67,7 +55,7 @@ fn export_cells(model: &Model, root: &Path, format: GltfFormat) {
 
 #[test]
 fn exports_read_back_as_the_frames_they_were_made_from() {
-    let model = demo_model();
+    let model = trained();
     for format in [GltfFormat::Glb, GltfFormat::Gltf] {
         let dir = tempfile::tempdir().unwrap();
         export_cells(model, dir.path(), format);
@@ -103,7 +91,7 @@ fn exports_read_back_as_the_frames_they_were_made_from() {
 
 #[test]
 fn training_on_exports_gives_back_a_model_that_synthesizes_the_same_frames() {
-    let model = demo_model();
+    let model = trained();
     let dir = tempfile::tempdir().unwrap();
     export_cells(model, dir.path(), GltfFormat::Glb);
     let again =
@@ -179,7 +167,7 @@ fn training_on_exports_gives_back_a_model_that_synthesizes_the_same_frames() {
 
 #[test]
 fn truncated_or_corrupted_exports_are_errors_not_panics() {
-    let model = demo_model();
+    let model = trained();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("smile.glb");
     let options = GltfOptions {
@@ -215,7 +203,7 @@ fn truncated_or_corrupted_exports_are_errors_not_panics() {
 
 #[test]
 fn sequences_with_other_vertex_counts_are_refused() {
-    let model = demo_model();
+    let model = trained();
     let dir = tempfile::tempdir().unwrap();
     export_cells(model, dir.path(), GltfFormat::Glb);
     // An obj frame folder of another size for one more person.

@@ -1,7 +1,7 @@
 //! Analysis end to end with the real binary: `analyze`, `add-person`, `crossval`, `plot`, on the
 //! built-in demo data in temporary folders. One test on the ICT data is `#[ignore]`d (it needs
 //! `target/bench-data/ict_npy` (scripts/bench.sh bakes it) or `FACEGEN_ICT_DATA`, and a release build to be quick):
-//! `cargo test --release -p facegen-cli --test analysis -- --ignored --nocapture`.
+//! `cargo test --release -p facegen-cli --test it -- analysis --ignored --nocapture`.
 
 use std::io::Write as _; // skip notes bypass the test harness's output capture
 
@@ -10,9 +10,7 @@ use std::sync::OnceLock;
 
 use serde_json::Value;
 
-mod common;
-
-use common::{fails, json, ok, s};
+use crate::common::{fails, json, ok, s};
 
 const TYPES: [&str; 3] = ["soft_affection", "coy_flirtation", "devious_smirk"];
 

@@ -2,9 +2,7 @@
 //! sequence reproduces `facegen export --format npy` with the same options (1e-4 cm at every
 //! vertex of every frame), for a fixed mix, an expression transition and a geometry transition.
 
-mod common;
-
-use common::{demo, facegen, ok, s};
+use crate::common::{demo, facegen, ok, s};
 
 use std::path::Path;
 

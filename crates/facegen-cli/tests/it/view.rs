@@ -3,9 +3,7 @@
 
 use std::io::Write as _; // skip notes bypass the test harness's output capture
 
-mod common;
-
-use common::{demo, facegen, s};
+use crate::common::{demo, facegen, s};
 
 /// Runs an offscreen command; `None` (after a loud SKIPPED) when there is no adapter.
 fn offscreen(args: &[&str]) -> Option<String> {

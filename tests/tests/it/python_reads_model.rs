@@ -5,9 +5,6 @@ use std::io::Write as _; // skip notes bypass the test harness's output capture
 
 use std::process::Command;
 
-use facegen_core::demo::{DemoConfig, demo_dataset};
-use facegen_core::{TrainConfig, train};
-
 const SCRIPT: &str = r#"
 import json, sys
 import numpy as np
@@ -39,11 +36,7 @@ fn python_rebuilds_a_training_cell_from_the_file() {
         .ok();
         return;
     }
-    let model = train(
-        &demo_dataset(&DemoConfig::default()),
-        &TrainConfig::default(),
-    )
-    .unwrap();
+    let model = facegen_demo::trained();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("demo.facegen");
     model.save(&path).unwrap();

@@ -12,24 +12,13 @@ use std::io::Write as _; // skip notes bypass the test harness's output capture
 use std::path::Path;
 use std::sync::OnceLock;
 
-use facegen_core::demo::{DemoConfig, demo_dataset};
 use facegen_core::export::gltf::{GltfFormat, GltfOptions, MorphAnimation, write_gltf};
 use facegen_core::{Kernel, Mix, Model, Synthesis, TrainConfig};
+use facegen_demo::{DemoConfig, demo_dataset, trained};
 use ndarray::Array3;
 use ndarray_npy::ReadNpyExt;
 
 const TOLERANCE: f32 = 1e-4;
-
-fn demo_model() -> &'static Model {
-    static MODEL: OnceLock<Model> = OnceLock::new();
-    MODEL.get_or_init(|| {
-        facegen_core::train(
-            &demo_dataset(&DemoConfig::default()),
-            &TrainConfig::default(),
-        )
-        .unwrap()
-    })
-}
 
 fn thin_plate_model() -> &'static Model {
     static MODEL: OnceLock<Model> = OnceLock::new();
@@ -237,10 +226,7 @@ fn max_deviation(frames: &[Vec<f32>], npy: &Array3<f32>) -> f32 {
 fn glb_and_gltf_reproduce_the_npy_export_at_every_keyframe() {
     let dir = tempfile::tempdir().unwrap();
     let mut report = Vec::new();
-    for (model_name, model) in [
-        ("gaussian", demo_model()),
-        ("thin-plate", thin_plate_model()),
-    ] {
+    for (model_name, model) in [("gaussian", trained()), ("thin-plate", thin_plate_model())] {
         for (name, request) in requests(model) {
             let npy = npy_frames(model, &request, dir.path());
             for format in [GltfFormat::Glb, GltfFormat::Gltf] {
@@ -298,7 +284,7 @@ fn glb_and_gltf_reproduce_the_npy_export_at_every_keyframe() {
 
 #[test]
 fn every_weight_lies_in_the_unit_interval_and_keyframes_match_synthesis() {
-    for model in [demo_model(), thin_plate_model()] {
+    for model in [trained(), thin_plate_model()] {
         for (name, request) in requests(model) {
             let animation = MorphAnimation::new(model, &request, 30.0).unwrap();
             assert!(
@@ -323,7 +309,7 @@ fn every_weight_lies_in_the_unit_interval_and_keyframes_match_synthesis() {
 
 #[test]
 fn target_count_follows_what_moves() {
-    let model = demo_model();
+    let model = trained();
     let k = model.kernel_len();
     let counts: Vec<(&str, usize)> = requests(model)
         .iter()
@@ -350,7 +336,7 @@ fn target_count_follows_what_moves() {
 
 #[test]
 fn bad_requests_and_paths_are_errors_that_leave_nothing() {
-    let model = demo_model();
+    let model = trained();
     let dir = tempfile::tempdir().unwrap();
     let (_, request) = requests(model).remove(0);
     let options = GltfOptions {

@@ -10,9 +10,8 @@ use std::io::Write as _; // skip notes bypass the test harness's output capture
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use facegen_core::demo::{DemoConfig, demo_dataset};
 use facegen_core::export::gltf::{GltfFormat, GltfOptions, write_gltf};
-use facegen_core::{Mix, Synthesis, TrainConfig};
+use facegen_core::{Mix, Synthesis};
 
 fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -49,16 +48,12 @@ fn demo_exports_have_no_validator_errors_or_warnings() {
         .ok();
         return;
     }
-    let model = facegen_core::train(
-        &demo_dataset(&DemoConfig::default()),
-        &TrainConfig::default(),
-    )
-    .unwrap();
+    let model = facegen_demo::trained();
     let style = names(&[("alice", 0.6), ("bruno", 0.4)]);
-    let from = Mix::from_names(&model, &style, &names(&[("soft_affection", 1.0)]), None).unwrap();
-    let smirk = Mix::from_names(&model, &style, &names(&[("devious_smirk", 1.0)]), None).unwrap();
+    let from = Mix::from_names(model, &style, &names(&[("soft_affection", 1.0)]), None).unwrap();
+    let smirk = Mix::from_names(model, &style, &names(&[("devious_smirk", 1.0)]), None).unwrap();
     let chen_geometry = Mix::from_names(
-        &model,
+        model,
         &style,
         &names(&[("soft_affection", 1.0)]),
         Some(&names(&[("chen", 1.0)])),
@@ -83,7 +78,7 @@ fn demo_exports_have_no_validator_errors_or_warnings() {
         };
         for (format, ext) in [(GltfFormat::Glb, "glb"), (GltfFormat::Gltf, "gltf")] {
             let path = dir.path().join(format!("{name}.{ext}"));
-            write_gltf(&path, &model, &request, &GltfOptions { format, fps: 30.0 }).unwrap();
+            write_gltf(&path, model, &request, &GltfOptions { format, fps: 30.0 }).unwrap();
             files.push(path);
         }
     }

@@ -1,8 +1,6 @@
 //! The real `facegen` binary, end to end, in temporary folders, on the built-in demo data.
 
-mod common;
-
-use common::{demo, fails, json, ok, s};
+use crate::common::{demo, fails, json, ok, s};
 
 #[test]
 fn train_prints_a_summary_and_info_describes_the_model() {
