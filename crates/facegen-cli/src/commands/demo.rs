@@ -1,7 +1,11 @@
-//! `facegen demo`: the main job on the built-in data. `facegen demo-data`: regenerate that data.
+//! `facegen demo`: the main job on the built-in data. `facegen demo-data`: regenerate that data
+//! (the generator is the `facegen-demo` crate).
+
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use facegen_core::{Mix, Synthesis, TrainConfig};
+use facegen_core::export::gltf::{GltfFormat, GltfOptions, write_gltf};
+use facegen_core::{Mix, Model, Synthesis, TrainConfig};
 use facegen_demo::{DemoConfig, demo_dataset};
 
 use crate::cli::{DemoArgs, DemoDataArgs, FormatArg};
@@ -75,6 +79,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             Some(one(last)),
         ),
     ];
+    let mut transition = None;
     for (name, expression, to) in mixes {
         let from = Mix::from_names(&model, &one(person), &expression, None)?;
         let to = to
@@ -92,10 +97,92 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         let out = args.out.join(&name);
         super::export::write(&model, &seq, FormatArg::Obj, &out)?;
         println!("  {name}: {frames} obj frames in {}", out.display());
+        if request.to.is_some() {
+            transition = Some((name, request));
+        }
     }
+    // The transition once more as one file for any glTF viewer: a mesh with morph targets and
+    // an animation of their weights and of the head.
+    let (name, request) = transition.context("the demo's mixes include a transition")?;
+    let glb = args.out.join(format!("{name}.glb"));
+    let options = GltfOptions {
+        format: GltfFormat::Glb,
+        fps: model.fps(),
+    };
+    let summary = write_gltf(&glb, &model, &request, &options)
+        .with_context(|| format!("cannot write {}", glb.display()))?;
+    println!(
+        "  {name}.glb: {} keyframes, {} morph targets (one file for glTF viewers) in {}",
+        summary.frames,
+        summary.targets,
+        glb.display()
+    );
     println!("done: outputs in {}", args.out.display());
+    print_next_steps(&model, &model_path, &glb, [first.as_str(), last.as_str()]);
     super::view::after_demo(model, &model_path);
     Ok(())
+}
+
+/// The commands to go on with, as the user can type them in this shell: `cargo run` in the
+/// repository this binary was built from (with `--manifest-path` from outside it), or the
+/// binary's own name when that checkout is gone (an installed binary).
+fn print_next_steps(model: &Model, model_path: &Path, glb: &Path, [first, last]: [&str; 2]) {
+    let crate_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let checkout = crate_dir.join("Cargo.toml").is_file();
+    let cwd = std::env::current_dir().unwrap_or_default();
+    let root = crate_dir
+        .parent()
+        .and_then(Path::parent)
+        .unwrap_or(crate_dir);
+    let facegen = if !checkout {
+        "facegen".to_owned()
+    } else if cwd.starts_with(root) {
+        "cargo run --release -p facegen-cli --".to_owned()
+    } else {
+        format!(
+            "cargo run --release --manifest-path {} -p facegen-cli --",
+            shell_word(&root.join("Cargo.toml"))
+        )
+    };
+    let persons = model.persons();
+    let style = match persons {
+        [a, b, ..] => format!("{a}=0.5,{b}=0.5"),
+        _ => format!("{}=1", persons[0]),
+    };
+    let model_arg = shell_word(model_path);
+    println!("next:");
+    println!("  view the model live:    {facegen} view {model_arg}");
+    println!(
+        "  export another mix:     {facegen} export {model_arg} --style {style} --expression {first}=1 --to-expression {last}=1 -o {}",
+        shell_word(&glb.with_file_name("mix.glb"))
+    );
+    println!(
+        "  open in a glTF viewer:  {} (Blender, the three.js editor, any glTF 2.0 viewer)",
+        shell_word(glb)
+    );
+    if checkout {
+        let install = match crate_dir.strip_prefix(&cwd) {
+            Ok(rel) if rel.as_os_str().is_empty() => PathBuf::from("."),
+            Ok(rel) => rel.to_path_buf(),
+            Err(_) => crate_dir.to_path_buf(),
+        };
+        println!(
+            "  install the binary:     cargo install --path {}   (then `facegen view ...`)",
+            shell_word(&install)
+        );
+    }
+}
+
+/// A path as one shell word: as it is when it has no characters the shell treats specially,
+/// else in single quotes.
+fn shell_word(path: &Path) -> String {
+    let text = path.display().to_string();
+    let plain = |c: char| c.is_ascii_alphanumeric() || "/._-+:=,@%".contains(c);
+    if !text.is_empty() && text.chars().all(plain) {
+        text
+    } else {
+        format!("'{}'", text.replace('\'', "'\\''"))
+    }
 }
 
 pub fn write_data(args: &DemoDataArgs) -> Result<()> {

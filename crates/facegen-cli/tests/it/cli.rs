@@ -272,6 +272,70 @@ fn demo_trains_and_exports_the_fig5_sequences() {
             frames.count
         );
     }
+
+    // One glb of the transition, for any glTF viewer: it loads, with morph targets and an
+    // animation, and holds the transition's frames.
+    let glb = out_dir.join("alice_soft_affection_to_devious_smirk.glb");
+    assert!(out.contains(s(&glb)), "the glb is not named:\n{out}");
+    let (document, buffers, _) = gltf::import(&glb).unwrap();
+    let mesh = document.meshes().next().expect("a mesh");
+    let primitive = mesh.primitives().next().expect("a primitive");
+    assert_ne!(primitive.morph_targets().len(), 0, "no morph targets");
+    assert_eq!(document.animations().count(), 1);
+    assert!(!buffers.is_empty());
+    let (_, frames) = facegen_core::read::read_sequence(&glb).unwrap();
+    let (_, objs) =
+        facegen_core::read::read_sequence(&out_dir.join("alice_soft_affection_to_devious_smirk"))
+            .unwrap();
+    assert_eq!(frames.count, objs.count);
+
+    // The printed commands work as printed: the paths they name exist, and the export runs
+    // (with this binary in place of `cargo run --release -p facegen-cli --`).
+    let command = |label: &str| -> Vec<String> {
+        let line = out
+            .lines()
+            .find(|l| l.trim_start().starts_with(label))
+            .unwrap_or_else(|| panic!("no '{label}' line in:\n{out}"));
+        let cargo = "cargo run --release -p facegen-cli -- ";
+        let at = line
+            .find(cargo)
+            .unwrap_or_else(|| panic!("'{line}' is not a cargo run command"));
+        line[at + cargo.len()..]
+            .split_whitespace()
+            .map(str::to_owned)
+            .collect()
+    };
+    let view = command("view the model live:");
+    assert_eq!(view, ["view", s(&out_dir.join("demo.facegen"))]);
+    let export = command("export another mix:");
+    assert_eq!(&export[..2], ["export", s(&out_dir.join("demo.facegen"))]);
+    let args: Vec<&str> = export.iter().map(String::as_str).collect();
+    ok(&args);
+    let mix = out_dir.join("mix.glb");
+    assert_eq!(export.last().map(String::as_str), Some(s(&mix)));
+    assert!(
+        gltf::import(&mix).is_ok(),
+        "{} does not load",
+        mix.display()
+    );
+    let viewer_line = out
+        .lines()
+        .find(|l| l.contains("open in a glTF viewer:"))
+        .unwrap_or_else(|| panic!("no glTF viewer line in:\n{out}"));
+    assert!(viewer_line.contains(s(&glb)), "{viewer_line}");
+    let install = out
+        .lines()
+        .find_map(|l| l.split("cargo install --path ").nth(1))
+        .unwrap_or_else(|| panic!("no install line in:\n{out}"));
+    let crate_dir = install.split_whitespace().next().unwrap();
+    // Relative to where the command ran (the test's working directory).
+    let manifest = std::env::current_dir()
+        .unwrap()
+        .join(crate_dir)
+        .join("Cargo.toml");
+    let manifest = std::fs::read_to_string(&manifest)
+        .unwrap_or_else(|e| panic!("{}: {e}", manifest.display()));
+    assert!(manifest.contains("name = \"facegen-cli\""), "{manifest}");
 }
 
 #[test]
