@@ -11,7 +11,7 @@
 //! [`train()`] runs the training stages; [`Model`] is the fitted, immutable result.
 //!
 //! ```
-//! use facegen_core::demo::{DemoConfig, demo_dataset};
+//! use facegen_demo::{DemoConfig, demo_dataset}; // the built-in demo data (crate facegen-demo)
 //! use facegen_core::{Mix, Synthesis, TrainConfig, train};
 //!
 //! let data = demo_dataset(&DemoConfig::default()); // or read::read_dataset(path)?
@@ -34,7 +34,6 @@
 //! ```
 
 pub mod dataset;
-pub mod demo;
 pub mod error;
 pub mod fs;
 pub mod kernel;
@@ -45,6 +44,7 @@ pub mod crossval;
 pub mod decompose;
 pub mod embed;
 pub mod estimate;
+pub mod evaluate;
 pub mod export;
 pub mod geometry;
 pub mod head;

@@ -2,15 +2,15 @@
 //! stage order, so there are no cycles. Read from the source as text (`use crate::...` and
 //! `crate::module::...` paths outside comments and outside the `#[cfg(test)]` tail of a file);
 //! names re-exported at the crate root (`crate::{Error, Mix}`) count as imports of the module
-//! that defines them. `cargo test -p facegen-core --test layering -- --nocapture` prints the
-//! picture.
+//! that defines them. `cargo test -p facegen-core --test it layering -- --nocapture` prints
+//! the picture.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// The stage order, lowest first: shared pieces, then read -> align -> embed -> map ->
-/// decompose -> geometry / head -> the model -> synthesize -> train -> estimate -> crossval ->
-/// export.
+/// decompose -> geometry / head -> the model -> synthesize -> evaluate -> train -> estimate ->
+/// crossval -> export.
 const ORDER: &[&str] = &[
     "error",
     "fs",
@@ -27,6 +27,7 @@ const ORDER: &[&str] = &[
     "head",
     "model",
     "synthesize",
+    "evaluate",
     "train",
     "estimate",
     "crossval",

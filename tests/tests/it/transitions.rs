@@ -5,10 +5,9 @@
 //! where the quadratic term (style x expression) lives. The GPU side of the same check is in
 //! `crates/facegen-viewer/tests/gpu_compute.rs`. Centimetres (the demo rig's unit).
 
-use facegen_core::demo::{DemoConfig, demo_dataset};
 use facegen_core::export::MorphAnimation;
 use facegen_core::mesh::vertex_errors;
-use facegen_core::{Mix, Model, Synthesis, TrainConfig, train};
+use facegen_core::{Mix, Model, Synthesis};
 
 /// Style and expression both move (so `B` is quadratic in `τ`), the geometry follows the style.
 fn quadratic_transition(model: &Model, frames: usize) -> Synthesis {
@@ -36,13 +35,9 @@ fn direct_frame(model: &Model, request: &Synthesis, t: usize) -> Vec<f32> {
 
 #[test]
 fn interior_frames_of_a_style_and_expression_transition_match_a_direct_evaluation() {
-    let model = train(
-        &demo_dataset(&DemoConfig::default()),
-        &TrainConfig::default(),
-    )
-    .unwrap();
+    let model = facegen_demo::trained();
     let frames = 25;
-    let request = quadratic_transition(&model, frames);
+    let request = quadratic_transition(model, frames);
     assert_eq!(
         model.face_of(&request).blocks,
         3,
@@ -50,7 +45,7 @@ fn interior_frames_of_a_style_and_expression_transition_match_a_direct_evaluatio
     );
 
     let cpu = model.synthesize(&request).unwrap();
-    let morph = MorphAnimation::new(&model, &request, 30.0).unwrap();
+    let morph = MorphAnimation::new(model, &request, 30.0).unwrap();
     assert_eq!(
         morph.targets.len(),
         80,
@@ -58,13 +53,13 @@ fn interior_frames_of_a_style_and_expression_transition_match_a_direct_evaluatio
     );
     let n = 3 * model.vertex_count();
     let (first, last) = (
-        direct_frame(&model, &request, 0),
-        direct_frame(&model, &request, frames - 1),
+        direct_frame(model, &request, 0),
+        direct_frame(model, &request, frames - 1),
     );
     let mut gltf = vec![0.0_f32; n];
     let (mut worst_cpu, mut worst_gltf, mut widest_bend) = (0.0_f64, 0.0_f64, 0.0_f64);
     for t in 0..frames {
-        let direct = direct_frame(&model, &request, t);
+        let direct = direct_frame(model, &request, t);
         worst_cpu = worst_cpu.max(vertex_errors(cpu.frame(t), &direct).1);
         morph.frame_into(t, &mut gltf);
         worst_gltf = worst_gltf.max(vertex_errors(&gltf, &direct).1);
