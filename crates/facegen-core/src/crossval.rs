@@ -2,7 +2,7 @@
 //!
 //! For each held-out person `h`: a model is trained on the other persons; each of `h`'s
 //! sequences (type `j`) is observed through the training stages ([`crate::estimate::observe`]),
-//! classified, and its style weights `\alpha` estimated (Eq. 17, the type's best convex weights);
+//! classified, and its style weights `α` estimated (Eq. 17, the type's best convex weights);
 //! then `h`'s other types `j'` are predicted and compared with `h`'s real sequences of those
 //! types **at equal phase**: frame `t` of the real sequence, at its phase `u_t` (Eq. 3), against
 //! the prediction at `u_t`, both as facial motion relative to the person's neutral face in the
@@ -10,7 +10,7 @@
 //! per-vertex Euclidean distance, in the data's units.
 //!
 //! Predictions on the same splits:
-//! - **model**: `\sum_p \alpha_p C_{pj'} \psi(u)`, the decomposable nonlinear model (Eq. 8-9).
+//! - **model**: `Σ_p α_p C_{pj'} ψ(u)`, the decomposable nonlinear model (Eq. 8-9).
 //! - **mean**: the mean of the training persons' motion for type `j'` at phase `u`, from their
 //!   phase-aligned frames (below).
 //! - **linear**: a linear multilinear model. Each training sequence's aligned motion is resampled
@@ -18,7 +18,7 @@
 //!   persons x expressions x (N x 3V) tensor is decomposed by HOSVD (Eq. 7 on frames instead of
 //!   GRBF coefficients), and the held-out sequence's style weights are estimated the same way
 //!   (convex weights, smallest residual, residual = mean squared distance over the `N` samples).
-//!   Its prediction `\sum_p \alpha_p T_{pj'}` is interpolated at `u` the same way.
+//!   Its prediction `Σ_p α_p T_{pj'}` is interpolated at `u` the same way.
 //! - **floor**: the real sequence against its own GRBF fit: what tracking noise and the mapping
 //!   leave even with the person's own coefficients.
 
@@ -396,7 +396,7 @@ impl LinearModel {
         }
     }
 
-    /// `\sum_p \alpha_p T_{pj}` at phase `u`.
+    /// `Σ_p α_p T_{pj}` at phase `u`.
     fn predict_into(&self, alpha: &[f64], j: usize, u: f64, out: &mut [f32]) {
         let x = self.tucker.expressions();
         out.fill(0.0);

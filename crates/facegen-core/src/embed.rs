@@ -1,8 +1,8 @@
 //! Embedding (Eq. 3): each sequence on the unit circle by cumulative displacement.
 //!
-//! With `q_t = \sum_{i \le t} |m_i - m_{i-1}|` and `Q = q_{T-1}`, frame t sits at phase
-//! `u_t = q_t / Q` and manifold point `x_t = (\cos 2\pi u_t, \sin 2\pi u_t)`. The first and last
-//! frames (both neutral) meet at `u = 0 \equiv 1`.
+//! With `q_t = Σ_{i ≤ t} |m_i - m_{i-1}|` and `Q = q_{T-1}`, frame t sits at phase
+//! `u_t = q_t / Q` and manifold point `x_t = (cos 2π u_t, sin 2π u_t)`. The first and last
+//! frames (both neutral) meet at `u = 0 ≡ 1`.
 //!
 //! Tracking noise of a fraction of a millimetre per coordinate, summed over tens of thousands of
 //! coordinates, outweighs the true motion between frames and would flatten `u_t` toward uniform
@@ -10,7 +10,7 @@
 //! motion is), after light temporal smoothing, and the expected noise energy
 //! (estimated from the discarded components) is subtracted from each squared step.
 //!
-//! The timing curve `u(\tau)` over normalized time `\tau = t / (T-1)` is kept as a monotone
+//! The timing curve `u(τ)` over normalized time `τ = t / (T-1)` is kept as a monotone
 //! piecewise-cubic (Fritsch-Carlson) interpolant of the samples `u_t`.
 
 use nalgebra::{DMatrix, SymmetricEigen};
@@ -104,7 +104,7 @@ pub fn raw_phases(motion: &[f32], frames: usize, dim: usize) -> Vec<f64> {
 
 /// `J G J` with `G` the Gram matrix of the frames and `J` the centring matrix: the Gram of
 /// the frames minus their mean. Row-major T x D frames are a column-major D x T matrix `X`;
-/// `X^T X` is one blocked f32 matrix product (nalgebra's `tr_mul` would take column dot
+/// `Xᵀ X` is one blocked f32 matrix product (nalgebra's `tr_mul` would take column dot
 /// products one pair at a time, without cache blocking).
 fn centred_gram(motion: &[f32], frames: usize, dim: usize) -> DMatrix<f64> {
     let x = nalgebra::DMatrixView::<f32>::from_slice(motion, dim, frames);
@@ -127,10 +127,10 @@ fn smooth(x: &[f64], kernel: &[f64; 3]) -> Vec<f64> {
         .collect()
 }
 
-/// A sequence's timing `u(\tau)`: phase as a monotone function of normalized time in [0, 1].
+/// A sequence's timing `u(τ)`: phase as a monotone function of normalized time in [0, 1].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TimingCurve {
-    /// `u` at `\tau_i = i / (n - 1)`, non-decreasing from 0 to 1.
+    /// `u` at `τ_i = i / (n - 1)`, non-decreasing from 0 to 1.
     pub samples: Vec<f32>,
 }
 
@@ -151,7 +151,7 @@ impl TimingCurve {
         Self { samples }
     }
 
-    /// Uniform timing `u = \tau`.
+    /// Uniform timing `u = τ`.
     #[must_use]
     pub fn uniform() -> Self {
         Self {

@@ -5,7 +5,7 @@
 //! A pose is `world = R (x - c) + c + r`: a rotation `R` about the pivot `c` (the neck, one per
 //! model, estimated from all poses) followed by a residual translation `r`. Each frame becomes the
 //! 7-vector `h_t = [r_x, r_y, r_z, q_x, q_y, q_z, q_w]` with the unit quaternion `q` kept on one
-//! hemisphere along the sequence (`q_w \ge 0` at the first frame, `q_t \cdot q_{t-1} \ge 0`).
+//! hemisphere along the sequence (`q_w ≥ 0` at the first frame, `q_t · q_{t-1} ≥ 0`).
 //! A synthesized `h` is renormalized before use.
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};

@@ -7,8 +7,13 @@
 //! The modules follow the pipeline in the order data flows:
 //! [`read`] -> [`align`] (head motion, Eq. 1-2) -> [`embed`] (Eq. 3) -> [`map`] (GRBF, Eq. 4-6)
 //! -> [`decompose`] (HOSVD, Eq. 7) -> [`geometry`] (Eq. 12-13) and [`head`] (Eq. 10-11)
-//! -> [`synthesize`] (Eq. 8-9, 14-16) -> [`estimate`] (Eq. 17) -> [`export`].
-//! [`train()`] runs the training stages; [`Model`] is the fitted, immutable result.
+//! -> [`model`] -> [`synthesize`] (Eq. 8-9, 14-16) -> [`evaluate`] -> [`train()`] ->
+//! [`estimate`] (Eq. 17) -> [`crossval`] -> [`export`]. Each imports only modules before it.
+//! What several stages share sits below them all: [`error`], [`fs`] (atomic writes),
+//! [`mesh`], [`kernel`] (the GRBF kernel `φ`, `ψ(x)` and its ranges), [`config`] and
+//! [`dataset`] (the sequence types). [`train()`] runs the training stages; [`Model`] is the
+//! fitted, immutable result, and [`Face`] the model specialised to a mix or a transition, the
+//! one thing every client (synthesis, glTF, the viewer) evaluates.
 //!
 //! ```
 //! use facegen_demo::{DemoConfig, demo_dataset}; // the built-in demo data (crate facegen-demo)

@@ -1,7 +1,7 @@
 //! A new person from their performances: their style estimated by Eq. 17 and stored in a copy of
 //! the model as a new named person.
 //!
-//! The new style row is `S^T \alpha` in the motion decomposition with `\alpha` the convex weights
+//! The new style row is `Sᵀ α` in the motion decomposition with `α` the convex weights
 //! that fit all the person's sequences together (each at its given or classified type); the
 //! head-motion style row is estimated the same way from the head tracks (Eq. 10-11); the person's
 //! neutral face joins a re-decomposed geometry model (Eq. 12-13); each performed type keeps the
@@ -190,7 +190,7 @@ fn style_of(cells: &TuckerCells<'_>, coefficients: &[&[f32]], types: &[usize]) -
     cells.space.fit_style(&pairs)
 }
 
-/// Appends the style row `S^T \alpha` (a convex mix of the existing rows).
+/// Appends the style row `Sᵀ α` (a convex mix of the existing rows).
 fn append_style(t: &mut Tucker, alpha: &[f64]) {
     let r1 = t.ranks[0];
     let mut row = vec![0.0; r1];

@@ -7,25 +7,25 @@
 //! `B_new` (K x 3V, canonical frame, data units).
 //!
 //! Eq. 17 asks for the style and expression vectors whose coefficients are nearest:
-//! `\min_{\alpha, \beta} \| B_{new} - B(s(\alpha), e(\beta)) \|` with convex weights
-//! `s = \sum_p \alpha_p s_p`, `e = \sum_j \beta_j e_j` (Eq. 15-16). The distance is measured in
+//! `min_{α, β} ‖ B_{new} - B(s(α), e(β)) ‖` with convex weights
+//! `s = Σ_p α_p s_p`, `e = Σ_j β_j e_j` (Eq. 15-16). The distance is measured in
 //! motion space, not between raw coefficients (which weigh kernel terms, not motion): with
-//! `G = \int_0^1 \psi(u) \psi(u)^T du` ([`crate::map::cycle_gram`], K x K),
-//! `\|X\|_G^2 = \mathrm{tr}(X^T G X) = \int_0^1 |X^T \psi(u)|^2 du` is the squared motion of `X`
+//! `G = ∫₀¹ ψ(u) ψ(u)ᵀ du` ([`crate::map::cycle_gram`], K x K),
+//! `‖X‖_G² = tr(Xᵀ G X) = ∫₀¹ |Xᵀ ψ(u)|² du` is the squared motion of `X`
 //! summed over the 3V coordinates and averaged over one cycle. Residuals are reported as
-//! `\sqrt{\|\cdot\|_G^2 / V}`: the RMS per-vertex motion distance over the cycle, in the data's
+//! `√{‖·‖_G² / V}`: the RMS per-vertex motion distance over the cycle, in the data's
 //! units.
 //!
-//! Because `B(s, e)` is bilinear in `s` and `e`, `B(s(\alpha), e(\beta)) =
-//! \sum_{p,j} \alpha_p \beta_j C_{pj}` with `C_{pj}` the model's reconstructed training cells, so
-//! the whole problem lives in the (persons x expressions)^2 Gram matrix of the cells under `G`
+//! Because `B(s, e)` is bilinear in `s` and `e`, `B(s(α), e(β)) =
+//! Σ_{p,j} α_p β_j C_{pj}` with `C_{pj}` the model's reconstructed training cells, so
+//! the whole problem lives in the (persons x expressions)² Gram matrix of the cells under `G`
 //! ([`CellSpace`]) and the observation's inner products with them ([`Projection`]). For one
-//! expression type `j` the residual is a convex quadratic in `\alpha` on the probability simplex,
+//! expression type `j` the residual is a convex quadratic in `α` on the probability simplex,
 //! solved by accelerated projected gradient ([`simplex_least_squares`]); the type with the
-//! smallest residual is the classification. The joint `(\alpha, \beta)` alternates the two convex
+//! smallest residual is the classification. The joint `(α, β)` alternates the two convex
 //! problems, starting from the best type.
 //!
-//! [`add_person`] stores the estimate as a new named style: a style row `S^T \alpha` in the motion
+//! [`add_person`] stores the estimate as a new named style: a style row `Sᵀ α` in the motion
 //! decomposition, a head-motion style row estimated the same way from the head tracks (Eq. 10-11),
 //! the person's neutral face in a re-decomposed geometry model (Eq. 12-13), and per-cell timing
 //! curves and frame counts.
@@ -222,7 +222,7 @@ pub fn error_at_phases(observation: &Observation, mut predict: impl FnMut(f64, &
     sum / observation.frames as f64
 }
 
-/// `out = B \psi(u)`: the motion of coefficients `B` (K x 3V) at phase `u`.
+/// `out = B ψ(u)`: the motion of coefficients `B` (K x 3V) at phase `u`.
 pub fn model_motion(model: &Model, coefficients: &[f32], u: f64, out: &mut [f32]) {
     let psi = model.kernel.psi(u);
     evaluate_into(coefficients, &psi, None, out);
@@ -244,15 +244,15 @@ pub fn error_at_equal_phase(model: &Model, sequence: &Observation, reference: &O
 /// The inner product Eq. 17's residual is measured in.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Metric {
-    /// Motion space, `\mathrm{tr}(X^T G X)`: the motion of `X` over one cycle.
+    /// Motion space, `tr(Xᵀ G X)`: the motion of `X` over one cycle.
     #[default]
     Motion,
-    /// Raw coefficients, `\mathrm{tr}(X^T X)`: Eq. 17 taken literally, which weighs kernel terms
+    /// Raw coefficients, `tr(Xᵀ X)`: Eq. 17 taken literally, which weighs kernel terms
     /// rather than motion (kept to measure the difference).
     Coefficients,
 }
 
-/// `\langle X, Y \rangle_G = \mathrm{tr}(X^T G Y)` for term-major K x D coefficient matrices.
+/// `⟨X, Y⟩_G = tr(Xᵀ G Y)` for term-major K x D coefficient matrices.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MotionMetric {
     /// `G`, K x K.
@@ -317,7 +317,7 @@ impl MotionMetric {
         out
     }
 
-    /// `\langle X, Y \rangle_G`.
+    /// `⟨X, Y⟩_G`.
     #[must_use]
     pub fn inner(&self, x: &[f32], y: &[f32]) -> f64 {
         dot(&self.apply(x), y)
@@ -343,7 +343,7 @@ pub(crate) fn dot(x: &[f32], y: &[f32]) -> f64 {
 pub struct CellSpace {
     pub persons: usize,
     pub expressions: usize,
-    /// `\langle C_a, C_b \rangle`, (PX) x (PX).
+    /// `⟨C_a, C_b⟩`, (PX) x (PX).
     pub gram: DMatrix<f64>,
 }
 
@@ -399,7 +399,7 @@ impl<'a> TuckerCells<'a> {
         }
     }
 
-    /// Inner products of coefficients `x` (K x D) with every cell, and `|x|_G^2`.
+    /// Inner products of coefficients `x` (K x D) with every cell, and `|x|_G²`.
     #[must_use]
     pub fn project(&self, x: &[f32]) -> Projection {
         let gx = self.metric.apply(x);
@@ -429,7 +429,7 @@ impl CellSpace {
         p * self.expressions + j
     }
 
-    /// Squared residual `|x - \sum_{p,j} \alpha_p \beta_j C_{pj}|^2`.
+    /// Squared residual `|x - Σ_{p,j} α_p β_j C_{pj}|²`.
     #[must_use]
     pub fn residual2(&self, proj: &Projection, alpha: &[f64], beta: &[f64]) -> f64 {
         let c: Vec<(usize, f64)> = (0..self.persons)
@@ -447,7 +447,7 @@ impl CellSpace {
     }
 
     /// Best convex style weights for observations `(projection, expression weights)` together:
-    /// `\min_\alpha \sum_i |x_i - \sum_{p,j} \alpha_p \beta_{ij} C_{pj}|^2`. Returns the weights and
+    /// `min_α Σ_i |x_i - Σ_{p,j} α_p β_{ij} C_{pj}|²`. Returns the weights and
     /// the summed squared residual.
     #[must_use]
     pub fn fit_style(&self, observations: &[(&Projection, &[f64])]) -> (Vec<f64>, f64) {
@@ -565,7 +565,7 @@ pub struct Analysis {
     /// Convex weights of the joint fit, one per expression type and one per training person.
     pub expression_weights: Vec<f64>,
     pub style_weights: Vec<f64>,
-    /// `s = \sum_p \alpha_p s_p` and `e = \sum_j \beta_j e_j` (raw vectors of the decomposition).
+    /// `s = Σ_p α_p s_p` and `e = Σ_j β_j e_j` (raw vectors of the decomposition).
     pub style_vector: Vec<f64>,
     pub expression_vector: Vec<f64>,
     /// RMS per-vertex motion distance over the cycle (data units) of the joint fit.
@@ -626,7 +626,7 @@ impl<'a> Estimator<'a> {
     }
 
     /// The motion coefficients (K x 3V) for convex style weights `alpha` and expression type `j`:
-    /// `\sum_p \alpha_p C_{pj}`.
+    /// `Σ_p α_p C_{pj}`.
     #[must_use]
     pub fn predict(&self, alpha: &[f64], j: usize) -> Vec<f32> {
         let t = &self.model.motion;

@@ -1,5 +1,5 @@
 //! The probability-simplex least squares that Eq. 17's convex weights solve:
-//! `\min_\alpha \alpha^T H \alpha - 2 b^T \alpha` subject to `\alpha \ge 0`, `\sum \alpha = 1`,
+//! `min_α αᵀ H α - 2 bᵀ α` subject to `α ≥ 0`, `Σ α = 1`,
 //! with `H` symmetric positive semi-definite (a Gram matrix of cells, [`super::CellSpace`]).
 //!
 //! Accelerated projected gradient (FISTA, Beck & Teboulle 2009) with an adaptive restart of the
@@ -9,9 +9,9 @@
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
-/// `\min_\alpha \alpha^T H \alpha - 2 b^T \alpha` over the probability simplex
-/// (`\alpha \ge 0`, `\sum \alpha = 1`): accelerated projected gradient (FISTA with restart),
-/// step `1 / (2 \lambda_{max}(H))`, until no weight moves by more than 1e-12.
+/// `min_α αᵀ H α - 2 bᵀ α` over the probability simplex
+/// (`α ≥ 0`, `Σ α = 1`): accelerated projected gradient (FISTA with restart),
+/// step `1 / (2 λ_{max}(H))`, until no weight moves by more than 1e-12.
 #[must_use]
 pub fn simplex_least_squares(h: &DMatrix<f64>, b: &[f64]) -> Vec<f64> {
     let n = b.len();

@@ -1,7 +1,7 @@
 //! glTF export against the frames `facegen export --format npy` writes.
 //!
 //! Each export is loaded with the `gltf` crate and evaluated here, independently of facegen's
-//! own glTF reader: at keyframe `t`, `POSITION + \sum_i w_{t,i} target_i` (morph targets and the
+//! own glTF reader: at keyframe `t`, `POSITION + Σ_i w_{t,i} target_i` (morph targets and the
 //! `weights` channel), then the node transforms of the mesh's ancestors (translation / rotation
 //! channels at key `t`, static TRS otherwise). The result is compared with
 //! [`Model::synthesize`] written as npy by [`facegen_core::export::write_npy`] and read back.

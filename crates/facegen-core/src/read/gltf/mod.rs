@@ -18,9 +18,9 @@
 //!
 //! # Sampling
 //!
-//! At time `t` a vertex is `y(t) = M(t) (p + \sum_i w_i(t) d_i)`: base `POSITION` `p`, target
+//! At time `t` a vertex is `y(t) = M(t) (p + Σ_i w_i(t) d_i)`: base `POSITION` `p`, target
 //! displacements `d_i`, weights `w_i(t)` from the animation's `weights` channel, and
-//! `M(t) = M_root(t) \cdots M_{mesh}(t)` the local transforms (`T R S`, or a static matrix) of the
+//! `M(t) = M_root(t) ·s M_{mesh}(t)` the local transforms (`T R S`, or a static matrix) of the
 //! mesh node and its ancestors, animated by the same animation's translation / rotation / scale
 //! channels. That is the head motion, in world coordinates, as for the other formats.
 //! Channels are sampled as the glTF spec says: `STEP`, `LINEAR` (slerp for rotations, shortest
