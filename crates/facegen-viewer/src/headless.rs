@@ -9,7 +9,6 @@ use std::time::{Duration, Instant};
 use facegen_core::{Mix, Model};
 
 use crate::gpu::context::{self, GpuContext};
-use crate::gpu::contract::GpuContraction;
 use crate::gpu::renderer::FaceRenderer;
 use crate::gpu::target::RenderTarget;
 use crate::state::{ViewOptions, ViewerState};
@@ -38,8 +37,7 @@ impl Headless {
 
     /// Draws the state's current frame and waits for the GPU.
     pub fn draw(&mut self, state: &ViewerState) -> Result<()> {
-        let [w, h] = self.target.size;
-        let request = state.frame_request(w as f32 / h as f32);
+        let frame = state.frame();
         let mut encoder = self
             .ctx
             .device
@@ -51,7 +49,7 @@ impl Headless {
             &self.ctx.queue,
             &mut encoder,
             &self.target,
-            &request,
+            &frame,
         )?;
         self.ctx.queue.submit([encoder.finish()]);
         self.ctx.wait()
@@ -149,11 +147,8 @@ pub struct BenchReport {
     pub mix_cpu: Timing,
     /// The CPU part of `mix_cpu`.
     pub mix_cpu_compute: Timing,
-    /// The alternative: contraction of the resident basis on the GPU.
-    pub mix_gpu: Timing,
-    /// Bytes uploaded per mix change (CPU way) and kept resident (GPU way).
+    /// Bytes uploaded per mix change.
     pub upload_bytes: usize,
-    pub basis_bytes: usize,
 }
 
 impl std::fmt::Display for BenchReport {
@@ -187,20 +182,26 @@ impl std::fmt::Display for BenchReport {
             "  baseline, CPU Face::frame_into (positions only): {}",
             t(&self.cpu_frame)
         )?;
-        writeln!(
+        write!(
             f,
             "mix change, B(s,e) on the CPU + upload of {:.1} MB (used): {} [CPU part: mean {:.3} ms]",
             mb(self.upload_bytes),
             t(&self.mix_cpu),
             self.mix_cpu_compute.mean_ms
-        )?;
-        write!(
-            f,
-            "mix change, GPU contraction of the resident {:.1} MB basis (alternative): {}",
-            mb(self.basis_bytes),
-            t(&self.mix_gpu)
         )
     }
+}
+
+/// Mix changes timed by [`bench`] (after one untimed warm-up change).
+pub const MIX_CHANGES: usize = 20;
+
+/// The two mixes [`bench`] alternates between, so that every change is real: the first person
+/// performing the first expression, the last person the last one.
+#[must_use]
+pub fn bench_mixes(model: &Model) -> [Mix; 2] {
+    let p = model.persons().len();
+    let x = model.expressions().len();
+    [Mix::cell(model, 0, 0), Mix::cell(model, p - 1, x - 1)]
 }
 
 /// Renders `frames` frames offscreen at `size` while playing, and times the parts.
@@ -258,11 +259,8 @@ pub fn bench(
         })
         .collect();
 
-    // Mix changes: alternate between two mixes so that every change is real.
-    let p = model.persons().len();
-    let x = model.expressions().len();
-    let mixes = [Mix::cell(&model, 0, 0), Mix::cell(&model, p - 1, x - 1)];
-    let changes = 20;
+    let mixes = bench_mixes(&model);
+    let changes = MIX_CHANGES;
     let (mut mix_total, mut mix_cpu) = (Vec::new(), Vec::new());
     // Index 0 is a warm-up (first use of buffers and pipelines), not timed.
     for i in 0..=changes {
@@ -278,15 +276,6 @@ pub fn bench(
             mix_cpu.push(state.animation.last_update);
         }
     }
-    let contraction = GpuContraction::new(device, &model)?;
-    let mut mix_gpu = Vec::new();
-    for i in 0..=changes {
-        let start = Instant::now();
-        contraction.run(device, queue, &model, &mixes[i % 2])?;
-        if i > 0 {
-            mix_gpu.push(start.elapsed());
-        }
-    }
     Ok(BenchReport {
         adapter: headless.ctx.adapter_summary(),
         size,
@@ -299,9 +288,7 @@ pub fn bench(
         cpu_frame: Timing::of(&cpu_times),
         mix_cpu: Timing::of(&mix_total),
         mix_cpu_compute: Timing::of(&mix_cpu),
-        mix_gpu: Timing::of(&mix_gpu),
         upload_bytes: 4 * state.animation.coefficients().motion.len(),
-        basis_bytes: 4 * model.motion_decomposition().basis.len(),
     })
 }
 

@@ -12,9 +12,10 @@
 //! `B(s, e)` (Eq. 8) is recomputed on the CPU and uploaded once ([`animation`]).
 //!
 //! Layout: [`animation`] (CPU math per mix and per frame), [`state`] (what the animator edits),
-//! [`scene`] (camera, lights), [`gpu`] (device, buffers, pipelines, renderer), `shaders/*.wgsl`,
-//! [`ui`] (egui panel and 3D view), [`app`] (the window), [`headless`] (screenshots, benchmark,
-//! tests; same GPU code path as the window), [`export`] (the export button).
+//! [`scene`] (camera, lights, and the [`scene::Frame`] the state describes and the renderer
+//! draws), [`gpu`] (device, buffers, pipelines, renderer), `shaders/*.wgsl`, [`ui`] (egui panel
+//! and 3D view), [`app`] (the window), [`headless`] (screenshots, benchmark, tests; same GPU
+//! code path as the window), [`export`] (the export button).
 
 pub mod animation;
 pub mod app;

@@ -1,6 +1,7 @@
-//! Camera and lights. World frame = the model's canonical frame (the data's units; for the
-//! ICT and demo data centimetres, y up, the face looking along +z), which the head pose moves
-//! the face within.
+//! Camera and lights, and what one frame shows ([`Frame`]: the state's description of a frame,
+//! which the renderer draws). World frame = the model's canonical frame (the data's units; for
+//! the ICT and demo data centimetres, y up, the face looking along +z), which the head pose
+//! moves the face within.
 //!
 //! The camera orbits a target point: `eye = target + distance * R(yaw about up, pitch about
 //! right) * front`. On open ([`Camera::frame`]) the target is the centre of the neutral face's
@@ -11,10 +12,12 @@
 //! nearest coordinate axis, since tracked data is stored axis-aligned and an asymmetric
 //! expression would otherwise turn the camera sideways. `up` is +y, or +z when front is +-y.
 
+use std::sync::Arc;
+
 use facegen_core::{Pose, Topology};
 use glam::{Mat4, Quat, Vec3, Vec4};
 
-use crate::gpu::buffers::FrameUniforms;
+use crate::animation::Coefficients;
 
 /// An orbit camera.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -175,42 +178,50 @@ impl Camera {
         self.pitch = 0.0;
     }
 
-    /// The uniforms of one frame: camera, head pose (`None`: no head motion), lights, look.
+    /// The camera and lights of one frame in a viewport of `aspect` = width / height.
     #[must_use]
-    pub fn uniforms(
-        &self,
-        aspect: f32,
-        pose: &Pose,
-        wire_on_map: bool,
-        look: Look,
-    ) -> FrameUniforms {
+    pub fn view(&self, aspect: f32) -> View {
         let (right, up) = self.axes();
         let back = self.direction();
-        let key = (-0.5 * right + 0.7 * up + 0.9 * back).normalize();
-        let fill = (0.8 * right - 0.1 * up + 0.5 * back).normalize();
-        let v4 = |v: Vec3, w: f32| [v.x, v.y, v.z, w];
-        let wire = if wire_on_map {
-            [0.9, 0.9, 0.9, 0.35]
-        } else {
-            [0.02, 0.02, 0.03, 0.45]
-        };
-        FrameUniforms {
-            clip_from_world: self.clip_from_world(aspect).to_cols_array_2d(),
-            world_from_canonical: pose.matrix(),
-            eye: v4(self.eye(), 1.0),
-            key_light: v4(key, 0.0),
-            fill_light: v4(fill, 0.0),
-            up: v4(self.up, 0.0),
-            surface: [0.62, 0.46, 0.38, 0.12],
-            wire,
-            map: [
-                if look.colormap { 1.0 } else { 0.0 },
-                look.colormap_max,
-                0.0,
-                0.0,
-            ],
+        View {
+            clip_from_world: self.clip_from_world(aspect),
+            eye: self.eye(),
+            key_light: (-0.5 * right + 0.7 * up + 0.9 * back).normalize(),
+            fill_light: (0.8 * right - 0.1 * up + 0.5 * back).normalize(),
+            up: self.up,
         }
     }
+}
+
+/// What the shaders need of the camera and lights (world frame, unit light directions toward
+/// the lights), from [`Camera::view`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    pub clip_from_world: Mat4,
+    pub eye: Vec3,
+    pub key_light: Vec3,
+    pub fill_light: Vec3,
+    /// The camera's orbit axis (+y, or +z for a face looking along +-y).
+    pub up: Vec3,
+}
+
+/// Everything one frame shows, in the viewer's own terms (no GPU types): the coefficients of
+/// the mix, this frame's weights and head pose, the camera and the look. The state makes it
+/// ([`crate::state::ViewerState::frame`]); the renderer turns it into GPU work
+/// ([`crate::gpu::renderer::FaceRenderer::encode_frame`]).
+#[derive(Clone, Debug)]
+pub struct Frame {
+    /// Uploaded when their generation is new.
+    pub coefficients: Arc<Coefficients>,
+    /// `[a_0 .. a_{J-1}, b_00 .. b_{J-1,K-1}]` (see `deform.wgsl`).
+    pub weights: Vec<f32>,
+    /// Head pose (identity without head motion).
+    pub pose: Pose,
+    pub camera: Camera,
+    pub look: Look,
+    pub wireframe: bool,
+    /// Background, sRGB-encoded RGBA.
+    pub clear: [f64; 4],
 }
 
 /// The signed coordinate axis closest to `v`'s direction.

@@ -1,14 +1,14 @@
 //! What the animator edits: mix weights, playback, display options; and what they produce (an
-//! [`Animation`] and, per frame, a [`FrameRequest`]). No egui or wgpu calls here: the panel
-//! (`ui/`), the window (`app.rs`) and the headless modes (`headless.rs`) share this state.
+//! [`Animation`] and, per frame, a [`Frame`]). No egui, wgpu or renderer types here: the panel
+//! (`ui/`), the window (`app.rs`) and the headless modes (`headless.rs`) share this state, and
+//! the renderer draws the [`Frame`] it describes.
 
 use std::sync::Arc;
 
 use facegen_core::{Mix, Model};
 
 use crate::animation::{Animation, training_amplitudes};
-use crate::gpu::renderer::FrameRequest;
-use crate::scene::{BACKGROUND, Camera, Look};
+use crate::scene::{BACKGROUND, Camera, Frame, Look};
 
 /// How the viewer starts (`facegen view` options; [`ViewOptions::new`] for the defaults).
 #[derive(Clone, Debug, PartialEq)]
@@ -55,6 +55,10 @@ impl ViewOptions {
 
 /// Raw slider values (normalized when a [`Mix`] is made of them).
 #[derive(Clone, Debug, PartialEq)]
+#[allow(
+    clippy::struct_excessive_bools,
+    reason = "independent switches of the panel"
+)]
 pub struct MixControls {
     pub style: Vec<f32>,
     pub expression: Vec<f32>,
@@ -64,6 +68,10 @@ pub struct MixControls {
     /// Expression A -> B within one cycle (Fig. 6).
     pub transition: bool,
     pub to_expression: Vec<f32>,
+    /// Within a transition, the style moves too (to `to_style`); geometry that follows the
+    /// style follows it there.
+    pub style_transition: bool,
+    pub to_style: Vec<f32>,
     /// Geometry morph over one cycle (Eq. 18).
     pub morph: bool,
     pub to_geometry: Vec<f32>,
@@ -72,18 +80,32 @@ pub struct MixControls {
 impl MixControls {
     #[must_use]
     pub fn new(from: &Mix, to: Option<&Mix>) -> Self {
-        let transition = to.is_some_and(|t| t.expression != from.expression);
-        let morph = to.is_some_and(|t| t.geometry != from.geometry);
+        let geometry_follows_style = from.geometry == from.style;
+        let style_transition = to.is_some_and(|t| t.style != from.style);
+        let transition = style_transition || to.is_some_and(|t| t.expression != from.expression);
+        // The geometry a transition ends on without a morph.
+        let followed = |t: &Mix| {
+            if geometry_follows_style {
+                t.style.clone()
+            } else {
+                from.geometry.clone()
+            }
+        };
+        let morph = to.is_some_and(|t| t.geometry != followed(t));
         Self {
             style: from.style.clone(),
             expression: from.expression.clone(),
             geometry: from.geometry.clone(),
-            geometry_follows_style: from.geometry == from.style,
+            geometry_follows_style,
             transition,
             to_expression: to.filter(|_| transition).map_or_else(
                 || last_one_hot(from.expression.len()),
                 |t| t.expression.clone(),
             ),
+            style_transition,
+            to_style: to
+                .filter(|_| style_transition)
+                .map_or_else(|| last_one_hot(from.style.len()), |t| t.style.clone()),
             morph,
             to_geometry: to
                 .filter(|_| morph)
@@ -93,28 +115,36 @@ impl MixControls {
 
     /// The mixes the sliders describe (weights normalized), or why there is none.
     pub fn mixes(&self, model: &Model) -> facegen_core::Result<(Mix, Option<Mix>)> {
+        let (from, to) = self.weights();
+        let mix = |[s, e, g]: [&[f32]; 3]| Mix::new(model, s, e, g);
+        Ok((mix(from)?, to.map(mix).transpose()?))
+    }
+
+    /// The raw (style, expression, geometry) weights of the mixes at the start and, for a
+    /// transition or morph, at the end of the cycle.
+    fn weights(&self) -> ([&[f32]; 3], Option<[&[f32]; 3]>) {
         let geometry = if self.geometry_follows_style {
             &self.style
         } else {
             &self.geometry
         };
-        let from = Mix::new(model, &self.style, &self.expression, geometry)?;
-        let to = if self.transition || self.morph {
-            let expression = if self.transition {
-                &self.to_expression
-            } else {
-                &self.expression
-            };
-            let geometry = if self.morph {
-                &self.to_geometry
-            } else {
-                geometry
-            };
-            Some(Mix::new(model, &self.style, expression, geometry)?)
-        } else {
-            None
+        let from = [&self.style[..], &self.expression, geometry];
+        if !(self.transition || self.morph) {
+            return (from, None);
+        }
+        let (style, expression) = match (self.transition, self.style_transition) {
+            (true, true) => (&self.to_style, &self.to_expression),
+            (true, false) => (&self.style, &self.to_expression),
+            (false, _) => (&self.style, &self.expression),
         };
-        Ok((from, to))
+        let to_geometry = if self.morph {
+            &self.to_geometry
+        } else if self.geometry_follows_style {
+            style
+        } else {
+            geometry
+        };
+        (from, Some([style, expression, to_geometry]))
     }
 }
 
@@ -260,22 +290,21 @@ impl ViewerState {
         self.mix_error = None;
     }
 
-    /// What the GPU draws now, in a viewport of `aspect` = width / height.
+    /// What the face view shows now.
     #[must_use]
-    pub fn frame_request(&self, aspect: f32) -> FrameRequest {
+    pub fn frame(&self) -> Frame {
         let inputs = self
             .animation
             .frame(self.playback.tau, self.display.head_motion);
-        let look = Look {
-            colormap: self.display.colormap,
-            colormap_max: self.display.colormap_max,
-        };
-        FrameRequest {
+        Frame {
             coefficients: Arc::clone(self.animation.coefficients()),
             weights: inputs.weights,
-            uniforms: self
-                .camera
-                .uniforms(aspect, &inputs.pose, self.display.colormap, look),
+            pose: inputs.pose,
+            camera: self.camera,
+            look: Look {
+                colormap: self.display.colormap,
+                colormap_max: self.display.colormap_max,
+            },
             wireframe: self.display.wireframe,
             clear: BACKGROUND,
         }
@@ -285,6 +314,70 @@ impl ViewerState {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn mix(style: &[f32], expression: &[f32], geometry: &[f32]) -> Mix {
+        Mix {
+            style: style.to_vec(),
+            expression: expression.to_vec(),
+            geometry: geometry.to_vec(),
+        }
+    }
+
+    #[test]
+    fn controls_keep_every_part_of_a_transition() {
+        let from = mix(&[1.0, 0.0], &[1.0, 0.0, 0.0], &[1.0, 0.0]);
+        let cases = [
+            // (what moves, the target, transition, style transition, morph)
+            (
+                "expression",
+                mix(&[1.0, 0.0], &[0.0, 0.0, 1.0], &[1.0, 0.0]),
+                true,
+                false,
+                false,
+            ),
+            (
+                "style, geometry following it",
+                mix(&[0.0, 1.0], &[1.0, 0.0, 0.0], &[0.0, 1.0]),
+                true,
+                true,
+                false,
+            ),
+            (
+                "style, geometry kept",
+                mix(&[0.0, 1.0], &[0.0, 1.0, 0.0], &[1.0, 0.0]),
+                true,
+                true,
+                true,
+            ),
+            (
+                "geometry only",
+                mix(&[1.0, 0.0], &[1.0, 0.0, 0.0], &[0.0, 1.0]),
+                false,
+                false,
+                true,
+            ),
+        ];
+        for (name, to, transition, style_transition, morph) in cases {
+            let c = MixControls::new(&from, Some(&to));
+            assert_eq!(
+                (c.transition, c.style_transition, c.morph),
+                (transition, style_transition, morph),
+                "{name}"
+            );
+            // The sliders describe the same mixes again (what `apply_controls` compares).
+            let (start, end) = c.weights();
+            assert_eq!(
+                start,
+                [&from.style[..], &from.expression, &from.geometry],
+                "{name}"
+            );
+            assert_eq!(
+                end,
+                Some([&to.style[..], &to.expression, &to.geometry]),
+                "{name}"
+            );
+        }
+    }
 
     #[test]
     fn playback_loops_or_stops() {

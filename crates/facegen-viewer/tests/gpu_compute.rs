@@ -1,17 +1,20 @@
 //! Layer (b) of the GPU tests: the compute passes give what the CPU synthesis gives, within
 //! 1e-4 relative, for several mixes and phases, for transitions, and for the alternative GPU
-//! contraction. Needs an adapter (lavapipe will do); says SKIPPED without one.
+//! contraction (which lives with the benchmark, `benches/contract/`). Needs an adapter
+//! (lavapipe will do); says SKIPPED without one.
 
 mod common;
+#[path = "../benches/contract/mod.rs"]
+mod contract;
 
 use std::sync::Arc;
 
 use common::{demo_model, gpu, relative_error};
+use contract::GpuContraction;
 use facegen_core::map::evaluate_into;
 use facegen_core::{Mix, Model};
 use facegen_viewer::animation::Animation;
 use facegen_viewer::gpu::context::GpuContext;
-use facegen_viewer::gpu::contract::GpuContraction;
 use facegen_viewer::gpu::renderer::FaceRenderer;
 
 const TOLERANCE: f64 = 1e-4;

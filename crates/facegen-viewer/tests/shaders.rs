@@ -1,21 +1,47 @@
-//! Layer (a) of the GPU tests: every WGSL shader parses and validates with naga, and the
-//! uniform structs have the sizes of their `#[repr(C)]` twins. Needs no GPU; always runs.
+//! Layer (a) of the GPU tests: every WGSL shader parses and validates with naga, the uniform
+//! structs have the sizes of their `#[repr(C)]` twins, and each compute shader's workgroup size
+//! comes from its one Rust constant. Needs no GPU; always runs.
+
+#[allow(
+    dead_code,
+    reason = "only the shader and its parameters are checked here"
+)]
+#[path = "../benches/contract/mod.rs"]
+mod contract;
 
 use std::path::Path;
 
-use facegen_viewer::gpu::buffers::{
-    BlitParams, ContractParams, DeformParams, FrameUniforms, NormalParams,
-};
+use contract::ContractParams;
+use facegen_viewer::gpu::buffers::{BlitParams, DeformParams, FrameUniforms, NormalParams};
+use facegen_viewer::gpu::pipelines::{GROUP_OVERRIDE, VERTEX_GROUP, group_constants};
 use facegen_viewer::gpu::shaders;
-use naga::valid::{Capabilities, ValidationFlags, Validator};
+use naga::valid::{Capabilities, ModuleInfo, ValidationFlags, Validator};
 
-fn validate(name: &str, source: &str) -> Result<naga::Module, String> {
+fn validate_with_info(name: &str, source: &str) -> Result<(naga::Module, ModuleInfo), String> {
     let module = naga::front::wgsl::parse_str(source)
         .map_err(|e| format!("{name}: {}", e.emit_to_string(source)))?;
-    Validator::new(ValidationFlags::all(), Capabilities::empty())
+    let info = Validator::new(ValidationFlags::all(), Capabilities::empty())
         .validate(&module)
         .map_err(|e| format!("{name}: {}", e.emit_to_string(source)))?;
-    Ok(module)
+    Ok((module, info))
+}
+
+fn validate(name: &str, source: &str) -> Result<naga::Module, String> {
+    validate_with_info(name, source).map(|(module, _)| module)
+}
+
+/// Every compute shader (the viewer's and the benchmark's): name, source, and the Rust constant
+/// its pipeline sets the workgroup size from.
+fn compute_shaders() -> [(&'static str, &'static str, u32); 3] {
+    [
+        ("deform.wgsl", shaders::source("deform.wgsl"), VERTEX_GROUP),
+        (
+            "normals.wgsl",
+            shaders::source("normals.wgsl"),
+            VERTEX_GROUP,
+        ),
+        ("contract.wgsl", contract::SOURCE, contract::GROUP),
+    ]
 }
 
 #[test]
@@ -37,7 +63,6 @@ fn every_shader_file_is_listed_and_validates() {
     let expected_entry_points = [
         ("deform.wgsl", &["main"][..]),
         ("normals.wgsl", &["main"]),
-        ("contract.wgsl", &["main"]),
         (
             "shade.wgsl",
             &["vs_surface", "fs_surface", "vs_wire", "fs_wire"],
@@ -60,6 +85,65 @@ fn every_shader_file_is_listed_and_validates() {
             .to_vec();
         want.sort_unstable();
         assert_eq!(found, want, "{name}: entry points");
+    }
+    // The benchmark's shader (`benches/contract/`) validates too.
+    validate("contract.wgsl", contract::SOURCE).unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
+fn each_workgroup_size_is_written_once_in_rust() {
+    // Every compute entry point of the viewer is in the list below.
+    let listed: Vec<&str> = compute_shaders().iter().map(|(n, _, _)| *n).collect();
+    for (name, source) in shaders::ALL {
+        let module = validate(name, source).unwrap();
+        let computes = module
+            .entry_points
+            .iter()
+            .any(|e| e.stage == naga::ShaderStage::Compute);
+        assert_eq!(computes, listed.contains(&name), "{name}: compute or not");
+    }
+
+    for (name, source, threads) in compute_shaders() {
+        let (module, info) = validate_with_info(name, source).unwrap();
+        let entry = &module.entry_points[0];
+        assert_eq!(entry.stage, naga::ShaderStage::Compute, "{name}");
+        // `@workgroup_size(GROUP)` with `override GROUP: u32;`: no number in the WGSL.
+        let [Some(x), None, None] = entry.workgroup_size_overrides.unwrap_or_else(|| {
+            panic!("{name}: the workgroup size is a literal, not the override {GROUP_OVERRIDE}")
+        }) else {
+            panic!("{name}: the workgroup is not one-dimensional");
+        };
+        let naga::Expression::Override(o) = module.global_expressions[x] else {
+            panic!("{name}: the workgroup size is not a plain override");
+        };
+        let group = &module.overrides[o];
+        assert_eq!(group.name.as_deref(), Some(GROUP_OVERRIDE), "{name}");
+        assert!(
+            group.init.is_none(),
+            "{name}: {GROUP_OVERRIDE} has a default in the WGSL; the pipeline sets it"
+        );
+
+        // With the constants the pipeline passes, the workgroup is `threads` wide (what the
+        // dispatch divides by); without them the shader cannot be compiled at all.
+        let constants: naga::back::PipelineConstants = group_constants(threads)
+            .iter()
+            .map(|&(k, v)| (k.to_owned(), v))
+            .collect();
+        let stage = Some((naga::ShaderStage::Compute, "main"));
+        let (resolved, _) =
+            naga::back::pipeline_constants::process_overrides(&module, &info, stage, &constants)
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(
+            resolved.entry_points[0].workgroup_size,
+            [threads, 1, 1],
+            "{name}"
+        );
+        let none = naga::back::PipelineConstants::default();
+        assert!(
+            naga::back::pipeline_constants::process_overrides(&module, &info, stage, &none)
+                .is_err(),
+            "{name}: compiles without the pipeline's constant"
+        );
     }
 }
 
@@ -102,7 +186,7 @@ fn uniform_structs_match_their_rust_types() {
         size(size_of::<NormalParams>())
     );
     assert_eq!(
-        wgsl_size(shaders::source("contract.wgsl"), "Params"),
+        wgsl_size(contract::SOURCE, "Params"),
         size(size_of::<ContractParams>())
     );
     assert_eq!(

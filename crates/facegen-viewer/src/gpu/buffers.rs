@@ -3,6 +3,10 @@
 //! [`facegen_core::Pose::matrix`].
 
 use bytemuck::{Pod, Zeroable};
+use facegen_core::Pose;
+use glam::Vec3;
+
+use crate::scene::{Look, View};
 
 /// `deform.wgsl` `Params`.
 #[repr(C)]
@@ -25,17 +29,6 @@ pub struct NormalParams {
     pub pad: [u32; 3],
 }
 
-/// `contract.wgsl` `Params`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct ContractParams {
-    /// D: floats in the contracted output.
-    pub len: u32,
-    /// r3: basis rows.
-    pub rank: u32,
-    pub pad: [u32; 2],
-}
-
 /// `shade.wgsl` `Frame`: camera, head pose, lights and display options of one frame.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
@@ -53,6 +46,36 @@ pub struct FrameUniforms {
     pub wire: [f32; 4],
     /// x: colour map on (1) or off (0); y: displacement at the top of the map (data units).
     pub map: [f32; 4],
+}
+
+impl FrameUniforms {
+    /// The uniforms of one frame: camera and lights, head pose, look (surface and wire
+    /// colours; the wire is light over the colour map, dark over the plain surface).
+    #[must_use]
+    pub fn new(view: &View, pose: &Pose, look: Look) -> Self {
+        let v4 = |v: Vec3, w: f32| [v.x, v.y, v.z, w];
+        let wire = if look.colormap {
+            [0.9, 0.9, 0.9, 0.35]
+        } else {
+            [0.02, 0.02, 0.03, 0.45]
+        };
+        Self {
+            clip_from_world: view.clip_from_world.to_cols_array_2d(),
+            world_from_canonical: pose.matrix(),
+            eye: v4(view.eye, 1.0),
+            key_light: v4(view.key_light, 0.0),
+            fill_light: v4(view.fill_light, 0.0),
+            up: v4(view.up, 0.0),
+            surface: [0.62, 0.46, 0.38, 0.12],
+            wire,
+            map: [
+                if look.colormap { 1.0 } else { 0.0 },
+                look.colormap_max,
+                0.0,
+                0.0,
+            ],
+        }
+    }
 }
 
 /// `blit.wgsl` `Blit`.

@@ -7,10 +7,20 @@ use super::shaders;
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
-/// Threads per workgroup of `deform.wgsl` and `normals.wgsl` (per vertex) and of
-/// `contract.wgsl` (per float).
+/// Threads per workgroup of `deform.wgsl` and `normals.wgsl` (one thread per vertex). The one
+/// place this number is written: the shaders declare `override GROUP: u32;` without a value,
+/// [`compute`] sets it, and [`workgroups`] dispatches with it.
 pub const VERTEX_GROUP: u32 = 64;
-pub const CONTRACT_GROUP: u32 = 256;
+
+/// The name of the pipeline-overridable constant that sizes a compute shader's workgroup
+/// (`override GROUP: u32;` ... `@workgroup_size(GROUP)`).
+pub const GROUP_OVERRIDE: &str = "GROUP";
+
+/// The pipeline constants that make a compute shader's workgroup `threads` wide.
+#[must_use]
+pub fn group_constants(threads: u32) -> [(&'static str, f64); 1] {
+    [(GROUP_OVERRIDE, f64::from(threads))]
+}
 
 /// Workgroup grid for `n` threads of `per_group` each: one row while it fits in the 65,535
 /// groups a dimension allows, more rows beyond (the shaders read the row from `id.y`).
@@ -77,10 +87,10 @@ fn layout(
     })
 }
 
-fn module(device: &wgpu::Device, name: &str) -> wgpu::ShaderModule {
+fn module(device: &wgpu::Device, name: &str, source: &str) -> wgpu::ShaderModule {
     device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(name),
-        source: wgpu::ShaderSource::Wgsl(shaders::source(name).into()),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
     })
 }
 
@@ -107,14 +117,17 @@ pub fn bind_buffers(
     })
 }
 
-/// A compute pipeline with one bind group.
+/// A compute pipeline of WGSL `source` (entry point `main`) with one bind group, whose
+/// workgroups are `threads` wide (see [`group_constants`]).
 #[must_use]
 pub fn compute(
     device: &wgpu::Device,
     name: &str,
+    source: &str,
     group: &wgpu::BindGroupLayout,
+    threads: u32,
 ) -> wgpu::ComputePipeline {
-    let module = module(device, name);
+    let module = module(device, name, source);
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some(name),
         bind_group_layouts: &[Some(group)],
@@ -125,7 +138,10 @@ pub fn compute(
         layout: Some(&layout),
         module: &module,
         entry_point: Some("main"),
-        compilation_options: wgpu::PipelineCompilationOptions::default(),
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants: &group_constants(threads),
+            ..Default::default()
+        },
         cache: None,
     })
 }
@@ -135,10 +151,12 @@ impl Pipelines {
     #[must_use]
     pub fn new(device: &wgpu::Device, samples: u32) -> Self {
         let [deform_layout, normals_layout, frame_layout] = layouts(device);
-        let deform = compute(device, "deform.wgsl", &deform_layout);
-        let normals = compute(device, "normals.wgsl", &normals_layout);
+        let compute_shader =
+            |name, layout| compute(device, name, shaders::source(name), layout, VERTEX_GROUP);
+        let deform = compute_shader("deform.wgsl", &deform_layout);
+        let normals = compute_shader("normals.wgsl", &normals_layout);
 
-        let shade = module(device, "shade.wgsl");
+        let shade = module(device, "shade.wgsl", shaders::source("shade.wgsl"));
         let render_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("shade"),
             bind_group_layouts: &[Some(&frame_layout)],
@@ -237,52 +255,31 @@ impl Pipelines {
     }
 }
 
+/// The bind group layout of a compute shader: a uniform at binding 0, then one storage buffer
+/// per entry of `read_only` (bindings 1, 2, ...).
+#[must_use]
+pub fn compute_layout(
+    device: &wgpu::Device,
+    label: &str,
+    read_only: &[bool],
+) -> wgpu::BindGroupLayout {
+    let entries: Vec<wgpu::BindGroupLayoutEntry> =
+        std::iter::once(uniform(0, wgpu::ShaderStages::COMPUTE))
+            .chain((1..).zip(read_only).map(|(b, &r)| storage(b, r)))
+            .collect();
+    layout(device, label, &entries)
+}
+
 /// Bind group layouts of `deform.wgsl`, `normals.wgsl` and `shade.wgsl`.
 fn layouts(device: &wgpu::Device) -> [wgpu::BindGroupLayout; 3] {
-    let deform = layout(
-        device,
-        "deform",
-        &[
-            uniform(0, wgpu::ShaderStages::COMPUTE),
-            storage(1, true),
-            storage(2, true),
-            storage(3, true),
-            storage(4, false),
-        ],
-    );
-    let normals = layout(
-        device,
-        "normals",
-        &[
-            uniform(0, wgpu::ShaderStages::COMPUTE),
-            storage(1, true),
-            storage(2, true),
-            storage(3, true),
-            storage(4, true),
-            storage(5, false),
-        ],
-    );
+    let deform = compute_layout(device, "deform", &[true, true, true, false]);
+    let normals = compute_layout(device, "normals", &[true, true, true, true, false]);
     let frame = layout(
         device,
         "frame",
         &[uniform(0, wgpu::ShaderStages::VERTEX_FRAGMENT)],
     );
     [deform, normals, frame]
-}
-
-/// The bind group layout of `contract.wgsl`.
-#[must_use]
-pub fn contract_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    layout(
-        device,
-        "contract",
-        &[
-            uniform(0, wgpu::ShaderStages::COMPUTE),
-            storage(1, true),
-            storage(2, true),
-            storage(3, false),
-        ],
-    )
 }
 
 /// The pipeline that shows the face image in egui's render pass (`target_format`, 1 sample).
@@ -318,7 +315,7 @@ impl BlitPipeline {
                 uniform(2, wgpu::ShaderStages::FRAGMENT),
             ],
         );
-        let module = module(device, "blit.wgsl");
+        let module = module(device, "blit.wgsl", shaders::source("blit.wgsl"));
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("blit"),
             bind_group_layouts: &[Some(&layout)],

@@ -9,8 +9,6 @@
 //! Per frame only the weights (J + J K floats) and the [`FrameUniforms`] (240 bytes) are
 //! written; vertex data never leaves the GPU. Coefficients are written once per mix change.
 
-use std::sync::Arc;
-
 use bytemuck::cast_slice;
 use facegen_core::Model;
 use wgpu::util::DeviceExt as _;
@@ -21,19 +19,8 @@ use super::mesh::MeshIndices;
 use super::pipelines::{Pipelines, VERTEX_GROUP, bind_buffers, workgroups};
 use super::target::RenderTarget;
 use crate::animation::Coefficients;
+use crate::scene::Frame;
 use crate::{Error, Result};
-
-/// Everything one frame needs: coefficients (uploaded when their generation is new), the
-/// frame's weights and uniforms.
-#[derive(Clone, Debug)]
-pub struct FrameRequest {
-    pub coefficients: Arc<Coefficients>,
-    pub weights: Vec<f32>,
-    pub uniforms: FrameUniforms,
-    pub wireframe: bool,
-    /// Background, sRGB-encoded RGBA.
-    pub clear: [f64; 4],
-}
 
 struct CoefficientBuffers {
     blocks: usize,
@@ -322,15 +309,15 @@ impl FaceRenderer {
     }
 
     /// One whole frame into `target`: uploads new coefficients, writes the frame's weights and
-    /// uniforms, records the compute passes and the render pass. The window (egui callback) and
-    /// the headless modes both draw through this.
+    /// uniforms (the camera at the target's aspect ratio), records the compute passes and the
+    /// render pass. The window (egui callback) and the headless modes both draw through this.
     pub fn encode_frame(
         &mut self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         encoder: &mut wgpu::CommandEncoder,
         target: &RenderTarget,
-        request: &FrameRequest,
+        frame: &Frame,
     ) -> Result<()> {
         if target.samples != self.pipelines.samples {
             return Err(Error::Gpu(format!(
@@ -338,13 +325,16 @@ impl FaceRenderer {
                 target.samples, self.pipelines.samples
             )));
         }
-        if self.uploaded != request.coefficients.generation {
-            self.upload(device, queue, &request.coefficients)?;
+        if self.uploaded != frame.coefficients.generation {
+            self.upload(device, queue, &frame.coefficients)?;
         }
-        queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&request.uniforms));
-        self.encode_compute(queue, encoder, &request.weights)?;
-        let mut pass = target.begin_pass(encoder, request.clear);
-        self.draw(&mut pass, request.wireframe);
+        let [w, h] = target.size;
+        let view = frame.camera.view(w as f32 / h as f32);
+        let uniforms = FrameUniforms::new(&view, &frame.pose, frame.look);
+        queue.write_buffer(&self.frame, 0, bytemuck::bytes_of(&uniforms));
+        self.encode_compute(queue, encoder, &frame.weights)?;
+        let mut pass = target.begin_pass(encoder, frame.clear);
+        self.draw(&mut pass, frame.wireframe);
         Ok(())
     }
 

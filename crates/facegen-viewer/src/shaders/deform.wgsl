@@ -29,9 +29,10 @@ struct Params {
 @group(0) @binding(3) var<storage, read> motion: array<f32>;
 @group(0) @binding(4) var<storage, read_write> deformed: array<vec4<f32>>;
 
-const GROUP: u32 = 64u;
+// Threads per workgroup, set by the pipeline (`gpu::pipelines::VERTEX_GROUP`).
+override GROUP: u32;
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(GROUP)
 fn main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     // Large meshes are dispatched as a 2-D grid of workgroups.
     let v = id.x + id.y * groups.x * GROUP;

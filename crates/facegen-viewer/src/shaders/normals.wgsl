@@ -21,9 +21,10 @@ struct Params {
 @group(0) @binding(4) var<storage, read> incident: array<u32>;
 @group(0) @binding(5) var<storage, read_write> normals: array<vec4<f32>>;
 
-const GROUP: u32 = 64u;
+// Threads per workgroup, set by the pipeline (`gpu::pipelines::VERTEX_GROUP`).
+override GROUP: u32;
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(GROUP)
 fn main(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let v = id.x + id.y * groups.x * GROUP;
     if v >= params.vertex_count {

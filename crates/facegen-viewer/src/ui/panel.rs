@@ -114,6 +114,13 @@ pub fn mix_ui(ui: &mut Ui, state: &mut ViewerState) {
             model.expressions(),
             &mut c.to_expression,
         );
+        changed |= ui
+            .checkbox(&mut c.style_transition, "the style moves too")
+            .on_hover_text("the style weights move to these over the same cycle")
+            .changed();
+        if c.style_transition {
+            changed |= weights_ui(ui, "to style", model.persons(), &mut c.to_style);
+        }
     }
     changed |= ui
         .checkbox(&mut c.morph, "Geometry morph (Eq. 18)")

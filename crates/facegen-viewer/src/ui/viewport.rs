@@ -10,8 +10,9 @@ use egui_wgpu::{CallbackResources, CallbackTrait, ScreenDescriptor};
 
 use crate::gpu::buffers::BlitParams;
 use crate::gpu::pipelines::BlitPipeline;
-use crate::gpu::renderer::{FaceRenderer, FrameRequest};
+use crate::gpu::renderer::FaceRenderer;
 use crate::gpu::target::RenderTarget;
+use crate::scene::Frame;
 use crate::state::ViewerState;
 
 /// GPU state of the window, kept in egui-wgpu's callback resources.
@@ -56,7 +57,7 @@ impl ViewerResources {
         queue: &wgpu::Queue,
         encoder: &mut wgpu::CommandEncoder,
         size: [u32; 2],
-        request: &FrameRequest,
+        frame: &Frame,
     ) -> crate::Result<()> {
         if self.target.as_ref().is_none_or(|(t, _)| t.size != size) {
             let target = RenderTarget::new(device, size, self.renderer.samples())?;
@@ -82,13 +83,13 @@ impl ViewerResources {
         }
         let (target, _) = self.target.as_ref().expect("just created");
         self.renderer
-            .encode_frame(device, queue, encoder, target, request)
+            .encode_frame(device, queue, encoder, target, frame)
     }
 }
 
 /// One frame of the face, handed to egui-wgpu.
 struct FaceCallback {
-    request: FrameRequest,
+    frame: Frame,
     size: [u32; 2],
 }
 
@@ -103,7 +104,7 @@ impl CallbackTrait for FaceCallback {
     ) -> Vec<wgpu::CommandBuffer> {
         if let Some(r) = resources.get_mut::<ViewerResources>() {
             r.error = r
-                .prepare(device, queue, encoder, self.size, &self.request)
+                .prepare(device, queue, encoder, self.size, &self.frame)
                 .err()
                 .map(|e| e.to_string());
         }
@@ -161,10 +162,12 @@ pub fn viewport_ui(ui: &mut Ui, state: &mut ViewerState) -> egui::Rect {
         ((rect.width() * ppp).round() as u32).max(1),
         ((rect.height() * ppp).round() as u32).max(1),
     ];
-    let request = state.frame_request(size[0] as f32 / size[1] as f32);
     ui.painter().add(egui_wgpu::Callback::new_paint_callback(
         rect,
-        FaceCallback { request, size },
+        FaceCallback {
+            frame: state.frame(),
+            size,
+        },
     ));
     rect
 }

@@ -1,16 +1,35 @@
 //! The alternative to recomputing `B(s, e)` on the CPU when the mix changes: keep the
 //! motion basis `F` (r3 x K 3V, [`facegen_core::decompose::Tucker::basis`]) on the GPU and
 //! contract it there with the r3 basis weights `w = A x1 s x2 e` (`contract.wgsl`).
-//! `facegen view --bench` times both ways; the viewer uses the CPU way (see the README).
+//!
+//! Only measured, never used by the viewer (which takes the CPU way, see the README): it lives
+//! with the benchmark (`benches/viewer.rs` times both ways) and the test that checks it against
+//! the CPU (`tests/gpu_compute.rs`), which include this file. It is built from the viewer's
+//! public GPU helpers, as any other compute pass outside the library would be.
 
-use bytemuck::cast_slice;
+use bytemuck::{Pod, Zeroable, cast_slice};
 use facegen_core::{Mix, Model};
+use facegen_viewer::gpu::context;
+use facegen_viewer::gpu::pipelines::{bind_buffers, compute, compute_layout, workgroups};
+use facegen_viewer::{Error, Result};
 use wgpu::util::DeviceExt as _;
 
-use super::buffers::ContractParams;
-use super::context;
-use super::pipelines::{CONTRACT_GROUP, bind_buffers, compute, contract_layout, workgroups};
-use crate::{Error, Result};
+/// The WGSL source.
+pub const SOURCE: &str = include_str!("contract.wgsl");
+
+/// Threads per workgroup (one thread per output float); the shader's `override GROUP`.
+pub const GROUP: u32 = 256;
+
+/// `contract.wgsl` `Params`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct ContractParams {
+    /// D: floats in the contracted output.
+    pub len: u32,
+    /// r3: basis rows.
+    pub rank: u32,
+    pub pad: [u32; 2],
+}
 
 pub struct GpuContraction {
     pipeline: wgpu::ComputePipeline,
@@ -40,8 +59,8 @@ impl GpuContraction {
         }
         let len = u32::try_from(tucker.dim)
             .map_err(|_| Error::TooLarge(format!("{} coefficients", tucker.dim)))?;
-        let layout = contract_layout(device);
-        let pipeline = compute(device, "contract.wgsl", &layout);
+        let layout = compute_layout(device, "contract", &[true, true, false]);
+        let pipeline = compute(device, "contract.wgsl", SOURCE, &layout, GROUP);
         let init = |label, contents: &[u8], usage| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),
@@ -120,7 +139,7 @@ impl GpuContraction {
             });
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &self.bind_group, &[]);
-            let (x, y) = workgroups(self.len, CONTRACT_GROUP);
+            let (x, y) = workgroups(self.len, GROUP);
             pass.dispatch_workgroups(x, y, 1);
         }
         queue.submit([encoder.finish()]);
