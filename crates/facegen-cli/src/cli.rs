@@ -4,6 +4,8 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
+use crate::mix::Weights;
+
 #[derive(Debug, Parser)]
 #[command(
     name = "facegen",
@@ -61,9 +63,12 @@ targets and an animation of their weights (plus head motion), not baked frames."
     /// Open the live viewer: play and edit an expression (or render offscreen with --screenshot / --bench).
     #[command(after_help = "Examples:\n  facegen view smiles.facegen\n  \
 facegen view smiles.facegen --style alice=0.5,bruno=0.5 --expression soft_affection=0.75,devious_smirk=0.25\n  \
+facegen view smiles.facegen --style alice=1 --expression soft_affection=1 --to-style chen=1 --to-expression devious_smirk=1\n  \
 facegen view smiles.facegen --screenshot face.png --phase 0.4 --size 800x600 --colormap\n  \
 facegen view smiles.facegen --bench --frames 300 --size 1280x720\n\n\
-In the window: drag to orbit, right/middle drag (or shift-drag) to pan, scroll to zoom, double-click to \
+Without --style / --expression the viewer opens on the first person performing the first expression type. \
+The --to- options make a transition within the cycle, as `facegen export` does (the panel shows it under \
+\"Transition\" and \"Geometry morph\"). In the window: drag to orbit, right/middle drag (or shift-drag) to pan, scroll to zoom, double-click to \
 reset the camera. --screenshot and --bench need no window or X server (a software Vulkan adapter such as \
 Mesa's lavapipe works). --phase is normalized time, 0 (neutral) to 1 (neutral again).")]
     View(ViewArgs),
@@ -119,6 +124,17 @@ pub struct TrainArgs {
     /// Model file to write.
     #[arg(short, long)]
     pub output: PathBuf,
+    #[command(flatten)]
+    pub train: TrainOptions,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// How a model is trained (`train`, and each fold of `crossval`); unset options keep the
+/// core's defaults.
+#[derive(Debug, Args)]
+pub struct TrainOptions {
     /// Number of GRBF centres on the unit circle.
     #[arg(long)]
     pub centers: Option<usize>,
@@ -137,9 +153,6 @@ pub struct TrainArgs {
     /// Keep only this many coefficient modes (default: all).
     #[arg(long)]
     pub coefficient_rank: Option<usize>,
-    /// Print the summary as JSON.
-    #[arg(long)]
-    pub json: bool,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -169,27 +182,15 @@ pub struct EvalArgs {
 }
 
 #[derive(Debug, Args)]
+#[command(
+    mut_arg("style", |a| a.required(true)),
+    mut_arg("expression", |a| a.required(true))
+)]
 pub struct ExportArgs {
     /// Model file.
     pub model: PathBuf,
-    /// Style weights per person, NAME=W[,NAME=W...].
-    #[arg(long)]
-    pub style: String,
-    /// Expression weights, NAME=W[,NAME=W...].
-    #[arg(long)]
-    pub expression: String,
-    /// Geometry weights per person (default: the style weights).
-    #[arg(long)]
-    pub geometry: Option<String>,
-    /// Blend the style to these weights over the sequence.
-    #[arg(long)]
-    pub to_style: Option<String>,
-    /// Blend the expression to these weights over the sequence (Fig. 6).
-    #[arg(long)]
-    pub to_expression: Option<String>,
-    /// Blend the geometry to these weights over the sequence (Eq. 18).
-    #[arg(long)]
-    pub to_geometry: Option<String>,
+    #[command(flatten)]
+    pub mix: MixArgs,
     /// Number of frames (default: the training frame counts blended by the mix).
     #[arg(long)]
     pub frames: Option<usize>,
@@ -205,6 +206,32 @@ pub struct ExportArgs {
     /// Output: a folder for obj frames, a file for npy, glb or gltf.
     #[arg(short, long)]
     pub output: PathBuf,
+}
+
+/// The mix shown or exported, and the one a transition reaches at the end of the cycle
+/// (`export` and `view`). Each is `NAME=W[,NAME=W...]`: weights are normalized to sum 1, names
+/// not given get weight 0.
+#[derive(Debug, Args)]
+pub struct MixArgs {
+    /// Style weights per person, NAME=W[,NAME=W...].
+    #[arg(long, value_name = "NAME=W,...")]
+    pub style: Option<Weights>,
+    /// Expression weights per expression type, NAME=W[,NAME=W...].
+    #[arg(long, value_name = "NAME=W,...")]
+    pub expression: Option<Weights>,
+    /// Geometry (neutral face) weights per person (default: the style weights).
+    #[arg(long, value_name = "NAME=W,...")]
+    pub geometry: Option<Weights>,
+    /// Transition: the style weights reached at the end of the cycle (the geometry follows
+    /// them unless --to-geometry is given).
+    #[arg(long, value_name = "NAME=W,...")]
+    pub to_style: Option<Weights>,
+    /// Transition: the expression weights reached at the end of the cycle (Fig. 6).
+    #[arg(long, value_name = "NAME=W,...")]
+    pub to_expression: Option<Weights>,
+    /// Geometry morph: the geometry weights reached at the end of the cycle (Eq. 18).
+    #[arg(long, value_name = "NAME=W,...")]
+    pub to_geometry: Option<Weights>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -286,12 +313,9 @@ pub struct CrossvalArgs {
     /// Phase samples per sequence of the linear baseline.
     #[arg(long, default_value_t = 64)]
     pub linear_samples: usize,
-    /// Number of GRBF centres of each fold's model.
-    #[arg(long)]
-    pub centers: Option<usize>,
-    /// Ridge smoothing of each fold's model.
-    #[arg(long)]
-    pub smoothing: Option<f64>,
+    // How each fold's model is trained.
+    #[command(flatten)]
+    pub train: TrainOptions,
     /// Where the model's style estimation (Eq. 17) measures its residual: in motion space
     /// (the GRBF Gram matrix over the cycle) or between raw coefficients.
     #[arg(long, value_enum, default_value_t = MetricArg::Motion)]
@@ -322,21 +346,9 @@ pub struct PlotArgs {
 pub struct ViewArgs {
     /// Model file.
     pub model: PathBuf,
-    /// Style weights per person, NAME=W[,NAME=W...] (default: the first person).
-    #[arg(long)]
-    pub style: Option<String>,
-    /// Expression weights, NAME=W[,NAME=W...] (default: the first expression type).
-    #[arg(long)]
-    pub expression: Option<String>,
-    /// Geometry weights per person (default: the style weights).
-    #[arg(long)]
-    pub geometry: Option<String>,
-    /// Transition: the expression weights reached at the end of the cycle (Fig. 6).
-    #[arg(long)]
-    pub to_expression: Option<String>,
-    /// Geometry morph: the geometry weights reached at the end of the cycle (Eq. 18).
-    #[arg(long)]
-    pub to_geometry: Option<String>,
+    // The mix to show (default: the first person performing the first expression type).
+    #[command(flatten)]
+    pub mix: MixArgs,
     /// Normalized time in [0, 1] to show (default: 0.5 offscreen; the window plays from 0).
     #[arg(long)]
     pub phase: Option<f64>,

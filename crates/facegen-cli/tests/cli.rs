@@ -278,7 +278,19 @@ fn demo_trains_and_exports_the_fig5_sequences() {
 
 #[test]
 fn help_has_an_example_for_each_subcommand() {
-    for sub in ["train", "info", "eval", "export", "demo", "demo-data"] {
+    for sub in [
+        "train",
+        "info",
+        "eval",
+        "export",
+        "demo",
+        "demo-data",
+        "view",
+        "analyze",
+        "add-person",
+        "crossval",
+        "plot",
+    ] {
         let out = ok(&[sub, "--help"]);
         assert!(
             out.contains("Example"),

@@ -57,6 +57,54 @@ fn screenshot_writes_a_png_of_the_requested_size() {
 }
 
 #[test]
+fn screenshot_of_a_transition_shows_its_target() {
+    let (dir, model) = (&demo().dir, &demo().model);
+    let shot = |name: &str, to: &[&str]| {
+        let png = dir.path().join(name);
+        let mut args = vec![
+            "view",
+            s(model),
+            "--screenshot",
+            s(&png),
+            "--style",
+            "alice=1",
+            "--expression",
+            "soft_affection=1",
+            "--phase",
+            "0.6",
+            "--size",
+            "96x72",
+        ];
+        args.extend_from_slice(to);
+        offscreen(&args).map(|_| std::fs::read(&png).unwrap())
+    };
+    let Some(plain) = shot("plain.png", &[]) else {
+        return;
+    };
+    // Late in the cycle a transition to another expression and person shows a different face
+    // (the PNG encoder is deterministic: equal images give equal files).
+    for (name, to) in [
+        (
+            "to_expression.png",
+            &["--to-expression", "devious_smirk=1"][..],
+        ),
+        (
+            "to_style.png",
+            &[
+                "--to-style",
+                "chen=1",
+                "--to-expression",
+                "coy_flirtation=1",
+            ],
+        ),
+    ] {
+        let moved = shot(name, to).unwrap();
+        assert_eq!(&moved[..8], b"\x89PNG\r\n\x1a\n", "{name}: a PNG file");
+        assert_ne!(moved, plain, "{name}: the transition changed nothing");
+    }
+}
+
+#[test]
 fn bench_prints_adapter_frame_times_fps_and_compute_time() {
     let model = &demo().model;
     let Some(stdout) = offscreen(&[
@@ -118,6 +166,44 @@ fn bad_options_are_clear_errors_and_write_nothing() {
         }
         assert!(!png.exists(), "{extra:?} left a file behind");
     }
+    // A malformed weight is a usage error of one line that names the option and the bad item,
+    // before the model is even read.
+    for (option, value, needles) in [
+        (
+            "--to-expression",
+            "devious_smirk",
+            &["'devious_smirk' is not NAME=WEIGHT"][..],
+        ),
+        (
+            "--to-style",
+            "chen=lots",
+            &["weight of 'chen' is not a number: 'lots'"],
+        ),
+        ("--geometry", ",", &["no weights given"]),
+    ] {
+        let out = facegen(&[
+            "view",
+            "no-such.facegen",
+            "--screenshot",
+            s(&png),
+            option,
+            value,
+        ]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{option} {value} should fail");
+        assert_eq!(stderr.lines().count(), 1, "{option} {value}: {stderr}");
+        assert!(
+            stderr.starts_with("Error: ")
+                && stderr.contains(option)
+                && !stderr.contains("panicked"),
+            "{option} {value}: {stderr}"
+        );
+        for n in needles {
+            assert!(stderr.contains(n), "{option} {value}: {stderr}");
+        }
+        assert!(!png.exists(), "{option} {value} left a file behind");
+    }
+
     let missing = dir.path().join("missing.facegen");
     let out = facegen(&["view", s(&missing), "--screenshot", s(&png)]);
     let stderr = String::from_utf8_lossy(&out.stderr);

@@ -1,7 +1,6 @@
 //! `facegen crossval`: leave-one-person-out style transfer against two baselines.
 
 use anyhow::{Context, Result};
-use facegen_core::TrainConfig;
 use facegen_core::crossval::{Crossval, CrossvalConfig, Errors, crossval};
 use facegen_core::estimate::Metric;
 use serde_json::{Value, json};
@@ -11,19 +10,12 @@ use crate::cli::{CrossvalArgs, MetricArg};
 
 pub fn run(args: &CrossvalArgs) -> Result<()> {
     let dataset = super::read_dataset(&args.data)?;
-    let mut train = TrainConfig::default();
-    if let Some(n) = args.centers {
-        train = train.with_centers(n);
-    }
-    if let Some(s) = args.smoothing {
-        train = train.with_smoothing(s);
-    }
     let metric = match args.metric {
         MetricArg::Motion => Metric::Motion,
         MetricArg::Coefficients => Metric::Coefficients,
     };
     let config = CrossvalConfig {
-        train,
+        train: super::train::config(&args.train),
         linear_samples: args.linear_samples,
         hold_out: args.hold_out.clone(),
         metric,

@@ -7,10 +7,10 @@ use facegen_core::{Kernel, Model, Progress, Stage, TrainConfig, TrainReport, tra
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
-use crate::cli::{KernelArg, TrainArgs};
+use crate::cli::{KernelArg, TrainArgs, TrainOptions};
 
 pub fn run(args: &TrainArgs) -> Result<()> {
-    let config = config(args);
+    let config = config(&args.train);
     let started = Instant::now();
     let dataset = super::read_dataset(&args.data)?;
     let read_secs = started.elapsed().as_secs_f64();
@@ -31,21 +31,25 @@ pub fn run(args: &TrainArgs) -> Result<()> {
 }
 
 /// The core's configuration from the command line (unset options keep the core's defaults).
-fn config(args: &TrainArgs) -> TrainConfig {
+pub fn config(options: &TrainOptions) -> TrainConfig {
     let mut c = TrainConfig::default();
-    if let Some(n) = args.centers {
+    if let Some(n) = options.centers {
         c = c.with_centers(n);
     }
-    if let Some(k) = args.kernel {
+    if let Some(k) = options.kernel {
         c = c.with_kernel(match k {
             KernelArg::Gaussian => Kernel::Gaussian,
             KernelArg::ThinPlate => Kernel::ThinPlate,
         });
     }
-    if let Some(s) = args.smoothing {
+    if let Some(s) = options.smoothing {
         c = c.with_smoothing(s);
     }
-    c.with_ranks(args.style_rank, args.expression_rank, args.coefficient_rank)
+    c.with_ranks(
+        options.style_rank,
+        options.expression_rank,
+        options.coefficient_rank,
+    )
 }
 
 /// Trains with a progress bar on a terminal (hidden otherwise).

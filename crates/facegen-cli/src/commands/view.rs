@@ -5,12 +5,11 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
-use facegen_core::{Mix, Model};
+use facegen_core::Model;
 use facegen_viewer::ViewOptions;
 use facegen_viewer::headless::Timing;
 
 use crate::cli::ViewArgs;
-use crate::weights;
 
 pub fn run(args: &ViewArgs) -> Result<()> {
     let model = Arc::new(super::load_model(&args.model)?);
@@ -51,26 +50,7 @@ pub fn run(args: &ViewArgs) -> Result<()> {
 /// first expression; offscreen at phase 0.5, in the window playing from 0).
 fn options(model: &Model, args: &ViewArgs, offscreen: bool) -> Result<ViewOptions> {
     let mut options = ViewOptions::new(model);
-    let parse = |what: &str, text: &Option<String>| {
-        text.as_deref().map(|t| weights::parse(what, t)).transpose()
-    };
-    let first = |names: &[String]| vec![(names[0].clone(), 1.0_f32)];
-    let style = parse("--style", &args.style)?.unwrap_or_else(|| first(model.persons()));
-    let expression =
-        parse("--expression", &args.expression)?.unwrap_or_else(|| first(model.expressions()));
-    let geometry = parse("--geometry", &args.geometry)?;
-    options.mix = Mix::from_names(model, &style, &expression, geometry.as_deref())?;
-    let to_expression = parse("--to-expression", &args.to_expression)?;
-    let to_geometry = parse("--to-geometry", &args.to_geometry)?;
-    if to_expression.is_some() || to_geometry.is_some() {
-        let geometry = to_geometry.or(geometry);
-        options.to = Some(Mix::from_names(
-            model,
-            &style,
-            to_expression.as_deref().unwrap_or(&expression),
-            geometry.as_deref(),
-        )?);
-    }
+    (options.mix, options.to) = args.mix.mixes(model)?;
     if let Some(p) = args.phase {
         if !(0.0..=1.0).contains(&p) {
             bail!("--phase must be in [0, 1] (normalized time, neutral 0 to neutral 1), got {p}");
