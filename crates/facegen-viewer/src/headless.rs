@@ -192,10 +192,10 @@ impl std::fmt::Display for BenchReport {
     }
 }
 
-/// Mix changes timed by [`bench`] (after one untimed warm-up change).
+/// Mix changes timed by [`bench()`] (after one untimed warm-up change).
 pub const MIX_CHANGES: usize = 20;
 
-/// The two mixes [`bench`] alternates between, so that every change is real: the first person
+/// The two mixes [`bench()`] alternates between, so that every change is real: the first person
 /// performing the first expression, the last person the last one.
 #[must_use]
 pub fn bench_mixes(model: &Model) -> [Mix; 2] {
