@@ -2,7 +2,9 @@
 
 use std::path::PathBuf;
 
+use clap::builder::TypedValueParser;
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use facegen_core::export::Format;
 
 use crate::mix::Weights;
 
@@ -197,9 +199,10 @@ pub struct ExportArgs {
     /// Leave the head still (canonical frame) instead of synthesizing head motion.
     #[arg(long)]
     pub no_head_motion: bool,
-    /// Output format (default: from the output's extension; a folder means obj).
-    #[arg(long, value_enum)]
-    pub format: Option<FormatArg>,
+    /// Output format: obj (a folder of frames), npy, glb (morph targets + animation), gltf
+    /// (the same as JSON). Default: from the output's extension; anything else is a folder.
+    #[arg(long, value_parser = format_parser())]
+    pub format: Option<Format>,
     /// Keyframes per second of a glb / gltf animation (frame t plays at t / fps seconds).
     #[arg(long, default_value_t = 30.0)]
     pub fps: f32,
@@ -234,16 +237,10 @@ pub struct MixArgs {
     pub to_geometry: Option<Weights>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum FormatArg {
-    /// One .obj per frame in a folder.
-    Obj,
-    /// One float32 array (frames, vertices, 3).
-    Npy,
-    /// Binary glTF: one mesh, morph targets, weight and head-motion animation.
-    Glb,
-    /// glTF JSON with the buffer embedded (same content as glb).
-    Gltf,
+/// `--format`: core's format names, listed in `--help` and parsed by [`Format`]'s `FromStr`.
+fn format_parser() -> impl TypedValueParser<Value = Format> {
+    clap::builder::PossibleValuesParser::new(Format::ALL.map(Format::name))
+        .try_map(|name| name.parse::<Format>())
 }
 
 #[derive(Debug, Args)]

@@ -8,9 +8,9 @@
 //! the mean of the per-frame means and the largest of the maxima, in the data's units.
 
 use crate::Result;
+use crate::dataset::Sequence;
 use crate::mesh::vertex_errors;
 use crate::model::{FitError, Model};
-use crate::dataset::Sequence;
 use crate::synthesize::{Mix, Synthesis};
 
 /// Mean / max per-vertex error of the model's synthesis of cell (p, e) against `sequence`,

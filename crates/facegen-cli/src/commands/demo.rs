@@ -4,11 +4,11 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use facegen_core::export::gltf::{GltfFormat, GltfOptions, write_gltf};
+use facegen_core::export::{ExportOptions, Format};
 use facegen_core::{Mix, Model, Synthesis, TrainConfig};
 use facegen_demo::{DemoConfig, demo_dataset};
 
-use crate::cli::{DemoArgs, DemoDataArgs, FormatArg};
+use crate::cli::{DemoArgs, DemoDataArgs};
 
 /// Named weights, as `--expression` takes them.
 type Weights = Vec<(String, f32)>;
@@ -43,6 +43,17 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         model_path.display()
     );
 
+    let (glb, [first, last]) = export_sequences(&model, &args.out)?;
+    println!("done: outputs in {}", args.out.display());
+    print_next_steps(&model, &model_path, &glb, [first.as_str(), last.as_str()]);
+    super::view::after_demo(model);
+    Ok(())
+}
+
+/// Fig. 5 and 6 of the paper on the demo model: one person's smile types, mixes between them
+/// and a transition, as obj frames in `out`, the transition also as one glb. Returns the glb's
+/// path and the two expression types used.
+fn export_sequences(model: &Model, out: &Path) -> Result<(PathBuf, [String; 2])> {
     // Fig. 5 of the paper: one person's smile types and mixes between them, plus a transition
     // within one cycle (Fig. 6).
     let person = &model.persons()[0];
@@ -81,9 +92,9 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     ];
     let mut transition = None;
     for (name, expression, to) in mixes {
-        let from = Mix::from_names(&model, &one(person), &expression, None)?;
+        let from = Mix::from_names(model, &one(person), &expression, None)?;
         let to = to
-            .map(|t| Mix::from_names(&model, &one(person), &t, None))
+            .map(|t| Mix::from_names(model, &one(person), &t, None))
             .transpose()?;
         let frames = model.default_frames(&from);
         let request = Synthesis {
@@ -93,9 +104,13 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             timing: None,
             head_motion: true,
         };
-        let seq = model.synthesize(&request)?;
-        let out = args.out.join(&name);
-        super::export::write(&model, &seq, FormatArg::Obj, &out)?;
+        let out = out.join(&name);
+        let options = ExportOptions {
+            format: Some(Format::ObjFrames),
+            ..ExportOptions::default()
+        };
+        facegen_core::export::write(&out, model, &request, &options)
+            .with_context(|| format!("cannot write {}", out.display()))?;
         println!("  {name}: {frames} obj frames in {}", out.display());
         if request.to.is_some() {
             transition = Some((name, request));
@@ -104,23 +119,20 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     // The transition once more as one file for any glTF viewer: a mesh with morph targets and
     // an animation of their weights and of the head.
     let (name, request) = transition.context("the demo's mixes include a transition")?;
-    let glb = args.out.join(format!("{name}.glb"));
-    let options = GltfOptions {
-        format: GltfFormat::Glb,
+    let glb = out.join(format!("{name}.glb"));
+    let options = ExportOptions {
+        format: Some(Format::Glb),
         fps: model.fps(),
     };
-    let summary = write_gltf(&glb, &model, &request, &options)
+    let summary = facegen_core::export::write(&glb, model, &request, &options)
         .with_context(|| format!("cannot write {}", glb.display()))?;
+    let targets = summary.gltf.map_or(0, |(g, _)| g.targets);
     println!(
-        "  {name}.glb: {} keyframes, {} morph targets (one file for glTF viewers) in {}",
+        "  {name}.glb: {} keyframes, {targets} morph targets (one file for glTF viewers) in {}",
         summary.frames,
-        summary.targets,
         glb.display()
     );
-    println!("done: outputs in {}", args.out.display());
-    print_next_steps(&model, &model_path, &glb, [first.as_str(), last.as_str()]);
-    super::view::after_demo(model, &model_path);
-    Ok(())
+    Ok((glb, [first.clone(), last.clone()]))
 }
 
 /// The commands to go on with, as the user can type them in this shell: `cargo run` in the

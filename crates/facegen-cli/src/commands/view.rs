@@ -1,7 +1,6 @@
 //! `facegen view`: the live viewer window, or offscreen `--screenshot` / `--bench`.
 
 use std::io::IsTerminal as _;
-use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
@@ -84,22 +83,19 @@ pub fn open_window(
 }
 
 /// The end of `facegen demo`: open the viewer when there is a display (and a person at a
-/// terminal, not CI), otherwise say how to open it.
-pub fn after_demo(model: Model, model_path: &Path) {
+/// terminal, not CI); the demo has already printed how to open it later.
+pub fn after_demo(model: Model) {
     let has = |var: &str| std::env::var_os(var).is_some_and(|v| !v.is_empty());
     let display = has("DISPLAY") || has("WAYLAND_DISPLAY");
     let interactive = !has("CI") && std::io::stdout().is_terminal();
-    let how = format!(
-        "facegen view {0}   (offscreen: facegen view {0} --screenshot face.png)",
-        model_path.display()
-    );
+    // The commands to open it later are in the demo's "next:" block.
     if display && interactive {
         println!("opening the viewer (close the window to finish)");
         let options = ViewOptions::new(&model);
         if let Err(e) = open_window(Arc::new(model), options, None) {
-            eprintln!("the viewer could not open: {e:#}\nopen it later with: {how}");
+            eprintln!(
+                "the viewer could not open: {e:#} (open it later with the view command above)"
+            );
         }
-    } else {
-        println!("open the live viewer with: {how}");
     }
 }

@@ -7,12 +7,12 @@
 //! neutral face joins a re-decomposed geometry model (Eq. 12-13); each performed type keeps the
 //! sequence's own timing curve and frame count, the others take the training persons' mean.
 
+use crate::dataset::Sequence;
 use crate::decompose::Tucker;
 use crate::embed::TimingCurve;
 use crate::evaluate::reconstruction_error;
 use crate::geometry::geometry_model;
 use crate::model::{FitError, Model};
-use crate::dataset::Sequence;
 use crate::{Error, Result};
 
 use super::{Estimator, PersonObservation, Projection, TuckerCells, observe, one_hot};
