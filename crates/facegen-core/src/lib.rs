@@ -7,8 +7,8 @@
 //! The modules follow the pipeline in the order data flows:
 //! [`read`] -> [`align`] (head motion, Eq. 1-2) -> [`embed`] (Eq. 3) -> [`map`] (GRBF, Eq. 4-6)
 //! -> [`decompose`] (HOSVD, Eq. 7) -> [`geometry`] (Eq. 12-13) and [`head`] (Eq. 10-11)
-//! -> [`model`] -> [`synthesize`] (Eq. 8-9, 14-16) -> [`evaluate`] -> [`train()`] ->
-//! [`estimate`] (Eq. 17) -> [`crossval`] -> [`export`]. Each imports only modules before it.
+//! -> [`model`] -> [`synthesize`] (Eq. 8-9, 14-16) -> [`evaluate`] -> [`estimate`] (Eq. 17) ->
+//! [`train`](mod@train) -> [`crossval`] -> [`export`]. Each imports only modules before it.
 //! What several stages share sits below them all: [`error`], [`fs`] (atomic writes),
 //! [`mesh`], [`kernel`] (the GRBF kernel `φ`, `ψ(x)` and its ranges), [`config`] and
 //! [`dataset`] (the sequence types). [`train()`] runs the training stages; [`Model`] is the

@@ -9,8 +9,8 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// The stage order, lowest first: shared pieces, then read -> align -> embed -> map ->
-/// decompose -> geometry / head -> the model -> synthesize -> evaluate -> train -> estimate ->
-/// crossval -> export.
+/// decompose -> geometry / head -> the model -> synthesize -> evaluate -> estimate -> train
+/// (which runs the stages; estimation does not need it) -> crossval -> export.
 const ORDER: &[&str] = &[
     "error",
     "fs",
@@ -28,8 +28,8 @@ const ORDER: &[&str] = &[
     "model",
     "synthesize",
     "evaluate",
-    "train",
     "estimate",
+    "train",
     "crossval",
     "export",
 ];
