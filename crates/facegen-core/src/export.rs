@@ -126,7 +126,7 @@ impl Default for ExportOptions {
     }
 }
 
-/// What [`write`] wrote; its `Display` is the one-line summary the CLI and the viewer print.
+/// What [`write()`] wrote; its `Display` is the one-line summary the CLI and the viewer print.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExportSummary {
     pub format: Format,
