@@ -55,6 +55,22 @@ pub struct FrameInputs {
 
 static GENERATION: AtomicU64 = AtomicU64::new(1);
 
+/// The face core specialises for the mix `from` (moving to `to`) over `frames` frames, with a new
+/// generation number.
+fn specialise(model: &Model, from: &Mix, to: Option<&Mix>, frames: usize) -> Coefficients {
+    let request = Synthesis {
+        from: from.clone(),
+        to: to.cloned(),
+        frames,
+        timing: None,
+        head_motion: true,
+    };
+    Coefficients {
+        generation: GENERATION.fetch_add(1, Ordering::Relaxed),
+        face: model.face_of(&request),
+    }
+}
+
 /// The model, the mix being shown and its coefficients.
 pub struct Animation {
     model: Arc<Model>,
@@ -69,34 +85,23 @@ pub struct Animation {
 impl Animation {
     #[must_use]
     pub fn new(model: Arc<Model>, from: Mix, to: Option<Mix>) -> Self {
-        let face = model.face(&from);
-        let mut animation = Self {
+        let start = Instant::now();
+        let to = to.filter(|t| *t != from);
+        let frames = model.default_frames(&from);
+        let coefficients = Arc::new(specialise(&model, &from, to.as_ref(), frames));
+        Self {
             model,
-            from: from.clone(),
-            to: None,
-            frames: 2,
-            coefficients: Arc::new(Coefficients {
-                generation: 0,
-                face,
-            }),
-            last_update: Duration::ZERO,
-        };
-        animation.set_mix(from, to);
-        animation
+            from,
+            to,
+            frames,
+            coefficients,
+            last_update: start.elapsed(),
+        }
     }
 
     /// Shows a new mix (and transition target); core recomputes the face on the CPU.
     pub fn set_mix(&mut self, from: Mix, to: Option<Mix>) {
-        let start = Instant::now();
-        self.to = to.filter(|t| *t != from);
-        self.frames = self.model.default_frames(&from);
-        self.from = from;
-        let face = self.model.face_of(&self.synthesis(true));
-        self.coefficients = Arc::new(Coefficients {
-            generation: GENERATION.fetch_add(1, Ordering::Relaxed),
-            face,
-        });
-        self.last_update = start.elapsed();
+        *self = Self::new(Arc::clone(&self.model), from, to);
     }
 
     #[must_use]
