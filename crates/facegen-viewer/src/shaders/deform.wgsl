@@ -1,15 +1,15 @@
 // Positions of every vertex for one frame, in the canonical (head-still) frame, data units.
 //
-// The coefficients are stored as `blocks` copies (J = 1 for a fixed mix, J = 3 for a
-// transition) of a neutral face n_j (3V floats) and a K x 3V motion matrix B_j (row k = motion
-// of kernel term k). The CPU sends one weight per neutral face and one per motion row:
+// The coefficients are core's `Face` blocks (J = 1 for a fixed mix, up to 3 for a transition):
+// a neutral face n_j (3V floats) and a K x 3V motion matrix B_j (row k = motion of kernel term
+// k) each. The CPU sends one weight per neutral face and one per motion row
+// (`Face::weights_into`):
 //
 //   p_v = sum_j a_j n_j[v] + sum_j sum_k b_jk B_j[k][v]          (Eq. 9 and 14, no head pose)
 //
-// For a fixed mix a_0 = 1 and b_0k = psi_k(x_t). For a transition, B(t) is quadratic in the
-// transition time t (bilinear in style and expression, each linear in t), so
-// B(t) = sum_j L_j(t) B(t_j) with the Lagrange polynomials L_j through t_j = 0, 1/2, 1:
-// a_j = L_j(t), b_jk = L_j(t) psi_k(x_t).
+// For a fixed mix a_0 = 1 and b_0k = psi_k(x_t). For a transition the coefficients are
+// polynomials in normalized time t (B is bilinear in style and expression, each linear in t),
+// B(t) = sum_j t^j B_j, so a_j = t^j and b_jk = t^j psi_k(x_t).
 //
 // Output: xyz = position, w = |sum b_jk B_j[k][v]|, the vertex's distance from its neutral
 // position (the displacement the colour map shows).
