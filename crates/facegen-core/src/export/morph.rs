@@ -105,31 +105,21 @@ impl MorphSet {
         let v3 = face.frame_len();
         let rows = space.len() * v3;
         let moving = |block: &[f32]| block.iter().any(|&x| x != 0.0);
-        let mut base: Vec<f64> = face.neutral[..v3].iter().map(|&x| f64::from(x)).collect();
+        let mut base = Vec::new();
         let mut offsets: Vec<(i32, Vec<f64>)> = Vec::new();
         let mut targets = Vec::new();
         let mut weights = Vec::new();
         for (j, (power, prefix)) in POWERS.iter().copied().enumerate().take(face.blocks) {
             let c = &face.motion[j * rows..(j + 1) * rows];
             let neutral = &face.neutral[j * v3..(j + 1) * v3];
-            if j > 0 && !moving(c) && !moving(neutral) {
-                continue;
-            }
-            let mut offset: Vec<f64> = if j == 0 {
-                Vec::new()
-            } else {
-                neutral.iter().map(|&x| f64::from(x)).collect()
-            };
-            if j > 0 && !moving(c) {
-                offsets.push((power, offset));
-                continue;
-            }
-            for k in 0..space.len() {
+            // n_j + Σ_k lo_k C_jk: the base for j = 0, offset target j otherwise.
+            let mut fixed: Vec<f64> = neutral.iter().map(|&x| f64::from(x)).collect();
+            let has_terms = j == 0 || moving(c);
+            for k in (0..space.len()).filter(|_| has_terms) {
                 let row = &c[k * v3..(k + 1) * v3];
                 let (lo, hi) = space.term_range(k);
-                let sink = if j == 0 { &mut base } else { &mut offset };
                 if lo != 0.0 {
-                    for (s, &x) in sink.iter_mut().zip(row) {
+                    for (s, &x) in fixed.iter_mut().zip(row) {
                         *s += lo * f64::from(x);
                     }
                 }
@@ -144,8 +134,10 @@ impl MorphSet {
                     weights.push(Weight::Term { power, k });
                 }
             }
-            if j > 0 {
-                offsets.push((power, offset));
+            if j == 0 {
+                base = fixed;
+            } else if has_terms || moving(neutral) {
+                offsets.push((power, fixed));
             }
         }
         for (power, offset) in offsets {
