@@ -155,6 +155,10 @@ pub struct TrainOptions {
     /// Keep only this many coefficient modes (default: all).
     #[arg(long)]
     pub coefficient_rank: Option<usize>,
+    /// The paper's strictly periodic mapping: no drift terms, so every take is modelled as
+    /// ending where it began (head pose and face).
+    #[arg(long)]
+    pub periodic: bool,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

@@ -6,10 +6,16 @@
 //! (weighted Kabsch with Cauchy weights on the residuals), so that deforming regions (mouth,
 //! cheeks, eyelids) get small weight and do not bias the pose. Poses are rotations as unit
 //! quaternions plus translations, in the data's units.
+//!
+//! Trackers also leave glitch frames: a few vertices of one frame thrown off the surface.
+//! [`despike`] finds them in the aligned motion and puts them back before the embedding and the
+//! mapping see them.
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use rayon::prelude::*;
 
 use crate::dataset::Sequence;
+use crate::mesh::Neighbours;
 
 /// Vertices used per frame for pose estimation (every k-th vertex of the mesh, see
 /// [`stride_for`]).
@@ -153,16 +159,14 @@ pub fn stride_for(vertex_count: usize, target: usize) -> usize {
     vertex_count.div_ceil(target.max(1)).max(1)
 }
 
-/// A person's neutral face: the robust mean of the first and last frames of all their
-/// sequences (`row`), each aligned onto the first one; also each sequence's first-frame pose
-/// (`neutral_from_world`).
+/// A person's neutral face: the mean of the first frames of all their sequences (`row`), each
+/// aligned onto the first one by a robust fit; also each sequence's first-frame pose
+/// (`neutral_from_world`). Only first frames: a take starts at neutral, but a real one need not
+/// come back to it.
 #[must_use]
 pub fn person_neutral(row: &[&Sequence], stride: usize, iters: usize) -> (Vec<f32>, Vec<Rigid>) {
     let reference = row[0].frames.frame(0);
-    let ends: Vec<&[f32]> = row
-        .iter()
-        .flat_map(|s| [s.frames.frame(0), s.frames.frame(s.frames.count - 1)])
-        .collect();
+    let ends: Vec<&[f32]> = row.iter().map(|s| s.frames.frame(0)).collect();
     let mut neutral = reference.to_vec();
     let mut poses = vec![Rigid::identity(); ends.len()];
     // Twice: onto the first frame, then onto the mean of the aligned neutral frames.
@@ -179,8 +183,7 @@ pub fn person_neutral(row: &[&Sequence], stride: usize, iters: usize) -> (Vec<f3
         }
         neutral = sum.iter().map(|s| (s / ends.len() as f64) as f32).collect();
     }
-    let first_frames = poses.iter().step_by(2).copied().collect();
-    (neutral, first_frames)
+    (neutral, poses)
 }
 
 /// A person's neutral face moved onto the `canonical` face (robust rigid fit), and each
@@ -243,9 +246,124 @@ pub fn track(
     }
 }
 
+/// A spike is a vertex whose score exceeds this multiple of the median score, [`SPIKE_TAIL`]
+/// times the 99.9th percentile (far outside tracking noise) and [`SPIKE_MOTION`] times the 99th
+/// percentile of the motion itself (so that data without noise, whose median score is close to
+/// zero, keeps its sharp features).
+const SPIKE_FACTOR: f32 = 10.0;
+const SPIKE_TAIL: f32 = 3.0;
+const SPIKE_MOTION: f32 = 0.1;
+
+/// Finds and replaces tracker glitches in a sequence's aligned motion (`frames` x 3V,
+/// row-major, canonical frame); returns how many (frame, vertex) values it replaced.
+///
+/// Real facial motion is smooth in time and over the surface, a glitch is neither. For vertex
+/// `v` at frame `t`, the temporal residual `e_t(v) = m_t(v) - (m_{t-1}(v) + m_{t+1}(v)) / 2`
+/// (at the ends, `m_t` minus its extrapolation from the two frames beside it) minus the mean residual of `v`'s mesh neighbours is at the noise
+/// level for motion, even for a fast blink (the eyelid moves together), and large for a vertex
+/// thrown off alone. A vertex whose score is far above the noise ([`SPIKE_FACTOR`] x the median,
+/// [`SPIKE_TAIL`] x the 99.9th percentile) and largest among its own frames `t-1, t, t+1` and
+/// among its neighbours (a spike also raises the score of the frames and vertices beside it)
+/// gets its neighbours' residual in place of its own. Two passes: the second finds spikes that
+/// stood beside larger ones.
+pub fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours) -> usize {
+    let vertices = neighbours.offsets.len().saturating_sub(1);
+    if frames < 3 || vertices == 0 || motion.len() != frames * 3 * vertices {
+        return 0;
+    }
+    let mut replaced = 0;
+    for _ in 0..2 {
+        let scores: Vec<f32> = (0..frames)
+            .into_par_iter()
+            .flat_map_iter(|t| {
+                let motion = &*motion;
+                (0..vertices).map(move |v| {
+                    let s = spike(motion, frames, neighbours, t, v);
+                    (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt()
+                })
+            })
+            .collect();
+        let threshold = spike_threshold(&scores).max(SPIKE_MOTION * motion_scale(motion));
+        let score = |t: usize, v: usize| scores[t * vertices + v];
+        let found: Vec<(usize, usize)> = (0..frames)
+            .flat_map(|t| (0..vertices).map(move |v| (t, v)))
+            .filter(|&(t, v)| {
+                let s = score(t, v);
+                s > threshold
+                    && (t == 0 || s >= score(t - 1, v))
+                    && (t + 1 == frames || s >= score(t + 1, v))
+                    && neighbours.of(v).iter().all(|&u| s >= score(t, u as usize))
+            })
+            .collect();
+        if found.is_empty() {
+            break;
+        }
+        let fixes: Vec<[f32; 3]> = found
+            .iter()
+            .map(|&(t, v)| spike(motion, frames, neighbours, t, v))
+            .collect();
+        for (&(t, v), fix) in found.iter().zip(&fixes) {
+            let at = (t * vertices + v) * 3;
+            for (m, f) in motion[at..at + 3].iter_mut().zip(fix) {
+                *m -= f;
+            }
+        }
+        replaced += found.len();
+    }
+    replaced
+}
+
+/// `e_t(v)` minus the mean `e_t` of `v`'s neighbours (see [`despike`]).
+fn spike(motion: &[f32], frames: usize, neighbours: &Neighbours, t: usize, v: usize) -> [f32; 3] {
+    let d = 3 * (neighbours.offsets.len() - 1);
+    let residual = |v: usize, k: usize| {
+        let at = |t: usize| motion[t * d + 3 * v + k];
+        if t == 0 {
+            at(0) - (2.0 * at(1) - at(2))
+        } else if t + 1 == frames {
+            at(t) - (2.0 * at(t - 1) - at(t - 2))
+        } else {
+            at(t) - 0.5 * (at(t - 1) + at(t + 1))
+        }
+    };
+    let around = neighbours.of(v);
+    std::array::from_fn(|k| {
+        let own = residual(v, k);
+        if around.is_empty() {
+            return own;
+        }
+        let sum: f32 = around.iter().map(|&u| residual(u as usize, k)).sum();
+        own - sum / around.len() as f32
+    })
+}
+
+/// The score above which a vertex is a spike, from the noise (see [`despike`]).
+fn spike_threshold(scores: &[f32]) -> f32 {
+    let mut sorted = scores.to_vec();
+    let median = quantile(&mut sorted, 0.5);
+    let tail = quantile(&mut sorted, 0.999);
+    (SPIKE_FACTOR * median).max(SPIKE_TAIL * tail)
+}
+
+/// The 99th percentile of the per-vertex displacement `|m_t(v)|`.
+fn motion_scale(motion: &[f32]) -> f32 {
+    let mut lengths: Vec<f32> = motion
+        .chunks_exact(3)
+        .map(|m| (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt())
+        .collect();
+    quantile(&mut lengths, 0.99)
+}
+
+/// The `q` quantile of `values` (reordered), `values` not empty.
+fn quantile(values: &mut [f32], q: f64) -> f32 {
+    let at = ((values.len() as f64 * q) as usize).min(values.len() - 1);
+    *values.select_nth_unstable_by(at, f32::total_cmp).1
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mesh::Topology;
 
     fn cloud(n: usize) -> Vec<f32> {
         (0..n)
@@ -288,6 +406,86 @@ mod tests {
             plain_offset > 5.0 * offset,
             "robust {offset} vs plain {plain_offset}"
         );
+    }
+
+    /// An n x n grid of quads.
+    fn grid(n: usize) -> Topology {
+        let at = |i: usize, j: usize| (i * n + j) as u32;
+        let faces = (0..n - 1)
+            .flat_map(|i| {
+                (0..n - 1)
+                    .map(move |j| vec![at(i, j), at(i, j + 1), at(i + 1, j + 1), at(i + 1, j)])
+            })
+            .collect();
+        Topology {
+            vertex_count: n * n,
+            faces,
+        }
+    }
+
+    #[test]
+    fn despike_puts_back_glitch_vertices_and_leaves_a_fast_blink_alone() {
+        let (n, frames) = (30, 60);
+        let topology = grid(n);
+        let d = 3 * n * n;
+        // Smooth motion over the grid, a blink (a smooth bump moving fast: 1.5 frames wide),
+        // and deterministic pseudo-random noise.
+        let mut noise_state = 12345_u64;
+        let mut noise = move || {
+            noise_state = noise_state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            ((noise_state >> 33) as f32 / (1u64 << 31) as f32 - 0.5) * 0.02
+        };
+        let mut clean = vec![0.0_f32; frames * d];
+        for t in 0..frames {
+            let tau = t as f32 / (frames - 1) as f32;
+            let envelope = (std::f32::consts::PI * tau).sin().powi(2);
+            let blink = (-0.5 * ((t as f32 - 40.0) / 1.5).powi(2)).exp();
+            for i in 0..n {
+                for j in 0..n {
+                    let v = i * n + j;
+                    let (x, y) = (i as f32 / n as f32, j as f32 / n as f32);
+                    let bump =
+                        (-((i as f32 - 8.0).powi(2) + (j as f32 - 20.0).powi(2)) / 18.0).exp();
+                    let at = t * d + 3 * v;
+                    clean[at] = envelope * (2.0 * x).sin();
+                    clean[at + 1] = envelope * (x * y) - blink * bump;
+                    clean[at + 2] = 0.3 * envelope * y;
+                }
+            }
+        }
+        let noisy: Vec<f32> = clean.iter().map(|&c| c + noise()).collect();
+        let glitched_vertices = [(3, 4), (15, 15), (25, 7), (10, 27), (20, 22)];
+        let mut motion = noisy.clone();
+        for (k, &(i, j)) in glitched_vertices.iter().enumerate() {
+            let at = 30 * d + 3 * (i * n + j);
+            motion[at + k % 3] += 0.4 + 0.1 * k as f32;
+        }
+        let replaced = despike(&mut motion, frames, &topology.neighbours());
+        assert_eq!(replaced, glitched_vertices.len());
+        for (t, (m, x)) in motion.chunks(d).zip(noisy.chunks(d)).enumerate() {
+            for v in 0..n * n {
+                let moved = (0..3)
+                    .map(|k| (m[3 * v + k] - x[3 * v + k]).abs())
+                    .fold(0.0, f32::max);
+                if t == 30 && glitched_vertices.contains(&(v / n, v % n)) {
+                    // Back within noise of where it was.
+                    let off = (0..3)
+                        .map(|k| (m[3 * v + k] - clean[t * d + 3 * v + k]).abs())
+                        .fold(0.0, f32::max);
+                    assert!(off < 0.04, "vertex {v}: still {off} off");
+                } else {
+                    assert!(moved == 0.0, "frame {t} vertex {v} changed by {moved}");
+                }
+            }
+        }
+        // Clean, noisy or glitch-free motion is left exactly as it is.
+        for data in [&clean, &noisy] {
+            let mut copy = data.clone();
+            assert_eq!(despike(&mut copy, frames, &topology.neighbours()), 0);
+            assert_eq!(&copy, data);
+        }
     }
 
     #[test]

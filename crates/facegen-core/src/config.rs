@@ -18,6 +18,11 @@ pub struct TrainConfig {
     pub kernel_width: f64,
     /// Ridge weight on the kernel coefficients, relative to the mean kernel energy (Eq. 6).
     pub smoothing: f64,
+    /// The same for the head-pose track (Eq. 10), which is an average over thousands of
+    /// vertices and so far less noisy than any one of them: a lighter ridge follows a drifting
+    /// head to the last frame.
+    #[serde(default = "default_head_smoothing")]
+    pub head_smoothing: f64,
     /// Truncation of the style / expression / coefficient modes of the HOSVD (None: full rank).
     pub style_rank: Option<usize>,
     pub expression_rank: Option<usize>,
@@ -27,6 +32,11 @@ pub struct TrainConfig {
     pub phase_components: usize,
     /// Iterations of reweighted Procrustes per frame (head motion, Eq. 1-2).
     pub align_iterations: usize,
+    /// Adds the drift terms to the kernel vector (see [`crate::kernel`]), so that a take whose
+    /// head or face ends elsewhere than it began is reproduced at both ends. `false` is the
+    /// paper's strictly periodic mapping (and what model files from before it hold).
+    #[serde(default)]
+    pub drift: bool,
 }
 
 impl Default for TrainConfig {
@@ -36,13 +46,19 @@ impl Default for TrainConfig {
             kernel: Kernel::Gaussian,
             kernel_width: 1.0,
             smoothing: 1e-3,
+            head_smoothing: default_head_smoothing(),
             style_rank: None,
             expression_rank: None,
             coefficient_rank: None,
             phase_components: 6,
             align_iterations: 6,
+            drift: true,
         }
     }
+}
+
+fn default_head_smoothing() -> f64 {
+    1e-4
 }
 
 impl TrainConfig {
@@ -89,6 +105,12 @@ impl TrainConfig {
         self
     }
 
+    #[must_use]
+    pub fn with_drift(mut self, drift: bool) -> Self {
+        self.drift = drift;
+        self
+    }
+
     /// Checks every parameter; the message says which one and what range it must lie in.
     pub fn validate(&self) -> Result<()> {
         if !(3..=MAX_CENTERS).contains(&self.centers) {
@@ -103,11 +125,15 @@ impl TrainConfig {
                 self.kernel_width
             )));
         }
-        if !(self.smoothing.is_finite() && self.smoothing >= 0.0) {
-            return Err(Error::Config(format!(
-                "smoothing must be zero or positive, got {}",
-                self.smoothing
-            )));
+        for (name, value) in [
+            ("smoothing", self.smoothing),
+            ("head smoothing", self.head_smoothing),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(Error::Config(format!(
+                    "{name} must be zero or positive, got {value}"
+                )));
+            }
         }
         for (name, rank) in [
             ("style rank", self.style_rank),

@@ -7,7 +7,13 @@
 //! ψ(x) = [φ(|x − z₁|), …, φ(|x − z_N|), 1, x₁, x₂]ᵀ      (K = N + 3 terms)
 //! ```
 //!
-//! with `N` centres `z_j = (cos 2πj/N, sin 2πj/N)` equally spaced on the circle. `|x − z_j|` is
+//! with `N` centres `z_j = (cos 2πj/N, sin 2πj/N)` equally spaced on the circle. A kernel space
+//! with `drift` appends two terms that are not periodic, `d(u) = u` and `b(u) = 4u(1 − u)` on
+//! `[0, 1]` (so `K = N + 5`). The circle's terms take the same value at `u = 0` and `u = 1`;
+//! `d` carries whatever differs between a take's first and last frames (a head that does not come
+//! back, a face that does not fully return to neutral), and `b` the difference of its slopes
+//! there (a head still drifting as the take ends), which the circle's terms could only smooth
+//! over. `|x − z_j|` is
 //! the chord `2 |sin((2πu − 2πj/N) / 2)|`, in `[0, 2]`. Two kernels:
 //!
 //! - Gaussian, `φ(r) = exp(−r² / 2σ²)`, `σ` = width × the chord between neighbouring centres:
@@ -24,8 +30,12 @@ use serde::{Deserialize, Serialize};
 /// Most GRBF centres a model may have.
 pub const MAX_CENTERS: usize = 256;
 
-/// Longest kernel vector: [`MAX_CENTERS`] kernel terms plus the polynomial `[1, x₁, x₂]`.
-pub const MAX_LEN: usize = MAX_CENTERS + 3;
+/// Longest kernel vector: [`MAX_CENTERS`] kernel terms, the polynomial `[1, x₁, x₂]` and the
+/// [`DRIFT_TERMS`].
+pub const MAX_LEN: usize = MAX_CENTERS + 3 + DRIFT_TERMS;
+
+/// Terms a kernel space with drift adds: `d(u)` and `b(u)` (module docs).
+pub const DRIFT_TERMS: usize = 2;
 
 /// Radial basis function `φ` of the GRBF mapping (Eq. 4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -53,6 +63,10 @@ pub struct KernelSpace {
     pub centers: usize,
     /// Gaussian sigma on the unit circle (chord length units).
     pub sigma: f64,
+    /// Whether `ψ` ends with the drift terms `d(u), b(u)` (module docs). Model files written before it
+    /// existed have none.
+    #[serde(default)]
+    pub drift: bool,
 }
 
 impl KernelSpace {
@@ -63,13 +77,21 @@ impl KernelSpace {
             kernel,
             centers,
             sigma: width * chord,
+            drift: false,
         }
     }
 
-    /// Length K = N + 3 of the kernel vector.
+    /// The same space with (or without) the drift terms.
+    #[must_use]
+    pub fn with_drift(mut self, drift: bool) -> Self {
+        self.drift = drift;
+        self
+    }
+
+    /// Length K of the kernel vector: N + 3, plus [`DRIFT_TERMS`] with drift.
     #[must_use]
     pub fn len(&self) -> usize {
-        self.centers + 3
+        self.centers + 3 + if self.drift { DRIFT_TERMS } else { 0 }
     }
 
     /// Always false: a kernel space has at least the polynomial terms.
@@ -78,7 +100,9 @@ impl KernelSpace {
         false
     }
 
-    /// `psi(x(u))` for phase `u` (any real: the circle wraps) into `out` (length K).
+    /// `psi(x(u))` for phase `u` into `out` (length K). Any real `u` wraps: the circle's terms
+    /// are periodic, and the drift terms read `u` on `[0, 1]`, repeated (`1.25` reads as `0.25`,
+    /// while `1` stays `1`: the end of a take, not its start).
     pub fn psi_into(&self, phase: f64, out: &mut [f32]) {
         assert_eq!(out.len(), self.len(), "kernel vector has the wrong length");
         let n = self.centers;
@@ -94,6 +118,11 @@ impl KernelSpace {
         out[n] = 1.0;
         out[n + 1] = angle.cos() as f32;
         out[n + 2] = angle.sin() as f32;
+        if self.drift {
+            let d = drift_phase(phase);
+            out[n + 3] = d as f32;
+            out[n + 4] = (4.0 * d * (1.0 - d)) as f32;
+        }
     }
 
     /// `psi(x(u))` as a new vector.
@@ -120,7 +149,7 @@ impl KernelSpace {
     }
 
     /// `[lo, hi]`: the values kernel term `k` takes over the whole circle (module docs). The
-    /// constant term is `[1, 1]`, `cos` and `sin` are `[−1, 1]`.
+    /// constant term is `[1, 1]`, `cos` and `sin` are `[−1, 1]`, the drift terms `[0, 1]`.
     #[must_use]
     pub fn term_range(&self, k: usize) -> (f64, f64) {
         use std::cmp::Ordering;
@@ -130,11 +159,13 @@ impl KernelSpace {
                 (-0.5 / std::f64::consts::E, 4.0 * std::f64::consts::LN_2)
             }
             (Ordering::Equal, _) => (1.0, 1.0),
+            _ if k >= self.centers + 3 => (0.0, 1.0),
             (Ordering::Greater, _) => (-1.0, 1.0),
         }
     }
 
-    /// Name of kernel term `k`: `rbf07` (centre 7 of N), `const`, `cos`, `sin`.
+    /// Name of kernel term `k`: `rbf07` (centre 7 of N), `const`, `cos`, `sin`, `drift`,
+    /// `bend`.
     #[must_use]
     pub fn term_name(&self, k: usize) -> String {
         let n = self.centers;
@@ -142,8 +173,19 @@ impl KernelSpace {
             None => format!("rbf{k:0width$}", width = (n - 1).to_string().len().max(2)),
             Some(0) => "const".to_owned(),
             Some(1) => "cos".to_owned(),
-            Some(_) => "sin".to_owned(),
+            Some(2) => "sin".to_owned(),
+            Some(3) => "drift".to_owned(),
+            Some(_) => "bend".to_owned(),
         }
+    }
+}
+
+/// `u` on `(0, 1]` (and `0` at `0`), repeated with period 1 elsewhere.
+fn drift_phase(u: f64) -> f64 {
+    if u > 0.0 {
+        u - (u.ceil() - 1.0)
+    } else {
+        u - u.floor()
     }
 }
 
@@ -170,9 +212,33 @@ mod tests {
     }
 
     #[test]
+    fn drift_term_tells_the_end_of_a_take_from_its_start() {
+        let periodic = KernelSpace::new(Kernel::Gaussian, 8, 1.0);
+        let space = periodic.clone().with_drift(true);
+        assert_eq!(space.len(), periodic.len() + DRIFT_TERMS);
+        assert_eq!(space.term_name(11), "drift");
+        assert_eq!(space.term_name(12), "bend");
+        assert_eq!(space.term_range(11), (0.0, 1.0));
+        assert_eq!(space.term_range(12), (0.0, 1.0));
+        let (start, end) = (space.psi(0.0), space.psi(1.0));
+        // The circle's terms agree at both ends; only the drift term differs.
+        for k in 0..11 {
+            assert!((start[k] - end[k]).abs() < 1e-6, "term {k}");
+            assert!((start[k] - periodic.psi(0.0)[k]).abs() < 1e-7);
+        }
+        assert_eq!((start[11], end[11]), (0.0, 1.0));
+        assert_eq!((start[12], end[12]), (0.0, 0.0));
+        assert!((space.psi(0.5)[12] - 1.0).abs() < 1e-7);
+        assert!((space.psi(0.3)[11] - 0.3).abs() < 1e-7);
+        assert!((space.psi(1.25)[11] - 0.25).abs() < 1e-6);
+        assert!((space.psi(2.0)[11] - 1.0).abs() < 1e-7);
+        assert!((space.psi(-0.25)[11] - 0.75).abs() < 1e-6);
+    }
+
+    #[test]
     fn term_ranges_contain_every_kernel_value() {
         for kernel in [Kernel::Gaussian, Kernel::ThinPlate] {
-            let space = KernelSpace::new(kernel, 12, 1.0);
+            let space = KernelSpace::new(kernel, 12, 1.0).with_drift(true);
             let mut seen = vec![(f64::INFINITY, f64::NEG_INFINITY); space.len()];
             for i in 0..=4000 {
                 let psi = space.psi(f64::from(i) / 4000.0);

@@ -6,7 +6,8 @@
 //! `m_t = B ψ(x_t)` (Eq. 5). `B` solves the ridge-regularized least squares
 //! `min_B Σ_t |m_t - B ψ(x_t)|² + λ |B_φ|²` (Eq. 6), where only the
 //! kernel part `B_φ` is penalised, so constants (the neutral face) are reproduced exactly.
-//! The system solved is (N+3) x (N+3), never one over vertices.
+//! With drift (see [`crate::kernel`]) `ψ` has two more, unpenalised, entries. The system
+//! solved is K x K, never one over vertices.
 //!
 //! Coefficients are stored term-major: row `k` of a `K x D` matrix is what kernel term `k`
 //! contributes to the `D` outputs (3 x vertices for motion, 7 for head pose).
@@ -33,13 +34,16 @@ impl KernelSpace {
         let energy: f64 =
             (0..self.centers).map(|j| normal[(j, j)]).sum::<f64>() / self.centers as f64;
         let ridge = smoothing * energy.max(f64::EPSILON) + 1e-12 * energy.max(1.0);
-        for j in 0..self.centers {
-            normal[(j, j)] += ridge;
-        }
-        // The polynomial block gets a vanishing ridge only to keep the system definite when
-        // phases do not span the circle.
-        for j in self.centers..k {
-            normal[(j, j)] += 1e-12 * energy.max(1.0);
+        // The kernel terms and the drift terms (which could otherwise trade off against them on
+        // a take that does return) share the ridge; the polynomial block gets a vanishing one,
+        // only to keep the system definite when phases do not span the circle.
+        let polynomial = self.centers..self.centers + 3;
+        for j in 0..k {
+            normal[(j, j)] += if polynomial.contains(&j) {
+                1e-12 * energy.max(1.0)
+            } else {
+                ridge
+            };
         }
         let chol = normal.cholesky().ok_or_else(|| {
             Error::Numeric(format!(

@@ -25,6 +25,33 @@ impl Topology {
         out
     }
 
+    /// Each vertex's neighbours along polygon edges, sorted and without repeats.
+    #[must_use]
+    pub fn neighbours(&self) -> Neighbours {
+        let mut pairs: Vec<(u32, u32)> = Vec::new();
+        for face in &self.faces {
+            for (k, &a) in face.iter().enumerate() {
+                let b = face[(k + 1) % face.len()];
+                if a != b && (a as usize) < self.vertex_count && (b as usize) < self.vertex_count {
+                    pairs.extend([(a, b), (b, a)]);
+                }
+            }
+        }
+        pairs.sort_unstable();
+        pairs.dedup();
+        let mut offsets = vec![0_usize; self.vertex_count + 1];
+        for &(a, _) in &pairs {
+            offsets[a as usize + 1] += 1;
+        }
+        for v in 0..self.vertex_count {
+            offsets[v + 1] += offsets[v];
+        }
+        Neighbours {
+            offsets,
+            indices: pairs.into_iter().map(|(_, b)| b).collect(),
+        }
+    }
+
     /// Per-vertex normals (area-weighted, unit length) of `positions` (`3 * vertex_count` floats).
     #[must_use]
     pub fn vertex_normals(&self, positions: &[f32]) -> Vec<f32> {
@@ -60,6 +87,21 @@ impl Topology {
             }
         }
         normals
+    }
+}
+
+/// Vertex adjacency in compressed rows: the neighbours of `v` are
+/// `indices[offsets[v]..offsets[v + 1]]`.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Neighbours {
+    pub offsets: Vec<usize>,
+    pub indices: Vec<u32>,
+}
+
+impl Neighbours {
+    #[must_use]
+    pub fn of(&self, v: usize) -> &[u32] {
+        &self.indices[self.offsets[v]..self.offsets[v + 1]]
     }
 }
 

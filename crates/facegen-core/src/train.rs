@@ -13,7 +13,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::align::{
-    POSE_VERTICES, Rigid, Track, onto_canonical, person_neutral, stride_for, track,
+    POSE_VERTICES, Rigid, Track, despike, onto_canonical, person_neutral, stride_for, track,
 };
 use crate::config::TrainConfig;
 use crate::dataset::{Dataset, Sequence};
@@ -23,6 +23,7 @@ use crate::evaluate::reconstruction_error;
 use crate::geometry::geometry_model;
 use crate::head::{estimate_pivot, head_coefficients};
 use crate::kernel::KernelSpace;
+use crate::mesh::Neighbours;
 use crate::model::{FitError, Model};
 use crate::{Error, Result};
 
@@ -74,6 +75,8 @@ pub struct SequenceFit {
     pub expression: String,
     pub frames: usize,
     pub error: FitError,
+    /// (frame, vertex) values replaced as tracker glitches ([`despike`]).
+    pub glitches: usize,
 }
 
 /// Trains a model with `config` on every sequence of `dataset`.
@@ -122,19 +125,21 @@ pub fn train_with(
     });
 
     // Stage 2, per sequence: head pose of every frame, motion, phase, GRBF coefficients.
-    let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width);
+    let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width)
+        .with_drift(config.drift);
     let cells: Vec<(usize, usize)> = (0..persons.len())
         .flat_map(|p| (0..expressions.len()).map(move |e| (p, e)))
         .collect();
+    let neighbours = dataset.topology.neighbours();
     let done = Mutex::new(0_usize);
     let fitted: Vec<CellFit> = cells
         .par_iter()
         .map(|&(p, e)| {
             let fit = fit_sequence(
                 grid[p][e],
-                &neutrals[p],
-                &person_frames[p][e],
+                (&neutrals[p], &person_frames[p][e]),
                 &kernel,
+                &neighbours,
                 config,
                 stride,
             );
@@ -167,7 +172,14 @@ pub fn train_with(
     // time rather than at the face's phase.
     let head_cells: Vec<Vec<f32>> = fitted
         .iter()
-        .map(|f| head_coefficients(&f.world_from_canonical, pivot, &kernel, config.smoothing))
+        .map(|f| {
+            head_coefficients(
+                &f.world_from_canonical,
+                pivot,
+                &kernel,
+                config.head_smoothing,
+            )
+        })
         .collect::<Result<_>>()?;
     let ranks = [
         config.style_rank,
@@ -205,6 +217,7 @@ pub fn train_with(
         fit: vec![FitError::default(); cells.len()],
         fps,
     };
+    let glitches: Vec<usize> = fitted.iter().map(|f| f.glitches).collect();
     drop(fitted);
 
     // Stage 4: how well the model reproduces each training sequence.
@@ -225,11 +238,13 @@ pub fn train_with(
     let sequences = cells
         .iter()
         .zip(errors)
-        .map(|(&(p, e), error)| SequenceFit {
+        .zip(glitches)
+        .map(|((&(p, e), error), glitches)| SequenceFit {
             person: persons[p].clone(),
             expression: expressions[e].clone(),
             frames: grid[p][e].frames.count,
             error,
+            glitches,
         })
         .collect();
     Ok((model, TrainReport { times, sequences }))
@@ -304,27 +319,30 @@ struct CellFit {
     motion: Vec<f32>,
     world_from_canonical: Vec<Rigid>,
     timing: TimingCurve,
+    glitches: usize,
     align: Duration,
     embed: Duration,
     map: Duration,
 }
 
-/// Head pose of every frame and motion ([`track`]), phase ([`phases`], Eq. 3) and GRBF
-/// coefficients (Eq. 6) of one sequence. The aligned motion lives only while its coefficients
+/// Head pose of every frame and motion ([`track`]) cleared of glitches ([`despike`]), phase
+/// ([`phases`], Eq. 3) and GRBF coefficients (Eq. 6) of one sequence, given its person's
+/// neutral face and its first-frame pose. The aligned motion lives only while its coefficients
 /// are fitted.
 fn fit_sequence(
     sequence: &Sequence,
-    neutral: &[f32],
-    first: &Rigid,
+    (neutral, first): (&[f32], &Rigid),
     kernel: &KernelSpace,
+    neighbours: &Neighbours,
     config: &TrainConfig,
     stride: usize,
 ) -> Result<CellFit> {
     let t0 = Instant::now();
     let Track {
-        motion,
+        mut motion,
         world_from_canonical,
     } = track(sequence, neutral, first, stride, config.align_iterations);
+    let glitches = despike(&mut motion, sequence.frames.count, neighbours);
     let align = t0.elapsed();
     let t1 = Instant::now();
     let u = phases(
@@ -346,6 +364,7 @@ fn fit_sequence(
         motion: coefficients,
         world_from_canonical,
         timing: TimingCurve::new(&u),
+        glitches,
         align,
         embed,
         map,

@@ -46,10 +46,13 @@ fn interior_frames_of_a_style_and_expression_transition_match_a_direct_evaluatio
 
     let cpu = model.synthesize(&request).unwrap();
     let morph = MorphAnimation::new(model, &request, 30.0).unwrap();
+    // Every kernel term but the constant one varies, so each gets a target per power of tau.
+    let varying = model.kernel_len() - 1;
+    assert_eq!(varying, 28, "24 centres, cos, sin and the two drift terms");
     assert_eq!(
         morph.targets.len(),
-        80,
-        "3 powers x 26 kernel terms + 2 offsets"
+        3 * varying + 2,
+        "3 powers x {varying} kernel terms + 2 offsets"
     );
     let n = 3 * model.vertex_count();
     let (first, last) = (

@@ -45,7 +45,7 @@ pub fn config(options: &TrainOptions) -> TrainConfig {
     if let Some(s) = options.smoothing {
         c = c.with_smoothing(s);
     }
-    c.with_ranks(
+    c.with_drift(!options.periodic).with_ranks(
         options.style_rank,
         options.expression_rank,
         options.coefficient_rank,
@@ -95,8 +95,12 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
     );
     println!("reconstruction error per sequence (world coordinates, data units):");
     for s in &report.sequences {
+        let glitches = match s.glitches {
+            0 => String::new(),
+            n => format!("  ({n} glitch vertex values put back)"),
+        };
         println!(
-            "  {:<12} {:<20} {:>4} frames  mean {:.5}  max {:.5}",
+            "  {:<12} {:<20} {:>4} frames  mean {:.5}  max {:.5}{glitches}",
             s.person, s.expression, s.frames, s.error.mean, s.error.max
         );
     }
@@ -119,7 +123,7 @@ fn summary_json(model: &Model, report: &TrainReport, read_secs: f64) -> serde_js
     json!({
         "sequences": report.sequences.iter().map(|s| json!({
             "person": s.person, "expression": s.expression, "frames": s.frames,
-            "mean_error": s.error.mean, "max_error": s.error.max,
+            "mean_error": s.error.mean, "max_error": s.error.max, "glitches": s.glitches,
         })).collect::<Vec<_>>(),
         "vertices": info.vertices,
         "centers": info.centers,

@@ -41,7 +41,9 @@ use std::path::{Path, PathBuf};
 use nalgebra::{DMatrix, Vector3};
 use rayon::prelude::*;
 
-use crate::align::{POSE_VERTICES, Track, onto_canonical, person_neutral, stride_for, track};
+use crate::align::{
+    POSE_VERTICES, Track, despike, onto_canonical, person_neutral, stride_for, track,
+};
 use crate::dataset::{MIN_FRAMES, Sequence};
 use crate::decompose::Tucker;
 use crate::embed::{TimingCurve, phases};
@@ -160,14 +162,16 @@ pub fn observe(model: &Model, sequences: &[&Sequence]) -> Result<PersonObservati
         config.align_iterations,
     );
     let pivot = Vector3::from(model.pivot);
+    let neighbours = model.topology.neighbours();
     let observed = sequences
         .par_iter()
         .zip(firsts.par_iter())
         .map(|(s, first)| {
             let Track {
-                motion,
+                mut motion,
                 world_from_canonical,
             } = track(s, &neutral, first, stride, config.align_iterations);
+            despike(&mut motion, s.frames.count, &neighbours);
             let phases = phases(
                 &motion,
                 s.frames.count,
@@ -185,7 +189,7 @@ pub fn observe(model: &Model, sequences: &[&Sequence]) -> Result<PersonObservati
                 &world_from_canonical,
                 pivot,
                 &model.kernel,
-                config.smoothing,
+                config.head_smoothing,
             )?;
             Ok(Observation {
                 source: s.source.clone(),
