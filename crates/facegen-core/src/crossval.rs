@@ -274,6 +274,7 @@ fn fold(
             .filter(|s| s.person != held)
             .cloned()
             .collect(),
+        units: dataset.units,
     };
     let model = train(&training, &config.train)?;
     drop(training);

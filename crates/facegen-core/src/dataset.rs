@@ -5,10 +5,19 @@
 //! export take these types from here. Positions are flat `f32`, `x, y, z` interleaved,
 //! frame-major, world coordinates, in the data's units; every sequence of a dataset shares one
 //! [`Topology`] (vertex correspondence by order).
+//!
+//! The data's units are [`Units`] where the data says so (`units` in `dataset.toml`,
+//! `facegen train --units`): metres, centimetres or millimetres. facegen never rescales what it
+//! reads; the units travel with the dataset into the model ([`crate::ModelInfo::units`]), where
+//! they let errors be printed in millimetres and exports be converted
+//! ([`crate::export::ExportOptions::units`]). Unknown units (`None`) stay "the data's units".
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
 use crate::mesh::Topology;
 
 /// The fewest frames a sequence may have (neutral, at least one expressive frame, neutral).
@@ -44,15 +53,128 @@ pub struct Sequence {
     pub frames: Frames,
 }
 
+/// A length unit of positions: what one unit of the data is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Units {
+    /// Metres (`m`): FLAME registrations (the `FaMoS`, `CoMA` and D3DFACS data), glTF.
+    #[serde(rename = "m")]
+    Metres,
+    /// Centimetres (`cm`): the ICT-FaceKit rig, the demo data.
+    #[serde(rename = "cm")]
+    Centimetres,
+    /// Millimetres (`mm`).
+    #[serde(rename = "mm")]
+    Millimetres,
+}
+
+impl Units {
+    /// Every unit, in the order messages list them.
+    pub const ALL: [Self; 3] = [Self::Metres, Self::Centimetres, Self::Millimetres];
+
+    /// The symbol `dataset.toml` and `--units` take: `m`, `cm`, `mm`.
+    #[must_use]
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Self::Metres => "m",
+            Self::Centimetres => "cm",
+            Self::Millimetres => "mm",
+        }
+    }
+
+    /// Metres in one unit: 1, 0.01, 0.001.
+    #[must_use]
+    pub fn metres_per_unit(self) -> f64 {
+        match self {
+            Self::Metres => 1.0,
+            Self::Centimetres => 0.01,
+            Self::Millimetres => 0.001,
+        }
+    }
+
+    /// Millimetres in one unit: 1000, 10, 1 (exact).
+    #[must_use]
+    pub fn millimetres_per_unit(self) -> f64 {
+        match self {
+            Self::Metres => 1000.0,
+            Self::Centimetres => 10.0,
+            Self::Millimetres => 1.0,
+        }
+    }
+
+    /// The factor that takes a length in `self` to one in `to` (`cm` to `m`: 0.01), from the
+    /// exact millimetre counts, so that a conversion and its inverse multiply to 1 exactly.
+    #[must_use]
+    pub fn factor_to(self, to: Self) -> f64 {
+        self.millimetres_per_unit() / to.millimetres_per_unit()
+    }
+}
+
+impl std::fmt::Display for Units {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.symbol())
+    }
+}
+
+impl std::str::FromStr for Units {
+    type Err = String;
+
+    /// `m`, `cm` or `mm` (any case, surrounding spaces ignored).
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let given = s.trim();
+        Self::ALL
+            .into_iter()
+            .find(|u| u.symbol().eq_ignore_ascii_case(given))
+            .ok_or_else(|| format!("units must be \"m\", \"cm\" or \"mm\", found \"{s}\""))
+    }
+}
+
+/// A length for people: `0.00940 cm (0.0940 mm)` where the units are known (millimetres
+/// alone when they are mm), `0.00940` (the data's units) otherwise. `precision` is the number
+/// of decimals of the value in data units; the millimetre value gets one decimal fewer per
+/// factor of ten it is larger, but never fewer than 3 (micrometres).
+#[must_use]
+pub fn format_length(value: f64, units: Option<Units>, precision: usize) -> String {
+    match units {
+        None => format!("{value:.precision$}"),
+        Some(Units::Millimetres) => format!("{value:.precision$} mm"),
+        Some(u) => {
+            let mm = value * u.millimetres_per_unit();
+            let fewer = u.millimetres_per_unit().log10().round() as usize;
+            let mm_precision = precision.saturating_sub(fewer).max(3);
+            format!("{value:.precision$} {u} ({mm:.mm_precision$} mm)")
+        }
+    }
+}
+
 /// Every sequence of a dataset folder.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Dataset {
     pub root: PathBuf,
     pub topology: Topology,
     pub sequences: Vec<Sequence>,
+    /// What one unit of the positions is, where the data says so (`dataset.toml`'s `units`,
+    /// or [`Dataset::with_units`]); `None`: unknown, "the data's units".
+    pub units: Option<Units>,
 }
 
 impl Dataset {
+    /// The dataset with its units set to `units` (as `facegen train --units` does); an error
+    /// when the data already names other units (its `dataset.toml`), which are not overridden.
+    pub fn with_units(mut self, units: Units) -> Result<Self> {
+        match self.units {
+            Some(own) if own != units => Err(Error::Dataset(format!(
+                "{}: the dataset says units = \"{own}\" (dataset.toml), which disagrees with the \
+                 units asked for, \"{units}\"; positions are never rescaled on reading, so give \
+                 one of them",
+                self.root.display()
+            ))),
+            _ => {
+                self.units = Some(units);
+                Ok(self)
+            }
+        }
+    }
+
     /// Person labels in order of first appearance.
     #[must_use]
     pub fn persons(&self) -> Vec<String> {
@@ -173,6 +295,7 @@ mod tests {
                 sequence("adam", "smile", 230),
                 sequence("zoe", "frown", 4),
             ],
+            units: None,
         };
         assert_eq!(data.persons(), ["zoe", "adam"]);
         assert_eq!(data.expressions(), ["smile", "frown"]);
@@ -188,5 +311,58 @@ mod tests {
              1 vertex, 0 faces"
         );
         assert_eq!(data.sequences[2].frames.frame(3).len(), 3);
+    }
+
+    #[test]
+    #[allow(clippy::float_cmp, reason = "exact powers of ten")]
+    fn units_parse_print_and_convert() {
+        for u in Units::ALL {
+            assert_eq!(u.symbol().parse::<Units>(), Ok(u));
+            assert_eq!(u.to_string(), u.symbol());
+            assert_eq!(u.factor_to(u), 1.0);
+            let json = serde_json::to_string(&u).unwrap();
+            assert_eq!(json, format!("\"{}\"", u.symbol()));
+            assert_eq!(serde_json::from_str::<Units>(&json).unwrap(), u);
+        }
+        assert_eq!(" CM ".parse::<Units>(), Ok(Units::Centimetres));
+        let e = "inch".parse::<Units>().unwrap_err();
+        assert!(e.contains("\"inch\"") && e.contains("\"mm\""), "{e}");
+        assert_eq!(Units::Centimetres.factor_to(Units::Metres), 0.01);
+        assert_eq!(Units::Metres.factor_to(Units::Millimetres), 1000.0);
+        assert_eq!(Units::Millimetres.factor_to(Units::Centimetres), 0.1);
+        assert_eq!(Units::Metres.metres_per_unit(), 1.0);
+        assert_eq!(Units::Millimetres.metres_per_unit(), 0.001);
+
+        assert_eq!(format_length(0.0094, None, 5), "0.00940");
+        assert_eq!(
+            format_length(0.0094, Some(Units::Centimetres), 5),
+            "0.00940 cm (0.0940 mm)"
+        );
+        assert_eq!(
+            format_length(0.000_094, Some(Units::Metres), 6),
+            "0.000094 m (0.094 mm)"
+        );
+        assert_eq!(
+            format_length(0.094, Some(Units::Millimetres), 3),
+            "0.094 mm"
+        );
+    }
+
+    #[test]
+    fn with_units_sets_unknown_units_and_refuses_other_ones() {
+        let data = Dataset {
+            root: PathBuf::from("root"),
+            topology: Topology::default(),
+            sequences: Vec::new(),
+            units: None,
+        };
+        let data = data.with_units(Units::Metres).unwrap();
+        assert_eq!(data.units, Some(Units::Metres));
+        let data = data.with_units(Units::Metres).unwrap();
+        let e = data.with_units(Units::Millimetres).unwrap_err().to_string();
+        assert!(
+            e.contains("root") && e.contains("\"m\"") && e.contains("\"mm\""),
+            "{e}"
+        );
     }
 }

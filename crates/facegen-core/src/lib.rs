@@ -62,7 +62,7 @@ pub mod model;
 pub mod train;
 
 pub use config::TrainConfig;
-pub use dataset::{Dataset, Frames, Sequence};
+pub use dataset::{Dataset, Frames, Sequence, Units};
 pub use embed::TimingCurve;
 pub use error::{Error, Result};
 pub use head::Pose;

@@ -168,6 +168,9 @@ pub fn demo_dataset(config: &DemoConfig) -> Dataset {
         root: PathBuf::from("<demo>"),
         topology,
         sequences,
+        // Centimetres, but unstated, as in assets/demo (which has no dataset.toml): the
+        // in-memory and the on-disk demo data train the same model.
+        units: None,
     }
 }
 

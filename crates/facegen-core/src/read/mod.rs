@@ -22,7 +22,9 @@
 //! triangles). Only the `v` lines of the
 //! other frames are read (their `f` lines are skipped, not checked).
 //!
-//! With a [`dataset.toml`](manifest) at the root, exactly the sequences it names are read.
+//! A [`dataset.toml`](manifest) at the root sets the data's units and frame rates; when it has
+//! `[[sequence]]` tables, exactly the sequences it names are read, otherwise the folder is
+//! walked as above.
 //!
 //! # Formats
 //!
@@ -56,7 +58,7 @@ use std::ffi::OsString;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use crate::dataset::{Dataset, Frames, MIN_FRAMES, Sequence};
+use crate::dataset::{Dataset, Frames, MIN_FRAMES, Sequence, Units};
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
 
@@ -95,13 +97,14 @@ pub fn read_dataset(root: &Path) -> Result<Dataset> {
         return Err(Error::format(root, "a dataset is a folder, this is a file"));
     }
     let manifest_path = root.join(MANIFEST_FILE);
-    let (plans, topology_file) = if manifest_path.is_file() {
+    let (plans, topology_file, units) = if manifest_path.is_file() {
         plan_from_manifest(root, &manifest_path)?
     } else {
         let topology = root.join(TOPOLOGY_FILE);
         (
-            plan_from_tree(root)?,
+            plan_from_tree(root, None)?,
             topology.is_file().then_some(topology),
+            None,
         )
     };
 
@@ -141,6 +144,7 @@ pub fn read_dataset(root: &Path) -> Result<Dataset> {
         root: root.to_path_buf(),
         topology,
         sequences,
+        units,
     })
 }
 
@@ -500,13 +504,15 @@ fn frame_files(dir: &Path) -> Result<(FrameReader, Vec<PathBuf>)> {
     Ok((reader, frames))
 }
 
-/// The sequences of a dataset folder without a manifest, sorted by person, then expression.
-fn plan_from_tree(root: &Path) -> Result<Vec<Plan>> {
+/// The sequences of a dataset folder, sorted by person, then expression: without a manifest, or
+/// with one that names no sequences but sets their fps (`settings`).
+fn plan_from_tree(root: &Path, settings: Option<&manifest::Manifest>) -> Result<Vec<Plan>> {
     let mut plans = Vec::new();
     for entry in list_dir(root)? {
         if entry.is_dir {
             let person = entry.label()?;
-            plans.extend(plan_person(&entry.path, &person)?);
+            let fps = settings.and_then(|m| m.fps_of(&person));
+            plans.extend(plan_person(&entry.path, &person, fps)?);
             continue;
         }
         let name = entry.lossy();
@@ -535,8 +541,9 @@ fn plan_from_tree(root: &Path) -> Result<Vec<Plan>> {
     Ok(plans)
 }
 
-/// The sequences of one person folder, sorted by expression.
-fn plan_person(dir: &Path, person: &str) -> Result<Vec<Plan>> {
+/// The sequences of one person folder, sorted by expression; `fps`: the manifest's for this
+/// person (it also sets the rate a glTF file is sampled at).
+fn plan_person(dir: &Path, person: &str, fps: Option<f32>) -> Result<Vec<Plan>> {
     let mut found: Vec<(String, PathBuf, Stored)> = Vec::new();
     for entry in list_dir(dir)? {
         let stored = if entry.is_dir {
@@ -597,11 +604,11 @@ fn plan_person(dir: &Path, person: &str) -> Result<Vec<Plan>> {
     found
         .into_iter()
         .map(|(expression, path, stored)| {
-            let source = plan_source(&path, stored, None)?;
+            let source = plan_source(&path, stored, fps)?;
             Ok(Plan {
                 person: person.to_owned(),
                 expression,
-                fps: source.fps(),
+                fps: fps.or(source.fps()),
                 source,
                 path,
             })
@@ -609,12 +616,31 @@ fn plan_person(dir: &Path, person: &str) -> Result<Vec<Plan>> {
         .collect()
 }
 
-/// The sequences a manifest names, in its order, and its topology file (by default
-/// `<root>/topology.obj` where it exists).
-fn plan_from_manifest(root: &Path, manifest_path: &Path) -> Result<(Vec<Plan>, Option<PathBuf>)> {
-    let manifest = manifest::read_manifest(root, manifest_path)?;
-    let mut plans = Vec::with_capacity(manifest.sequences.len());
-    for seq in manifest.sequences {
+/// The sequences a manifest names, in its order (or, when it names none, those of the tree with
+/// its settings applied), its topology file (by default `<root>/topology.obj` where it exists)
+/// and its units.
+fn plan_from_manifest(
+    root: &Path,
+    manifest_path: &Path,
+) -> Result<(Vec<Plan>, Option<PathBuf>, Option<Units>)> {
+    let mut manifest = manifest::read_manifest(root, manifest_path)?;
+    let plans = if let Some(named) = manifest.sequences.take() {
+        plan_named(manifest_path, named)?
+    } else {
+        let plans = plan_from_tree(root, Some(&manifest))?;
+        manifest.check_persons(plans.iter().map(|p| p.person.as_str()))?;
+        plans
+    };
+    let topology = manifest
+        .topology
+        .or_else(|| Some(root.join(TOPOLOGY_FILE)).filter(|p| p.is_file()));
+    Ok((plans, topology, manifest.units))
+}
+
+/// The `[[sequence]]` tables of the manifest at `manifest_path`, in its order.
+fn plan_named(manifest_path: &Path, named: Vec<manifest::SequenceEntry>) -> Result<Vec<Plan>> {
+    let mut plans = Vec::with_capacity(named.len());
+    for seq in named {
         let stored = Stored::of(&seq.path, seq.is_dir).ok_or_else(|| {
             Error::format(
                 manifest_path,
@@ -636,10 +662,7 @@ fn plan_from_manifest(root: &Path, manifest_path: &Path) -> Result<(Vec<Plan>, O
             path: seq.path,
         });
     }
-    let topology = manifest
-        .topology
-        .or_else(|| Some(root.join(TOPOLOGY_FILE)).filter(|p| p.is_file()));
-    Ok((plans, topology))
+    Ok(plans)
 }
 
 // ---------------------------------------------------------------------------------------------
