@@ -21,6 +21,7 @@ use safetensors::{Dtype, SafeTensors, tensor::TensorView};
 use serde::{Deserialize, Serialize};
 
 use crate::config::TrainConfig;
+use crate::dataset::Units;
 use crate::decompose::Tucker;
 use crate::embed::TimingCurve;
 use crate::kernel::KernelSpace;
@@ -51,6 +52,10 @@ pub struct Model {
     pub(crate) frame_counts: Vec<usize>,
     pub(crate) fit: Vec<FitError>,
     pub(crate) fps: f32,
+    /// Per cell (p * X + e): frames per second of the training sequence, where it said.
+    pub(crate) cell_fps: Vec<Option<f32>>,
+    /// What one unit of the positions is, where the data said so.
+    pub(crate) units: Option<Units>,
 }
 
 /// Mean and maximum per-vertex distance between a model's reconstruction and its data.
@@ -75,11 +80,22 @@ pub struct ModelInfo {
     pub head_ranks: [usize; 3],
     pub geometry_ranks: [usize; 3],
     pub pivot: [f64; 3],
+    /// The first stated frame rate of the training sequences (30 when none said): the rate of
+    /// cells whose sequence did not say.
     pub fps: f32,
     /// Frame count of each training sequence, per cell (p * X + e).
     pub frame_counts: Vec<usize>,
     /// Training reconstruction error per cell, in the data's units.
     pub fit: Vec<FitError>,
+    /// What one unit of the positions is (`m`, `cm`, `mm`); `null`: unknown (the data did not
+    /// say, or a model file written before units were recorded).
+    #[serde(default)]
+    pub units: Option<Units>,
+    /// Frames per second of each training sequence where it said, per cell (p * X + e); `null`
+    /// where it did not: such a cell plays at `fps`. Absent from model files written before
+    /// per-cell rates, which read as `null` for every cell.
+    #[serde(default)]
+    pub cell_fps: Vec<Option<f32>>,
 }
 
 impl Model {
@@ -113,10 +129,38 @@ impl Model {
         &self.kernel
     }
 
-    /// Frames per second of the training data (30 when it did not say).
+    /// The first stated frame rate of the training data (30 when it did not say); each cell's
+    /// own is [`Model::cell_fps`].
     #[must_use]
     pub fn fps(&self) -> f32 {
         self.fps
+    }
+
+    /// Frames per second of the training sequence of person `p` performing expression `e`:
+    /// its stated rate ([`Model::stated_fps`]), else [`Model::fps`].
+    #[must_use]
+    pub fn cell_fps(&self, p: usize, e: usize) -> f32 {
+        self.stated_fps(p, e).unwrap_or(self.fps)
+    }
+
+    /// The frame rate the training sequence of cell `(p, e)` stated (`dataset.toml`, a glTF
+    /// file's keyframes); `None` where it stated none.
+    #[must_use]
+    pub fn stated_fps(&self, p: usize, e: usize) -> Option<f32> {
+        self.cell_fps[p * self.expressions.len() + e]
+    }
+
+    /// Whether any training sequence stated its frame rate: then lengths in seconds are known
+    /// and a performance can be resampled to another rate ([`Model::frames_at`]).
+    #[must_use]
+    pub fn has_stated_fps(&self) -> bool {
+        self.cell_fps.iter().any(Option::is_some)
+    }
+
+    /// What one unit of the model's positions is, where the training data said so.
+    #[must_use]
+    pub fn units(&self) -> Option<Units> {
+        self.units
     }
 
     /// Head rotation centre (canonical = world frame, data units).
@@ -189,6 +233,8 @@ impl Model {
             fps: self.fps,
             frame_counts: self.frame_counts.clone(),
             fit: self.fit.clone(),
+            units: self.units,
+            cell_fps: self.cell_fps.clone(),
         }
     }
 
@@ -438,6 +484,21 @@ impl Model {
         }
 
         let cells = info.persons.len() * info.expressions.len();
+        let cell_fps = if info.cell_fps.is_empty() {
+            vec![None; cells]
+        } else {
+            info.cell_fps
+        };
+        if let Some(f) = cell_fps
+            .iter()
+            .flatten()
+            .chain([&info.fps])
+            .find(|f| !(f.is_finite() && **f > 0.0))
+        {
+            return Err(bad(format!(
+                "the header's frame rates must be positive numbers, found {f}"
+            )));
+        }
         let k = info.kernel.len();
         let consistent = motion.persons() == info.persons.len()
             && motion.expressions() == info.expressions.len()
@@ -448,6 +509,7 @@ impl Model {
             && head.persons() == info.persons.len()
             && timing.len() == cells
             && info.frame_counts.len() == cells
+            && cell_fps.len() == cells
             && info.fit.len() == cells;
         if !consistent {
             return Err(bad(
@@ -472,6 +534,8 @@ impl Model {
             frame_counts: info.frame_counts,
             fit: info.fit,
             fps: info.fps,
+            cell_fps,
+            units: info.units,
         })
     }
 }

@@ -10,6 +10,18 @@
 //! [`Face`] is the model specialised to one mix: everything the per-frame path needs, so that a
 //! frame costs one K x 3V product ([`Face::frame_into`] allocates nothing).
 //! Head motion (Eq. 10-11) is mapped on the same circle at normalized time (see [`Face`]).
+//!
+//! # Time
+//!
+//! A performance runs over normalized time `τ ∈ [0, 1]`; its length in seconds comes from the
+//! training takes: cell `(p, e)` lasts `(T_pe − 1) / fps_pe` from its first frame to its last
+//! ([`Model::cell_seconds`]), a mix lasts the cells' lengths blended by its cell weights
+//! `α_p β_e` ([`Model::default_seconds`]) and is written by default at the rate of its heaviest
+//! cell ([`Model::default_fps`]), with [`frames_for`] frames. So a pure training cell comes out
+//! at exactly its own frame count and rate, and a mix of a 30 fps and a 60 fps person lasts
+//! the blend of their durations, not of their frame counts. Where the data stated no rate every
+//! cell has the model's one rate (30 fps), and the default frame count is the training frame
+//! counts blended by the mix, as before rates were per cell.
 
 use rayon::prelude::*;
 
@@ -291,7 +303,9 @@ pub struct Synthesis {
     pub from: Mix,
     /// When set, weights move linearly from `from` to this mix over the sequence (Fig. 6, Eq. 18).
     pub to: Option<Mix>,
-    /// Number of frames (>= 2).
+    /// Number of frames (>= 2), spread evenly over one performance: frame `t` is at normalized
+    /// time `t / (frames − 1)`. At `fps` frames per second a performance `seconds` long has
+    /// [`frames_for`]`(seconds, fps)` frames; [`Model::default_frames`] is the mix's own.
     pub frames: usize,
     /// Phase over normalized time; `None`: the training timing curves blended with the mix.
     pub timing: Option<TimingCurve>,
@@ -430,17 +444,62 @@ impl Model {
         TimingCurve::blend(&curves, frames)
     }
 
-    /// The training frame counts blended with the mix's cell weights, rounded.
+    /// Length in seconds of the training take of person `p` performing expression `e`, from
+    /// its first frame to its last: `(frames − 1) / fps`.
+    #[must_use]
+    pub fn cell_seconds(&self, p: usize, e: usize) -> f64 {
+        (self.frame_count(p, e) - 1) as f64 / f64::from(self.cell_fps(p, e))
+    }
+
+    /// The training takes' lengths in seconds ([`Model::cell_seconds`]) blended with the
+    /// mix's cell weights `α_p β_e`: how long the mix's performance lasts, so that a mix of a
+    /// 30 fps and a 60 fps person plays at the right speed.
+    #[must_use]
+    pub fn default_seconds(&self, mix: &Mix) -> f64 {
+        let x = self.expressions().len();
+        (0..self.frame_counts.len())
+            .map(|c| {
+                f64::from(mix.style[c / x] * mix.expression[c % x])
+                    * self.cell_seconds(c / x, c % x)
+            })
+            .sum()
+    }
+
+    /// The frame rate a mix is written at by default: that of its heaviest cell (largest
+    /// `α_p β_e`; the first in cell order `p X + e` on a tie). A training cell's own rate.
+    #[must_use]
+    pub fn default_fps(&self, mix: &Mix) -> f32 {
+        let x = self.expressions().len();
+        let mut best = (0, f32::NEG_INFINITY);
+        for c in 0..self.frame_counts.len() {
+            let w = mix.style[c / x] * mix.expression[c % x];
+            if w > best.1 {
+                best = (c, w);
+            }
+        }
+        self.cell_fps(best.0 / x, best.0 % x)
+    }
+
+    /// Frames of the mix's performance at its default rate:
+    /// [`frames_for`]`(`[`Model::default_seconds`]`, `[`Model::default_fps`]`)`. A training
+    /// cell gets exactly its own frame count. When every cell has one rate (30 fps where the
+    /// data said none) this is the training frame counts blended by the mix, rounded.
     #[must_use]
     pub fn default_frames(&self, mix: &Mix) -> usize {
-        let x = self.expressions().len();
-        let n: f64 = self
-            .frame_counts
-            .iter()
-            .enumerate()
-            .map(|(c, &f)| f64::from(mix.style[c / x] * mix.expression[c % x]) * f as f64)
-            .sum();
-        (n.round() as usize).max(2)
+        frames_for(self.default_seconds(mix), self.default_fps(mix))
+    }
+
+    /// Frames of the mix's performance written at `fps` (`facegen export --fps`): its length
+    /// resampled, [`frames_for`]`(`[`Model::default_seconds`]`, fps)`, when the training data
+    /// stated its rates ([`Model::has_stated_fps`]). Without stated rates the length in seconds
+    /// is not known, and it is [`Model::default_frames`], played at `fps`.
+    #[must_use]
+    pub fn frames_at(&self, mix: &Mix, fps: f32) -> usize {
+        if self.has_stated_fps() {
+            frames_for(self.default_seconds(mix), fps)
+        } else {
+            self.default_frames(mix)
+        }
     }
 
     /// The timing curve `request` uses (its own, or the training curves blended by the mix;
@@ -504,6 +563,20 @@ impl Model {
     #[must_use]
     pub fn kernel_len(&self) -> usize {
         self.kernel.len()
+    }
+}
+
+/// Frames of a performance `seconds` long from its first frame to its last, at `fps`:
+/// `round(seconds × fps) + 1`, at least 2. Frame `t` plays at `t / fps` seconds and sits at
+/// normalized time `τ = t / (frames − 1)`, so when `seconds × fps` is whole, takes of one length
+/// at different rates show the same motion at equal times.
+#[must_use]
+pub fn frames_for(seconds: f64, fps: f32) -> usize {
+    let frames = (seconds * f64::from(fps)).round();
+    if frames.is_finite() && frames > 0.0 {
+        (frames as usize).saturating_add(1).max(2)
+    } else {
+        2
     }
 }
 

@@ -204,6 +204,8 @@ pub fn train_with(
             .collect(),
         fit: vec![FitError::default(); cells.len()],
         fps,
+        cell_fps: cells.iter().map(|&(p, e)| grid[p][e].fps).collect(),
+        units: dataset.units,
     };
     drop(fitted);
 

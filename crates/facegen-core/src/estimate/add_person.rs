@@ -13,6 +13,7 @@ use crate::embed::TimingCurve;
 use crate::evaluate::reconstruction_error;
 use crate::geometry::geometry_model;
 use crate::model::{FitError, Model};
+use crate::synthesize::frames_for;
 use crate::{Error, Result};
 
 use super::{Estimator, PersonObservation, Projection, TuckerCells, observe, one_hot};
@@ -40,7 +41,8 @@ pub struct AddedPerson {
 /// Each type may be performed at most once.
 ///
 /// The new person's cells for types they did not perform take the training persons' mean timing
-/// curve and frame count, and a fit error of zero (there is nothing to compare with).
+/// curve and mean length in seconds (at the person's frame rate: their sequences' stated rate,
+/// else the model's), and a fit error of zero (there is nothing to compare with).
 pub fn add_person(
     model: &Model,
     name: &str,
@@ -76,17 +78,23 @@ pub fn add_person(
     let samples = model.frame_counts.iter().copied().max().unwrap_or(2);
     let persons = model.persons().len();
     let x = model.expressions().len();
+    // The person's frame rate: their first sequence's that states one, else the model's.
+    let stated = sequences.iter().find_map(|s| s.fps);
+    let person_fps = stated.unwrap_or(model.fps);
     for j in 0..x {
         if let Some(i) = types.iter().position(|&t| t == j) {
             new.timing.push(observed.sequences[i].timing());
             new.frame_counts.push(observed.sequences[i].frames);
+            new.cell_fps.push(sequences[i].fps.or(stated));
         } else {
             let curves: Vec<(&TimingCurve, f64)> =
                 (0..persons).map(|p| (model.timing(p, j), 1.0)).collect();
             new.timing.push(TimingCurve::blend(&curves, samples));
-            let mean = (0..persons).map(|p| model.frame_count(p, j)).sum::<usize>() as f64
-                / persons as f64;
-            new.frame_counts.push((mean.round() as usize).max(2));
+            // The mean length in seconds, at the person's rate.
+            let seconds =
+                (0..persons).map(|p| model.cell_seconds(p, j)).sum::<f64>() / persons as f64;
+            new.frame_counts.push(frames_for(seconds, person_fps));
+            new.cell_fps.push(stated);
         }
         new.fit.push(FitError::default());
     }
