@@ -1,13 +1,19 @@
 //! Data out: sequences and meshes as obj frames, npy arrays and glTF animations, in the
 //! layouts [`read`](crate::read) reads back.
 //!
-//! - [`write_obj`] / [`write_topology_obj`]: one mesh, `v` lines with 6 decimals (the data's
-//!   units) then `f` lines with 1-based indices.
+//! - [`write_obj`] / [`write_topology_obj`]: one mesh, `v` lines with 6 decimals then `f` lines
+//!   with 1-based indices.
 //! - [`write_obj_frames`]: a folder `frame_0000.obj, frame_0001.obj, ...` (4 digits, more when
 //!   there are more than 10,000 frames), written in parallel.
 //! - [`write_npy`]: float32, shape (frames, vertices, 3), C order.
 //! - [`write_gltf`] ([`gltf`]): a synthesized sequence as one glTF morph-target animation
 //!   (`.glb` / `.gltf`), written from the model and the request rather than from frames.
+//!
+//! [`write()`] writes a synthesis in the model's units, or converts it to the units
+//! [`ExportOptions::units`] asks for (metres, centimetres, millimetres: positions, head
+//! translations and the pivot scale by the ratio, rotations do not change). Its frames play at
+//! [`ExportOptions::fps`]; their count is the request's ([`Model::default_frames`] for the
+//! mix's own length and rate).
 //!
 //! Every output is atomic: a file is written to a temporary file in the same folder and renamed
 //! into place ([`write_atomically`], which the model and glTF writers use too); a folder of
@@ -22,7 +28,7 @@ use ndarray::ArrayView3;
 use ndarray_npy::WriteNpyExt;
 use rayon::prelude::*;
 
-use crate::dataset::Frames;
+use crate::dataset::{Frames, Units};
 use crate::error::{Error, Result};
 use crate::fs::{create_temp_dir, sibling, write_atomically, write_to};
 use crate::mesh::Topology;
@@ -32,7 +38,7 @@ use crate::synthesize::Synthesis;
 pub mod gltf;
 pub mod morph;
 
-pub use self::gltf::{GltfFormat, GltfOptions, GltfSummary, write_gltf};
+pub use self::gltf::{GltfFormat, GltfOptions, GltfSummary, write_animation, write_gltf};
 pub use self::morph::MorphAnimation;
 
 /// What an export writes: the one table from names and file extensions to writers, used by
@@ -113,8 +119,16 @@ impl std::str::FromStr for Format {
 pub struct ExportOptions {
     /// `None`: the format the path implies ([`Format::of_path`]).
     pub format: Option<Format>,
-    /// Keyframes per second of a glTF animation.
+    /// The rate the request's frames play at: keyframe `t` of a glTF animation is at `t / fps`
+    /// seconds (obj frames and npy arrays hold no times). [`Model::default_fps`] is a mix's own
+    /// rate; the frame count that fills a length at this rate is
+    /// [`frames_for`](crate::synthesize::frames_for).
     pub fps: f32,
+    /// Units to write positions in (`None`: the model's, unchanged). Converting needs a model
+    /// that knows its units ([`Model::units`]); positions, head translations and the pivot are
+    /// scaled by [`Units::factor_to`], rotations are kept. glTF's unit is the metre, so
+    /// `Some(Units::Metres)` gives a glTF viewer true size.
+    pub units: Option<Units>,
 }
 
 impl Default for ExportOptions {
@@ -122,6 +136,23 @@ impl Default for ExportOptions {
         Self {
             format: None,
             fps: GltfOptions::default().fps,
+            units: None,
+        }
+    }
+}
+
+impl ExportOptions {
+    /// The factor from the model's units to the ones asked for (1 when none are asked for), and
+    /// the units written; an error when units are asked for and the model does not know its own.
+    pub fn scale(&self, model: &Model) -> Result<(f64, Option<Units>)> {
+        match (self.units, model.units()) {
+            (None, own) => Ok((1.0, own)),
+            (Some(to), Some(own)) => Ok((own.factor_to(to), Some(to))),
+            (Some(to), None) => Err(Error::Config(format!(
+                "cannot write positions in {to}: the model does not know the units of its \
+                 training data (give them with `units` in dataset.toml or `facegen train \
+                 --units` when training)"
+            ))),
         }
     }
 }
@@ -133,16 +164,19 @@ pub struct ExportSummary {
     pub path: std::path::PathBuf,
     pub frames: usize,
     pub vertices: usize,
+    /// The units the positions are in, where known.
+    pub units: Option<Units>,
     /// glTF only: morph targets, file size and keyframe rate.
     pub gltf: Option<(GltfSummary, f32)>,
 }
 
 impl std::fmt::Display for ExportSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let units = self.units.map_or(String::new(), |u| format!(" in {u}"));
         match &self.gltf {
             Some((g, fps)) => write!(
                 f,
-                "wrote {} keyframes at {fps} fps, {} vertices, {} morph targets ({}, {} bytes) to {}",
+                "wrote {} keyframes at {fps} fps, {} vertices{units}, {} morph targets ({}, {} bytes) to {}",
                 g.frames,
                 g.vertices,
                 g.targets,
@@ -152,7 +186,7 @@ impl std::fmt::Display for ExportSummary {
             ),
             None => write!(
                 f,
-                "wrote {} frames of {} vertices ({}) to {}",
+                "wrote {} frames of {} vertices{units} ({}) to {}",
                 self.frames,
                 self.vertices,
                 self.format.description(),
@@ -163,7 +197,8 @@ impl std::fmt::Display for ExportSummary {
 }
 
 /// Synthesizes `request` and writes it to `path` in the format `options` names (or the path
-/// implies): frames for obj and npy, the exact morph-target form for glTF. Atomic.
+/// implies): frames for obj and npy, the exact morph-target form for glTF, in the units
+/// `options` asks for (by default the model's). Atomic.
 pub fn write(
     path: &Path,
     model: &Model,
@@ -171,26 +206,34 @@ pub fn write(
     options: &ExportOptions,
 ) -> Result<ExportSummary> {
     let format = options.format.unwrap_or_else(|| Format::of_path(path));
+    let (factor, units) = options.scale(model)?;
     let container = match format {
         Format::Glb => Some(GltfFormat::Glb),
         Format::Gltf => Some(GltfFormat::Gltf),
         Format::ObjFrames | Format::Npy => None,
     };
     if let Some(container) = container {
-        let gltf_options = GltfOptions {
-            format: container,
-            fps: options.fps,
-        };
-        let summary = write_gltf(path, model, request, &gltf_options)?;
+        let mut animation = MorphAnimation::new(model, request, options.fps)?;
+        if options.units.is_some() {
+            animation.rescale(factor, units);
+        }
+        let summary = write_animation(path, &animation, container)?;
         return Ok(ExportSummary {
             format,
             path: path.to_owned(),
             frames: summary.frames,
             vertices: summary.vertices,
+            units,
             gltf: Some((summary, options.fps)),
         });
     }
-    let frames = model.synthesize(request)?;
+    let mut frames = model.synthesize(request)?;
+    if options.units.is_some() {
+        frames
+            .positions
+            .par_iter_mut()
+            .for_each(|p| *p = (f64::from(*p) * factor) as f32);
+    }
     if format == Format::Npy {
         write_npy(path, &frames)?;
     } else {
@@ -201,6 +244,7 @@ pub fn write(
         path: path.to_owned(),
         frames: frames.count,
         vertices: frames.vertex_count,
+        units,
         gltf: None,
     })
 }

@@ -16,7 +16,10 @@
 //! - One animation, keyframe times `t / fps` seconds, LINEAR: a `weights` channel on `face` and,
 //!   with head motion, `translation` and `rotation` channels on `head` (rotation LINEAR is slerp;
 //!   quaternions are kept on one hemisphere).
-//! - Units are the training data's (the ICT data: centimetres, y up, as glTF), not rescaled.
+//! - Units are the training data's (the ICT data: centimetres, y up, as glTF) unless the export
+//!   converts them ([`crate::export::ExportOptions::units`]). glTF's unit is the metre, so a
+//!   viewer shows a centimetre model 100 times too large; converting to metres gives true size.
+//!   `asset.extras.facegen.units` records the units written (`m`, `cm`, `mm`) where known.
 //! - `asset.extras.facegen`: persons, expressions, the weights used, frames, fps, kernel, pivot.
 //! - `.glb`: binary container. `.gltf`: JSON with the buffer embedded as a base64 data URI, so
 //!   either output is one self-contained file, written atomically.
@@ -80,7 +83,17 @@ pub fn write_gltf(
     options: &GltfOptions,
 ) -> Result<GltfSummary> {
     let animation = MorphAnimation::new(model, request, options.fps)?;
-    let bytes = animation.to_bytes(options.format)?;
+    write_animation(path, &animation, options.format)
+}
+
+/// Writes a morph animation (e.g. one [`MorphAnimation::rescale`]d to other units) to `path` in
+/// `format` (temporary file + rename: never half-written).
+pub fn write_animation(
+    path: &Path,
+    animation: &MorphAnimation,
+    format: GltfFormat,
+) -> Result<GltfSummary> {
+    let bytes = animation.to_bytes(format)?;
     crate::fs::write_atomically(path, |w| w.write_all(&bytes))?;
     Ok(GltfSummary {
         frames: animation.frame_count(),

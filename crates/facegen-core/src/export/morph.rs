@@ -33,6 +33,7 @@
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde_json::{Value, json as value};
 
+use crate::dataset::Units;
 use crate::kernel::KernelSpace;
 use crate::model::Model;
 use crate::synthesize::{Face, Mix, Synthesis};
@@ -245,6 +246,23 @@ impl MorphAnimation {
         Ok(animation)
     }
 
+    /// The animation with every length multiplied by `factor` and recorded as in `units` (a
+    /// change of units, [`crate::export::ExportOptions::units`]): base, targets, pivot and head
+    /// translations scale, rotations, normals and weights do not, so each keyframe is the
+    /// unscaled one times `factor`.
+    pub fn rescale(&mut self, factor: f64, units: Option<Units>) {
+        let scale = |x: &mut f32| *x = (f64::from(*x) * factor) as f32;
+        self.base.iter_mut().for_each(scale);
+        for target in &mut self.targets {
+            target.displacement.iter_mut().for_each(scale);
+        }
+        self.pivot.iter_mut().for_each(scale);
+        for key in self.head.iter_mut().flatten() {
+            key.translation.iter_mut().for_each(scale);
+        }
+        self.metadata["units"] = units_value(units);
+    }
+
     /// Number of keyframes.
     #[must_use]
     pub fn frame_count(&self) -> usize {
@@ -285,6 +303,14 @@ impl MorphAnimation {
             }
         }
     }
+}
+
+/// `asset.extras.facegen.units`: `"m"`, `"cm"`, `"mm"`, or a note that they are unknown.
+fn units_value(units: Option<Units>) -> Value {
+    units.map_or_else(
+        || value!("the training data's units (unknown, not rescaled)"),
+        |u| value!(u.symbol()),
+    )
 }
 
 /// The weights of a mix by name.
@@ -331,7 +357,7 @@ fn metadata(model: &Model, request: &Synthesis, fps: f32, targets: &MorphSet) ->
         "head_motion": request.head_motion,
         "kernel": model.kernel_space(),
         "pivot": model.pivot(),
-        "units": "the training data's units (not rescaled)",
+        "units": units_value(model.units()),
         "morph": {
             "lambda_degree": degree,
             "geometry_moves": geometry_moves,
