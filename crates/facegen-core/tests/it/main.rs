@@ -6,3 +6,4 @@ mod estimate;
 mod gltf_export;
 mod gltf_import;
 mod layering;
+mod units_fps;
