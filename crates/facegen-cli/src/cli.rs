@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::builder::TypedValueParser;
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use facegen_core::Units;
 use facegen_core::export::Format;
 
 use crate::mix::Weights;
@@ -28,11 +29,14 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Train a model on a folder of tracked sequences.
-    #[command(after_help = "Example:\n  facegen train data/ -o smiles.facegen\n\n\
+    #[command(after_help = "Examples:\n  facegen train data/ -o smiles.facegen\n  \
+facegen train captures/ --units m -o captures.facegen\n\n\
 Data layouts: <DATA>/<person>/<expression>/*.obj (one obj per frame), or \
 <DATA>/<person>/<expression>.npy (frames x vertices x 3) with <DATA>/topology.obj, \
-<DATA>/<person>/<expression>.glb (a morph-target animation, e.g. a facegen glb export), \
-or a <DATA>/dataset.toml naming the sequences.")]
+<DATA>/<person>/<expression>.glb (a morph-target animation, e.g. a facegen glb export). \
+A <DATA>/dataset.toml may set units (units = \"m\"), frame rates (fps = 60, or per person: \
+[person.alice] fps = 30) and name the sequences ([[sequence]] tables; without them the folder is \
+walked). With known units the errors are also printed in mm.")]
     Train(TrainArgs),
     /// Show what a model contains.
     #[command(after_help = "Example:\n  facegen info smiles.facegen --json")]
@@ -48,9 +52,13 @@ Sequences whose person or expression the model does not know are listed as skipp
         after_help = "Examples:\n  facegen export smiles.facegen --style alice=1 --expression soft_affection=1 -o out/\n  \
 facegen export smiles.facegen --style alice=0.5,bruno=0.5 --expression soft_affection=0.75,devious_smirk=0.25 --format npy -o mix.npy\n  \
 facegen export smiles.facegen --style chen=1 --expression soft_affection=1 --to-expression devious_smirk=1 -o transition/\n  \
-facegen export smiles.facegen --style alice=1 --expression soft_affection=1 --to-geometry bruno=1 --fps 30 -o morph.glb\n\n\
+facegen export smiles.facegen --style alice=1 --expression soft_affection=1 --to-geometry bruno=1 --fps 30 -o morph.glb\n  \
+facegen export captures.facegen --style D=0.5,E=0.5 --expression smile=1 --fps 60 --seconds 2 --units m -o mix.glb\n\n\
 Weights are normalized to sum 1; names not given get weight 0. glb / gltf exports are one mesh with morph \
-targets and an animation of their weights (plus head motion), not baked frames."
+targets and an animation of their weights (plus head motion), not baked frames. A mix lasts its training \
+takes' lengths in seconds blended by the weights (a mix of a 30 fps and a 60 fps person plays at the right \
+speed) and is written at its heaviest cell's rate; a training cell comes out at exactly its own frame \
+count and rate. Positions are in the training data's units unless --units converts them."
     )]
     Export(ExportArgs),
     /// Train on the built-in demo data and export a few sequences.
@@ -103,7 +111,8 @@ neutral geometry, and timing: their own for the types they performed, the traini
         after_help = "Examples:\n  facegen crossval data/\n  facegen crossval data/ --hold-out S --json\n\n\
 For each held-out person a model is trained on the others; each of their sequences is classified and \
 its style estimated, then their other expression types are predicted and compared with their real \
-sequences at equal phase (facial motion, head motion removed; mean per-vertex distance, data units). \
+sequences at equal phase (facial motion, head motion removed; mean per-vertex distance, data units, \
+and also mm where the units are known: dataset.toml or --units). \
 Baselines on the same splits: the mean of the training persons, and a linear multilinear model (HOSVD \
 of phase-aligned frames, the same style estimation). `floor` is the real sequence against its own fit."
     )]
@@ -126,6 +135,11 @@ pub struct TrainArgs {
     /// Model file to write.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// What one unit of the data's positions is: m, cm or mm (for data without a dataset.toml
+    /// saying so; one that says otherwise is an error). Nothing is rescaled: the model records
+    /// the units, prints errors also in mm, and can export in other units.
+    #[arg(long, value_parser = units_parser())]
+    pub units: Option<Units>,
     #[command(flatten)]
     pub train: TrainOptions,
     /// Print the summary as JSON.
@@ -193,9 +207,14 @@ pub struct ExportArgs {
     pub model: PathBuf,
     #[command(flatten)]
     pub mix: MixArgs,
-    /// Number of frames (default: the training frame counts blended by the mix).
-    #[arg(long)]
+    /// Number of frames, spread over one performance (default: the mix's length in seconds at
+    /// the output rate; see --fps).
+    #[arg(long, conflicts_with = "seconds")]
     pub frames: Option<usize>,
+    /// Length of the performance in seconds, first frame to last (default: the training takes'
+    /// lengths blended by the mix): seconds x fps + 1 frames.
+    #[arg(long)]
+    pub seconds: Option<f64>,
     /// Leave the head still (canonical frame) instead of synthesizing head motion.
     #[arg(long)]
     pub no_head_motion: bool,
@@ -203,9 +222,18 @@ pub struct ExportArgs {
     /// (the same as JSON). Default: from the output's extension; anything else is a folder.
     #[arg(long, value_parser = format_parser())]
     pub format: Option<Format>,
-    /// Keyframes per second of a glb / gltf animation (frame t plays at t / fps seconds).
-    #[arg(long, default_value_t = 30.0)]
-    pub fps: f32,
+    /// Frames per second of the output (frame t plays at t / fps seconds; glb / gltf keyframes
+    /// are at those times). Default: the training rate of the mix's heaviest cell (30 when the
+    /// data stated none). Another rate resamples the performance to the same length in seconds,
+    /// when the training data stated its rates (dataset.toml fps); otherwise the frames are the
+    /// training frame counts blended by the mix, played at this rate.
+    #[arg(long)]
+    pub fps: Option<f32>,
+    /// Write positions in these units: m, cm or mm (default: the model's, unchanged). Needs a
+    /// model trained with known units. glTF's unit is the metre, so --units m makes a glb show
+    /// at true size in glTF viewers.
+    #[arg(long, value_parser = units_parser())]
+    pub units: Option<Units>,
     /// Output: a folder for obj frames, a file for npy, glb or gltf.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -235,6 +263,12 @@ pub struct MixArgs {
     /// Geometry morph: the geometry weights reached at the end of the cycle (Eq. 18).
     #[arg(long, value_name = "NAME=W,...")]
     pub to_geometry: Option<Weights>,
+}
+
+/// `--units`: m, cm, mm, listed in `--help` and parsed by [`Units`]' `FromStr`.
+fn units_parser() -> impl TypedValueParser<Value = Units> {
+    clap::builder::PossibleValuesParser::new(Units::ALL.map(Units::symbol))
+        .try_map(|name| name.parse::<Units>())
 }
 
 /// `--format`: core's format names, listed in `--help` and parsed by [`Format`]'s `FromStr`.
@@ -310,6 +344,10 @@ pub struct CrossvalArgs {
     /// Phase samples per sequence of the linear baseline.
     #[arg(long, default_value_t = 64)]
     pub linear_samples: usize,
+    /// What one unit of the data's positions is: m, cm or mm, as for `facegen train` (the
+    /// errors are then also printed in mm).
+    #[arg(long, value_parser = units_parser())]
+    pub units: Option<Units>,
     // How each fold's model is trained.
     #[command(flatten)]
     pub train: TrainOptions,

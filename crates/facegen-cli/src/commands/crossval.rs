@@ -1,6 +1,7 @@
 //! `facegen crossval`: leave-one-person-out style transfer against two baselines.
 
 use anyhow::{Context, Result};
+use facegen_core::Units;
 use facegen_core::crossval::{Crossval, CrossvalConfig, Errors, crossval};
 use facegen_core::estimate::Metric;
 use serde_json::{Value, json};
@@ -9,7 +10,8 @@ use super::analyze::named;
 use crate::cli::{CrossvalArgs, MetricArg};
 
 pub fn run(args: &CrossvalArgs) -> Result<()> {
-    let dataset = super::read_dataset(&args.data)?;
+    let dataset = super::read_dataset_in(&args.data, args.units)?;
+    let units = dataset.units;
     let metric = match args.metric {
         MetricArg::Motion => Metric::Motion,
         MetricArg::Coefficients => Metric::Coefficients,
@@ -23,17 +25,24 @@ pub fn run(args: &CrossvalArgs) -> Result<()> {
     let result = crossval(&dataset, &config, &|line| eprintln!("{line}"))
         .with_context(|| format!("cross-validation on {} failed", args.data.display()))?;
     if args.json {
-        return super::print_json(&result_json(&result));
+        return super::print_json(&result_json(&result, units));
     }
-    print_tables(&result);
+    print_tables(&result, units);
     Ok(())
 }
 
-fn errors_json(e: &Errors) -> Value {
-    json!({"model": e.model, "mean": e.mean, "linear": e.linear, "floor": e.floor})
+/// The errors in data units, and in mm (`null` when the units are unknown).
+fn errors_json(e: &Errors, units: Option<Units>) -> Value {
+    let mm = |x: f64| super::mm_json(x, units);
+    json!({
+        "model": e.model, "mean": e.mean, "linear": e.linear, "floor": e.floor,
+        "model_mm": mm(e.model), "mean_mm": mm(e.mean), "linear_mm": mm(e.linear),
+        "floor_mm": mm(e.floor),
+    })
 }
 
-fn result_json(r: &Crossval) -> Value {
+fn result_json(r: &Crossval, units: Option<Units>) -> Value {
+    let errors_json = |e: &Errors| errors_json(e, units);
     let (model, linear, total) = r.accuracy();
     json!({
         "folds": r.folds.iter().map(|f| json!({
@@ -54,14 +63,16 @@ fn result_json(r: &Crossval) -> Value {
             })).collect::<Vec<_>>(),
         })).collect::<Vec<_>>(),
         "overall": errors_json(&r.errors()),
+        "units": super::units_json(units),
         "accuracy": {"model": model, "linear": linear, "sequences": total},
         "linear_samples": r.linear_samples,
     })
 }
 
-fn print_tables(r: &Crossval) {
+fn print_tables(r: &Crossval, units: Option<Units>) {
     println!(
-        "Transfer error at equal phase: mean per-vertex distance of the facial motion, data units."
+        "Transfer error at equal phase: mean per-vertex distance of the facial motion, {}.",
+        units.map_or("data units".to_owned(), |u| u.to_string())
     );
     for f in &r.folds {
         println!();
@@ -84,39 +95,49 @@ fn print_tables(r: &Crossval) {
             }
         }
     }
-    println!();
-    println!(
-        "{:<12} {:>10} {:>10} {:>10} {:>10} {:>12}",
-        "person", "model", "mean", "linear", "floor", "classified"
-    );
-    for f in &r.folds {
-        let e = f.errors();
-        let right = f
-            .sequences
-            .iter()
-            .filter(|s| s.classified == s.expression)
-            .count();
+    // The summary once more in millimetres, where the units are known and are not mm already.
+    let in_mm = units
+        .filter(|&u| u != Units::Millimetres)
+        .map(Units::millimetres_per_unit);
+    let summaries: Vec<(&str, f64)> =
+        std::iter::once((units.map_or("data units", Units::symbol), 1.0))
+            .chain(in_mm.map(|mm| ("mm", mm)))
+            .collect();
+    let (model, linear, total) = r.accuracy();
+    for (unit, scale) in summaries {
+        println!();
+        println!(
+            "{:<12} {:>10} {:>10} {:>10} {:>10} {:>12}   ({unit})",
+            "person", "model", "mean", "linear", "floor", "classified"
+        );
+        for f in &r.folds {
+            let e = f.errors();
+            let right = f
+                .sequences
+                .iter()
+                .filter(|s| s.classified == s.expression)
+                .count();
+            println!(
+                "{:<12} {:>10.5} {:>10.5} {:>10.5} {:>10.5} {:>12}",
+                f.person,
+                e.model * scale,
+                e.mean * scale,
+                e.linear * scale,
+                e.floor * scale,
+                format!("{right}/{}", f.sequences.len())
+            );
+        }
+        let e = r.errors();
         println!(
             "{:<12} {:>10.5} {:>10.5} {:>10.5} {:>10.5} {:>12}",
-            f.person,
-            e.model,
-            e.mean,
-            e.linear,
-            e.floor,
-            format!("{right}/{}", f.sequences.len())
+            "overall",
+            e.model * scale,
+            e.mean * scale,
+            e.linear * scale,
+            e.floor * scale,
+            format!("{model}/{total}")
         );
     }
-    let e = r.errors();
-    let (model, linear, total) = r.accuracy();
-    println!(
-        "{:<12} {:>10.5} {:>10.5} {:>10.5} {:>10.5} {:>12}",
-        "overall",
-        e.model,
-        e.mean,
-        e.linear,
-        e.floor,
-        format!("{model}/{total}")
-    );
     println!();
     println!(
         "classification: model {model}/{total}, linear baseline {linear}/{total} (linear baseline: {} phase samples)",

@@ -122,7 +122,8 @@ fn export_sequences(model: &Model, out: &Path) -> Result<(PathBuf, [String; 2])>
     let glb = out.join(format!("{name}.glb"));
     let options = ExportOptions {
         format: Some(Format::Glb),
-        fps: model.fps(),
+        fps: model.default_fps(&request.from),
+        ..ExportOptions::default()
     };
     let summary = facegen_core::export::write(&glb, model, &request, &options)
         .with_context(|| format!("cannot write {}", glb.display()))?;

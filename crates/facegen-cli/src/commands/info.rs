@@ -22,6 +22,8 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             "kernel": info.kernel.kernel.to_string(),
             "ranks": ranks,
             "fps": info.fps,
+            "cell_fps": info.cell_fps,
+            "units": super::units_json(info.units),
             "pivot": info.pivot,
             "frame_counts": info.frame_counts,
             "config": info.config,
@@ -44,6 +46,17 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         info.head_ranks,
         info.geometry_ranks
     );
-    println!("  fps:         {}", info.fps);
+    if model.has_stated_fps() {
+        println!(
+            "  fps:         {}",
+            super::rates_summary(info.cell_fps.iter().copied())
+        );
+    } else {
+        println!("  fps:         {} (the data stated none)", info.fps);
+    }
+    println!(
+        "  units:       {}",
+        info.units.map_or("not stated (data units)", |u| u.symbol())
+    );
     Ok(())
 }

@@ -14,7 +14,8 @@ mod view;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use facegen_core::{Dataset, Model};
+use facegen_core::{Dataset, Model, Units};
+use serde_json::{Value, json};
 
 use crate::cli::Command;
 
@@ -43,6 +44,60 @@ pub fn load_model(path: &Path) -> Result<Model> {
 pub fn read_dataset(path: &Path) -> Result<Dataset> {
     facegen_core::read::read_dataset(path)
         .with_context(|| format!("cannot read dataset {}", path.display()))
+}
+
+/// Reads a dataset folder and gives it the units of `--units` (an error when its dataset.toml
+/// names others).
+pub fn read_dataset_in(path: &Path, units: Option<Units>) -> Result<Dataset> {
+    let data = read_dataset(path)?;
+    match units {
+        None => Ok(data),
+        Some(u) => data
+            .with_units(u)
+            .with_context(|| format!("--units {u} for dataset {}", path.display())),
+    }
+}
+
+/// How a table headline names the units of its errors: `cm; in brackets, mm` or `data units`.
+pub fn units_heading(units: Option<Units>) -> String {
+    match units {
+        None => "data units".to_owned(),
+        Some(Units::Millimetres) => "mm".to_owned(),
+        Some(u) => format!("{u}, and mm"),
+    }
+}
+
+/// A length in millimetres for JSON (`null` when the units are unknown).
+pub fn mm_json(value: f64, units: Option<Units>) -> Value {
+    units.map_or(Value::Null, |u| json!(value * u.millimetres_per_unit()))
+}
+
+/// The units for JSON: `"m"`, `"cm"`, `"mm"` or `null`.
+pub fn units_json(units: Option<Units>) -> Value {
+    units.map_or(Value::Null, |u| json!(u.symbol()))
+}
+
+/// `30 fps (6 sequences), 60 fps (3 sequences)`, rates in order of first appearance; sequences
+/// without a stated rate are `no stated fps (N)`.
+pub fn rates_summary(rates: impl Iterator<Item = Option<f32>>) -> String {
+    let mut counts: Vec<(Option<f32>, usize)> = Vec::new();
+    for r in rates {
+        match counts.iter_mut().find(|(x, _)| *x == r) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((r, 1)),
+        }
+    }
+    counts
+        .iter()
+        .map(|(r, n)| {
+            let what = if *n == 1 { "sequence" } else { "sequences" };
+            match r {
+                Some(f) => format!("{f} fps ({n} {what})"),
+                None => format!("no stated fps ({n} {what})"),
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The built-in demo data shipped in the repository's `assets/demo`.

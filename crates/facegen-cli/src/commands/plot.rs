@@ -190,8 +190,9 @@ impl Displacement {
 /// Frame-to-frame and cumulative displacement of every cell: of the model's reconstruction, or
 /// of the real sequences in `data` observed through the model's training stages.
 fn displacement_data(model: &Model, data: Option<&Path>) -> Result<Vec<Displacement>> {
-    let fps = f64::from(model.fps());
     let curves = |label: String, p: usize, e: usize, motion: &[f32], frames: usize| {
+        // Each cell's own rate: a 60 fps take's frames are half as far apart in time.
+        let fps = f64::from(model.cell_fps(p, e));
         let n = motion.len() / frames;
         let mut steps = Vec::with_capacity(frames);
         let mut cumulative = vec![(0.0, 0.0)];

@@ -3,6 +3,7 @@
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use facegen_core::dataset::format_length;
 use facegen_core::{Kernel, Model, Progress, Stage, TrainConfig, TrainReport, train_with};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
@@ -12,10 +13,17 @@ use crate::cli::{KernelArg, TrainArgs, TrainOptions};
 pub fn run(args: &TrainArgs) -> Result<()> {
     let config = config(&args.train);
     let started = Instant::now();
-    let dataset = super::read_dataset(&args.data)?;
+    let dataset = super::read_dataset_in(&args.data, args.units)?;
     let read_secs = started.elapsed().as_secs_f64();
     if !args.json {
         println!("read {}: {}", args.data.display(), dataset.summary());
+        println!(
+            "units: {}; frame rates: {}",
+            dataset
+                .units
+                .map_or("not stated (data units)", |u| u.symbol()),
+            super::rates_summary(dataset.sequences.iter().map(|s| s.fps))
+        );
     }
     let (model, report) = train_with_bar(&dataset, &config)?;
     model
@@ -93,11 +101,19 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
         info.motion_ranks[1],
         info.motion_ranks[2]
     );
-    println!("reconstruction error per sequence (world coordinates, data units):");
+    let units = model.units();
+    println!(
+        "reconstruction error per sequence (world coordinates, {}):",
+        super::units_heading(units)
+    );
     for s in &report.sequences {
         println!(
-            "  {:<12} {:<20} {:>4} frames  mean {:.5}  max {:.5}",
-            s.person, s.expression, s.frames, s.error.mean, s.error.max
+            "  {:<12} {:<20} {:>4} frames  mean {}  max {}",
+            s.person,
+            s.expression,
+            s.frames,
+            format_length(s.error.mean, units, 5),
+            format_length(s.error.max, units, 5)
         );
     }
     let t = &report.times;
@@ -116,10 +132,14 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
 fn summary_json(model: &Model, report: &TrainReport, read_secs: f64) -> serde_json::Value {
     let info = model.info();
     let t = &report.times;
+    let units = model.units();
     json!({
+        "units": super::units_json(units),
         "sequences": report.sequences.iter().map(|s| json!({
             "person": s.person, "expression": s.expression, "frames": s.frames,
             "mean_error": s.error.mean, "max_error": s.error.max,
+            "mean_error_mm": super::mm_json(s.error.mean, units),
+            "max_error_mm": super::mm_json(s.error.max, units),
         })).collect::<Vec<_>>(),
         "vertices": info.vertices,
         "centers": info.centers,
