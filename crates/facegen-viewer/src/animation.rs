@@ -124,16 +124,16 @@ impl Animation {
         &self.coefficients
     }
 
-    /// Frames of one cycle (the training frame counts blended by the mix, as `facegen export`).
+    /// Frames of one cycle (the mix's length at its own rate, as `facegen export` writes it).
     #[must_use]
     pub fn frames(&self) -> usize {
         self.frames
     }
 
-    /// Length of one cycle at the training frame rate.
+    /// Length of one cycle at the mix's frame rate (its heaviest cell's training rate).
     #[must_use]
     pub fn duration_secs(&self) -> f64 {
-        (self.frames.max(2) - 1) as f64 / f64::from(self.model.fps().max(1.0))
+        (self.frames.max(2) - 1) as f64 / f64::from(self.model.default_fps(&self.from).max(1.0))
     }
 
     /// The `facegen export` request for what is shown.

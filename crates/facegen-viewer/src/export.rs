@@ -13,7 +13,7 @@ use crate::Result;
 /// ([`facegen_core::export::Format::of_path`]); returns a one-line summary.
 pub fn export(model: &Model, request: &Synthesis, path: &Path) -> Result<String> {
     let options = ExportOptions {
-        fps: model.fps(),
+        fps: model.default_fps(&request.from),
         ..ExportOptions::default()
     };
     Ok(facegen_core::export::write(path, model, request, &options)?.to_string())

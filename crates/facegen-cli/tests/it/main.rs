@@ -6,4 +6,5 @@ mod common;
 mod analysis;
 mod cli;
 mod export_gltf;
+mod units_fps;
 mod view;
