@@ -326,6 +326,10 @@ pub struct AddPersonArgs {
     /// The person's sequences: PATH (type classified) or TYPE=PATH.
     #[arg(required = true, num_args = 1..)]
     pub sequences: Vec<String>,
+    /// Frames per second of the sequences (default: not stated; they then play at the model's
+    /// rate). The types not performed last the training persons' mean in seconds at this rate.
+    #[arg(long)]
+    pub fps: Option<f32>,
     /// Model file to write.
     #[arg(short, long)]
     pub output: PathBuf,

@@ -1,6 +1,7 @@
 //! `facegen add-person`: a new person's style, geometry and timing from their sequences.
 
 use anyhow::{Context, Result, bail};
+use facegen_core::dataset::format_length;
 use facegen_core::estimate::add_person;
 use serde_json::json;
 
@@ -9,15 +10,22 @@ use crate::cli::AddPersonArgs;
 
 pub fn run(args: &AddPersonArgs) -> Result<()> {
     let model = super::load_model(&args.model)?;
+    if let Some(f) = args.fps
+        && !(f.is_finite() && f > 0.0)
+    {
+        bail!("--fps must be a positive number, got {f}");
+    }
     let mut sequences = Vec::with_capacity(args.sequences.len());
     let mut labels = Vec::with_capacity(args.sequences.len());
     for item in &args.sequences {
         let (label, path) = split_label(&model, item)?;
-        sequences.push(read_sequence(
+        let mut sequence = read_sequence(
             std::path::Path::new(path),
             &args.name,
             label.map_or("", |j| model.expressions()[j].as_str()),
-        )?);
+        )?;
+        sequence.fps = args.fps;
+        sequences.push(sequence);
         labels.push(label);
     }
     let refs: Vec<&facegen_core::Sequence> = sequences.iter().collect();
@@ -46,12 +54,12 @@ pub fn run(args: &AddPersonArgs) -> Result<()> {
         .zip(&added.fit)
     {
         println!(
-            "{}: {} ({}), reconstruction error mean {:.6} max {:.6}",
+            "{}: {} ({}), reconstruction error mean {} max {}",
             s.source.display(),
             expressions[j],
             if classified { "classified" } else { "given" },
-            fit.mean,
-            fit.max
+            format_length(fit.mean, model.units(), 6),
+            format_length(fit.max, model.units(), 6)
         );
     }
     let weights = |w: &[f64]| {

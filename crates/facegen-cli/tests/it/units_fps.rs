@@ -214,6 +214,41 @@ fn eval_and_crossval_print_errors_in_mm_too() {
 }
 
 #[test]
+fn add_person_takes_the_rate_of_its_sequences() {
+    let r = rated();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("zed.facegen");
+    let take = r.data.join("bruno").join("soft_affection.npy");
+    let said = ok(&[
+        "add-person",
+        s(&r.model),
+        "--name",
+        "zed",
+        "--fps",
+        "60",
+        &format!("soft_affection={}", s(&take)),
+        "-o",
+        s(&out),
+    ]);
+    assert!(said.contains(" cm (") && said.contains(" mm)"), "{said}");
+    let info = json(&ok(&["info", s(&out), "--json"]));
+    let rates = info["cell_fps"].as_array().unwrap();
+    assert_eq!(rates.len(), 12);
+    assert!(rates[9..].iter().all(|f| f == 60.0), "{rates:?}");
+    // The types zed did not perform last the training persons' mean in seconds, at 60 fps.
+    let counts = info["frame_counts"].as_array().unwrap();
+    let rate = |c: usize| rates[c].as_f64().unwrap();
+    let count = |c: usize| counts[c].as_f64().unwrap();
+    let mean = (0..3)
+        .map(|p| (count(3 * p) - 1.0) / rate(3 * p))
+        .sum::<f64>()
+        / 3.0;
+    assert_eq!(counts[9].as_u64().unwrap() as usize, frames_for(mean, 60.0));
+    // The performed type keeps its own 36 frames.
+    assert_eq!(counts[11], 36);
+}
+
+#[test]
 fn each_cell_exports_at_its_own_frame_count_and_a_mix_lasts_the_blend_in_seconds() {
     let r = rated();
     let dir = tempfile::tempdir().unwrap();
