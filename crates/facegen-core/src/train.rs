@@ -216,6 +216,8 @@ pub fn train_with(
             .collect(),
         fit: vec![FitError::default(); cells.len()],
         fps,
+        cell_fps: cells.iter().map(|&(p, e)| grid[p][e].fps).collect(),
+        units: dataset.units,
     };
     let glitches: Vec<usize> = fitted.iter().map(|f| f.glitches).collect();
     drop(fitted);

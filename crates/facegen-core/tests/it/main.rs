@@ -7,3 +7,4 @@ mod estimate;
 mod gltf_export;
 mod gltf_import;
 mod layering;
+mod units_fps;
