@@ -1,8 +1,8 @@
 //! Data in: tracked face-mesh sequences from a dataset folder.
 //!
 //! Every sequence of a dataset shares one [`Topology`]. Vertex correspondence is by the order of
-//! the `v` lines of an obj file, the rows of an npy array or the `POSITION` accessor of a glTF
-//! mesh, and that order is preserved exactly.
+//! the `v` lines of an obj file, the rows of a PLY file's `vertex` element, the rows of an npy
+//! array or the `POSITION` accessor of a glTF mesh, and that order is preserved exactly.
 //!
 //! # Layouts
 //!
@@ -10,17 +10,21 @@
 //!
 //! ```text
 //! <root>/topology.obj                  optional: the faces (and vertex count) of every sequence
+//!                                      (or topology.ply; both at once are an error)
 //! <root>/<person>/<expression>/*.obj   one obj per frame, frames in natural sort order
-//! <root>/<person>/<expression>.npy     float32 or float64, shape (frames, vertices, 3)
+//! <root>/<person>/<expression>/*.ply   one PLY per frame (`<expression>.000001.ply`, ...)
+//! <root>/<person>/<expression>.npy     float32 or float64, shape (frames, vertices, 3) or
+//!                                      (frames, 3 x vertices)
 //! <root>/<person>/<expression>.glb     a morph-target animation (also .gltf)
 //! ```
 //!
 //! Sequences are sorted by person, then expression, in natural order (`p2` before `p10`); frames
-//! of an obj folder likewise (`frame_2.obj` before `frame_10.obj`). npy sequences take their faces
-//! from `<root>/topology.obj`, which must then exist; obj and glTF sequences take them from it
-//! when it exists and otherwise from the first sequence (its first frame; a glTF file's
-//! triangles). Only the `v` lines of the
-//! other frames are read (their `f` lines are skipped, not checked).
+//! of an obj or PLY folder likewise (`frame_2.obj` before `frame_10.obj`). npy sequences take
+//! their faces from `<root>/topology.obj` (or `topology.ply`), which must then exist; obj, PLY
+//! and glTF sequences take them from it when it exists and otherwise from the first sequence
+//! (its first frame; a glTF file's triangles). Of the other frames only the vertices are read
+//! (the `f` lines of an obj are skipped, not checked; the face block of a PLY is walked to
+//! check its length).
 //!
 //! With a [`dataset.toml`](manifest) at the root, exactly the sequences it names are read.
 //!
@@ -31,7 +35,8 @@
 //! rules:
 //!
 //! - [`obj`]: one file per frame, in an expression folder (the subset facegen parses);
-//! - [`npy`]: one array per sequence, byte orders and memory orders;
+//! - [`ply`]: one file per frame, ascii or binary (what is read, skipped and checked);
+//! - [`npy`]: one array per sequence, its two shapes, byte orders and memory orders;
 //! - [`gltf`]: one morph-target animation per sequence (`.glb`, `.gltf`), how it is sampled and
 //!   where the head motion comes from.
 //!
@@ -41,15 +46,16 @@
 //! are never data: hidden files and folders (`.*`), `README*`, `LICENSE*`, `LICENCE*`, `COPYING*`,
 //! `CHANGELOG*`, `Thumbs.db`, `desktop.ini`, and files ending in `.json` (e.g.
 //! `ground_truth.json`), `.md`, `.mtl`, `.png`, `.jpg`, `.jpeg` (obj materials and textures), plus
-//! `dataset.toml` and `topology.obj` at the root. A name with a data extension (`.obj`, `.npy`,
-//! `.glb`, `.gltf`) is always data, whatever its stem. Anything else (a `.txt` frame list, a
+//! `dataset.toml`, `topology.obj` and `topology.ply` at the root. A name with a data extension
+//! (`.obj`, `.ply`, `.npy`, `.glb`, `.gltf`) is always data, whatever its stem. Anything else (a `.txt` frame list, a
 //! folder inside an expression folder, an `.npy` at the root) is an error that names it.
 //!
 //! # Cost
 //!
 //! Files and frames are read in parallel (rayon). Positions are stored once, as `f32`, in place:
-//! each obj frame is parsed straight into its slot of the sequence's buffer, and a float64 npy is
-//! converted in chunks of 64 Ki values, so no second full copy is ever held.
+//! each obj or PLY frame is parsed (a binary PLY's vertex block converted) straight into its slot
+//! of the sequence's buffer, and a float64 npy is converted in chunks of 64 Ki values, so no
+//! second full copy is ever held.
 
 use std::cmp::Ordering;
 use std::ffi::OsString;
@@ -69,14 +75,17 @@ pub mod gltf;
 pub mod manifest;
 pub mod npy;
 pub mod obj;
+pub mod ply;
 
 #[cfg(test)]
 mod fixtures;
 
 pub use manifest::MANIFEST_FILE;
 pub use obj::read_obj;
+pub use ply::read_ply;
 
-/// Name of the file that holds the faces shared by the sequences of a folder.
+/// Name of the file that holds the faces shared by the sequences of a folder; a `topology.ply`
+/// may stand in for it (`topology.` and the extension of any frame format).
 pub const TOPOLOGY_FILE: &str = "topology.obj";
 
 /// Every format facegen reads, told apart by extension: the one dispatch. A new format is its
@@ -84,6 +93,7 @@ pub const TOPOLOGY_FILE: &str = "topology.obj";
 /// list the formats all read this table.
 static FORMATS: &[SequenceFormat] = &[
     SequenceFormat::frames("obj", "an", &["obj"], obj::FRAMES),
+    SequenceFormat::frames("PLY", "a", &["ply"], ply::FRAMES),
     SequenceFormat::file("npy", "an", &["npy"], "arrays", npy::open),
     SequenceFormat::file("glTF", "a", &["glb", "gltf"], "glTF", gltf::open),
 ];
@@ -98,11 +108,7 @@ pub fn read_dataset(root: &Path) -> Result<Dataset> {
     let (plans, topology_file) = if manifest_path.is_file() {
         plan_from_manifest(root, &manifest_path)?
     } else {
-        let topology = root.join(TOPOLOGY_FILE);
-        (
-            plan_from_tree(root)?,
-            topology.is_file().then_some(topology),
-        )
+        (plan_from_tree(root)?, topology_in(root)?)
     };
 
     if topology_file.is_none()
@@ -113,9 +119,9 @@ pub fn read_dataset(root: &Path) -> Result<Dataset> {
         return Err(Error::format(
             &plan.path,
             format!(
-                "{} sequence takes its faces from {}, which does not exist",
+                "{} sequence takes its faces from {}, but neither exists",
                 format.a(),
-                root.join(TOPOLOGY_FILE).display()
+                or_list(topology_names().map(|n| root.join(n).display().to_string()))
             ),
         ));
     }
@@ -144,9 +150,9 @@ pub fn read_dataset(root: &Path) -> Result<Dataset> {
     })
 }
 
-/// Reads one sequence given directly: a folder of obj frames (faces from its first frame), a
-/// glTF file (its triangles), or an `.npy` file whose faces come from `topology.obj` in the same
-/// folder or, failing that, its parent.
+/// Reads one sequence given directly: a folder of obj or PLY frames (faces from its first
+/// frame), a glTF file (its triangles), or an `.npy` file whose faces come from `topology.obj`
+/// (or `topology.ply`) in the same folder or, failing that, its parent.
 pub fn read_sequence(path: &Path) -> Result<(Topology, Frames)> {
     let meta = fs::metadata(path).map_err(|e| Error::io(path, e))?;
     let stored = Stored::of(path, meta.is_dir()).ok_or_else(|| {
@@ -156,30 +162,34 @@ pub fn read_sequence(path: &Path) -> Result<(Topology, Frames)> {
     let topology_file = match source.faces_from_topology_file() {
         None => None,
         Some(format) => {
-            let here = path.parent().unwrap_or(Path::new("")).join(TOPOLOGY_FILE);
-            let above = path
-                .parent()
-                .and_then(Path::parent)
-                .map(|p| p.join(TOPOLOGY_FILE));
-            let found = std::iter::once(&here)
-                .chain(above.as_ref())
-                .find(|p| p.is_file());
+            let here = path.parent().unwrap_or(Path::new(""));
+            let above = here.parent();
+            let mut found = topology_in(here)?;
+            if found.is_none()
+                && let Some(above) = above
+            {
+                found = topology_in(above)?;
+            }
             let Some(found) = found else {
-                let above = above.map_or_else(
-                    || "(no parent folder)".to_owned(),
-                    |p| p.display().to_string(),
-                );
+                let looked = std::iter::once(here)
+                    .chain(above)
+                    .flat_map(|dir| topology_names().map(|n| dir.join(n).display().to_string()));
+                let above = if above.is_none() {
+                    " (no parent folder)"
+                } else {
+                    ""
+                };
                 return Err(Error::format(
                     path,
                     format!(
-                        "{} sequence takes its faces from a {TOPOLOGY_FILE}, found none \
-                         (looked at {} and {above})",
+                        "{} sequence takes its faces from a {}, found none (looked at {}){above}",
                         format.a(),
-                        here.display()
+                        or_list(topology_names()),
+                        listed(looked, "and")
                     ),
                 ));
             };
-            Some(found.clone())
+            Some(found)
         }
     };
     let (topology, topology_source) = resolve_topology(topology_file, &source)?;
@@ -270,11 +280,16 @@ impl Stored {
 
 /// `a, b or c`.
 fn or_list(items: impl IntoIterator<Item = String>) -> String {
+    listed(items, "or")
+}
+
+/// `a, b <conjunction> c`.
+fn listed(items: impl IntoIterator<Item = String>, conjunction: &str) -> String {
     let mut items: Vec<String> = items.into_iter().collect();
     match items.pop() {
         None => String::new(),
         Some(last) if items.is_empty() => last,
-        Some(last) => format!("{} or {last}", items.join(", ")),
+        Some(last) => format!("{} {conjunction} {last}", items.join(", ")),
     }
 }
 
@@ -290,7 +305,7 @@ fn file_formats() -> impl Iterator<Item = &'static SequenceFormat> {
         .filter(|f| matches!(f.reader, Reader::File { .. }))
 }
 
-/// The frame files an expression folder may hold: `.obj`.
+/// The frame files an expression folder may hold: `.obj or .ply`.
 fn frame_kinds() -> String {
     or_list(frame_formats().map(SequenceFormat::spelled))
 }
@@ -306,7 +321,7 @@ fn a_file_kind() -> String {
     format!("{article} {} file", file_kinds())
 }
 
-/// What a sequence may be: `a folder of .obj frames, an .npy file or a .glb/.gltf file`.
+/// What a sequence may be: `a folder of .obj or .ply frames, an .npy file or a .glb/.gltf file`.
 fn any_sequence() -> String {
     or_list(
         std::iter::once(format!("a folder of {} frames", frame_kinds()))
@@ -330,6 +345,43 @@ fn layout_hint() -> String {
         }))
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// The names a folder's topology file may have: `topology.` and the extension of a frame format
+/// (`topology.obj`, `topology.ply`).
+fn topology_names() -> impl Iterator<Item = String> {
+    frame_formats().flat_map(|f| f.extensions.iter().map(|e| format!("topology.{e}")))
+}
+
+/// The topology file in `dir`, where there is one; two (`topology.obj` and `topology.ply`) are an
+/// error that names both, since facegen cannot tell which one is meant.
+fn topology_in(dir: &Path) -> Result<Option<PathBuf>> {
+    let found: Vec<PathBuf> = topology_names()
+        .map(|n| dir.join(n))
+        .filter(|p| p.is_file())
+        .collect();
+    match found.as_slice() {
+        [] => Ok(None),
+        [one] => Ok(Some(one.clone())),
+        several => Err(Error::format(
+            dir,
+            format!(
+                "two topology files, {}: keep one (or name one in {MANIFEST_FILE})",
+                listed(several.iter().map(|p| p.display().to_string()), "and")
+            ),
+        )),
+    }
+}
+
+/// The faces (and vertex count) of a topology file, read by the frame format of its extension.
+fn read_topology_file(path: &Path) -> Result<Topology> {
+    match SequenceFormat::of(path).map(|f| f.reader) {
+        Some(Reader::Frames(reader)) => (reader.topology)(path),
+        _ => Err(Error::format(
+            path,
+            format!("a topology file is a mesh: {} file", frame_kinds()),
+        )),
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -510,7 +562,7 @@ fn plan_from_tree(root: &Path) -> Result<Vec<Plan>> {
             continue;
         }
         let name = entry.lossy();
-        if name == TOPOLOGY_FILE || name == MANIFEST_FILE {
+        if name == MANIFEST_FILE || topology_names().any(|n| n == name) {
             continue;
         }
         if SequenceFormat::of(&entry.path).is_some() {
@@ -526,8 +578,9 @@ fn plan_from_tree(root: &Path) -> Result<Vec<Plan>> {
             return Err(Error::format(
                 &entry.path,
                 format!(
-                    "unexpected file at the dataset root, which should hold person folders, \
-                     topology.obj and dataset.toml ({IGNORED})"
+                    "unexpected file at the dataset root, which should hold person folders, {} \
+                     and {MANIFEST_FILE} ({IGNORED})",
+                    or_list(topology_names())
                 ),
             ));
         }
@@ -610,7 +663,7 @@ fn plan_person(dir: &Path, person: &str) -> Result<Vec<Plan>> {
 }
 
 /// The sequences a manifest names, in its order, and its topology file (by default
-/// `<root>/topology.obj` where it exists).
+/// `<root>/topology.obj` or `<root>/topology.ply` where it exists).
 fn plan_from_manifest(root: &Path, manifest_path: &Path) -> Result<(Vec<Plan>, Option<PathBuf>)> {
     let manifest = manifest::read_manifest(root, manifest_path)?;
     let mut plans = Vec::with_capacity(manifest.sequences.len());
@@ -636,9 +689,10 @@ fn plan_from_manifest(root: &Path, manifest_path: &Path) -> Result<(Vec<Plan>, O
             path: seq.path,
         });
     }
-    let topology = manifest
-        .topology
-        .or_else(|| Some(root.join(TOPOLOGY_FILE)).filter(|p| p.is_file()));
+    let topology = match manifest.topology {
+        Some(path) => Some(path),
+        None => topology_in(root)?,
+    };
     Ok((plans, topology))
 }
 
@@ -649,14 +703,15 @@ fn plan_from_manifest(root: &Path, manifest_path: &Path) -> Result<(Vec<Plan>, O
 /// its faces), and the file it came from (for messages).
 fn resolve_topology(file: Option<PathBuf>, first: &Source) -> Result<(Topology, PathBuf)> {
     match (file, first) {
-        (Some(path), _) => Ok((obj::read_topology(&path)?, path)),
+        (Some(path), _) => Ok((read_topology_file(&path)?, path)),
         (None, Source::File { format, path, file }) => match file.topology() {
             Some(topology) => Ok((topology.clone(), path.clone())),
             None => Err(Error::format(
                 path,
                 format!(
-                    "{} sequence needs a {TOPOLOGY_FILE} for its faces",
-                    format.a()
+                    "{} sequence needs a {} for its faces",
+                    format.a(),
+                    or_list(topology_names())
                 ),
             )),
         },
@@ -782,7 +837,10 @@ mod tests {
         obj_folder(&root.join("A/smile"), 3, 4);
         fs::create_dir_all(root.join("A/frown")).unwrap();
         let e = err_text(read_dataset(root));
-        assert!(e.contains("frown") && e.contains("no .obj frames"), "{e}");
+        assert!(
+            e.contains("frown") && e.contains("no .obj or .ply frames"),
+            "{e}"
+        );
 
         obj_folder(&root.join("A/frown"), 2, 4);
         assert!(err_text(read_dataset(root)).contains("at least 3 frames, found 2"));
@@ -804,18 +862,22 @@ mod tests {
         }
         assert!(SequenceFormat::of(Path::new("notes.txt")).is_none());
         assert!(SequenceFormat::of(Path::new("obj")).is_none());
-        // The messages list the formats from the table; with today's three they read so.
+        // The messages list the formats from the table; with today's four they read so.
         assert_eq!(
             any_sequence(),
-            "a folder of .obj frames, an .npy file or a .glb/.gltf file"
+            "a folder of .obj or .ply frames, an .npy file or a .glb/.gltf file"
         );
-        assert_eq!(frame_kinds(), ".obj");
+        assert_eq!(frame_kinds(), ".obj or .ply");
         assert_eq!(file_kinds(), ".npy or .glb/.gltf");
         assert_eq!(a_file_kind(), "an .npy or .glb/.gltf file");
         assert_eq!(
             layout_hint(),
-            "<root>/<person>/<expression>/ for obj frames, <root>/<person>/<expression>.npy for \
-             arrays, <root>/<person>/<expression>.glb for glTF"
+            "<root>/<person>/<expression>/ for obj or PLY frames, <root>/<person>/<expression>.npy \
+             for arrays, <root>/<person>/<expression>.glb for glTF"
+        );
+        assert_eq!(
+            topology_names().collect::<Vec<_>>(),
+            ["topology.obj", "topology.ply"]
         );
         assert_eq!(or_list(["a".to_owned()]), "a");
     }

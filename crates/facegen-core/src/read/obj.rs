@@ -229,7 +229,7 @@ fn next_token<'a>(s: &mut &'a [u8]) -> Option<&'a [u8]> {
 }
 
 /// A signed decimal integer, the whole of `s`; `None` when it is not one or overflows.
-fn parse_index(s: &[u8]) -> Option<i64> {
+pub(super) fn parse_index(s: &[u8]) -> Option<i64> {
     let (negative, digits) = match s {
         [b'-', rest @ ..] => (true, rest),
         [b'+', rest @ ..] => (false, rest),
@@ -249,7 +249,7 @@ fn parse_index(s: &[u8]) -> Option<i64> {
 }
 
 /// A token as shown in messages (at most 40 characters).
-fn shown(token: &[u8]) -> String {
+pub(super) fn shown(token: &[u8]) -> String {
     let text = String::from_utf8_lossy(token);
     if text.chars().count() > 40 {
         format!("{}...", text.chars().take(40).collect::<String>())
