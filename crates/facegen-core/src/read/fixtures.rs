@@ -4,7 +4,6 @@ use std::fmt::Write as _;
 use std::fs::{self, File};
 use std::path::Path;
 
-use ndarray::Array3;
 use ndarray_npy::WriteNpyExt;
 
 use crate::error::Result;
@@ -31,7 +30,8 @@ pub(super) fn obj_folder(dir: &Path, frames: usize, vertices: usize) {
     }
 }
 
-pub(super) fn npy(path: &Path, array: &Array3<impl ndarray_npy::WritableElement>) {
+/// Writes an array of any dimension (`(frames, vertices, 3)`, `(frames, 3 x vertices)`, ...).
+pub(super) fn npy(path: &Path, array: &impl WriteNpyExt) {
     fs::create_dir_all(path.parent().unwrap()).unwrap();
     array.write_npy(File::create(path).unwrap()).unwrap();
 }

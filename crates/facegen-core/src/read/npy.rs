@@ -1,9 +1,11 @@
-//! npy sequences: one array per sequence, `<person>/<expression>.npy`, shape
-//! `(frames, vertices, 3)`, float32 or float64, in the data's units.
+//! npy sequences: one array per sequence, `<person>/<expression>.npy`, float32 or float64, in
+//! the data's units, of shape `(frames, vertices, 3)` or `(frames, 3 x vertices)`: the 2-D layout
+//! of speech-animation sets (VOCASET, BIWI), each row one frame's `x y z` interleaved.
 //!
 //! npy files may be little- or big-endian, C or Fortran order; they must have exactly the
-//! `frames x vertices x 3` values their header announces. The array holds no faces: they come
-//! from the dataset's `topology.obj`, which must exist. Values are stored once, as `f32`: a
+//! `frames x vertices x 3` values their header announces, and a 2-D row a multiple of 3 values.
+//! The array holds no faces: they come from the dataset's `topology.obj` (or `topology.ply`),
+//! which must exist. Values are stored once, as `f32`: a
 //! float64 array is converted in chunks of 64 Ki values, so no second full copy is ever held;
 //! a value that is not finite (or outside the float32 range) is an error naming its frame,
 //! vertex and coordinate.
@@ -40,6 +42,8 @@ struct NpyHeader {
     float: NpyFloat,
     little_endian: bool,
     fortran: bool,
+    /// `(frames, 3 x vertices)` rather than `(frames, vertices, 3)`.
+    flat: bool,
     frames: usize,
     vertices: usize,
     data_offset: u64,
@@ -72,14 +76,28 @@ impl NpyHeader {
             ">" => false,
             _ => cfg!(target_endian = "little"),
         };
-        let [frames, vertices, 3] = header.shape[..] else {
-            return Err(Error::format(
-                path,
-                format!(
-                    "expected shape (frames, vertices, 3), found {:?}",
-                    header.shape
-                ),
-            ));
+        let (frames, vertices, flat) = match header.shape[..] {
+            [frames, vertices, 3] => (frames, vertices, false),
+            [frames, width] if width % 3 == 0 => (frames, width / 3, true),
+            [_, width] => {
+                return Err(Error::format(
+                    path,
+                    format!(
+                        "a 2-D array has shape (frames, 3 x vertices): {width} values per frame \
+                         is not a multiple of 3"
+                    ),
+                ));
+            }
+            _ => {
+                return Err(Error::format(
+                    path,
+                    format!(
+                        "expected shape (frames, vertices, 3) or (frames, 3 x vertices), found \
+                         {}",
+                        shape_text(&header.shape)
+                    ),
+                ));
+            }
         };
         let size = match float {
             NpyFloat::F32 => 4,
@@ -94,8 +112,9 @@ impl NpyHeader {
             return Err(Error::format(
                 path,
                 format!(
-                    "the header announces shape ({frames}, {vertices}, 3), which needs {} bytes \
-                     of data, but the file holds {found}",
+                    "the header announces shape {}, which needs {} bytes of data, but the file \
+                     holds {found}",
+                    shape_text(&header.shape),
                     data_len.map_or_else(|| "too many".to_owned(), |n| n.to_string())
                 ),
             ));
@@ -108,6 +127,7 @@ impl NpyHeader {
             float,
             little_endian,
             fortran: header.layout.is_fortran(),
+            flat,
             frames,
             vertices,
             data_offset,
@@ -132,13 +152,19 @@ impl NpyHeader {
             let (values, _) = buf[..n * N].as_chunks::<N>();
             for (i, bytes) in values.iter().enumerate() {
                 let index = done + i;
-                // In file order; Fortran order runs the frame index fastest.
-                let dest = if self.fortran {
-                    let (t, rest) = (index % frames, index / frames);
-                    let (v, k) = (rest % vertices, rest / vertices);
-                    (t * vertices + v) * 3 + k
-                } else {
-                    index
+                // In file order; Fortran order runs the frame index fastest, then the vertex
+                // (3-D) or the value within the row (2-D).
+                let dest = match (self.fortran, self.flat) {
+                    (false, _) => index,
+                    (true, false) => {
+                        let (t, rest) = (index % frames, index / frames);
+                        let (v, k) = (rest % vertices, rest / vertices);
+                        (t * vertices + v) * 3 + k
+                    }
+                    (true, true) => {
+                        let (t, j) = (index % frames, index / frames);
+                        t * 3 * vertices + j
+                    }
                 };
                 let wide = decode(*bytes);
                 let value = wide as f32;
@@ -170,6 +196,21 @@ impl NpyHeader {
                 "frame {frame}, vertex {vertex} (0-based): the {axis} coordinate {value} {what}"
             ),
         )
+    }
+}
+
+/// A shape as numpy prints it: `(3, 12)`.
+fn shape_text(shape: &[usize]) -> String {
+    match shape {
+        [one] => format!("({one},)"),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     }
 }
 
@@ -209,7 +250,7 @@ impl SequenceFile for NpyHeader {
 
 #[cfg(test)]
 mod tests {
-    use ndarray::{Array3, ShapeBuilder};
+    use ndarray::{Array2, Array3, ShapeBuilder};
 
     use crate::read::fixtures::{err_text, frame_obj, npy, write};
     use crate::read::{TOPOLOGY_FILE, read_dataset, read_sequence};
@@ -238,6 +279,69 @@ mod tests {
         let (topology, frames) = read_sequence(&root.join("A/wide.npy")).unwrap();
         assert_eq!(topology.faces, vec![vec![0, 1, 2, 3]]);
         assert_eq!(frames.positions, expected);
+    }
+
+    #[test]
+    fn npy_2d_frames_by_3v_layout_is_read_like_the_3d_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        write(&root.join(TOPOLOGY_FILE), &frame_obj(0, 4));
+        // Row t holds frame t's x y z interleaved, as speech-animation sets store them.
+        let values = |t: usize, j: usize| (t * 100 + j) as f64 + 0.25;
+        let flat = Array2::from_shape_fn((3, 12), |(t, j)| values(t, j) as f32);
+        let wide = Array2::from_shape_fn((3, 12), |(t, j)| values(t, j));
+        let fortran = Array2::from_shape_fn((3, 12).f(), |(t, j)| values(t, j) as f32);
+        assert!(!fortran.is_standard_layout());
+        let cube = Array3::from_shape_fn((3, 4, 3), |(t, v, k)| values(t, 3 * v + k) as f32);
+        npy(&root.join("A/flat.npy"), &flat);
+        npy(&root.join("A/wide.npy"), &wide);
+        npy(&root.join("A/fortran.npy"), &fortran);
+        npy(&root.join("A/cube.npy"), &cube);
+        let data = read_dataset(root).unwrap();
+        assert_eq!(data.sequences.len(), 4);
+        for s in &data.sequences {
+            assert_eq!((s.frames.count, s.frames.vertex_count), (3, 4));
+            assert_eq!(
+                s.frames.positions,
+                flat.as_slice().unwrap(),
+                "{}",
+                s.expression
+            );
+        }
+    }
+
+    #[test]
+    fn npy_shapes_that_are_not_frames_are_errors_naming_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        write(&root.join(TOPOLOGY_FILE), &frame_obj(0, 4));
+        let path = root.join("A/smile.npy");
+        npy(&path, &Array2::<f32>::zeros((3, 13)));
+        let e = err_text(read_dataset(root));
+        assert!(
+            e.contains("smile.npy")
+                && e.contains("(frames, 3 x vertices)")
+                && e.contains("13 values per frame is not a multiple of 3"),
+            "{e}"
+        );
+        npy(&path, &ndarray::Array1::<f32>::zeros(36));
+        let e = err_text(read_dataset(root));
+        assert!(
+            e.contains("smile.npy")
+                && e.contains(
+                    "expected shape (frames, vertices, 3) or (frames, 3 x vertices), found (36,)"
+                ),
+            "{e}"
+        );
+        npy(&path, &Array2::<f32>::zeros((3, 0)));
+        let e = err_text(read_dataset(root));
+        assert!(e.contains("smile.npy") && e.contains("no vertices"), "{e}");
+        npy(&path, &Array2::<f32>::zeros((3, 15)));
+        let e = err_text(read_dataset(root));
+        assert!(
+            e.contains("smile.npy") && e.contains("has 5 vertices") && e.contains("expected 4"),
+            "{e}"
+        );
     }
 
     #[test]
