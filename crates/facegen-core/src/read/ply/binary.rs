@@ -50,10 +50,75 @@ impl Ply<'_> {
                 .map(drop)
                 .ok_or_else(|| self.truncated(element, (self.bytes.len() - start) / size.max(1)));
         }
+        if let Some(list) = OneList::of(element) {
+            return self.skip_one_list(at, element, list, big_endian);
+        }
         for row in 0..element.count {
             self.binary_row(at, element, row, big_endian, |_, _| Ok(()))?;
         }
         Ok(())
+    }
+
+    /// Skips the rows of an element with one list among scalars (a face block: `list uchar int
+    /// vertex_indices`, perhaps with flags): a tight loop that reads only the list lengths.
+    fn skip_one_list(
+        &self,
+        at: &mut Cursor<'_>,
+        element: &Element,
+        list: OneList<'_>,
+        big_endian: bool,
+    ) -> Result<()> {
+        let bytes = self.bytes;
+        let count_size = list.count.size();
+        let mut pos = at.pos;
+        // Meshes of one face arity (all triangles, all quads): every row has the first row's
+        // length, which independent loads confirm far faster than walking row after row.
+        if list.count == Scalar::U8
+            && let Some(&n) = bytes.get(pos + list.before)
+        {
+            let row = list.before + 1 + usize::from(n) * list.item_size + list.after;
+            let uniform = element
+                .count
+                .checked_mul(row)
+                .and_then(|len| pos.checked_add(len))
+                .filter(|&end| end <= bytes.len())
+                .filter(|_| (0..element.count).all(|r| bytes[pos + r * row + list.before] == n));
+            if let Some(end) = uniform {
+                at.pos = end;
+                return Ok(());
+            }
+        }
+        for row in 0..element.count {
+            let at_count = pos + list.before;
+            let n = match (list.count, bytes.get(at_count)) {
+                (Scalar::U8, Some(&n)) => usize::from(n),
+                (_, Some(_)) if at_count + count_size <= bytes.len() => {
+                    let n = list.count.decode(&bytes[at_count..], big_endian);
+                    if n < 0.0 {
+                        return Err(self.negative_length_of(element, list.name, row, n));
+                    }
+                    n as usize
+                }
+                _ => return Err(self.truncated(element, row)),
+            };
+            pos = n
+                .checked_mul(list.item_size)
+                .and_then(|items| (at_count + count_size + list.after).checked_add(items))
+                .filter(|&end| end <= bytes.len())
+                .ok_or_else(|| self.truncated(element, row))?;
+        }
+        at.pos = pos;
+        Ok(())
+    }
+
+    fn negative_length_of(&self, element: &Element, list: &str, row: usize, n: f64) -> Error {
+        Error::format(
+            self.path,
+            format!(
+                "row {row} (0-based) of element '{}': list '{list}' has length {n}",
+                element.name
+            ),
+        )
     }
 
     /// Walks one row of `element`, handing each property's bytes to `visit`.
@@ -77,13 +142,7 @@ impl Ply<'_> {
                         .ok_or_else(|| self.truncated(element, row))?;
                     let n = count.decode(n, big_endian);
                     if n < 0.0 {
-                        return Err(Error::format(
-                            self.path,
-                            format!(
-                                "row {row} (0-based) of element '{}': list '{}' has length {n}",
-                                element.name, property.name
-                            ),
-                        ));
+                        return Err(self.negative_length_of(element, &property.name, row, n));
                     }
                     let items = at
                         .take((n as usize).saturating_mul(item.size()))
@@ -180,6 +239,48 @@ impl Ply<'_> {
             return Err(self.non_finite(frame, vertex, axis, wide));
         }
         Ok(())
+    }
+}
+
+/// The shape of a row with exactly one list: `before` bytes of scalars, the list's length and
+/// items, `after` bytes of scalars.
+#[derive(Clone, Copy)]
+struct OneList<'e> {
+    name: &'e str,
+    before: usize,
+    count: Scalar,
+    item_size: usize,
+    after: usize,
+}
+
+impl<'e> OneList<'e> {
+    fn of(element: &'e Element) -> Option<Self> {
+        let mut lists = element
+            .properties
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| matches!(p.kind, Kind::List { .. }));
+        let (i, property) = lists.next()?;
+        if lists.next().is_some() {
+            return None;
+        }
+        let Kind::List { count, item } = property.kind else {
+            return None;
+        };
+        let scalars = |ps: &[super::header::Property]| -> usize {
+            ps.iter()
+                .map(|p| match p.kind {
+                    Kind::Scalar(s) | Kind::List { count: s, .. } => s.size(),
+                })
+                .sum()
+        };
+        Some(Self {
+            name: &property.name,
+            before: scalars(&element.properties[..i]),
+            count,
+            item_size: item.size(),
+            after: scalars(&element.properties[i + 1..]),
+        })
     }
 }
 

@@ -692,3 +692,93 @@ fn a_frame_with_another_vertex_count_is_an_error_naming_it() {
         );
     }
 }
+
+#[test]
+fn later_frames_face_blocks_are_length_checked_whether_uniform_or_mixed() {
+    const QUADS: [&[f64]; 2] = [&[0.0, 1.0, 2.0, 3.0], &[3.0, 2.0, 1.0, 0.0]];
+    for enc in [Enc::Le, Enc::Be] {
+        let dir = tempfile::tempdir().unwrap();
+        let seq = dir.path().join("A/smile");
+        let frame = |t: usize| seq.join(format!("smile.{:06}.ply", t + 1));
+        let quads = |t: usize| plain_with(enc, 4, "float", &QUADS, |i| position(t, i));
+        for t in 0..3 {
+            quads(t).write(&frame(t));
+        }
+        let data = read_dataset(dir.path()).unwrap();
+        assert_eq!(
+            data.topology.faces,
+            vec![vec![0, 1, 2, 3], vec![3, 2, 1, 0]]
+        );
+        assert_eq!(data.sequences[0].frames.frame(2), expected(2, 4));
+
+        // One byte short: neither the uniform check nor the walk accepts it.
+        let whole = quads(1).bytes();
+        fs::write(frame(1), &whole[..whole.len() - 1]).unwrap();
+        let e = err_text(read_dataset(dir.path()));
+        assert!(
+            e.contains("smile.000002.ply") && e.contains("row 1 (0-based) of element 'face'"),
+            "{enc:?}: {e}"
+        );
+        // A face more than the header declares.
+        let mut longer = whole.clone();
+        longer.extend_from_slice(&whole[whole.len() - 17..]);
+        fs::write(frame(1), &longer).unwrap();
+        let e = err_text(read_dataset(dir.path()));
+        assert!(
+            e.contains("smile.000002.ply") && e.contains("17 bytes after the last element"),
+            "{enc:?}: {e}"
+        );
+        // Mixed arity in a later frame: walked row by row, and fine.
+        plain_with(
+            enc,
+            4,
+            "float",
+            &[&[0.0, 1.0, 2.0], &[0.0, 1.0, 2.0, 3.0]],
+            |i| position(1, i),
+        )
+        .write(&frame(1));
+        assert_eq!(
+            read_dataset(dir.path()).unwrap().sequences[0]
+                .frames
+                .frame(1),
+            expected(1, 4)
+        );
+        // Scalars beside the list, and a list length that is not a uchar.
+        for (before, count) in [(true, "uchar"), (false, "int"), (true, "ushort")] {
+            let mut ply = PlyBytes::new(enc)
+                .line("element vertex 4")
+                .line("property float x")
+                .line("property float y")
+                .line("property float z")
+                .line("element face 2");
+            if before {
+                ply = ply.line("property uchar flags");
+            }
+            ply = ply
+                .line(&format!("property list {count} int vertex_indices"))
+                .line("property float quality");
+            for i in 0..4 {
+                for v in position(1, i) {
+                    ply.put("float", v);
+                }
+            }
+            for face in QUADS {
+                if before {
+                    ply.put("uchar", 1.0);
+                }
+                ply.list(count, "int", face);
+                ply.put("float", 0.5);
+            }
+            ply.write(&frame(1));
+            let read = read_dataset(dir.path()).unwrap();
+            assert_eq!(read.sequences[0].frames.frame(1), expected(1, 4), "{count}");
+            let whole = ply.bytes();
+            fs::write(frame(1), &whole[..whole.len() - 2]).unwrap();
+            let e = err_text(read_dataset(dir.path()));
+            assert!(
+                e.contains("smile.000002.ply") && e.contains("truncated"),
+                "{enc:?} {count}: {e}"
+            );
+        }
+    }
+}
