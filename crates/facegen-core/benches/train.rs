@@ -3,11 +3,20 @@
 //!
 //! Data: `scripts/bench.sh` bakes the ICT-FaceKit smiles (needs `../shared` and numpy) into
 //! `target/bench-data/{ict_npy,ict_obj}` and runs this; `FACEGEN_BENCH_DATA` points elsewhere.
-//! Trains on every person but `S` (the issue's M, D, K split).
+//! The same frames are written once as binary and as ascii PLY (`ict_ply`, `ict_ply_ascii`, the
+//! layout of the public 4D registrations) and read like the others. `FACEGEN_BENCH_CAPTURE`
+//! names a further PLY dataset to time (e.g. one baked by `capture_bake.py`). Every read is
+//! timed best of 3, so with a warm page cache. Trains on every person but `S` (the issue's M, D,
+//! K split).
 
+use std::fmt::Write as _;
+use std::fs;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
+
+use rayon::prelude::*;
 
 use facegen_core::decompose::hosvd;
 use facegen_core::read::read_dataset;
@@ -30,6 +39,15 @@ fn main() {
 
     let (dataset, npy_secs, npy_bytes) = timed_read(&npy_dir);
     let f32_bytes = dataset.frame_count() * dataset.topology.vertex_count * 12;
+    let ply_dirs = [
+        ("binary", root.join("ict_ply")),
+        ("ascii", root.join("ict_ply_ascii")),
+    ];
+    for (encoding, dir) in &ply_dirs {
+        if !dir.exists() {
+            write_ply_copy(&dataset, dir, *encoding == "ascii");
+        }
+    }
     let mut data = dataset;
     data.sequences.retain(|s| s.person != "S");
     let train_f32 = data.frame_count() * data.topology.vertex_count * 12;
@@ -74,6 +92,22 @@ fn main() {
 
     let obj_dir = root.join("ict_obj");
     let obj = obj_dir.exists().then(|| timed_read(&obj_dir));
+    let ply: Vec<(String, f64, usize)> = ply_dirs
+        .iter()
+        .map(|(encoding, dir)| {
+            let (_, secs, bytes) = timed_read(dir);
+            (format!("read PLY {encoding}, same frames"), secs, bytes)
+        })
+        .chain(
+            std::env::var_os("FACEGEN_BENCH_CAPTURE")
+                .map(PathBuf::from)
+                .map(|dir| {
+                    let (data, secs, bytes) = timed_read(&dir);
+                    println!("capture data: {} ({})", data.summary(), dir.display());
+                    ("read PLY capture data".to_owned(), secs, bytes)
+                }),
+        )
+        .collect();
 
     let k = model.kernel_len();
     let baseline = numpy_baseline(&[p, x, tucker.dim, 3 * model.vertex_count(), k]);
@@ -101,6 +135,19 @@ fn main() {
             "read obj",
             "-",
             obj_dir.display()
+        );
+    }
+    for (name, secs, bytes) in &ply {
+        let rate = mb(*bytes) / secs;
+        let target = if name.contains("ascii") {
+            String::new()
+        } else {
+            format!(" (target >= 1000 MB/s: {})", pass(rate >= 1000.0))
+        };
+        row(
+            name,
+            *secs,
+            &format!("{rate:.0} MB/s of input{target}, {:.0} MB", mb(*bytes)),
         );
     }
     row(
@@ -182,11 +229,74 @@ fn main() {
     );
 }
 
+/// Reads `dir` three times; the fastest time (warm page cache) and the last dataset.
 fn timed_read(dir: &Path) -> (Dataset, f64, usize) {
     let bytes = folder_bytes(dir);
-    let t = Instant::now();
-    let data = read_dataset(dir).unwrap_or_else(|e| panic!("{e}"));
-    (data, t.elapsed().as_secs_f64(), bytes)
+    let mut best = f64::INFINITY;
+    let mut data = None;
+    for _ in 0..3 {
+        drop(data.take());
+        let t = Instant::now();
+        data = Some(read_dataset(dir).unwrap_or_else(|e| panic!("{e}")));
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    (data.expect("three reads"), best, bytes)
+}
+
+/// Writes `data` as one PLY file per frame, `<person>/<expression>/<expression>.000001.ply`,
+/// `x y z` floats and `vertex_indices` faces, through a temporary folder renamed into place.
+fn write_ply_copy(data: &Dataset, dir: &Path, ascii: bool) {
+    let tmp = dir.with_extension("partial");
+    let _ = fs::remove_dir_all(&tmp);
+    let topology = &data.topology;
+    let format = if ascii {
+        "ascii"
+    } else {
+        "binary_little_endian"
+    };
+    let header = format!(
+        "ply\nformat {format} 1.0\ncomment facegen bench copy\nelement vertex {}\n\
+         property float x\nproperty float y\nproperty float z\nelement face {}\n\
+         property list uchar int vertex_indices\nend_header\n",
+        topology.vertex_count,
+        topology.faces.len()
+    );
+    let mut faces = Vec::new();
+    let mut faces_text = String::new();
+    for face in &topology.faces {
+        faces.push(u8::try_from(face.len()).expect("a face of at most 255 corners"));
+        let _ = write!(faces_text, "{}", face.len());
+        for &i in face {
+            faces.extend_from_slice(&i32::try_from(i).expect("an index below 2^31").to_le_bytes());
+            let _ = write!(faces_text, " {i}");
+        }
+        faces_text.push('\n');
+    }
+    data.sequences.par_iter().for_each(|seq| {
+        let folder = tmp.join(&seq.person).join(&seq.expression);
+        fs::create_dir_all(&folder).expect("bench data folder");
+        for t in 0..seq.frames.count {
+            let mut bytes = header.clone().into_bytes();
+            if ascii {
+                let mut text = String::new();
+                for p in seq.frames.frame(t).chunks_exact(3) {
+                    let _ = writeln!(text, "{} {} {}", p[0], p[1], p[2]);
+                }
+                text.push_str(&faces_text);
+                bytes.extend_from_slice(text.as_bytes());
+            } else {
+                for v in seq.frames.frame(t) {
+                    bytes.extend_from_slice(&v.to_le_bytes());
+                }
+                bytes.extend_from_slice(&faces);
+            }
+            let path = folder.join(format!("{}.{:06}.ply", seq.expression, t + 1));
+            fs::File::create(&path)
+                .and_then(|mut f| f.write_all(&bytes))
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        }
+    });
+    fs::rename(&tmp, dir).expect("bench data folder");
 }
 
 fn folder_bytes(dir: &Path) -> usize {
@@ -197,7 +307,7 @@ fn folder_bytes(dir: &Path) -> usize {
             total += folder_bytes(&path);
         } else if matches!(
             path.extension().and_then(|e| e.to_str()),
-            Some("obj" | "npy")
+            Some("obj" | "npy" | "ply")
         ) {
             total += entry.metadata().map_or(0, |m| m.len() as usize);
         }
