@@ -2,13 +2,13 @@
 //!
 //! ```toml
 //! fps = 30                    # optional: frame rate of every sequence (frames per second)
-//! topology = "topology.obj"   # optional: faces file, relative to the root
-//!                             #   (default: <root>/topology.obj where it exists)
+//! topology = "topology.obj"   # optional: faces file (.obj or .ply), relative to the root
+//!                             #   (default: <root>/topology.obj or topology.ply where it exists)
 //!
 //! [[sequence]]
 //! person = "alice"
 //! expression = "smile"
-//! path = "alice/smile"        # an obj-frame folder, an .npy or a .glb/.gltf file, relative to the root
+//! path = "alice/smile"        # a folder of obj or PLY frames, an .npy or a .glb/.gltf file, relative to the root
 //! fps = 60                    # optional: overrides the top-level fps for this sequence
 //!                             #   (a glTF animation is then sampled at this rate)
 //! ```

@@ -32,8 +32,8 @@
 //! row, looked up by property name, and it parses every frame's faces; it cannot write into the
 //! sequence's buffer. facegen reads each file into a per-thread buffer and converts the vertex
 //! block straight into the frame's slot of the sequence: one pass over the block when the rows
-//! are `x y z` alone, one strided pass per coordinate otherwise. The speeds are in
-//! `docs/performance.md`.
+//! are `x y z` alone, one strided pass per coordinate otherwise. The comparison with the crate is
+//! in `docs/design.md`, the speeds beside obj and npy in `docs/performance.md`.
 
 use std::fs;
 use std::path::Path;

@@ -782,3 +782,44 @@ fn later_frames_face_blocks_are_length_checked_whether_uniform_or_mixed() {
         }
     }
 }
+
+#[test]
+fn a_manifest_may_name_a_ply_topology_and_only_a_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    for t in 0..3 {
+        let mut ply = PlyBytes::new(Enc::Le)
+            .line("element vertex 4")
+            .line("property float x")
+            .line("property float y")
+            .line("property float z");
+        for i in 0..4 {
+            for v in position(t, i) {
+                ply.put("float", v);
+            }
+        }
+        ply.write(&root.join(format!("raw/take/frame{t}.ply")));
+    }
+    plain(Enc::Ascii, 0, 4, "float").write(&root.join("faces.ply"));
+    let manifest = |topology: &str| {
+        write(
+            &root.join("dataset.toml"),
+            &format!(
+                "topology = \"{topology}\"\n[[sequence]]\nperson = \"A\"\nexpression = \"smile\"\n\
+                 path = \"raw/take\"\n"
+            ),
+        );
+    };
+    manifest("faces.ply");
+    let data = read_dataset(root).unwrap();
+    assert_eq!(data.topology.faces, vec![vec![3, 0, 2], vec![1, 3, 2, 0]]);
+    assert_eq!(data.sequences[0].frames.frame(1), expected(1, 4));
+
+    npy(&root.join("faces.npy"), &Array3::<f32>::zeros((3, 4, 3)));
+    manifest("faces.npy");
+    let e = err_text(read_dataset(root));
+    assert!(
+        e.contains("faces.npy") && e.contains("a topology file is a mesh: .obj or .ply file"),
+        "{e}"
+    );
+}
