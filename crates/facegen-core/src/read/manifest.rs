@@ -5,8 +5,8 @@
 //! units = "m"                 # optional: "m", "cm" or "mm", what one unit of the positions is
 //!                             #   (never rescaled on reading; the model records it)
 //! fps = 30                    # optional: frame rate of every sequence (frames per second)
-//! topology = "topology.obj"   # optional: faces file, relative to the root
-//!                             #   (default: <root>/topology.obj where it exists)
+//! topology = "topology.obj"   # optional: faces file (.obj or .ply), relative to the root
+//!                             #   (default: <root>/topology.obj or topology.ply where it exists)
 //!
 //! [person.alice]              # optional: settings of one person's sequences
 //! fps = 60                    #   overrides the top-level fps for this person
@@ -14,7 +14,7 @@
 //! [[sequence]]                # optional: when given, exactly these sequences are read
 //! person = "alice"
 //! expression = "smile"
-//! path = "alice/smile"        # an obj-frame folder, an .npy or a .glb/.gltf file, relative to the root
+//! path = "alice/smile"        # a folder of obj or PLY frames, an .npy or a .glb/.gltf file, relative to the root
 //! fps = 60                    # optional: overrides the person's and the top-level fps
 //!                             #   (a glTF animation is then sampled at this rate)
 //! ```
