@@ -2,7 +2,7 @@
 
 use crate::error::{Error, Result};
 
-use super::header::{Coordinate, Element, Kind, Ply, Role, Scalar};
+use super::header::{Coordinate, Element, Kind, Ply, Role, Scalar, least_bytes};
 
 impl Ply<'_> {
     pub(super) fn read_binary(
@@ -185,15 +185,9 @@ impl Ply<'_> {
         let block = at
             .take(element.count * stride)
             .ok_or_else(|| self.truncated(element, (self.bytes.len() - start) / stride))?;
-        let offsets = self.xyz.map(|(p, coordinate)| {
-            let offset: usize = element.properties[..p]
-                .iter()
-                .map(|q| match q.kind {
-                    Kind::Scalar(s) | Kind::List { count: s, .. } => s.size(),
-                })
-                .sum();
-            (offset, coordinate)
-        });
+        let offsets = self
+            .xyz
+            .map(|(p, coordinate)| (least_bytes(&element.properties[..p]), coordinate));
         let size = |c: Coordinate| c.scalar().size();
         let packed = offsets[0].0 == 0
             && offsets.iter().all(|o| o.1 == offsets[0].1)
@@ -267,19 +261,12 @@ impl<'e> OneList<'e> {
         let Kind::List { count, item } = property.kind else {
             return None;
         };
-        let scalars = |ps: &[super::header::Property]| -> usize {
-            ps.iter()
-                .map(|p| match p.kind {
-                    Kind::Scalar(s) | Kind::List { count: s, .. } => s.size(),
-                })
-                .sum()
-        };
         Some(Self {
             name: &property.name,
-            before: scalars(&element.properties[..i]),
+            before: least_bytes(&element.properties[..i]),
             count,
             item_size: item.size(),
-            after: scalars(&element.properties[i + 1..]),
+            after: least_bytes(&element.properties[i + 1..]),
         })
     }
 }

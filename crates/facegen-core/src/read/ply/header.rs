@@ -126,11 +126,8 @@ impl Element {
     pub(super) fn row_size(&self) -> Option<usize> {
         self.properties
             .iter()
-            .map(|p| match p.kind {
-                Kind::Scalar(s) => Some(s.size()),
-                Kind::List { .. } => None,
-            })
-            .sum()
+            .all(|p| matches!(p.kind, Kind::Scalar(_)))
+            .then(|| least_bytes(&self.properties))
     }
 
     /// The fewest bytes a row can take: a binary list may be empty, an ascii value is at least
@@ -138,13 +135,7 @@ impl Element {
     pub(super) fn min_row_bytes(&self, encoding: Encoding) -> usize {
         match encoding {
             Encoding::Ascii => 2 * self.properties.len(),
-            Encoding::Binary { .. } => self
-                .properties
-                .iter()
-                .map(|p| match p.kind {
-                    Kind::Scalar(s) | Kind::List { count: s, .. } => s.size(),
-                })
-                .sum(),
+            Encoding::Binary { .. } => least_bytes(&self.properties),
         }
     }
 
@@ -160,6 +151,17 @@ impl Coordinate {
             Self::F64 => Scalar::F64,
         }
     }
+}
+
+/// The fewest bytes `properties` take in a binary row: each scalar's size, and a list's length
+/// field (its items may be none). For properties without lists, their exact size.
+pub(super) fn least_bytes(properties: &[Property]) -> usize {
+    properties
+        .iter()
+        .map(|p| match p.kind {
+            Kind::Scalar(s) | Kind::List { count: s, .. } => s.size(),
+        })
+        .sum()
 }
 
 /// How a property type is named in messages.
