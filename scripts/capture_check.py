@@ -6,9 +6,16 @@ noise-free twin of the same bake. Prints two tables (millimetres):
    coordinates, against the clean take: mean over all frames, the first and the last frame;
 2. every withheld cell (listed in truth.json, left out of the training folder): the model's
    export beside the mean baseline (the other persons' phase-aligned motion of that expression,
-   placed on this person's neutral), both at equal phase with head motion removed.
+   placed on this person's neutral), both at equal phase with head motion removed. The baseline
+   is built from the takes the model trained on (--noisy) with the true head poses removed and
+   phase-aligned by the clean twin's phase: all it is spared is the noise of the phase and pose.
+
+3. with --held-out P,Q --takes NOISY_DIR: persons left out of training. `analyze` classifies each
+   of their takes; `add-person` from one take predicts their other types, scored like table 2
+   against the mean baseline placed on the neutral from the first frame of the take seen.
 
 usage: capture_check.py MODEL CLEAN_NPY_DIR [--facegen PATH] [--units-mm MM_PER_MODEL_UNIT]
+                        [--held-out P,Q --takes NOISY_DIR]
 CLEAN_NPY_DIR is the clean twin baked with --format npy (centimetres); the model may be in any
 units (--units-mm: millimetres per model unit, 1000 for metres).
 """
@@ -21,6 +28,10 @@ ap.add_argument("clean")
 ap.add_argument("--facegen", default="target/release/facegen")
 ap.add_argument("--units-mm", type=float, default=1000.0)
 ap.add_argument("--persons", default="", help="only these persons (comma-separated)")
+ap.add_argument("--held-out", default="", help="persons left out of training (comma-separated)")
+ap.add_argument("--takes", help="the noisy bake (the training data's format) for --held-out")
+ap.add_argument("--noisy", help="the noisy bake as npy (cm): the mean baseline is built from it, as "
+                "the model is, rather than from the clean twin")
 args = ap.parse_args()
 clean = pathlib.Path(args.clean)
 truth = json.loads((clean / "truth.json").read_text())
@@ -48,9 +59,11 @@ def local(seq, frames_cm):
     return out
 
 
-def at_phases(frames):
-    """Frames resampled at equal phase (cumulative frame-to-frame displacement, Eq. 3)."""
-    steps = np.linalg.norm((frames[1:] - frames[:-1]).reshape(len(frames) - 1, -1), axis=1)
+def at_phases(frames, phase_of=None):
+    """Frames resampled at equal phase (cumulative frame-to-frame displacement, Eq. 3, of
+    `phase_of`, by default of the frames themselves)."""
+    source = frames if phase_of is None else phase_of
+    steps = np.linalg.norm((source[1:] - source[:-1]).reshape(len(source) - 1, -1), axis=1)
     q = np.concatenate([[0.0], np.cumsum(steps)])
     u = q / q[-1] if q[-1] > 0 else np.linspace(0, 1, len(frames))
     flat = frames.reshape(len(frames), -1)
@@ -67,9 +80,9 @@ def kabsch_error(a, b):
     return np.linalg.norm((a - ca) @ r.T + cb - b, axis=1).mean()
 
 
-def export(p, e, frames, head=True):
+def export(p, e, frames, head=True, model=None):
     out = tmp / f"{p}_{e}.npy"
-    subprocess.run([args.facegen, "export", args.model, "--style", f"{p}=1", "--expression",
+    subprocess.run([args.facegen, "export", model or args.model, "--style", f"{p}=1", "--expression",
                     f"{e}=1", "--frames", str(frames), "-o", str(out)]
                    + ([] if head else ["--no-head-motion"]), check=True, capture_output=True)
     return np.load(out).astype(np.float64) * args.units_mm / 10.0  # -> cm
@@ -79,8 +92,33 @@ def mm(x):
     return 10.0 * x
 
 
+def predicted(p, e, got, seen):
+    """Errors (mm) of a prediction `got` (no head motion) of cell (p, e) and of the mean
+    baseline on the neutral of take `seen`, both at equal phase with head motion removed."""
+    real = at_phases(local(seqs[p, e], takes[p, e]))
+    others = [k for k, o in seqs.items() if k[1] == e and k[0] != p and not o["withheld"]
+              and k[0] in persons]
+
+    def seen_as_data(k):
+        return local(seqs[k], noisy(k))
+
+    motion = np.mean([at_phases(seen_as_data(k), local(seqs[k], takes[k])) - seen_as_data(k)[0]
+                      for k in others], axis=0)
+    baseline = seen_as_data(seen)[0] + motion
+    m = mm(np.mean([kabsch_error(g, r) for g, r in zip(at_phases(got), real)]))
+    b = mm(np.mean([kabsch_error(g, r) for g, r in zip(baseline, real)]))
+    return m, b
+
+
 seqs = {(s["person"], s["expression"]): s for s in truth["sequences"]}
 takes = {k: np.load(clean / k[0] / f"{k[1]}.npy").astype(np.float64) for k in seqs}
+
+
+def noisy(k):
+    """Take k as the model saw it (noisy, when --noisy is given), cm."""
+    if not args.noisy:
+        return takes[k]
+    return np.load(pathlib.Path(args.noisy) / k[0] / f"{k[1]}.npy").astype(np.float64)
 only = set(filter(None, args.persons.split(",")))
 print("Observed cells, world coordinates (mm):")
 print(f"{'cell':<22} {'frames':>6} {'mean':>7} {'first':>7} {'last':>7} {'worst frame':>11}")
@@ -102,14 +140,38 @@ print(f"{'cell':<22} {'model':>7} {'mean baseline':>13} {'ratio':>6}")
 for (p, e), s in seqs.items():
     if not s["withheld"] or p not in persons or (only and p not in only):
         continue
-    real = at_phases(local(s, takes[p, e]))
-    got = at_phases(export(p, e, s["frames"], head=False))
-    others = [k for k, o in seqs.items() if k[1] == e and k[0] != p and not o["withheld"]
-              and k[0] in persons]
-    motion = np.mean([at_phases(local(seqs[k], takes[k])) - local(seqs[k], takes[k])[0]
-                      for k in others], axis=0)
     mine = next(k for k, o in seqs.items() if k[0] == p and not o["withheld"])
-    baseline = local(seqs[mine], takes[mine])[0] + motion
-    m = mm(np.mean([kabsch_error(g, r) for g, r in zip(got, real)]))
-    b = mm(np.mean([kabsch_error(g, r) for g, r in zip(baseline, real)]))
+    m, b = predicted(p, e, export(p, e, s["frames"], head=False), mine)
     print(f"{p + '/' + e:<22} {m:7.3f} {b:13.3f} {m / b:6.2f}")
+
+if args.held_out:
+    print("\nPersons left out of training: analyze, and add-person from one take (mm, equal phase, "
+          "head motion removed):")
+    print(f"{'person':<8} {'take seen':<18} {'analyze':<18} {'predicted':<18} {'model':>7} "
+          f"{'mean baseline':>13} {'ratio':>6}")
+    wins = pairs = correct = classified = 0
+    for p in args.held_out.split(","):
+        for (q, e0), s0 in seqs.items():
+            if q != p:
+                continue
+            take = pathlib.Path(args.takes) / p / e0
+            if not take.exists():
+                take = take.with_suffix(".npy")
+            found = json.loads(subprocess.run([args.facegen, "analyze", args.model, str(take),
+                                               "--json"], check=True, capture_output=True,
+                                              text=True).stdout)["expression"]
+            classified += 1
+            correct += found == e0
+            added = tmp / f"added_{p}_{e0}.facegen"
+            subprocess.run([args.facegen, "add-person", args.model, "--name", f"new_{p}",
+                            f"{e0}={take}", "-o", str(added)], check=True, capture_output=True)
+            for (r, e), s in seqs.items():
+                if r != p or e == e0:
+                    continue
+                got = export(f"new_{p}", e, s["frames"], head=False, model=added)
+                m, b = predicted(p, e, got, (p, e0))
+                pairs += 1
+                wins += m < b
+                print(f"{p:<8} {e0:<18} {found:<18} {e:<18} {m:7.3f} {b:13.3f} {m / b:6.2f}")
+    print(f"analyze: {correct} of {classified} takes classified correctly; add-person beat the mean "
+          f"baseline in {wins} of {pairs} pairs")
