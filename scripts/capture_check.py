@@ -120,8 +120,10 @@ def noisy(k):
         return takes[k]
     return np.load(pathlib.Path(args.noisy) / k[0] / f"{k[1]}.npy").astype(np.float64)
 only = set(filter(None, args.persons.split(",")))
-print("Observed cells, world coordinates (mm):")
-print(f"{'cell':<22} {'frames':>6} {'mean':>7} {'first':>7} {'last':>7} {'worst frame':>11}")
+print("Observed cells, world coordinates (mm); with --noisy also the glitch frame: how far its "
+      "thrown vertices were off the clean take, and how far the model's are:")
+print(f"{'cell':<22} {'frames':>6} {'mean':>7} {'first':>7} {'last':>7} {'worst frame':>11}"
+      f"{'  glitch: thrown  model' if args.noisy else ''}")
 observed = []
 for (p, e), s in seqs.items():
     if s["withheld"] or p not in persons or (only and p not in only):
@@ -129,7 +131,15 @@ for (p, e), s in seqs.items():
     got = export(p, e, s["frames"])
     d = mm(np.linalg.norm(got - takes[p, e], axis=2).mean(axis=1))
     observed.append(d)
-    print(f"{p + '/' + e:<22} {len(d):>6} {d.mean():7.3f} {d[0]:7.3f} {d[-1]:7.3f} {d.max():11.3f}")
+    glitch = ""
+    if args.noisy:
+        off = mm(np.linalg.norm(noisy((p, e)) - takes[p, e], axis=2))
+        t = int(off.max(axis=1).argmax())
+        thrown = off[t] > 1.0
+        model_off = mm(np.linalg.norm(got[t] - takes[p, e][t], axis=1))[thrown]
+        glitch = f"  {off[t][thrown].mean():7.2f} {model_off.mean():6.3f}"
+    print(f"{p + '/' + e:<22} {len(d):>6} {d.mean():7.3f} {d[0]:7.3f} {d[-1]:7.3f} {d.max():11.3f}"
+          f"{glitch}")
 if observed:
     print(f"all observed cells: mean {np.mean([d.mean() for d in observed]):.3f}, worst cell "
           f"{max(d.mean() for d in observed):.3f}, worst first frame "
