@@ -98,14 +98,21 @@ once. The new person gets a motion style and a head-motion style (convex mixes o
 neutral geometry, and timing: their own for the types they performed, the training persons' mean otherwise."
     )]
     AddPerson(AddPersonArgs),
-    /// Leave-one-person-out cross-validation of style transfer, against two baselines.
+    /// Leave-one-person-out cross-validation of style transfer, against two baselines; with
+    /// --cells, leave-one-cell-out of the missing-cell fill.
     #[command(
-        after_help = "Examples:\n  facegen crossval data/\n  facegen crossval data/ --hold-out S --json\n\n\
+        after_help = "Examples:\n  facegen crossval data/\n  facegen crossval data/ --hold-out S --json\n  \
+facegen crossval data/ --cells\n  facegen crossval data/ --cells --hold-out D/smile,K/smirk\n\n\
 For each held-out person a model is trained on the others; each of their sequences is classified and \
 its style estimated, then their other expression types are predicted and compared with their real \
 sequences at equal phase (facial motion, head motion removed; mean per-vertex distance, data units). \
 Baselines on the same splits: the mean of the training persons, and a linear multilinear model (HOSVD \
-of phase-aligned frames, the same style estimation). `floor` is the real sequence against its own fit."
+of phase-aligned frames, the same style estimation). `floor` is the real sequence against its own fit.\n\n\
+With --cells, each observed cell (a person's take of a type) whose removal leaves the grid trainable is \
+held out in turn: the model is trained on the rest (the data may miss other cells too), and the cell as \
+training fills it (low-rank, additive and expression-mean fills) is compared with the real take the same \
+way, beside the mean baseline: the other persons' phase-aligned motion of that type on this person's \
+neutral face."
     )]
     Crossval(CrossvalArgs),
     /// Figures of a model for a paper: displacement (Fig. 1), style and expression vectors (Fig. 4), timing.
@@ -155,6 +162,22 @@ pub struct TrainOptions {
     /// Keep only this many coefficient modes (default: all).
     #[arg(long)]
     pub coefficient_rank: Option<usize>,
+    /// How cells without a sequence (a person who did not perform a type) are filled: a
+    /// low-rank Tucker fit of the observed cells, iterated (EM); person + expression means; or
+    /// the expression's mean over the persons who performed it.
+    #[arg(long, value_enum, default_value_t = FillArg::LowRank)]
+    pub fill: FillArg,
+    /// Style and expression ranks of the low-rank fill, e.g. `2,3` (default: chosen by
+    /// leave-one-cell-out on the observed cells).
+    #[arg(long, value_delimiter = ',', num_args = 1, value_parser = clap::value_parser!(usize), value_name = "STYLE,EXPRESSION")]
+    pub fill_ranks: Option<Vec<usize>>,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum FillArg {
+    LowRank,
+    Additive,
+    ExpressionMean,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -167,7 +190,8 @@ pub enum KernelArg {
 pub struct InfoArgs {
     /// Model file.
     pub model: PathBuf,
-    /// Print JSON (keys include persons, expressions, vertices, faces, centers, ranks).
+    /// Print JSON (keys include persons, expressions, vertices, faces, centers, ranks, and
+    /// cells: person, expression, observed (false where training filled the cell), frames).
     #[arg(long)]
     pub json: bool,
 }
@@ -302,12 +326,21 @@ pub struct AddPersonArgs {
 
 #[derive(Debug, Args)]
 pub struct CrossvalArgs {
-    /// Dataset folder (at least 3 persons, every person performing every type).
+    /// Dataset folder (at least 3 persons, every person performing every type; with --cells,
+    /// any grid that trains).
     pub data: PathBuf,
-    /// Hold out only these persons (comma-separated; default: each in turn).
+    /// Hold out only these persons (comma-separated; default: each in turn); with --cells,
+    /// these cells, as PERSON/EXPRESSION.
     #[arg(long, value_delimiter = ',')]
     pub hold_out: Option<Vec<String>>,
-    /// Phase samples per sequence of the linear baseline.
+    /// Leave one cell out instead of one person: score the missing-cell fills.
+    #[arg(long)]
+    pub cells: bool,
+    /// With --cells and --hold-out: hold the listed cells out together, in one fold (training
+    /// as on a dataset that misses them all), instead of one at a time.
+    #[arg(long, requires = "cells")]
+    pub together: bool,
+    /// Phase samples per sequence of the linear baseline (with --cells: of the mean baseline).
     #[arg(long, default_value_t = 64)]
     pub linear_samples: usize,
     // How each fold's model is trained.
@@ -317,7 +350,8 @@ pub struct CrossvalArgs {
     /// (the GRBF Gram matrix over the cycle) or between raw coefficients.
     #[arg(long, value_enum, default_value_t = MetricArg::Motion)]
     pub metric: MetricArg,
-    /// Print JSON: folds (person, sequences with classification and transfers), overall, accuracy.
+    /// Print JSON: folds (person, sequences with classification and transfers), overall, accuracy;
+    /// with --cells: cells (person, expression, frames, fills, mean, floor), average, kept.
     #[arg(long)]
     pub json: bool,
 }

@@ -27,6 +27,40 @@ pub struct TrainConfig {
     pub phase_components: usize,
     /// Iterations of reweighted Procrustes per frame (head motion, Eq. 1-2).
     pub align_iterations: usize,
+    /// How the decomposition fills the (person, expression) cells that have no sequence
+    /// ([`crate::decompose::fill`]); a complete grid is never filled.
+    #[serde(default)]
+    pub fill: Fill,
+    /// Style and expression ranks of the low-rank fill (`None`: chosen by leave-one-cell-out
+    /// on the observed cells; `[0, 0]` keeps no deviation from the expression mean, full
+    /// ranks give the additive fill).
+    #[serde(default)]
+    pub fill_ranks: Option<[usize; 2]>,
+}
+
+/// How missing cells of the persons x expressions grid are filled (see
+/// [`crate::decompose::fill`] for the methods and how they compare).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Fill {
+    /// EM imputation: a low-rank Tucker model of the deviations from the expression means,
+    /// fitted to the observed cells by iterating.
+    #[default]
+    LowRank,
+    /// Person offset plus expression mean (a two-way additive fit of the observed cells).
+    Additive,
+    /// The expression's mean over the persons who performed it.
+    ExpressionMean,
+}
+
+impl std::fmt::Display for Fill {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::LowRank => "low-rank",
+            Self::Additive => "additive",
+            Self::ExpressionMean => "expression-mean",
+        })
+    }
 }
 
 impl Default for TrainConfig {
@@ -41,6 +75,8 @@ impl Default for TrainConfig {
             coefficient_rank: None,
             phase_components: 6,
             align_iterations: 6,
+            fill: Fill::LowRank,
+            fill_ranks: None,
         }
     }
 }
@@ -86,6 +122,14 @@ impl TrainConfig {
     #[must_use]
     pub fn with_phase_components(mut self, components: usize) -> Self {
         self.phase_components = components;
+        self
+    }
+
+    /// How missing cells are filled, and (low-rank fill) at which style and expression ranks.
+    #[must_use]
+    pub fn with_fill(mut self, fill: Fill, ranks: Option<[usize; 2]>) -> Self {
+        self.fill = fill;
+        self.fill_ranks = ranks;
         self
     }
 

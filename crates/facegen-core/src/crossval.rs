@@ -24,6 +24,9 @@
 
 use crate::config::TrainConfig;
 use crate::dataset::{Dataset, Sequence};
+
+pub mod cells;
+
 use crate::decompose::{Tucker, hosvd};
 use crate::estimate::{
     CellSpace, Estimator, Metric, Observation, PersonObservation, Projection, dot, error_at_phases,
@@ -32,6 +35,7 @@ use crate::estimate::{
 use crate::model::Model;
 use crate::train::train;
 use crate::{Error, Result};
+pub use cells::{CellsConfig, CellsCrossval, HeldOutCell, crossval_cells};
 use nalgebra::DMatrix;
 
 /// What to cross-validate.
@@ -400,22 +404,29 @@ impl LinearModel {
     fn predict_into(&self, alpha: &[f64], j: usize, u: f64, out: &mut [f32]) {
         let x = self.tucker.expressions();
         out.fill(0.0);
-        let d = out.len();
-        let pos = u.rem_euclid(1.0) * self.samples as f64;
-        let i = (pos.floor() as usize).min(self.samples - 1);
-        let f = (pos - i as f64) as f32;
-        let next = (i + 1) % self.samples;
         for (p, &a) in alpha.iter().enumerate() {
-            if a == 0.0 {
-                continue;
-            }
-            let cell = &self.cells[p * x + j];
-            let (lo, hi) = (&cell[i * d..(i + 1) * d], &cell[next * d..(next + 1) * d]);
-            let a = a as f32;
-            for ((o, &l), &h) in out.iter_mut().zip(lo).zip(hi) {
-                *o += a * ((1.0 - f) * l + f * h);
+            if a != 0.0 {
+                add_at_phase(&self.cells[p * x + j], self.samples, u, a as f32, out);
             }
         }
+    }
+}
+
+/// `out += a * r(u)`, with `r` motion resampled at `samples` phases `i / samples` ([`resample`],
+/// samples x D) and linearly interpolated at phase `u` (on the circle: after the last sample
+/// comes the first).
+fn add_at_phase(resampled: &[f32], samples: usize, u: f64, a: f32, out: &mut [f32]) {
+    let d = out.len();
+    let pos = u.rem_euclid(1.0) * samples as f64;
+    let i = (pos.floor() as usize).min(samples - 1);
+    let f = (pos - i as f64) as f32;
+    let next = (i + 1) % samples;
+    let (lo, hi) = (
+        &resampled[i * d..(i + 1) * d],
+        &resampled[next * d..(next + 1) * d],
+    );
+    for ((o, &l), &h) in out.iter_mut().zip(lo).zip(hi) {
+        *o += a * ((1.0 - f) * l + f * h);
     }
 }
 

@@ -10,11 +10,18 @@
 //! `M = F Σ Vᵀ` gives `F = M V Σ⁻¹`, and the core follows from
 //! `Fᵀ M = Σ Vᵀ`. No (D x D) matrix is formed; `M` is read twice (Gram, then `F`).
 //! Signs are deterministic: the largest-magnitude entry of each `S`, `E` and `V` column is positive.
+//!
+//! A grid whose persons did not all perform every expression has holes; [`fill`] completes the
+//! tensor first ([`hosvd_with_holes`]), and a complete grid goes through [`hosvd`] unchanged.
 
 use nalgebra::{DMatrix, SymmetricEigen};
 use rayon::prelude::*;
 
 use crate::{Error, Result};
+
+pub mod fill;
+
+pub use fill::{FillOptions, FillReport, RankChoice, hosvd_with_holes};
 
 /// Columns of D handled together (fits the cells' share of a chunk in L2).
 const CHUNK: usize = 2048;
@@ -57,7 +64,20 @@ pub fn hosvd(
     if cells.iter().any(|c| c.len() != dim) {
         return Err(Error::Numeric("HOSVD cells differ in length".into()));
     }
-    let gram = gram(cells);
+    hosvd_with_gram(cells, &gram(cells), persons, expressions, ranks)
+}
+
+/// [`hosvd`] with the cells' Gram matrix `G = Mᵀ M` already known (the cells are checked by
+/// the caller: `persons * expressions` of them, all of one length).
+fn hosvd_with_gram(
+    cells: &[&[f32]],
+    gram: &DMatrix<f64>,
+    persons: usize,
+    expressions: usize,
+    ranks: [Option<usize>; 3],
+) -> Result<Tucker> {
+    let n = persons * expressions;
+    let dim = cells[0].len();
 
     // Mode 1 and 2 Grams as partial traces of the cell Gram.
     let g1 = DMatrix::from_fn(persons, persons, |p, q| {
@@ -72,7 +92,7 @@ pub fn hosvd(
     });
     let (s, sv1) = leading_eigenvectors(&g1, ranks[0], "style")?;
     let (e, sv2) = leading_eigenvectors(&g2, ranks[1], "expression")?;
-    let (v, sv3) = leading_eigenvectors(&gram, ranks[2], "coefficient")?;
+    let (v, sv3) = leading_eigenvectors(gram, ranks[2], "coefficient")?;
     let r = [s.ncols(), e.ncols(), v.ncols()];
     let sigma: Vec<f64> = sv3[..r[2]].to_vec();
 

@@ -61,7 +61,7 @@ pub mod config;
 pub mod model;
 pub mod train;
 
-pub use config::TrainConfig;
+pub use config::{Fill, TrainConfig};
 pub use dataset::{Dataset, Frames, Sequence};
 pub use embed::TimingCurve;
 pub use error::{Error, Result};

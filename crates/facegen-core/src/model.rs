@@ -50,6 +50,8 @@ pub struct Model {
     pub(crate) timing: Vec<TimingCurve>,
     pub(crate) frame_counts: Vec<usize>,
     pub(crate) fit: Vec<FitError>,
+    /// Per cell: whether training had a sequence for it (false: filled by the decomposition).
+    pub(crate) observed: Vec<bool>,
     pub(crate) fps: f32,
 }
 
@@ -78,8 +80,13 @@ pub struct ModelInfo {
     pub fps: f32,
     /// Frame count of each training sequence, per cell (p * X + e).
     pub frame_counts: Vec<usize>,
-    /// Training reconstruction error per cell, in the data's units.
+    /// Training reconstruction error per cell, in the data's units (zero for a filled cell).
     pub fit: Vec<FitError>,
+    /// Per cell (p * X + e): whether training had a sequence for it; false where the
+    /// decomposition filled it. Empty in files written before missing cells were allowed,
+    /// which read as all observed.
+    #[serde(default)]
+    pub observed: Vec<bool>,
 }
 
 impl Model {
@@ -148,10 +155,18 @@ impl Model {
         self.frame_counts[p * self.expressions.len() + e]
     }
 
-    /// Training reconstruction error of person `p` performing expression `e`.
+    /// Training reconstruction error of person `p` performing expression `e` (zero where the
+    /// cell was filled: see [`Model::observed`]).
     #[must_use]
     pub fn fit_error(&self, p: usize, e: usize) -> FitError {
         self.fit[p * self.expressions.len() + e]
+    }
+
+    /// Whether training had a sequence of person `p` performing expression `e` (false: the
+    /// decomposition filled the cell from the others).
+    #[must_use]
+    pub fn observed(&self, p: usize, e: usize) -> bool {
+        self.observed[p * self.expressions.len() + e]
     }
 
     /// The motion decomposition (style vectors = rows of `style`, expression vectors = rows of
@@ -189,6 +204,7 @@ impl Model {
             fps: self.fps,
             frame_counts: self.frame_counts.clone(),
             fit: self.fit.clone(),
+            observed: self.observed.clone(),
         }
     }
 
@@ -448,7 +464,8 @@ impl Model {
             && head.persons() == info.persons.len()
             && timing.len() == cells
             && info.frame_counts.len() == cells
-            && info.fit.len() == cells;
+            && info.fit.len() == cells
+            && (info.observed.is_empty() || info.observed.len() == cells);
         if !consistent {
             return Err(bad(
                 "tensor sizes do not match the persons, expressions and vertices in the header"
@@ -471,6 +488,11 @@ impl Model {
             timing,
             frame_counts: info.frame_counts,
             fit: info.fit,
+            observed: if info.observed.is_empty() {
+                vec![true; cells]
+            } else {
+                info.observed
+            },
             fps: info.fps,
         })
     }

@@ -5,24 +5,38 @@
 //! Sequences are processed in parallel and one at a time each: a sequence's aligned motion
 //! lives only while its coefficients are fitted, so peak memory stays near the dataset's size
 //! plus the coefficient tensor.
+//!
+//! **Missing cells.** The persons need not all perform every expression type. A person's
+//! neutral face comes from the sequences they did perform; the decomposition fills the motion
+//! and head-motion cells they did not ([`crate::decompose::fill`], method
+//! [`TrainConfig::fill`]); a filled cell `(p, e)` takes the mean timing curve of the persons who
+//! performed `e`, and their mean frame count for `e` times `p`'s mean length ratio (`p`'s frame
+//! count over the expression's mean, averaged over `p`'s sequences). The model marks each
+//! cell observed or filled ([`Model::observed`]); training errors are measured on observed cells
+//! only. Every person and every type needs a sequence, and the sequences must link them all
+//! (the bipartite graph of persons and types whose edges are the sequences is connected):
+//! otherwise the error names what is missing or the groups that nothing links.
 
+use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use nalgebra::Vector3;
+use nalgebra::{DMatrix, Vector3};
 use rayon::prelude::*;
 
 use crate::align::{
     POSE_VERTICES, Rigid, Track, onto_canonical, person_neutral, stride_for, track,
 };
 use crate::config::TrainConfig;
-use crate::dataset::{Dataset, Sequence};
-use crate::decompose::hosvd;
+use crate::dataset::{Dataset, MIN_FRAMES, Sequence};
+use crate::decompose::fill::{FillOptions, FillReport, groups, hosvd_with_holes};
 use crate::embed::{TimingCurve, phases};
 use crate::evaluate::reconstruction_error;
 use crate::geometry::geometry_model;
 use crate::head::{estimate_pivot, head_coefficients};
 use crate::kernel::KernelSpace;
+use crate::map::cycle_gram;
+use crate::mesh::Topology;
 use crate::model::{FitError, Model};
 use crate::{Error, Result};
 
@@ -64,8 +78,11 @@ pub struct StageTimes {
 pub struct TrainReport {
     pub times: StageTimes,
     /// Reconstruction error of each training sequence (world coordinates, head motion
-    /// included), in the data's units.
+    /// included), in the data's units; filled cells have no sequence and are not listed.
     pub sequences: Vec<SequenceFit>,
+    /// The cells that had no sequence and how they were filled (`None`: the grid was
+    /// complete).
+    pub filled: Option<FilledCells>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -76,13 +93,22 @@ pub struct SequenceFit {
     pub error: FitError,
 }
 
+/// The cells of the grid that had no sequence, filled by the decomposition.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilledCells {
+    /// `(person, expression)` of each filled cell, in cell order.
+    pub cells: Vec<(String, String)>,
+    /// How the motion and the head-motion tensors were filled.
+    pub motion: FillReport,
+    pub head: FillReport,
+}
+
 /// Trains a model with `config` on every sequence of `dataset`.
 pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<Model> {
     train_with(dataset, config, &|_| {}).map(|(m, _)| m)
 }
 
 /// [`train`] with progress reports and a report of timings and training errors.
-#[allow(clippy::too_many_lines)] // the stages in the paper's order, one after the other
 pub fn train_with(
     dataset: &Dataset,
     config: &TrainConfig,
@@ -90,95 +116,25 @@ pub fn train_with(
 ) -> Result<(Model, TrainReport)> {
     let start = Instant::now();
     config.validate()?;
-    let persons = dataset.persons();
-    let expressions = dataset.expressions();
-    let grid = cell_grid(dataset, &persons, &expressions)?;
-    let vertices = dataset.topology.vertex_count;
-    let stride = stride_for(vertices, POSE_VERTICES);
-    let iters = config.align_iterations;
-
-    // Stage 1: each person's neutral face in the canonical frame (person 0's first frame).
-    let t_align = Instant::now();
-    let neutral_poses: Vec<(Vec<f32>, Vec<Rigid>)> = grid
-        .par_iter()
-        .map(|row| person_neutral(row, stride, iters))
-        .collect();
-    let canonical = &neutral_poses[0].0;
-    let mut neutrals = Vec::with_capacity(persons.len());
-    let mut person_frames = Vec::with_capacity(persons.len());
-    for (neutral, poses) in &neutral_poses {
-        let (n, frames) = onto_canonical(neutral, poses, canonical, stride, iters);
-        neutrals.push(n);
-        person_frames.push(frames);
-    }
-    let mut times = StageTimes {
-        align_cpu: t_align.elapsed(),
-        ..StageTimes::default()
-    };
-    progress(Progress {
-        stage: Stage::Align,
-        done: 1,
-        total: 1,
-    });
-
-    // Stage 2, per sequence: head pose of every frame, motion, phase, GRBF coefficients.
+    let grid = cell_grid(dataset, &dataset.persons(), &dataset.expressions())?;
     let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width);
-    let cells: Vec<(usize, usize)> = (0..persons.len())
-        .flat_map(|p| (0..expressions.len()).map(move |e| (p, e)))
-        .collect();
-    let done = Mutex::new(0_usize);
-    let fitted: Vec<CellFit> = cells
-        .par_iter()
-        .map(|&(p, e)| {
-            let fit = fit_sequence(
-                grid[p][e],
-                &neutrals[p],
-                &person_frames[p][e],
-                &kernel,
-                config,
-                stride,
-            );
-            let mut d = done
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner);
-            *d += 1;
-            progress(Progress {
-                stage: Stage::Map,
-                done: *d,
-                total: cells.len(),
-            });
-            fit
-        })
-        .collect::<Result<Vec<_>>>()?;
-    for f in &fitted {
-        times.align_cpu += f.align;
-        times.embed_cpu += f.embed;
-        times.map_cpu += f.map;
-    }
+    let mut times = StageTimes::default();
+    let fits = fit_grid(&grid, &kernel, config, progress, &mut times)?;
 
-    // Stage 3: head-pose tracks about one pivot, then the three decompositions.
     let t_dec = Instant::now();
-    let all_poses: Vec<Rigid> = fitted
-        .iter()
-        .flat_map(|f| f.world_from_canonical.iter().copied())
-        .collect();
-    let pivot = estimate_pivot(&all_poses, centroid(canonical));
-    // The head keeps moving while the face holds still, so its track is mapped at normalized
-    // time rather than at the face's phase.
-    let head_cells: Vec<Vec<f32>> = fitted
-        .iter()
-        .map(|f| head_coefficients(&f.world_from_canonical, pivot, &kernel, config.smoothing))
-        .collect::<Result<_>>()?;
-    let ranks = [
-        config.style_rank,
-        config.expression_rank,
-        config.coefficient_rank,
-    ];
-    let motion_refs: Vec<&[f32]> = fitted.iter().map(|f| f.motion.as_slice()).collect();
-    let motion = hosvd(&motion_refs, persons.len(), expressions.len(), ranks)?;
-    let head_refs: Vec<&[f32]> = head_cells.iter().map(Vec::as_slice).collect();
-    let head = hosvd(&head_refs, persons.len(), expressions.len(), ranks)?;
-    let geometry = geometry_model(&neutrals, config.style_rank)?;
+    let fps = dataset.sequences.iter().find_map(|s| s.fps).unwrap_or(30.0);
+    let cell_fits: Vec<Option<&CellFit>> = fits.cells.iter().map(Option::as_ref).collect();
+    let (mut model, filled) = assemble(
+        &grid,
+        &fits.canonical,
+        &fits.neutrals,
+        &cell_fits,
+        kernel,
+        config,
+        fps,
+    )?;
+    drop(cell_fits);
+    drop(fits);
     times.decompose = t_dec.elapsed();
     progress(Progress {
         stage: Stage::Decompose,
@@ -186,34 +142,22 @@ pub fn train_with(
         total: 1,
     });
 
-    let fps = dataset.sequences.iter().find_map(|s| s.fps).unwrap_or(30.0);
-    let mut model = Model {
-        persons: persons.clone(),
-        expressions: expressions.clone(),
-        topology: dataset.topology.clone(),
-        config: config.clone(),
-        kernel,
-        motion,
-        head,
-        geometry,
-        pivot: [pivot.x, pivot.y, pivot.z],
-        timing: fitted.iter().map(|f| f.timing.clone()).collect(),
-        frame_counts: cells
-            .iter()
-            .map(|&(p, e)| grid[p][e].frames.count)
-            .collect(),
-        fit: vec![FitError::default(); cells.len()],
-        fps,
-    };
-    drop(fitted);
-
-    // Stage 4: how well the model reproduces each training sequence.
+    // Stage 4: how well the model reproduces each training sequence (filled cells have none).
     let t_eval = Instant::now();
-    let errors = cells
+    let observed: Vec<(usize, &Sequence)> = grid
+        .cells
         .iter()
-        .map(|&(p, e)| reconstruction_error(&model, p, e, grid[p][e]))
+        .enumerate()
+        .filter_map(|(c, s)| Some((c, (*s)?)))
+        .collect();
+    let x = grid.expressions.len();
+    let errors = observed
+        .iter()
+        .map(|&(c, s)| reconstruction_error(&model, c / x, c % x, s))
         .collect::<Result<Vec<_>>>()?;
-    model.fit.clone_from(&errors);
+    for (&(c, _), e) in observed.iter().zip(&errors) {
+        model.fit[c] = *e;
+    }
     times.evaluate = t_eval.elapsed();
     progress(Progress {
         stage: Stage::Evaluate,
@@ -222,42 +166,153 @@ pub fn train_with(
     });
     times.total = start.elapsed();
 
-    let sequences = cells
+    let sequences = observed
         .iter()
         .zip(errors)
-        .map(|(&(p, e), error)| SequenceFit {
-            person: persons[p].clone(),
-            expression: expressions[e].clone(),
-            frames: grid[p][e].frames.count,
+        .map(|(&(c, s), error)| SequenceFit {
+            person: grid.persons[c / x].clone(),
+            expression: grid.expressions[c % x].clone(),
+            frames: s.frames.count,
             error,
         })
         .collect();
-    Ok((model, TrainReport { times, sequences }))
+    Ok((
+        model,
+        TrainReport {
+            times,
+            sequences,
+            filled,
+        },
+    ))
 }
 
-/// The dataset's sequences as a persons x expressions grid; every cell must be filled once.
-fn cell_grid<'a>(
+/// The dataset's sequences as a persons x expressions grid (cell `p * X + e`), `None` where a
+/// person did not perform an expression.
+pub(crate) struct Grid<'a> {
+    pub persons: Vec<String>,
+    pub expressions: Vec<String>,
+    pub cells: Vec<Option<&'a Sequence>>,
+    pub topology: &'a Topology,
+    /// The dataset's folder (for messages).
+    pub root: PathBuf,
+}
+
+impl<'a> Grid<'a> {
+    /// Which cells have a sequence.
+    pub fn observed(&self) -> Vec<bool> {
+        self.cells.iter().map(Option::is_some).collect()
+    }
+
+    /// Person `p`'s sequences, in expression order.
+    pub fn row(&self, p: usize) -> Vec<&'a Sequence> {
+        let x = self.expressions.len();
+        self.cells[p * x..(p + 1) * x]
+            .iter()
+            .flatten()
+            .copied()
+            .collect()
+    }
+
+    /// The same grid without cell `c`.
+    pub fn without(&self, c: usize) -> Self {
+        let mut cells = self.cells.clone();
+        cells[c] = None;
+        Self {
+            persons: self.persons.clone(),
+            expressions: self.expressions.clone(),
+            cells,
+            topology: self.topology,
+            root: self.root.clone(),
+        }
+    }
+
+    /// `person/expression` of cell `c`.
+    pub fn name(&self, c: usize) -> String {
+        let x = self.expressions.len();
+        format!("{}/{}", self.persons[c / x], self.expressions[c % x])
+    }
+
+    /// Checks that the grid can be trained: every person and every expression type has a
+    /// sequence, and the sequences link them all (otherwise nothing relates one group's style
+    /// or expression to another's, and the missing cells cannot be filled).
+    pub fn check_trainable(&self) -> Result<()> {
+        let (persons, expressions) = (self.persons.len(), self.expressions.len());
+        let observed = self.observed();
+        let root = self.root.display();
+        let groups = groups(&observed, persons, expressions);
+        let lonely_persons: Vec<&str> = groups
+            .iter()
+            .filter(|g| g.1.is_empty())
+            .flat_map(|g| g.0.iter().map(|&p| self.persons[p].as_str()))
+            .collect();
+        if !lonely_persons.is_empty() {
+            return Err(Error::Dataset(format!(
+                "{root}: no sequence of {} is left to train on; every person needs at least one",
+                lonely_persons.join(", ")
+            )));
+        }
+        let lonely_expressions: Vec<&str> = groups
+            .iter()
+            .filter(|g| g.0.is_empty())
+            .flat_map(|g| g.1.iter().map(|&e| self.expressions[e].as_str()))
+            .collect();
+        if !lonely_expressions.is_empty() {
+            return Err(Error::Dataset(format!(
+                "{root}: no sequence of expression {} is left to train on; every expression type needs at least one",
+                lonely_expressions.join(", ")
+            )));
+        }
+        if groups.len() > 1 {
+            let described: Vec<String> = groups
+                .iter()
+                .map(|(ps, es)| {
+                    let names = |idx: &[usize], labels: &[String]| {
+                        idx.iter()
+                            .map(|&i| labels[i].as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    };
+                    format!(
+                        "{{{}}} x {{{}}}",
+                        names(ps, &self.persons),
+                        names(es, &self.expressions)
+                    )
+                })
+                .collect();
+            return Err(Error::Dataset(format!(
+                "{root}: the sequences fall into {} groups that share no person and no expression type, \
+                 so nothing links their styles and expressions: {}; add a sequence of a person of one group \
+                 performing an expression of another",
+                groups.len(),
+                described.join("; ")
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The dataset's sequences in a grid over `persons` x `expressions` (labels of the dataset):
+/// at most one sequence per cell, every sequence on the topology with enough frames, and a
+/// grid that can be trained ([`Grid::check_trainable`]).
+pub(crate) fn cell_grid<'a>(
     dataset: &'a Dataset,
     persons: &[String],
     expressions: &[String],
-) -> Result<Vec<Vec<&'a Sequence>>> {
+) -> Result<Grid<'a>> {
     if dataset.sequences.is_empty() {
         return Err(Error::Dataset(format!(
             "{}: no sequences to train on",
             dataset.root.display()
         )));
     }
-    let mut missing = Vec::new();
-    let mut grid = Vec::with_capacity(persons.len());
+    let mut cells = Vec::with_capacity(persons.len() * expressions.len());
     for p in persons {
-        let mut row = Vec::with_capacity(expressions.len());
         for e in expressions {
             let mut found = dataset
                 .sequences
                 .iter()
                 .filter(|s| &s.person == p && &s.expression == e);
             match (found.next(), found.next()) {
-                (Some(s), None) => row.push(s),
                 (Some(a), Some(b)) => {
                     return Err(Error::Dataset(format!(
                         "two sequences for {p} / {e}: {} and {}",
@@ -265,18 +320,9 @@ fn cell_grid<'a>(
                         b.source.display()
                     )));
                 }
-                (None, _) => missing.push(format!("{p}/{e}")),
+                (found, _) => cells.push(found),
             }
         }
-        grid.push(row);
-    }
-    if !missing.is_empty() {
-        return Err(Error::Dataset(format!(
-            "{}: the person x expression grid has {} missing sequence(s): {}; every person needs every expression type",
-            dataset.root.display(),
-            missing.len(),
-            missing.join(", ")
-        )));
     }
     for s in &dataset.sequences {
         if s.frames.vertex_count != dataset.topology.vertex_count {
@@ -287,21 +333,302 @@ fn cell_grid<'a>(
                 dataset.topology.vertex_count
             )));
         }
-        if s.frames.count < 3 {
+        if s.frames.count < MIN_FRAMES {
             return Err(Error::Dataset(format!(
-                "{}: {} frames, at least 3 are needed",
+                "{}: {} frames, at least {MIN_FRAMES} are needed",
                 s.source.display(),
                 s.frames.count
             )));
         }
     }
+    let grid = Grid {
+        persons: persons.to_vec(),
+        expressions: expressions.to_vec(),
+        cells,
+        topology: &dataset.topology,
+        root: dataset.root.clone(),
+    };
+    grid.check_trainable()?;
     Ok(grid)
 }
 
+/// Stages 1-2 of every observed cell.
+pub(crate) struct Fits {
+    /// The canonical frame's face (person 0's neutral face, in its own frame).
+    pub canonical: Vec<f32>,
+    /// Each person's neutral face in the canonical frame.
+    pub neutrals: Vec<Vec<f32>>,
+    /// Per cell; `None` where the grid has no sequence.
+    pub cells: Vec<Option<CellFit>>,
+    /// Per cell: `canonical_from_world` of the sequence's first frame (the warm start of its
+    /// track); `None` where the grid has no sequence.
+    pub firsts: Vec<Option<Rigid>>,
+}
+
+/// Stage 1 (each person's neutral face in the canonical frame: person 0's) and stage 2 (per
+/// observed sequence: head pose, motion, phase, GRBF coefficients).
+pub(crate) fn fit_grid(
+    grid: &Grid<'_>,
+    kernel: &KernelSpace,
+    config: &TrainConfig,
+    progress: &(dyn Fn(Progress) + Sync),
+    times: &mut StageTimes,
+) -> Result<Fits> {
+    let persons = grid.persons.len();
+    let vertices = grid
+        .cells
+        .iter()
+        .flatten()
+        .next()
+        .map_or(0, |s| s.frames.vertex_count);
+    let stride = stride_for(vertices, POSE_VERTICES);
+    let iters = config.align_iterations;
+
+    // Stage 1: each person's neutral face in the canonical frame (person 0's first frame).
+    let t_align = Instant::now();
+    let rows: Vec<Vec<&Sequence>> = (0..persons).map(|p| grid.row(p)).collect();
+    let neutral_poses: Vec<(Vec<f32>, Vec<Rigid>)> = rows
+        .par_iter()
+        .map(|row| person_neutral(row, stride, iters))
+        .collect();
+    let canonical = neutral_poses[0].0.clone();
+    let mut neutrals = Vec::with_capacity(persons);
+    let mut firsts: Vec<Option<Rigid>> = vec![None; grid.cells.len()];
+    for (p, (neutral, poses)) in neutral_poses.iter().enumerate() {
+        let (n, frames) = onto_canonical(neutral, poses, &canonical, stride, iters);
+        neutrals.push(n);
+        place_row(grid, p, &frames, &mut firsts);
+    }
+    times.align_cpu += t_align.elapsed();
+    progress(Progress {
+        stage: Stage::Align,
+        done: 1,
+        total: 1,
+    });
+
+    // Stage 2, per sequence: head pose of every frame, motion, phase, GRBF coefficients.
+    let x = grid.expressions.len();
+    let observed: Vec<usize> = (0..grid.cells.len())
+        .filter(|&c| grid.cells[c].is_some())
+        .collect();
+    let done = Mutex::new(0_usize);
+    let fitted: Vec<CellFit> = observed
+        .par_iter()
+        .map(|&c| {
+            let fit = fit_cell(grid, c, &neutrals[c / x], &firsts, kernel, config, stride);
+            let mut d = done
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            *d += 1;
+            progress(Progress {
+                stage: Stage::Map,
+                done: *d,
+                total: observed.len(),
+            });
+            fit
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut cells: Vec<Option<CellFit>> = (0..grid.cells.len()).map(|_| None).collect();
+    for (c, f) in observed.into_iter().zip(fitted) {
+        times.align_cpu += f.align;
+        times.embed_cpu += f.embed;
+        times.map_cpu += f.map;
+        cells[c] = Some(f);
+    }
+    Ok(Fits {
+        canonical,
+        neutrals,
+        cells,
+        firsts,
+    })
+}
+
+/// A person's neutral face (canonical frame) and the fits of their sequences, `(cell, fit)`.
+pub(crate) type PersonFits = (Vec<f32>, Vec<(usize, CellFit)>);
+
+/// Stages 1-2 again for person `p` of `grid` alone, onto an existing `canonical` face: their
+/// neutral face in the canonical frame and the fits of their sequences (`(cell, fit)`). Every
+/// other person's fits do not depend on `p`'s sequences, so a grid that differs from a fitted
+/// one only in row `p` needs only this.
+pub(crate) fn refit_person(
+    grid: &Grid<'_>,
+    p: usize,
+    canonical: &[f32],
+    kernel: &KernelSpace,
+    config: &TrainConfig,
+) -> Result<PersonFits> {
+    let row = grid.row(p);
+    let vertices = row.first().map_or(0, |s| s.frames.vertex_count);
+    let stride = stride_for(vertices, POSE_VERTICES);
+    let iters = config.align_iterations;
+    let (neutral, poses) = person_neutral(&row, stride, iters);
+    let (neutral, frames) = onto_canonical(&neutral, &poses, canonical, stride, iters);
+    let mut firsts: Vec<Option<Rigid>> = vec![None; grid.cells.len()];
+    place_row(grid, p, &frames, &mut firsts);
+    let x = grid.expressions.len();
+    let cells: Vec<usize> = (p * x..(p + 1) * x)
+        .filter(|&c| grid.cells[c].is_some())
+        .collect();
+    let fits = cells
+        .par_iter()
+        .map(|&c| fit_cell(grid, c, &neutral, &firsts, kernel, config, stride).map(|f| (c, f)))
+        .collect::<Result<Vec<_>>>()?;
+    Ok((neutral, fits))
+}
+
+/// Puts row `p`'s first-frame poses (one per observed sequence, in expression order) at their
+/// cells.
+fn place_row(grid: &Grid<'_>, p: usize, frames: &[Rigid], firsts: &mut [Option<Rigid>]) {
+    let x = grid.expressions.len();
+    let observed = (p * x..(p + 1) * x).filter(|&c| grid.cells[c].is_some());
+    for (c, pose) in observed.zip(frames) {
+        firsts[c] = Some(*pose);
+    }
+}
+
+fn fit_cell(
+    grid: &Grid<'_>,
+    c: usize,
+    neutral: &[f32],
+    firsts: &[Option<Rigid>],
+    kernel: &KernelSpace,
+    config: &TrainConfig,
+    stride: usize,
+) -> Result<CellFit> {
+    let (Some(sequence), Some(first)) = (grid.cells[c], firsts[c]) else {
+        return Err(Error::Numeric(format!(
+            "cell {} has no sequence to fit",
+            grid.name(c)
+        )));
+    };
+    fit_sequence(sequence, neutral, &first, kernel, config, stride)
+}
+
+/// Stage 3: head-pose tracks about one pivot, the three decompositions (filling the cells
+/// without a sequence), timing curves and frame counts: the model, with a zero fit error per
+/// cell (stage 4 measures it). `fits[c]` is `None` exactly where `grid` has no sequence.
+fn assemble(
+    grid: &Grid<'_>,
+    canonical: &[f32],
+    neutrals: &[Vec<f32>],
+    fits: &[Option<&CellFit>],
+    kernel: KernelSpace,
+    config: &TrainConfig,
+    fps: f32,
+) -> Result<(Model, Option<FilledCells>)> {
+    let (persons, x) = (grid.persons.len(), grid.expressions.len());
+    let all_poses: Vec<Rigid> = fits
+        .iter()
+        .flatten()
+        .flat_map(|f| f.world_from_canonical.iter().copied())
+        .collect();
+    let pivot = estimate_pivot(&all_poses, centroid(canonical));
+    // The head keeps moving while the face holds still, so its track is mapped at normalized
+    // time rather than at the face's phase.
+    let head_cells: Vec<Option<Vec<f32>>> = fits
+        .iter()
+        .map(|f| {
+            f.map(|f| head_coefficients(&f.world_from_canonical, pivot, &kernel, config.smoothing))
+                .transpose()
+        })
+        .collect::<Result<_>>()?;
+    let ranks = [
+        config.style_rank,
+        config.expression_rank,
+        config.coefficient_rank,
+    ];
+    let motion_refs: Vec<Option<&[f32]>> = fits
+        .iter()
+        .map(|f| f.map(|f| f.motion.as_slice()))
+        .collect();
+    let metric = fill_metric(&kernel);
+    let fill = FillOptions {
+        method: config.fill,
+        ranks: config.fill_ranks,
+        metric: Some(&metric),
+    };
+    let (motion, motion_fill) = hosvd_with_holes(&motion_refs, persons, x, ranks, &fill)?;
+    let head_refs: Vec<Option<&[f32]>> = head_cells.iter().map(Option::as_deref).collect();
+    let (head, head_fill) = hosvd_with_holes(&head_refs, persons, x, ranks, &fill)?;
+    let geometry = geometry_model(neutrals, config.style_rank)?;
+
+    let observed = grid.observed();
+    let (timing, frame_counts) = timing_and_frames(grid, fits);
+    let filled = (!motion_fill.filled.is_empty()).then(|| FilledCells {
+        cells: motion_fill
+            .filled
+            .iter()
+            .map(|&c| (grid.persons[c / x].clone(), grid.expressions[c % x].clone()))
+            .collect(),
+        motion: motion_fill,
+        head: head_fill,
+    });
+    let model = Model {
+        persons: grid.persons.clone(),
+        expressions: grid.expressions.clone(),
+        topology: grid.topology.clone(),
+        config: config.clone(),
+        kernel,
+        motion,
+        head,
+        geometry,
+        pivot: [pivot.x, pivot.y, pivot.z],
+        timing,
+        frame_counts,
+        fit: vec![FitError::default(); observed.len()],
+        observed,
+        fps,
+    };
+    Ok((model, filled))
+}
+
+/// The inner product missing cells are filled in: the motion over one cycle
+/// ([`cycle_gram`], as Eq. 17 measures it in [`crate::estimate`]).
+pub(crate) fn fill_metric(kernel: &KernelSpace) -> DMatrix<f64> {
+    cycle_gram(kernel, 1024)
+}
+
+/// Per cell: an observed sequence's own timing curve and frame count; a filled cell `(p, e)`
+/// takes the mean timing curve of the persons who performed `e` (sampled at the longest
+/// sequence's frame count), and their mean frame count for `e` scaled by person `p`'s mean
+/// length ratio (`p`'s frames over the expression's mean, averaged over `p`'s sequences).
+fn timing_and_frames(grid: &Grid<'_>, fits: &[Option<&CellFit>]) -> (Vec<TimingCurve>, Vec<usize>) {
+    let (persons, x) = (grid.persons.len(), grid.expressions.len());
+    let frames = |c: usize| grid.cells[c].map(|s| s.frames.count);
+    let samples = (0..grid.cells.len()).filter_map(frames).max().unwrap_or(2);
+    let mean_frames: Vec<f64> = (0..x)
+        .map(|e| {
+            let counts: Vec<usize> = (0..persons).filter_map(|p| frames(p * x + e)).collect();
+            counts.iter().sum::<usize>() as f64 / counts.len().max(1) as f64
+        })
+        .collect();
+    let ratio: Vec<f64> = (0..persons)
+        .map(|p| {
+            let r: Vec<f64> = (0..x)
+                .filter_map(|e| Some(frames(p * x + e)? as f64 / mean_frames[e]))
+                .collect();
+            r.iter().sum::<f64>() / r.len().max(1) as f64
+        })
+        .collect();
+    (0..grid.cells.len())
+        .map(|c| {
+            if let (Some(f), Some(n)) = (fits[c], frames(c)) {
+                return (f.timing.clone(), n);
+            }
+            let (p, e) = (c / x, c % x);
+            let curves: Vec<(&TimingCurve, f64)> = (0..persons)
+                .filter_map(|q| Some((&fits[q * x + e]?.timing, 1.0)))
+                .collect();
+            let n = (mean_frames[e] * ratio[p]).round() as usize;
+            (TimingCurve::blend(&curves, samples), n.max(MIN_FRAMES))
+        })
+        .unzip()
+}
+
 /// One training sequence after stages 1-2 (Eq. 1-6), with the thread time each took.
-struct CellFit {
+pub(crate) struct CellFit {
     /// GRBF coefficients, K x 3V.
-    motion: Vec<f32>,
+    pub motion: Vec<f32>,
     world_from_canonical: Vec<Rigid>,
     timing: TimingCurve,
     align: Duration,

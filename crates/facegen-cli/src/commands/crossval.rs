@@ -1,7 +1,9 @@
 //! `facegen crossval`: leave-one-person-out style transfer against two baselines.
 
 use anyhow::{Context, Result};
-use facegen_core::crossval::{Crossval, CrossvalConfig, Errors, crossval};
+use facegen_core::crossval::{
+    CellsConfig, CellsCrossval, Crossval, CrossvalConfig, Errors, crossval, crossval_cells,
+};
 use facegen_core::estimate::Metric;
 use serde_json::{Value, json};
 
@@ -9,13 +11,16 @@ use super::analyze::named;
 use crate::cli::{CrossvalArgs, MetricArg};
 
 pub fn run(args: &CrossvalArgs) -> Result<()> {
+    if args.cells {
+        return cells(args);
+    }
     let dataset = super::read_dataset(&args.data)?;
     let metric = match args.metric {
         MetricArg::Motion => Metric::Motion,
         MetricArg::Coefficients => Metric::Coefficients,
     };
     let config = CrossvalConfig {
-        train: super::train::config(&args.train),
+        train: super::train::config(&args.train)?,
         linear_samples: args.linear_samples,
         hold_out: args.hold_out.clone(),
         metric,
@@ -122,4 +127,115 @@ fn print_tables(r: &Crossval) {
         "classification: model {model}/{total}, linear baseline {linear}/{total} (linear baseline: {} phase samples)",
         r.linear_samples
     );
+}
+
+/// `crossval --cells`: leave-one-cell-out of the missing-cell fill.
+fn cells(args: &CrossvalArgs) -> Result<()> {
+    let hold_out = args
+        .hold_out
+        .as_ref()
+        .map(|names| {
+            names
+                .iter()
+                .map(|n| {
+                    n.split_once('/')
+                        .map(|(p, e)| (p.to_owned(), e.to_owned()))
+                        .with_context(|| {
+                            format!(
+                                "--hold-out with --cells takes PERSON/EXPRESSION cells, got '{n}'"
+                            )
+                        })
+                })
+                .collect::<Result<Vec<_>>>()
+        })
+        .transpose()?;
+    let dataset = super::read_dataset(&args.data)?;
+    let config = CellsConfig {
+        train: super::train::config(&args.train)?,
+        samples: args.linear_samples,
+        hold_out,
+        together: args.together,
+        ..CellsConfig::default()
+    };
+    let result = crossval_cells(&dataset, &config, &|line| eprintln!("{line}"))
+        .with_context(|| format!("leave-one-cell-out on {} failed", args.data.display()))?;
+    if args.json {
+        return super::print_json(&cells_json(&result));
+    }
+    print_cells(&result);
+    Ok(())
+}
+
+fn cells_json(r: &CellsCrossval) -> Value {
+    let (fills, mean, floor) = r.average();
+    let named = |fills: &[(facegen_core::Fill, f64)]| -> serde_json::Map<String, Value> {
+        fills
+            .iter()
+            .map(|(m, e)| (m.to_string(), json!(e)))
+            .collect()
+    };
+    json!({
+        "cells": r.cells.iter().map(|c| json!({
+            "person": c.person, "expression": c.expression, "frames": c.frames,
+            "fills": named(&c.fills), "mean": c.mean, "floor": c.floor,
+            "low_rank_ranks": c.low_rank_ranks,
+        })).collect::<Vec<_>>(),
+        "average": {"fills": named(&fills), "mean": mean, "floor": floor},
+        "beats_mean": r.methods.iter().map(|&m| (m.to_string(), json!(r.wins(m)))).collect::<serde_json::Map<_, _>>(),
+        "kept": r.kept,
+        "samples": r.samples,
+    })
+}
+
+fn print_cells(r: &CellsCrossval) {
+    println!(
+        "Leave-one-cell-out: each cell filled from the others, against the real take at equal phase \
+         (facial motion, head motion removed): mean per-vertex distance, data units."
+    );
+    let methods: Vec<String> = r.methods.iter().map(ToString::to_string).collect();
+    print!("{:<32} {:>6}", "cell", "frames");
+    for m in &methods {
+        print!(" {m:>15}");
+    }
+    println!(" {:>10} {:>10} {:>6}", "mean", "floor", "ranks");
+    for c in &r.cells {
+        print!(
+            "{:<32} {:>6}",
+            format!("{}/{}", c.person, c.expression),
+            c.frames
+        );
+        for (_, e) in &c.fills {
+            print!(" {e:>15.5}");
+        }
+        println!(
+            " {:>10.5} {:>10.5} {:>6}",
+            c.mean,
+            c.floor,
+            c.low_rank_ranks
+                .map_or_else(String::new, |[a, b]| format!("{a}x{b}"))
+        );
+    }
+    let (fills, mean, floor) = r.average();
+    print!("{:<32} {:>6}", "average", "");
+    for (_, e) in &fills {
+        print!(" {e:>15.5}");
+    }
+    println!(" {mean:>10.5} {floor:>10.5}");
+    println!();
+    let wins: Vec<String> = r
+        .methods
+        .iter()
+        .map(|&m| format!("{m} {}/{}", r.wins(m), r.cells.len()))
+        .collect();
+    println!(
+        "cells where the fill beats the mean baseline: {} (mean baseline: {} phase samples)",
+        wins.join(", "),
+        r.samples
+    );
+    if !r.kept.is_empty() {
+        println!(
+            "not held out (the grid needs them to train): {}",
+            r.kept.join(", ")
+        );
+    }
 }

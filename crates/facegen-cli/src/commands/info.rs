@@ -12,6 +12,21 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         "style": info.motion_ranks[0], "expression": info.motion_ranks[1], "coefficients": info.motion_ranks[2],
         "head": info.head_ranks, "geometry": info.geometry_ranks,
     });
+    let x = info.expressions.len();
+    let cells: Vec<serde_json::Value> = (0..info.persons.len() * x)
+        .map(|c| {
+            json!({
+                "person": info.persons[c / x],
+                "expression": info.expressions[c % x],
+                "observed": model.observed(c / x, c % x),
+                "frames": info.frame_counts[c],
+            })
+        })
+        .collect();
+    let filled: Vec<String> = (0..info.persons.len() * x)
+        .filter(|&c| !model.observed(c / x, c % x))
+        .map(|c| format!("{}/{}", info.persons[c / x], info.expressions[c % x]))
+        .collect();
     if args.json {
         return super::print_json(&json!({
             "persons": info.persons,
@@ -24,6 +39,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             "fps": info.fps,
             "pivot": info.pivot,
             "frame_counts": info.frame_counts,
+            "cells": cells,
             "config": info.config,
         }));
     }
@@ -45,5 +61,12 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         info.geometry_ranks
     );
     println!("  fps:         {}", info.fps);
+    if !filled.is_empty() {
+        println!(
+            "  filled:      {} ({} fill; no sequence was trained on)",
+            filled.join(", "),
+            info.config.fill
+        );
+    }
     Ok(())
 }

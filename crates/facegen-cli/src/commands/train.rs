@@ -3,14 +3,16 @@
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use facegen_core::{Kernel, Model, Progress, Stage, TrainConfig, TrainReport, train_with};
+use facegen_core::decompose::{FillReport, RankChoice};
+use facegen_core::train::FilledCells;
+use facegen_core::{Fill, Kernel, Model, Progress, Stage, TrainConfig, TrainReport, train_with};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
-use crate::cli::{KernelArg, TrainArgs, TrainOptions};
+use crate::cli::{FillArg, KernelArg, TrainArgs, TrainOptions};
 
 pub fn run(args: &TrainArgs) -> Result<()> {
-    let config = config(&args.train);
+    let config = config(&args.train)?;
     let started = Instant::now();
     let dataset = super::read_dataset(&args.data)?;
     let read_secs = started.elapsed().as_secs_f64();
@@ -31,7 +33,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
 }
 
 /// The core's configuration from the command line (unset options keep the core's defaults).
-pub fn config(options: &TrainOptions) -> TrainConfig {
+pub fn config(options: &TrainOptions) -> Result<TrainConfig> {
     let mut c = TrainConfig::default();
     if let Some(n) = options.centers {
         c = c.with_centers(n);
@@ -45,11 +47,26 @@ pub fn config(options: &TrainOptions) -> TrainConfig {
     if let Some(s) = options.smoothing {
         c = c.with_smoothing(s);
     }
-    c.with_ranks(
+    c = c.with_fill(
+        match options.fill {
+            FillArg::LowRank => Fill::LowRank,
+            FillArg::Additive => Fill::Additive,
+            FillArg::ExpressionMean => Fill::ExpressionMean,
+        },
+        match options.fill_ranks.as_deref() {
+            None => None,
+            Some(&[style, expression]) => Some([style, expression]),
+            Some(other) => anyhow::bail!(
+                "--fill-ranks takes two numbers, STYLE,EXPRESSION (e.g. 2,3); got {}",
+                other.len()
+            ),
+        },
+    );
+    Ok(c.with_ranks(
         options.style_rank,
         options.expression_rank,
         options.coefficient_rank,
-    )
+    ))
 }
 
 /// Trains with a progress bar on a terminal (hidden otherwise).
@@ -93,7 +110,17 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
         info.motion_ranks[1],
         info.motion_ranks[2]
     );
-    println!("reconstruction error per sequence (world coordinates, data units):");
+    if let Some(filled) = &report.filled {
+        print_filled(filled);
+    }
+    println!(
+        "reconstruction error per sequence (world coordinates, data units{}):",
+        if report.filled.is_some() {
+            "; filled cells have no sequence to compare with"
+        } else {
+            ""
+        }
+    );
     for s in &report.sequences {
         println!(
             "  {:<12} {:<20} {:>4} frames  mean {:.5}  max {:.5}",
@@ -113,6 +140,78 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
     );
 }
 
+/// `filled 2 missing cells: D/surprise, K/coy` and how each tensor was filled.
+pub fn print_filled(filled: &FilledCells) {
+    let names: Vec<String> = filled
+        .cells
+        .iter()
+        .map(|(p, e)| format!("{p}/{e}"))
+        .collect();
+    println!(
+        "filled {} missing cell{}: {}",
+        names.len(),
+        if names.len() == 1 { "" } else { "s" },
+        names.join(", ")
+    );
+    println!("  motion:      {}", describe_fill(&filled.motion));
+    println!("  head motion: {}", describe_fill(&filled.head));
+}
+
+/// `low-rank fill at ranks 2 x 3 (style x expression; chosen by leave-one-cell-out over 21
+/// cells, relative error 0.0123), 57 iterations`.
+fn describe_fill(r: &FillReport) -> String {
+    match (r.method, r.ranks) {
+        (Fill::LowRank, Some(([r1, r2], choice))) => format!(
+            "low-rank fill at ranks {r1} x {r2} (style x expression{}; {}), {} iteration{}{}",
+            match (r1, r2) {
+                (0, _) | (_, 0) => ": the expression mean",
+                _ if r.low_rank_is_additive() => ": the additive fill",
+                _ => "",
+            },
+            match choice {
+                RankChoice::Given => "as given".to_owned(),
+                RankChoice::HeldOut {
+                    relative_error,
+                    cells,
+                } => format!(
+                    "chosen by leave-one-cell-out over {cells} cells, relative error {relative_error:.4}"
+                ),
+                RankChoice::NothingToHoldOut => "no observed cell can be held out".to_owned(),
+            },
+            r.iterations,
+            if r.iterations == 1 { "" } else { "s" },
+            if r.converged { "" } else { " (not converged)" }
+        ),
+        (Fill::Additive, _) => format!(
+            "additive fill (person + expression), {} sweeps",
+            r.iterations
+        ),
+        (method, _) => format!("{method} fill"),
+    }
+}
+
+fn fill_json(r: &FillReport) -> serde_json::Value {
+    let (ranks, choice) = match r.ranks {
+        None => (None, json!(null)),
+        Some((ranks, RankChoice::Given)) => (Some(ranks), json!("given")),
+        Some((ranks, RankChoice::NothingToHoldOut)) => (Some(ranks), json!("nothing to hold out")),
+        Some((
+            ranks,
+            RankChoice::HeldOut {
+                relative_error,
+                cells,
+            },
+        )) => (
+            Some(ranks),
+            json!({"leave_one_cell_out": {"relative_error": relative_error, "cells": cells}}),
+        ),
+    };
+    json!({
+        "method": r.method.to_string(), "ranks": ranks, "ranks_from": choice,
+        "iterations": r.iterations, "converged": r.converged,
+    })
+}
+
 fn summary_json(model: &Model, report: &TrainReport, read_secs: f64) -> serde_json::Value {
     let info = model.info();
     let t = &report.times;
@@ -121,6 +220,11 @@ fn summary_json(model: &Model, report: &TrainReport, read_secs: f64) -> serde_js
             "person": s.person, "expression": s.expression, "frames": s.frames,
             "mean_error": s.error.mean, "max_error": s.error.max,
         })).collect::<Vec<_>>(),
+        "filled": report.filled.as_ref().map(|f| json!({
+            "cells": f.cells.iter().map(|(p, e)| json!({"person": p, "expression": e})).collect::<Vec<_>>(),
+            "motion": fill_json(&f.motion),
+            "head": fill_json(&f.head),
+        })),
         "vertices": info.vertices,
         "centers": info.centers,
         "ranks": {"style": info.motion_ranks[0], "expression": info.motion_ranks[1], "coefficients": info.motion_ranks[2]},

@@ -39,8 +39,9 @@ pub struct AddedPerson {
 /// sequence `i` (an index into the model's expressions) or `None` to classify it (Eq. 17).
 /// Each type may be performed at most once.
 ///
-/// The new person's cells for types they did not perform take the training persons' mean timing
-/// curve and frame count, and a fit error of zero (there is nothing to compare with).
+/// The new person's cells for types they did not perform take the mean timing curve and frame
+/// count of the training persons who performed the type, a fit error of zero (there is nothing to
+/// compare with), and are marked filled ([`Model::observed`]).
 pub fn add_person(
     model: &Model,
     name: &str,
@@ -81,14 +82,22 @@ pub fn add_person(
             new.timing.push(observed.sequences[i].timing());
             new.frame_counts.push(observed.sequences[i].frames);
         } else {
-            let curves: Vec<(&TimingCurve, f64)> =
-                (0..persons).map(|p| (model.timing(p, j), 1.0)).collect();
+            // The persons who performed type j (a training grid has at least one).
+            let performed: Vec<usize> = (0..persons).filter(|&p| model.observed(p, j)).collect();
+            let curves: Vec<(&TimingCurve, f64)> = performed
+                .iter()
+                .map(|&p| (model.timing(p, j), 1.0))
+                .collect();
             new.timing.push(TimingCurve::blend(&curves, samples));
-            let mean = (0..persons).map(|p| model.frame_count(p, j)).sum::<usize>() as f64
-                / persons as f64;
+            let mean = performed
+                .iter()
+                .map(|&p| model.frame_count(p, j))
+                .sum::<usize>() as f64
+                / performed.len().max(1) as f64;
             new.frame_counts.push((mean.round() as usize).max(2));
         }
         new.fit.push(FitError::default());
+        new.observed.push(types.contains(&j));
     }
     let mut fit = Vec::with_capacity(types.len());
     for (s, &j) in sequences.iter().zip(&types) {

@@ -41,7 +41,10 @@ use std::path::{Path, PathBuf};
 use nalgebra::{DMatrix, Vector3};
 use rayon::prelude::*;
 
-use crate::align::{POSE_VERTICES, Track, onto_canonical, person_neutral, stride_for, track};
+use crate::align::{
+    POSE_VERTICES, Rigid, Track, onto_canonical, person_neutral, stride_for, track,
+};
+use crate::config::TrainConfig;
 use crate::dataset::{MIN_FRAMES, Sequence};
 use crate::decompose::Tucker;
 use crate::embed::{TimingCurve, phases};
@@ -164,47 +167,67 @@ pub fn observe(model: &Model, sequences: &[&Sequence]) -> Result<PersonObservati
         .par_iter()
         .zip(firsts.par_iter())
         .map(|(s, first)| {
-            let Track {
-                motion,
-                world_from_canonical,
-            } = track(s, &neutral, first, stride, config.align_iterations);
-            let phases = phases(
-                &motion,
-                s.frames.count,
-                neutral.len(),
-                config.phase_components,
-            );
-            let coefficients = model
-                .kernel
-                .fit(&phases, &motion, config.smoothing)
-                .map_err(|e| match e {
-                    Error::Numeric(m) => Error::Numeric(format!("{}: {m}", s.source.display())),
-                    other => other,
-                })?;
-            let head = head_coefficients(
-                &world_from_canonical,
-                pivot,
+            observe_sequence(
+                s,
+                &neutral,
+                first,
                 &model.kernel,
-                config.smoothing,
-            )?;
-            Ok(Observation {
-                source: s.source.clone(),
-                frames: s.frames.count,
-                // The phases as the model stores them (f32), as training keeps them.
-                phases: TimingCurve::new(&phases)
-                    .samples
-                    .iter()
-                    .map(|&u| f64::from(u))
-                    .collect(),
-                motion,
-                coefficients,
-                head,
-            })
+                config,
+                Some(pivot),
+                stride,
+            )
         })
         .collect::<Result<Vec<_>>>()?;
     Ok(PersonObservation {
         neutral,
         sequences: observed,
+    })
+}
+
+/// One sequence through the training stages: tracked onto `neutral` (canonical frame) from the
+/// warm start `first` (`canonical_from_world` of its first frame), embedded and mapped with
+/// `kernel` and `config`; its head track mapped about `pivot` (empty without one).
+pub(crate) fn observe_sequence(
+    s: &Sequence,
+    neutral: &[f32],
+    first: &Rigid,
+    kernel: &KernelSpace,
+    config: &TrainConfig,
+    pivot: Option<Vector3<f64>>,
+    stride: usize,
+) -> Result<Observation> {
+    let Track {
+        motion,
+        world_from_canonical,
+    } = track(s, neutral, first, stride, config.align_iterations);
+    let phases = phases(
+        &motion,
+        s.frames.count,
+        neutral.len(),
+        config.phase_components,
+    );
+    let coefficients = kernel
+        .fit(&phases, &motion, config.smoothing)
+        .map_err(|e| match e {
+            Error::Numeric(m) => Error::Numeric(format!("{}: {m}", s.source.display())),
+            other => other,
+        })?;
+    let head = match pivot {
+        Some(pivot) => head_coefficients(&world_from_canonical, pivot, kernel, config.smoothing)?,
+        None => Vec::new(),
+    };
+    Ok(Observation {
+        source: s.source.clone(),
+        frames: s.frames.count,
+        // The phases as the model stores them (f32), as training keeps them.
+        phases: TimingCurve::new(&phases)
+            .samples
+            .iter()
+            .map(|&u| f64::from(u))
+            .collect(),
+        motion,
+        coefficients,
+        head,
     })
 }
 
