@@ -10,8 +10,8 @@
 //! neutral face comes from the sequences they did perform; the decomposition fills the motion
 //! and head-motion cells they did not ([`crate::decompose::fill`], method
 //! [`TrainConfig::fill`]); a filled cell `(p, e)` takes the mean timing curve of the persons who
-//! performed `e`, and their mean frame count for `e` times `p`'s mean length ratio (`p`'s frame
-//! count over the expression's mean, averaged over `p`'s sequences). The model marks each
+//! performed `e`, and the frame count of a two-way multiplicative fit of the observed frame
+//! counts (person `p`'s pace times type `e`'s length, least squares on their logarithms). The model marks each
 //! cell observed or filled ([`Model::observed`]); training errors are measured on observed cells
 //! only. Every person and every type needs a sequence, and the sequences must link them all
 //! (the bipartite graph of persons and types whose edges are the sequences is connected):
@@ -29,7 +29,7 @@ use crate::align::{
 };
 use crate::config::TrainConfig;
 use crate::dataset::{Dataset, MIN_FRAMES, Sequence};
-use crate::decompose::fill::{FillOptions, FillReport, groups, hosvd_with_holes};
+use crate::decompose::fill::{FillOptions, FillReport, additive_values, groups, hosvd_with_holes};
 use crate::embed::{TimingCurve, phases};
 use crate::evaluate::reconstruction_error;
 use crate::geometry::geometry_model;
@@ -590,36 +590,27 @@ pub(crate) fn fill_metric(kernel: &KernelSpace) -> DMatrix<f64> {
 
 /// Per cell: an observed sequence's own timing curve and frame count; a filled cell `(p, e)`
 /// takes the mean timing curve of the persons who performed `e` (sampled at the longest
-/// sequence's frame count), and their mean frame count for `e` scaled by person `p`'s mean
-/// length ratio (`p`'s frames over the expression's mean, averaged over `p`'s sequences).
+/// sequence's frame count) and the frame count of a two-way multiplicative fit
+/// `n(p, e) = exp(a_p + b_e)`, least squares on the log frame counts of the observed cells (a
+/// person's pace times a type's length; [`additive_values`]).
 fn timing_and_frames(grid: &Grid<'_>, fits: &[Option<&CellFit>]) -> (Vec<TimingCurve>, Vec<usize>) {
     let (persons, x) = (grid.persons.len(), grid.expressions.len());
     let frames = |c: usize| grid.cells[c].map(|s| s.frames.count);
     let samples = (0..grid.cells.len()).filter_map(frames).max().unwrap_or(2);
-    let mean_frames: Vec<f64> = (0..x)
-        .map(|e| {
-            let counts: Vec<usize> = (0..persons).filter_map(|p| frames(p * x + e)).collect();
-            counts.iter().sum::<usize>() as f64 / counts.len().max(1) as f64
-        })
+    let logs: Vec<Option<f64>> = (0..grid.cells.len())
+        .map(|c| frames(c).map(|n| (n as f64).ln()))
         .collect();
-    let ratio: Vec<f64> = (0..persons)
-        .map(|p| {
-            let r: Vec<f64> = (0..x)
-                .filter_map(|e| Some(frames(p * x + e)? as f64 / mean_frames[e]))
-                .collect();
-            r.iter().sum::<f64>() / r.len().max(1) as f64
-        })
-        .collect();
+    let fitted = additive_values(&logs, persons, x);
     (0..grid.cells.len())
         .map(|c| {
             if let (Some(f), Some(n)) = (fits[c], frames(c)) {
                 return (f.timing.clone(), n);
             }
-            let (p, e) = (c / x, c % x);
+            let e = c % x;
             let curves: Vec<(&TimingCurve, f64)> = (0..persons)
                 .filter_map(|q| Some((&fits[q * x + e]?.timing, 1.0)))
                 .collect();
-            let n = (mean_frames[e] * ratio[p]).round() as usize;
+            let n = fitted[c].exp().round() as usize;
             (TimingCurve::blend(&curves, samples), n.max(MIN_FRAMES))
         })
         .unzip()
@@ -686,4 +677,193 @@ fn centroid(positions: &[f32]) -> Vector3<f64> {
         c += Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
     }
     c / n
+}
+
+#[cfg(test)]
+pub(crate) mod fixtures {
+    //! A small grid where persons differ by the amplitude of every expression: cell `(p, e)`
+    //! is `a_p w(τ) Δ_e` on person `p`'s neutral face, `a_p = 0.6 + 0.3 p`, the same envelope
+    //! `w(τ) = sin²(πτ)` for everyone (so phases agree), person-specific frame counts and neutral
+    //! shapes, and a small head turn that returns. Its coefficient tensor is, up to the fits,
+    //! `a_p C_e`: deviations from the expression means are rank 1 in persons.
+
+    use std::path::PathBuf;
+
+    use crate::dataset::{Dataset, Frames, Sequence};
+    use crate::mesh::Topology;
+
+    pub(crate) const VERTICES: usize = 400;
+
+    fn base() -> Vec<[f32; 3]> {
+        (0..VERTICES)
+            .map(|i| {
+                let a = i as f32 * 0.37;
+                let b = 0.2 + 2.7 * i as f32 / VERTICES as f32;
+                [
+                    8.0 * a.cos() * b.sin(),
+                    10.0 * b.cos(),
+                    9.0 * a.sin() * b.sin(),
+                ]
+            })
+            .collect()
+    }
+
+    /// Displacement of expression `e` at a vertex (smooth, each type its own region).
+    fn delta(e: usize, [x, y, z]: [f32; 3]) -> [f32; 3] {
+        let front = (z / 9.0).max(0.0);
+        match e % 4 {
+            0 => [0.0, front * (-y / 10.0).max(0.0), 0.2 * front],
+            1 => [0.0, 0.0, front * (y / 10.0).max(0.0)],
+            2 => [front * (x / 8.0).max(0.0), 0.3 * front, 0.0],
+            _ => [
+                0.2 * front * x / 8.0,
+                -0.5 * front,
+                0.4 * front * (y / 10.0).abs(),
+            ],
+        }
+    }
+
+    pub(crate) fn amplitude_grid(persons: usize, expressions: usize) -> Dataset {
+        let base = base();
+        let mut sequences = Vec::new();
+        for p in 0..persons {
+            let amplitude = 0.6 + 0.3 * p as f32;
+            let neutral: Vec<[f32; 3]> = base
+                .iter()
+                .map(|&[x, y, z]| [x * (1.0 + 0.03 * p as f32), y, z * (1.0 - 0.02 * p as f32)])
+                .collect();
+            let frames = 30 + 5 * p;
+            for e in 0..expressions {
+                let mut positions = Vec::with_capacity(frames * VERTICES * 3);
+                for t in 0..frames {
+                    let tau = t as f32 / (frames - 1) as f32;
+                    let w = amplitude * (std::f32::consts::PI * tau).sin().powi(2);
+                    let turn = 0.05 * (std::f32::consts::TAU * tau).sin();
+                    let (s, c) = turn.sin_cos();
+                    for (&n, &b) in neutral.iter().zip(&base) {
+                        let d = delta(e, b);
+                        let [x, y, z] = [n[0] + w * d[0], n[1] + w * d[1], n[2] + w * d[2]];
+                        positions.extend([c * x + s * z, y, -s * x + c * z]);
+                    }
+                }
+                sequences.push(Sequence {
+                    person: format!("p{p}"),
+                    expression: format!("e{e}"),
+                    fps: Some(30.0),
+                    source: PathBuf::from(format!("p{p}/e{e}")),
+                    frames: Frames {
+                        count: frames,
+                        vertex_count: VERTICES,
+                        positions,
+                    },
+                });
+            }
+        }
+        Dataset {
+            root: PathBuf::from("<amplitudes>"),
+            topology: Topology {
+                vertex_count: VERTICES,
+                faces: vec![vec![0, 1, 2]],
+            },
+            sequences,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Fill;
+
+    fn without(data: &Dataset, person: &str, expression: &str) -> Dataset {
+        let mut d = data.clone();
+        d.sequences
+            .retain(|s| !(s.person == person && s.expression == expression));
+        d
+    }
+
+    fn relative(a: &[f32], b: &[f32]) -> f64 {
+        let num: f64 = a.iter().zip(b).map(|(x, y)| f64::from(x - y).powi(2)).sum();
+        let den: f64 = b.iter().map(|y| f64::from(*y).powi(2)).sum();
+        (num / den).sqrt()
+    }
+
+    #[test]
+    fn a_grid_with_a_hole_trains_and_fills_it_closer_than_the_expression_mean() {
+        let data = fixtures::amplitude_grid(4, 3);
+        let config = TrainConfig::default();
+        let truth = train(&data, &config).unwrap().motion.cell(3, 1);
+        let holey = without(&data, "p3", "e1");
+        let (model, report) = train_with(&holey, &config, &|_| {}).unwrap();
+        let filled = report.filled.as_ref().expect("a cell was filled");
+        assert_eq!(filled.cells, [("p3".to_owned(), "e1".to_owned())]);
+        assert!(!model.observed(3, 1) && model.observed(3, 0) && model.observed(0, 1));
+        assert_eq!(
+            report.sequences.len(),
+            11,
+            "filled cells have no training error"
+        );
+        assert_eq!(model.fit_error(3, 1), FitError::default());
+        // Frames: p3's takes are all 45 frames long (a pace times a length fits them exactly).
+        assert_eq!(model.frame_count(3, 1), 45);
+        let low_rank = relative(&model.motion.cell(3, 1), &truth);
+        let mean_config = config.clone().with_fill(Fill::ExpressionMean, None);
+        let mean = train(&holey, &mean_config).unwrap();
+        let by_mean = relative(&mean.motion.cell(3, 1), &truth);
+        assert!(
+            low_rank < 0.1 && low_rank < 0.5 * by_mean,
+            "low-rank fill {low_rank} vs expression mean {by_mean} ({:?})",
+            filled.motion
+        );
+    }
+
+    #[test]
+    fn a_complete_grid_reports_nothing_filled() {
+        let data = fixtures::amplitude_grid(3, 2);
+        let (model, report) = train_with(&data, &TrainConfig::default(), &|_| {}).unwrap();
+        assert!(report.filled.is_none());
+        assert!(model.observed.iter().all(|&o| o));
+    }
+
+    #[test]
+    fn grids_that_cannot_train_say_what_is_missing() {
+        // p0, p1 did e0 only; p2 did e1 only: two groups that nothing links.
+        let mut data = fixtures::amplitude_grid(3, 2);
+        data.sequences
+            .retain(|s| (s.person == "p2") == (s.expression == "e1"));
+        let err = train(&data, &TrainConfig::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("2 groups")
+                && err.contains("{p0, p1} x {e0}")
+                && err.contains("{p2} x {e1}"),
+            "{err}"
+        );
+        // A person or type left without a sequence (as a held-out set can leave them).
+        let data = fixtures::amplitude_grid(2, 2);
+        let persons = data.persons();
+        let mut expressions = data.expressions();
+        expressions.push("e9".into());
+        let err = cell_grid(&data, &persons, &expressions)
+            .err()
+            .expect("an expression without a sequence")
+            .to_string();
+        assert!(err.contains("expression e9"), "{err}");
+        let mut persons = persons;
+        persons.push("zoe".into());
+        let err = cell_grid(&data, &persons, &data.expressions())
+            .err()
+            .expect("a person without a sequence")
+            .to_string();
+        assert!(err.contains("zoe") && err.contains("every person"), "{err}");
+        // A cell present twice stays an error.
+        let mut data = fixtures::amplitude_grid(2, 2);
+        let again = data.sequences[0].clone();
+        data.sequences.push(again);
+        let err = train(&data, &TrainConfig::default())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("two sequences for p0 / e0"), "{err}");
+    }
 }

@@ -369,3 +369,93 @@ pub fn crossval_cells(
         samples: n,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::train::{fixtures, train};
+
+    #[test]
+    fn a_fold_scores_what_training_without_the_cell_fills() {
+        // Person 1's cell: the fold refits only person 1, and its filled cell must be the one
+        // that training from scratch on the dataset without the cell makes.
+        let data = fixtures::amplitude_grid(4, 3);
+        let config = CellsConfig {
+            hold_out: Some(vec![("p1".into(), "e2".into())]),
+            ..CellsConfig::default()
+        };
+        let r = crossval_cells(&data, &config, &|_| {}).unwrap();
+        assert_eq!(r.cells.len(), 1);
+        let mut without = data.clone();
+        without
+            .sequences
+            .retain(|s| !(s.person == "p1" && s.expression == "e2"));
+        let model = train(&without, &config.train).unwrap();
+
+        let grid = cell_grid(&data, &data.persons(), &data.expressions()).unwrap();
+        let kernel = model.kernel_space().clone();
+        let fits = fit_grid(
+            &grid,
+            &kernel,
+            &config.train,
+            &|_| {},
+            &mut StageTimes::default(),
+        )
+        .unwrap();
+        let c = 3 + 2;
+        // The real take as the fold sees it (onto person 1's neutral face without the cell).
+        let (neutral, _) =
+            refit_person(&grid.without(c), 1, &fits.canonical, &kernel, &config.train).unwrap();
+        let stride = stride_for(fixtures::VERTICES, POSE_VERTICES);
+        let real = observe_sequence(
+            grid.cells[c].unwrap(),
+            &neutral,
+            &fits.firsts[c].unwrap(),
+            &kernel,
+            &config.train,
+            None,
+            stride,
+        )
+        .unwrap();
+        let predicted = model.motion_decomposition().cell(1, 2);
+        let want = error_at_phases(&real, |u, out| {
+            evaluate_into(&predicted, &kernel.psi(u), None, out);
+        });
+        let got = r.cells[0].fill(Fill::LowRank).unwrap();
+        assert!(
+            (got - want).abs() < 1e-9 * want,
+            "fold {got} vs training without the cell {want}"
+        );
+        // And on this grid (amplitudes differ), the fill beats the other persons' mean.
+        let cell = &r.cells[0];
+        assert!(got < cell.mean, "{cell:?}");
+        assert!(cell.floor < got, "{cell:?}");
+    }
+
+    #[test]
+    fn every_removable_cell_is_held_out_and_the_rest_are_named() {
+        // p2 performed only e0: that cell is p2's only one and stays in.
+        let mut data = fixtures::amplitude_grid(3, 2);
+        data.sequences
+            .retain(|s| !(s.person == "p2" && s.expression == "e1"));
+        let r = crossval_cells(&data, &CellsConfig::default(), &|_| {}).unwrap();
+        let held: Vec<String> = r
+            .cells
+            .iter()
+            .map(|c| format!("{}/{}", c.person, c.expression))
+            .collect();
+        assert_eq!(held, ["p0/e0", "p0/e1", "p1/e0", "p1/e1"]);
+        assert_eq!(r.kept, ["p2/e0"]);
+        let config = CellsConfig {
+            hold_out: Some(vec![("p2".into(), "e0".into())]),
+            ..CellsConfig::default()
+        };
+        let err = crossval_cells(&data, &config, &|_| {})
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("cannot hold out p2/e0") && err.contains("no sequence of p2"),
+            "{err}"
+        );
+    }
+}

@@ -528,6 +528,17 @@ fn expression_mean(t: &mut [Vec<f64>], known: &[bool], persons: usize, expressio
     }
 }
 
+/// The additive fill of a grid of numbers (`None`: missing): the least-squares fit
+/// `a_p + b_e` of the known values, as [`Fill::Additive`] does for cells. The grid must be
+/// [`fillable`].
+#[must_use]
+pub fn additive_values(values: &[Option<f64>], persons: usize, expressions: usize) -> Vec<f64> {
+    let known: Vec<bool> = values.iter().map(Option::is_some).collect();
+    let mut t: Vec<Vec<f64>> = values.iter().map(|v| vec![v.unwrap_or(0.0)]).collect();
+    additive(&mut t, &known, persons, expressions);
+    t.into_iter().map(|v| v[0]).collect()
+}
+
 /// The least-squares fit `a_p + b_e` of the known cells by alternating means; fills the rest.
 fn additive(
     t: &mut [Vec<f64>],
