@@ -1,6 +1,7 @@
 //! facegen-core's integration tests, one binary: the public API on the demo data
 //! (`facegen-demo`), with the demo model trained once for all of them ([`facegen_demo::trained`]).
 
+mod cells;
 mod crossval;
 mod estimate;
 mod gltf_export;
