@@ -51,6 +51,8 @@ pub struct Model {
     pub(crate) timing: Vec<TimingCurve>,
     pub(crate) frame_counts: Vec<usize>,
     pub(crate) fit: Vec<FitError>,
+    /// Per cell: whether training had a sequence for it (false: filled by the decomposition).
+    pub(crate) observed: Vec<bool>,
     pub(crate) fps: f32,
     /// Per cell (p * X + e): frames per second of the training sequence, where it said.
     pub(crate) cell_fps: Vec<Option<f32>>,
@@ -85,7 +87,7 @@ pub struct ModelInfo {
     pub fps: f32,
     /// Frame count of each training sequence, per cell (p * X + e).
     pub frame_counts: Vec<usize>,
-    /// Training reconstruction error per cell, in the data's units.
+    /// Training reconstruction error per cell, in the data's units (zero for a filled cell).
     pub fit: Vec<FitError>,
     /// What one unit of the positions is (`m`, `cm`, `mm`); `null`: unknown (the data did not
     /// say, or a model file written before units were recorded).
@@ -96,6 +98,11 @@ pub struct ModelInfo {
     /// per-cell rates, which read as `null` for every cell.
     #[serde(default)]
     pub cell_fps: Vec<Option<f32>>,
+    /// Per cell (p * X + e): whether training had a sequence for it; false where the
+    /// decomposition filled it. Empty in files written before missing cells were allowed,
+    /// which read as all observed.
+    #[serde(default)]
+    pub observed: Vec<bool>,
 }
 
 impl Model {
@@ -192,10 +199,18 @@ impl Model {
         self.frame_counts[p * self.expressions.len() + e]
     }
 
-    /// Training reconstruction error of person `p` performing expression `e`.
+    /// Training reconstruction error of person `p` performing expression `e` (zero where the
+    /// cell was filled: see [`Model::observed`]).
     #[must_use]
     pub fn fit_error(&self, p: usize, e: usize) -> FitError {
         self.fit[p * self.expressions.len() + e]
+    }
+
+    /// Whether training had a sequence of person `p` performing expression `e` (false: the
+    /// decomposition filled the cell from the others).
+    #[must_use]
+    pub fn observed(&self, p: usize, e: usize) -> bool {
+        self.observed[p * self.expressions.len() + e]
     }
 
     /// The motion decomposition (style vectors = rows of `style`, expression vectors = rows of
@@ -235,6 +250,7 @@ impl Model {
             fit: self.fit.clone(),
             units: self.units,
             cell_fps: self.cell_fps.clone(),
+            observed: self.observed.clone(),
         }
     }
 
@@ -510,7 +526,8 @@ impl Model {
             && timing.len() == cells
             && info.frame_counts.len() == cells
             && cell_fps.len() == cells
-            && info.fit.len() == cells;
+            && info.fit.len() == cells
+            && (info.observed.is_empty() || info.observed.len() == cells);
         if !consistent {
             return Err(bad(
                 "tensor sizes do not match the persons, expressions and vertices in the header"
@@ -533,6 +550,11 @@ impl Model {
             timing,
             frame_counts: info.frame_counts,
             fit: info.fit,
+            observed: if info.observed.is_empty() {
+                vec![true; cells]
+            } else {
+                info.observed
+            },
             fps: info.fps,
             cell_fps,
             units: info.units,

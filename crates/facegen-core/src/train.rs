@@ -5,25 +5,38 @@
 //! Sequences are processed in parallel and one at a time each: a sequence's aligned motion
 //! lives only while its coefficients are fitted, so peak memory stays near the dataset's size
 //! plus the coefficient tensor.
+//!
+//! **Missing cells.** The persons need not all perform every expression type. A person's
+//! neutral face comes from the sequences they did perform; the decomposition fills the motion
+//! and head-motion cells they did not ([`crate::decompose::fill`], method
+//! [`TrainConfig::fill`]); a filled cell `(p, e)` takes the mean timing curve of the persons who
+//! performed `e`, and the frame count of a two-way multiplicative fit of the observed frame
+//! counts (person `p`'s pace times type `e`'s length, least squares on their logarithms). The model marks each
+//! cell observed or filled ([`Model::observed`]); training errors are measured on observed cells
+//! only. Every person and every type needs a sequence, and the sequences must link them all
+//! (the bipartite graph of persons and types whose edges are the sequences is connected):
+//! otherwise the error names what is missing or the groups that nothing links.
 
+use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use nalgebra::Vector3;
+use nalgebra::{DMatrix, Vector3};
 use rayon::prelude::*;
 
 use crate::align::{
     POSE_VERTICES, Rigid, Track, despike, onto_canonical, person_neutral, stride_for, track,
 };
 use crate::config::TrainConfig;
-use crate::dataset::{Dataset, Sequence};
-use crate::decompose::hosvd;
+use crate::dataset::{Dataset, MIN_FRAMES, Sequence};
+use crate::decompose::fill::{FillOptions, FillReport, additive_values, groups, hosvd_with_holes};
 use crate::embed::{TimingCurve, phases};
 use crate::evaluate::reconstruction_error;
 use crate::geometry::geometry_model;
 use crate::head::{estimate_pivot, head_coefficients};
 use crate::kernel::KernelSpace;
-use crate::mesh::Neighbours;
+use crate::map::cycle_gram;
+use crate::mesh::{Neighbours, Topology};
 use crate::model::{FitError, Model};
 use crate::{Error, Result};
 
@@ -65,8 +78,11 @@ pub struct StageTimes {
 pub struct TrainReport {
     pub times: StageTimes,
     /// Reconstruction error of each training sequence (world coordinates, head motion
-    /// included), in the data's units.
+    /// included), in the data's units; filled cells have no sequence and are not listed.
     pub sequences: Vec<SequenceFit>,
+    /// The cells that had no sequence and how they were filled (`None`: the grid was
+    /// complete).
+    pub filled: Option<FilledCells>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -79,13 +95,22 @@ pub struct SequenceFit {
     pub glitches: usize,
 }
 
+/// The cells of the grid that had no sequence, filled by the decomposition.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilledCells {
+    /// `(person, expression)` of each filled cell, in cell order.
+    pub cells: Vec<(String, String)>,
+    /// How the motion and the head-motion tensors were filled.
+    pub motion: FillReport,
+    pub head: FillReport,
+}
+
 /// Trains a model with `config` on every sequence of `dataset`.
 pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<Model> {
     train_with(dataset, config, &|_| {}).map(|(m, _)| m)
 }
 
 /// [`train`] with progress reports and a report of timings and training errors.
-#[allow(clippy::too_many_lines)] // the stages in the paper's order, one after the other
 pub fn train_with(
     dataset: &Dataset,
     config: &TrainConfig,
@@ -93,31 +118,300 @@ pub fn train_with(
 ) -> Result<(Model, TrainReport)> {
     let start = Instant::now();
     config.validate()?;
-    let persons = dataset.persons();
-    let expressions = dataset.expressions();
-    let grid = cell_grid(dataset, &persons, &expressions)?;
-    let vertices = dataset.topology.vertex_count;
+    let grid = cell_grid(dataset, &dataset.persons(), &dataset.expressions())?;
+    let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width)
+        .with_drift(config.drift);
+    let mut times = StageTimes::default();
+    let fits = fit_grid(&grid, &kernel, config, progress, &mut times)?;
+
+    let t_dec = Instant::now();
+    let fps = dataset.sequences.iter().find_map(|s| s.fps).unwrap_or(30.0);
+    let cell_fits: Vec<Option<&CellFit>> = fits.cells.iter().map(Option::as_ref).collect();
+    let (mut model, filled) = assemble(
+        &grid,
+        &fits.canonical,
+        &fits.neutrals,
+        &cell_fits,
+        kernel,
+        config,
+        fps,
+    )?;
+    drop(cell_fits);
+    let glitches: Vec<usize> = fits
+        .cells
+        .iter()
+        .map(|f| f.as_ref().map_or(0, |f| f.glitches))
+        .collect();
+    drop(fits);
+    model.units = dataset.units;
+    model.cell_fps = cell_rates(&grid);
+    times.decompose = t_dec.elapsed();
+    progress(Progress {
+        stage: Stage::Decompose,
+        done: 1,
+        total: 1,
+    });
+
+    // Stage 4: how well the model reproduces each training sequence (filled cells have none).
+    let t_eval = Instant::now();
+    let observed: Vec<(usize, &Sequence)> = grid
+        .cells
+        .iter()
+        .enumerate()
+        .filter_map(|(c, s)| Some((c, (*s)?)))
+        .collect();
+    let x = grid.expressions.len();
+    let errors = observed
+        .iter()
+        .map(|&(c, s)| reconstruction_error(&model, c / x, c % x, s))
+        .collect::<Result<Vec<_>>>()?;
+    for (&(c, _), e) in observed.iter().zip(&errors) {
+        model.fit[c] = *e;
+    }
+    times.evaluate = t_eval.elapsed();
+    progress(Progress {
+        stage: Stage::Evaluate,
+        done: 1,
+        total: 1,
+    });
+    times.total = start.elapsed();
+
+    let sequences = observed
+        .iter()
+        .zip(errors)
+        .map(|(&(c, s), error)| SequenceFit {
+            person: grid.persons[c / x].clone(),
+            expression: grid.expressions[c % x].clone(),
+            frames: s.frames.count,
+            error,
+            glitches: glitches[c],
+        })
+        .collect();
+    Ok((
+        model,
+        TrainReport {
+            times,
+            sequences,
+            filled,
+        },
+    ))
+}
+
+/// The dataset's sequences as a persons x expressions grid (cell `p * X + e`), `None` where a
+/// person did not perform an expression.
+pub(crate) struct Grid<'a> {
+    pub persons: Vec<String>,
+    pub expressions: Vec<String>,
+    pub cells: Vec<Option<&'a Sequence>>,
+    pub topology: &'a Topology,
+    /// The dataset's folder (for messages).
+    pub root: PathBuf,
+}
+
+impl<'a> Grid<'a> {
+    /// Which cells have a sequence.
+    pub fn observed(&self) -> Vec<bool> {
+        self.cells.iter().map(Option::is_some).collect()
+    }
+
+    /// Person `p`'s sequences, in expression order.
+    pub fn row(&self, p: usize) -> Vec<&'a Sequence> {
+        let x = self.expressions.len();
+        self.cells[p * x..(p + 1) * x]
+            .iter()
+            .flatten()
+            .copied()
+            .collect()
+    }
+
+    /// The same grid without cell `c`.
+    pub fn without(&self, c: usize) -> Self {
+        let mut cells = self.cells.clone();
+        cells[c] = None;
+        Self {
+            persons: self.persons.clone(),
+            expressions: self.expressions.clone(),
+            cells,
+            topology: self.topology,
+            root: self.root.clone(),
+        }
+    }
+
+    /// `person/expression` of cell `c`.
+    pub fn name(&self, c: usize) -> String {
+        let x = self.expressions.len();
+        format!("{}/{}", self.persons[c / x], self.expressions[c % x])
+    }
+
+    /// Checks that the grid can be trained: every person and every expression type has a
+    /// sequence, and the sequences link them all (otherwise nothing relates one group's style
+    /// or expression to another's, and the missing cells cannot be filled).
+    pub fn check_trainable(&self) -> Result<()> {
+        let (persons, expressions) = (self.persons.len(), self.expressions.len());
+        let observed = self.observed();
+        let root = self.root.display();
+        let groups = groups(&observed, persons, expressions);
+        let lonely_persons: Vec<&str> = groups
+            .iter()
+            .filter(|g| g.1.is_empty())
+            .flat_map(|g| g.0.iter().map(|&p| self.persons[p].as_str()))
+            .collect();
+        if !lonely_persons.is_empty() {
+            return Err(Error::Dataset(format!(
+                "{root}: no sequence of {} is left to train on; every person needs at least one",
+                lonely_persons.join(", ")
+            )));
+        }
+        let lonely_expressions: Vec<&str> = groups
+            .iter()
+            .filter(|g| g.0.is_empty())
+            .flat_map(|g| g.1.iter().map(|&e| self.expressions[e].as_str()))
+            .collect();
+        if !lonely_expressions.is_empty() {
+            return Err(Error::Dataset(format!(
+                "{root}: no sequence of expression {} is left to train on; every expression type needs at least one",
+                lonely_expressions.join(", ")
+            )));
+        }
+        if groups.len() > 1 {
+            let described: Vec<String> = groups
+                .iter()
+                .map(|(ps, es)| {
+                    let names = |idx: &[usize], labels: &[String]| {
+                        idx.iter()
+                            .map(|&i| labels[i].as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    };
+                    format!(
+                        "{{{}}} x {{{}}}",
+                        names(ps, &self.persons),
+                        names(es, &self.expressions)
+                    )
+                })
+                .collect();
+            return Err(Error::Dataset(format!(
+                "{root}: the sequences fall into {} groups that share no person and no expression type, \
+                 so nothing links their styles and expressions: {}; add a sequence of a person of one group \
+                 performing an expression of another",
+                groups.len(),
+                described.join("; ")
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The dataset's sequences in a grid over `persons` x `expressions` (labels of the dataset):
+/// at most one sequence per cell, every sequence on the topology with enough frames, and a
+/// grid that can be trained ([`Grid::check_trainable`]).
+pub(crate) fn cell_grid<'a>(
+    dataset: &'a Dataset,
+    persons: &[String],
+    expressions: &[String],
+) -> Result<Grid<'a>> {
+    if dataset.sequences.is_empty() {
+        return Err(Error::Dataset(format!(
+            "{}: no sequences to train on",
+            dataset.root.display()
+        )));
+    }
+    let mut cells = Vec::with_capacity(persons.len() * expressions.len());
+    for p in persons {
+        for e in expressions {
+            let mut found = dataset
+                .sequences
+                .iter()
+                .filter(|s| &s.person == p && &s.expression == e);
+            match (found.next(), found.next()) {
+                (Some(a), Some(b)) => {
+                    return Err(Error::Dataset(format!(
+                        "two sequences for {p} / {e}: {} and {}",
+                        a.source.display(),
+                        b.source.display()
+                    )));
+                }
+                (found, _) => cells.push(found),
+            }
+        }
+    }
+    for s in &dataset.sequences {
+        if s.frames.vertex_count != dataset.topology.vertex_count {
+            return Err(Error::Dataset(format!(
+                "{}: {} vertices, the topology has {}",
+                s.source.display(),
+                s.frames.vertex_count,
+                dataset.topology.vertex_count
+            )));
+        }
+        if s.frames.count < MIN_FRAMES {
+            return Err(Error::Dataset(format!(
+                "{}: {} frames, at least {MIN_FRAMES} are needed",
+                s.source.display(),
+                s.frames.count
+            )));
+        }
+    }
+    let grid = Grid {
+        persons: persons.to_vec(),
+        expressions: expressions.to_vec(),
+        cells,
+        topology: &dataset.topology,
+        root: dataset.root.clone(),
+    };
+    grid.check_trainable()?;
+    Ok(grid)
+}
+
+/// Stages 1-2 of every observed cell.
+pub(crate) struct Fits {
+    /// The canonical frame's face (person 0's neutral face, in its own frame).
+    pub canonical: Vec<f32>,
+    /// Each person's neutral face in the canonical frame.
+    pub neutrals: Vec<Vec<f32>>,
+    /// Per cell; `None` where the grid has no sequence.
+    pub cells: Vec<Option<CellFit>>,
+    /// Per cell: `canonical_from_world` of the sequence's first frame (the warm start of its
+    /// track); `None` where the grid has no sequence.
+    pub firsts: Vec<Option<Rigid>>,
+}
+
+/// Stage 1 (each person's neutral face in the canonical frame: person 0's) and stage 2 (per
+/// observed sequence: head pose, motion, phase, GRBF coefficients).
+pub(crate) fn fit_grid(
+    grid: &Grid<'_>,
+    kernel: &KernelSpace,
+    config: &TrainConfig,
+    progress: &(dyn Fn(Progress) + Sync),
+    times: &mut StageTimes,
+) -> Result<Fits> {
+    let persons = grid.persons.len();
+    let vertices = grid
+        .cells
+        .iter()
+        .flatten()
+        .next()
+        .map_or(0, |s| s.frames.vertex_count);
     let stride = stride_for(vertices, POSE_VERTICES);
     let iters = config.align_iterations;
+    let neighbours = grid.topology.neighbours();
 
     // Stage 1: each person's neutral face in the canonical frame (person 0's first frame).
     let t_align = Instant::now();
-    let neutral_poses: Vec<(Vec<f32>, Vec<Rigid>)> = grid
+    let rows: Vec<Vec<&Sequence>> = (0..persons).map(|p| grid.row(p)).collect();
+    let neutral_poses: Vec<(Vec<f32>, Vec<Rigid>)> = rows
         .par_iter()
         .map(|row| person_neutral(row, stride, iters))
         .collect();
-    let canonical = &neutral_poses[0].0;
-    let mut neutrals = Vec::with_capacity(persons.len());
-    let mut person_frames = Vec::with_capacity(persons.len());
-    for (neutral, poses) in &neutral_poses {
-        let (n, frames) = onto_canonical(neutral, poses, canonical, stride, iters);
+    let canonical = neutral_poses[0].0.clone();
+    let mut neutrals = Vec::with_capacity(persons);
+    let mut firsts: Vec<Option<Rigid>> = vec![None; grid.cells.len()];
+    for (p, (neutral, poses)) in neutral_poses.iter().enumerate() {
+        let (n, frames) = onto_canonical(neutral, poses, &canonical, stride, iters);
         neutrals.push(n);
-        person_frames.push(frames);
+        place_row(grid, p, &frames, &mut firsts);
     }
-    let mut times = StageTimes {
-        align_cpu: t_align.elapsed(),
-        ..StageTimes::default()
-    };
+    times.align_cpu += t_align.elapsed();
     progress(Progress {
         stage: Stage::Align,
         done: 1,
@@ -125,20 +419,19 @@ pub fn train_with(
     });
 
     // Stage 2, per sequence: head pose of every frame, motion, phase, GRBF coefficients.
-    let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width)
-        .with_drift(config.drift);
-    let cells: Vec<(usize, usize)> = (0..persons.len())
-        .flat_map(|p| (0..expressions.len()).map(move |e| (p, e)))
+    let x = grid.expressions.len();
+    let observed: Vec<usize> = (0..grid.cells.len())
+        .filter(|&c| grid.cells[c].is_some())
         .collect();
-    let neighbours = dataset.topology.neighbours();
     let done = Mutex::new(0_usize);
-    let fitted: Vec<CellFit> = cells
+    let fitted: Vec<CellFit> = observed
         .par_iter()
-        .map(|&(p, e)| {
-            let fit = fit_sequence(
-                grid[p][e],
-                (&neutrals[p], &person_frames[p][e]),
-                &kernel,
+        .map(|&c| {
+            let fit = fit_cell(
+                grid,
+                c,
+                (&neutrals[c / x], &firsts),
+                kernel,
                 &neighbours,
                 config,
                 stride,
@@ -150,35 +443,140 @@ pub fn train_with(
             progress(Progress {
                 stage: Stage::Map,
                 done: *d,
-                total: cells.len(),
+                total: observed.len(),
             });
             fit
         })
         .collect::<Result<Vec<_>>>()?;
-    for f in &fitted {
+    let mut cells: Vec<Option<CellFit>> = (0..grid.cells.len()).map(|_| None).collect();
+    for (c, f) in observed.into_iter().zip(fitted) {
         times.align_cpu += f.align;
         times.embed_cpu += f.embed;
         times.map_cpu += f.map;
+        cells[c] = Some(f);
     }
+    Ok(Fits {
+        canonical,
+        neutrals,
+        cells,
+        firsts,
+    })
+}
 
-    // Stage 3: head-pose tracks about one pivot, then the three decompositions.
-    let t_dec = Instant::now();
-    let all_poses: Vec<Rigid> = fitted
+/// A person's neutral face (canonical frame) and the fits of their sequences, `(cell, fit)`.
+pub(crate) type PersonFits = (Vec<f32>, Vec<(usize, CellFit)>);
+
+/// Stages 1-2 again for person `p` of `grid` alone, onto an existing `canonical` face: their
+/// neutral face in the canonical frame and the fits of their sequences (`(cell, fit)`). Every
+/// other person's fits do not depend on `p`'s sequences, so a grid that differs from a fitted
+/// one only in row `p` needs only this.
+pub(crate) fn refit_person(
+    grid: &Grid<'_>,
+    p: usize,
+    canonical: &[f32],
+    kernel: &KernelSpace,
+    config: &TrainConfig,
+) -> Result<PersonFits> {
+    let row = grid.row(p);
+    let vertices = row.first().map_or(0, |s| s.frames.vertex_count);
+    let stride = stride_for(vertices, POSE_VERTICES);
+    let iters = config.align_iterations;
+    let (neutral, poses) = person_neutral(&row, stride, iters);
+    let (neutral, frames) = onto_canonical(&neutral, &poses, canonical, stride, iters);
+    let neighbours = grid.topology.neighbours();
+    let mut firsts: Vec<Option<Rigid>> = vec![None; grid.cells.len()];
+    place_row(grid, p, &frames, &mut firsts);
+    let x = grid.expressions.len();
+    let cells: Vec<usize> = (p * x..(p + 1) * x)
+        .filter(|&c| grid.cells[c].is_some())
+        .collect();
+    let fits = cells
+        .par_iter()
+        .map(|&c| {
+            fit_cell(
+                grid,
+                c,
+                (&neutral, &firsts),
+                kernel,
+                &neighbours,
+                config,
+                stride,
+            )
+            .map(|f| (c, f))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok((neutral, fits))
+}
+
+/// Puts row `p`'s first-frame poses (one per observed sequence, in expression order) at their
+/// cells.
+fn place_row(grid: &Grid<'_>, p: usize, frames: &[Rigid], firsts: &mut [Option<Rigid>]) {
+    let x = grid.expressions.len();
+    let observed = (p * x..(p + 1) * x).filter(|&c| grid.cells[c].is_some());
+    for (c, pose) in observed.zip(frames) {
+        firsts[c] = Some(*pose);
+    }
+}
+
+/// [`fit_sequence`] of cell `c`, given its person's neutral face and the first-frame poses.
+fn fit_cell(
+    grid: &Grid<'_>,
+    c: usize,
+    (neutral, firsts): (&[f32], &[Option<Rigid>]),
+    kernel: &KernelSpace,
+    neighbours: &Neighbours,
+    config: &TrainConfig,
+    stride: usize,
+) -> Result<CellFit> {
+    let (Some(sequence), Some(first)) = (grid.cells[c], firsts[c]) else {
+        return Err(Error::Numeric(format!(
+            "cell {} has no sequence to fit",
+            grid.name(c)
+        )));
+    };
+    fit_sequence(
+        sequence,
+        (neutral, &first),
+        kernel,
+        neighbours,
+        config,
+        stride,
+    )
+}
+
+/// Stage 3: head-pose tracks about one pivot, the three decompositions (filling the cells
+/// without a sequence), timing curves and frame counts: the model, with a zero fit error per
+/// cell (stage 4 measures it). `fits[c]` is `None` exactly where `grid` has no sequence.
+fn assemble(
+    grid: &Grid<'_>,
+    canonical: &[f32],
+    neutrals: &[Vec<f32>],
+    fits: &[Option<&CellFit>],
+    kernel: KernelSpace,
+    config: &TrainConfig,
+    fps: f32,
+) -> Result<(Model, Option<FilledCells>)> {
+    let (persons, x) = (grid.persons.len(), grid.expressions.len());
+    let all_poses: Vec<Rigid> = fits
         .iter()
+        .flatten()
         .flat_map(|f| f.world_from_canonical.iter().copied())
         .collect();
     let pivot = estimate_pivot(&all_poses, centroid(canonical));
     // The head keeps moving while the face holds still, so its track is mapped at normalized
     // time rather than at the face's phase.
-    let head_cells: Vec<Vec<f32>> = fitted
+    let head_cells: Vec<Option<Vec<f32>>> = fits
         .iter()
         .map(|f| {
-            head_coefficients(
-                &f.world_from_canonical,
-                pivot,
-                &kernel,
-                config.head_smoothing,
-            )
+            f.map(|f| {
+                head_coefficients(
+                    &f.world_from_canonical,
+                    pivot,
+                    &kernel,
+                    config.head_smoothing,
+                )
+            })
+            .transpose()
         })
         .collect::<Result<_>>()?;
     let ranks = [
@@ -186,141 +584,94 @@ pub fn train_with(
         config.expression_rank,
         config.coefficient_rank,
     ];
-    let motion_refs: Vec<&[f32]> = fitted.iter().map(|f| f.motion.as_slice()).collect();
-    let motion = hosvd(&motion_refs, persons.len(), expressions.len(), ranks)?;
-    let head_refs: Vec<&[f32]> = head_cells.iter().map(Vec::as_slice).collect();
-    let head = hosvd(&head_refs, persons.len(), expressions.len(), ranks)?;
-    let geometry = geometry_model(&neutrals, config.style_rank)?;
-    times.decompose = t_dec.elapsed();
-    progress(Progress {
-        stage: Stage::Decompose,
-        done: 1,
-        total: 1,
-    });
+    let motion_refs: Vec<Option<&[f32]>> = fits
+        .iter()
+        .map(|f| f.map(|f| f.motion.as_slice()))
+        .collect();
+    let metric = fill_metric(&kernel);
+    let fill = FillOptions {
+        method: config.fill,
+        ranks: config.fill_ranks,
+        metric: Some(&metric),
+    };
+    let (motion, motion_fill) = hosvd_with_holes(&motion_refs, persons, x, ranks, &fill)?;
+    let head_refs: Vec<Option<&[f32]>> = head_cells.iter().map(Option::as_deref).collect();
+    let (head, head_fill) = hosvd_with_holes(&head_refs, persons, x, ranks, &fill)?;
+    let geometry = geometry_model(neutrals, config.style_rank)?;
 
-    let fps = dataset.sequences.iter().find_map(|s| s.fps).unwrap_or(30.0);
-    let mut model = Model {
-        persons: persons.clone(),
-        expressions: expressions.clone(),
-        topology: dataset.topology.clone(),
+    let observed = grid.observed();
+    let (timing, frame_counts) = timing_and_frames(grid, fits);
+    let filled = (!motion_fill.filled.is_empty()).then(|| FilledCells {
+        cells: motion_fill
+            .filled
+            .iter()
+            .map(|&c| (grid.persons[c / x].clone(), grid.expressions[c % x].clone()))
+            .collect(),
+        motion: motion_fill,
+        head: head_fill,
+    });
+    let model = Model {
+        persons: grid.persons.clone(),
+        expressions: grid.expressions.clone(),
+        topology: grid.topology.clone(),
         config: config.clone(),
         kernel,
         motion,
         head,
         geometry,
         pivot: [pivot.x, pivot.y, pivot.z],
-        timing: fitted.iter().map(|f| f.timing.clone()).collect(),
-        frame_counts: cells
-            .iter()
-            .map(|&(p, e)| grid[p][e].frames.count)
-            .collect(),
-        fit: vec![FitError::default(); cells.len()],
+        timing,
+        frame_counts,
+        fit: vec![FitError::default(); observed.len()],
+        observed,
         fps,
-        cell_fps: cells.iter().map(|&(p, e)| grid[p][e].fps).collect(),
-        units: dataset.units,
+        cell_fps: vec![None; grid.cells.len()],
+        units: None,
     };
-    let glitches: Vec<usize> = fitted.iter().map(|f| f.glitches).collect();
-    drop(fitted);
-
-    // Stage 4: how well the model reproduces each training sequence.
-    let t_eval = Instant::now();
-    let errors = cells
-        .iter()
-        .map(|&(p, e)| reconstruction_error(&model, p, e, grid[p][e]))
-        .collect::<Result<Vec<_>>>()?;
-    model.fit.clone_from(&errors);
-    times.evaluate = t_eval.elapsed();
-    progress(Progress {
-        stage: Stage::Evaluate,
-        done: 1,
-        total: 1,
-    });
-    times.total = start.elapsed();
-
-    let sequences = cells
-        .iter()
-        .zip(errors)
-        .zip(glitches)
-        .map(|((&(p, e), error), glitches)| SequenceFit {
-            person: persons[p].clone(),
-            expression: expressions[e].clone(),
-            frames: grid[p][e].frames.count,
-            error,
-            glitches,
-        })
-        .collect();
-    Ok((model, TrainReport { times, sequences }))
+    Ok((model, filled))
 }
 
-/// The dataset's sequences as a persons x expressions grid; every cell must be filled once.
-fn cell_grid<'a>(
-    dataset: &'a Dataset,
-    persons: &[String],
-    expressions: &[String],
-) -> Result<Vec<Vec<&'a Sequence>>> {
-    if dataset.sequences.is_empty() {
-        return Err(Error::Dataset(format!(
-            "{}: no sequences to train on",
-            dataset.root.display()
-        )));
-    }
-    let mut missing = Vec::new();
-    let mut grid = Vec::with_capacity(persons.len());
-    for p in persons {
-        let mut row = Vec::with_capacity(expressions.len());
-        for e in expressions {
-            let mut found = dataset
-                .sequences
-                .iter()
-                .filter(|s| &s.person == p && &s.expression == e);
-            match (found.next(), found.next()) {
-                (Some(s), None) => row.push(s),
-                (Some(a), Some(b)) => {
-                    return Err(Error::Dataset(format!(
-                        "two sequences for {p} / {e}: {} and {}",
-                        a.source.display(),
-                        b.source.display()
-                    )));
-                }
-                (None, _) => missing.push(format!("{p}/{e}")),
+/// The inner product missing cells are filled in: the motion over one cycle
+/// ([`cycle_gram`], as Eq. 17 measures it in [`crate::estimate`]).
+pub(crate) fn fill_metric(kernel: &KernelSpace) -> DMatrix<f64> {
+    cycle_gram(kernel, 1024)
+}
+
+/// Per cell: an observed sequence's own timing curve and frame count; a filled cell `(p, e)`
+/// takes the mean timing curve of the persons who performed `e` (sampled at the longest
+/// sequence's frame count) and the frame count of a two-way multiplicative fit
+/// `n(p, e) = exp(a_p + b_e)`, least squares on the log frame counts of the observed cells (a
+/// person's pace times a type's length; [`additive_values`]).
+fn timing_and_frames(grid: &Grid<'_>, fits: &[Option<&CellFit>]) -> (Vec<TimingCurve>, Vec<usize>) {
+    let (persons, x) = (grid.persons.len(), grid.expressions.len());
+    let frames = |c: usize| grid.cells[c].map(|s| s.frames.count);
+    let samples = (0..grid.cells.len()).filter_map(frames).max().unwrap_or(2);
+    let logs: Vec<Option<f64>> = (0..grid.cells.len())
+        .map(|c| frames(c).map(|n| (n as f64).ln()))
+        .collect();
+    let fitted = additive_values(&logs, persons, x);
+    (0..grid.cells.len())
+        .map(|c| {
+            if let (Some(f), Some(n)) = (fits[c], frames(c)) {
+                return (f.timing.clone(), n);
             }
-        }
-        grid.push(row);
-    }
-    if !missing.is_empty() {
-        return Err(Error::Dataset(format!(
-            "{}: the person x expression grid has {} missing sequence(s): {}; every person needs every expression type",
-            dataset.root.display(),
-            missing.len(),
-            missing.join(", ")
-        )));
-    }
-    for s in &dataset.sequences {
-        if s.frames.vertex_count != dataset.topology.vertex_count {
-            return Err(Error::Dataset(format!(
-                "{}: {} vertices, the topology has {}",
-                s.source.display(),
-                s.frames.vertex_count,
-                dataset.topology.vertex_count
-            )));
-        }
-        if s.frames.count < 3 {
-            return Err(Error::Dataset(format!(
-                "{}: {} frames, at least 3 are needed",
-                s.source.display(),
-                s.frames.count
-            )));
-        }
-    }
-    Ok(grid)
+            let e = c % x;
+            let curves: Vec<(&TimingCurve, f64)> = (0..persons)
+                .filter_map(|q| Some((&fits[q * x + e]?.timing, 1.0)))
+                .collect();
+            let n = fitted[c].exp().round() as usize;
+            (TimingCurve::blend(&curves, samples), n.max(MIN_FRAMES))
+        })
+        .unzip()
 }
 
 /// One training sequence after stages 1-2 (Eq. 1-6), with the thread time each took.
-struct CellFit {
+pub(crate) struct CellFit {
     /// GRBF coefficients, K x 3V.
-    motion: Vec<f32>,
+    pub motion: Vec<f32>,
     world_from_canonical: Vec<Rigid>,
     timing: TimingCurve,
+    /// (frame, vertex) values replaced as tracker glitches ([`despike`]).
     glitches: usize,
     align: Duration,
     embed: Duration,
@@ -373,6 +724,22 @@ fn fit_sequence(
     })
 }
 
+/// Each cell's stated frame rate: its sequence's, and for a filled cell its person's where
+/// their sequences agree on one (`None` where nothing says).
+fn cell_rates(grid: &Grid<'_>) -> Vec<Option<f32>> {
+    let x = grid.expressions.len();
+    (0..grid.cells.len())
+        .map(|c| match grid.cells[c] {
+            Some(s) => s.fps,
+            None => {
+                let mut rates = grid.row(c / x).into_iter().map(|s| s.fps);
+                let first = rates.next().flatten();
+                rates.all(|r| r == first).then_some(first).flatten()
+            }
+        })
+        .collect()
+}
+
 fn centroid(positions: &[f32]) -> Vector3<f64> {
     let n = (positions.len() / 3).max(1) as f64;
     let mut c = Vector3::zeros();
@@ -380,4 +747,194 @@ fn centroid(positions: &[f32]) -> Vector3<f64> {
         c += Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
     }
     c / n
+}
+
+#[cfg(test)]
+pub(crate) mod fixtures {
+    //! A small grid where persons differ by the amplitude of every expression: cell `(p, e)`
+    //! is `a_p w(τ) Δ_e` on person `p`'s neutral face, `a_p = 0.6 + 0.3 p`, the same envelope
+    //! `w(τ) = sin²(πτ)` for everyone (so phases agree), person-specific frame counts and neutral
+    //! shapes, and a small head turn that returns. Its coefficient tensor is, up to the fits,
+    //! `a_p C_e`: deviations from the expression means are rank 1 in persons.
+
+    use std::path::PathBuf;
+
+    use crate::dataset::{Dataset, Frames, Sequence};
+    use crate::mesh::Topology;
+
+    pub(crate) const VERTICES: usize = 400;
+
+    fn base() -> Vec<[f32; 3]> {
+        (0..VERTICES)
+            .map(|i| {
+                let a = i as f32 * 0.37;
+                let b = 0.2 + 2.7 * i as f32 / VERTICES as f32;
+                [
+                    8.0 * a.cos() * b.sin(),
+                    10.0 * b.cos(),
+                    9.0 * a.sin() * b.sin(),
+                ]
+            })
+            .collect()
+    }
+
+    /// Displacement of expression `e` at a vertex (smooth, each type its own region).
+    fn delta(e: usize, [x, y, z]: [f32; 3]) -> [f32; 3] {
+        let front = (z / 9.0).max(0.0);
+        match e % 4 {
+            0 => [0.0, front * (-y / 10.0).max(0.0), 0.2 * front],
+            1 => [0.0, 0.0, front * (y / 10.0).max(0.0)],
+            2 => [front * (x / 8.0).max(0.0), 0.3 * front, 0.0],
+            _ => [
+                0.2 * front * x / 8.0,
+                -0.5 * front,
+                0.4 * front * (y / 10.0).abs(),
+            ],
+        }
+    }
+
+    pub(crate) fn amplitude_grid(persons: usize, expressions: usize) -> Dataset {
+        let base = base();
+        let mut sequences = Vec::new();
+        for p in 0..persons {
+            let amplitude = 0.6 + 0.3 * p as f32;
+            let neutral: Vec<[f32; 3]> = base
+                .iter()
+                .map(|&[x, y, z]| [x * (1.0 + 0.03 * p as f32), y, z * (1.0 - 0.02 * p as f32)])
+                .collect();
+            let frames = 30 + 5 * p;
+            for e in 0..expressions {
+                let mut positions = Vec::with_capacity(frames * VERTICES * 3);
+                for t in 0..frames {
+                    let tau = t as f32 / (frames - 1) as f32;
+                    let w = amplitude * (std::f32::consts::PI * tau).sin().powi(2);
+                    let turn = 0.05 * (std::f32::consts::TAU * tau).sin();
+                    let (s, c) = turn.sin_cos();
+                    for (&n, &b) in neutral.iter().zip(&base) {
+                        let d = delta(e, b);
+                        let [x, y, z] = [n[0] + w * d[0], n[1] + w * d[1], n[2] + w * d[2]];
+                        positions.extend([c * x + s * z, y, -s * x + c * z]);
+                    }
+                }
+                sequences.push(Sequence {
+                    person: format!("p{p}"),
+                    expression: format!("e{e}"),
+                    fps: Some(30.0),
+                    source: PathBuf::from(format!("p{p}/e{e}")),
+                    frames: Frames {
+                        count: frames,
+                        vertex_count: VERTICES,
+                        positions,
+                    },
+                });
+            }
+        }
+        Dataset {
+            root: PathBuf::from("<amplitudes>"),
+            topology: Topology {
+                vertex_count: VERTICES,
+                faces: vec![vec![0, 1, 2]],
+            },
+            sequences,
+            units: None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Fill;
+
+    fn without(data: &Dataset, person: &str, expression: &str) -> Dataset {
+        let mut d = data.clone();
+        d.sequences
+            .retain(|s| !(s.person == person && s.expression == expression));
+        d
+    }
+
+    fn relative(a: &[f32], b: &[f32]) -> f64 {
+        let num: f64 = a.iter().zip(b).map(|(x, y)| f64::from(x - y).powi(2)).sum();
+        let den: f64 = b.iter().map(|y| f64::from(*y).powi(2)).sum();
+        (num / den).sqrt()
+    }
+
+    #[test]
+    fn a_grid_with_a_hole_trains_and_fills_it_closer_than_the_expression_mean() {
+        let data = fixtures::amplitude_grid(4, 3);
+        let config = TrainConfig::default();
+        let truth = train(&data, &config).unwrap().motion.cell(3, 1);
+        let holey = without(&data, "p3", "e1");
+        let (model, report) = train_with(&holey, &config, &|_| {}).unwrap();
+        let filled = report.filled.as_ref().expect("a cell was filled");
+        assert_eq!(filled.cells, [("p3".to_owned(), "e1".to_owned())]);
+        assert!(!model.observed(3, 1) && model.observed(3, 0) && model.observed(0, 1));
+        assert_eq!(
+            report.sequences.len(),
+            11,
+            "filled cells have no training error"
+        );
+        assert_eq!(model.fit_error(3, 1), FitError::default());
+        // Frames: p3's takes are all 45 frames long (a pace times a length fits them exactly).
+        assert_eq!(model.frame_count(3, 1), 45);
+        let low_rank = relative(&model.motion.cell(3, 1), &truth);
+        let mean_config = config.clone().with_fill(Fill::ExpressionMean, None);
+        let mean = train(&holey, &mean_config).unwrap();
+        let by_mean = relative(&mean.motion.cell(3, 1), &truth);
+        assert!(
+            low_rank < 0.1 && low_rank < 0.5 * by_mean,
+            "low-rank fill {low_rank} vs expression mean {by_mean} ({:?})",
+            filled.motion
+        );
+    }
+
+    #[test]
+    fn a_complete_grid_reports_nothing_filled() {
+        let data = fixtures::amplitude_grid(3, 2);
+        let (model, report) = train_with(&data, &TrainConfig::default(), &|_| {}).unwrap();
+        assert!(report.filled.is_none());
+        assert!(model.observed.iter().all(|&o| o));
+    }
+
+    #[test]
+    fn grids_that_cannot_train_say_what_is_missing() {
+        // p0, p1 did e0 only; p2 did e1 only: two groups that nothing links.
+        let mut data = fixtures::amplitude_grid(3, 2);
+        data.sequences
+            .retain(|s| (s.person == "p2") == (s.expression == "e1"));
+        let err = train(&data, &TrainConfig::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("2 groups")
+                && err.contains("{p0, p1} x {e0}")
+                && err.contains("{p2} x {e1}"),
+            "{err}"
+        );
+        // A person or type left without a sequence (as a held-out set can leave them).
+        let data = fixtures::amplitude_grid(2, 2);
+        let persons = data.persons();
+        let mut expressions = data.expressions();
+        expressions.push("e9".into());
+        let err = cell_grid(&data, &persons, &expressions)
+            .err()
+            .expect("an expression without a sequence")
+            .to_string();
+        assert!(err.contains("expression e9"), "{err}");
+        let mut persons = persons;
+        persons.push("zoe".into());
+        let err = cell_grid(&data, &persons, &data.expressions())
+            .err()
+            .expect("a person without a sequence")
+            .to_string();
+        assert!(err.contains("zoe") && err.contains("every person"), "{err}");
+        // A cell present twice stays an error.
+        let mut data = fixtures::amplitude_grid(2, 2);
+        let again = data.sequences[0].clone();
+        data.sequences.push(again);
+        let err = train(&data, &TrainConfig::default())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("two sequences for p0 / e0"), "{err}");
+    }
 }

@@ -40,9 +40,10 @@ pub struct AddedPerson {
 /// sequence `i` (an index into the model's expressions) or `None` to classify it (Eq. 17).
 /// Each type may be performed at most once.
 ///
-/// The new person's cells for types they did not perform take the training persons' mean timing
-/// curve and mean length in seconds (at the person's frame rate: their sequences' stated rate,
-/// else the model's), and a fit error of zero (there is nothing to compare with).
+/// The new person's cells for types they did not perform take the mean timing curve and mean
+/// length in seconds of the training persons who performed the type (at the person's frame rate:
+/// their sequences' stated rate, else the model's), a fit error of zero (there is nothing to
+/// compare with), and are marked filled ([`Model::observed`]).
 pub fn add_person(
     model: &Model,
     name: &str,
@@ -87,16 +88,24 @@ pub fn add_person(
             new.frame_counts.push(observed.sequences[i].frames);
             new.cell_fps.push(sequences[i].fps.or(stated));
         } else {
-            let curves: Vec<(&TimingCurve, f64)> =
-                (0..persons).map(|p| (model.timing(p, j), 1.0)).collect();
+            // The persons who performed type j (a training grid has at least one).
+            let performed: Vec<usize> = (0..persons).filter(|&p| model.observed(p, j)).collect();
+            let curves: Vec<(&TimingCurve, f64)> = performed
+                .iter()
+                .map(|&p| (model.timing(p, j), 1.0))
+                .collect();
             new.timing.push(TimingCurve::blend(&curves, samples));
             // The mean length in seconds, at the person's rate.
-            let seconds =
-                (0..persons).map(|p| model.cell_seconds(p, j)).sum::<f64>() / persons as f64;
+            let seconds = performed
+                .iter()
+                .map(|&p| model.cell_seconds(p, j))
+                .sum::<f64>()
+                / performed.len().max(1) as f64;
             new.frame_counts.push(frames_for(seconds, person_fps));
             new.cell_fps.push(stated);
         }
         new.fit.push(FitError::default());
+        new.observed.push(types.contains(&j));
     }
     let mut fit = Vec::with_capacity(types.len());
     for (s, &j) in sequences.iter().zip(&types) {

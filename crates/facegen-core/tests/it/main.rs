@@ -2,6 +2,7 @@
 //! (`facegen-demo`), with the demo model trained once for all of them ([`facegen_demo::trained`]).
 
 mod capture;
+mod cells;
 mod crossval;
 mod estimate;
 mod gltf_export;
