@@ -217,13 +217,26 @@ fn bad_data_and_model_files_get_one_clear_error() {
     .unwrap();
     fails(&["info", s(&broken)], &["broken.facegen"]);
 
-    // A dataset with a missing (person, expression) cell names it.
+    // A dataset with a missing (person, expression) cell names it: since issue 9 it trains and
+    // names the cell it filled; one whose sequences no longer link every person and type is
+    // the error, and names the groups.
     let partial = dir.path().join("partial");
     ok(&["demo-data", s(&partial)]);
     std::fs::remove_file(partial.join("bruno").join("coy_flirtation.npy")).unwrap();
+    let filled = dir.path().join("partial.facegen");
+    let summary = ok(&["train", s(&partial), "-o", s(&filled)]);
+    assert!(summary.contains("bruno/coy_flirtation"), "{summary}");
+    for cell in [
+        "alice/soft_affection",
+        "bruno/soft_affection",
+        "chen/coy_flirtation",
+        "chen/devious_smirk",
+    ] {
+        std::fs::remove_file(partial.join(format!("{cell}.npy"))).unwrap();
+    }
     fails(
         &["train", s(&partial), "-o", s(&out)],
-        &["bruno/coy_flirtation"],
+        &["2 groups", "{chen} x {soft_affection}"],
     );
     // A sequence with another vertex count names the file.
     let other = dir.path().join("other");
