@@ -2,7 +2,7 @@
 //! load. Tolerances are in centimetres (the demo rig's unit).
 
 use facegen_core::mesh::vertex_errors;
-use facegen_core::{Dataset, Error, Mix, Model, Synthesis, TrainConfig, train};
+use facegen_core::{Dataset, Error, Mix, Model, Synthesis, TrainConfig, train_with};
 use facegen_demo::{DemoConfig, demo_dataset};
 
 /// The demo data and the model trained on it (once per test binary, [`facegen_demo::trained`]).
@@ -136,18 +136,29 @@ fn damaged_and_newer_model_files_are_clear_errors() {
 }
 
 #[test]
-fn missing_cells_are_listed() {
+fn missing_cells_are_filled_and_listed() {
     let mut data = demo_dataset(&DemoConfig::default());
     data.sequences
         .retain(|s| !(s.person == "bruno" && s.expression == "coy_flirtation"));
     data.sequences
         .retain(|s| !(s.person == "chen" && s.expression == "devious_smirk"));
-    let err = train(&data, &TrainConfig::default()).unwrap_err();
-    let msg = err.to_string();
-    assert!(
-        msg.contains("bruno/coy_flirtation") && msg.contains("chen/devious_smirk"),
-        "{msg}"
+    let (model, report) = train_with(&data, &TrainConfig::default(), &|_| {}).unwrap();
+    let filled = report.filled.expect("two cells were missing");
+    let named = |p: &str, e: &str| (p.to_owned(), e.to_owned());
+    assert_eq!(
+        filled.cells,
+        [
+            named("bruno", "coy_flirtation"),
+            named("chen", "devious_smirk")
+        ]
     );
+    assert_eq!(report.sequences.len(), 7, "only observed cells have a fit");
+    for (p, person) in model.persons().iter().enumerate() {
+        for (e, expression) in model.expressions().iter().enumerate() {
+            let missing = filled.cells.contains(&named(person, expression));
+            assert_eq!(model.observed(p, e), !missing, "{person}/{expression}");
+        }
+    }
 }
 
 #[test]
