@@ -6,7 +6,7 @@
 //! - **expression mean**: `ℬ̂(p, e) = mean_{q : (q, e) ∈ O} ℬ(q, e)`;
 //! - **additive**: `ℬ̂(p, e) = a_p + b_e`, the least-squares two-way fit over `O` (alternating
 //!   means from `a = 0`: the first sweep is the expression's mean plus the person's mean
-//!   offset over their observed expressions; sweeps repeat until the change is below 1e-12);
+//!   offset over their observed expressions; sweeps repeat until the change is below 1e-10);
 //! - **low-rank** (the default): EM imputation with a truncated Tucker model of each person's
 //!   deviation from the expression's mean. Start at the additive fill, then repeat: take the
 //!   completed tensor's expression means `b_e` and deviations `ℛ(p, e) = ℬ(p, e) - b_e`;
@@ -42,7 +42,8 @@
 //! has coordinates `y_c = Λ^{1/2} Qᵀ e_c`, an isometry: means, mode Grams and Tucker
 //! projections are the same on the `P x X x r` tensor of coordinates (`r ≤ O`), where the
 //! iterations and the rank choice run without touching the data (the rank choice on the leading
-//! [`CHOICE_DIMENSIONS`] coordinates, at most [`CHOICE_ITERATIONS`] iterations per trial). Each
+//! [`CHOICE_DIMENSIONS`] coordinates, each trial to [`CHOICE_TOLERANCE`] or at most
+//! [`CHOICE_ITERATIONS`] iterations). Each
 //! filled cell is then made once, as `Σ_o w_o ℬ(o)` with `w = Q Λ^{-1/2} y` (a second pass),
 //! and the completed tensor's raw Gram follows from the weights, so [`hosvd`] reads the data
 //! only once more (for its basis). A complete grid goes straight to [`hosvd`], bit for bit as
@@ -64,17 +65,19 @@ pub const TOLERANCE: f64 = 1e-7;
 /// Largest style or expression rank the rank choice tries.
 pub const MAX_FILL_RANK: usize = 8;
 /// At most this many observed cells are held out by the rank choice.
-pub const HELD_OUT_CELLS: usize = 24;
+pub const HELD_OUT_CELLS: usize = 16;
 /// The rank choice works on at most this many leading coordinates of the observed span.
-pub const CHOICE_DIMENSIONS: usize = 64;
-/// Iteration cap of each trial fill of the rank choice.
+pub const CHOICE_DIMENSIONS: usize = 32;
+/// Iteration cap and tolerance of each trial fill of the rank choice (it compares ranks; the
+/// final fill runs to [`TOLERANCE`]).
 pub const CHOICE_ITERATIONS: usize = 200;
+pub const CHOICE_TOLERANCE: f64 = 1e-5;
 /// Directions of the observed cells' span with eigenvalues below this fraction of the largest
 /// are dropped (they are rounding noise).
 const SPAN_EPS: f64 = 1e-12;
 /// Sweep cap and relative tolerance of the additive fit.
 const ADDITIVE_SWEEPS: usize = 1000;
-const ADDITIVE_TOLERANCE: f64 = 1e-12;
+const ADDITIVE_TOLERANCE: f64 = 1e-10;
 
 /// How a tensor's missing cells were filled.
 #[derive(Clone, Debug, PartialEq)]
@@ -258,7 +261,7 @@ pub fn hosvd_with_holes(
         expressions,
         method,
         ranks_used.map_or([persons, expressions], |r| r.0),
-        MAX_ITERATIONS,
+        (MAX_ITERATIONS, TOLERANCE),
     );
 
     // Each filled cell as weights over the observed cells; the completed tensor's raw Gram.
@@ -458,7 +461,7 @@ fn choose_ranks(
                         expressions,
                         Fill::LowRank,
                         ranks,
-                        CHOICE_ITERATIONS,
+                        (CHOICE_ITERATIONS, CHOICE_TOLERANCE),
                     );
                     trial[c]
                         .iter()
@@ -486,8 +489,8 @@ fn choose_ranks(
 }
 
 /// Fills the cells of `t` (coordinates, P * X rows) that are not `known`, in place, by
-/// `method` (`ranks`, `iterations`: the low-rank fill's). Returns the iterations and whether
-/// they converged.
+/// `method` (`ranks`, `(iterations, tolerance)`: the low-rank fill's). Returns the iterations
+/// and whether they converged.
 fn fill_coordinates(
     t: &mut [Vec<f64>],
     known: &[bool],
@@ -495,7 +498,7 @@ fn fill_coordinates(
     expressions: usize,
     method: Fill,
     ranks: [usize; 2],
-    iterations: usize,
+    stop: (usize, f64),
 ) -> (usize, bool) {
     match method {
         Fill::ExpressionMean => {
@@ -505,7 +508,7 @@ fn fill_coordinates(
         Fill::Additive => additive(t, known, persons, expressions),
         Fill::LowRank => {
             additive(t, known, persons, expressions);
-            low_rank(t, known, persons, expressions, ranks, iterations)
+            low_rank(t, known, persons, expressions, ranks, stop)
         }
     }
 }
@@ -616,7 +619,7 @@ fn low_rank(
     persons: usize,
     expressions: usize,
     [r1, r2]: [usize; 2],
-    iterations: usize,
+    (iterations, tolerance): (usize, f64),
 ) -> (usize, bool) {
     let cell = |p: usize, e: usize| p * expressions + e;
     let missing: Vec<usize> = (0..t.len()).filter(|&c| !known[c]).collect();
@@ -630,7 +633,7 @@ fn low_rank(
         .map(|c| dot64(&t[c], &t[c]))
         .sum::<f64>()
         / observed as f64;
-    let limit = TOLERANCE * TOLERANCE * observed_ms * missing.len() as f64;
+    let limit = tolerance * tolerance * observed_ms * missing.len() as f64;
     for iteration in 1..=iterations {
         // Expression means and deviations of the completed tensor.
         let means: Vec<Vec<f64>> = (0..expressions)
