@@ -120,7 +120,7 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
     );
     let units = model.units();
     if let Some(filled) = &report.filled {
-        print_filled(filled);
+        print_filled(filled, model.expressions());
     }
     println!(
         "reconstruction error per sequence (world coordinates, {}{}):",
@@ -159,7 +159,7 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
 }
 
 /// `filled 2 missing cells: D/surprise, K/coy` and how each tensor was filled.
-pub fn print_filled(filled: &FilledCells) {
+pub fn print_filled(filled: &FilledCells, expressions: &[String]) {
     let names: Vec<String> = filled
         .cells
         .iter()
@@ -171,61 +171,90 @@ pub fn print_filled(filled: &FilledCells) {
         if names.len() == 1 { "" } else { "s" },
         names.join(", ")
     );
-    println!("  motion:      {}", describe_fill(&filled.motion));
-    println!("  head motion: {}", describe_fill(&filled.head));
+    println!(
+        "  motion:      {}",
+        describe_fill(&filled.motion, expressions)
+    );
+    println!(
+        "  head motion: {}",
+        describe_fill(&filled.head, expressions)
+    );
 }
 
-/// `low-rank fill at ranks 2 x 3 (style x expression; chosen by leave-one-cell-out over 21
-/// cells, relative error 0.0123), 57 iterations`.
-fn describe_fill(r: &FillReport) -> String {
-    match (r.method, r.ranks) {
-        (Fill::LowRank, Some(([r1, r2], choice))) => format!(
-            "low-rank fill at ranks {r1} x {r2} (style x expression{}; {}), {} iteration{}{}",
-            match (r1, r2) {
-                (0, _) | (_, 0) => ": the expression mean",
-                _ if r.low_rank_is_additive() => ": the additive fill",
-                _ => "",
-            },
-            match choice {
-                RankChoice::Given => "as given".to_owned(),
-                RankChoice::HeldOut {
-                    relative_error,
-                    cells,
-                } => format!(
-                    "chosen by leave-one-cell-out over {cells} cells, relative error {relative_error:.4}"
-                ),
-                RankChoice::NothingToHoldOut => "no observed cell can be held out".to_owned(),
-            },
-            r.iterations,
-            if r.iterations == 1 { "" } else { "s" },
-            if r.converged { "" } else { " (not converged)" }
-        ),
-        (Fill::Additive, _) => format!(
+/// `low-rank fill at ranks 2 x 3 (style x expression; chosen by leave-one-cell-out over 5
+/// cells, relative error 0.0123), 57 iterations`, one such clause per filled expression type
+/// (`smile: ranks ...; frown: ranks ...`) where their ranks differ.
+fn describe_fill(r: &FillReport, expressions: &[String]) -> String {
+    match r.method {
+        Fill::LowRank if !r.ranks.is_empty() => {
+            let clause = |&(_, [r1, r2], choice): &(usize, [usize; 2], RankChoice)| {
+                format!(
+                    "ranks {r1} x {r2} (style x expression{}; {})",
+                    match (r1, r2) {
+                        (0, _) | (_, 0) => ": the expression mean",
+                        _ if r.is_additive([r1, r2]) => ": the additive fill",
+                        _ => "",
+                    },
+                    match choice {
+                        RankChoice::Given => "as given".to_owned(),
+                        RankChoice::HeldOut {
+                            relative_error,
+                            cells,
+                        } => format!(
+                            "chosen by leave-one-cell-out over {cells} cells, relative error {relative_error:.4}"
+                        ),
+                        RankChoice::NothingToHoldOut => {
+                            "no observed cell can be held out".to_owned()
+                        }
+                    }
+                )
+            };
+            let same = r
+                .ranks
+                .iter()
+                .all(|x| x.1 == r.ranks[0].1 && x.2 == r.ranks[0].2);
+            let ranks = if same {
+                clause(&r.ranks[0])
+            } else {
+                r.ranks
+                    .iter()
+                    .map(|x| format!("{}: {}", expressions[x.0], clause(x)))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            };
+            format!(
+                "low-rank fill at {ranks}, {} iteration{}{}",
+                r.iterations,
+                if r.iterations == 1 { "" } else { "s" },
+                if r.converged { "" } else { " (not converged)" }
+            )
+        }
+        Fill::Additive => format!(
             "additive fill (person + expression), {} sweeps",
             r.iterations
         ),
-        (method, _) => format!("{method} fill"),
+        method => format!("{method} fill"),
     }
 }
 
-fn fill_json(r: &FillReport) -> serde_json::Value {
-    let (ranks, choice) = match r.ranks {
-        None => (None, json!(null)),
-        Some((ranks, RankChoice::Given)) => (Some(ranks), json!("given")),
-        Some((ranks, RankChoice::NothingToHoldOut)) => (Some(ranks), json!("nothing to hold out")),
-        Some((
-            ranks,
-            RankChoice::HeldOut {
-                relative_error,
-                cells,
-            },
-        )) => (
-            Some(ranks),
-            json!({"leave_one_cell_out": {"relative_error": relative_error, "cells": cells}}),
-        ),
-    };
+fn fill_json(r: &FillReport, expressions: &[String]) -> serde_json::Value {
+    let ranks: Vec<serde_json::Value> = r
+        .ranks
+        .iter()
+        .map(|&(e, ranks, choice)| {
+            let from = match choice {
+                RankChoice::Given => json!("given"),
+                RankChoice::NothingToHoldOut => json!("nothing to hold out"),
+                RankChoice::HeldOut {
+                    relative_error,
+                    cells,
+                } => json!({"leave_one_cell_out": {"relative_error": relative_error, "cells": cells}}),
+            };
+            json!({"expression": expressions[e], "ranks": ranks, "ranks_from": from})
+        })
+        .collect();
     json!({
-        "method": r.method.to_string(), "ranks": ranks, "ranks_from": choice,
+        "method": r.method.to_string(), "ranks": ranks,
         "iterations": r.iterations, "converged": r.converged,
     })
 }
@@ -244,8 +273,8 @@ fn summary_json(model: &Model, report: &TrainReport, read_secs: f64) -> serde_js
         })).collect::<Vec<_>>(),
         "filled": report.filled.as_ref().map(|f| json!({
             "cells": f.cells.iter().map(|(p, e)| json!({"person": p, "expression": e})).collect::<Vec<_>>(),
-            "motion": fill_json(&f.motion),
-            "head": fill_json(&f.head),
+            "motion": fill_json(&f.motion, model.expressions()),
+            "head": fill_json(&f.head, model.expressions()),
         })),
         "vertices": info.vertices,
         "centers": info.centers,

@@ -313,7 +313,7 @@ pub fn crossval_cells(
             .map(|f| f.map(|f| f.motion.as_slice()))
             .collect();
         let mut predicted: Vec<Vec<(Fill, Vec<f32>)>> = vec![Vec::new(); fold_cells.len()];
-        let mut low_rank_ranks = None;
+        let mut low_rank = None;
         for &method in &config.methods {
             let options = FillOptions {
                 method,
@@ -325,7 +325,7 @@ pub fn crossval_cells(
                 predicted[k].push((method, tucker.cell(c / x, c % x)));
             }
             if method == Fill::LowRank {
-                low_rank_ranks = report.ranks.map(|r| r.0);
+                low_rank = Some(report);
             }
         }
         // The held-out takes as they entered the mean baseline's sums.
@@ -366,7 +366,7 @@ pub fn crossval_cells(
                 expression: grid.expressions[e].clone(),
                 frames: real.frames,
                 fills,
-                low_rank_ranks,
+                low_rank_ranks: low_rank.as_ref().and_then(|r| r.ranks_of(e)),
                 mean,
                 floor,
             });
