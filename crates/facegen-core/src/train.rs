@@ -25,7 +25,7 @@ use nalgebra::{DMatrix, Vector3};
 use rayon::prelude::*;
 
 use crate::align::{
-    POSE_VERTICES, Rigid, Track, onto_canonical, person_neutral, stride_for, track,
+    POSE_VERTICES, Rigid, Track, despike, onto_canonical, person_neutral, stride_for, track,
 };
 use crate::config::TrainConfig;
 use crate::dataset::{Dataset, MIN_FRAMES, Sequence};
@@ -36,7 +36,7 @@ use crate::geometry::geometry_model;
 use crate::head::{estimate_pivot, head_coefficients};
 use crate::kernel::KernelSpace;
 use crate::map::cycle_gram;
-use crate::mesh::Topology;
+use crate::mesh::{Neighbours, Topology};
 use crate::model::{FitError, Model};
 use crate::{Error, Result};
 
@@ -91,6 +91,8 @@ pub struct SequenceFit {
     pub expression: String,
     pub frames: usize,
     pub error: FitError,
+    /// (frame, vertex) values replaced as tracker glitches ([`despike`]).
+    pub glitches: usize,
 }
 
 /// The cells of the grid that had no sequence, filled by the decomposition.
@@ -117,7 +119,8 @@ pub fn train_with(
     let start = Instant::now();
     config.validate()?;
     let grid = cell_grid(dataset, &dataset.persons(), &dataset.expressions())?;
-    let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width);
+    let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width)
+        .with_drift(config.drift);
     let mut times = StageTimes::default();
     let fits = fit_grid(&grid, &kernel, config, progress, &mut times)?;
 
@@ -134,7 +137,14 @@ pub fn train_with(
         fps,
     )?;
     drop(cell_fits);
+    let glitches: Vec<usize> = fits
+        .cells
+        .iter()
+        .map(|f| f.as_ref().map_or(0, |f| f.glitches))
+        .collect();
     drop(fits);
+    model.units = dataset.units;
+    model.cell_fps = cell_rates(&grid);
     times.decompose = t_dec.elapsed();
     progress(Progress {
         stage: Stage::Decompose,
@@ -174,6 +184,7 @@ pub fn train_with(
             expression: grid.expressions[c % x].clone(),
             frames: s.frames.count,
             error,
+            glitches: glitches[c],
         })
         .collect();
     Ok((
@@ -383,6 +394,7 @@ pub(crate) fn fit_grid(
         .map_or(0, |s| s.frames.vertex_count);
     let stride = stride_for(vertices, POSE_VERTICES);
     let iters = config.align_iterations;
+    let neighbours = grid.topology.neighbours();
 
     // Stage 1: each person's neutral face in the canonical frame (person 0's first frame).
     let t_align = Instant::now();
@@ -415,7 +427,15 @@ pub(crate) fn fit_grid(
     let fitted: Vec<CellFit> = observed
         .par_iter()
         .map(|&c| {
-            let fit = fit_cell(grid, c, &neutrals[c / x], &firsts, kernel, config, stride);
+            let fit = fit_cell(
+                grid,
+                c,
+                (&neutrals[c / x], &firsts),
+                kernel,
+                &neighbours,
+                config,
+                stride,
+            );
             let mut d = done
                 .lock()
                 .unwrap_or_else(std::sync::PoisonError::into_inner);
@@ -463,6 +483,7 @@ pub(crate) fn refit_person(
     let iters = config.align_iterations;
     let (neutral, poses) = person_neutral(&row, stride, iters);
     let (neutral, frames) = onto_canonical(&neutral, &poses, canonical, stride, iters);
+    let neighbours = grid.topology.neighbours();
     let mut firsts: Vec<Option<Rigid>> = vec![None; grid.cells.len()];
     place_row(grid, p, &frames, &mut firsts);
     let x = grid.expressions.len();
@@ -471,7 +492,18 @@ pub(crate) fn refit_person(
         .collect();
     let fits = cells
         .par_iter()
-        .map(|&c| fit_cell(grid, c, &neutral, &firsts, kernel, config, stride).map(|f| (c, f)))
+        .map(|&c| {
+            fit_cell(
+                grid,
+                c,
+                (&neutral, &firsts),
+                kernel,
+                &neighbours,
+                config,
+                stride,
+            )
+            .map(|f| (c, f))
+        })
         .collect::<Result<Vec<_>>>()?;
     Ok((neutral, fits))
 }
@@ -486,12 +518,13 @@ fn place_row(grid: &Grid<'_>, p: usize, frames: &[Rigid], firsts: &mut [Option<R
     }
 }
 
+/// [`fit_sequence`] of cell `c`, given its person's neutral face and the first-frame poses.
 fn fit_cell(
     grid: &Grid<'_>,
     c: usize,
-    neutral: &[f32],
-    firsts: &[Option<Rigid>],
+    (neutral, firsts): (&[f32], &[Option<Rigid>]),
     kernel: &KernelSpace,
+    neighbours: &Neighbours,
     config: &TrainConfig,
     stride: usize,
 ) -> Result<CellFit> {
@@ -501,7 +534,14 @@ fn fit_cell(
             grid.name(c)
         )));
     };
-    fit_sequence(sequence, neutral, &first, kernel, config, stride)
+    fit_sequence(
+        sequence,
+        (neutral, &first),
+        kernel,
+        neighbours,
+        config,
+        stride,
+    )
 }
 
 /// Stage 3: head-pose tracks about one pivot, the three decompositions (filling the cells
@@ -528,8 +568,15 @@ fn assemble(
     let head_cells: Vec<Option<Vec<f32>>> = fits
         .iter()
         .map(|f| {
-            f.map(|f| head_coefficients(&f.world_from_canonical, pivot, &kernel, config.smoothing))
-                .transpose()
+            f.map(|f| {
+                head_coefficients(
+                    &f.world_from_canonical,
+                    pivot,
+                    &kernel,
+                    config.head_smoothing,
+                )
+            })
+            .transpose()
         })
         .collect::<Result<_>>()?;
     let ranks = [
@@ -578,6 +625,8 @@ fn assemble(
         fit: vec![FitError::default(); observed.len()],
         observed,
         fps,
+        cell_fps: vec![None; grid.cells.len()],
+        units: None,
     };
     Ok((model, filled))
 }
@@ -622,27 +671,31 @@ pub(crate) struct CellFit {
     pub motion: Vec<f32>,
     world_from_canonical: Vec<Rigid>,
     timing: TimingCurve,
+    /// (frame, vertex) values replaced as tracker glitches ([`despike`]).
+    glitches: usize,
     align: Duration,
     embed: Duration,
     map: Duration,
 }
 
-/// Head pose of every frame and motion ([`track`]), phase ([`phases`], Eq. 3) and GRBF
-/// coefficients (Eq. 6) of one sequence. The aligned motion lives only while its coefficients
+/// Head pose of every frame and motion ([`track`]) cleared of glitches ([`despike`]), phase
+/// ([`phases`], Eq. 3) and GRBF coefficients (Eq. 6) of one sequence, given its person's
+/// neutral face and its first-frame pose. The aligned motion lives only while its coefficients
 /// are fitted.
 fn fit_sequence(
     sequence: &Sequence,
-    neutral: &[f32],
-    first: &Rigid,
+    (neutral, first): (&[f32], &Rigid),
     kernel: &KernelSpace,
+    neighbours: &Neighbours,
     config: &TrainConfig,
     stride: usize,
 ) -> Result<CellFit> {
     let t0 = Instant::now();
     let Track {
-        motion,
+        mut motion,
         world_from_canonical,
     } = track(sequence, neutral, first, stride, config.align_iterations);
+    let glitches = despike(&mut motion, sequence.frames.count, neighbours);
     let align = t0.elapsed();
     let t1 = Instant::now();
     let u = phases(
@@ -664,10 +717,27 @@ fn fit_sequence(
         motion: coefficients,
         world_from_canonical,
         timing: TimingCurve::new(&u),
+        glitches,
         align,
         embed,
         map,
     })
+}
+
+/// Each cell's stated frame rate: its sequence's, and for a filled cell its person's where
+/// their sequences agree on one (`None` where nothing says).
+fn cell_rates(grid: &Grid<'_>) -> Vec<Option<f32>> {
+    let x = grid.expressions.len();
+    (0..grid.cells.len())
+        .map(|c| match grid.cells[c] {
+            Some(s) => s.fps,
+            None => {
+                let mut rates = grid.row(c / x).into_iter().map(|s| s.fps);
+                let first = rates.next().flatten();
+                rates.all(|r| r == first).then_some(first).flatten()
+            }
+        })
+        .collect()
 }
 
 fn centroid(positions: &[f32]) -> Vector3<f64> {
@@ -766,6 +836,7 @@ pub(crate) mod fixtures {
                 faces: vec![vec![0, 1, 2]],
             },
             sequences,
+            units: None,
         }
     }
 }

@@ -3,6 +3,7 @@
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use facegen_core::dataset::format_length;
 use facegen_core::decompose::{FillReport, RankChoice};
 use facegen_core::train::FilledCells;
 use facegen_core::{Fill, Kernel, Model, Progress, Stage, TrainConfig, TrainReport, train_with};
@@ -14,10 +15,17 @@ use crate::cli::{FillArg, KernelArg, TrainArgs, TrainOptions};
 pub fn run(args: &TrainArgs) -> Result<()> {
     let config = config(&args.train)?;
     let started = Instant::now();
-    let dataset = super::read_dataset(&args.data)?;
+    let dataset = super::read_dataset_in(&args.data, args.units)?;
     let read_secs = started.elapsed().as_secs_f64();
     if !args.json {
         println!("read {}: {}", args.data.display(), dataset.summary());
+        println!(
+            "units: {}; frame rates: {}",
+            dataset
+                .units
+                .map_or("not stated (data units)", |u| u.symbol()),
+            super::rates_summary(dataset.sequences.iter().map(|s| s.fps))
+        );
     }
     let (model, report) = train_with_bar(&dataset, &config)?;
     model
@@ -62,7 +70,7 @@ pub fn config(options: &TrainOptions) -> Result<TrainConfig> {
             ),
         },
     );
-    Ok(c.with_ranks(
+    Ok(c.with_drift(!options.periodic).with_ranks(
         options.style_rank,
         options.expression_rank,
         options.coefficient_rank,
@@ -110,11 +118,13 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
         info.motion_ranks[1],
         info.motion_ranks[2]
     );
+    let units = model.units();
     if let Some(filled) = &report.filled {
         print_filled(filled);
     }
     println!(
-        "reconstruction error per sequence (world coordinates, data units{}):",
+        "reconstruction error per sequence (world coordinates, {}{}):",
+        super::units_heading(units),
         if report.filled.is_some() {
             "; filled cells have no sequence to compare with"
         } else {
@@ -122,9 +132,17 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
         }
     );
     for s in &report.sequences {
+        let glitches = match s.glitches {
+            0 => String::new(),
+            n => format!("  ({n} glitch vertex values put back)"),
+        };
         println!(
-            "  {:<12} {:<20} {:>4} frames  mean {:.5}  max {:.5}",
-            s.person, s.expression, s.frames, s.error.mean, s.error.max
+            "  {:<12} {:<20} {:>4} frames  mean {}  max {}{glitches}",
+            s.person,
+            s.expression,
+            s.frames,
+            format_length(s.error.mean, units, 5),
+            format_length(s.error.max, units, 5)
         );
     }
     let t = &report.times;
@@ -215,10 +233,14 @@ fn fill_json(r: &FillReport) -> serde_json::Value {
 fn summary_json(model: &Model, report: &TrainReport, read_secs: f64) -> serde_json::Value {
     let info = model.info();
     let t = &report.times;
+    let units = model.units();
     json!({
+        "units": super::units_json(units),
         "sequences": report.sequences.iter().map(|s| json!({
             "person": s.person, "expression": s.expression, "frames": s.frames,
-            "mean_error": s.error.mean, "max_error": s.error.max,
+            "mean_error": s.error.mean, "max_error": s.error.max, "glitches": s.glitches,
+            "mean_error_mm": super::mm_json(s.error.mean, units),
+            "max_error_mm": super::mm_json(s.error.max, units),
         })).collect::<Vec<_>>(),
         "filled": report.filled.as_ref().map(|f| json!({
             "cells": f.cells.iter().map(|(p, e)| json!({"person": p, "expression": e})).collect::<Vec<_>>(),

@@ -7,4 +7,5 @@ mod analysis;
 mod cells;
 mod cli;
 mod export_gltf;
+mod units_fps;
 mod view;

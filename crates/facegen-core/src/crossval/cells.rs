@@ -218,18 +218,28 @@ pub fn crossval_cells(
     let held: Vec<usize> = folds.iter().flatten().copied().collect();
 
     let train = &config.train;
-    let kernel = KernelSpace::new(train.kernel, train.centers, train.kernel_width);
+    let kernel =
+        KernelSpace::new(train.kernel, train.centers, train.kernel_width).with_drift(train.drift);
     progress(&format!(
         "fitting the {} sequences once",
         grid.cells.iter().flatten().count()
     ));
     let fits = fit_grid(&grid, &kernel, train, &|_| {}, &mut StageTimes::default())?;
     let stride = stride_for(dataset.topology.vertex_count, POSE_VERTICES);
+    let neighbours = dataset.topology.neighbours();
     let observe = |c: usize, neutral: &[f32]| -> Result<Observation> {
         let (Some(s), Some(first)) = (grid.cells[c], fits.firsts[c]) else {
             return Err(Error::Numeric(format!("{} has no sequence", grid.name(c))));
         };
-        observe_sequence(s, neutral, &first, &kernel, train, None, stride)
+        observe_sequence(
+            s,
+            (neutral, &first),
+            &kernel,
+            &neighbours,
+            train,
+            None,
+            stride,
+        )
     };
 
     // The mean baseline's sums: per type of a held-out cell, the resampled motion of every
@@ -409,9 +419,9 @@ mod tests {
         let stride = stride_for(fixtures::VERTICES, POSE_VERTICES);
         let real = observe_sequence(
             grid.cells[c].unwrap(),
-            &neutral,
-            &fits.firsts[c].unwrap(),
+            (&neutral, &fits.firsts[c].unwrap()),
             &kernel,
+            &data.topology.neighbours(),
             &config.train,
             None,
             stride,

@@ -42,7 +42,7 @@ use nalgebra::{DMatrix, Vector3};
 use rayon::prelude::*;
 
 use crate::align::{
-    POSE_VERTICES, Rigid, Track, onto_canonical, person_neutral, stride_for, track,
+    POSE_VERTICES, Rigid, Track, despike, onto_canonical, person_neutral, stride_for, track,
 };
 use crate::config::TrainConfig;
 use crate::dataset::{MIN_FRAMES, Sequence};
@@ -52,7 +52,7 @@ use crate::geometry::neutral_into;
 use crate::head::head_coefficients;
 use crate::kernel::KernelSpace;
 use crate::map::{cycle_gram, evaluate_into};
-use crate::mesh::vertex_errors;
+use crate::mesh::{Neighbours, vertex_errors};
 use crate::model::Model;
 use crate::{Error, Result};
 
@@ -163,15 +163,16 @@ pub fn observe(model: &Model, sequences: &[&Sequence]) -> Result<PersonObservati
         config.align_iterations,
     );
     let pivot = Vector3::from(model.pivot);
+    let neighbours = model.topology.neighbours();
     let observed = sequences
         .par_iter()
         .zip(firsts.par_iter())
         .map(|(s, first)| {
             observe_sequence(
                 s,
-                &neutral,
-                first,
+                (&neutral, first),
                 &model.kernel,
+                &neighbours,
                 config,
                 Some(pivot),
                 stride,
@@ -185,21 +186,23 @@ pub fn observe(model: &Model, sequences: &[&Sequence]) -> Result<PersonObservati
 }
 
 /// One sequence through the training stages: tracked onto `neutral` (canonical frame) from the
-/// warm start `first` (`canonical_from_world` of its first frame), embedded and mapped with
-/// `kernel` and `config`; its head track mapped about `pivot` (empty without one).
+/// warm start `first` (`canonical_from_world` of its first frame), cleared of glitches
+/// ([`despike`], over the mesh's `neighbours`), embedded and mapped with `kernel` and `config`;
+/// its head track mapped about `pivot` (empty without one).
 pub(crate) fn observe_sequence(
     s: &Sequence,
-    neutral: &[f32],
-    first: &Rigid,
+    (neutral, first): (&[f32], &Rigid),
     kernel: &KernelSpace,
+    neighbours: &Neighbours,
     config: &TrainConfig,
     pivot: Option<Vector3<f64>>,
     stride: usize,
 ) -> Result<Observation> {
     let Track {
-        motion,
+        mut motion,
         world_from_canonical,
     } = track(s, neutral, first, stride, config.align_iterations);
+    despike(&mut motion, s.frames.count, neighbours);
     let phases = phases(
         &motion,
         s.frames.count,
@@ -213,7 +216,9 @@ pub(crate) fn observe_sequence(
             other => other,
         })?;
     let head = match pivot {
-        Some(pivot) => head_coefficients(&world_from_canonical, pivot, kernel, config.smoothing)?,
+        Some(pivot) => {
+            head_coefficients(&world_from_canonical, pivot, kernel, config.head_smoothing)?
+        }
         None => Vec::new(),
     };
     Ok(Observation {
