@@ -25,12 +25,12 @@ cp -al "$bake"/* "$work/cap/"
 for c in $withheld; do rm "$work/cap/$c.npy"; done
 
 echo "== train $work/cap (withheld: $withheld)"
-/usr/bin/time -f "wall %e s, peak RSS %M kB" $facegen train "$work/cap" -o "$work/cap.facegen"
+/usr/bin/time -f "wall %e s, peak RSS %M kB" $facegen train "$work/cap" --units cm -o "$work/cap.facegen"
 $facegen info "$work/cap.facegen" | grep filled
 echo "== the same data complete (all 24 takes), for the time"
-/usr/bin/time -f "wall %e s, peak RSS %M kB" $facegen train "$bake" -o "$work/full.facegen" | tail -1
+/usr/bin/time -f "wall %e s, peak RSS %M kB" $facegen train "$bake" --units cm -o "$work/full.facegen" | tail -1
 echo "== crossval --cells $work/cap (each observed cell held out in turn)"
-/usr/bin/time -o "$work/time" -f "wall %e s, peak RSS %M kB" $facegen crossval "$work/cap" --cells 2>/dev/null
+/usr/bin/time -o "$work/time" -f "wall %e s, peak RSS %M kB" $facegen crossval "$work/cap" --cells --units cm 2>/dev/null
 cat "$work/time"
 echo "== crossval --cells $bake --hold-out (the withheld cells) --together"
-$facegen crossval "$bake" --cells --together --hold-out "$(echo $withheld | tr ' ' ,)" 2>/dev/null
+$facegen crossval "$bake" --cells --units cm --together --hold-out "$(echo $withheld | tr ' ' ,)" 2>/dev/null

@@ -170,7 +170,8 @@ fn cells(args: &CrossvalArgs) -> Result<()> {
                 .collect::<Result<Vec<_>>>()
         })
         .transpose()?;
-    let dataset = super::read_dataset(&args.data)?;
+    let dataset = super::read_dataset_in(&args.data, args.units)?;
+    let units = dataset.units;
     let config = CellsConfig {
         train: super::train::config(&args.train)?,
         samples: args.linear_samples,
@@ -181,14 +182,15 @@ fn cells(args: &CrossvalArgs) -> Result<()> {
     let result = crossval_cells(&dataset, &config, &|line| eprintln!("{line}"))
         .with_context(|| format!("leave-one-cell-out on {} failed", args.data.display()))?;
     if args.json {
-        return super::print_json(&cells_json(&result));
+        return super::print_json(&cells_json(&result, units));
     }
-    print_cells(&result);
+    print_cells(&result, units);
     Ok(())
 }
 
-fn cells_json(r: &CellsCrossval) -> Value {
+fn cells_json(r: &CellsCrossval, units: Option<Units>) -> Value {
     let (fills, mean, floor) = r.average();
+    let mm = |x: f64| super::mm_json(x, units);
     let named = |fills: &[(facegen_core::Fill, f64)]| -> serde_json::Map<String, Value> {
         fills
             .iter()
@@ -201,17 +203,23 @@ fn cells_json(r: &CellsCrossval) -> Value {
             "fills": named(&c.fills), "mean": c.mean, "floor": c.floor,
             "low_rank_ranks": c.low_rank_ranks,
         })).collect::<Vec<_>>(),
-        "average": {"fills": named(&fills), "mean": mean, "floor": floor},
+        "average": {
+            "fills": named(&fills), "mean": mean, "floor": floor,
+            "fills_mm": fills.iter().map(|(m, e)| (m.to_string(), mm(*e))).collect::<serde_json::Map<_, _>>(),
+            "mean_mm": mm(mean), "floor_mm": mm(floor),
+        },
+        "units": super::units_json(units),
         "beats_mean": r.methods.iter().map(|&m| (m.to_string(), json!(r.wins(m)))).collect::<serde_json::Map<_, _>>(),
         "kept": r.kept,
         "samples": r.samples,
     })
 }
 
-fn print_cells(r: &CellsCrossval) {
+fn print_cells(r: &CellsCrossval, units: Option<Units>) {
     println!(
         "Leave-one-cell-out: each cell filled from the others, against the real take at equal phase \
-         (facial motion, head motion removed): mean per-vertex distance, data units."
+         (facial motion, head motion removed): mean per-vertex distance, {}.",
+        units.map_or("data units".to_owned(), |u| u.to_string())
     );
     let methods: Vec<String> = r.methods.iter().map(ToString::to_string).collect();
     print!("{:<32} {:>6}", "cell", "frames");
@@ -242,6 +250,16 @@ fn print_cells(r: &CellsCrossval) {
         print!(" {e:>15.5}");
     }
     println!(" {mean:>10.5} {floor:>10.5}");
+    if let Some(mm) = units
+        .filter(|&u| u != Units::Millimetres)
+        .map(Units::millimetres_per_unit)
+    {
+        print!("{:<32} {:>6}", "average (mm)", "");
+        for (_, e) in &fills {
+            print!(" {:>15.5}", e * mm);
+        }
+        println!(" {:>10.5} {:>10.5}", mean * mm, floor * mm);
+    }
     println!();
     let wins: Vec<String> = r
         .methods
