@@ -729,13 +729,13 @@ fn fit_sequence(
 fn cell_rates(grid: &Grid<'_>) -> Vec<Option<f32>> {
     let x = grid.expressions.len();
     (0..grid.cells.len())
-        .map(|c| match grid.cells[c] {
-            Some(s) => s.fps,
-            None => {
-                let mut rates = grid.row(c / x).into_iter().map(|s| s.fps);
-                let first = rates.next().flatten();
-                rates.all(|r| r == first).then_some(first).flatten()
+        .map(|c| {
+            if let Some(s) = grid.cells[c] {
+                return s.fps;
             }
+            let mut rates = grid.row(c / x).into_iter().map(|s| s.fps);
+            let first = rates.next().flatten();
+            rates.all(|r| r == first).then_some(first).flatten()
         })
         .collect()
 }
