@@ -1,16 +1,17 @@
 #!/usr/bin/env bash
-# Issue 9, item 5 (missing cells) on capture-like data: bakes ../shared/tools/capture_smiles.json
+# Missing cells on capture-like data (docs/missing-cells.md): bakes ../shared/tools/capture_smiles.json
 # as npy in cm (6 persons x 4 types, 30 / 60 fps), trains on the folder without the 3 withheld
 # cells that truth.json lists, then leave-one-cell-out (`crossval --cells`) over the 21 observed
 # cells, and the 3 withheld cells held out together from the full bake (a model that misses
 # exactly them, scored against their real takes). Prints the tables; errors are in the data's
-# units (cm: x 10 for mm). BAKE=DIR reuses a bake made by the same command.
+# units (cm: x 10 for mm). BAKE=DIR reuses a bake made by the same command; FACEGEN=path picks the
+# binary (default: a release build).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 shared=../shared
 [ -f "$shared/tools/capture_bake.py" ] || { echo "SKIPPED: no $shared/tools/capture_bake.py"; exit 0; }
-cargo build --release -q -p facegen-cli
-facegen=target/release/facegen
+facegen=${FACEGEN:-target/release/facegen}
+[ -n "${FACEGEN:-}" ] || cargo build --release -q -p facegen-cli
 bake=${BAKE:-target/bench-data/capture_npy_cm}
 if [ ! -f "$bake/truth.json" ]; then
   python3 "$shared/tools/capture_bake.py" "$shared/tools/capture_smiles.json" "$bake" --format npy --units cm
