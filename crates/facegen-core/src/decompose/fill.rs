@@ -34,7 +34,7 @@
 //! observed cells (over all observed cells where fewer than [`MIN_TYPE_CELLS`] of them can be
 //! held out): types differ in
 //! how far one person's deviation carries over to them (on capture-like data a type performed
-//! with other channels than the rest was filled 1.7x worse than the mean baseline by the ranks
+//! with other channels than the rest was filled 1.2x worse than the mean baseline by the ranks
 //! that suited the others, and better than it at its own). For `(0, 0)` and every pair `1 ≤ r₁ ≤ min(P - 1, 8)`,
 //! `1 ≤ r₂ ≤ min(X, 8)` (the deviations sum to zero over persons, so `r₁ = P - 1` is already
 //! full), each observed cell whose removal leaves the grid trainable (at most
