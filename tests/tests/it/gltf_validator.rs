@@ -3,9 +3,8 @@
 //! Each must have 0 errors and 0 warnings (`tools/validate-gltf.mjs` exits non-zero otherwise).
 //!
 //! Needs node and `tools/node_modules/gltf-validator` (`scripts/setup.sh` installs it; CI runs
-//! that first). Without them the test prints a loud SKIPPED message and passes.
-
-use std::io::Write as _; // skip notes bypass the test harness's output capture
+//! that first). Without them the test prints a loud SKIPPED message and passes, or fails under
+//! `FACEGEN_REQUIRE_ALL` (as in CI).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -41,11 +40,7 @@ fn names(pairs: &[(&str, f32)]) -> Vec<(String, f32)> {
 fn demo_exports_have_no_validator_errors_or_warnings() {
     let root = repo_root();
     if let Some(why) = validator_missing(&root) {
-        writeln!(
-            std::io::stderr(),
-            "\n!!!!!!!! SKIPPED gltf_validator: {why} !!!!!!!!\n"
-        )
-        .ok();
+        facegen_testing::skip(why);
         return;
     }
     let model = facegen_demo::trained();

@@ -1,8 +1,6 @@
 //! The model file is readable from Python with the `safetensors` package alone: a script
 //! rebuilds a training cell's coefficients from the stored Tucker factors and they match.
 
-use std::io::Write as _; // skip notes bypass the test harness's output capture
-
 use std::process::Command;
 
 const SCRIPT: &str = r#"
@@ -25,22 +23,15 @@ print(json.dumps({"persons": info["persons"], "vertices": info["vertices"], "cel
 
 #[test]
 fn python_rebuilds_a_training_cell_from_the_file() {
-    let probe = Command::new("python3")
-        .args(["-c", "import numpy, safetensors"])
-        .output();
-    if !matches!(&probe, Ok(o) if o.status.success()) {
-        writeln!(
-            std::io::stderr(),
-            "SKIPPED: python3 with numpy and safetensors not found (scripts/setup.sh installs them)"
-        )
-        .ok();
+    let Some(python) = facegen_testing::needs(facegen_testing::python(&["numpy", "safetensors"]))
+    else {
         return;
-    }
+    };
     let model = facegen_demo::trained();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("demo.facegen");
     model.save(&path).unwrap();
-    let out = Command::new("python3")
+    let out = Command::new(&python)
         .args(["-c", SCRIPT])
         .arg(&path)
         .output()

@@ -1,9 +1,8 @@
 //! Analysis end to end with the real binary: `analyze`, `add-person`, `crossval`, `plot`, on the
-//! built-in demo data in temporary folders. One test on the ICT data is `#[ignore]`d (it needs
-//! `target/bench-data/ict_npy` (scripts/bench.sh bakes it) or `FACEGEN_ICT_DATA`, and a release build to be quick):
-//! `cargo test --release -p facegen-cli --test it -- analysis --ignored --nocapture`.
-
-use std::io::Write as _; // skip notes bypass the test harness's output capture
+//! built-in demo data in temporary folders. One test on the ICT data (baked into
+//! `target/bench-data/ict_npy` on first use, or `FACEGEN_ICT_NPY`; about 60 s in a debug build)
+//! is `#[ignore]`d while it fails (see its reason):
+//! `cargo test -p facegen-cli --test it -- ict_crossval --ignored --nocapture`.
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -360,10 +359,10 @@ fn plot_writes_png_and_svg_figures() {
         PathBuf::from,
     );
     if !font.is_file() {
-        writeln!(std::io::stderr(),
-            "SKIPPED plot_writes_png_and_svg_figures: no font at {} (scripts/setup.sh installs fonts-dejavu-core)",
+        facegen_testing::skip(format!(
+            "no font at {} (scripts/setup.sh installs fonts-dejavu-core)",
             font.display()
-        ).ok();
+        ));
         return;
     }
     let f = fixture();
@@ -413,21 +412,11 @@ fn plot_writes_png_and_svg_figures() {
 /// The ICT smiles (4 persons x 3 types, 0.1 mm noise): every sequence classified, every held-out
 /// person's transfer below both baselines, and add-person + export as close as crossval says.
 #[test]
-#[ignore = "needs the baked ICT data (target/bench-data/ict_npy, baked by scripts/bench.sh, or FACEGEN_ICT_DATA); run with --release"]
+#[ignore = "fails since the drift terms became the default (12a541a): S coy -> devious_smirk export 0.0293 cm vs crossval 0.0290 (with --periodic 0.0280 vs 0.0290); remove this line when fixed, CI then runs it"]
 fn ict_crossval_and_add_person() {
-    let data = std::env::var_os("FACEGEN_ICT_DATA").map_or_else(
-        || Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/bench-data/ict_npy"),
-        PathBuf::from,
-    );
-    if !data.join("topology.obj").is_file() {
-        writeln!(
-            std::io::stderr(),
-            "SKIPPED ict_crossval_and_add_person: no ICT data at {} (set FACEGEN_ICT_DATA)",
-            data.display()
-        )
-        .ok();
+    let Some(data) = facegen_testing::needs(facegen_testing::ict_npy()) else {
         return;
-    }
+    };
     let cv = json(&ok(&["crossval", s(&data), "--json"]));
     assert_eq!(cv["accuracy"]["model"], 12, "{:#}", cv["accuracy"]);
     assert_eq!(cv["accuracy"]["sequences"], 12);

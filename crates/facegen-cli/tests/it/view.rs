@@ -1,20 +1,17 @@
 //! `facegen view`, the real binary: offscreen screenshots and benchmark (these need a GPU
 //! adapter, lavapipe will do, and say SKIPPED without one), and bad input (no adapter needed).
 
-use std::io::Write as _; // skip notes bypass the test harness's output capture
-
 use crate::common::{demo, facegen, s};
 
-/// Runs an offscreen command; `None` (after a loud SKIPPED) when there is no adapter.
+/// Runs an offscreen command; `None` (after [`facegen_testing::skip`], a failure under
+/// `FACEGEN_REQUIRE_ALL`) when there is no adapter.
 fn offscreen(args: &[&str]) -> Option<String> {
     let out = facegen(args);
     let stderr = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() && stderr.contains("no GPU adapter") {
-        writeln!(
-            std::io::stderr(),
-            "SKIPPED: no GPU adapter (install mesa-vulkan-drivers): {stderr}"
-        )
-        .ok();
+        facegen_testing::skip(format!(
+            "no GPU adapter (install mesa-vulkan-drivers): {stderr}"
+        ));
         return None;
     }
     assert!(out.status.success(), "facegen {args:?} failed: {stderr}");

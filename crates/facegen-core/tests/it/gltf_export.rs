@@ -7,8 +7,6 @@
 //! [`Model::synthesize`] written as npy by [`facegen_core::export::write_npy`] and read back.
 //! Tolerance: 1e-4 data units (centimetres for the demo data) at every vertex of every frame.
 
-use std::io::Write as _; // skip notes bypass the test harness's output capture
-
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -373,27 +371,11 @@ fn bad_requests_and_paths_are_errors_that_leave_nothing() {
     );
 }
 
-/// The ICT-FaceKit smiles (`../shared/tools/ict_smiles.json` baked as npy), if present:
-/// `FACEGEN_ICT_NPY`, else `target/bench-data/ict_npy` (scripts/bench.sh bakes it), else
-/// `../data/ict_npy` beside the repository.
-fn ict_data() -> Option<std::path::PathBuf> {
-    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    std::env::var_os("FACEGEN_ICT_NPY")
-        .map(std::path::PathBuf::from)
-        .into_iter()
-        .chain([
-            repo.join("target/bench-data/ict_npy"),
-            repo.join("../data/ict_npy"),
-        ])
-        .find(|p| p.join("topology.obj").is_file())
-}
-
+/// On the ICT-FaceKit smiles (`../shared/tools/ict_smiles.json`, baked as npy into
+/// `target/bench-data/ict_npy` on first use, or `FACEGEN_ICT_NPY`).
 #[test]
 fn ict_exports_of_100_frames_reproduce_the_npy_export_and_stay_small() {
-    let Some(root) = ict_data() else {
-        writeln!(std::io::stderr(),
-            "\n!!!!!!!! SKIPPED ict glTF check: no ICT data (set FACEGEN_ICT_NPY or run scripts/bench.sh) !!!!!!!!\n"
-        ).ok();
+    let Some(root) = facegen_testing::needs(facegen_testing::ict_npy()) else {
         return;
     };
     let model = facegen_core::train(

@@ -1,28 +1,20 @@
-//! Shared by the GPU tests: an adapter (or a loud skip) and the demo model.
-
-use std::io::Write as _; // skip notes bypass the test harness's output capture
+//! Shared by the GPU tests: an adapter (or a loud skip, a failure under `FACEGEN_REQUIRE_ALL`)
+//! and the demo model.
 
 use std::sync::Arc;
 
 use facegen_core::Model;
 use facegen_viewer::gpu::context::GpuContext;
 
-/// A headless device, or `None` after saying plainly that the test is skipped.
+/// A headless device, or `None` after [`facegen_testing::skip`] (which fails the test under
+/// `FACEGEN_REQUIRE_ALL`, as in CI).
 pub fn gpu() -> Option<GpuContext> {
-    match GpuContext::headless() {
-        Ok(ctx) => {
-            eprintln!("GPU adapter: {}", ctx.adapter_summary());
-            Some(ctx)
-        }
-        Err(e) => {
-            writeln!(
-                std::io::stderr(),
-                "SKIPPED: no GPU adapter (install mesa-vulkan-drivers): {e}"
-            )
-            .ok();
-            None
-        }
-    }
+    let ctx = facegen_testing::needs(
+        GpuContext::headless()
+            .map_err(|e| format!("no GPU adapter (install mesa-vulkan-drivers): {e}")),
+    )?;
+    eprintln!("GPU adapter: {}", ctx.adapter_summary());
+    Some(ctx)
 }
 
 /// The model trained on the built-in demo data (3 persons x 3 smiles, 2,278 vertices), trained
