@@ -10,7 +10,10 @@ shared=../shared
 out=target/bench-data
 if [ ! -d "$out/ict_npy" ] || [ ! -d "$out/ict_obj" ]; then
   [ -f "$shared/tools/ict_bake.py" ] || { echo "SKIPPED: $shared/tools/ict_bake.py not found (the ICT data lives in ../shared)"; exit 0; }
-  python3 -c "import numpy" 2>/dev/null || pip install -q numpy
+  # numpy: the python3 on PATH, else the virtual environment scripts/setup.sh makes (no pip here:
+  # Debian's Python is externally managed).
+  python3 -c "import numpy" 2>/dev/null || [ -x target/py/bin/python3 ] || scripts/setup.sh
+  python3 -c "import numpy" 2>/dev/null || PATH="$PWD/target/py/bin:$PATH"
   mkdir -p "$out"
   [ -d "$out/ict_npy" ] || python3 "$shared/tools/ict_bake.py" "$shared/tools/ict_smiles.json" "$out/ict_npy" --format npy >/dev/null
   [ -d "$out/ict_obj" ] || python3 "$shared/tools/ict_bake.py" "$shared/tools/ict_smiles.json" "$out/ict_obj" --format obj >/dev/null

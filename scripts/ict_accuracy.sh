@@ -8,7 +8,10 @@ cd "$(dirname "$0")/.."
 shared=../shared
 out=target/bench-data
 [ -f "$shared/tools/ict_bake.py" ] || { echo "SKIPPED: $shared/tools/ict_bake.py not found"; exit 0; }
-python3 -c "import numpy" 2>/dev/null || pip install -q numpy
+# numpy: the python3 on PATH, else the virtual environment scripts/setup.sh makes (no pip here:
+# Debian's Python is externally managed).
+python3 -c "import numpy" 2>/dev/null || [ -x target/py/bin/python3 ] || scripts/setup.sh
+python3 -c "import numpy" 2>/dev/null || PATH="$PWD/target/py/bin:$PATH"
 mkdir -p "$out"
 cfg="$shared/tools/ict_smiles.json"
 [ -d "$out/ict_npy" ] || python3 "$shared/tools/ict_bake.py" "$cfg" "$out/ict_npy" --format npy >/dev/null
