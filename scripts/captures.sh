@@ -7,6 +7,8 @@
 # FACEGEN=path/to/facegen picks the binary (default: target/release/facegen, built if missing).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# numpy: the system's, or the set-up's target/py (never pip into a system Python).
+python3 -c "import numpy" 2>/dev/null || PATH="$PWD/target/py/bin:$PATH"
 shared=../shared
 if [ ! -f "$shared/tools/capture_bake.py" ]; then
   echo "SKIPPED: no $shared/tools/capture_bake.py beside the repository" >&2

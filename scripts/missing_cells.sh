@@ -8,6 +8,8 @@
 # binary (default: a release build).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# numpy: the system's, or the set-up's target/py (never pip into a system Python).
+python3 -c "import numpy" 2>/dev/null || PATH="$PWD/target/py/bin:$PATH"
 shared=../shared
 [ -f "$shared/tools/capture_bake.py" ] || { echo "SKIPPED: no $shared/tools/capture_bake.py"; exit 0; }
 facegen=${FACEGEN:-target/release/facegen}

@@ -11,6 +11,8 @@
 # Without a bake it makes one (capture_bake.py --format npy --units cm, about 35 s each).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# numpy: the system's, or the set-up's target/py (never pip into a system Python).
+python3 -c "import numpy" 2>/dev/null || PATH="$PWD/target/py/bin:$PATH"
 shared=../shared
 out=target/units-rates
 data=${1:-target/bench-data/cap_npy}
@@ -21,7 +23,6 @@ if [ ! -d "$data" ] || [ ! -d "$clean" ]; then
   [ -d "$data" ] || python3 "$shared/tools/capture_bake.py" "$cfg" "$data" --format npy --units cm >/dev/null
   [ -d "$clean" ] || python3 "$shared/tools/capture_bake.py" "$cfg" "$clean" --format npy --units cm --clean >/dev/null
 fi
-python3 -c "import numpy" 2>/dev/null || pip install -q numpy
 if [ -z "${FACEGEN:-}" ]; then
   cargo build --release -q -p facegen-cli
   FACEGEN=target/release/facegen
