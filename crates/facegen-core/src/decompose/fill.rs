@@ -276,7 +276,8 @@ pub fn hosvd_with_holes(
             .map(|&e| (e, r, RankChoice::Given))
             .collect(),
         (Fill::LowRank, None) => {
-            let all = choose_ranks(&t, &known, persons, expressions, None);
+            // The choice over all cells only where some type needs it (it is the costly part).
+            let all = std::cell::OnceCell::new();
             missing_expressions
                 .iter()
                 .map(|&e| {
@@ -285,7 +286,8 @@ pub fn hosvd_with_holes(
                         own @ (_, RankChoice::HeldOut { cells, .. }) if cells >= MIN_TYPE_CELLS => {
                             own
                         }
-                        _ => all,
+                        _ => *all
+                            .get_or_init(|| choose_ranks(&t, &known, persons, expressions, None)),
                     };
                     (e, r, choice)
                 })
