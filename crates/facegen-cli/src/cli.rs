@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use clap::builder::TypedValueParser;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use facegen_core::Units;
+use facegen_core::estimate::StyleEstimate;
 use facegen_core::export::Format;
 
 use crate::mix::Weights;
@@ -299,6 +300,12 @@ fn units_parser() -> impl TypedValueParser<Value = Units> {
         .try_map(|name| name.parse::<Units>())
 }
 
+/// `--style`: core's style estimates, listed in `--help`.
+fn style_parser() -> impl TypedValueParser<Value = StyleEstimate> {
+    clap::builder::PossibleValuesParser::new(StyleEstimate::ALL.map(|(_, n)| n))
+        .try_map(|name| name.parse::<StyleEstimate>())
+}
+
 /// `--format`: core's format names, listed in `--help` and parsed by [`Format`]'s `FromStr`.
 fn format_parser() -> impl TypedValueParser<Value = Format> {
     clap::builder::PossibleValuesParser::new(Format::ALL.map(Format::name))
@@ -358,6 +365,14 @@ pub struct AddPersonArgs {
     /// rate). The types not performed last the training persons' mean in seconds at this rate.
     #[arg(long)]
     pub fps: Option<f32>,
+    /// How the new style is estimated. offset: least squares in the span of the training styles
+    /// (ridge toward the mean style), plus the part of the takes that span cannot explain,
+    /// carried over to the other types; span: the first part alone; convex: the paper's convex
+    /// weights of the training persons (Eq. 15-17). The ridge and the carried share are chosen
+    /// by leave-one-person-out on the training cells. The convex weights are printed either way
+    /// ("most like ...").
+    #[arg(long, default_value = "offset", value_parser = style_parser())]
+    pub style: StyleEstimate,
     /// Model file to write.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -367,6 +382,10 @@ pub struct AddPersonArgs {
 }
 
 #[derive(Debug, Args)]
+#[expect(
+    clippy::struct_excessive_bools,
+    reason = "independent command-line switches"
+)]
 pub struct CrossvalArgs {
     /// Dataset folder (at least 3 persons, every person performing every type; with --cells,
     /// any grid that trains).
@@ -378,9 +397,9 @@ pub struct CrossvalArgs {
     /// Leave one cell out instead of one person: score the missing-cell fills.
     #[arg(long)]
     pub cells: bool,
-    /// With --cells and --hold-out: hold the listed cells out together, in one fold (training
-    /// as on a dataset that misses them all), instead of one at a time.
-    #[arg(long, requires = "cells")]
+    /// With --hold-out: hold the listed persons (or, with --cells, cells) out together, in one
+    /// fold (training as on a dataset that misses them all), instead of one at a time.
+    #[arg(long, requires = "hold_out")]
     pub together: bool,
     /// Phase samples per sequence of the linear baseline (with --cells: of the mean baseline).
     #[arg(long, default_value_t = 64)]
@@ -396,6 +415,14 @@ pub struct CrossvalArgs {
     /// (the GRBF Gram matrix over the cycle) or between raw coefficients.
     #[arg(long, value_enum, default_value_t = MetricArg::Motion)]
     pub metric: MetricArg,
+    /// How the held-out person's style is estimated from their takes: offset, span or convex,
+    /// as for `facegen add-person --style`.
+    #[arg(long, default_value = "offset", value_parser = style_parser())]
+    pub style: StyleEstimate,
+    /// Also predict each held-out person from k of their takes together, k = 1 .. types - 1
+    /// (every set of k takes, or 20 drawn with a fixed seed): the k-takes curve.
+    #[arg(long, conflicts_with = "cells")]
+    pub curve: bool,
     /// Print JSON: folds (person, sequences with classification and transfers), overall, accuracy;
     /// with --cells: cells (person, expression, frames, fills, mean, floor), average, kept.
     #[arg(long)]

@@ -26,17 +26,23 @@ use crate::config::TrainConfig;
 use crate::dataset::{Dataset, Sequence};
 
 pub mod cells;
+mod curve;
+mod shape;
 
 use crate::decompose::{Tucker, hosvd};
 use crate::estimate::{
-    CellSpace, Estimator, Metric, Observation, PersonObservation, Projection, dot, error_at_phases,
-    model_motion, observe,
+    CellSpace, Estimator, Metric, Observation, PersonObservation, Projection, StyleEstimate, dot,
+    error_at_phases, mean_neutral, model_motion, observe,
 };
 use crate::model::Model;
 use crate::train::train;
 use crate::{Error, Result};
 pub use cells::{CellsConfig, CellsCrossval, HeldOutCell, crossval_cells};
+use curve::Predictor;
+pub use curve::TakesPoint;
 use nalgebra::DMatrix;
+use shape::Sides;
+pub use shape::{Shape, Shapes};
 
 /// What to cross-validate.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,8 +53,14 @@ pub struct CrossvalConfig {
     pub linear_samples: usize,
     /// Hold out only these persons (default: each person in turn).
     pub hold_out: Option<Vec<String>>,
+    /// Hold them out together: one model trained without all of them predicts each.
+    pub together: bool,
     /// Where the model's style estimation measures its residual.
     pub metric: Metric,
+    /// How the held-out person's style is estimated from their take.
+    pub style: StyleEstimate,
+    /// Also predict each held-out person from k of their takes together, k = 1 .. types - 1.
+    pub curve: bool,
 }
 
 impl Default for CrossvalConfig {
@@ -57,7 +69,10 @@ impl Default for CrossvalConfig {
             train: TrainConfig::default(),
             linear_samples: 64,
             hold_out: None,
+            together: false,
             metric: Metric::Motion,
+            style: StyleEstimate::default(),
+            curve: false,
         }
     }
 }
@@ -90,6 +105,8 @@ pub struct Transfer {
     /// The predicted expression type.
     pub expression: String,
     pub errors: Errors,
+    /// Amplitude and asymmetry of the real take and of each prediction.
+    pub shapes: Shapes,
 }
 
 /// One held-out sequence: how it was classified, its style, what it predicted.
@@ -100,8 +117,13 @@ pub struct Observed {
     /// The type the model (Eq. 17) and the linear baseline classified it as.
     pub classified: String,
     pub linear_classified: String,
-    /// The model's style weights (over `trained_on`) for the classified type.
+    /// The model's style weights (over `trained_on`) for the classified type, as estimated by
+    /// [`CrossvalConfig::style`], and the convex weights of the same fit (for reporting).
     pub style_weights: Vec<f64>,
+    pub convex_weights: Vec<f64>,
+    /// The ridge strength and residual share of the estimate ([`crate::estimate::StyleFit`]).
+    pub ridge: f64,
+    pub offset: f64,
     /// Per-type RMS residuals of the model (data units), in the model's expression order.
     pub residuals: Vec<f64>,
     pub transfers: Vec<Transfer>,
@@ -114,6 +136,8 @@ pub struct Fold {
     pub trained_on: Vec<String>,
     pub expressions: Vec<String>,
     pub sequences: Vec<Observed>,
+    /// The k-takes curve, k = 1 .. types - 1 (empty unless [`CrossvalConfig::curve`]).
+    pub curve: Vec<TakesPoint>,
 }
 
 impl Fold {
@@ -144,6 +168,47 @@ impl Fold {
 pub struct Crossval {
     pub folds: Vec<Fold>,
     pub linear_samples: usize,
+    /// How the held-out styles were estimated.
+    pub style: StyleEstimate,
+}
+
+/// The model's error over a baseline's, per (observed, predicted) pair.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Ratios {
+    pub median: f64,
+    pub worst: f64,
+    pub average: f64,
+    /// Pairs where the model's error is below the baseline's, of `pairs`.
+    pub wins: usize,
+    pub pairs: usize,
+}
+
+impl Ratios {
+    /// Of `(model, baseline)` error pairs.
+    #[must_use]
+    pub fn of(pairs: impl IntoIterator<Item = (f64, f64)>) -> Self {
+        let mut r: Vec<f64> = pairs
+            .into_iter()
+            .map(|(m, b)| m / b.max(f64::MIN_POSITIVE))
+            .collect();
+        if r.is_empty() {
+            return Self::default();
+        }
+        r.sort_by(f64::total_cmp);
+        let n = r.len();
+        let median = if n % 2 == 1 {
+            r[n / 2]
+        } else {
+            0.5 * (r[n / 2 - 1] + r[n / 2])
+        };
+        Self {
+            median,
+            worst: r[n - 1],
+            average: r.iter().sum::<f64>() / n as f64,
+            wins: r.iter().filter(|&&x| x < 1.0).count(),
+            pairs: n,
+        }
+    }
 }
 
 impl Crossval {
@@ -160,6 +225,18 @@ impl Crossval {
             })
             .collect();
         Errors::average(&all)
+    }
+
+    /// The model's error over the baseline `baseline` picks, over every transfer of every fold.
+    #[must_use]
+    pub fn ratios(&self, baseline: fn(&Errors) -> f64) -> Ratios {
+        Ratios::of(self.folds.iter().flat_map(|f| {
+            f.sequences.iter().flat_map(move |s| {
+                s.transfers
+                    .iter()
+                    .map(move |t| (t.errors.model, baseline(&t.errors)))
+            })
+        }))
     }
 
     /// Correctly classified sequences (model, linear baseline) and the number of sequences.
@@ -223,14 +300,32 @@ pub fn crossval(
             names.clone()
         }
     };
+    if config.together && persons.len() - held.len() < 2 {
+        return Err(Error::Dataset(format!(
+            "{}: holding out {} together leaves fewer than 2 persons to train on",
+            dataset.root.display(),
+            held.join(", ")
+        )));
+    }
+    let groups: Vec<&[String]> = if config.together {
+        vec![held.as_slice()]
+    } else {
+        held.chunks(1).collect()
+    };
     let mut folds = Vec::with_capacity(held.len());
-    for (i, h) in held.iter().enumerate() {
-        progress(&format!("fold {}/{}: holding out {h}", i + 1, held.len()));
-        folds.push(fold(dataset, h, config, progress)?);
+    for (i, group) in groups.iter().enumerate() {
+        progress(&format!(
+            "fold {}/{}: holding out {}",
+            i + 1,
+            groups.len(),
+            group.join(", ")
+        ));
+        folds.extend(fold(dataset, group, config, progress)?);
     }
     Ok(Crossval {
         folds,
         linear_samples: config.linear_samples,
+        style: config.style,
     })
 }
 
@@ -263,34 +358,54 @@ fn row<'a>(
         .collect()
 }
 
+/// One model trained without the persons `held`, and each of them predicted with it.
 fn fold(
     dataset: &Dataset,
-    held: &str,
+    held: &[String],
     config: &CrossvalConfig,
     progress: &dyn Fn(&str),
-) -> Result<Fold> {
+) -> Result<Vec<Fold>> {
     let training = Dataset {
         root: dataset.root.clone(),
         topology: dataset.topology.clone(),
         sequences: dataset
             .sequences
             .iter()
-            .filter(|s| s.person != held)
+            .filter(|s| !held.contains(&s.person))
             .cloned()
             .collect(),
         units: dataset.units,
     };
     let model = train(&training, &config.train)?;
     drop(training);
-    let expressions = model.expressions().to_vec();
     let estimator = Estimator::with_metric(&model, config.metric)?;
     progress(&format!(
-        "  trained on {}; observing {held}",
+        "  trained on {}; building the linear baseline",
         model.persons().join(", ")
     ));
-    let observed = observe(&model, &row(dataset, held, &expressions)?)?;
-    progress("  building the linear baseline");
     let linear = LinearModel::new(&model, dataset, config.linear_samples)?;
+    held.iter()
+        .map(|h| {
+            progress(&format!("  observing {h}"));
+            predict_person(dataset, h, &model, &estimator, &linear, config)
+        })
+        .collect()
+}
+
+/// Each of `held`'s takes classified, its style estimated, and `held`'s other types predicted.
+fn predict_person(
+    dataset: &Dataset,
+    held: &str,
+    model: &Model,
+    estimator: &Estimator<'_>,
+    linear: &LinearModel,
+    config: &CrossvalConfig,
+) -> Result<Fold> {
+    let expressions = model.expressions().to_vec();
+    // The real takes, observed together, are what predictions are compared with; a seen take is
+    // observed on its own (its neutral from it alone), as `add-person` observes it.
+    let takes = row(dataset, held, &expressions)?;
+    let observed = observe(model, &takes)?;
 
     let x = expressions.len();
     let persons = model.persons().len();
@@ -298,30 +413,52 @@ fn fold(
     let floors: Vec<f64> = observed
         .sequences
         .iter()
-        .map(|o| error_at_phases(o, |u, out| model_motion(&model, &o.coefficients, u, out)))
+        .map(|o| error_at_phases(o, |u, out| model_motion(model, &o.coefficients, u, out)))
         .collect();
+    let sides = Sides::of(&mean_neutral(model));
     let mut sequences = Vec::with_capacity(x);
-    for (j, obs) in observed.sequences.iter().enumerate() {
+    for (j, take) in takes.iter().enumerate() {
+        let alone = observe(model, &[take])?;
+        let obs = &alone.sequences[0];
         let analysis = estimator.analyze(obs);
-        let alpha = analysis.candidate_styles[analysis.expression].clone();
+        let style = estimator.motion.estimate_style(
+            &[&obs.coefficients],
+            &[analysis.expression],
+            config.style,
+        );
+        let alpha = style.weights.clone();
         let linear_fit = linear.space.analyze(&linear.project(obs));
         let linear_alpha = &linear_fit.candidates[linear_fit.expression].0;
         let transfers = (0..x)
             .filter(|&k| k != j)
             .map(|k| {
                 let real = &observed.sequences[k];
-                let b = estimator.predict(&alpha, k);
+                let b = style.predict(
+                    &model.motion,
+                    &[&obs.coefficients],
+                    &[analysis.expression],
+                    k,
+                );
+                let model_at = |u: f64, out: &mut [f32]| model_motion(model, &b, u, out);
+                let mean_at = |u: f64, out: &mut [f32]| linear.predict_into(&uniform, k, u, out);
+                let linear_at =
+                    |u: f64, out: &mut [f32]| linear.predict_into(linear_alpha, k, u, out);
                 let errors = Errors {
-                    model: error_at_phases(real, |u, out| model_motion(&model, &b, u, out)),
-                    mean: error_at_phases(real, |u, out| linear.predict_into(&uniform, k, u, out)),
-                    linear: error_at_phases(real, |u, out| {
-                        linear.predict_into(linear_alpha, k, u, out);
-                    }),
+                    model: error_at_phases(real, model_at),
+                    mean: error_at_phases(real, mean_at),
+                    linear: error_at_phases(real, linear_at),
                     floor: floors[k],
+                };
+                let shapes = Shapes {
+                    real: sides.of_observation(real),
+                    model: sides.at_phases(real, model_at),
+                    mean: sides.at_phases(real, mean_at),
+                    linear: sides.at_phases(real, linear_at),
                 };
                 Transfer {
                     expression: expressions[k].clone(),
                     errors,
+                    shapes,
                 }
             })
             .collect();
@@ -330,15 +467,44 @@ fn fold(
             classified: expressions[analysis.expression].clone(),
             linear_classified: expressions[linear_fit.expression].clone(),
             style_weights: alpha,
+            convex_weights: style.convex,
+            ridge: style.ridge,
+            offset: style.offset,
             residuals: analysis.residuals,
             transfers,
         });
     }
+    let curve = if config.curve {
+        let types: Vec<usize> = sequences
+            .iter()
+            .map(|s| {
+                expressions
+                    .iter()
+                    .position(|e| *e == s.classified)
+                    .unwrap_or(0)
+            })
+            .collect();
+        let predictor = Predictor {
+            model,
+            estimator,
+            linear,
+            takes: &takes,
+            observed: &observed,
+            floors: &floors,
+            style: config.style,
+        };
+        (1..x)
+            .map(|k| predictor.point(&types, k))
+            .collect::<Result<_>>()?
+    } else {
+        Vec::new()
+    };
     Ok(Fold {
         person: held.to_owned(),
         trained_on: model.persons().to_vec(),
         expressions,
         sequences,
+        curve,
     })
 }
 

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result, bail};
 use facegen_core::dataset::format_length;
-use facegen_core::estimate::add_person;
+use facegen_core::estimate::{StyleEstimate, add_person};
 use serde_json::json;
 
 use super::analyze::{named, read_sequence};
@@ -29,7 +29,7 @@ pub fn run(args: &AddPersonArgs) -> Result<()> {
         labels.push(label);
     }
     let refs: Vec<&facegen_core::Sequence> = sequences.iter().collect();
-    let (added_model, added) = add_person(&model, &args.name, &refs, &labels)
+    let (added_model, added) = add_person(&model, &args.name, &refs, &labels, args.style)
         .with_context(|| format!("cannot add {} to {}", args.name, args.model.display()))?;
     added_model
         .save(&args.output)
@@ -41,8 +41,12 @@ pub fn run(args: &AddPersonArgs) -> Result<()> {
             "sequences": sequences.iter().zip(&added.expressions).zip(&added.classified).zip(&added.fit).map(|(((s, &j), &c), f)| json!({
                 "path": s.source, "expression": expressions[j], "classified": c, "mean_error": f.mean, "max_error": f.max,
             })).collect::<Vec<_>>(),
-            "style_weights": named(model.persons(), &added.style_weights),
-            "head_style_weights": named(model.persons(), &added.head_style_weights),
+            "style": args.style.name(),
+            "style_weights": named(model.persons(), &added.style.weights),
+            "convex_style_weights": named(model.persons(), &added.style.convex),
+            "ridge": added.style.ridge,
+            "head_style_weights": named(model.persons(), &added.head_style.weights),
+            "convex_head_style_weights": named(model.persons(), &added.head_style.convex),
             "residual": added.residual,
             "output": args.output,
         }));
@@ -71,8 +75,22 @@ pub fn run(args: &AddPersonArgs) -> Result<()> {
             .collect::<Vec<_>>()
             .join(", ")
     };
-    println!("style of {}: {}", args.name, weights(&added.style_weights));
-    println!("head-motion style: {}", weights(&added.head_style_weights));
+    println!(
+        "{} is most like: {} (convex weights)",
+        args.name,
+        most_like(model.persons(), &added.style.convex)
+    );
+    if args.style != StyleEstimate::Convex {
+        println!(
+            "style of {} ({}, ridge {}): {}",
+            args.name,
+            args.style.name(),
+            added.style.ridge,
+            weights(&added.style.weights)
+        );
+    }
+    println!("convex style weights: {}", weights(&added.style.convex));
+    println!("head-motion style: {}", weights(&added.head_style.weights));
     println!(
         "style residual {:.6} (RMS per vertex over the cycle, data units)",
         added.residual
@@ -83,6 +101,22 @@ pub fn run(args: &AddPersonArgs) -> Result<()> {
         added_model.persons().join(", ")
     );
     Ok(())
+}
+
+/// The persons with the largest convex weights, largest first, down to 90 % of the weight.
+fn most_like(persons: &[String], weights: &[f64]) -> String {
+    let mut order: Vec<usize> = (0..weights.len()).collect();
+    order.sort_by(|&a, &b| weights[b].total_cmp(&weights[a]));
+    let mut total = 0.0;
+    let mut out = Vec::new();
+    for p in order {
+        if total >= 0.9 || weights[p] <= 0.0 {
+            break;
+        }
+        total += weights[p];
+        out.push(format!("{} ({:.0} %)", persons[p], 100.0 * weights[p]));
+    }
+    out.join(", ")
 }
 
 /// `TYPE=PATH` (TYPE one of the model's expressions) or `PATH`.

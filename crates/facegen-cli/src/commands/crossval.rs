@@ -3,7 +3,8 @@
 use anyhow::{Context, Result};
 use facegen_core::Units;
 use facegen_core::crossval::{
-    CellsConfig, CellsCrossval, Crossval, CrossvalConfig, Errors, crossval, crossval_cells,
+    CellsConfig, CellsCrossval, Crossval, CrossvalConfig, Errors, Ratios, Shape, Shapes, crossval,
+    crossval_cells,
 };
 use facegen_core::estimate::Metric;
 use serde_json::{Value, json};
@@ -25,7 +26,10 @@ pub fn run(args: &CrossvalArgs) -> Result<()> {
         train: super::train::config(&args.train)?,
         linear_samples: args.linear_samples,
         hold_out: args.hold_out.clone(),
+        together: args.together,
         metric,
+        style: args.style,
+        curve: args.curve,
     };
     let result = crossval(&dataset, &config, &|line| eprintln!("{line}"))
         .with_context(|| format!("cross-validation on {} failed", args.data.display()))?;
@@ -46,6 +50,10 @@ fn errors_json(e: &Errors, units: Option<Units>) -> Value {
     })
 }
 
+fn ratios_json(r: &Ratios) -> Value {
+    json!({"median": r.median, "worst": r.worst, "average": r.average, "wins": r.wins, "pairs": r.pairs})
+}
+
 fn result_json(r: &Crossval, units: Option<Units>) -> Value {
     let errors_json = |e: &Errors| errors_json(e, units);
     let (model, linear, total) = r.accuracy();
@@ -59,17 +67,31 @@ fn result_json(r: &Crossval, units: Option<Units>) -> Value {
                 "classified": s.classified,
                 "linear_classified": s.linear_classified,
                 "style_weights": named(&f.trained_on, &s.style_weights),
+                "convex_weights": named(&f.trained_on, &s.convex_weights),
+                "ridge": s.ridge,
+                "offset": s.offset,
                 "residuals": named(&f.expressions, &s.residuals),
                 "transfers": s.transfers.iter().map(|t| {
                     let mut v = errors_json(&t.errors);
                     v["expression"] = json!(t.expression);
+                    let shape = |s: &Shape| json!({"amplitude": s.amplitude, "asymmetry": s.asymmetry});
+                    v["shapes"] = json!({
+                        "real": shape(&t.shapes.real), "model": shape(&t.shapes.model),
+                        "mean": shape(&t.shapes.mean), "linear": shape(&t.shapes.linear),
+                    });
                     v
                 }).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+            "curve": f.curve.iter().map(|c| json!({
+                "takes": c.takes, "sets": c.sets, "errors": errors_json(&c.errors),
+                "wins_over_mean": c.wins, "pairs": c.pairs,
             })).collect::<Vec<_>>(),
         })).collect::<Vec<_>>(),
         "overall": errors_json(&r.errors()),
         "units": super::units_json(units),
         "accuracy": {"model": model, "linear": linear, "sequences": total},
+        "ratios": {"mean": ratios_json(&r.ratios(|e| e.mean)), "linear": ratios_json(&r.ratios(|e| e.linear))},
+        "style": r.style.name(),
         "linear_samples": r.linear_samples,
     })
 }
@@ -143,11 +165,87 @@ fn print_tables(r: &Crossval, units: Option<Units>) {
             format!("{model}/{total}")
         );
     }
+    print_shapes(r);
+    print_curve(r);
     println!();
+    for (name, r) in [
+        ("mean", r.ratios(|e| e.mean)),
+        ("linear", r.ratios(|e| e.linear)),
+    ] {
+        println!(
+            "model / {name} baseline: median {:.3}, worst {:.3}, average {:.3}; the model is better in {}/{} pairs",
+            r.median, r.worst, r.average, r.wins, r.pairs
+        );
+    }
     println!(
         "classification: model {model}/{total}, linear baseline {linear}/{total} (linear baseline: {} phase samples)",
         r.linear_samples
     );
+}
+
+/// Whether amplitude and asymmetry carry over: per fold, over every (seen, predicted) pair, the
+/// mean relative amplitude error of each prediction and its mean asymmetry error.
+fn print_shapes(r: &Crossval) {
+    println!();
+    println!(
+        "amplitude error |predicted / real - 1| in % and asymmetry error |predicted - real|, means over pairs:"
+    );
+    println!(
+        "{:<12} {:>10} {:>10} {:>10}   {:>10} {:>10} {:>10} {:>10}",
+        "person", "model", "mean", "linear", "asym real", "model", "mean", "linear"
+    );
+    for f in &r.folds {
+        let pairs: Vec<&Shapes> = f
+            .sequences
+            .iter()
+            .flat_map(|s| s.transfers.iter().map(|t| &t.shapes))
+            .collect();
+        let n = pairs.len().max(1) as f64;
+        let mean = |g: &dyn Fn(&Shapes) -> f64| pairs.iter().map(|s| g(s)).sum::<f64>() / n;
+        let ratio = |p: fn(&Shapes) -> Shape| {
+            mean(&|s: &Shapes| {
+                100.0 * (p(s).amplitude / s.real.amplitude.max(f64::MIN_POSITIVE) - 1.0).abs()
+            })
+        };
+        let asym =
+            |p: fn(&Shapes) -> Shape| mean(&|s: &Shapes| (p(s).asymmetry - s.real.asymmetry).abs());
+        println!(
+            "{:<12} {:>10.1} {:>10.1} {:>10.1}   {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
+            f.person,
+            ratio(|s| s.model),
+            ratio(|s| s.mean),
+            ratio(|s| s.linear),
+            mean(&|s: &Shapes| s.real.asymmetry),
+            asym(|s| s.model),
+            asym(|s| s.mean),
+            asym(|s| s.linear),
+        );
+    }
+}
+
+/// The k-takes curve of each fold, where it was asked for.
+fn print_curve(r: &Crossval) {
+    for f in r.folds.iter().filter(|f| !f.curve.is_empty()) {
+        println!();
+        println!("{}: predicted from k takes together", f.person);
+        println!(
+            "{:>6} {:>6} {:>10} {:>10} {:>10} {:>10} {:>14}",
+            "k", "sets", "model", "mean", "linear", "floor", "model < mean"
+        );
+        for c in &f.curve {
+            let e = c.errors;
+            println!(
+                "{:>6} {:>6} {:>10.5} {:>10.5} {:>10.5} {:>10.5} {:>14}",
+                c.takes,
+                c.sets,
+                e.model,
+                e.mean,
+                e.linear,
+                e.floor,
+                format!("{}/{}", c.wins, c.pairs)
+            );
+        }
+    }
 }
 
 /// `crossval --cells`: leave-one-cell-out of the missing-cell fill.

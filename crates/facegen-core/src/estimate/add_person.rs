@@ -1,14 +1,18 @@
 //! A new person from their performances: their style estimated by Eq. 17 and stored in a copy of
 //! the model as a new named person.
 //!
-//! The new style row is `Sᵀ α` in the motion decomposition with `α` the convex weights
-//! that fit all the person's sequences together (each at its given or classified type); the
-//! head-motion style row is estimated the same way from the head tracks (Eq. 10-11); the person's
+//! The person's style `α` is estimated from all their sequences together, each at its given or
+//! classified type ([`StyleEstimate`]: in the span of the training styles by default, or the
+//! paper's convex weights). The motion decomposition is then redone with one more person: their
+//! performed types are their own coefficients (so exporting them reproduces the takes as a
+//! training cell is reproduced), the others the prediction `Σ_p α_p C_{pj}`. The
+//! head-motion decomposition is extended the same way from the head tracks (Eq. 10-11); the person's
 //! neutral face joins a re-decomposed geometry model (Eq. 12-13); each performed type keeps the
 //! sequence's own timing curve and frame count, the others take the training persons' mean.
 
+use crate::config::TrainConfig;
 use crate::dataset::Sequence;
-use crate::decompose::Tucker;
+use crate::decompose::{Tucker, hosvd};
 use crate::embed::TimingCurve;
 use crate::evaluate::reconstruction_error;
 use crate::geometry::geometry_model;
@@ -16,7 +20,7 @@ use crate::model::{FitError, Model};
 use crate::synthesize::frames_for;
 use crate::{Error, Result};
 
-use super::{Estimator, PersonObservation, Projection, TuckerCells, observe, one_hot};
+use super::{Estimator, PersonObservation, StyleEstimate, StyleFit, observe};
 
 /// What [`add_person`] estimated.
 #[derive(Clone, Debug, PartialEq)]
@@ -25,9 +29,12 @@ pub struct AddedPerson {
     pub expressions: Vec<usize>,
     /// Whether each type was classified (true) or given (false).
     pub classified: Vec<bool>,
-    /// Convex weights over the model's persons of the new motion style and head-motion style.
-    pub style_weights: Vec<f64>,
-    pub head_style_weights: Vec<f64>,
+    /// How the style was estimated.
+    pub method: StyleEstimate,
+    /// The motion style and head-motion style over the model's persons: the weights the new
+    /// person's unseen types are predicted from, and the convex weights for reporting.
+    pub style: StyleFit,
+    pub head_style: StyleFit,
     /// RMS per-vertex motion residual of the style fit over all the sequences (data units).
     pub residual: f64,
     /// Reconstruction error of the new model's cells for the performed types (world
@@ -49,6 +56,7 @@ pub fn add_person(
     name: &str,
     sequences: &[&Sequence],
     expressions: &[Option<usize>],
+    method: StyleEstimate,
 ) -> Result<(Model, AddedPerson)> {
     let name = check_new_person(model, name, sequences.len(), expressions)?;
     let estimator = Estimator::new(model)?;
@@ -59,18 +67,18 @@ pub fn add_person(
         .iter()
         .map(|o| o.coefficients.as_slice())
         .collect();
-    let (alpha, r2) = style_of(&estimator.motion, &motion, &types);
+    let style = estimator.motion.estimate_style(&motion, &types, method);
     let head: Vec<&[f32]> = observed
         .sequences
         .iter()
         .map(|o| o.head.as_slice())
         .collect();
-    let (head_alpha, _) = style_of(&estimator.head, &head, &types);
+    let head_style = estimator.head.estimate_style(&head, &types, method);
 
     let mut new = model.clone();
     new.persons.push(name.to_owned());
-    append_style(&mut new.motion, &alpha);
-    append_style(&mut new.head, &head_alpha);
+    new.motion = with_person(&model.motion, &motion, &types, &style, &model.config)?;
+    new.head = with_person(&model.head, &head, &types, &head_style, &model.config)?;
     let mut neutrals: Vec<Vec<f32>> = (0..model.persons().len())
         .map(|p| model.geometry.cell(p, 0))
         .collect();
@@ -117,9 +125,10 @@ pub fn add_person(
     let added = AddedPerson {
         classified: expressions.iter().map(Option::is_none).collect(),
         expressions: types,
-        style_weights: alpha,
-        head_style_weights: head_alpha,
-        residual: (r2.max(0.0) / vertices).sqrt(),
+        method,
+        residual: (style.residual2.max(0.0) / vertices).sqrt(),
+        style,
+        head_style,
         fit,
     };
     Ok((new, added))
@@ -193,28 +202,34 @@ fn expression_types(
     Ok(types)
 }
 
-/// Convex style weights for coefficient matrices of known types, together (Eq. 17), and the
-/// summed squared residual.
-fn style_of(cells: &TuckerCells<'_>, coefficients: &[&[f32]], types: &[usize]) -> (Vec<f64>, f64) {
-    let x = cells.space.expressions;
-    let projections: Vec<Projection> = coefficients.iter().map(|c| cells.project(c)).collect();
-    let betas: Vec<Vec<f64>> = types.iter().map(|&j| one_hot(x, j)).collect();
-    let pairs: Vec<(&Projection, &[f64])> = projections
-        .iter()
-        .zip(&betas)
-        .map(|(p, b)| (p, b.as_slice()))
-        .collect();
-    cells.space.fit_style(&pairs)
-}
-
-/// Appends the style row `Sᵀ α` (a convex mix of the existing rows).
-fn append_style(t: &mut Tucker, alpha: &[f64]) {
-    let r1 = t.ranks[0];
-    let mut row = vec![0.0; r1];
-    for (p, &a) in alpha.iter().enumerate() {
-        for (o, &v) in row.iter_mut().zip(t.style_of(p)) {
-            *o += a * v;
-        }
+/// `t` re-decomposed with one more person: their cells of the performed `types` are their own
+/// coefficients `own`, the others are predicted from their style ([`StyleFit::predict`]); the
+/// training persons' cells are `t`'s. At the model's ranks (full by default) every cell, the
+/// new person's performed ones included, is reproduced.
+fn with_person(
+    t: &Tucker,
+    own: &[&[f32]],
+    types: &[usize],
+    style: &StyleFit,
+    config: &TrainConfig,
+) -> Result<Tucker> {
+    let (persons, x) = (t.persons(), t.expressions());
+    let mut cells: Vec<Vec<f32>> = (0..persons * x).map(|c| t.cell(c / x, c % x)).collect();
+    for j in 0..x {
+        cells.push(match types.iter().position(|&k| k == j) {
+            Some(i) => own[i].to_vec(),
+            None => style.predict(t, own, types, j),
+        });
     }
-    t.style.extend(row);
+    let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
+    hosvd(
+        &refs,
+        persons + 1,
+        x,
+        [
+            config.style_rank,
+            config.expression_rank,
+            config.coefficient_rank,
+        ],
+    )
 }

@@ -32,9 +32,11 @@
 
 mod add_person;
 mod simplex;
+mod style;
 
 pub use add_person::{AddedPerson, add_person};
 pub use simplex::simplex_least_squares;
+pub use style::{OFFSET_GRID, RIDGE_GRID, StyleEstimate, StyleFit};
 
 use std::path::{Path, PathBuf};
 
@@ -449,11 +451,27 @@ impl<'a> TuckerCells<'a> {
     }
 }
 
+impl TuckerCells<'_> {
+    /// The style of coefficient matrices `coefficients[i]` of known types `types[i]`
+    /// ([`CellSpace::estimate_style`]).
+    #[must_use]
+    pub fn estimate_style(
+        &self,
+        coefficients: &[&[f32]],
+        types: &[usize],
+        method: StyleEstimate,
+    ) -> StyleFit {
+        let projections: Vec<Projection> = coefficients.iter().map(|c| self.project(c)).collect();
+        let refs: Vec<&Projection> = projections.iter().collect();
+        self.space.estimate_style(&refs, types, method)
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Eq. 17 on a cell space (convex weights by [`simplex_least_squares`])
 
 impl CellSpace {
-    fn cell(&self, p: usize, j: usize) -> usize {
+    pub(crate) fn cell(&self, p: usize, j: usize) -> usize {
         p * self.expressions + j
     }
 
@@ -472,34 +490,6 @@ impl CellSpace {
             }
         }
         r.max(0.0)
-    }
-
-    /// Best convex style weights for observations `(projection, expression weights)` together:
-    /// `min_α Σ_i |x_i - Σ_{p,j} α_p β_{ij} C_{pj}|²`. Returns the weights and
-    /// the summed squared residual.
-    #[must_use]
-    pub fn fit_style(&self, observations: &[(&Projection, &[f64])]) -> (Vec<f64>, f64) {
-        let p = self.persons;
-        let mut h = DMatrix::<f64>::zeros(p, p);
-        let mut b = vec![0.0; p];
-        for (proj, beta) in observations {
-            for a in 0..p {
-                for (j, &bj) in beta.iter().enumerate() {
-                    b[a] += bj * proj.cross[self.cell(a, j)];
-                    for q in 0..p {
-                        for (k, &bk) in beta.iter().enumerate() {
-                            h[(a, q)] += bj * bk * self.gram[(self.cell(a, j), self.cell(q, k))];
-                        }
-                    }
-                }
-            }
-        }
-        let alpha = simplex_least_squares(&h, &b);
-        let r = observations
-            .iter()
-            .map(|(proj, beta)| self.residual2(proj, &alpha, beta))
-            .sum();
-        (alpha, r)
     }
 
     /// Best convex expression weights for one observation at style weights `alpha`.
@@ -569,7 +559,7 @@ pub struct Fit {
     pub residual2: f64,
 }
 
-fn one_hot(n: usize, i: usize) -> Vec<f64> {
+pub(crate) fn one_hot(n: usize, i: usize) -> Vec<f64> {
     (0..n).map(|j| if j == i { 1.0 } else { 0.0 }).collect()
 }
 
@@ -653,22 +643,27 @@ impl<'a> Estimator<'a> {
         }
     }
 
-    /// The motion coefficients (K x 3V) for convex style weights `alpha` and expression type `j`:
+    /// The motion coefficients (K x 3V) for style weights `alpha` and expression type `j`:
     /// `Σ_p α_p C_{pj}`.
     #[must_use]
     pub fn predict(&self, alpha: &[f64], j: usize) -> Vec<f32> {
-        let t = &self.model.motion;
-        let r1 = t.ranks[0];
-        let mut s = vec![0.0; r1];
-        for (p, &a) in alpha.iter().enumerate() {
-            for (o, &v) in s.iter_mut().zip(t.style_of(p)) {
-                *o += a * v;
-            }
-        }
-        let mut out = vec![0.0; t.dim];
-        t.cell_into(&s, t.expression_of(j), &mut out);
-        out
+        predict_cell(&self.model.motion, alpha, j)
     }
+}
+
+/// The cell of style weights `alpha` and expression type `j` in `t`: `Σ_p α_p C_{pj}`, that is
+/// `A x1 (Sᵀα) x2 e_j x3 F`.
+#[must_use]
+pub fn predict_cell(t: &Tucker, alpha: &[f64], j: usize) -> Vec<f32> {
+    let mut s = vec![0.0; t.ranks[0]];
+    for (p, &a) in alpha.iter().enumerate() {
+        for (o, &v) in s.iter_mut().zip(t.style_of(p)) {
+            *o += a * v;
+        }
+    }
+    let mut out = vec![0.0; t.dim];
+    t.cell_into(&s, t.expression_of(j), &mut out);
+    out
 }
 
 #[cfg(test)]

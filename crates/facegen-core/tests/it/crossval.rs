@@ -44,7 +44,7 @@ fn leave_one_out_on_the_demo_data_classifies_everything_and_beats_the_mean() {
             e.model
         );
         for s in &f.sequences {
-            assert!((s.style_weights.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+            assert!((s.convex_weights.iter().sum::<f64>() - 1.0).abs() < 1e-9);
         }
     }
     let o = r.errors();

@@ -1,7 +1,7 @@
 //! Eq. 17 on the demo data: training sequences are classified and attributed to their person,
 //! and a person added from one sequence carries the estimated style.
 
-use facegen_core::estimate::{Estimator, add_person, observe};
+use facegen_core::estimate::{Estimator, StyleEstimate, add_person, observe};
 use facegen_core::{Dataset, Mix, Model, Sequence, TrainConfig, train};
 use facegen_demo::{DemoConfig, demo_dataset};
 
@@ -60,7 +60,8 @@ fn added_person_carries_the_estimated_style_and_survives_the_model_file() {
     let data = demo_dataset(&DemoConfig::default());
     let model = train(&demo_subset(&["alice", "bruno"]), &TrainConfig::default()).unwrap();
     let coy = data.sequence("chen", "coy_flirtation").unwrap();
-    let (added_model, added) = add_person(&model, "chen", &[coy], &[None]).unwrap();
+    let (added_model, added) =
+        add_person(&model, "chen", &[coy], &[None], StyleEstimate::Convex).unwrap();
     let j = model.expression_index("coy_flirtation").unwrap();
     let k = model.expression_index("devious_smirk").unwrap();
     assert_eq!(added.expressions, vec![j]);
@@ -72,11 +73,11 @@ fn added_person_carries_the_estimated_style_and_survives_the_model_file() {
     let observed = observe(&model, &[coy]).unwrap();
     let analysis = estimator.analyze(&observed.sequences[0]);
     let alpha = &analysis.candidate_styles[j];
-    for (a, b) in alpha.iter().zip(&added.style_weights) {
+    for (a, b) in alpha.iter().zip(&added.style.weights) {
         assert!(
             (a - b).abs() < 1e-9,
             "{alpha:?} vs {:?}",
-            added.style_weights
+            added.style.weights
         );
     }
     let predicted = estimator.predict(alpha, k);
@@ -131,14 +132,14 @@ fn unusable_inputs_are_clear_errors() {
     let data = demo_dataset(&DemoConfig::default());
     let one = train(&demo_subset(&["alice"]), &TrainConfig::default()).unwrap();
     let coy = data.sequence("chen", "coy_flirtation").unwrap();
-    let err = add_person(&one, "chen", &[coy], &[None])
+    let err = add_person(&one, "chen", &[coy], &[None], StyleEstimate::default())
         .unwrap_err()
         .to_string();
     assert!(err.contains("one person") && err.contains("alice"), "{err}");
     assert!(Estimator::new(&one).is_err());
 
     let two = train(&demo_subset(&["alice", "bruno"]), &TrainConfig::default()).unwrap();
-    let err = add_person(&two, "bruno", &[coy], &[None])
+    let err = add_person(&two, "bruno", &[coy], &[None], StyleEstimate::default())
         .unwrap_err()
         .to_string();
     assert!(err.contains("already") && err.contains("bruno"), "{err}");
@@ -147,7 +148,7 @@ fn unusable_inputs_are_clear_errors() {
     short.source = "elsewhere/smile.npy".into();
     short.frames.vertex_count = 100;
     short.frames.positions = vec![0.0; short.frames.count * 300];
-    let err = add_person(&two, "chen", &[&short], &[None])
+    let err = add_person(&two, "chen", &[&short], &[None], StyleEstimate::default())
         .unwrap_err()
         .to_string();
     assert!(
@@ -158,8 +159,56 @@ fn unusable_inputs_are_clear_errors() {
     );
 
     let smirk = data.sequence("chen", "devious_smirk").unwrap();
-    let err = add_person(&two, "chen", &[coy, smirk], &[Some(0), Some(0)])
-        .unwrap_err()
-        .to_string();
+    let err = add_person(
+        &two,
+        "chen",
+        &[coy, smirk],
+        &[Some(0), Some(0)],
+        StyleEstimate::default(),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(err.contains("at most once"), "{err}");
+}
+
+/// Item 3 of style transfer: after add-person, a type the person performed is their take, as
+/// accurately as a training cell reproduces its take (world coordinates, head motion included),
+/// whatever the style estimate; the prediction of the other types comes from the estimate.
+#[test]
+fn added_persons_performed_types_reproduce_their_takes_like_training_cells() {
+    let data = demo_dataset(&DemoConfig::default());
+    let two = train(&demo_subset(&["alice", "bruno"]), &TrainConfig::default()).unwrap();
+    let all = facegen_demo::trained();
+    let coy = data.sequence("chen", "coy_flirtation").unwrap();
+    let smirk = data.sequence("chen", "devious_smirk").unwrap();
+    let c = all.person_index("chen").unwrap();
+    for method in [
+        StyleEstimate::Convex,
+        StyleEstimate::Span,
+        StyleEstimate::Offset,
+    ] {
+        let (added_model, added) =
+            add_person(&two, "chen", &[coy, smirk], &[None, None], method).unwrap();
+        for (i, &j) in added.expressions.iter().enumerate() {
+            let trained = all.fit_error(c, all.expression_index(&two.expressions()[j]).unwrap());
+            let fit = added.fit[i];
+            println!(
+                "{method:?} {}: add-person {fit:?}, training cell {trained:?}",
+                two.expressions()[j]
+            );
+            assert!(
+                fit.mean <= 1.01 * trained.mean + 1e-5 && fit.max <= 1.05 * trained.max + 1e-4,
+                "{method:?}: chen's {} reproduced to {fit:?}, a training cell to {trained:?}",
+                two.expressions()[j]
+            );
+        }
+        // The convex weights are reported whatever synthesizes.
+        let sum: f64 = added.style.convex.iter().sum();
+        assert!((sum - 1.0).abs() < 1e-9 && added.style.convex.iter().all(|&w| w >= 0.0));
+        assert!(added_model.observed(2, added.expressions[0]));
+        let unseen = (0..two.expressions().len())
+            .find(|j| !added.expressions.contains(j))
+            .unwrap();
+        assert!(!added_model.observed(2, unseen));
+    }
 }

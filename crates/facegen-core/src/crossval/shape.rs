@@ -1,0 +1,116 @@
+//! Amplitude and left-right asymmetry of facial motion: whether a transfer carries these parts of
+//! a person's style to the types it predicts.
+//!
+//! For motion frames `m_t` (3V, canonical frame, head motion removed), at the real take's
+//! phases:
+//! - amplitude `a = √(mean_{t,v} |m_{t,v}|²)`, the RMS per-vertex motion (data units);
+//! - asymmetry `(E_L - E_R) / (E_L + E_R)` with `E_L`, `E_R` the summed `|m_{t,v}|²` over
+//!   the vertices on either side of the face's midline (the model's mean neutral face, split at
+//!   its centroid along x; vertices within 0.1 % of the face's width of the midline count for
+//!   neither side). 0 is symmetric motion, +1 all on the +x side.
+
+use crate::estimate::Observation;
+
+/// Amplitude and asymmetry of one motion.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Shape {
+    pub amplitude: f64,
+    pub asymmetry: f64,
+}
+
+/// The real take's shape and each prediction's.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Shapes {
+    pub real: Shape,
+    pub model: Shape,
+    pub mean: Shape,
+    pub linear: Shape,
+}
+
+/// Each vertex's side of the midline: +1, -1 or 0.
+pub(crate) struct Sides(Vec<f64>);
+
+impl Sides {
+    /// Of a face `neutral` (3V).
+    pub(crate) fn of(neutral: &[f32]) -> Self {
+        let xs: Vec<f64> = neutral.chunks_exact(3).map(|v| f64::from(v[0])).collect();
+        let centre = xs.iter().sum::<f64>() / xs.len().max(1) as f64;
+        let (lo, hi) = xs
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        let band = 1e-3 * (hi - lo).max(0.0);
+        Self(
+            xs.iter()
+                .map(|&x| {
+                    if x > centre + band {
+                        1.0
+                    } else if x < centre - band {
+                        -1.0
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+        )
+    }
+
+    fn shape(&self, frames: impl Iterator<Item = impl AsRef<[f32]>>) -> Shape {
+        let (mut total, mut signed, mut sided, mut n) = (0.0, 0.0, 0.0, 0_usize);
+        for frame in frames {
+            for (v, &side) in frame.as_ref().chunks_exact(3).zip(&self.0) {
+                let e: f64 = v.iter().map(|&c| f64::from(c).powi(2)).sum();
+                total += e;
+                signed += side * e;
+                sided += side.abs() * e;
+                n += 1;
+            }
+        }
+        Shape {
+            amplitude: (total / n.max(1) as f64).sqrt(),
+            asymmetry: if sided > 0.0 { signed / sided } else { 0.0 },
+        }
+    }
+
+    /// The shape of `observation`'s own motion frames.
+    pub(crate) fn of_observation(&self, observation: &Observation) -> Shape {
+        self.shape((0..observation.frames).map(|t| observation.motion_frame(t)))
+    }
+
+    /// The shape of `predict(u_t, out)` at `observation`'s phases.
+    pub(crate) fn at_phases(
+        &self,
+        observation: &Observation,
+        mut predict: impl FnMut(f64, &mut [f32]),
+    ) -> Shape {
+        let n = observation.motion.len() / observation.frames.max(1);
+        let frames = observation.phases.iter().map(|&u| {
+            let mut out = vec![0.0_f32; n];
+            predict(u, &mut out);
+            out
+        });
+        self.shape(frames)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn motion_on_one_side_is_fully_asymmetric_and_its_amplitude_is_the_rms() {
+        // Three vertices at x = -1, 0, 1; motion of length 2 on the +x one only.
+        let sides = Sides::of(&[-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
+        let frame = [0.0_f32, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0, 0.0];
+        let s = sides.shape(std::iter::once(frame));
+        assert!((s.asymmetry - 1.0).abs() < 1e-12, "{s:?}");
+        assert!(
+            (s.amplitude - (4.0_f64 / 3.0).sqrt()).abs() < 1e-12,
+            "{s:?}"
+        );
+        // Mirrored motion is symmetric.
+        let both = [0.0_f32, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+        assert!(sides.shape(std::iter::once(both)).asymmetry.abs() < 1e-12);
+    }
+}
