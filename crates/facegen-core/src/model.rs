@@ -28,6 +28,8 @@ use crate::kernel::KernelSpace;
 use crate::mesh::Topology;
 use crate::{Error, Result};
 
+mod header;
+
 /// The newest model file version this build reads and the one it writes.
 pub const FORMAT_VERSION: u32 = 1;
 const FORMAT_NAME: &str = "facegen-model";
@@ -380,15 +382,17 @@ impl Model {
     }
 
     /// Parses a model file's bytes (errors carry an empty path; [`Model::load`] fills it in).
+    /// Every header field is checked first (see [`header`]), then every tensor's dtype and
+    /// exact shape against what the header implies.
     #[allow(clippy::too_many_lines)] // one linear walk over the file's tensors, checked as read
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
         let bad = |m: String| Error::format("", m);
-        let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| {
+        let (_, st_header) = SafeTensors::read_metadata(bytes).map_err(|e| {
             bad(format!(
                 "not a facegen model file (safetensors header unreadable: {e})"
             ))
         })?;
-        let meta = header.metadata().clone().unwrap_or_default();
+        let meta = st_header.metadata().clone().unwrap_or_default();
         if meta.get("format").map(String::as_str) != Some(FORMAT_NAME) {
             return Err(bad(
                 "not a facegen model file (no 'format: facegen-model' in its header)".into(),
@@ -407,9 +411,10 @@ impl Model {
         }
         let info: ModelInfo = serde_json::from_str(meta.get("model").map_or("", String::as_str))
             .map_err(|e| bad(format!("model description in the header is damaged: {e}")))?;
+        let shapes = header::check(&info).map_err(bad)?;
         let st = SafeTensors::deserialize(bytes)
             .map_err(|e| bad(format!("tensor data damaged: {e}")))?;
-        let get = |name: &str, dtype: Dtype| -> Result<TensorView<'_>> {
+        let get = |name: &str, dtype: Dtype, shape: &[usize]| -> Result<TensorView<'_>> {
             let t = st
                 .tensor(name)
                 .map_err(|_| bad(format!("tensor '{name}' is missing")))?;
@@ -419,121 +424,97 @@ impl Model {
                     t.dtype()
                 )));
             }
-            Ok(t)
-        };
-        let f64s = |name: &str| get(name, Dtype::F64).map(|t| from_le_f64(t.data()));
-        let f32s = |name: &str| get(name, Dtype::F32).map(|t| from_le_f32(t.data()));
-        let u32s = |name: &str| get(name, Dtype::U32).map(|t| from_le_u32(t.data()));
-
-        let tucker = |name: &str, ranks: [usize; 3]| -> Result<Tucker> {
-            let basis = f32s(&format!("{name}.basis"))?;
-            let dim = get(&format!("{name}.basis"), Dtype::F32)?
-                .shape()
-                .get(1)
-                .copied()
-                .unwrap_or(0);
-            let sv = f64s(&format!("{name}.singular_values"))?;
-            let counts = u32s(&format!("{name}.singular_value_counts"))?;
-            let mut singular_values: [Vec<f64>; 3] = Default::default();
-            let mut at = 0;
-            for (m, &c) in counts.iter().take(3).enumerate() {
-                let c = c as usize;
-                singular_values[m] = sv
-                    .get(at..at + c)
-                    .ok_or_else(|| bad(format!("{name}: singular values truncated")))?
-                    .to_vec();
-                at += c;
-            }
-            let t = Tucker {
-                ranks,
-                dim,
-                style: f64s(&format!("{name}.style"))?,
-                expression: f64s(&format!("{name}.expression"))?,
-                core: f64s(&format!("{name}.core"))?,
-                basis,
-                singular_values,
-            };
-            let [r1, r2, r3] = ranks;
-            if t.core.len() != r1 * r2 * r3
-                || t.basis.len() != r3 * dim
-                || !t.style.len().is_multiple_of(r1.max(1))
-                || !t.expression.len().is_multiple_of(r2.max(1))
-            {
+            if t.shape() != shape {
                 return Err(bad(format!(
-                    "{name} tensors do not match the ranks {ranks:?} in the header"
+                    "tensor '{name}': expected shape {shape:?} (from the header), found {:?}",
+                    t.shape()
                 )));
             }
             Ok(t)
         };
-        let motion = tucker("motion", info.motion_ranks)?;
-        let head = tucker("head", info.head_ranks)?;
-        let geometry = tucker("geometry", info.geometry_ranks)?;
-
-        let samples = f32s("timing.samples")?;
-        let offsets = u32s("timing.offsets")?;
-        let timing = offsets
-            .windows(2)
-            .map(|w| {
-                samples
-                    .get(w[0] as usize..w[1] as usize)
-                    .map(|s| TimingCurve {
-                        samples: s.to_vec(),
-                    })
-                    .ok_or_else(|| bad("timing curves truncated".into()))
+        let f64s = |name: &str, shape: &[usize]| {
+            get(name, Dtype::F64, shape).map(|t| from_le_f64(t.data()))
+        };
+        let f32s = |name: &str, shape: &[usize]| {
+            get(name, Dtype::F32, shape).map(|t| from_le_f32(t.data()))
+        };
+        let u32s = |name: &str, shape: &[usize]| {
+            get(name, Dtype::U32, shape).map(|t| from_le_u32(t.data()))
+        };
+        let tucker = |name: &str, shape: header::TuckerShape| -> Result<Tucker> {
+            let counts = u32s(&format!("{name}.singular_value_counts"), &[3])?;
+            let total = counts.iter().map(|&c| c as usize).sum::<usize>();
+            let sv = f64s(&format!("{name}.singular_values"), &[total])?;
+            let mut singular_values: [Vec<f64>; 3] = Default::default();
+            let mut at = 0;
+            for (m, &c) in counts.iter().enumerate() {
+                let c = c as usize;
+                if c < shape.ranks[m] {
+                    return Err(bad(format!(
+                        "tensor '{name}.singular_value_counts'[{m}]: expected at least the rank {}, found {c}",
+                        shape.ranks[m]
+                    )));
+                }
+                singular_values[m] = sv[at..at + c].to_vec();
+                at += c;
+            }
+            Ok(Tucker {
+                ranks: shape.ranks,
+                dim: shape.dim,
+                style: f64s(&format!("{name}.style"), &shape.style())?,
+                expression: f64s(&format!("{name}.expression"), &shape.expression())?,
+                core: f64s(&format!("{name}.core"), &shape.core())?,
+                basis: f32s(&format!("{name}.basis"), &shape.basis())?,
+                singular_values,
             })
-            .collect::<Result<Vec<_>>>()?;
-        let indices = u32s("topology.indices")?;
-        let sizes = u32s("topology.sizes")?;
+        };
+        let motion = tucker("motion", shapes.motion)?;
+        let head = tucker("head", shapes.head)?;
+        let geometry = tucker("geometry", shapes.geometry)?;
+        let cells = shapes.cells;
+
+        let offsets = u32s("timing.offsets", &[cells + 1])?;
+        let total = offsets.last().copied().unwrap_or(0) as usize;
+        let samples = f32s("timing.samples", &[total])?;
+        if offsets[0] != 0 || offsets.windows(2).any(|w| w[1] < w[0]) {
+            return Err(bad(
+                "tensor 'timing.offsets': expected offsets rising from 0, found others".into(),
+            ));
+        }
+        let mut timing = Vec::with_capacity(cells);
+        for (c, w) in offsets.windows(2).enumerate() {
+            let s = &samples[w[0] as usize..w[1] as usize];
+            let monotone = s.windows(2).all(|p| p[0] <= p[1]);
+            if s.len() < 2 || !monotone || s.iter().any(|u| !(0.0..=1.0).contains(u)) {
+                return Err(bad(format!(
+                    "tensor 'timing.samples', cell {c}: expected at least 2 phases rising in [0, 1], found {s:?}"
+                )));
+            }
+            timing.push(TimingCurve {
+                samples: s.to_vec(),
+            });
+        }
+        let sizes = u32s("topology.sizes", &[info.faces])?;
+        let corners = sizes.iter().map(|&s| s as usize).sum::<usize>();
+        if let Some((f, s)) = sizes.iter().enumerate().find(|&(_, &s)| s < 3) {
+            return Err(bad(format!(
+                "tensor 'topology.sizes'[{f}]: expected a polygon of at least 3 vertices, found {s}"
+            )));
+        }
+        let indices = u32s("topology.indices", &[corners])?;
+        if let Some(i) = indices.iter().find(|&&i| i as usize >= info.vertices) {
+            return Err(bad(format!(
+                "topology refers to vertex {i}, beyond the vertex count {}",
+                info.vertices
+            )));
+        }
         let mut faces = Vec::with_capacity(sizes.len());
         let mut at = 0;
         for &s in &sizes {
-            let face = indices
-                .get(at..at + s as usize)
-                .ok_or_else(|| bad("topology truncated".into()))?;
-            if face.iter().any(|&i| i as usize >= info.vertices) {
-                return Err(bad(
-                    "topology refers to a vertex beyond the vertex count".into()
-                ));
-            }
-            faces.push(face.to_vec());
+            faces.push(indices[at..at + s as usize].to_vec());
             at += s as usize;
         }
 
-        let cells = info.persons.len() * info.expressions.len();
-        let cell_fps = if info.cell_fps.is_empty() {
-            vec![None; cells]
-        } else {
-            info.cell_fps
-        };
-        if let Some(f) = cell_fps
-            .iter()
-            .flatten()
-            .chain([&info.fps])
-            .find(|f| !(f.is_finite() && **f > 0.0))
-        {
-            return Err(bad(format!(
-                "the header's frame rates must be positive numbers, found {f}"
-            )));
-        }
-        let k = info.kernel.len();
-        let consistent = motion.persons() == info.persons.len()
-            && motion.expressions() == info.expressions.len()
-            && motion.dim == k * 3 * info.vertices
-            && head.dim == k * crate::head::POSE_DIM
-            && geometry.dim == 3 * info.vertices
-            && geometry.persons() == info.persons.len()
-            && head.persons() == info.persons.len()
-            && timing.len() == cells
-            && info.frame_counts.len() == cells
-            && cell_fps.len() == cells
-            && info.fit.len() == cells
-            && (info.observed.is_empty() || info.observed.len() == cells);
-        if !consistent {
-            return Err(bad(
-                "tensor sizes do not match the persons, expressions and vertices in the header"
-                    .into(),
-            ));
-        }
         Ok(Self {
             persons: info.persons,
             expressions: info.expressions,
@@ -556,7 +537,11 @@ impl Model {
                 info.observed
             },
             fps: info.fps,
-            cell_fps,
+            cell_fps: if info.cell_fps.is_empty() {
+                vec![None; cells]
+            } else {
+                info.cell_fps
+            },
             units: info.units,
         })
     }

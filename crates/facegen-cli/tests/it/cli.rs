@@ -373,3 +373,57 @@ fn help_has_an_example_for_each_subcommand() {
         );
     }
 }
+
+/// The model file's bytes with `from` replaced by `to` once in its safetensors header (the
+/// JSON text of the first 8 + n bytes), the header's length rewritten to match.
+fn with_header_text(bytes: &[u8], from: &str, to: &str) -> Vec<u8> {
+    let n = usize::try_from(u64::from_le_bytes(bytes[..8].try_into().unwrap())).unwrap();
+    let header = std::str::from_utf8(&bytes[8..8 + n]).unwrap();
+    assert!(
+        header.contains(from),
+        "'{from}' not in the header: {header:.300}"
+    );
+    let mut edited = header.replacen(from, to, 1);
+    // safetensors keeps the data 8-byte aligned: pad the JSON with spaces.
+    while !edited.len().is_multiple_of(8) {
+        edited.push(' ');
+    }
+    let mut out = (edited.len() as u64).to_le_bytes().to_vec();
+    out.extend(edited.as_bytes());
+    out.extend(&bytes[8 + n..]);
+    out
+}
+
+#[test]
+fn export_of_a_model_with_a_damaged_header_fails_and_writes_nothing() {
+    let (dir, model) = (&demo().dir, &demo().model);
+    let bytes = std::fs::read(model).unwrap();
+    // The model description is a JSON string inside the header's JSON: its quotes are escaped.
+    let n = usize::try_from(u64::from_le_bytes(bytes[..8].try_into().unwrap())).unwrap();
+    let header = std::str::from_utf8(&bytes[8..8 + n]).unwrap();
+    let at = header.find("\\\"fps\\\":").expect("the header holds fps");
+    let fps = &header[at..at + header[at..].find(',').unwrap()];
+    let negative = dir.path().join("negative_fps.facegen");
+    std::fs::write(&negative, with_header_text(&bytes, fps, "\\\"fps\\\":-30")).unwrap();
+    let out = dir.path().join("never_exported");
+    fails(
+        &[
+            "export",
+            s(&negative),
+            "--style",
+            "alice=1",
+            "--expression",
+            "soft_affection=1",
+            "-o",
+            s(&out),
+        ],
+        &["negative_fps.facegen", "`fps`", "positive", "found -30"],
+    );
+    assert!(!out.exists(), "a failed export left {}", out.display());
+    let listed: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|e| e.file_name().to_string_lossy().contains("never_exported"))
+        .collect();
+    assert!(listed.is_empty(), "left behind: {listed:?}");
+}

@@ -8,4 +8,5 @@ mod estimate;
 mod gltf_export;
 mod gltf_import;
 mod layering;
+mod model_header;
 mod units_fps;
