@@ -118,8 +118,11 @@ impl Mix {
     }
 }
 
+/// Named weights as one weight per name, normalized to sum 1. Summed and divided in f64: the
+/// sum of f32 weights near `f32::MAX` (`3e38 + 3e38`) is finite there, where in f32 it would be
+/// infinite and every weight would come out zero.
 fn weights(kind: &str, names: &[String], given: &[(String, f32)]) -> Result<Vec<f32>> {
-    let mut out = vec![0.0_f32; names.len()];
+    let mut out = vec![0.0_f64; names.len()];
     for (name, w) in given {
         let Some(i) = names.iter().position(|n| n == name) else {
             return Err(Error::Weights(format!(
@@ -132,16 +135,13 @@ fn weights(kind: &str, names: &[String], given: &[(String, f32)]) -> Result<Vec<
                 "{kind} weight for '{name}' must be a non-negative number, got {w}"
             )));
         }
-        out[i] += w;
+        out[i] += f64::from(*w);
     }
-    let total: f32 = out.iter().sum();
+    let total: f64 = out.iter().sum();
     if total <= 0.0 {
         return Err(Error::Weights(format!("{kind} weights are all zero")));
     }
-    for w in &mut out {
-        *w /= total;
-    }
-    Ok(out)
+    Ok(out.iter().map(|w| (w / total) as f32).collect())
 }
 
 /// Most coefficient blocks of a [`Face`]: a transition that moves both style and expression is

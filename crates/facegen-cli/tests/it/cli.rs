@@ -427,3 +427,56 @@ fn export_of_a_model_with_a_damaged_header_fails_and_writes_nothing() {
         .collect();
     assert!(listed.is_empty(), "left behind: {listed:?}");
 }
+
+#[test]
+fn weights_near_the_f32_limit_mix_like_their_ratios() {
+    // 3e38 + 3e38 overflows f32: normalized in f32 every weight became 0 / inf = 0.
+    let (dir, model) = (&demo().dir, &demo().model);
+    let export = |style: &str, expression: &str, name: &str| {
+        let out = dir.path().join(name);
+        ok(&[
+            "export",
+            s(model),
+            "--style",
+            style,
+            "--expression",
+            expression,
+            "--geometry",
+            style,
+            "--frames",
+            "5",
+            "-o",
+            s(&out),
+        ]);
+        std::fs::read(out).unwrap()
+    };
+    let huge = export(
+        "alice=3e38,bruno=3e38",
+        "soft_affection=3.4e38,devious_smirk=1.7e38",
+        "huge_weights.npy",
+    );
+    let plain = export(
+        "alice=1,bruno=1",
+        "soft_affection=2,devious_smirk=1",
+        "plain_weights.npy",
+    );
+    assert_eq!(huge.len(), plain.len());
+    assert!(
+        huge == plain,
+        "3e38-scale weights do not mix like 1:1 and 2:1"
+    );
+    // A weight beyond f32 is refused by name, not taken as infinity.
+    fails(
+        &[
+            "export",
+            s(model),
+            "--style",
+            "alice=1e39",
+            "--expression",
+            "soft_affection=1",
+            "-o",
+            s(&dir.path().join("never_inf")),
+        ],
+        &["alice", "non-negative number", "inf"],
+    );
+}
