@@ -12,7 +12,69 @@ pub struct Topology {
     pub faces: Vec<Vec<u32>>,
 }
 
+/// A running 64-bit hash of a face list (each face's size, then its indices, in order): two
+/// files hold the same faces when their hashes agree. Readers feed it face by face while they
+/// parse, so a frame's faces are compared with the topology's without being stored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FaceHash {
+    state: u64,
+    faces: usize,
+}
+
+impl Default for FaceHash {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl FaceHash {
+    #[must_use]
+    pub fn new() -> Self {
+        Self {
+            state: 0x9e37_79b9_7f4a_7c15,
+            faces: 0,
+        }
+    }
+
+    /// Adds one face.
+    pub fn push(&mut self, face: &[u32]) {
+        self.mix(face.len() as u64 | 1 << 63);
+        for &i in face {
+            self.mix(u64::from(i));
+        }
+        self.faces += 1;
+    }
+
+    /// How many faces were added.
+    #[must_use]
+    pub fn faces(&self) -> usize {
+        self.faces
+    }
+
+    #[must_use]
+    pub fn finish(&self) -> u64 {
+        self.state ^ self.faces as u64
+    }
+
+    /// One step of a multiply-rotate mix (order-sensitive: `[0, 1, 2]` and `[1, 2, 0]` differ).
+    fn mix(&mut self, value: u64) {
+        self.state = (self.state ^ value)
+            .wrapping_mul(0xff51_afd7_ed55_8ccd)
+            .rotate_left(29);
+    }
+}
+
 impl Topology {
+    /// The hash of the face list ([`FaceHash`]).
+    #[must_use]
+    pub fn face_hash(&self) -> FaceHash {
+        let mut hash = FaceHash::new();
+        for face in &self.faces {
+            hash.push(face);
+        }
+        hash
+    }
+
     /// Triangles by fan triangulation of each polygon.
     #[must_use]
     pub fn triangles(&self) -> Vec<[u32; 3]> {

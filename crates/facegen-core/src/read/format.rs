@@ -11,7 +11,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::error::Result;
-use crate::mesh::Topology;
+use crate::mesh::{FaceHash, Topology};
 
 /// One format: how messages name it, its extensions, and its reader.
 #[derive(Debug)]
@@ -44,9 +44,44 @@ pub(super) struct FrameReader {
     /// The faces of one frame file (the first frame of a sequence), which must have vertices.
     pub topology: fn(&Path) -> Result<Topology>,
     /// Parses the bytes of the file at `path`, frame `frame` of its sequence (for messages), into
-    /// `out` (`3 x vertex count` floats) and returns how many vertices the file holds: vertices
-    /// beyond the end of `out` are counted, not stored, and the caller checks the count.
-    pub frame: fn(&[u8], &Path, usize, &mut [f32]) -> Result<usize>,
+    /// `out` (`3 x vertex count` floats) and returns how many vertices the file holds (vertices
+    /// beyond the end of `out` are counted, not stored) and the hash of its faces: the caller
+    /// checks both against the topology.
+    pub frame: fn(&[u8], &Path, usize, &mut [f32]) -> Result<FrameRead>,
+}
+
+/// What reading one frame file found besides its positions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct FrameRead {
+    /// Vertices in the file.
+    pub vertices: usize,
+    /// The file's faces, hashed as read; no faces at all (a frame of `v` lines only) hash to
+    /// zero faces, which the caller accepts for any topology.
+    pub faces: FaceHash,
+}
+
+/// Where a mesh reader puts the faces it parses: into `store` where given (a topology), and
+/// always into `hash` (a frame, compared with the topology).
+#[derive(Debug, Default)]
+pub(super) struct FaceSink<'a> {
+    pub store: Option<&'a mut Vec<Vec<u32>>>,
+    pub hash: FaceHash,
+}
+
+impl<'a> FaceSink<'a> {
+    pub fn storing(faces: &'a mut Vec<Vec<u32>>) -> Self {
+        Self {
+            store: Some(faces),
+            hash: FaceHash::new(),
+        }
+    }
+
+    pub fn push(&mut self, face: &[u32]) {
+        self.hash.push(face);
+        if let Some(store) = self.store.as_deref_mut() {
+            store.push(face.to_vec());
+        }
+    }
 }
 
 /// A sequence file whose header has been read: what is known before its frames are.

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 use crate::dataset::Frames;
 use crate::error::{Error, Result};
-use crate::mesh::Topology;
+use crate::mesh::{FaceHash, Topology};
 
 use super::format::{FrameReader, SequenceFile, Source};
 
@@ -65,8 +65,13 @@ pub(super) fn read_sources(
             }),
         }
     }
+    let mesh = Mesh {
+        vertex_count: v,
+        faces: topology.face_hash(),
+        source: topology_source,
+    };
     jobs.into_par_iter()
-        .try_for_each_init(Vec::new, |bytes, job| job.run(bytes, v, topology_source))?;
+        .try_for_each_init(Vec::new, |bytes, job| job.run(bytes, &mesh))?;
 
     Ok(sources
         .iter()
@@ -77,6 +82,14 @@ pub(super) fn read_sources(
             positions,
         })
         .collect())
+}
+
+/// What every frame file must match: the topology's vertex count and faces.
+struct Mesh<'a> {
+    vertex_count: usize,
+    faces: FaceHash,
+    /// Where the topology came from, for messages.
+    source: &'a Path,
 }
 
 /// One unit of parallel reading: one frame file, or one whole sequence file.
@@ -95,7 +108,8 @@ enum Job<'a> {
 
 impl Job<'_> {
     /// `bytes` is a per-thread buffer reused across jobs.
-    fn run(self, bytes: &mut Vec<u8>, vertex_count: usize, topology_source: &Path) -> Result<()> {
+    fn run(self, bytes: &mut Vec<u8>, mesh: &Mesh<'_>) -> Result<()> {
+        let vertex_count = mesh.vertex_count;
         match self {
             Job::Frame {
                 reader,
@@ -108,13 +122,26 @@ impl Job<'_> {
                     .and_then(|mut f| f.read_to_end(bytes))
                     .map_err(|e| Error::io(path, e))?;
                 let found = (reader.frame)(bytes, path, frame, out)?;
-                if found != vertex_count {
+                if found.vertices != vertex_count {
                     return Err(Error::format(
                         path,
                         format!(
-                            "has {found} vertices, expected {vertex_count} (the vertex count of \
-                             {})",
-                            topology_source.display()
+                            "has {} vertices, expected {vertex_count} (the vertex count of {})",
+                            found.vertices,
+                            mesh.source.display()
+                        ),
+                    ));
+                }
+                // A frame without faces takes the topology's; one with faces must have its.
+                if found.faces.faces() > 0 && found.faces != mesh.faces {
+                    return Err(Error::format(
+                        path,
+                        format!(
+                            "frame {frame} (0-based) is another mesh: its {} faces differ from \
+                             the {} faces of {} (same vertex count, other face lists)",
+                            found.faces.faces(),
+                            mesh.faces.faces(),
+                            mesh.source.display()
                         ),
                     ));
                 }

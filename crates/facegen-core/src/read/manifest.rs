@@ -256,6 +256,15 @@ mod tests {
         let root = dir.path();
         obj_folder(&root.join("raw/take1"), 3, 4);
         obj_folder(&root.join("raw/take2"), 4, 4);
+        // The frames' own quad is not the topology's two triangles (another mesh, an error
+        // since issue 12): frames of `v` lines only, which take the topology's faces.
+        for (take, frames) in [("take1", 3), ("take2", 4)] {
+            for t in 0..frames {
+                let path = root.join(format!("raw/{take}/frame_{t}.obj"));
+                let text = std::fs::read_to_string(&path).unwrap();
+                write(&path, &text.replace("f 1 2 3 4\n", ""));
+            }
+        }
         write(
             &root.join("faces.obj"),
             "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n",

@@ -10,8 +10,9 @@
 //! The vertex order is the order of the `v` lines, kept exactly: general obj loaders (tobj)
 //! reorder vertices by first use in faces and drop unreferenced ones, so facegen parses obj
 //! itself. The faces of a sequence come from its first frame (or the dataset's `topology.obj`);
-//! of the other frames only the `v` lines are read, each straight into its slot of the
-//! sequence's buffer.
+//! the other frames' `v` lines are read straight into their slots of the sequence's buffer, and
+//! their `f` lines, where they have any, are hashed as they are parsed and compared with the
+//! topology's (a frame of another mesh with the same vertex count is an error).
 
 use std::fs;
 use std::path::Path;
@@ -19,7 +20,7 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
 
-use super::format::FrameReader;
+use super::format::{FaceSink, FrameRead, FrameReader};
 
 /// The obj entry of the format table.
 pub(super) const FRAMES: FrameReader = FrameReader {
@@ -37,7 +38,7 @@ pub fn read_obj(path: &Path) -> Result<(Topology, Vec<f32>)> {
         path,
         None,
         Positions::Grow(&mut positions),
-        Some(&mut faces),
+        &mut FaceSink::storing(&mut faces),
     )?;
     Ok((
         Topology {
@@ -58,9 +59,14 @@ pub(super) fn read_topology(path: &Path) -> Result<Topology> {
     Ok(topology)
 }
 
-/// Parses frame `frame` of a sequence: its `v` lines into `out`, its `f` lines skipped.
-fn read_frame(bytes: &[u8], path: &Path, frame: usize, out: &mut [f32]) -> Result<usize> {
-    parse_obj(bytes, path, Some(frame), Positions::Fill(out), None)
+/// Parses frame `frame` of a sequence: its `v` lines into `out`, its `f` lines hashed.
+fn read_frame(bytes: &[u8], path: &Path, frame: usize, out: &mut [f32]) -> Result<FrameRead> {
+    let mut faces = FaceSink::default();
+    let vertices = parse_obj(bytes, path, Some(frame), Positions::Fill(out), &mut faces)?;
+    Ok(FrameRead {
+        vertices,
+        faces: faces.hash,
+    })
 }
 
 /// Where parsed vertex positions go.
@@ -71,20 +77,21 @@ enum Positions<'a> {
     Fill(&'a mut [f32]),
 }
 
-/// Parses obj `bytes` (the subset in the module docs): stores the `v` lines in file order and,
-/// where `faces` is given, the faces. Returns the number of vertices in the file. `frame` names
-/// the frame in messages.
+/// Parses obj `bytes` (the subset in the module docs): stores the `v` lines in file order and
+/// hands the faces to `faces`. Returns the number of vertices in the file. `frame` names the
+/// frame in messages.
 fn parse_obj(
     bytes: &[u8],
     path: &Path,
     frame: Option<usize>,
     mut positions: Positions<'_>,
-    mut faces: Option<&mut Vec<Vec<u32>>>,
+    faces: &mut FaceSink<'_>,
 ) -> Result<usize> {
     let at = |line: usize, message: String| Error::format(path, format!("line {line}: {message}"));
     let mut vertices = 0_usize;
     // The largest positive face index (1-based) and its line, checked once all `v` lines are in.
     let mut furthest: Option<(u64, usize)> = None;
+    let mut face = Vec::with_capacity(8);
 
     for (line_index, line) in bytes.split(|&b| b == b'\n').enumerate() {
         let line_no = line_index + 1;
@@ -106,13 +113,11 @@ fn parse_obj(
                 vertices += 1;
             }
             b"f" => {
-                if let Some(faces) = faces.as_deref_mut() {
-                    let (face, max) = parse_face(rest, vertices).map_err(|m| at(line_no, m))?;
-                    if max.is_some_and(|m| furthest.is_none_or(|(f, _)| m > f)) {
-                        furthest = max.map(|m| (m, line_no));
-                    }
-                    faces.push(face);
+                let max = parse_face(rest, vertices, &mut face).map_err(|m| at(line_no, m))?;
+                if max.is_some_and(|m| furthest.is_none_or(|(f, _)| m > f)) {
+                    furthest = max.map(|m| (m, line_no));
                 }
+                faces.push(&face);
             }
             b"vn" | b"vt" | b"vp" | b"o" | b"g" | b"s" | b"usemtl" | b"mtllib" => {}
             comment if comment.starts_with(b"#") => {}
@@ -168,11 +173,15 @@ fn parse_vertex(mut rest: &[u8], vertex: usize, frame: Option<usize>) -> Result<
     Ok(xyz)
 }
 
-/// The zero-based vertex indices of an `f` line (after the keyword), `vertices` having been
-/// defined so far, and its largest positive (1-based) index, which the caller checks against
-/// the final vertex count.
-fn parse_face(mut rest: &[u8], vertices: usize) -> Result<(Vec<u32>, Option<u64>), String> {
-    let mut face = Vec::with_capacity(4);
+/// The zero-based vertex indices of an `f` line (after the keyword) into `face`, `vertices`
+/// having been defined so far; returns its largest positive (1-based) index, which the caller
+/// checks against the final vertex count.
+fn parse_face(
+    mut rest: &[u8],
+    vertices: usize,
+    face: &mut Vec<u32>,
+) -> Result<Option<u64>, String> {
+    face.clear();
     let mut max = None;
     while let Some(token) = next_token(&mut rest) {
         if token.starts_with(b"#") {
@@ -214,7 +223,7 @@ fn parse_face(mut rest: &[u8], vertices: usize) -> Result<(Vec<u32>, Option<u64>
             face.len()
         ));
     }
-    Ok((face, max))
+    Ok(max)
 }
 
 /// The next whitespace-separated token of `s`, advancing `s` past it.
@@ -261,7 +270,7 @@ pub(super) fn shown(token: &[u8]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::read::fixtures::{err_text, obj_folder, write};
+    use crate::read::fixtures::{err_text, frame_obj, obj_folder, write};
     use crate::read::read_dataset;
 
     #[test]
@@ -327,6 +336,56 @@ mod tests {
 
         write(&path, "v 0 0 0\nl 1 1\n");
         assert!(err_text(read_obj(&path)).contains("unsupported obj statement 'l'"));
+    }
+
+    #[test]
+    fn a_frame_of_another_mesh_with_the_same_vertex_count_is_an_error_naming_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        let seq = root.join("A/smile");
+        obj_folder(&seq, 3, 5);
+        let with_faces = |t: usize, faces: &str| {
+            let mut text = frame_obj(t, 5).replace("f 1 2 3 4\n", "");
+            text.push_str(faces);
+            text
+        };
+        // Same 5 vertices, another face.
+        write(&seq.join("frame_1.obj"), &with_faces(1, "f 1 2 3 5\n"));
+        let e = err_text(read_dataset(root));
+        assert!(
+            e.contains("frame_1.obj")
+                && e.contains("frame 1 (0-based) is another mesh")
+                && e.contains("frame_0.obj"),
+            "{e}"
+        );
+        // The same quad written with relative indices and texture / normal indices is the
+        // same face list.
+        write(
+            &seq.join("frame_1.obj"),
+            &with_faces(1, "vt 0 0\nvn 0 0 1\nf -5/1/1 -4/1/1 3//1 4\n"),
+        );
+        assert!(read_dataset(root).is_ok());
+        // One face more.
+        write(
+            &seq.join("frame_2.obj"),
+            &with_faces(2, "f 1 2 3 4\nf 2 3 5\n"),
+        );
+        let e = err_text(read_dataset(root));
+        assert!(
+            e.contains("frame_2.obj") && e.contains("its 2 faces differ from the 1 faces"),
+            "{e}"
+        );
+        // A frame of `v` lines only takes the topology's faces.
+        write(&seq.join("frame_2.obj"), &with_faces(2, ""));
+        let data = read_dataset(root).unwrap();
+        assert_eq!(data.sequences[0].frames.count, 3);
+        // Against a topology.obj: every frame differs from it.
+        write(&root.join("topology.obj"), &with_faces(0, "f 5 4 3 2\n"));
+        let e = err_text(read_dataset(root));
+        assert!(
+            e.contains("is another mesh") && e.contains("topology.obj"),
+            "{e}"
+        );
     }
 
     #[test]

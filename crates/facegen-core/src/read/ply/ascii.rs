@@ -1,6 +1,7 @@
 //! ascii PLY data: white-space separated values, a row per line by convention (not required).
 
 use crate::error::{Error, Result};
+use crate::read::format::FaceSink;
 
 use super::header::{AXES, Coordinate, Kind, Ply, Role};
 use super::{parse_int, shown};
@@ -10,7 +11,7 @@ impl Ply<'_> {
         &self,
         frame: Option<usize>,
         out: &mut [f32],
-        mut faces: Option<&mut Vec<Vec<u32>>>,
+        faces: &mut FaceSink<'_>,
         role: impl Fn(usize) -> Role,
     ) -> Result<()> {
         let mut tokens = Tokens {
@@ -37,8 +38,9 @@ impl Ply<'_> {
                     }
                 })
                 .collect();
+            let mut face = Vec::new();
             for row in 0..element.count {
-                let mut face = Vec::new();
+                face.clear();
                 for (p, property) in element.properties.iter().enumerate() {
                     let token = tokens.next().ok_or_else(|| self.truncated(element, row))?;
                     match property.kind {
@@ -84,8 +86,8 @@ impl Ply<'_> {
                         }
                     }
                 }
-                if let (Role::Faces(_), Some(faces)) = (role, faces.as_deref_mut()) {
-                    self.push_face(row, face, faces)?;
+                if let Role::Faces(_) = role {
+                    self.push_face(row, &face, faces)?;
                 }
             }
         }

@@ -1,6 +1,7 @@
 //! Binary PLY data: fixed-size rows as blocks, rows with lists one by one.
 
 use crate::error::{Error, Result};
+use crate::read::format::FaceSink;
 
 use super::header::{Coordinate, Element, Kind, Ply, Role, Scalar, least_bytes};
 
@@ -10,19 +11,20 @@ impl Ply<'_> {
         big_endian: bool,
         frame: Option<usize>,
         out: &mut [f32],
-        mut faces: Option<&mut Vec<Vec<u32>>>,
+        faces: &mut FaceSink<'_>,
         role: impl Fn(usize) -> Role,
     ) -> Result<()> {
+        let mut face = Vec::new();
         let mut at = Cursor {
             bytes: self.bytes,
             pos: self.data_start,
         };
         for (e, element) in self.elements.iter().enumerate() {
-            match (role(e), faces.as_deref_mut()) {
-                (Role::Vertex, _) => self.binary_vertices(&mut at, big_endian, frame, out)?,
-                (Role::Faces(list), Some(faces)) => {
+            match role(e) {
+                Role::Vertex => self.binary_vertices(&mut at, big_endian, frame, out)?,
+                Role::Faces(list) => {
                     for row in 0..element.count {
-                        let mut face = Vec::new();
+                        face.clear();
                         self.binary_row(&mut at, element, row, big_endian, |p, value| {
                             if let (true, Value::List(item, items)) = (p == list, value) {
                                 face.reserve(items.len() / item.size());
@@ -33,10 +35,10 @@ impl Ply<'_> {
                             }
                             Ok(())
                         })?;
-                        self.push_face(row, face, faces)?;
+                        self.push_face(row, &face, faces)?;
                     }
                 }
-                _ => self.skip_binary(&mut at, element, big_endian)?,
+                Role::Skip => self.skip_binary(&mut at, element, big_endian)?,
             }
         }
         self.check_end(at.pos)

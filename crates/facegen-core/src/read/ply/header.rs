@@ -193,7 +193,7 @@ pub(super) struct Ply<'a> {
 #[derive(Clone, Copy, PartialEq, Eq)]
 pub(super) enum Role {
     Vertex,
-    /// The faces, to be stored; the index list property.
+    /// The faces, to be decoded (stored or hashed); the index list property.
     Faces(usize),
     Skip,
 }

@@ -21,9 +21,10 @@
 //! The header (the `ply` magic, one `format` line, `element` and `property` lines, `end_header`),
 //! then the data against it: a file that ends before its declared elements do is truncated, and
 //! anything but white space after them is an error; each names the file. Only the first frame of
-//! a sequence (or a `topology.ply`) has its faces read and checked (indices within the vertex
-//! count, at least 3 per face); the face blocks of the other frames are walked row by row, which
-//! checks their length without storing them.
+//! a sequence (or a `topology.ply`) has its faces stored; every file's faces are checked as they
+//! are decoded (indices within the vertex count, at least 3 per face) and hashed, and the other
+//! frames' hashes are compared with the topology's (a frame of another mesh with the same vertex
+//! count is an error), without storing their faces.
 //!
 //! # Why facegen reads PLY itself
 //!
@@ -41,7 +42,7 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
 
-use super::format::FrameReader;
+use super::format::{FaceSink, FrameRead, FrameReader};
 use super::obj::{parse_index as parse_int, shown};
 
 use header::{AXES, Element, Encoding, Ply, Role};
@@ -67,7 +68,7 @@ pub fn read_ply(path: &Path) -> Result<(Topology, Vec<f32>)> {
     // The header's counts were checked against the file's size, so this allocation is bounded.
     let mut positions = vec![0.0; 3 * vertex_count];
     let mut faces = Vec::new();
-    ply.read(None, &mut positions, Some(&mut faces))?;
+    ply.read(None, &mut positions, &mut FaceSink::storing(&mut faces))?;
     Ok((
         Topology {
             vertex_count,
@@ -90,31 +91,29 @@ pub(super) fn read_topology(path: &Path) -> Result<Topology> {
     Ok(topology)
 }
 
-/// Reads frame `frame` of a sequence: its vertices into `out`, its faces walked, not stored. A
+/// Reads frame `frame` of a sequence: its vertices into `out`, its faces hashed, not stored. A
 /// file whose vertex count differs from `out`'s is not read further: the caller reports it.
-fn read_frame(bytes: &[u8], path: &Path, frame: usize, out: &mut [f32]) -> Result<usize> {
+fn read_frame(bytes: &[u8], path: &Path, frame: usize, out: &mut [f32]) -> Result<FrameRead> {
     let ply = Ply::parse(bytes, path)?;
     let vertices = ply.vertex_count();
+    let mut faces = FaceSink::default();
     if vertices.checked_mul(3) == Some(out.len()) {
-        ply.read(Some(frame), out, None)?;
+        ply.read(Some(frame), out, &mut faces)?;
     }
-    Ok(vertices)
+    Ok(FrameRead {
+        vertices,
+        faces: faces.hash,
+    })
 }
 
 impl Ply<'_> {
-    /// Reads the vertices into `out` (`3 x vertex count` floats) and, where `faces` is given,
-    /// the faces; walks everything else. `frame` names the frame in messages.
-    fn read(
-        &self,
-        frame: Option<usize>,
-        out: &mut [f32],
-        faces: Option<&mut Vec<Vec<u32>>>,
-    ) -> Result<()> {
+    /// Reads the vertices into `out` (`3 x vertex count` floats) and the faces into `faces`;
+    /// walks everything else. `frame` names the frame in messages.
+    fn read(&self, frame: Option<usize>, out: &mut [f32], faces: &mut FaceSink<'_>) -> Result<()> {
         debug_assert_eq!(out.len(), 3 * self.vertex_count());
-        let storing = faces.is_some();
         let role = |e: usize| match self.face {
             _ if e == self.vertex => Role::Vertex,
-            Some((f, p)) if f == e && storing => Role::Faces(p),
+            Some((f, p)) if f == e => Role::Faces(p),
             _ => Role::Skip,
         };
         match self.encoding {
@@ -168,7 +167,7 @@ impl Ply<'_> {
         }
     }
 
-    fn push_face(&self, row: usize, face: Vec<u32>, faces: &mut Vec<Vec<u32>>) -> Result<()> {
+    fn push_face(&self, row: usize, face: &[u32], faces: &mut FaceSink<'_>) -> Result<()> {
         if face.len() < 3 {
             return Err(Error::format(
                 self.path,

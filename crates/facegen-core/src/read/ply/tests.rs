@@ -340,16 +340,12 @@ fn face_lists_of_any_integer_type_named_vertex_index_or_vertex_indices() {
 fn a_ply_sequence_reads_frames_in_natural_order_and_faces_from_its_first_frame() {
     let dir = tempfile::tempdir().unwrap();
     let seq = dir.path().join("A/smile");
-    // Written out of order, each frame in another encoding; frame 1's face block refers to a
-    // vertex that does not exist: only the first frame's faces are parsed.
+    // Written out of order, each frame in another encoding. (Until issue 12 frame 1's face
+    // block referred to a vertex that does not exist, and was accepted because only the first
+    // frame's faces were parsed; every frame's faces are now checked against the topology.)
     let frames = [(10, Enc::Be, 2), (1, Enc::Ascii, 0), (2, Enc::Le, 1)];
     for (number, enc, t) in frames {
-        let faces: [&[f64]; 2] = if t == 1 {
-            [&[9.0, 0.0, 1.0], &[1.0, 2.0]]
-        } else {
-            PLAIN_FACES
-        };
-        plain_with(enc, 4, "float", &faces, |i| position(t, i))
+        plain_with(enc, 4, "float", &PLAIN_FACES, |i| position(t, i))
             .write(&seq.join(format!("smile.{number:06}.ply")));
     }
     let data = read_dataset(dir.path()).unwrap();
@@ -728,15 +724,18 @@ fn later_frames_face_blocks_are_length_checked_whether_uniform_or_mixed() {
             e.contains("smile.000002.ply") && e.contains("17 bytes after the last element"),
             "{enc:?}: {e}"
         );
-        // Mixed arity in a later frame: walked row by row, and fine.
-        plain_with(
-            enc,
-            4,
-            "float",
-            &[&[0.0, 1.0, 2.0], &[0.0, 1.0, 2.0, 3.0]],
-            |i| position(1, i),
-        )
-        .write(&frame(1));
+        // Mixed arity in every frame: walked row by row, and fine. (Until issue 12 only frame
+        // 1 had it, against the quads of the others; faces must now agree between frames.)
+        for t in 0..3 {
+            plain_with(
+                enc,
+                4,
+                "float",
+                &[&[0.0, 1.0, 2.0], &[0.0, 1.0, 2.0, 3.0]],
+                |i| position(t, i),
+            )
+            .write(&frame(t));
+        }
         assert_eq!(
             read_dataset(dir.path()).unwrap().sequences[0]
                 .frames
@@ -770,6 +769,9 @@ fn later_frames_face_blocks_are_length_checked_whether_uniform_or_mixed() {
                 ply.put("float", 0.5);
             }
             ply.write(&frame(1));
+            for t in [0, 2] {
+                quads(t).write(&frame(t));
+            }
             let read = read_dataset(dir.path()).unwrap();
             assert_eq!(read.sequences[0].frames.frame(1), expected(1, 4), "{count}");
             let whole = ply.bytes();
@@ -822,4 +824,64 @@ fn a_manifest_may_name_a_ply_topology_and_only_a_mesh() {
         e.contains("faces.npy") && e.contains("a topology file is a mesh: .obj or .ply file"),
         "{e}"
     );
+}
+
+#[test]
+fn a_frame_of_another_mesh_with_the_same_vertex_count_is_an_error_naming_it() {
+    const OTHER: [&[f64]; 2] = [&[0.0, 2.0, 3.0], &[1.0, 3.0, 2.0, 0.0]];
+    for enc in ENCODINGS {
+        let dir = tempfile::tempdir().unwrap();
+        let frame = sequence(dir.path(), enc);
+        // Same vertex count, one face different.
+        plain_with(enc, 4, "float", &OTHER, |i| position(1, i)).write(&frame(1));
+        let e = err_text(read_dataset(dir.path()));
+        assert!(
+            e.contains("smile.000002.ply")
+                && e.contains("frame 1 (0-based) is another mesh")
+                && e.contains("smile.000001.ply"),
+            "{enc:?}: {e}"
+        );
+        // The same faces in another order are another face list too.
+        let swapped: [&[f64]; 2] = [PLAIN_FACES[1], PLAIN_FACES[0]];
+        plain_with(enc, 4, "float", &swapped, |i| position(2, i)).write(&frame(2));
+        plain(enc, 1, 4, "float").write(&frame(1));
+        let e = err_text(read_dataset(dir.path()));
+        assert!(
+            e.contains("smile.000003.ply") && e.contains("frame 2 (0-based) is another mesh"),
+            "{enc:?}: {e}"
+        );
+        // A face index beyond the vertices in a later frame is an error too, naming the file.
+        plain_with(enc, 4, "float", &[&[9.0, 0.0, 1.0], PLAIN_FACES[1]], |i| {
+            position(2, i)
+        })
+        .write(&frame(2));
+        let e = err_text(read_dataset(dir.path()));
+        assert!(
+            e.contains("smile.000003.ply") && e.contains("refers to vertex 9"),
+            "{enc:?}: {e}"
+        );
+        // A frame without a face element takes the topology's.
+        let mut bare = PlyBytes::new(enc)
+            .line("element vertex 4")
+            .line("property float x")
+            .line("property float y")
+            .line("property float z");
+        for i in 0..4 {
+            for v in position(2, i) {
+                bare.put("float", v);
+            }
+            bare.end_row();
+        }
+        bare.write(&frame(2));
+        let data = read_dataset(dir.path()).unwrap();
+        assert_eq!(data.sequences[0].frames.frame(2), expected(2, 4), "{enc:?}");
+        // And against a topology.ply with other faces.
+        plain_with(Enc::Ascii, 4, "float", &OTHER, |i| position(0, i))
+            .write(&dir.path().join("topology.ply"));
+        let e = err_text(read_dataset(dir.path()));
+        assert!(
+            e.contains("is another mesh") && e.contains("topology.ply"),
+            "{enc:?}: {e}"
+        );
+    }
 }
