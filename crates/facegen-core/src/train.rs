@@ -83,6 +83,9 @@ pub struct TrainReport {
     /// The cells that had no sequence and how they were filled (`None`: the grid was
     /// complete).
     pub filled: Option<FilledCells>,
+    /// What trained but deserves a look, one line each naming the person and expression (a
+    /// sequence without motion).
+    pub warnings: Vec<String>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -142,6 +145,22 @@ pub fn train_with(
         .iter()
         .map(|f| f.as_ref().map_or(0, |f| f.glitches))
         .collect();
+    let warnings = grid
+        .cells
+        .iter()
+        .zip(&fits.cells)
+        .enumerate()
+        .filter_map(|(c, (s, f))| Some((c, (*s)?, f.as_ref()?)))
+        .filter(|(_, _, f)| f.motionless)
+        .map(|(c, s, _)| {
+            format!(
+                "{} ({}) has no motion: after head alignment every frame equals the first within \
+                 float noise, so it teaches the model nothing about the expression",
+                grid.name(c),
+                s.source.display()
+            )
+        })
+        .collect();
     drop(fits);
     model.units = dataset.units;
     model.cell_fps = cell_rates(&grid);
@@ -193,6 +212,7 @@ pub fn train_with(
             times,
             sequences,
             filled,
+            warnings,
         },
     ))
 }
@@ -673,6 +693,8 @@ pub(crate) struct CellFit {
     timing: TimingCurve,
     /// (frame, vertex) values replaced as tracker glitches ([`despike`]).
     glitches: usize,
+    /// Whether every aligned frame equals the first within float noise ([`motionless`]).
+    motionless: bool,
     align: Duration,
     embed: Duration,
     map: Duration,
@@ -695,6 +717,7 @@ fn fit_sequence(
         mut motion,
         world_from_canonical,
     } = track(sequence, neutral, first, stride, config.align_iterations);
+    let motionless = motionless(&motion, neutral);
     let glitches = despike(&mut motion, sequence.frames.count, neighbours);
     let align = t0.elapsed();
     let t1 = Instant::now();
@@ -718,6 +741,7 @@ fn fit_sequence(
         world_from_canonical,
         timing: TimingCurve::new(&u),
         glitches,
+        motionless,
         align,
         embed,
         map,
@@ -747,6 +771,25 @@ fn centroid(positions: &[f32]) -> Vector3<f64> {
         c += Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
     }
     c / n
+}
+
+/// Whether aligned `motion` (frames x 3V, [`Track`]) has no motion at all: every frame within
+/// float noise of the first. Noise is measured against the face's size: f32 rounding of the
+/// positions and of the head alignment leaves displacements of about `1e-7` of the largest
+/// coordinate, far below `1e-5` of it, and far below any real expression.
+fn motionless(motion: &[f32], neutral: &[f32]) -> bool {
+    let dim = neutral.len();
+    let scale = neutral.iter().fold(0.0_f32, |m, v| m.max(v.abs()));
+    let tolerance = 1e-5 * scale.max(f32::MIN_POSITIVE);
+    let Some(first) = motion.get(..dim) else {
+        return false;
+    };
+    motion.chunks_exact(dim).all(|frame| {
+        frame
+            .iter()
+            .zip(first)
+            .all(|(a, b)| (a - b).abs() <= tolerance)
+    })
 }
 
 #[cfg(test)]

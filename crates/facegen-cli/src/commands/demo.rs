@@ -32,6 +32,9 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     model
         .save(&model_path)
         .with_context(|| format!("cannot write {}", model_path.display()))?;
+    for warning in &report.warnings {
+        eprintln!("warning: {warning}");
+    }
     let worst = report
         .sequences
         .iter()

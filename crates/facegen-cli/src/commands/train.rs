@@ -28,6 +28,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         );
     }
     let (model, report) = train_with_bar(&dataset, &config)?;
+    for warning in &report.warnings {
+        eprintln!("warning: {warning}");
+    }
     model
         .save(&args.output)
         .with_context(|| format!("cannot write model {}", args.output.display()))?;
@@ -276,6 +279,7 @@ fn summary_json(model: &Model, report: &TrainReport, read_secs: f64) -> serde_js
             "motion": fill_json(&f.motion, model.expressions()),
             "head": fill_json(&f.head, model.expressions()),
         })),
+        "warnings": report.warnings,
         "vertices": info.vertices,
         "centers": info.centers,
         "ranks": {"style": info.motion_ranks[0], "expression": info.motion_ranks[1], "coefficients": info.motion_ranks[2]},

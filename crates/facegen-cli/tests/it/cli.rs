@@ -480,3 +480,48 @@ fn weights_near_the_f32_limit_mix_like_their_ratios() {
         &["alice", "non-negative number", "inf"],
     );
 }
+
+#[test]
+fn train_warns_about_a_sequence_without_motion() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("still");
+    ok(&["demo-data", s(&data)]);
+    // chen's soft affection held at its first frame: every frame a copy of frame 0.
+    let still = data.join("chen").join("soft_affection.npy");
+    let mut bytes = std::fs::read(&still).unwrap();
+    let header_end = bytes.iter().position(|&b| b == b'\n').unwrap() + 1;
+    let header = String::from_utf8_lossy(&bytes[..header_end]).into_owned();
+    assert!(header.contains("'<f4'"), "{header}");
+    let shape = header.split("'shape': (").nth(1).unwrap();
+    let dims: Vec<usize> = shape
+        .split(')')
+        .next()
+        .unwrap()
+        .split(',')
+        .filter_map(|d| d.trim().parse().ok())
+        .collect();
+    let frame = 4 * dims[1..].iter().product::<usize>();
+    let first = bytes[header_end..header_end + frame].to_vec();
+    for chunk in bytes[header_end..].chunks_exact_mut(frame) {
+        chunk.copy_from_slice(&first);
+    }
+    std::fs::write(&still, bytes).unwrap();
+    let model = dir.path().join("still.facegen");
+    let out = crate::common::facegen(&["train", s(&data), "-o", s(&model)]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("warning: chen/soft_affection") && stderr.contains("no motion"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.matches("warning:").count(), 1, "{stderr}");
+    let summary = json(&ok(&["train", s(&data), "-o", s(&model), "--json"]));
+    let warnings = summary["warnings"].as_array().unwrap();
+    assert_eq!(warnings.len(), 1, "{summary}");
+    assert!(
+        warnings[0]
+            .as_str()
+            .unwrap()
+            .contains("chen/soft_affection")
+    );
+}

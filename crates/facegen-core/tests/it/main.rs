@@ -10,3 +10,4 @@ mod gltf_import;
 mod layering;
 mod model_header;
 mod units_fps;
+mod warnings;
