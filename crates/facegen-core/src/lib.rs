@@ -10,6 +10,7 @@
 //! -> [`model`] -> [`synthesize`] (Eq. 8-9, 14-16) -> [`evaluate`] -> [`estimate`] (Eq. 17) ->
 //! [`train`](mod@train) -> [`crossval`] -> [`export`]. Each imports only modules before it.
 //! What several stages share sits below them all: [`error`], [`fs`] (atomic writes),
+//! [`memory`] (what a size from the user or a file may allocate),
 //! [`mesh`], [`kernel`] (the GRBF kernel `φ`, `ψ(x)` and its ranges), [`config`] and
 //! [`dataset`] (the sequence types). [`train()`] runs the training stages; [`Model`] is the
 //! fitted, immutable result, and [`Face`] the model specialised to a mix or a transition, the
@@ -42,6 +43,7 @@ pub mod dataset;
 pub mod error;
 pub mod fs;
 pub mod kernel;
+pub mod memory;
 pub mod mesh;
 
 pub mod align;

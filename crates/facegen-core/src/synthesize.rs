@@ -517,6 +517,19 @@ impl Model {
         })
     }
 
+    /// Checks that `frames` frames of this model's mesh can be held in memory
+    /// ([`crate::memory`]): the error says how many bytes they need and what the limit is.
+    pub fn check_frames(&self, frames: usize) -> Result<()> {
+        let v = self.vertex_count();
+        crate::memory::check(
+            &format!("{frames} frames of {v} vertices (frames x 3 x vertices floats)"),
+            &[frames, 3, v],
+            size_of::<f32>(),
+        )
+        .map(drop)
+        .map_err(Error::Config)
+    }
+
     /// Synthesizes a whole sequence.
     pub fn synthesize(&self, request: &Synthesis) -> Result<Frames> {
         if request.frames < 2 {
@@ -525,6 +538,7 @@ impl Model {
                 request.frames
             )));
         }
+        self.check_frames(request.frames)?;
         let n = 3 * self.vertex_count();
         let mut positions = vec![0.0_f32; request.frames * n];
         self.synthesize_into(request, &mut positions)?;
@@ -538,12 +552,13 @@ impl Model {
     /// Synthesizes into `out` (frames x 3V).
     pub fn synthesize_into(&self, request: &Synthesis, out: &mut [f32]) -> Result<()> {
         let n = 3 * self.vertex_count();
-        if request.frames < 2 || out.len() != request.frames * n {
+        let needed = request.frames.checked_mul(n);
+        if request.frames < 2 || needed != Some(out.len()) {
             return Err(Error::Config(format!(
                 "output holds {} floats, {} frames need {} (and at least 2 frames)",
                 out.len(),
                 request.frames,
-                request.frames * n
+                needed.map_or_else(|| "more than a usize".to_owned(), |n| n.to_string())
             )));
         }
         let last = (request.frames - 1) as f64;

@@ -525,3 +525,55 @@ fn train_warns_about_a_sequence_without_motion() {
             .contains("chen/soft_affection")
     );
 }
+
+#[test]
+fn sizes_beyond_the_machine_are_one_clear_error_not_an_abort() {
+    let (dir, model) = (&demo().dir, &demo().model);
+    let mix = ["--style", "alice=1", "--expression", "soft_affection=1"];
+    let export = |size: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        let mut args = vec!["export", s(model)];
+        args.extend(mix);
+        args.extend(size);
+        args.extend(["-o", s(&out)]);
+        (
+            args.iter().map(|a| (*a).to_owned()).collect::<Vec<_>>(),
+            out,
+        )
+    };
+    for (size, name, needles) in [
+        (
+            &["--frames", "2000000000"][..],
+            "frames.npy",
+            &["2000000000 frames of", "of memory, more than the"][..],
+        ),
+        (
+            &["--frames", "2000000000"],
+            "frames_dir",
+            &["2000000000 frames of", "more than the"],
+        ),
+        (
+            &["--frames", "2000000000"],
+            "frames.glb",
+            &["2000000000 keyframes", "more than the"],
+        ),
+        // --seconds x --fps: 1e12 s at 30 fps.
+        (
+            &["--seconds", "1e12", "--fps", "30"],
+            "seconds.npy",
+            &["30000000000001 frames of", "more than the"],
+        ),
+        (
+            &["--seconds", "1", "--fps", "1e30"],
+            "fps.npy",
+            &["18446744073709551615 frames of", "than this machine can address"],
+        ),
+    ] {
+        let (args, out) = export(size, name);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let mut all = vec![name];
+        all.extend(needles);
+        fails(&args, &all);
+        assert!(!out.exists(), "a refused export left {}", out.display());
+    }
+}

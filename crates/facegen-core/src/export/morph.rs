@@ -36,7 +36,7 @@ use serde_json::{Value, json as value};
 use crate::dataset::Units;
 use crate::kernel::KernelSpace;
 use crate::model::Model;
-use crate::synthesize::{Face, Mix, Synthesis};
+use crate::synthesize::{Face, MAX_BLOCKS, Mix, Synthesis};
 use crate::{Error, Result};
 
 /// One morph target: a displacement per vertex (3V, the mesh's frame, data units).
@@ -189,6 +189,17 @@ impl MorphAnimation {
             )));
         }
         let frames = request.frames;
+        // Per keyframe: the timing curve's sample and phase (f32 + f64), and a weight per
+        // target (at most one per kernel term and an offset, per block) and a head key, held
+        // twice (here and serialized). Checked before any of it is made.
+        let targets = MAX_BLOCKS * (model.kernel_len() + 1);
+        let per_frame = 12 + 2 * (targets * size_of::<f32>() + size_of::<HeadKey>());
+        crate::memory::check(
+            &format!("{frames} keyframes of up to {targets} morph weights and a head pose"),
+            &[frames],
+            per_frame,
+        )
+        .map_err(Error::Config)?;
         let face = model.face_of(request);
         let space = &face.kernel;
         let target_set = MorphSet::new(&face);

@@ -169,6 +169,18 @@ pub(super) enum Source {
 }
 
 impl Source {
+    /// The file a message about the whole source names: the sequence file, or the folder of
+    /// its frames.
+    pub fn path(&self) -> &Path {
+        match self {
+            Source::Frames { paths, .. } => paths
+                .first()
+                .and_then(|p| p.parent())
+                .unwrap_or_else(|| Path::new("")),
+            Source::File { path, .. } => path,
+        }
+    }
+
     pub fn frame_count(&self) -> usize {
         match self {
             Source::Frames { paths, .. } => paths.len(),

@@ -9,6 +9,7 @@ use rayon::prelude::*;
 
 use crate::dataset::Frames;
 use crate::error::{Error, Result};
+use crate::memory;
 use crate::mesh::{FaceHash, Topology};
 
 use super::format::{FrameReader, SequenceFile, Source};
@@ -37,6 +38,23 @@ pub(super) fn read_sources(
         }
     }
 
+    // Every buffer is bounded by what the machine can hold (a header's frame count, or
+    // thousands of frame files, cannot abort the process), each and all together.
+    let mut total = Some(0_usize);
+    for source in sources {
+        let what = format!(
+            "{} frames of {v} vertices (frames x 3 x vertices floats)",
+            source.frame_count()
+        );
+        let floats = memory::check(&what, &[source.frame_count(), floats_per_frame], 4)
+            .map_err(|m| Error::format(source.path(), m))?;
+        total = total.and_then(|t| t.checked_add(floats));
+    }
+    if sources.len() > 1 {
+        let what = format!("the {} sequences read together", sources.len());
+        memory::check_bytes(&what, total.and_then(|t| t.checked_mul(4)))
+            .map_err(|m| Error::format(topology_source, m))?;
+    }
     // Zeroed allocations are lazy: pages are touched only when their frame is read.
     let mut buffers: Vec<Vec<f32>> = sources
         .iter()

@@ -49,9 +49,44 @@ struct NpyHeader {
     data_offset: u64,
 }
 
+/// Checks the header length an npy file announces (2 bytes after the magic and version in
+/// format 1, 4 in formats 2 and 3) against the file's length, before the npy parser allocates
+/// a buffer of that length; leaves the file at its start.
+fn check_header_len(file: &mut File, path: &Path) -> Result<()> {
+    let file_len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    let mut start = [0_u8; 12];
+    let n = file.read(&mut start).map_err(|e| Error::io(path, e))?;
+    file.seek(SeekFrom::Start(0))
+        .map_err(|e| Error::io(path, e))?;
+    if n < 12 || &start[..6] != b"\x93NUMPY" {
+        // Too short or not npy: the parser says what is wrong.
+        return Ok(());
+    }
+    let (prefix, header_len) = match start[6] {
+        1 => (10, u64::from(u16::from_le_bytes([start[8], start[9]]))),
+        _ => (
+            12,
+            u64::from(u32::from_le_bytes([
+                start[8], start[9], start[10], start[11],
+            ])),
+        ),
+    };
+    if prefix + header_len > file_len {
+        return Err(Error::format(
+            path,
+            format!(
+                "not a readable .npy file: its header announces {header_len} bytes of header, \
+                 but the file holds {file_len} bytes in all"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 impl NpyHeader {
     fn read(path: &Path) -> Result<Self> {
         let mut file = File::open(path).map_err(|e| Error::io(path, e))?;
+        check_header_len(&mut file, path)?;
         let header = NpyFileHeader::from_reader(&mut file)
             .map_err(|e| Error::format(path, format!("not a readable .npy file: {e}")))?;
         let data_offset = file.stream_position().map_err(|e| Error::io(path, e))?;
@@ -379,5 +414,85 @@ mod tests {
 
         npy(&root.join("A/smile.npy"), &Array3::<f32>::zeros((2, 4, 3)));
         assert!(err_text(read_dataset(root)).contains("at least 3 frames, found 2"));
+    }
+
+    /// An npy v1 (or v2) header for `shape` of little-endian float32, as numpy writes it.
+    fn header(shape: &str, version: u8) -> Vec<u8> {
+        let dict = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {shape}, }}");
+        let prefix = if version == 1 { 10 } else { 12 };
+        let len = (prefix + dict.len() + 1).div_ceil(64) * 64 - prefix;
+        let mut text = format!("{dict:<width$}", width = len - 1);
+        text.push('\n');
+        let mut out = b"\x93NUMPY".to_vec();
+        out.extend([version, 0]);
+        if version == 1 {
+            out.extend(u16::try_from(len).unwrap().to_le_bytes());
+        } else {
+            out.extend(u32::try_from(len).unwrap().to_le_bytes());
+        }
+        out.extend(text.as_bytes());
+        out
+    }
+
+    #[test]
+    fn npy_headers_claiming_huge_sizes_fail_before_allocating() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        write(&root.join(TOPOLOGY_FILE), &frame_obj(0, 4));
+        let path = root.join("A/huge.npy");
+        std::fs::create_dir_all(root.join("A")).unwrap();
+        // The header as written reads (the helper is sound).
+        let mut small = header("(3, 4, 3)", 1);
+        small.extend(vec![0_u8; 3 * 4 * 3 * 4]);
+        std::fs::write(&path, &small).unwrap();
+        assert_eq!(read_sequence(&path).unwrap().1.count, 3);
+
+        // A trillion frames in a file of a few bytes: its data is not there.
+        let mut huge = header("(1000000000000, 4, 3)", 1);
+        huge.extend([0_u8; 48]);
+        std::fs::write(&path, &huge).unwrap();
+        let e = err_text(read_sequence(&path));
+        assert!(
+            e.contains("huge.npy")
+                && e.contains("48000000000000 bytes of data")
+                && e.contains("holds 48"),
+            "{e}"
+        );
+        // Dimensions whose product overflows.
+        std::fs::write(&path, header("(18446744073709551615, 4, 3)", 1)).unwrap();
+        let e = err_text(read_sequence(&path));
+        assert!(
+            e.contains("huge.npy") && e.contains("too many bytes"),
+            "{e}"
+        );
+        // A version 2 header whose length field claims 4 GB: refused before the npy parser
+        // allocates a buffer for it.
+        let mut long = header("(3, 4, 3)", 2);
+        long[8..12].copy_from_slice(&0xffff_fff0_u32.to_le_bytes());
+        std::fs::write(&path, &long).unwrap();
+        let e = err_text(read_sequence(&path));
+        assert!(
+            e.contains("huge.npy") && e.contains("announces 4294967280 bytes of header"),
+            "{e}"
+        );
+
+        // A sparse file whose length matches a header of 92 billion frames (4.4 TB of
+        // float32): the sizes agree, and what is refused is the buffer, by the memory it needs.
+        let frames: u64 = 92_000_000_000;
+        let head = header(&format!("({frames}, 4, 3)"), 1);
+        std::fs::write(&path, &head).unwrap();
+        let file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+        if let Err(e) = file.set_len(head.len() as u64 + frames * 48) {
+            eprintln!("SKIPPED the sparse-file case: this file system refuses a 4.4 TB file ({e})");
+            return;
+        }
+        drop(file);
+        let e = err_text(read_dataset(root));
+        assert!(
+            e.contains("huge.npy")
+                && e.contains(&format!("{frames} frames of 4 vertices"))
+                && e.contains("TiB of memory, more than the"),
+            "{e}"
+        );
     }
 }

@@ -81,7 +81,8 @@ pub(super) fn read_components(
         // Checked before allocating: the elements must fit in the view.
         let needed = count.checked_sub(1).map(|n| {
             n.checked_mul(stride)
-                .and_then(|b| b.checked_add(accessor.offset() + element))
+                .and_then(|b| b.checked_add(accessor.offset()))
+                .and_then(|b| b.checked_add(element))
         });
         if let Some(needed) = needed
             && needed.is_none_or(|n| n > data.len())
@@ -92,6 +93,22 @@ pub(super) fn read_components(
             ));
         }
     }
+    if view_data.is_none() {
+        // No buffer view (zeros, perhaps replaced by sparse values): the file's buffers must
+        // still be able to hold the elements, or a few bytes of JSON could ask for gigabytes.
+        let held: usize = buffers.iter().map(|b| b.len()).sum();
+        if count.checked_mul(element).is_none_or(|n| n > held) {
+            return Err(format!(
+                "{count} elements of {element} bytes without a buffer view: more than the \
+                 file's buffers hold ({held} bytes)"
+            ));
+        }
+    }
+    crate::memory::check(
+        &format!("{count} elements of {dims} components (as f64)"),
+        &[total],
+        size_of::<f64>(),
+    )?;
     let mut out = vec![0.0_f64; total];
     if let Some(data) = view_data {
         for i in 0..count {
@@ -134,11 +151,10 @@ fn apply_sparse(
     let index_size = indices.index_type().size();
     let index_data = view_bytes(&indices.view(), buffers)?;
     let value_data = view_bytes(&sparse.values().view(), buffers)?;
+    let beyond = |what: &str| format!("sparse {what} lie beyond their buffer view");
     for j in 0..sparse.count() {
-        let at = indices.offset() + j * index_size;
-        let b = index_data
-            .get(at..at + index_size)
-            .ok_or("sparse indices lie beyond their buffer view")?;
+        let b =
+            slice(index_data, indices.offset(), j, index_size).ok_or_else(|| beyond("indices"))?;
         let index = match index_size {
             1 => usize::from(b[0]),
             2 => usize::from(u16::from_le_bytes([b[0], b[1]])),
@@ -149,15 +165,19 @@ fn apply_sparse(
                 "sparse index {index} beyond the accessor's {count} elements"
             ));
         }
-        let at = sparse.values().offset() + j * element;
-        let bytes = value_data
-            .get(at..at + element)
-            .ok_or("sparse values lie beyond their buffer view")?;
+        let bytes = slice(value_data, sparse.values().offset(), j, element)
+            .ok_or_else(|| beyond("values"))?;
         for (c, o) in out[index * dims..(index + 1) * dims].iter_mut().enumerate() {
             *o = decode(&bytes[c * size..(c + 1) * size]);
         }
     }
     Ok(())
+}
+
+/// The `size` bytes at `start + j * size` in `data`, where they lie within it.
+fn slice(data: &[u8], start: usize, j: usize, size: usize) -> Option<&[u8]> {
+    let at = j.checked_mul(size)?.checked_add(start)?;
+    data.get(at..at.checked_add(size)?)
 }
 
 fn view_bytes<'a>(view: &gltf::buffer::View, buffers: &[&'a [u8]]) -> Result<&'a [u8], String> {

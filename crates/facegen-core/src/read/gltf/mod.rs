@@ -772,4 +772,64 @@ mod tests {
                 .contains("not a readable glTF file")
         );
     }
+
+    #[test]
+    fn an_accessor_may_not_ask_for_more_than_its_buffers_hold() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = triangle(dir.path(), "LINEAR");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let position = doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
+            .as_u64()
+            .unwrap() as usize;
+        let cases: Vec<(&str, Damage)> = vec![
+            // Without a buffer view an accessor is zeros (and its sparse values): 30 million
+            // elements from a few bytes of JSON would be 720 MB of f64.
+            (
+                "without a buffer view: more than the file's buffers hold",
+                Box::new(move |d| {
+                    let a = d["accessors"][position].as_object_mut().unwrap();
+                    a.remove("bufferView");
+                    a.remove("byteOffset");
+                    a.insert("count".into(), json!(30_000_000));
+                    // Valid glTF: zeros with one sparse value.
+                    a.insert(
+                        "sparse".into(),
+                        json!({
+                            "count": 1,
+                            "indices": {"bufferView": 0, "componentType": 5125},
+                            "values": {"bufferView": 0},
+                        }),
+                    );
+                }),
+            ),
+            // Offsets near the top of usize: checked arithmetic, not an overflow.
+            (
+                "do not fit in its buffer view",
+                Box::new(move |d| {
+                    d["accessors"][position]["byteOffset"] = json!(u64::MAX - 4);
+                }),
+            ),
+            (
+                "sparse indices lie beyond their buffer view",
+                Box::new(move |d| {
+                    d["accessors"][position]["sparse"] = json!({
+                        "count": 1,
+                        "indices": {"bufferView": 0, "byteOffset": u64::MAX - 2, "componentType": 5125},
+                        "values": {"bufferView": 0},
+                    });
+                }),
+            ),
+        ];
+        for (expected, damage) in cases {
+            let mut damaged = doc.clone();
+            damage(&mut damaged);
+            std::fs::write(&path, serde_json::to_vec(&damaged).unwrap()).unwrap();
+            let e = read_sequence(&path).unwrap_err().to_string();
+            assert!(
+                e.contains("triangle.gltf") && e.contains(expected),
+                "expected '{expected}', got: {e}"
+            );
+        }
+    }
 }

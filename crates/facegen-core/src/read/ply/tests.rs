@@ -885,3 +885,40 @@ fn a_frame_of_another_mesh_with_the_same_vertex_count_is_an_error_naming_it() {
         );
     }
 }
+
+#[test]
+fn headers_claiming_huge_counts_fail_before_allocating() {
+    for enc in ENCODINGS {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("huge.ply");
+        for count in ["1000000000000", "18446744073709551615"] {
+            let mut ply = PlyBytes::new(enc)
+                .line(&format!("element vertex {count}"))
+                .line("property float x")
+                .line("property float y")
+                .line("property float z");
+            for v in position(0, 0) {
+                ply.put("float", v);
+            }
+            ply.write(&path);
+            let e = err_text(read_ply(&path));
+            assert!(
+                e.contains("huge.ply")
+                    && e.contains(&format!("the header declares {count} vertex"))
+                    && e.contains("truncated"),
+                "{enc:?} {count}: {e}"
+            );
+        }
+        // A face block claiming a trillion faces.
+        let mut ply = plain(enc, 0, 4, "float");
+        ply.header = ply
+            .header
+            .replace("element face 2", "element face 1000000000000");
+        ply.write(&path);
+        let e = err_text(read_ply(&path));
+        assert!(
+            e.contains("huge.ply") && e.contains("1000000000000 face") && e.contains("truncated"),
+            "{enc:?}: {e}"
+        );
+    }
+}
