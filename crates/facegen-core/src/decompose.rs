@@ -442,6 +442,60 @@ mod tests {
                 .unwrap();
             assert!(big > 0.0, "style column {k} has a negative largest entry");
         }
+
+        // The cells permuted (persons and expression types reordered): the same factors, rows
+        // permuted alike, every sign kept, the core and the basis unchanged. The sign rule
+        // (largest-magnitude entry positive) does not depend on the order of the cells.
+        let (p, x, d) = (3, 4, 1000);
+        let cells = tensor(p, x, d, 7);
+        let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
+        let a = hosvd(&refs, p, x, [None; 3]).unwrap();
+        for (persons, types) in [
+            ([2, 0, 1], [0, 1, 2, 3]),
+            ([0, 1, 2], [3, 1, 0, 2]),
+            ([1, 2, 0], [2, 3, 1, 0]),
+        ] {
+            // Cell (i, j) of the permuted grid is cell (persons[i], types[j]) of the original.
+            let permuted: Vec<&[f32]> = (0..p * x)
+                .map(|c| refs[persons[c / x] * x + types[c % x]])
+                .collect();
+            let b = hosvd(&permuted, p, x, [None; 3]).unwrap();
+            assert_eq!(b.ranks, a.ranks);
+            let close = |u: f64, v: f64, what: &str| {
+                assert!(
+                    (u - v).abs() < 1e-9 * (1.0 + v.abs()),
+                    "{persons:?} {types:?}: {what}: {u} vs {v} (a sign flipped?)"
+                );
+            };
+            for (i, &from) in persons.iter().enumerate() {
+                for k in 0..a.ranks[0] {
+                    close(
+                        b.style[i * b.ranks[0] + k],
+                        a.style[from * a.ranks[0] + k],
+                        "S",
+                    );
+                }
+            }
+            for (j, &from) in types.iter().enumerate() {
+                for k in 0..a.ranks[1] {
+                    let (u, v) = (
+                        b.expression[j * b.ranks[1] + k],
+                        a.expression[from * a.ranks[1] + k],
+                    );
+                    close(u, v, "E");
+                }
+            }
+            for (u, v) in b.core.iter().zip(&a.core) {
+                close(*u, *v, "core");
+            }
+            let tol = 1e-4 * a.basis.iter().fold(0.0_f32, |m, v| m.max(v.abs()));
+            for (i, (u, v)) in b.basis.iter().zip(&a.basis).enumerate() {
+                assert!(
+                    (u - v).abs() < tol,
+                    "{persons:?} {types:?}: F[{i}]: {u} vs {v} (a sign flipped?)"
+                );
+            }
+        }
     }
 
     #[test]

@@ -175,6 +175,22 @@ fn transitions_start_and_end_at_their_mixes() {
         timing: timing.clone(),
         head_motion: false,
     };
+    // Every frame, the interior included, against a direct evaluation: the mix lerped to
+    // frame t's normalized time, specialised on its own, with the transition's timing.
+    let synthesized = model.synthesize(&blend).unwrap();
+    let mut direct = vec![0.0_f32; 3 * model.vertex_count()];
+    let mut worst = 0.0_f64;
+    for t in 0..frames {
+        let tau = t as f64 / (frames - 1) as f64;
+        let mut face = model.face(&from.lerp(&to, tau as f32));
+        face.timing = timing.clone().unwrap();
+        face.frame_into(tau, false, &mut direct);
+        worst = worst.max(vertex_errors(synthesized.frame(t), &direct).1);
+    }
+    assert!(
+        worst < 5e-5,
+        "a transition frame is off its direct evaluation by {worst} cm"
+    );
     let a = Synthesis {
         from,
         to: None,

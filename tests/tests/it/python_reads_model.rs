@@ -1,5 +1,6 @@
 //! The model file is readable from Python with the `safetensors` package alone: a script
-//! rebuilds a training cell's coefficients from the stored Tucker factors and they match.
+//! rebuilds a training cell's coefficients from the stored Tucker factors and they match, all
+//! K x 3V of them.
 
 use std::process::Command;
 
@@ -18,7 +19,9 @@ S, E, A, F = t["motion.style"], t["motion.expression"], t["motion.core"], t["mot
 p, e = 1, 2
 w = np.einsum("i,j,ijk->k", S[p], E[e], A)
 cell = w @ F.astype(np.float64)
-print(json.dumps({"persons": info["persons"], "vertices": info["vertices"], "cell": cell[:50].tolist()}))
+# Every value, as little-endian float64 (JSON of all K x 3V values would be megabytes of text).
+cell.astype("<f8").tofile(sys.argv[2])
+print(json.dumps({"persons": info["persons"], "vertices": info["vertices"], "values": int(cell.size)}))
 "#;
 
 #[test]
@@ -30,10 +33,12 @@ fn python_rebuilds_a_training_cell_from_the_file() {
     let model = facegen_demo::trained();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("demo.facegen");
+    let cell_path = dir.path().join("cell.f64");
     model.save(&path).unwrap();
     let out = Command::new(&python)
         .args(["-c", SCRIPT])
         .arg(&path)
+        .arg(&cell_path)
         .output()
         .unwrap();
     assert!(
@@ -48,8 +53,19 @@ fn python_rebuilds_a_training_cell_from_the_file() {
         model.vertex_count()
     );
     let rust = model.motion_decomposition().cell(1, 2);
-    for (i, x) in v["cell"].as_array().unwrap().iter().enumerate() {
-        let x = x.as_f64().unwrap();
+    assert_eq!(
+        rust.len(),
+        model.kernel_len() * 3 * model.vertex_count(),
+        "a cell holds K x 3V coefficients"
+    );
+    let bytes = std::fs::read(&cell_path).unwrap();
+    let python_cell: Vec<f64> = bytes
+        .chunks_exact(8)
+        .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
+        .collect();
+    assert_eq!(v["values"].as_u64().unwrap() as usize, rust.len());
+    assert_eq!(python_cell.len(), rust.len(), "python wrote another count");
+    for (i, &x) in python_cell.iter().enumerate() {
         assert!(
             (x - f64::from(rust[i])).abs() < 1e-5 * (1.0 + x.abs()),
             "value {i}: python {x} vs rust {}",

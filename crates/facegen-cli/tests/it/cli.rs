@@ -126,6 +126,65 @@ fn export_writes_obj_frames_and_npy_in_the_training_vertex_order() {
         s(&transition),
     ]);
     assert!(transition.exists());
+    check_transition_file(model, &transition);
+}
+
+/// The file holds the transition: every frame core synthesizes for the same request, from
+/// chen's soft affection on chen's face to his devious smirk on alice's.
+fn check_transition_file(model: &std::path::Path, transition: &std::path::Path) {
+    let m = facegen_core::Model::load(model).unwrap();
+    let w = |n: &str| vec![(n.to_owned(), 1.0_f32)];
+    let from = facegen_core::Mix::from_names(&m, &w("chen"), &w("soft_affection"), None).unwrap();
+    let to = facegen_core::Mix::from_names(&m, &w("chen"), &w("devious_smirk"), Some(&w("alice")))
+        .unwrap();
+    let request =
+        |from: &facegen_core::Mix, to: Option<facegen_core::Mix>| facegen_core::Synthesis {
+            from: from.clone(),
+            to,
+            frames: m.frames_at(from, m.default_fps(from)),
+            timing: None,
+            head_motion: true,
+        };
+    let want = m.synthesize(&request(&from, Some(to.clone()))).unwrap();
+    let bytes = std::fs::read(transition).unwrap();
+    let header_end = bytes.iter().position(|&b| b == b'\n').unwrap() + 1;
+    let header = String::from_utf8_lossy(&bytes[..header_end]).into_owned();
+    assert!(
+        header.contains("'<f4'")
+            && header.contains(&format!("({}, {}, 3)", want.count, m.vertex_count())),
+        "{header}"
+    );
+    let got: Vec<f32> = bytes[header_end..]
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+        .collect();
+    assert_eq!(got.len(), want.positions.len());
+    assert!(
+        got == want.positions,
+        "the file is not the transition's frames"
+    );
+    // Its ends are the two mixes on their own (timing: the transition's, blended from both).
+    let n = 3 * m.vertex_count();
+    let timing = Some(m.request_timing(&request(&from, Some(to.clone()))));
+    let alone = |mix: &facegen_core::Mix| {
+        let mut r = request(mix, None);
+        r.frames = want.count;
+        r.timing.clone_from(&timing);
+        m.synthesize(&r).unwrap()
+    };
+    let (start, end) = (alone(&from), alone(&to));
+    let last = (want.count - 1) * n;
+    let first_off = facegen_core::mesh::vertex_errors(&got[..n], &start.positions[..n]).1;
+    let last_off = facegen_core::mesh::vertex_errors(&got[last..], &end.positions[last..]).1;
+    assert!(
+        first_off < 1e-4 && last_off < 1e-4,
+        "the transition's ends are off its mixes by {first_off} / {last_off} cm"
+    );
+    let middle = (want.count / 2) * n..(want.count / 2 + 1) * n;
+    assert!(
+        facegen_core::mesh::vertex_errors(&got[middle.clone()], &start.positions[middle]).1 > 1e-3,
+        "the transition never leaves its start"
+    );
 }
 
 #[test]
@@ -566,7 +625,10 @@ fn sizes_beyond_the_machine_are_one_clear_error_not_an_abort() {
         (
             &["--seconds", "1", "--fps", "1e30"],
             "fps.npy",
-            &["18446744073709551615 frames of", "than this machine can address"],
+            &[
+                "18446744073709551615 frames of",
+                "than this machine can address",
+            ],
         ),
     ] {
         let (args, out) = export(size, name);
