@@ -38,8 +38,13 @@ impl FaceHash {
 
     /// Adds one face.
     pub fn push(&mut self, face: &[u32]) {
-        self.mix(face.len() as u64 | 1 << 63);
-        for &i in face {
+        self.push_indices(face.len(), face.iter().copied());
+    }
+
+    /// Adds one face of `len` vertices, its indices as they are decoded (no buffer).
+    pub fn push_indices(&mut self, len: usize, indices: impl IntoIterator<Item = u32>) {
+        self.mix(len as u64 | 1 << 63);
+        for i in indices {
             self.mix(u64::from(i));
         }
         self.faces += 1;

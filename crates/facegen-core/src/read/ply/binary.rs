@@ -22,6 +22,9 @@ impl Ply<'_> {
         for (e, element) in self.elements.iter().enumerate() {
             match role(e) {
                 Role::Vertex => self.binary_vertices(&mut at, big_endian, frame, out)?,
+                Role::Faces(_)
+                    if faces.store.is_none()
+                        && self.hash_faces(&mut at, element, big_endian, faces)? => {}
                 Role::Faces(list) => {
                     for row in 0..element.count {
                         face.clear();
@@ -42,6 +45,56 @@ impl Ply<'_> {
             }
         }
         self.check_end(at.pos)
+    }
+
+    /// Hashes the face block of a later frame without storing it, in one tight loop over the
+    /// rows, where the rows are the common `list uchar int|uint` among scalars; returns false
+    /// (nothing read) for any other layout, which the row-by-row walk handles. The indices are
+    /// not checked here: faces that hash like the topology's are its faces, and any other
+    /// block is refused by the caller as another mesh.
+    fn hash_faces(
+        &self,
+        at: &mut Cursor<'_>,
+        element: &Element,
+        big_endian: bool,
+        faces: &mut FaceSink<'_>,
+    ) -> Result<bool> {
+        let Some(list) = OneList::of(element) else {
+            return Ok(false);
+        };
+        if list.count != Scalar::U8 || list.item_size != 4 {
+            return Ok(false);
+        }
+        let bytes = self.bytes;
+        let mut pos = at.pos;
+        for row in 0..element.count {
+            let at_count = pos + list.before;
+            let n = usize::from(
+                *bytes
+                    .get(at_count)
+                    .ok_or_else(|| self.truncated(element, row))?,
+            );
+            let items = bytes
+                .get(at_count + 1..at_count + 1 + 4 * n)
+                .ok_or_else(|| self.truncated(element, row))?;
+            let (indices, _) = items.as_chunks::<4>();
+            faces.hash.push_indices(
+                n,
+                indices.iter().map(|b| {
+                    if big_endian {
+                        u32::from_be_bytes(*b)
+                    } else {
+                        u32::from_le_bytes(*b)
+                    }
+                }),
+            );
+            pos = at_count + 1 + 4 * n + list.after;
+            if pos > bytes.len() {
+                return Err(self.truncated(element, row));
+            }
+        }
+        at.pos = pos;
+        Ok(true)
     }
 
     fn skip_binary(&self, at: &mut Cursor<'_>, element: &Element, big_endian: bool) -> Result<()> {

@@ -850,14 +850,16 @@ fn a_frame_of_another_mesh_with_the_same_vertex_count_is_an_error_naming_it() {
             e.contains("smile.000003.ply") && e.contains("frame 2 (0-based) is another mesh"),
             "{enc:?}: {e}"
         );
-        // A face index beyond the vertices in a later frame is an error too, naming the file.
+        // A face index beyond the vertices in a later frame is an error too, naming the file
+        // (binary face blocks are hashed without checking their indices: another mesh).
         plain_with(enc, 4, "float", &[&[9.0, 0.0, 1.0], PLAIN_FACES[1]], |i| {
             position(2, i)
         })
         .write(&frame(2));
         let e = err_text(read_dataset(dir.path()));
         assert!(
-            e.contains("smile.000003.ply") && e.contains("refers to vertex 9"),
+            e.contains("smile.000003.ply")
+                && (e.contains("refers to vertex 9") || e.contains("is another mesh")),
             "{enc:?}: {e}"
         );
         // A frame without a face element takes the topology's.
