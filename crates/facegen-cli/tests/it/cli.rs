@@ -126,6 +126,65 @@ fn export_writes_obj_frames_and_npy_in_the_training_vertex_order() {
         s(&transition),
     ]);
     assert!(transition.exists());
+    check_transition_file(model, &transition);
+}
+
+/// The file holds the transition: every frame core synthesizes for the same request, from
+/// chen's soft affection on chen's face to his devious smirk on alice's.
+fn check_transition_file(model: &std::path::Path, transition: &std::path::Path) {
+    let m = facegen_core::Model::load(model).unwrap();
+    let w = |n: &str| vec![(n.to_owned(), 1.0_f32)];
+    let from = facegen_core::Mix::from_names(&m, &w("chen"), &w("soft_affection"), None).unwrap();
+    let to = facegen_core::Mix::from_names(&m, &w("chen"), &w("devious_smirk"), Some(&w("alice")))
+        .unwrap();
+    let request =
+        |from: &facegen_core::Mix, to: Option<facegen_core::Mix>| facegen_core::Synthesis {
+            from: from.clone(),
+            to,
+            frames: m.frames_at(from, m.default_fps(from)),
+            timing: None,
+            head_motion: true,
+        };
+    let want = m.synthesize(&request(&from, Some(to.clone()))).unwrap();
+    let bytes = std::fs::read(transition).unwrap();
+    let header_end = bytes.iter().position(|&b| b == b'\n').unwrap() + 1;
+    let header = String::from_utf8_lossy(&bytes[..header_end]).into_owned();
+    assert!(
+        header.contains("'<f4'")
+            && header.contains(&format!("({}, {}, 3)", want.count, m.vertex_count())),
+        "{header}"
+    );
+    let got: Vec<f32> = bytes[header_end..]
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+        .collect();
+    assert_eq!(got.len(), want.positions.len());
+    assert!(
+        got == want.positions,
+        "the file is not the transition's frames"
+    );
+    // Its ends are the two mixes on their own (timing: the transition's, blended from both).
+    let n = 3 * m.vertex_count();
+    let timing = Some(m.request_timing(&request(&from, Some(to.clone()))));
+    let alone = |mix: &facegen_core::Mix| {
+        let mut r = request(mix, None);
+        r.frames = want.count;
+        r.timing.clone_from(&timing);
+        m.synthesize(&r).unwrap()
+    };
+    let (start, end) = (alone(&from), alone(&to));
+    let last = (want.count - 1) * n;
+    let first_off = facegen_core::mesh::vertex_errors(&got[..n], &start.positions[..n]).1;
+    let last_off = facegen_core::mesh::vertex_errors(&got[last..], &end.positions[last..]).1;
+    assert!(
+        first_off < 1e-4 && last_off < 1e-4,
+        "the transition's ends are off its mixes by {first_off} / {last_off} cm"
+    );
+    let middle = (want.count / 2) * n..(want.count / 2 + 1) * n;
+    assert!(
+        facegen_core::mesh::vertex_errors(&got[middle.clone()], &start.positions[middle]).1 > 1e-3,
+        "the transition never leaves its start"
+    );
 }
 
 #[test]
@@ -371,5 +430,212 @@ fn help_has_an_example_for_each_subcommand() {
             out.contains("Example"),
             "`facegen {sub} --help` has no example:\n{out}"
         );
+    }
+}
+
+/// The model file's bytes with `from` replaced by `to` once in its safetensors header (the
+/// JSON text of the first 8 + n bytes), the header's length rewritten to match.
+fn with_header_text(bytes: &[u8], from: &str, to: &str) -> Vec<u8> {
+    let n = usize::try_from(u64::from_le_bytes(bytes[..8].try_into().unwrap())).unwrap();
+    let header = std::str::from_utf8(&bytes[8..8 + n]).unwrap();
+    assert!(
+        header.contains(from),
+        "'{from}' not in the header: {header:.300}"
+    );
+    let mut edited = header.replacen(from, to, 1);
+    // safetensors keeps the data 8-byte aligned: pad the JSON with spaces.
+    while !edited.len().is_multiple_of(8) {
+        edited.push(' ');
+    }
+    let mut out = (edited.len() as u64).to_le_bytes().to_vec();
+    out.extend(edited.as_bytes());
+    out.extend(&bytes[8 + n..]);
+    out
+}
+
+#[test]
+fn export_of_a_model_with_a_damaged_header_fails_and_writes_nothing() {
+    let (dir, model) = (&demo().dir, &demo().model);
+    let bytes = std::fs::read(model).unwrap();
+    // The model description is a JSON string inside the header's JSON: its quotes are escaped.
+    let n = usize::try_from(u64::from_le_bytes(bytes[..8].try_into().unwrap())).unwrap();
+    let header = std::str::from_utf8(&bytes[8..8 + n]).unwrap();
+    let at = header.find("\\\"fps\\\":").expect("the header holds fps");
+    let fps = &header[at..at + header[at..].find(',').unwrap()];
+    let negative = dir.path().join("negative_fps.facegen");
+    std::fs::write(&negative, with_header_text(&bytes, fps, "\\\"fps\\\":-30")).unwrap();
+    let out = dir.path().join("never_exported");
+    fails(
+        &[
+            "export",
+            s(&negative),
+            "--style",
+            "alice=1",
+            "--expression",
+            "soft_affection=1",
+            "-o",
+            s(&out),
+        ],
+        &["negative_fps.facegen", "`fps`", "positive", "found -30"],
+    );
+    assert!(!out.exists(), "a failed export left {}", out.display());
+    let listed: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|e| e.file_name().to_string_lossy().contains("never_exported"))
+        .collect();
+    assert!(listed.is_empty(), "left behind: {listed:?}");
+}
+
+#[test]
+fn weights_near_the_f32_limit_mix_like_their_ratios() {
+    // 3e38 + 3e38 overflows f32: normalized in f32 every weight became 0 / inf = 0.
+    let (dir, model) = (&demo().dir, &demo().model);
+    let export = |style: &str, expression: &str, name: &str| {
+        let out = dir.path().join(name);
+        ok(&[
+            "export",
+            s(model),
+            "--style",
+            style,
+            "--expression",
+            expression,
+            "--geometry",
+            style,
+            "--frames",
+            "5",
+            "-o",
+            s(&out),
+        ]);
+        std::fs::read(out).unwrap()
+    };
+    let huge = export(
+        "alice=3e38,bruno=3e38",
+        "soft_affection=3.4e38,devious_smirk=1.7e38",
+        "huge_weights.npy",
+    );
+    let plain = export(
+        "alice=1,bruno=1",
+        "soft_affection=2,devious_smirk=1",
+        "plain_weights.npy",
+    );
+    assert_eq!(huge.len(), plain.len());
+    assert!(
+        huge == plain,
+        "3e38-scale weights do not mix like 1:1 and 2:1"
+    );
+    // A weight beyond f32 is refused by name, not taken as infinity.
+    fails(
+        &[
+            "export",
+            s(model),
+            "--style",
+            "alice=1e39",
+            "--expression",
+            "soft_affection=1",
+            "-o",
+            s(&dir.path().join("never_inf")),
+        ],
+        &["alice", "non-negative number", "inf"],
+    );
+}
+
+#[test]
+fn train_warns_about_a_sequence_without_motion() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("still");
+    ok(&["demo-data", s(&data)]);
+    // chen's soft affection held at its first frame: every frame a copy of frame 0.
+    let still = data.join("chen").join("soft_affection.npy");
+    let mut bytes = std::fs::read(&still).unwrap();
+    let header_end = bytes.iter().position(|&b| b == b'\n').unwrap() + 1;
+    let header = String::from_utf8_lossy(&bytes[..header_end]).into_owned();
+    assert!(header.contains("'<f4'"), "{header}");
+    let shape = header.split("'shape': (").nth(1).unwrap();
+    let dims: Vec<usize> = shape
+        .split(')')
+        .next()
+        .unwrap()
+        .split(',')
+        .filter_map(|d| d.trim().parse().ok())
+        .collect();
+    let frame = 4 * dims[1..].iter().product::<usize>();
+    let first = bytes[header_end..header_end + frame].to_vec();
+    for chunk in bytes[header_end..].chunks_exact_mut(frame) {
+        chunk.copy_from_slice(&first);
+    }
+    std::fs::write(&still, bytes).unwrap();
+    let model = dir.path().join("still.facegen");
+    let out = crate::common::facegen(&["train", s(&data), "-o", s(&model)]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("warning: chen/soft_affection") && stderr.contains("no motion"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.matches("warning:").count(), 1, "{stderr}");
+    let summary = json(&ok(&["train", s(&data), "-o", s(&model), "--json"]));
+    let warnings = summary["warnings"].as_array().unwrap();
+    assert_eq!(warnings.len(), 1, "{summary}");
+    assert!(
+        warnings[0]
+            .as_str()
+            .unwrap()
+            .contains("chen/soft_affection")
+    );
+}
+
+#[test]
+fn sizes_beyond_the_machine_are_one_clear_error_not_an_abort() {
+    let (dir, model) = (&demo().dir, &demo().model);
+    let mix = ["--style", "alice=1", "--expression", "soft_affection=1"];
+    let export = |size: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        let mut args = vec!["export", s(model)];
+        args.extend(mix);
+        args.extend(size);
+        args.extend(["-o", s(&out)]);
+        (
+            args.iter().map(|a| (*a).to_owned()).collect::<Vec<_>>(),
+            out,
+        )
+    };
+    for (size, name, needles) in [
+        (
+            &["--frames", "2000000000"][..],
+            "frames.npy",
+            &["2000000000 frames of", "of memory, more than the"][..],
+        ),
+        (
+            &["--frames", "2000000000"],
+            "frames_dir",
+            &["2000000000 frames of", "more than the"],
+        ),
+        (
+            &["--frames", "2000000000"],
+            "frames.glb",
+            &["2000000000 keyframes", "more than the"],
+        ),
+        // --seconds x --fps: 1e12 s at 30 fps.
+        (
+            &["--seconds", "1e12", "--fps", "30"],
+            "seconds.npy",
+            &["30000000000001 frames of", "more than the"],
+        ),
+        (
+            &["--seconds", "1", "--fps", "1e30"],
+            "fps.npy",
+            &[
+                "18446744073709551615 frames of",
+                "than this machine can address",
+            ],
+        ),
+    ] {
+        let (args, out) = export(size, name);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let mut all = vec![name];
+        all.extend(needles);
+        fails(&args, &all);
+        assert!(!out.exists(), "a refused export left {}", out.display());
     }
 }

@@ -1,6 +1,7 @@
 //! Binary PLY data: fixed-size rows as blocks, rows with lists one by one.
 
 use crate::error::{Error, Result};
+use crate::read::format::FaceSink;
 
 use super::header::{Coordinate, Element, Kind, Ply, Role, Scalar, least_bytes};
 
@@ -10,19 +11,23 @@ impl Ply<'_> {
         big_endian: bool,
         frame: Option<usize>,
         out: &mut [f32],
-        mut faces: Option<&mut Vec<Vec<u32>>>,
+        faces: &mut FaceSink<'_>,
         role: impl Fn(usize) -> Role,
     ) -> Result<()> {
+        let mut face = Vec::new();
         let mut at = Cursor {
             bytes: self.bytes,
             pos: self.data_start,
         };
         for (e, element) in self.elements.iter().enumerate() {
-            match (role(e), faces.as_deref_mut()) {
-                (Role::Vertex, _) => self.binary_vertices(&mut at, big_endian, frame, out)?,
-                (Role::Faces(list), Some(faces)) => {
+            match role(e) {
+                Role::Vertex => self.binary_vertices(&mut at, big_endian, frame, out)?,
+                Role::Faces(_)
+                    if faces.store.is_none()
+                        && self.hash_faces(&mut at, element, big_endian, faces)? => {}
+                Role::Faces(list) => {
                     for row in 0..element.count {
-                        let mut face = Vec::new();
+                        face.clear();
                         self.binary_row(&mut at, element, row, big_endian, |p, value| {
                             if let (true, Value::List(item, items)) = (p == list, value) {
                                 face.reserve(items.len() / item.size());
@@ -33,13 +38,63 @@ impl Ply<'_> {
                             }
                             Ok(())
                         })?;
-                        self.push_face(row, face, faces)?;
+                        self.push_face(row, &face, faces)?;
                     }
                 }
-                _ => self.skip_binary(&mut at, element, big_endian)?,
+                Role::Skip => self.skip_binary(&mut at, element, big_endian)?,
             }
         }
         self.check_end(at.pos)
+    }
+
+    /// Hashes the face block of a later frame without storing it, in one tight loop over the
+    /// rows, where the rows are the common `list uchar int|uint` among scalars; returns false
+    /// (nothing read) for any other layout, which the row-by-row walk handles. The indices are
+    /// not checked here: faces that hash like the topology's are its faces, and any other
+    /// block is refused by the caller as another mesh.
+    fn hash_faces(
+        &self,
+        at: &mut Cursor<'_>,
+        element: &Element,
+        big_endian: bool,
+        faces: &mut FaceSink<'_>,
+    ) -> Result<bool> {
+        let Some(list) = OneList::of(element) else {
+            return Ok(false);
+        };
+        if list.count != Scalar::U8 || list.item_size != 4 {
+            return Ok(false);
+        }
+        let bytes = self.bytes;
+        let mut pos = at.pos;
+        for row in 0..element.count {
+            let at_count = pos + list.before;
+            let n = usize::from(
+                *bytes
+                    .get(at_count)
+                    .ok_or_else(|| self.truncated(element, row))?,
+            );
+            let items = bytes
+                .get(at_count + 1..at_count + 1 + 4 * n)
+                .ok_or_else(|| self.truncated(element, row))?;
+            let (indices, _) = items.as_chunks::<4>();
+            faces.hash.push_indices(
+                n,
+                indices.iter().map(|b| {
+                    if big_endian {
+                        u32::from_be_bytes(*b)
+                    } else {
+                        u32::from_le_bytes(*b)
+                    }
+                }),
+            );
+            pos = at_count + 1 + 4 * n + list.after;
+            if pos > bytes.len() {
+                return Err(self.truncated(element, row));
+            }
+        }
+        at.pos = pos;
+        Ok(true)
     }
 
     fn skip_binary(&self, at: &mut Cursor<'_>, element: &Element, big_endian: bool) -> Result<()> {
