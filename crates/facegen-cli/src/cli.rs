@@ -332,7 +332,7 @@ pub struct DemoDataArgs {
 pub struct AnalyzeArgs {
     /// Model file.
     pub model: PathBuf,
-    /// The sequence: a folder of obj frames, an .npy file, or a .glb / .gltf animation.
+    /// The sequence: a folder of obj or ply frames, an .npy file, or a .glb / .gltf animation.
     pub sequence: PathBuf,
     /// Also compare the sequence at equal phase with each of these sequences of one person (e.g. a
     /// synthesized performance with their real ones): mean per-vertex distance of the facial
