@@ -302,12 +302,37 @@ fn parse(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>)> {
             }
         }
     }
+    check_channels(&root).map_err(bad)?;
     let doc =
         gltf::Document::from_json(root).map_err(|e| bad(format!("not a valid glTF file: {e}")))?;
     let base_dir = path.parent().unwrap_or(Path::new("."));
     let buffers = gltf::import_buffers(&doc, Some(base_dir), blob)
         .map_err(|e| bad(format!("cannot load its buffers: {e}")))?;
     Ok((doc, buffers))
+}
+
+/// Checks what the gltf crate's validation (1.4.1) skips in animation channels and its accessors
+/// then unwrap: each channel's target path must be one glTF defines and its node must exist
+/// (found by fuzzing: `"path": "weight|"` panicked in `Channel::property`).
+fn check_channels(root: &gltf::json::Root) -> Result<(), String> {
+    for (a, animation) in root.animations.iter().enumerate() {
+        for (c, channel) in animation.channels.iter().enumerate() {
+            let target = &channel.target;
+            if matches!(target.path, gltf::json::validation::Checked::Invalid) {
+                return Err(format!(
+                    "animation {a} channel {c}: the target path is not one of translation, rotation, scale, weights"
+                ));
+            }
+            if target.node.value() >= root.nodes.len() {
+                return Err(format!(
+                    "animation {a} channel {c}: targets node {}, but the file has {}",
+                    target.node.value(),
+                    root.nodes.len()
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The local transforms from the root down to node `node`, animated by `animation`.
