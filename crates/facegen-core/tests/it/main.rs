@@ -5,6 +5,7 @@ mod capture;
 mod cells;
 mod crossval;
 mod estimate;
+mod fuzz_corpus;
 mod gltf_export;
 mod gltf_import;
 mod layering;
