@@ -417,10 +417,12 @@ fn predict_person(
         .collect();
     let sides = Sides::of(&mean_neutral(model));
     let mut sequences = Vec::with_capacity(x);
+    let mut classified = Vec::with_capacity(x);
     for (j, take) in takes.iter().enumerate() {
         let alone = observe(model, &[take])?;
         let obs = &alone.sequences[0];
         let analysis = estimator.analyze(obs);
+        classified.push(analysis.expression);
         let style = estimator.motion.estimate_style(
             &[&obs.coefficients],
             &[analysis.expression],
@@ -475,15 +477,6 @@ fn predict_person(
         });
     }
     let curve = if config.curve {
-        let types: Vec<usize> = sequences
-            .iter()
-            .map(|s| {
-                expressions
-                    .iter()
-                    .position(|e| *e == s.classified)
-                    .unwrap_or(0)
-            })
-            .collect();
         let predictor = Predictor {
             model,
             estimator,
@@ -493,9 +486,7 @@ fn predict_person(
             floors: &floors,
             style: config.style,
         };
-        (1..x)
-            .map(|k| predictor.point(&types, k))
-            .collect::<Result<_>>()?
+        predictor.curve(&classified)?
     } else {
         Vec::new()
     };

@@ -40,9 +40,14 @@ pub(super) struct Predictor<'a> {
 }
 
 impl Predictor<'_> {
+    /// The curve, k = 1 .. types - 1; `types[i]` is take `i`'s (classified) type.
+    pub(super) fn curve(&self, types: &[usize]) -> Result<Vec<TakesPoint>> {
+        (1..types.len()).map(|k| self.point(types, k)).collect()
+    }
+
     /// The curve's point for `k` takes; `types[i]` is take `i`'s (classified) type.
     /// Each set of seen takes is observed together, as `add-person` observes them.
-    pub(super) fn point(&self, types: &[usize], k: usize) -> Result<TakesPoint> {
+    fn point(&self, types: &[usize], k: usize) -> Result<TakesPoint> {
         let x = types.len();
         let sets = take_sets(x, k);
         let persons = self.model.persons().len();
