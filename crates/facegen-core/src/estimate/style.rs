@@ -16,13 +16,17 @@
 //!   isotropic Gaussian prior on the style vector; directions the takes hardly constrain (small
 //!   eigenvalues of `H`) stay near the mean, the well-measured ones (amplitude, asymmetry) follow
 //!   the data, beyond the hull where it leads.
+//! - [`StyleEstimate::Offset`] (the default): span, plus `γ` times the takes' mean residual
+//!   `x_i - Σ_p α_p C_{p j_i}` carried over to the unseen types at equal phase: a habit no
+//!   training person has (an extra channel that moves with every type) transfers with it.
 //!
-//! The strength `λ` is chosen by leave-one-person-out on the model's own cells
-//! ([`CellSpace::ridge_by_persons`]): each training person in turn plays the new person, with
-//! their cells of the seen types as takes and the other persons' cells as the model, and `λ`
-//! minimizes the relative error of their predicted cells of the unseen types. This is the
-//! transfer task itself, measured where the answer is known, and it works from one take (a
-//! leave-one-type-out on the new person's takes would need two). It costs only Gram entries.
+//! `λ` and `γ` are chosen by leave-one-person-out on the model's own cells
+//! ([`CellSpace::transfer_by_persons`]): each training person in turn plays the new person, with
+//! their cells of the seen types as takes and the other persons' cells as the model; the pair
+//! that beats the others' mean cell in the most (person, unseen type) pairs wins, ties going to
+//! the smaller mean error ratio. This is the transfer task itself, measured where the answer is
+//! known, and it works from one take (a leave-one-type-out on the new person's takes would need
+//! two). It costs only Gram entries.
 
 use nalgebra::DMatrix;
 
@@ -31,7 +35,7 @@ use crate::decompose::Tucker;
 use super::simplex::simplex_least_squares;
 use super::{CellSpace, Projection, predict_cell};
 
-/// Ridge strengths `λ` (relative to `h̄`) that [`CellSpace::ridge_by_persons`] tries.
+/// Ridge strengths `λ` (relative to `h̄`) that [`CellSpace::transfer_by_persons`] tries.
 pub const RIDGE_GRID: [f64; 16] = [
     0.0, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 1e3, 1e5,
 ];
