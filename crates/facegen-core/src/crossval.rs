@@ -445,17 +445,20 @@ fn predict_person(
                 let mean_at = |u: f64, out: &mut [f32]| linear.predict_into(&uniform, k, u, out);
                 let linear_at =
                     |u: f64, out: &mut [f32]| linear.predict_into(linear_alpha, k, u, out);
+                let (model_error, model_shape) = sides.compare(real, model_at);
+                let (mean_error, mean_shape) = sides.compare(real, mean_at);
+                let (linear_error, linear_shape) = sides.compare(real, linear_at);
                 let errors = Errors {
-                    model: error_at_phases(real, model_at),
-                    mean: error_at_phases(real, mean_at),
-                    linear: error_at_phases(real, linear_at),
+                    model: model_error,
+                    mean: mean_error,
+                    linear: linear_error,
                     floor: floors[k],
                 };
                 let shapes = Shapes {
                     real: sides.of_observation(real),
-                    model: sides.at_phases(real, model_at),
-                    mean: sides.at_phases(real, mean_at),
-                    linear: sides.at_phases(real, linear_at),
+                    model: model_shape,
+                    mean: mean_shape,
+                    linear: linear_shape,
                 };
                 Transfer {
                     expression: expressions[k].clone(),
@@ -486,7 +489,7 @@ fn predict_person(
             floors: &floors,
             style: config.style,
         };
-        predictor.curve(&classified)?
+        predictor.curve(&classified, &sequences)?
     } else {
         Vec::new()
     };

@@ -9,13 +9,13 @@ use crate::estimate::{
 };
 use crate::model::Model;
 
-use super::{Errors, LinearModel};
+use super::{Errors, LinearModel, Observed};
 
 /// Most sets of takes per point of the k-takes curve (all of them when there are fewer).
 const MAX_SETS: usize = 20;
 
 /// One point of the k-takes curve: the person's unseen types predicted from each of `sets` sets
-/// of `takes` takes (all of them, or [`MAX_SETS`] drawn with a fixed seed).
+/// of `takes` takes (all of them, or at most 20 drawn with a fixed seed).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TakesPoint {
     pub takes: usize,
@@ -25,6 +25,19 @@ pub struct TakesPoint {
     /// Pairs where the model beats the mean baseline, of `pairs`.
     pub wins: usize,
     pub pairs: usize,
+}
+
+impl TakesPoint {
+    /// Of the errors of every (set, unseen type) pair.
+    fn of(takes: usize, sets: usize, all: &[Errors]) -> Self {
+        Self {
+            takes,
+            sets,
+            errors: Errors::average(all),
+            wins: all.iter().filter(|e| e.model < e.mean).count(),
+            pairs: all.len(),
+        }
+    }
 }
 
 /// What predicting a held-out person from a set of their takes needs.
@@ -40,9 +53,20 @@ pub(super) struct Predictor<'a> {
 }
 
 impl Predictor<'_> {
-    /// The curve, k = 1 .. types - 1; `types[i]` is take `i`'s (classified) type.
-    pub(super) fn curve(&self, types: &[usize]) -> Result<Vec<TakesPoint>> {
-        (1..types.len()).map(|k| self.point(types, k)).collect()
+    /// The curve, k = 1 .. types - 1; `types[i]` is take `i`'s (classified) type. Its k = 1
+    /// point is the one-take transfers already made (`one_take`, one per take).
+    pub(super) fn curve(&self, types: &[usize], one_take: &[Observed]) -> Result<Vec<TakesPoint>> {
+        let first = TakesPoint::of(
+            1,
+            one_take.len(),
+            &one_take
+                .iter()
+                .flat_map(|s| s.transfers.iter().map(|t| t.errors))
+                .collect::<Vec<_>>(),
+        );
+        std::iter::once(Ok(first))
+            .chain((2..types.len()).map(|k| self.point(types, k)))
+            .collect()
     }
 
     /// The curve's point for `k` takes; `types[i]` is take `i`'s (classified) type.
@@ -94,13 +118,7 @@ impl Predictor<'_> {
                 });
             }
         }
-        Ok(TakesPoint {
-            takes: k,
-            sets: sets.len(),
-            errors: Errors::average(&all),
-            wins: all.iter().filter(|e| e.model < e.mean).count(),
-            pairs: all.len(),
-        })
+        Ok(TakesPoint::of(k, sets.len(), &all))
     }
 }
 

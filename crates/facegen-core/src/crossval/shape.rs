@@ -10,6 +10,7 @@
 //!   neither side). 0 is symmetric motion, +1 all on the +x side.
 
 use crate::estimate::Observation;
+use crate::mesh::vertex_errors;
 
 /// Amplitude and asymmetry of one motion.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -56,21 +57,12 @@ impl Sides {
         )
     }
 
-    fn shape(&self, frames: impl Iterator<Item = impl AsRef<[f32]>>) -> Shape {
-        let (mut total, mut signed, mut sided, mut n) = (0.0, 0.0, 0.0, 0_usize);
+    fn shape<'f>(&self, frames: impl Iterator<Item = &'f [f32]>) -> Shape {
+        let mut sum = ShapeSum::default();
         for frame in frames {
-            for (v, &side) in frame.as_ref().chunks_exact(3).zip(&self.0) {
-                let e: f64 = v.iter().map(|&c| f64::from(c).powi(2)).sum();
-                total += e;
-                signed += side * e;
-                sided += side.abs() * e;
-                n += 1;
-            }
+            sum.add(frame, &self.0);
         }
-        Shape {
-            amplitude: (total / n.max(1) as f64).sqrt(),
-            asymmetry: if sided > 0.0 { signed / sided } else { 0.0 },
-        }
+        sum.shape()
     }
 
     /// The shape of `observation`'s own motion frames.
@@ -78,19 +70,54 @@ impl Sides {
         self.shape((0..observation.frames).map(|t| observation.motion_frame(t)))
     }
 
-    /// The shape of `predict(u_t, out)` at `observation`'s phases.
-    pub(crate) fn at_phases(
+    /// `predict(u_t, out)` at `observation`'s phases, evaluated once: its error against the
+    /// observation's frames (as [`crate::estimate::error_at_phases`] measures it) and its shape.
+    pub(crate) fn compare(
         &self,
         observation: &Observation,
         mut predict: impl FnMut(f64, &mut [f32]),
-    ) -> Shape {
+    ) -> (f64, Shape) {
         let n = observation.motion.len() / observation.frames.max(1);
-        let frames = observation.phases.iter().map(|&u| {
-            let mut out = vec![0.0_f32; n];
-            predict(u, &mut out);
-            out
-        });
-        self.shape(frames)
+        let mut buf = vec![0.0_f32; n];
+        let (mut error, mut sum) = (0.0, ShapeSum::default());
+        for (t, &u) in observation.phases.iter().enumerate() {
+            predict(u, &mut buf);
+            error += vertex_errors(&buf, observation.motion_frame(t)).0;
+            sum.add(&buf, &self.0);
+        }
+        (error / observation.frames as f64, sum.shape())
+    }
+}
+
+/// Running sums of the motion energy: all of it, signed by side, and on either side.
+#[derive(Default)]
+struct ShapeSum {
+    total: f64,
+    signed: f64,
+    sided: f64,
+    vertices: usize,
+}
+
+impl ShapeSum {
+    fn add(&mut self, frame: &[f32], sides: &[f64]) {
+        for (v, &side) in frame.chunks_exact(3).zip(sides) {
+            let e: f64 = v.iter().map(|&c| f64::from(c).powi(2)).sum();
+            self.total += e;
+            self.signed += side * e;
+            self.sided += side.abs() * e;
+            self.vertices += 1;
+        }
+    }
+
+    fn shape(&self) -> Shape {
+        Shape {
+            amplitude: (self.total / self.vertices.max(1) as f64).sqrt(),
+            asymmetry: if self.sided > 0.0 {
+                self.signed / self.sided
+            } else {
+                0.0
+            },
+        }
     }
 }
 
@@ -103,7 +130,7 @@ mod tests {
         // Three vertices at x = -1, 0, 1; motion of length 2 on the +x one only.
         let sides = Sides::of(&[-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
         let frame = [0.0_f32, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0, 0.0];
-        let s = sides.shape(std::iter::once(frame));
+        let s = sides.shape(std::iter::once(&frame[..]));
         assert!((s.asymmetry - 1.0).abs() < 1e-12, "{s:?}");
         assert!(
             (s.amplitude - (4.0_f64 / 3.0).sqrt()).abs() < 1e-12,
@@ -111,6 +138,6 @@ mod tests {
         );
         // Mirrored motion is symmetric.
         let both = [0.0_f32, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0];
-        assert!(sides.shape(std::iter::once(both)).asymmetry.abs() < 1e-12);
+        assert!(sides.shape(std::iter::once(&both[..])).asymmetry.abs() < 1e-12);
     }
 }

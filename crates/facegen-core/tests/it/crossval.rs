@@ -51,6 +51,37 @@ fn leave_one_out_on_the_demo_data_classifies_everything_and_beats_the_mean() {
     assert!(o.model > 0.0 && o.model < o.mean);
 }
 
+/// `--curve`: the k = 1 point is the one-take transfers; k = 2 predicts the one remaining type
+/// from each pair of takes. Amplitude and asymmetry are measured for every prediction.
+#[test]
+fn the_k_takes_curve_and_the_shapes_of_each_prediction() {
+    let data = demo_dataset(&DemoConfig::default());
+    let config = CrossvalConfig {
+        hold_out: Some(vec!["chen".into()]),
+        curve: true,
+        ..CrossvalConfig::default()
+    };
+    let r = crossval(&data, &config, &|_| {}).unwrap();
+    let f = &r.folds[0];
+    assert_eq!(f.curve.len(), 2, "{:?}", f.curve);
+    let (one, two) = (&f.curve[0], &f.curve[1]);
+    assert_eq!((one.takes, one.sets, one.pairs), (1, 3, 6));
+    assert_eq!((two.takes, two.sets, two.pairs), (2, 3, 3));
+    assert_eq!(one.errors, f.errors());
+    for e in [one.errors, two.errors] {
+        assert!(e.model > 0.0 && e.model < e.mean, "{e:?}");
+    }
+    for t in f.sequences.iter().flat_map(|s| &s.transfers) {
+        let (real, model) = (t.shapes.real, t.shapes.model);
+        assert!(real.amplitude > 0.0 && (-1.0..=1.0).contains(&real.asymmetry));
+        assert!(
+            (model.amplitude / real.amplitude - 1.0).abs() < 0.5,
+            "{}: {model:?} vs {real:?}",
+            t.expression
+        );
+    }
+}
+
 #[test]
 fn crossval_needs_three_persons_and_two_types() {
     let mut data = demo_dataset(&DemoConfig::default());
