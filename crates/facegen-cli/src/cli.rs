@@ -248,9 +248,28 @@ pub struct ExportArgs {
     #[arg(long)]
     pub no_head_motion: bool,
     /// Output format: obj (a folder of frames), npy, glb (morph targets + animation), gltf
-    /// (the same as JSON). Default: from the output's extension; anything else is a folder.
-    #[arg(long, value_parser = format_parser())]
-    pub format: Option<Format>,
+    /// (the same as JSON); with --rig: csv (Live Link Face), json, glb or gltf (the rig
+    /// animated). Default: from the output's extension; anything else is a folder.
+    #[arg(long, value_parser = output_format_parser())]
+    pub format: Option<String>,
+    /// Drive this blendshape rig instead of writing the model's own mesh: a folder with
+    /// neutral.obj (or .ply) and one obj / ply per shape, or ICT-FaceKit's neutral.obj +
+    /// expressions.npy + expressions.txt. It must have the model's vertex count; it is aligned
+    /// (and scaled by a power of ten where its units differ) to the model's mean neutral.
+    #[arg(long, value_name = "RIG")]
+    pub rig: Option<PathBuf>,
+    /// With --rig and a csv output: a JSON object from rig shape names to ARKit names (or null)
+    /// overriding the default name map (ICT-FaceKit's names to ARKit's, see docs/rigs.md).
+    #[arg(long, value_name = "FILE", requires = "rig")]
+    pub rig_map: Option<PathBuf>,
+    /// With --rig: temporal smoothness of the fitted weights (0: each frame on its own; 1: a
+    /// change of 1 between frames costs as much as an average shape's whole motion).
+    #[arg(long, default_value_t = 0.0, requires = "rig")]
+    pub rig_smoothing: f64,
+    /// With --rig: sparsity of the fitted weights (an L1 cost per unit weight, in the same
+    /// scale as --rig-smoothing).
+    #[arg(long, default_value_t = 0.0, requires = "rig")]
+    pub rig_sparsity: f64,
     /// Frames per second of the output (frame t plays at t / fps seconds; glb / gltf keyframes
     /// are at those times). Default: the training rate of the mix's heaviest cell (30 when the
     /// data stated none). Another rate resamples the performance to the same length in seconds,
@@ -307,9 +326,11 @@ fn style_parser() -> impl TypedValueParser<Value = StyleEstimate> {
 }
 
 /// `--format`: core's format names, listed in `--help` and parsed by [`Format`]'s `FromStr`.
-fn format_parser() -> impl TypedValueParser<Value = Format> {
-    clap::builder::PossibleValuesParser::new(Format::ALL.map(Format::name))
-        .try_map(|name| name.parse::<Format>())
+fn output_format_parser() -> clap::builder::PossibleValuesParser {
+    let rig_only = ["csv", "json"];
+    clap::builder::PossibleValuesParser::new(
+        Format::ALL.map(Format::name).into_iter().chain(rig_only),
+    )
 }
 
 #[derive(Debug, Args)]

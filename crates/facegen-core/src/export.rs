@@ -8,6 +8,8 @@
 //! - [`write_npy`]: float32, shape (frames, vertices, 3), C order.
 //! - [`write_gltf`] ([`gltf`]): a synthesized sequence as one glTF morph-target animation
 //!   (`.glb` / `.gltf`), written from the model and the request rather than from frames.
+//! - [`write_rig`] ([`rig`]): a synthesized sequence as a blendshape rig's weights (Live Link
+//!   Face CSV, JSON, or the rig itself as an animated glTF).
 //!
 //! [`write()`] writes a synthesis in the model's units, or converts it to the units
 //! [`ExportOptions::units`] asks for (metres, centimetres, millimetres: positions, head
@@ -37,9 +39,11 @@ use crate::synthesize::Synthesis;
 
 pub mod gltf;
 pub mod morph;
+pub mod rig;
 
 pub use self::gltf::{GltfFormat, GltfOptions, GltfSummary, write_animation, write_gltf};
 pub use self::morph::MorphAnimation;
+pub use self::rig::{RigFormat, RigSummary, write_rig};
 
 /// What an export writes: the one table from names and file extensions to writers, used by
 /// `facegen export` and the viewer's export button alike.

@@ -8,7 +8,8 @@
 //! [`read`] -> [`align`] (head motion, Eq. 1-2) -> [`embed`] (Eq. 3) -> [`map`] (GRBF, Eq. 4-6)
 //! -> [`decompose`] (HOSVD, Eq. 7) -> [`geometry`] (Eq. 12-13) and [`head`] (Eq. 10-11)
 //! -> [`model`] -> [`synthesize`] (Eq. 8-9, 14-16) -> [`evaluate`] -> [`estimate`] (Eq. 17) ->
-//! [`train`](mod@train) -> [`crossval`] -> [`export`]. Each imports only modules before it.
+//! [`train`](mod@train) -> [`crossval`] -> [`rig`] (blendshape rigs driven by the model) ->
+//! [`export`]. Each imports only modules before it.
 //! What several stages share sits below them all: [`error`], [`fs`] (atomic writes),
 //! [`memory`] (what a size from the user or a file may allocate),
 //! [`mesh`], [`kernel`] (the GRBF kernel `φ`, `ψ(x)` and its ranges), [`config`] and
@@ -57,6 +58,7 @@ pub mod geometry;
 pub mod head;
 pub mod map;
 pub mod read;
+pub mod rig;
 pub mod synthesize;
 
 pub mod config;

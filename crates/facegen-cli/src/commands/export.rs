@@ -1,16 +1,25 @@
 //! `facegen export`: synthesize a sequence for a mix and write it.
 
-use anyhow::{Context, Result};
-use facegen_core::export::{ExportOptions, Format};
+use anyhow::{Context, Result, bail};
+use facegen_core::export::{ExportOptions, Format, RigFormat, write_rig};
+use facegen_core::rig::arkit::{ArkitMap, read_user_map};
+use facegen_core::rig::{Rig, RigDriver, RigOptions};
 use facegen_core::synthesize::frames_for;
-use facegen_core::{Model, Synthesis};
+use facegen_core::{Model, Synthesis, Units};
 
 use crate::cli::ExportArgs;
 
 pub fn run(args: &ExportArgs) -> Result<()> {
     let model = super::load_model(&args.model)?;
     let (request, fps) = request(&model, args)?;
-    let format = args.format.unwrap_or_else(|| Format::of_path(&args.output));
+    if let Some(rig) = &args.rig {
+        return run_rig(args, rig, &model, &request, fps);
+    }
+    let format = match args.format.as_deref() {
+        Some(name @ ("csv" | "json")) => bail!("--format {name} is a rig export: give --rig RIG"),
+        Some(name) => name.parse::<Format>().map_err(anyhow::Error::msg)?,
+        None => Format::of_path(&args.output),
+    };
     let options = ExportOptions {
         format: Some(format),
         fps,
@@ -19,6 +28,77 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     // One dispatch for every format (core's, as the viewer's export button uses it).
     let summary = facegen_core::export::write(&args.output, &model, &request, &options)
         .with_context(|| format!("cannot write {}", args.output.display()))?;
+    println!("{summary}");
+    Ok(())
+}
+
+/// `--rig`: fit the rig's weights to the synthesized motion and write them.
+fn run_rig(
+    args: &ExportArgs,
+    rig_path: &std::path::Path,
+    model: &Model,
+    request: &Synthesis,
+    fps: f32,
+) -> Result<()> {
+    let format = match args.format.as_deref() {
+        Some(name) => RigFormat::from_name(name).with_context(|| {
+            format!("--format {name} is not a rig export: with --rig write csv, json, glb or gltf")
+        })?,
+        None => RigFormat::of_path(&args.output).with_context(|| {
+            format!(
+                "{}: with --rig the output is .csv (Live Link Face), .json, .glb or .gltf",
+                args.output.display()
+            )
+        })?,
+    };
+    if args.units.is_some() {
+        bail!(
+            "--units does not apply to rig exports: glTF is written in metres where the units are known, json in the rig's units"
+        );
+    }
+    let rig = Rig::read(rig_path)
+        .with_context(|| format!("cannot read the rig {}", rig_path.display()))?;
+    let options = RigOptions {
+        smoothing: args.rig_smoothing,
+        sparsity: args.rig_sparsity,
+    };
+    let driver = RigDriver::new(rig, model, options)?;
+    let user = match &args.rig_map {
+        Some(path) => read_user_map(path)?,
+        None => std::collections::BTreeMap::default(),
+    };
+    let arkit = ArkitMap::new(&driver.rig.names, &user)?;
+    let p = &driver.placement;
+    let mm = |x: f64| match model.units() {
+        Some(u) => format!("{:.3} mm", x * u.factor_to(Units::Millimetres)),
+        None => format!("{x:.5} (data units)"),
+    };
+    println!(
+        "rig {}: {} shapes; placed on the model's mean neutral with scale {} (size ratio {:.3}), rotation {:.2} degrees, residual {} RMS",
+        rig_path.display(),
+        driver.shape_count(),
+        p.scale,
+        p.size_ratio,
+        p.rigid.rotation.angle().to_degrees(),
+        mm(p.residual_rms)
+    );
+    if format == RigFormat::Csv && !arkit.unmapped.is_empty() {
+        println!(
+            "{} rig shapes make no ARKit column (left out of the csv): {}",
+            arkit.unmapped.len(),
+            arkit.unmapped.join(", ")
+        );
+    }
+    let summary = write_rig(
+        &args.output,
+        model,
+        request,
+        &driver,
+        &arkit,
+        fps,
+        Some(format),
+    )
+    .with_context(|| format!("cannot write {}", args.output.display()))?;
     println!("{summary}");
     Ok(())
 }

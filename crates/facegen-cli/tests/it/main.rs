@@ -7,5 +7,6 @@ mod analysis;
 mod cells;
 mod cli;
 mod export_gltf;
+mod rig;
 mod units_fps;
 mod view;

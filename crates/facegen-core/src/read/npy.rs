@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 
 use ndarray_npy::npy::header::Header as NpyFileHeader;
 
+use crate::dataset::Frames;
 use crate::error::{Error, Result};
 
 use super::format::SequenceFile;
@@ -24,6 +25,19 @@ use super::format::SequenceFile;
 /// what is read.
 pub(super) fn open(path: &Path, _fps: Option<f32>) -> Result<Box<dyn SequenceFile>> {
     Ok(Box::new(NpyHeader::read(path)?))
+}
+
+/// Reads a whole npy array of shape `(n, vertices, 3)` or `(n, 3 x vertices)` as `n` meshes
+/// with the checks a sequence gets (a rig's shape deltas, `expressions.npy`).
+pub(crate) fn read_meshes(path: &Path) -> Result<Frames> {
+    let header = NpyHeader::read(path)?;
+    let mut positions = vec![0.0_f32; header.frames * header.vertices * 3];
+    header.read_into(&mut positions, &mut Vec::new())?;
+    Ok(Frames {
+        count: header.frames,
+        vertex_count: header.vertices,
+        positions,
+    })
 }
 
 /// How many values an npy chunk converts at once.

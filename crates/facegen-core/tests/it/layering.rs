@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 /// The stage order, lowest first: shared pieces, then read -> align -> embed -> map ->
 /// decompose -> geometry / head -> the model -> synthesize -> evaluate -> estimate -> train
-/// (which runs the stages; estimation does not need it) -> crossval -> export.
+/// (which runs the stages; estimation does not need it) -> crossval -> rig -> export.
 const ORDER: &[&str] = &[
     "error",
     "fs",
@@ -32,6 +32,7 @@ const ORDER: &[&str] = &[
     "estimate",
     "train",
     "crossval",
+    "rig",
     "export",
 ];
 

@@ -10,5 +10,6 @@ mod gltf_export;
 mod gltf_import;
 mod layering;
 mod model_header;
+mod rig;
 mod units_fps;
 mod warnings;
