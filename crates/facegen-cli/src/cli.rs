@@ -277,12 +277,22 @@ pub struct ExportArgs {
     /// training frame counts blended by the mix, played at this rate.
     #[arg(long)]
     pub fps: Option<f32>,
-    /// Write positions in these units: m, cm or mm (default: the model's, unchanged). Needs a
-    /// model trained with known units. glTF's unit is the metre, so --units m makes a glb show
-    /// at true size in glTF viewers.
+    /// Write positions in these units: m, cm or mm (default: metres for glb / gltf, glTF's
+    /// unit, where the model knows its units; the model's own otherwise). Needs a model
+    /// trained with known units.
     #[arg(long, value_parser = units_parser())]
     pub units: Option<Units>,
-    /// Output: a folder for obj frames, a file for npy, glb or gltf.
+    /// glb / gltf: leave the morph targets without normal deltas (engines then shade every
+    /// frame with the first frame's normals).
+    #[arg(long)]
+    pub no_normals: bool,
+    /// glb / gltf: at most N morph targets (runtimes that morph only a few at once): the
+    /// first N principal components of the motion, exact where its rank allows; the error is
+    /// printed.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub max_targets: Option<u32>,
+    /// Output: a folder for obj frames, a file for npy, glb or gltf (with --rig: csv, json,
+    /// glb or gltf).
     #[arg(short, long)]
     pub output: PathBuf,
 }

@@ -11,9 +11,10 @@
 //! - [`write_rig`] ([`rig`]): a synthesized sequence as a blendshape rig's weights (Live Link
 //!   Face CSV, JSON, or the rig itself as an animated glTF).
 //!
-//! [`write()`] writes a synthesis in the model's units, or converts it to the units
-//! [`ExportOptions::units`] asks for (metres, centimetres, millimetres: positions, head
-//! translations and the pivot scale by the ratio, rotations do not change). Its frames play at
+//! [`write()`] writes a synthesis in the model's units (glTF: in metres, where the model knows
+//! its units), or converts it to the units [`ExportOptions::units`] asks for (metres,
+//! centimetres, millimetres: positions, head translations and the pivot scale by the ratio,
+//! rotations do not change). Its frames play at
 //! [`ExportOptions::fps`]; their count is the request's ([`Model::default_frames`] for the
 //! mix's own length and rate).
 //!
@@ -39,11 +40,15 @@ use crate::synthesize::Synthesis;
 
 pub mod gltf;
 pub mod morph;
+pub mod reduce;
 pub mod rig;
+pub mod shading;
 
 pub use self::gltf::{GltfFormat, GltfOptions, GltfSummary, write_animation, write_gltf};
 pub use self::morph::MorphAnimation;
-pub use self::rig::{RigFormat, RigSummary, write_rig};
+pub use self::reduce::TargetReduction;
+pub use self::rig::{RigExportOptions, RigFormat, RigSummary, write_rig};
+pub use self::shading::{AngleStats, ShadingError};
 
 /// What an export writes: the one table from names and file extensions to writers, used by
 /// `facegen export` and the viewer's export button alike.
@@ -128,11 +133,19 @@ pub struct ExportOptions {
     /// rate; the frame count that fills a length at this rate is
     /// [`frames_for`](crate::synthesize::frames_for).
     pub fps: f32,
-    /// Units to write positions in (`None`: the model's, unchanged). Converting needs a model
-    /// that knows its units ([`Model::units`]); positions, head translations and the pivot are
-    /// scaled by [`Units::factor_to`], rotations are kept. glTF's unit is the metre, so
-    /// `Some(Units::Metres)` gives a glTF viewer true size.
+    /// Units to write positions in. `None`: metres for glTF (its unit: engines and viewers
+    /// show true size) where the model knows its units, the model's own otherwise. Converting
+    /// needs a model that knows its units ([`Model::units`]); positions, head translations and
+    /// the pivot are scaled by [`Units::factor_to`], rotations are kept. A glTF file records
+    /// the units it is in and the training data's (`asset.extras.facegen.units`,
+    /// `source_units`).
     pub units: Option<Units>,
+    /// glTF: give the morph targets normal deltas ([`shading`]), so that engines shade each
+    /// frame's shape rather than the first frame's.
+    pub normals: bool,
+    /// glTF: at most this many morph targets, the principal components of the motion
+    /// ([`reduce`]); `None`: the exact targets.
+    pub max_targets: Option<usize>,
 }
 
 impl Default for ExportOptions {
@@ -141,15 +154,22 @@ impl Default for ExportOptions {
             format: None,
             fps: GltfOptions::default().fps,
             units: None,
+            normals: true,
+            max_targets: None,
         }
     }
 }
 
 impl ExportOptions {
-    /// The factor from the model's units to the ones asked for (1 when none are asked for), and
-    /// the units written; an error when units are asked for and the model does not know its own.
-    pub fn scale(&self, model: &Model) -> Result<(f64, Option<Units>)> {
-        match (self.units, model.units()) {
+    /// The factor from the model's units to the ones written for `format` (see
+    /// [`ExportOptions::units`]), and those units; an error when units are asked for and the
+    /// model does not know its own.
+    pub fn scale(&self, model: &Model, format: Format) -> Result<(f64, Option<Units>)> {
+        let gltf = matches!(format, Format::Glb | Format::Gltf);
+        let units = self
+            .units
+            .or_else(|| model.units().filter(|_| gltf).map(|_| Units::Metres));
+        match (units, model.units()) {
             (None, own) => Ok((1.0, own)),
             (Some(to), Some(own)) => Ok((own.factor_to(to), Some(to))),
             (Some(to), None) => Err(Error::Config(format!(
@@ -170,31 +190,60 @@ pub struct ExportSummary {
     pub vertices: usize,
     /// The units the positions are in, where known.
     pub units: Option<Units>,
-    /// glTF only: morph targets, file size and keyframe rate.
-    pub gltf: Option<(GltfSummary, f32)>,
+    /// glTF only: what the file holds and how well it shades.
+    pub gltf: Option<GltfReport>,
+}
+
+/// What a glTF export holds, beside [`ExportSummary`]'s counts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GltfReport {
+    /// Morph targets, file size.
+    pub file: GltfSummary,
+    /// Keyframes per second.
+    pub fps: f32,
+    /// How far an engine's normals are from each keyframe's true ones.
+    pub shading: ShadingError,
+    /// With [`ExportOptions::max_targets`], what the reduction did.
+    pub reduced: Option<TargetReduction>,
 }
 
 impl std::fmt::Display for ExportSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let units = self.units.map_or(String::new(), |u| format!(" in {u}"));
-        match &self.gltf {
-            Some((g, fps)) => write!(
-                f,
-                "wrote {} keyframes at {fps} fps, {} vertices{units}, {} morph targets ({}, {} bytes) to {}",
-                g.frames,
-                g.vertices,
-                g.targets,
-                self.format.description(),
-                g.bytes,
-                self.path.display()
-            ),
-            None => write!(
+        let Some(g) = &self.gltf else {
+            return write!(
                 f,
                 "wrote {} frames of {} vertices{units} ({}) to {}",
                 self.frames,
                 self.vertices,
                 self.format.description(),
                 self.path.display()
+            );
+        };
+        write!(
+            f,
+            "wrote {} keyframes at {} fps, {} vertices{units}, {} morph targets ({}, {} bytes) to {}",
+            g.file.frames,
+            g.fps,
+            g.file.vertices,
+            g.file.targets,
+            self.format.description(),
+            g.file.bytes,
+            self.path.display()
+        )?;
+        if let Some(r) = &g.reduced {
+            write!(f, "\n  {}", r.describe(self.units))?;
+        }
+        match g.shading.with_deltas {
+            Some(with) => write!(
+                f,
+                "\n  normals against each keyframe's true ones: {with} (without normal deltas: {})",
+                g.shading.without_deltas
+            ),
+            None => write!(
+                f,
+                "\n  normals against each keyframe's true ones: {} (no normal deltas)",
+                g.shading.without_deltas
             ),
         }
     }
@@ -210,7 +259,7 @@ pub fn write(
     options: &ExportOptions,
 ) -> Result<ExportSummary> {
     let format = options.format.unwrap_or_else(|| Format::of_path(path));
-    let (factor, units) = options.scale(model)?;
+    let (factor, units) = options.scale(model, format)?;
     let container = match format {
         Format::Glb => Some(GltfFormat::Glb),
         Format::Gltf => Some(GltfFormat::Gltf),
@@ -218,21 +267,30 @@ pub fn write(
     };
     if let Some(container) = container {
         let mut animation = MorphAnimation::new(model, request, options.fps)?;
-        if options.units.is_some() {
+        if units != model.units() {
             animation.rescale(factor, units);
         }
-        let summary = write_animation(path, &animation, container)?;
+        let reduced = options.max_targets.map(|n| animation.reduce_targets(n));
+        if options.normals {
+            animation.fit_normal_deltas();
+        }
+        let file = write_animation(path, &animation, container)?;
         return Ok(ExportSummary {
             format,
             path: path.to_owned(),
-            frames: summary.frames,
-            vertices: summary.vertices,
+            frames: file.frames,
+            vertices: file.vertices,
             units,
-            gltf: Some((summary, options.fps)),
+            gltf: Some(GltfReport {
+                file,
+                fps: options.fps,
+                shading: animation.shading_error(),
+                reduced,
+            }),
         });
     }
     let mut frames = model.synthesize(request)?;
-    if options.units.is_some() {
+    if units != model.units() {
         frames
             .positions
             .par_iter_mut()

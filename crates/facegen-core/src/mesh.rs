@@ -122,39 +122,46 @@ impl Topology {
     /// Per-vertex normals (area-weighted, unit length) of `positions` (`3 * vertex_count` floats).
     #[must_use]
     pub fn vertex_normals(&self, positions: &[f32]) -> Vec<f32> {
-        let mut normals = vec![0.0_f32; positions.len()];
-        let p = |i: u32| {
-            let i = i as usize * 3;
-            [positions[i], positions[i + 1], positions[i + 2]]
-        };
-        for [a, b, c] in self.triangles() {
-            let (pa, pb, pc) = (p(a), p(b), p(c));
-            let u = [pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]];
-            let v = [pc[0] - pa[0], pc[1] - pa[1], pc[2] - pa[2]];
-            let n = [
-                u[1] * v[2] - u[2] * v[1],
-                u[2] * v[0] - u[0] * v[2],
-                u[0] * v[1] - u[1] * v[0],
-            ];
-            for i in [a, b, c] {
-                let i = i as usize * 3;
-                for k in 0..3 {
-                    normals[i + k] += n[k];
-                }
-            }
-        }
-        for n in normals.chunks_exact_mut(3) {
-            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-            if len > 0.0 {
-                for x in n.iter_mut() {
-                    *x /= len;
-                }
-            } else {
-                n.copy_from_slice(&[0.0, 0.0, 1.0]);
-            }
-        }
-        normals
+        vertex_normals(&self.triangles(), positions)
     }
+}
+
+/// Per-vertex normals (area-weighted, unit length) of `positions` over `triangles`; a vertex on
+/// no triangle (or only degenerate ones) gets `+z`.
+#[must_use]
+pub fn vertex_normals(triangles: &[[u32; 3]], positions: &[f32]) -> Vec<f32> {
+    let mut normals = vec![0.0_f32; positions.len()];
+    let p = |i: u32| {
+        let i = i as usize * 3;
+        [positions[i], positions[i + 1], positions[i + 2]]
+    };
+    for &[a, b, c] in triangles {
+        let (pa, pb, pc) = (p(a), p(b), p(c));
+        let u = [pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]];
+        let v = [pc[0] - pa[0], pc[1] - pa[1], pc[2] - pa[2]];
+        let n = [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ];
+        for i in [a, b, c] {
+            let i = i as usize * 3;
+            for k in 0..3 {
+                normals[i + k] += n[k];
+            }
+        }
+    }
+    for n in normals.chunks_exact_mut(3) {
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        if len > 0.0 {
+            for x in n.iter_mut() {
+                *x /= len;
+            }
+        } else {
+            n.copy_from_slice(&[0.0, 0.0, 1.0]);
+        }
+    }
+    normals
 }
 
 /// Vertex adjacency in compressed rows: the neighbours of `v` are

@@ -130,7 +130,7 @@ fn export_sequences(model: &Model, out: &Path) -> Result<(PathBuf, [String; 2])>
     };
     let summary = facegen_core::export::write(&glb, model, &request, &options)
         .with_context(|| format!("cannot write {}", glb.display()))?;
-    let targets = summary.gltf.map_or(0, |(g, _)| g.targets);
+    let targets = summary.gltf.map_or(0, |g| g.file.targets);
     println!(
         "  {name}.glb: {} keyframes, {targets} morph targets (one file for glTF viewers) in {}",
         summary.frames,

@@ -1,7 +1,7 @@
 //! `facegen export`: synthesize a sequence for a mix and write it.
 
 use anyhow::{Context, Result, bail};
-use facegen_core::export::{ExportOptions, Format, RigFormat, write_rig};
+use facegen_core::export::{ExportOptions, Format, RigExportOptions, RigFormat, write_rig};
 use facegen_core::rig::arkit::{ArkitMap, read_user_map};
 use facegen_core::rig::{Rig, RigDriver, RigOptions};
 use facegen_core::synthesize::frames_for;
@@ -24,6 +24,8 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         format: Some(format),
         fps,
         units: args.units,
+        normals: !args.no_normals,
+        max_targets: args.max_targets.map(|n| n as usize),
     };
     // One dispatch for every format (core's, as the viewer's export button uses it).
     let summary = facegen_core::export::write(&args.output, &model, &request, &options)
@@ -89,16 +91,13 @@ fn run_rig(
             arkit.unmapped.join(", ")
         );
     }
-    let summary = write_rig(
-        &args.output,
-        model,
-        request,
-        &driver,
-        &arkit,
+    let options = RigExportOptions {
+        format: Some(format),
         fps,
-        Some(format),
-    )
-    .with_context(|| format!("cannot write {}", args.output.display()))?;
+        normals: !args.no_normals,
+    };
+    let summary = write_rig(&args.output, model, request, &driver, &arkit, &options)
+        .with_context(|| format!("cannot write {}", args.output.display()))?;
     println!("{summary}");
     Ok(())
 }

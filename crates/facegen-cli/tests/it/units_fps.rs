@@ -381,9 +381,10 @@ fn export_units_converts_positions_by_the_exact_ratio() {
         assert_eq!(x.to_bits(), ((f64::from(c) * 0.01) as f32).to_bits());
         assert_eq!(y.to_bits(), ((f64::from(c) * 10.0) as f32).to_bits());
     }
-    // glb in metres: true size in a glTF viewer; every keyframe the cm one scaled.
-    let (glb_cm, _) = write("cm.glb", &[]);
-    let (glb_m, said) = write("m.glb", &["--units", "m"]);
+    // glb: in metres by default (glTF's unit: true size in engines and viewers), recording
+    // the source units; every keyframe is the cm one scaled, and both match the npy export.
+    let (glb_cm, _) = write("cm.glb", &["--units", "cm"]);
+    let (glb_m, said) = write("m.glb", &[]);
     assert!(said.contains("vertices in m,"), "{said}");
     let (a, b) = (
         read_sequence(&glb_cm).unwrap().1,
@@ -396,6 +397,19 @@ fn export_units_converts_positions_by_the_exact_ratio() {
         .map(|(c, x)| (f64::from(*c) * 0.01 - f64::from(*x)).abs())
         .fold(0.0, f64::max);
     assert!(worst < 1e-7, "{worst} m");
+    let from_npy = cm
+        .positions
+        .iter()
+        .zip(&b.positions)
+        .map(|(c, x)| (f64::from(*c) * 0.01 - f64::from(*x)).abs())
+        .fold(0.0, f64::max);
+    println!("metre glb against the cm npy x 0.01: {from_npy:.2e} m at worst");
+    assert!(from_npy < 1e-6, "{from_npy} m");
+    let doc = gltf::Gltf::open(&glb_m).unwrap();
+    let extras: serde_json::Value =
+        serde_json::from_str(doc.document.as_json().asset.extras.as_ref().unwrap().get()).unwrap();
+    assert_eq!(extras["facegen"]["units"], "m");
+    assert_eq!(extras["facegen"]["source_units"], "cm");
 
     // A model without units cannot convert.
     let out = dir.path().join("never.npy");

@@ -210,7 +210,10 @@ impl MorphAnimation {
                     Some(json::buffer::Target::ArrayBuffer),
                     true,
                 )),
-                normals: None,
+                normals: t
+                    .normals
+                    .as_ref()
+                    .map(|n| b.vec3(n, Some(json::buffer::Target::ArrayBuffer), false)),
                 tangents: None,
             })
             .collect::<Vec<_>>();

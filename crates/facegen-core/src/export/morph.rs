@@ -44,6 +44,8 @@ use crate::{Error, Result};
 pub struct MorphTarget {
     pub name: String,
     pub displacement: Vec<f32>,
+    /// Normal deltas (3V), where the export carries them ([`super::shading`]).
+    pub normals: Option<Vec<f32>>,
 }
 
 /// The head node's transform at one keyframe.
@@ -63,7 +65,8 @@ pub struct MorphAnimation {
     pub triangles: Vec<[u32; 3]>,
     /// Base positions (3V, the mesh node's frame: the model's canonical frame).
     pub base: Vec<f32>,
-    /// Unit vertex normals of the first frame's shape (3V).
+    /// The `NORMAL` attribute (3V): unit normals of the first frame's shape, or of the base
+    /// shape where the targets carry normal deltas ([`super::shading`]).
     pub normals: Vec<f32>,
     pub targets: Vec<MorphTarget>,
     /// Keyframe times in seconds, `t / fps`.
@@ -131,6 +134,7 @@ impl MorphSet {
                             .iter()
                             .map(|&x| ((hi - lo) * f64::from(x)) as f32)
                             .collect(),
+                        normals: None,
                     });
                     weights.push(Weight::Term { power, k });
                 }
@@ -149,6 +153,7 @@ impl MorphSet {
                     format!("lambda^{power}")
                 },
                 displacement: offset.iter().map(|&x| x as f32).collect(),
+                normals: None,
             });
             weights.push(Weight::Offset { power });
         }
@@ -369,6 +374,7 @@ fn metadata(model: &Model, request: &Synthesis, fps: f32, targets: &MorphSet) ->
         "kernel": model.kernel_space(),
         "pivot": model.pivot(),
         "units": units_value(model.units()),
+        "source_units": model.units().map(Units::symbol),
         "morph": {
             "lambda_degree": degree,
             "geometry_moves": geometry_moves,

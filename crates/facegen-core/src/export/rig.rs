@@ -35,6 +35,7 @@ use crate::synthesize::Synthesis;
 
 use super::gltf::{GltfFormat, write_animation};
 use super::morph::{HeadKey, MorphAnimation, MorphTarget};
+use super::shading::ShadingError;
 
 /// What a rig export writes, by extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -65,6 +66,17 @@ impl RigFormat {
     }
 }
 
+/// How [`write_rig`] writes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RigExportOptions {
+    /// `None`: the format the path's extension names.
+    pub format: Option<RigFormat>,
+    /// Frames per second.
+    pub fps: f32,
+    /// glTF: give the shapes normal deltas ([`super::shading`]).
+    pub normals: bool,
+}
+
 /// What [`write_rig`] wrote.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RigSummary {
@@ -80,6 +92,8 @@ pub struct RigSummary {
     pub prepare_seconds: f64,
     /// Seconds the frames took to fit, after that.
     pub fit_seconds: f64,
+    /// glTF: how far an engine's normals are from each keyframe's true ones.
+    pub shading: Option<ShadingError>,
 }
 
 impl fmt::Display for RigSummary {
@@ -99,7 +113,18 @@ impl fmt::Display for RigSummary {
             residual(self.residual_max),
             self.frames as f64 / self.fit_seconds.max(1e-9),
             self.prepare_seconds * 1e3,
-        )
+        )?;
+        if let Some(s) = &self.shading {
+            let with = s
+                .with_deltas
+                .map_or_else(|| "no normal deltas".to_owned(), |w| w.to_string());
+            write!(
+                f,
+                "\n  normals against each keyframe's true ones: {with} (without normal deltas: {})",
+                s.without_deltas
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -111,10 +136,10 @@ pub fn write_rig(
     request: &Synthesis,
     driver: &RigDriver,
     arkit: &ArkitMap,
-    fps: f32,
-    format: Option<RigFormat>,
+    options: &RigExportOptions,
 ) -> Result<RigSummary> {
-    let Some(format) = format.or_else(|| RigFormat::of_path(path)) else {
+    let fps = options.fps;
+    let Some(format) = options.format.or_else(|| RigFormat::of_path(path)) else {
         return Err(Error::format(
             path,
             "a rig export is .csv (Live Link Face), .json, .glb or .gltf",
@@ -134,6 +159,7 @@ pub fn write_rig(
     let track = prepared.fit(request.frames, request.head_motion);
     let fit_seconds = start.elapsed().as_secs_f64();
     let units = model.units();
+    let mut shading = None;
     match format {
         RigFormat::Csv => {
             write_atomically(path, |w| csv(w, driver, arkit, &track, fps))?;
@@ -148,7 +174,12 @@ pub fn write_rig(
             } else {
                 GltfFormat::Gltf
             };
-            write_animation(path, &animation(driver, &track, fps, units), container)?;
+            let mut animation = animation(driver, &track, fps, units);
+            if options.normals {
+                animation.shape_normal_deltas();
+            }
+            write_animation(path, &animation, container)?;
+            shading = Some(animation.shading_error());
         }
     }
     Ok(RigSummary {
@@ -161,6 +192,7 @@ pub fn write_rig(
         units,
         prepare_seconds,
         fit_seconds,
+        shading,
     })
 }
 
@@ -293,6 +325,7 @@ fn animation(
         .map(|i| MorphTarget {
             name: rig.names[i].clone(),
             displacement: scaled(rig.delta(i)),
+            normals: None,
         })
         .collect();
     let pose_pivot = track.head.as_ref().and_then(|h| h.first()).map(|p| p.pivot);

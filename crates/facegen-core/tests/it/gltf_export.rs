@@ -424,3 +424,105 @@ fn ict_exports_of_100_frames_reproduce_the_npy_export_and_stay_small() {
         }
     }
 }
+
+/// Normal deltas fitted over the keyframes bring what an engine shades close to each
+/// keyframe's true normals; without them every frame has the first frame's.
+#[test]
+fn normal_deltas_bring_the_shading_to_each_keyframes_true_normals() {
+    let model = trained();
+    let (_, mut request) = requests(model)
+        .into_iter()
+        .find(|(name, _)| *name == "expression_transition")
+        .unwrap();
+    // More keyframes than targets, so that the deltas are a fit, not an interpolation.
+    request.frames = 150;
+    let mut animation = MorphAnimation::new(model, &request, 30.0).unwrap();
+    assert!(animation.targets.len() < 100);
+    let before = animation.shading_error();
+    assert!(before.with_deltas.is_none());
+    animation.fit_normal_deltas();
+    let after = animation.shading_error();
+    let with = after.with_deltas.unwrap();
+    println!(
+        "demo expression transition, normals: {with} with deltas, {} without",
+        after.without_deltas
+    );
+    assert_eq!(
+        before.without_deltas, after.without_deltas,
+        "'without' is the first frame's normals either way"
+    );
+    assert!(
+        with.p95 < 0.25 * after.without_deltas.p95,
+        "{with} vs {}",
+        after.without_deltas
+    );
+    assert!(
+        with.max < 0.5 * after.without_deltas.max,
+        "{with} vs {}",
+        after.without_deltas
+    );
+    assert!(animation.targets.iter().all(|t| {
+        t.normals
+            .as_ref()
+            .is_some_and(|n| n.len() == animation.base.len())
+    }));
+
+    // The file carries them: one NORMAL accessor per target.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("normals.glb");
+    facegen_core::export::write_animation(&path, &animation, GltfFormat::Glb).unwrap();
+    let (doc, _, _) = gltf::import(&path).unwrap();
+    let primitive = doc.meshes().next().unwrap().primitives().next().unwrap();
+    assert!(primitive.morph_targets().all(|t| t.normals().is_some()));
+}
+
+/// `max_targets`: the principal components of the motion, exact where its rank allows, with
+/// the error it reports matching an independent evaluation of the file.
+#[test]
+fn fewer_targets_are_exact_where_the_rank_allows_and_report_their_error() {
+    let model = trained();
+    let (_, mut request) = requests(model)
+        .into_iter()
+        .find(|(name, _)| *name == "expression_transition")
+        .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    // 6 keyframes: the motion about its mean has rank at most 5.
+    request.frames = 6;
+    let mut animation = MorphAnimation::new(model, &request, 30.0).unwrap();
+    let full = animation.targets.len();
+    let exact = animation.reduce_targets(5);
+    println!(
+        "6 keyframes, {full} targets -> 5: {}",
+        exact.describe(model.units())
+    );
+    assert_eq!((exact.from, exact.to), (full, 5));
+    assert!(exact.max_error < 1e-4, "{exact:?}");
+    assert!(animation.weights.iter().all(|w| (0.0..=1.0).contains(w)));
+
+    request.frames = 60;
+    let npy = npy_frames(model, &request, dir.path());
+    let mut animation = MorphAnimation::new(model, &request, 30.0).unwrap();
+    let reduced = animation.reduce_targets(3);
+    let path = dir.path().join("three.glb");
+    facegen_core::export::write_animation(&path, &animation, GltfFormat::Glb).unwrap();
+    let (frames, _, _) = evaluate(&path);
+    let measured = max_deviation(&frames, &npy);
+    println!(
+        "60 keyframes -> 3 targets: {}; evaluated file {measured:.4e}",
+        reduced.describe(model.units())
+    );
+    assert_eq!(animation.targets.len(), 3);
+    assert!(
+        reduced.max_error > 1e-3,
+        "3 components do not hold this transition exactly"
+    );
+    assert!(
+        (f64::from(measured) - reduced.max_error).abs() < 1e-4 + 1e-3 * reduced.max_error,
+        "reported {} vs evaluated {measured}",
+        reduced.max_error
+    );
+    assert!(
+        reduced.retained > 0.9 && reduced.retained < 1.0,
+        "{reduced:?}"
+    );
+}
