@@ -82,6 +82,12 @@ pub mod ply;
 #[cfg(test)]
 mod fixtures;
 
+#[allow(
+    unused_imports,
+    reason = "rig input (issue 11); the rig module calls it"
+)]
+pub(crate) use gltf::read_morph_mesh as gltf_morph_mesh;
+pub use gltf::{GltfImport, GltfOptions, MorphMesh};
 pub use manifest::MANIFEST_FILE;
 pub use obj::read_obj;
 pub use ply::read_ply;

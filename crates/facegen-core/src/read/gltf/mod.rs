@@ -32,24 +32,62 @@
 
 use std::path::{Path, PathBuf};
 
-use gltf::accessor::{DataType, Dimensions};
-use gltf::animation::Property;
-use nalgebra::{Matrix4, Vector4};
+use nalgebra::Vector4;
 
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
 
 use super::format::SequenceFile;
-use accessors::{read_components, read_vec3};
-use animation::{Local, Track, read_track};
+use mesh::{MeshData, Weld, read_mesh};
+use scene::{Clip, describe, pick_mesh_node, read_clip};
+
+pub use mesh::MorphMesh;
+pub(crate) use mesh::read_morph_mesh;
 
 mod accessors;
 mod animation;
+mod mesh;
+mod scene;
+
+/// How glTF takes are read: which animations, and whether their vertices are welded.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GltfOptions {
+    /// Merge vertices whose base position and displacements are identical (default: on).
+    pub weld: bool,
+    /// Read only these animations (empty: every animation; see [`scene`]).
+    pub animations: Vec<String>,
+}
+
+impl Default for GltfOptions {
+    fn default() -> Self {
+        Self {
+            weld: true,
+            animations: Vec::new(),
+        }
+    }
+}
+
+/// What reading a glTF take found, for `facegen train` to say.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GltfImport {
+    /// The animations used, quoted (`'KeyAction'`), the weights animation first.
+    pub animations: Vec<String>,
+    /// Vertices in the file (all primitives' vertex sets).
+    pub file_vertices: usize,
+    /// Vertices after welding (the file's count when not welded).
+    pub vertices: usize,
+    /// Whether the vertices were welded.
+    pub welded: bool,
+}
 
 /// Reads a glTF file's header: the glTF entry of the format table. `fps`: the rate to sample the
 /// animation at (`None`: at its keyframes).
 pub(super) fn open(path: &Path, fps: Option<f32>) -> Result<Box<dyn SequenceFile>> {
-    Ok(Box::new(GltfHeader::read(path, fps)?))
+    Ok(Box::new(GltfHeader::read(
+        path,
+        fps,
+        &GltfOptions::default(),
+    )?))
 }
 
 /// The most frames sampled from one file at a given fps (an hour at 30 fps).
@@ -59,23 +97,25 @@ const MAX_SAMPLED_FRAMES: usize = 108_000;
 #[derive(Debug)]
 struct GltfHeader {
     path: PathBuf,
+    options: GltfOptions,
     frames: usize,
-    vertices: usize,
     /// The fps asked for (frames sampled at that rate), or the file's keyframe rate when its
     /// keyframes are evenly spaced.
     fps: Option<f32>,
-    /// The file's triangles.
+    /// The file's triangles (welded).
     topology: Topology,
     /// Sample times, seconds.
     times: Vec<f64>,
+    weld: Weld,
+    import: GltfImport,
 }
 
 impl GltfHeader {
     /// Reads the file and decides the sample times: every keyframe of the `weights` channel, or,
     /// with `fps`, from its first to its last keyframe at that rate.
-    fn read(path: &Path, fps: Option<f32>) -> Result<Self> {
-        let scene = Animated::load(path)?;
-        let keys = &scene.weights.times;
+    fn read(path: &Path, fps: Option<f32>, options: &GltfOptions) -> Result<Self> {
+        let scene = Animated::load(path, options)?;
+        let keys = &scene.clip.weights.times;
         let (first, last) = (f64::from(keys[0]), f64::from(keys[keys.len() - 1]));
         let (times, fps): (Vec<f64>, _) = match fps {
             Some(fps) => {
@@ -99,16 +139,24 @@ impl GltfHeader {
                 even_rate(keys),
             ),
         };
+        let vertices = scene.mesh.base.len() / 3;
         Ok(Self {
             path: path.to_path_buf(),
+            options: options.clone(),
             frames: times.len(),
-            vertices: scene.base.len() / 3,
             fps,
             topology: Topology {
-                vertex_count: scene.base.len() / 3,
-                faces: scene.triangles.iter().map(|t| t.to_vec()).collect(),
+                vertex_count: vertices,
+                faces: scene.mesh.triangles.iter().map(|t| t.to_vec()).collect(),
             },
             times,
+            import: GltfImport {
+                animations: scene.clip.used.clone(),
+                file_vertices: scene.weld.file_vertices(),
+                vertices,
+                welded: options.weld,
+            },
+            weld: scene.weld,
         })
     }
 }
@@ -119,7 +167,7 @@ impl SequenceFile for GltfHeader {
     }
 
     fn vertex_count(&self) -> usize {
-        self.vertices
+        self.import.vertices
     }
 
     fn fps(&self) -> Option<f32> {
@@ -133,29 +181,29 @@ impl SequenceFile for GltfHeader {
     /// Samples every frame into `out` (frames x 3V, world coordinates). Reads the file again:
     /// the header keeps only the sample times and the topology, not the buffers.
     fn read_into(&self, out: &mut [f32], _scratch: &mut Vec<u8>) -> Result<()> {
-        let scene = Animated::load(&self.path)?;
-        let v3 = scene.base.len();
-        if v3 != 3 * self.vertices || out.len() != self.times.len() * v3 {
+        let Animated { mesh, weld, clip } = Animated::load(&self.path, &self.options)?;
+        let v3 = mesh.base.len();
+        if weld != self.weld || out.len() != self.times.len() * v3 {
             return Err(Error::format(
                 &self.path,
                 "the file changed while the dataset was being read",
             ));
         }
-        let mut weights = vec![0.0_f32; scene.targets.len()];
+        let mut weights = vec![0.0_f32; mesh.targets.len()];
         let mut local = vec![0.0_f64; v3];
         for (frame, (&t, dest)) in self.times.iter().zip(out.chunks_exact_mut(v3)).enumerate() {
-            scene.weights.sample(t, &mut weights);
-            for (l, &p) in local.iter_mut().zip(&scene.base) {
+            clip.weights.sample(t, &mut weights);
+            for (l, &p) in local.iter_mut().zip(&mesh.base) {
                 *l = f64::from(p);
             }
-            for (target, &w) in scene.targets.iter().zip(&weights) {
+            for (target, &w) in mesh.targets.iter().zip(&weights) {
                 if w != 0.0 {
                     for (l, &d) in local.iter_mut().zip(target) {
                         *l += f64::from(w) * f64::from(d);
                     }
                 }
             }
-            let m = scene.world_from_mesh(t);
+            let m = clip.world_from_mesh(t);
             for (v, (o, p)) in dest
                 .chunks_exact_mut(3)
                 .zip(local.chunks_exact(3))
@@ -197,76 +245,44 @@ fn even_rate(times: &[f32]) -> Option<f32> {
 
 /// The parts of a glTF file a sequence is made of.
 struct Animated {
-    /// Base positions, 3V (the mesh node's frame).
-    base: Vec<f32>,
-    /// Target displacements, 3V each.
-    targets: Vec<Vec<f32>>,
-    triangles: Vec<[u32; 3]>,
-    weights: Track,
-    /// Local transforms from the scene root down to the mesh node.
-    chain: Vec<Local>,
+    mesh: MeshData,
+    weld: Weld,
+    clip: Clip,
 }
 
 impl Animated {
-    fn world_from_mesh(&self, t: f64) -> Matrix4<f64> {
-        self.chain
-            .iter()
-            .fold(Matrix4::identity(), |m, local| m * local.at(t))
-    }
-
-    fn load(path: &Path) -> Result<Self> {
+    fn load(path: &Path, options: &GltfOptions) -> Result<Self> {
         let bad = |m: String| Error::format(path, m);
         let (doc, buffers) = parse(path)?;
         let buffers: Vec<&[u8]> = buffers.iter().map(|b| &b.0[..]).collect();
 
         let node = pick_mesh_node(&doc).map_err(bad)?;
-        let animation = doc
-            .animations()
-            .find(|a| {
-                a.channels().any(|c| {
-                    c.target().node().index() == node.index()
-                        && c.target().property() == Property::MorphTargetWeights
-                })
-            })
-            .ok_or_else(|| {
-                bad(format!(
-                    "{} has morph targets but no animation of their weights",
-                    describe(&node)
-                ))
-            })?;
+        let mesh = node
+            .mesh()
+            .ok_or_else(|| bad("internal: the chosen node has no mesh".into()))?;
+        let targets = mesh
+            .primitives()
+            .next()
+            .map_or(0, |p| p.morph_targets().len());
+        let clip = read_clip(&doc, &node, targets, &options.animations, &buffers).map_err(bad)?;
         if node.skin().is_some() {
             return Err(bad(format!(
                 "{} is skinned; facegen reads morph targets and node transforms, not skeletons",
                 describe(&node)
             )));
         }
-        let mesh = node
-            .mesh()
-            .ok_or_else(|| bad("internal: the chosen node has no mesh".into()))?;
-        let (base, targets, triangles) = read_mesh(&mesh, &buffers).map_err(bad)?;
-
-        let channel = animation
-            .channels()
-            .find(|c| {
-                c.target().node().index() == node.index()
-                    && c.target().property() == Property::MorphTargetWeights
-            })
-            .ok_or_else(|| bad("internal: the weights channel vanished".into()))?;
-        let weights = read_track(&channel, targets.len(), &buffers).map_err(bad)?;
-
-        let chain = node_chain(&doc, &animation, node.index(), &buffers).map_err(bad)?;
-        Ok(Self {
-            base,
-            targets,
-            triangles,
-            weights,
-            chain,
-        })
+        let mut mesh = read_mesh(&mesh, &buffers).map_err(bad)?;
+        let weld = if options.weld {
+            mesh.weld()
+        } else {
+            mesh.unwelded()
+        };
+        Ok(Self { mesh, weld, clip })
     }
 }
 
 /// The file's document (validated) and buffers.
-fn parse(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>)> {
+pub(super) fn parse(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>)> {
     let bad = |m: String| Error::format(path, m);
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let (json_bytes, blob) = if bytes.starts_with(b"glTF") {
@@ -333,224 +349,6 @@ fn check_channels(root: &gltf::json::Root) -> Result<(), String> {
         }
     }
     Ok(())
-}
-
-/// The local transforms from the root down to node `node`, animated by `animation`.
-fn node_chain(
-    doc: &gltf::Document,
-    animation: &gltf::Animation,
-    node: usize,
-    buffers: &[&[u8]],
-) -> Result<Vec<Local>, String> {
-    let mut chain = Vec::new();
-    for n in ancestors(doc, node)? {
-        let Some(n) = doc.nodes().nth(n) else {
-            continue;
-        };
-        let tracks = [Property::Translation, Property::Rotation, Property::Scale].map(|property| {
-            animation.channels().find(|c| {
-                c.target().node().index() == n.index() && c.target().property() == property
-            })
-        });
-        let local = match n.transform() {
-            gltf::scene::Transform::Matrix { matrix } => {
-                if tracks.iter().any(Option::is_some) {
-                    return Err(format!(
-                        "{} has a matrix and is also animated, which glTF forbids",
-                        describe(&n)
-                    ));
-                }
-                Local::Matrix(Matrix4::from_fn(|r, c| f64::from(matrix[c][r])))
-            }
-            gltf::scene::Transform::Decomposed {
-                translation,
-                rotation,
-                scale,
-            } => {
-                let dims = [3, 4, 3];
-                let mut read = [None, None, None];
-                for (slot, (channel, dim)) in read.iter_mut().zip(tracks.iter().zip(dims)) {
-                    if let Some(c) = channel {
-                        *slot = Some(read_track(c, dim, buffers)?);
-                    }
-                }
-                Local::Trs {
-                    translation,
-                    rotation,
-                    scale,
-                    tracks: read,
-                }
-            }
-        };
-        chain.push(local);
-    }
-    Ok(chain)
-}
-
-/// `node 3 'face'`.
-fn describe(node: &gltf::Node) -> String {
-    match node.name() {
-        Some(name) => format!("node {} '{name}'", node.index()),
-        None => format!("node {}", node.index()),
-    }
-}
-
-/// The node whose mesh has morph targets; when several have, the one whose weights are animated.
-fn pick_mesh_node(doc: &gltf::Document) -> Result<gltf::Node<'_>, String> {
-    let morphs = |n: &gltf::Node| {
-        n.mesh()
-            .is_some_and(|m| m.primitives().any(|p| p.morph_targets().len() > 0))
-    };
-    let candidates: Vec<gltf::Node> = doc.nodes().filter(morphs).collect();
-    let animated = |n: &gltf::Node| {
-        doc.animations().any(|a| {
-            a.channels().any(|c| {
-                c.target().node().index() == n.index()
-                    && c.target().property() == Property::MorphTargetWeights
-            })
-        })
-    };
-    match candidates.len() {
-        0 => {
-            let meshes = doc.nodes().filter(|n| n.mesh().is_some()).count();
-            Err(format!(
-                "no mesh with morph targets ({meshes} mesh node(s) without): a glTF sequence is a mesh whose morph-target weights are animated"
-            ))
-        }
-        1 => Ok(candidates
-            .into_iter()
-            .next()
-            .ok_or("internal: no candidate")?),
-        _ => {
-            let live: Vec<gltf::Node> =
-                candidates.iter().filter(|n| animated(n)).cloned().collect();
-            if live.len() == 1 {
-                return Ok(live.into_iter().next().ok_or("internal: no candidate")?);
-            }
-            let names: Vec<String> = (if live.is_empty() { &candidates } else { &live })
-                .iter()
-                .map(describe)
-                .collect();
-            Err(format!(
-                "{} meshes with morph targets ({}); facegen reads one face mesh per file",
-                names.len(),
-                names.join(", ")
-            ))
-        }
-    }
-}
-
-/// Node indices from the root down to `node`.
-fn ancestors(doc: &gltf::Document, node: usize) -> Result<Vec<usize>, String> {
-    let count = doc.nodes().len();
-    let mut parent = vec![None; count];
-    for n in doc.nodes() {
-        for c in n.children() {
-            if let Some(other) = parent[c.index()].replace(n.index()) {
-                return Err(format!(
-                    "node {} has two parents ({other} and {}), which glTF forbids",
-                    c.index(),
-                    n.index()
-                ));
-            }
-        }
-    }
-    let mut chain = vec![node];
-    while let Some(p) = parent[chain[chain.len() - 1]] {
-        if chain.len() > count {
-            return Err("the node hierarchy has a cycle".into());
-        }
-        chain.push(p);
-    }
-    chain.reverse();
-    Ok(chain)
-}
-
-type MeshData = (Vec<f32>, Vec<Vec<f32>>, Vec<[u32; 3]>);
-
-/// Base positions, target displacements and triangles of all primitives, concatenated.
-fn read_mesh(mesh: &gltf::Mesh, buffers: &[&[u8]]) -> Result<MeshData, String> {
-    let name = mesh.name().map_or_else(
-        || format!("mesh {}", mesh.index()),
-        |n| format!("mesh '{n}'"),
-    );
-    let mut base: Vec<f32> = Vec::new();
-    let mut targets: Vec<Vec<f32>> = Vec::new();
-    let mut triangles = Vec::new();
-    for (p, primitive) in mesh.primitives().enumerate() {
-        let what = format!("{name} primitive {p}");
-        if primitive.mode() != gltf::mesh::Mode::Triangles {
-            return Err(format!(
-                "{what}: mode {:?}; facegen reads triangle meshes",
-                primitive.mode()
-            ));
-        }
-        let positions = primitive
-            .get(&gltf::Semantic::Positions)
-            .ok_or_else(|| format!("{what} has no POSITION"))?;
-        let positions = read_vec3(&positions, buffers, &format!("{what} POSITION"))?;
-        let count = positions.len() / 3;
-        let offset = base.len() / 3;
-        let morph: Vec<_> = primitive.morph_targets().collect();
-        if p == 0 {
-            targets = vec![Vec::new(); morph.len()];
-        } else if morph.len() != targets.len() {
-            return Err(format!(
-                "{what} has {} morph targets, primitive 0 has {}; glTF requires the same number",
-                morph.len(),
-                targets.len()
-            ));
-        }
-        for (i, (target, out)) in morph.iter().zip(&mut targets).enumerate() {
-            match target.positions() {
-                Some(a) => {
-                    let d = read_vec3(&a, buffers, &format!("{what} target {i} POSITION"))?;
-                    if d.len() != positions.len() {
-                        return Err(format!(
-                            "{what} target {i}: {} displacements for {count} vertices",
-                            d.len() / 3
-                        ));
-                    }
-                    out.extend_from_slice(&d);
-                }
-                None => out.resize(out.len() + positions.len(), 0.0),
-            }
-        }
-        let indices: Vec<u32> = match primitive.indices() {
-            Some(a) => {
-                if !matches!(a.dimensions(), Dimensions::Scalar)
-                    || !matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32)
-                {
-                    return Err(format!("{what}: indices must be unsigned integer scalars"));
-                }
-                let values =
-                    read_components(&a, buffers).map_err(|e| format!("{what} indices: {e}"))?;
-                values.iter().map(|&i| i as u32).collect()
-            }
-            None => (0..count as u32).collect(),
-        };
-        if !indices.len().is_multiple_of(3) {
-            return Err(format!(
-                "{what}: {} indices do not form triangles",
-                indices.len()
-            ));
-        }
-        if let Some(&bad) = indices.iter().find(|&&i| i as usize >= count) {
-            return Err(format!(
-                "{what}: index {bad} refers beyond its {count} vertices"
-            ));
-        }
-        triangles.extend(
-            indices
-                .chunks_exact(3)
-                .map(|t| [t[0], t[1], t[2]].map(|i| i + offset as u32)),
-        );
-        base.extend_from_slice(&positions);
-    }
-    if base.is_empty() {
-        return Err(format!("{name} has no vertices"));
-    }
-    Ok((base, targets, triangles))
 }
 
 #[cfg(test)]
@@ -707,7 +505,7 @@ mod tests {
         let (_, frames) = read_sequence(&seq.join("triangle.gltf")).unwrap();
         assert_eq!(frames.count, 3);
         assert_eq!(
-            GltfHeader::read(&seq.join("triangle.gltf"), None)
+            GltfHeader::read(&seq.join("triangle.gltf"), None, &GltfOptions::default())
                 .unwrap()
                 .fps,
             Some(1.0)
