@@ -37,7 +37,12 @@ Data layouts: <DATA>/<person>/<expression>/*.obj (one obj per frame), or \
 <DATA>/<person>/<expression>.glb (a morph-target animation, e.g. a facegen glb export). \
 A <DATA>/dataset.toml may set units (units = \"m\"), frame rates (fps = 60, or per person: \
 [person.alice] fps = 30) and name the sequences ([[sequence]] tables; without them the folder is \
-walked). With known units the errors are also printed in mm.")]
+walked). With known units the errors are also printed in mm.\n\n\
+glTF takes (e.g. from Blender's glTF exporter): the weights come from the animation of the face's \
+morph weights, the head motion from every animation that moves the face node or its parents over \
+the same time range (Blender writes one animation per object); --animation NAME picks the clip in a \
+file of several. Split vertices (flat shading) are welded back unless --no-weld; the output names the \
+animations used and the vertex counts.")]
     Train(TrainArgs),
     /// Show what a model contains.
     #[command(after_help = "Example:\n  facegen info smiles.facegen --json")]
@@ -149,10 +154,26 @@ pub struct TrainArgs {
     #[arg(long, value_parser = units_parser())]
     pub units: Option<Units>,
     #[command(flatten)]
+    pub gltf: GltfArgs,
+    #[command(flatten)]
     pub train: TrainOptions,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// How glTF takes are read (`train`, `eval`).
+#[derive(Debug, Args)]
+pub struct GltfArgs {
+    /// Read only the glTF animation(s) of this name (repeat for several: the weights' clip and
+    /// the one that moves the head); default: the one animation of the face's weights and every
+    /// animation of its head over the same time range. A dataset.toml `animation` key wins.
+    #[arg(long = "animation", value_name = "NAME")]
+    pub animations: Vec<String>,
+    /// Keep a glTF file's split vertices instead of merging those whose base position and
+    /// morph targets are identical (by default flat-shaded exports are welded back to the mesh).
+    #[arg(long)]
+    pub no_weld: bool,
 }
 
 /// How a model is trained (`train`, and each fold of `crossval`); unset options keep the
@@ -221,6 +242,8 @@ pub struct EvalArgs {
     pub model: PathBuf,
     /// Dataset folder to compare with.
     pub data: PathBuf,
+    #[command(flatten)]
+    pub gltf: GltfArgs,
     /// Print JSON: a list of sequences with person, expression, mean and max error.
     #[arg(long)]
     pub json: bool,

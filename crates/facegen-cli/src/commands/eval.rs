@@ -11,7 +11,7 @@ use crate::cli::EvalArgs;
 
 pub fn run(args: &EvalArgs) -> Result<()> {
     let model = super::load_model(&args.model)?;
-    let data = super::read_dataset(&args.data)?;
+    let (data, _) = super::read_dataset_gltf(&args.data, &args.gltf)?;
     if let (Some(own), Some(theirs)) = (model.units(), data.units)
         && own != theirs
     {

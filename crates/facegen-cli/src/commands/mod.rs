@@ -17,7 +17,8 @@ use anyhow::{Context, Result};
 use facegen_core::{Dataset, Model, Units};
 use serde_json::{Value, json};
 
-use crate::cli::Command;
+use crate::cli::{Command, GltfArgs};
+use facegen_core::read::{GltfOptions, ReadReport};
 
 pub fn run(command: Command) -> Result<()> {
     match command {
@@ -46,10 +47,45 @@ pub fn read_dataset(path: &Path) -> Result<Dataset> {
         .with_context(|| format!("cannot read dataset {}", path.display()))
 }
 
+/// Reads a dataset folder with glTF takes read as `--animation` / `--no-weld` say, and what
+/// reading them found.
+pub fn read_dataset_gltf(path: &Path, gltf: &GltfArgs) -> Result<(Dataset, ReadReport)> {
+    let options = GltfOptions {
+        weld: !gltf.no_weld,
+        animations: gltf.animations.clone(),
+    };
+    facegen_core::read::read_dataset_with(path, &options)
+        .with_context(|| format!("cannot read dataset {}", path.display()))
+}
+
+/// `glTF takes: animations 'KeyAction' (weights) + 'HeadAction'; 44576 vertices welded to 11248
+/// (6 takes)`, one line per distinct description.
+pub fn gltf_summary(report: &ReadReport) -> Vec<String> {
+    let mut lines: Vec<(String, usize)> = Vec::new();
+    for (_, import) in &report.gltf {
+        let text = import.describe();
+        match lines.iter_mut().find(|(t, _)| *t == text) {
+            Some((_, n)) => *n += 1,
+            None => lines.push((text, 1)),
+        }
+    }
+    lines
+        .into_iter()
+        .map(|(text, n)| {
+            let takes = if n == 1 { "take" } else { "takes" };
+            format!("glTF: {text} ({n} {takes})")
+        })
+        .collect()
+}
+
 /// Reads a dataset folder and gives it the units of `--units` (an error when its dataset.toml
 /// names others).
 pub fn read_dataset_in(path: &Path, units: Option<Units>) -> Result<Dataset> {
-    let data = read_dataset(path)?;
+    with_units(read_dataset(path)?, path, units)
+}
+
+/// `data` with the units of `--units` (an error when its dataset.toml named others).
+pub fn with_units(data: Dataset, path: &Path, units: Option<Units>) -> Result<Dataset> {
     match units {
         None => Ok(data),
         Some(u) => data

@@ -15,10 +15,14 @@ use crate::cli::{FillArg, KernelArg, TrainArgs, TrainOptions};
 pub fn run(args: &TrainArgs) -> Result<()> {
     let config = config(&args.train)?;
     let started = Instant::now();
-    let dataset = super::read_dataset_in(&args.data, args.units)?;
+    let (dataset, imported) = super::read_dataset_gltf(&args.data, &args.gltf)?;
+    let dataset = super::with_units(dataset, &args.data, args.units)?;
     let read_secs = started.elapsed().as_secs_f64();
     if !args.json {
         println!("read {}: {}", args.data.display(), dataset.summary());
+        for line in super::gltf_summary(&imported) {
+            println!("{line}");
+        }
         println!(
             "units: {}; frame rates: {}",
             dataset
@@ -35,7 +39,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         .save(&args.output)
         .with_context(|| format!("cannot write model {}", args.output.display()))?;
     if args.json {
-        super::print_json(&summary_json(&model, &report, read_secs))?;
+        let mut summary = summary_json(&model, &report, read_secs);
+        summary["gltf"] = gltf_json(&imported);
+        super::print_json(&summary)?;
     } else {
         print_summary(&model, &report, read_secs);
         println!("wrote {}", args.output.display());
@@ -260,6 +266,21 @@ fn fill_json(r: &FillReport, expressions: &[String]) -> serde_json::Value {
         "method": r.method.to_string(), "ranks": ranks,
         "iterations": r.iterations, "converged": r.converged,
     })
+}
+
+/// Each glTF take: its file, the animations used and its vertex counts.
+fn gltf_json(imported: &facegen_core::read::ReadReport) -> serde_json::Value {
+    imported
+        .gltf
+        .iter()
+        .map(|(path, import)| {
+            json!({
+                "path": path.display().to_string(), "animations": import.animations,
+                "file_vertices": import.file_vertices, "vertices": import.vertices,
+                "welded": import.welded,
+            })
+        })
+        .collect()
 }
 
 fn summary_json(model: &Model, report: &TrainReport, read_secs: f64) -> serde_json::Value {

@@ -13,6 +13,8 @@ use std::path::{Path, PathBuf};
 use crate::error::Result;
 use crate::mesh::{FaceHash, Topology};
 
+use super::gltf::{GltfImport, GltfOptions};
+
 /// One format: how messages name it, its extensions, and its reader.
 #[derive(Debug)]
 pub(super) struct SequenceFormat {
@@ -34,9 +36,17 @@ pub(super) enum Reader {
     File { holds: &'static str, open: OpenFile },
 }
 
-/// Reads a sequence file's header, given its path and the frame rate the dataset asks for
-/// (`None`: the file's own frames).
-pub(super) type OpenFile = fn(&Path, Option<f32>) -> Result<Box<dyn SequenceFile>>;
+/// What the dataset asks of a sequence file as it is opened.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(super) struct Open {
+    /// The rate to sample a glTF animation at (`None`: the file's own frames).
+    pub fps: Option<f32>,
+    /// How a glTF take is read: which animations, and whether it is welded.
+    pub gltf: GltfOptions,
+}
+
+/// Reads a sequence file's header, given its path and what the dataset asks of it.
+pub(super) type OpenFile = fn(&Path, &Open) -> Result<Box<dyn SequenceFile>>;
 
 /// The readers of a format that stores one frame per file.
 #[derive(Clone, Copy, Debug)]
@@ -97,6 +107,11 @@ pub(super) trait SequenceFile: fmt::Debug + Send + Sync {
 
     /// The faces the file holds; `None`: they come from the dataset's `topology.obj`.
     fn topology(&self) -> Option<&Topology> {
+        None
+    }
+
+    /// What reading a glTF take found (its animations, its weld); `None` for other formats.
+    fn gltf_import(&self) -> Option<&GltfImport> {
         None
     }
 

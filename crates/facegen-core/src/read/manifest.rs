@@ -8,8 +8,13 @@
 //! topology = "topology.obj"   # optional: faces file (.obj or .ply), relative to the root
 //!                             #   (default: <root>/topology.obj or topology.ply where it exists)
 //!
+//! animation = "KeyAction"     # optional: the glTF animation(s) to read, a name or a list
+//!                             #   (default: all; see crate::read::gltf)
+//! weld = false                # optional: keep a glTF file's split vertices (default: weld)
+//!
 //! [person.alice]              # optional: settings of one person's sequences
 //! fps = 60                    #   overrides the top-level fps for this person
+//! animation = "smile"         #   and the top-level animation
 //!
 //! [[sequence]]                # optional: when given, exactly these sequences are read
 //! person = "alice"
@@ -17,7 +22,11 @@
 //! path = "alice/smile"        # a folder of obj or PLY frames, an .npy or a .glb/.gltf file, relative to the root
 //! fps = 60                    # optional: overrides the person's and the top-level fps
 //!                             #   (a glTF animation is then sampled at this rate)
+//! animation = ["face", "head"] # optional: overrides the person's and the top-level animation
 //! ```
+//!
+//! The manifest's `animation` (the sequence's, else its person's, else the top-level one) wins
+//! over `facegen train --animation`; `weld = false` and `--no-weld` each turn welding off.
 //!
 //! With `[[sequence]]` tables the manifest is the whole dataset: exactly its sequences are read,
 //! in its order, and the rest of the tree is not looked at. Without any, the folder is walked as
@@ -42,6 +51,8 @@ use serde::Deserialize;
 use crate::dataset::Units;
 use crate::error::{Error, Result};
 
+use super::gltf::GltfOptions;
+
 /// Name of the optional manifest at a dataset's root.
 pub const MANIFEST_FILE: &str = "dataset.toml";
 
@@ -52,6 +63,8 @@ struct ManifestFile {
     units: Option<String>,
     fps: Option<f32>,
     topology: Option<PathBuf>,
+    animation: Option<Names>,
+    weld: Option<bool>,
     #[serde(default)]
     person: BTreeMap<String, PersonSettings>,
     #[serde(rename = "sequence")]
@@ -63,6 +76,24 @@ struct ManifestFile {
 #[serde(deny_unknown_fields)]
 struct PersonSettings {
     fps: Option<f32>,
+    animation: Option<Names>,
+}
+
+/// One animation name or a list of them.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum Names {
+    One(String),
+    Many(Vec<String>),
+}
+
+impl Names {
+    fn into_vec(self) -> Vec<String> {
+        match self {
+            Names::One(n) => vec![n],
+            Names::Many(n) => n,
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -72,6 +103,7 @@ struct ManifestSequence {
     expression: String,
     path: PathBuf,
     fps: Option<f32>,
+    animation: Option<Names>,
 }
 
 /// A checked manifest: paths resolved against the root, fps resolved per sequence.
@@ -88,6 +120,11 @@ pub(super) struct Manifest {
     person_fps: BTreeMap<String, f32>,
     /// Every `[person.X]` table's name, for [`Manifest::check_persons`].
     persons: Vec<String>,
+    /// The top-level `animation` and `weld`.
+    animations: Option<Vec<String>>,
+    weld: Option<bool>,
+    /// Per-person `animation`.
+    person_animations: BTreeMap<String, Vec<String>>,
     path: PathBuf,
 }
 
@@ -101,6 +138,8 @@ pub(super) struct SequenceEntry {
     pub is_dir: bool,
     /// Its own fps, or else its person's, or else the top-level one.
     pub fps: Option<f32>,
+    /// Its own `animation` (its person's and the top-level one are in [`Manifest::gltf_of`]).
+    pub animations: Option<Vec<String>>,
     /// `sequence 2 (alice/smile): `, how messages about it begin.
     pub what: String,
 }
@@ -110,6 +149,21 @@ impl Manifest {
     /// or else the top-level one.
     pub fn fps_of(&self, person: &str) -> Option<f32> {
         self.person_fps.get(person).copied().or(self.fps)
+    }
+
+    /// How `person`'s glTF takes are read: `base` (the command line's) with the person's or else
+    /// the top-level `animation`, and welding off where either says so.
+    pub fn gltf_of(&self, person: &str, base: &GltfOptions) -> GltfOptions {
+        let mut options = base.clone();
+        if let Some(names) = self
+            .person_animations
+            .get(person)
+            .or(self.animations.as_ref())
+        {
+            options.animations.clone_from(names);
+        }
+        options.weld = options.weld && self.weld != Some(false);
+        options
     }
 
     /// An error naming the manifest when a `[person.X]` table names a person that `persons`
@@ -139,11 +193,29 @@ impl Manifest {
     }
 }
 
+/// An `animation` value as a list: at least one name, none empty; `what` begins the message.
+fn checked_names(names: Option<Names>, what: &str) -> Result<Option<Vec<String>>, String> {
+    let names = names.map(Names::into_vec);
+    if names
+        .as_ref()
+        .is_some_and(|n| n.is_empty() || n.iter().any(|n| n.trim().is_empty()))
+    {
+        return Err(format!(
+            "{what}animation must name at least one animation, and no empty name"
+        ));
+    }
+    Ok(names)
+}
+
 /// Reads and checks the manifest at `manifest_path` of the dataset at `root`; every message
 /// names the manifest.
+#[allow(
+    clippy::too_many_lines,
+    reason = "one check per key, in the order the module docs list them"
+)]
 pub(super) fn read_manifest(root: &Path, manifest_path: &Path) -> Result<Manifest> {
     let text = fs::read_to_string(manifest_path).map_err(|e| Error::io(manifest_path, e))?;
-    let manifest: ManifestFile =
+    let mut manifest: ManifestFile =
         toml::from_str(&text).map_err(|e| Error::format(manifest_path, e.to_string()))?;
     let bad = |message: String| Error::format(manifest_path, message);
     let check_fps = |fps: Option<f32>, what: &str| match fps {
@@ -159,12 +231,19 @@ pub(super) fn read_manifest(root: &Path, manifest_path: &Path) -> Result<Manifes
         .map(str::parse::<Units>)
         .transpose()
         .map_err(bad)?;
+    let check_names = |names: Option<Names>, what: &str| checked_names(names, what).map_err(bad);
+    let animations = check_names(manifest.animation, "")?;
+    let mut person_animations = BTreeMap::new();
     let mut person_fps = BTreeMap::new();
-    for (name, settings) in &manifest.person {
+    for (name, settings) in &mut manifest.person {
         if name.trim().is_empty() {
             return Err(bad("[person.\"\"]: the person's name is empty".to_owned()));
         }
         check_fps(settings.fps, &format!("[person.{name}]: "))?;
+        if let Some(names) = check_names(settings.animation.take(), &format!("[person.{name}]: "))?
+        {
+            person_animations.insert(name.clone(), names);
+        }
         if let Some(f) = settings.fps {
             person_fps.insert(name.clone(), f);
         }
@@ -202,12 +281,14 @@ pub(super) fn read_manifest(root: &Path, manifest_path: &Path) -> Result<Manifes
                     .fps
                     .or_else(|| person_fps.get(&seq.person).copied())
                     .or(manifest.fps);
+                let animations = check_names(seq.animation, &what)?;
                 sequences.push(SequenceEntry {
                     person: seq.person,
                     expression: seq.expression,
                     path,
                     is_dir: meta.is_dir(),
                     fps,
+                    animations,
                     what,
                 });
             }
@@ -235,6 +316,9 @@ pub(super) fn read_manifest(root: &Path, manifest_path: &Path) -> Result<Manifes
         fps: manifest.fps,
         person_fps,
         persons: manifest.person.into_keys().collect(),
+        animations,
+        weld: manifest.weld,
+        person_animations,
         path: manifest_path.to_path_buf(),
     };
     if let Some(sequences) = &checked.sequences {

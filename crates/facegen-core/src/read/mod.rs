@@ -68,7 +68,7 @@ use crate::dataset::{Dataset, Frames, MIN_FRAMES, Sequence, Units};
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
 
-use format::{FrameReader, OpenFile, Reader, SequenceFormat, Source};
+use format::{FrameReader, Open, OpenFile, Reader, SequenceFormat, Source};
 use frames::read_sources;
 
 mod format;
@@ -106,18 +106,44 @@ static FORMATS: &[SequenceFormat] = &[
     SequenceFormat::file("glTF", "a", &["glb", "gltf"], "glTF", gltf::open),
 ];
 
-/// Reads every sequence of a dataset folder (layouts and rules in the [module docs](self)).
+/// Reads every sequence of a dataset folder (layouts and rules in the [module docs](self)),
+/// glTF takes with the default [`GltfOptions`].
 pub fn read_dataset(root: &Path) -> Result<Dataset> {
+    read_dataset_with(root, &GltfOptions::default()).map(|(data, _)| data)
+}
+
+/// What [`read_dataset_with`] found besides the frames: each glTF take and how it was read.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ReadReport {
+    /// The glTF takes, in the dataset's order: file, and what reading it found.
+    pub gltf: Vec<(PathBuf, GltfImport)>,
+}
+
+/// [`read_dataset`] with glTF takes read as `gltf` says (a `dataset.toml`'s `animation` and
+/// `weld` keys take precedence), and what reading them found.
+pub fn read_dataset_with(root: &Path, gltf: &GltfOptions) -> Result<(Dataset, ReadReport)> {
     let meta = fs::metadata(root).map_err(|e| Error::io(root, e))?;
     if !meta.is_dir() {
         return Err(Error::format(root, "a dataset is a folder, this is a file"));
     }
     let manifest_path = root.join(MANIFEST_FILE);
     let (plans, topology_file, units) = if manifest_path.is_file() {
-        plan_from_manifest(root, &manifest_path)?
+        plan_from_manifest(root, &manifest_path, gltf)?
     } else {
-        (plan_from_tree(root, None)?, topology_in(root)?, None)
+        (plan_from_tree(root, None, gltf)?, topology_in(root)?, None)
     };
+    let report = ReadReport {
+        gltf: plans
+            .iter()
+            .filter_map(|p| match &p.source {
+                Source::File { path, file, .. } => {
+                    Some((path.clone(), file.gltf_import()?.clone()))
+                }
+                Source::Frames { .. } => None,
+            })
+            .collect(),
+    };
+    gltf::check_same_mesh(report.gltf.iter().map(|(p, i)| (p.as_path(), i)))?;
 
     if topology_file.is_none()
         && let Some((plan, format)) = plans
@@ -151,12 +177,15 @@ pub fn read_dataset(root: &Path) -> Result<Dataset> {
             frames,
         })
         .collect();
-    Ok(Dataset {
-        root: root.to_path_buf(),
-        topology,
-        sequences,
-        units,
-    })
+    Ok((
+        Dataset {
+            root: root.to_path_buf(),
+            topology,
+            sequences,
+            units,
+        },
+        report,
+    ))
 }
 
 /// Reads one sequence given directly: a folder of obj or PLY frames (faces from its first
@@ -167,7 +196,7 @@ pub fn read_sequence(path: &Path) -> Result<(Topology, Frames)> {
     let stored = Stored::of(path, meta.is_dir()).ok_or_else(|| {
         Error::format(path, format!("not a sequence: expected {}", any_sequence()))
     })?;
-    let source = plan_source(path, stored, None)?;
+    let source = plan_source(path, stored, &Open::default())?;
     let topology_file = match source.faces_from_topology_file() {
         None => None,
         Some(format) => {
@@ -407,17 +436,17 @@ struct Plan {
 }
 
 /// Lists a sequence's frames or reads its file's header, and checks the frame count.
-/// `fps`: the rate a glTF animation is sampled at (`None`: at its keyframes).
-fn plan_source(path: &Path, stored: Stored, fps: Option<f32>) -> Result<Source> {
+/// `open`: what the dataset asks of a sequence file (a glTF animation's rate and options).
+fn plan_source(path: &Path, stored: Stored, open: &Open) -> Result<Source> {
     let source = match stored {
         Stored::Folder => {
             let (reader, paths) = frame_files(path)?;
             Source::Frames { reader, paths }
         }
-        Stored::File(format, open) => Source::File {
+        Stored::File(format, open_file) => Source::File {
             format,
             path: path.to_path_buf(),
-            file: open(path, fps)?,
+            file: open_file(path, open)?,
         },
     };
     let n = source.frame_count();
@@ -563,13 +592,21 @@ fn frame_files(dir: &Path) -> Result<(FrameReader, Vec<PathBuf>)> {
 
 /// The sequences of a dataset folder, sorted by person, then expression: without a manifest, or
 /// with one that names no sequences but sets their fps (`settings`).
-fn plan_from_tree(root: &Path, settings: Option<&manifest::Manifest>) -> Result<Vec<Plan>> {
+/// `gltf`: how glTF takes are read where the manifest does not say.
+fn plan_from_tree(
+    root: &Path,
+    settings: Option<&manifest::Manifest>,
+    gltf: &GltfOptions,
+) -> Result<Vec<Plan>> {
     let mut plans = Vec::new();
     for entry in list_dir(root)? {
         if entry.is_dir {
             let person = entry.label()?;
-            let fps = settings.and_then(|m| m.fps_of(&person));
-            plans.extend(plan_person(&entry.path, &person, fps)?);
+            let open = Open {
+                fps: settings.and_then(|m| m.fps_of(&person)),
+                gltf: settings.map_or_else(|| gltf.clone(), |m| m.gltf_of(&person, gltf)),
+            };
+            plans.extend(plan_person(&entry.path, &person, &open)?);
             continue;
         }
         let name = entry.lossy();
@@ -599,9 +636,9 @@ fn plan_from_tree(root: &Path, settings: Option<&manifest::Manifest>) -> Result<
     Ok(plans)
 }
 
-/// The sequences of one person folder, sorted by expression; `fps`: the manifest's for this
+/// The sequences of one person folder, sorted by expression; `open.fps`: the manifest's for this
 /// person (it also sets the rate a glTF file is sampled at).
-fn plan_person(dir: &Path, person: &str, fps: Option<f32>) -> Result<Vec<Plan>> {
+fn plan_person(dir: &Path, person: &str, open: &Open) -> Result<Vec<Plan>> {
     let mut found: Vec<(String, PathBuf, Stored)> = Vec::new();
     for entry in list_dir(dir)? {
         let stored = if entry.is_dir {
@@ -662,11 +699,11 @@ fn plan_person(dir: &Path, person: &str, fps: Option<f32>) -> Result<Vec<Plan>> 
     found
         .into_iter()
         .map(|(expression, path, stored)| {
-            let source = plan_source(&path, stored, fps)?;
+            let source = plan_source(&path, stored, open)?;
             Ok(Plan {
                 person: person.to_owned(),
                 expression,
-                fps: fps.or(source.fps()),
+                fps: open.fps.or(source.fps()),
                 source,
                 path,
             })
@@ -681,12 +718,13 @@ fn plan_person(dir: &Path, person: &str, fps: Option<f32>) -> Result<Vec<Plan>> 
 fn plan_from_manifest(
     root: &Path,
     manifest_path: &Path,
+    gltf: &GltfOptions,
 ) -> Result<(Vec<Plan>, Option<PathBuf>, Option<Units>)> {
     let mut manifest = manifest::read_manifest(root, manifest_path)?;
     let plans = if let Some(named) = manifest.sequences.take() {
-        plan_named(manifest_path, named)?
+        plan_named(manifest_path, named, &manifest, gltf)?
     } else {
-        let plans = plan_from_tree(root, Some(&manifest))?;
+        let plans = plan_from_tree(root, Some(&manifest), gltf)?;
         manifest.check_persons(plans.iter().map(|p| p.person.as_str()))?;
         plans
     };
@@ -698,7 +736,12 @@ fn plan_from_manifest(
 }
 
 /// The `[[sequence]]` tables of the manifest at `manifest_path`, in its order.
-fn plan_named(manifest_path: &Path, named: Vec<manifest::SequenceEntry>) -> Result<Vec<Plan>> {
+fn plan_named(
+    manifest_path: &Path,
+    named: Vec<manifest::SequenceEntry>,
+    manifest: &manifest::Manifest,
+    gltf: &GltfOptions,
+) -> Result<Vec<Plan>> {
     let mut plans = Vec::with_capacity(named.len());
     for seq in named {
         let stored = Stored::of(&seq.path, seq.is_dir).ok_or_else(|| {
@@ -713,7 +756,15 @@ fn plan_named(manifest_path: &Path, named: Vec<manifest::SequenceEntry>) -> Resu
                 ),
             )
         })?;
-        let source = plan_source(&seq.path, stored, seq.fps)?;
+        let mut options = manifest.gltf_of(&seq.person, gltf);
+        if let Some(names) = &seq.animations {
+            options.animations.clone_from(names);
+        }
+        let open = Open {
+            fps: seq.fps,
+            gltf: options,
+        };
+        let source = plan_source(&seq.path, stored, &open)?;
         plans.push(Plan {
             person: seq.person,
             expression: seq.expression,

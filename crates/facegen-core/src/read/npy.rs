@@ -18,11 +18,11 @@ use ndarray_npy::npy::header::Header as NpyFileHeader;
 
 use crate::error::{Error, Result};
 
-use super::format::SequenceFile;
+use super::format::{Open, SequenceFile};
 
 /// Reads an npy header: the npy entry of the format table. An fps asked for does not change
 /// what is read.
-pub(super) fn open(path: &Path, _fps: Option<f32>) -> Result<Box<dyn SequenceFile>> {
+pub(super) fn open(path: &Path, _open: &Open) -> Result<Box<dyn SequenceFile>> {
     Ok(Box::new(NpyHeader::read(path)?))
 }
 

@@ -37,7 +37,7 @@ use nalgebra::Vector4;
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
 
-use super::format::SequenceFile;
+use super::format::{Open, SequenceFile};
 use mesh::{MeshData, Weld, read_mesh};
 use scene::{Clip, describe, pick_mesh_node, read_clip};
 
@@ -78,16 +78,87 @@ pub struct GltfImport {
     pub vertices: usize,
     /// Whether the vertices were welded.
     pub welded: bool,
+    /// Where each file vertex went: takes of one dataset must agree.
+    weld: Weld,
+}
+
+impl GltfImport {
+    /// `'KeyAction' (weights) + 'HeadAction'; 44576 vertices welded to 11248`.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        let mut animations = self.animations.clone();
+        if let Some(first) = animations.first_mut() {
+            first.push_str(" (weights)");
+        }
+        let vertices = if !self.welded {
+            format!("{} vertices, not welded", self.file_vertices)
+        } else if self.file_vertices == self.vertices {
+            format!("{} vertices, none to weld", self.vertices)
+        } else {
+            format!(
+                "{} vertices welded to {}",
+                self.file_vertices, self.vertices
+            )
+        };
+        format!("animations {}; {vertices}", animations.join(" + "))
+    }
+}
+
+/// After welding every glTF take of a dataset must have one mesh: the same vertices in the file,
+/// merged the same way. `takes`: each take's file and what reading it found.
+pub(super) fn check_same_mesh<'a>(
+    takes: impl IntoIterator<Item = (&'a Path, &'a GltfImport)>,
+) -> Result<()> {
+    let mut first: Option<(&Path, &GltfImport)> = None;
+    for (path, import) in takes {
+        let Some((first_path, reference)) = first else {
+            first = Some((path, import));
+            continue;
+        };
+        if !import.welded || !reference.welded || import.weld == reference.weld {
+            continue;
+        }
+        let (here, there) = (&import.weld, &reference.weld);
+        let why =
+            if here.file_vertices() != there.file_vertices() || here.vertices != there.vertices {
+                format!(
+                    "it welds its {} vertices into {}, {} its {} into {}",
+                    here.file_vertices(),
+                    here.vertices,
+                    first_path.display(),
+                    there.file_vertices(),
+                    there.vertices
+                )
+            } else {
+                let v = here
+                    .map
+                    .iter()
+                    .zip(&there.map)
+                    .position(|(a, b)| a != b)
+                    .unwrap_or(0);
+                format!(
+                    "it welds its vertices differently from {}: file vertex {v} becomes vertex {} \
+                 here, {} there",
+                    first_path.display(),
+                    here.map.get(v).copied().unwrap_or_default(),
+                    there.map.get(v).copied().unwrap_or_default()
+                )
+            };
+        return Err(Error::format(
+            path,
+            format!(
+                "{why}; after welding every take of a dataset must have the same mesh (another \
+                 rig, or other export options? --no-weld reads the files' vertices as they are)"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Reads a glTF file's header: the glTF entry of the format table. `fps`: the rate to sample the
 /// animation at (`None`: at its keyframes).
-pub(super) fn open(path: &Path, fps: Option<f32>) -> Result<Box<dyn SequenceFile>> {
-    Ok(Box::new(GltfHeader::read(
-        path,
-        fps,
-        &GltfOptions::default(),
-    )?))
+pub(super) fn open(path: &Path, open: &Open) -> Result<Box<dyn SequenceFile>> {
+    Ok(Box::new(GltfHeader::read(path, open.fps, &open.gltf)?))
 }
 
 /// The most frames sampled from one file at a given fps (an hour at 30 fps).
@@ -106,7 +177,6 @@ struct GltfHeader {
     topology: Topology,
     /// Sample times, seconds.
     times: Vec<f64>,
-    weld: Weld,
     import: GltfImport,
 }
 
@@ -155,8 +225,8 @@ impl GltfHeader {
                 file_vertices: scene.weld.file_vertices(),
                 vertices,
                 welded: options.weld,
+                weld: scene.weld,
             },
-            weld: scene.weld,
         })
     }
 }
@@ -178,12 +248,16 @@ impl SequenceFile for GltfHeader {
         Some(&self.topology)
     }
 
+    fn gltf_import(&self) -> Option<&GltfImport> {
+        Some(&self.import)
+    }
+
     /// Samples every frame into `out` (frames x 3V, world coordinates). Reads the file again:
     /// the header keeps only the sample times and the topology, not the buffers.
     fn read_into(&self, out: &mut [f32], _scratch: &mut Vec<u8>) -> Result<()> {
         let Animated { mesh, weld, clip } = Animated::load(&self.path, &self.options)?;
         let v3 = mesh.base.len();
-        if weld != self.weld || out.len() != self.times.len() * v3 {
+        if weld != self.import.weld || out.len() != self.times.len() * v3 {
             return Err(Error::format(
                 &self.path,
                 "the file changed while the dataset was being read",
@@ -654,5 +728,142 @@ mod tests {
                 "expected '{expected}', got: {e}"
             );
         }
+    }
+
+    /// [`triangle`] with its head motion moved to a second animation, as Blender writes one
+    /// animation per object: `face` (weights) and `head` (translation).
+    fn split_clips(path: &Path, edit: impl Fn(&mut serde_json::Value)) {
+        let mut doc: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let both = doc["animations"][0].clone();
+        doc["animations"] = json!([
+            { "name": "face", "samplers": [both["samplers"][0]], "channels": [both["channels"][0]] },
+            { "name": "head", "samplers": [both["samplers"][1]],
+              "channels": [{ "sampler": 0, "target": both["channels"][1]["target"] }] }
+        ]);
+        edit(&mut doc);
+        std::fs::write(path, serde_json::to_vec(&doc).unwrap()).unwrap();
+    }
+
+    #[test]
+    fn head_motion_in_another_animation_over_the_same_time_range_is_applied() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = triangle(dir.path(), "LINEAR");
+        let (_, together) = read_sequence(&path).unwrap();
+        split_clips(&path, |_| {});
+        let (_, split) = read_sequence(&path).unwrap();
+        assert_eq!(together, split);
+        let header = GltfHeader::read(&path, None, &GltfOptions::default()).unwrap();
+        assert_eq!(header.import.animations, ["'face'", "'head'"]);
+        assert_eq!(
+            header.import.describe(),
+            "animations 'face' (weights) + 'head'; 3 vertices, none to weld"
+        );
+        // Naming the weights' clip still finds its head motion.
+        let named = GltfOptions {
+            animations: vec!["face".into()],
+            ..GltfOptions::default()
+        };
+        let header = GltfHeader::read(&path, None, &named).unwrap();
+        assert_eq!(header.import.animations, ["'face'", "'head'"]);
+    }
+
+    #[test]
+    fn node_motion_that_does_not_match_the_weights_is_an_error_that_says_so() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = triangle(dir.path(), "LINEAR");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let read = |names: &[&str]| {
+            let options = GltfOptions {
+                animations: names.iter().map(|&n| n.to_owned()).collect(),
+                ..GltfOptions::default()
+            };
+            GltfHeader::read(&path, None, &options)
+                .map(|h| h.import.animations)
+                .map_err(|e| e.to_string())
+        };
+        // The head clip runs 0-4 s (its time accessor's second key moved), the weights 0-2 s.
+        split_clips(&path, |d| {
+            d["bufferViews"][5]["byteOffset"] = d["bufferViews"][3]["byteOffset"].clone();
+            d["accessors"][5]["max"] = json!([1.0]);
+        });
+        // Accessor 5 now holds the weights' first two times (0, 1): inside the range, fine.
+        assert_eq!(read(&[]).unwrap(), ["'face'", "'head'"]);
+        std::fs::write(&path, &text).unwrap();
+        split_clips(&path, |d| {
+            // A head clip of its own length: keys 0..2 of the weights' times scaled by 2.
+            d["accessors"].as_array_mut().unwrap().push(json!({
+                "bufferView": 3, "componentType": 5126, "count": 2, "type": "SCALAR",
+                "byteOffset": 4, "min": [1.0], "max": [2.0]
+            }));
+            d["animations"][1]["samplers"][0]["input"] = json!(7);
+            d["animations"][0]["samplers"][0]["input"] = json!(3);
+            // The weights run 0-2 s; make them run 0-1 s by keeping two keys.
+            d["accessors"][3]["count"] = json!(2);
+            d["accessors"][3]["max"] = json!([1.0]);
+            d["accessors"][4]["count"] = json!(4);
+        });
+        let e = read(&[]).unwrap_err();
+        assert!(
+            e.contains("triangle.gltf")
+                && e.contains(
+                    "node 0 'head' translation cannot be matched to the weights' time range"
+                )
+                && e.contains("'head' runs 1.000-2.000 s")
+                && e.contains("run 0.000-1.000 s"),
+            "{e}"
+        );
+        for names in [&["face", "head"][..], &["face"]] {
+            let e = read(names).unwrap_err();
+            assert!(e.contains("cannot be matched"), "{e}");
+        }
+        let e = read(&["tail"]).unwrap_err();
+        assert!(
+            e.contains("no animation named 'tail' (the file's animations: 'face', 'head')"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn two_clips_are_an_error_unless_one_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = triangle(dir.path(), "LINEAR");
+        split_clips(&path, |d| {
+            let mut other = d["animations"][0].clone();
+            other["name"] = json!("frown");
+            d["animations"].as_array_mut().unwrap().push(other);
+            let mut head = d["animations"][1].clone();
+            head["name"] = json!("frown_head");
+            d["animations"].as_array_mut().unwrap().push(head);
+        });
+        let read = |names: &[&str]| {
+            let options = GltfOptions {
+                animations: names.iter().map(|&n| n.to_owned()).collect(),
+                ..GltfOptions::default()
+            };
+            GltfHeader::read(&path, None, &options)
+                .map(|h| h.import.animations)
+                .map_err(|e| e.to_string())
+        };
+        let e = read(&[]).unwrap_err();
+        assert!(
+            e.contains("2 animations animate the weights of node 1 'face' ('face', 'frown')")
+                && e.contains("--animation"),
+            "{e}"
+        );
+        // Naming the weights' clip alone leaves two head clips over its range; with its head
+        // clip named too, both.
+        let e = read(&["face"]).unwrap_err();
+        assert!(
+            e.contains("node 0 'head' translation is animated by 'head' and 'frown_head'"),
+            "{e}"
+        );
+        assert_eq!(read(&["face", "head"]).unwrap(), ["'face'", "'head'"]);
+        // Both head clips over the range: ambiguous.
+        let e = read(&["face", "head", "frown_head"]).unwrap_err();
+        assert!(
+            e.contains("node 0 'head' translation is animated by 'head' and 'frown_head'"),
+            "{e}"
+        );
     }
 }

@@ -18,8 +18,9 @@
 //!   clip of another length) is an error that says so, since dropping it would drop the head
 //!   motion without a word.
 //!
-//! With names given, only the named animations are looked at, and every named animation that
-//! moves the chain must match the weights' time range. [`Clip::used`] lists the animations used,
+//! With names given, the weights come from the named animation that has them, the node motion
+//! from a named animation where one moves that node (it must then match the weights' time range),
+//! else from the others as above. [`Clip::used`] lists the animations used,
 //! for `facegen train` to say.
 
 use gltf::animation::Property;
@@ -77,13 +78,10 @@ pub(super) fn read_clip(
                 property,
                 dim,
             };
-            if let Some((animation, track)) = source.track(
-                &allowed,
-                weights_animation.index(),
-                &span,
-                !names.is_empty(),
-                buffers,
-            )? {
+            let all: Vec<gltf::Animation> = doc.animations().collect();
+            if let Some((animation, track)) =
+                source.track(&all, weights_animation.index(), &span, names, buffers)?
+            {
                 if !used.contains(&animation) {
                     used.push(animation);
                 }
@@ -221,21 +219,22 @@ struct Source<'a, 'd> {
 
 impl Source<'_, '_> {
     /// The track that animates this property over `span` (module docs), with its animation's
-    /// index; `None` when nothing animates it. `named`: the animations were named, so every
-    /// one that animates it must match.
+    /// index; `None` when nothing animates it. `names`: the animations named, which are looked
+    /// at first; every named one that animates the property must match the span.
     fn track(
         &self,
-        allowed: &[gltf::Animation],
+        animations: &[gltf::Animation],
         weights_animation: usize,
         span: &Span,
-        named: bool,
+        names: &[String],
         buffers: &[&[u8]],
     ) -> Result<Option<(usize, Track)>, String> {
         let what = format!("{} {}", describe(self.node), property_name(self.property));
         let mut own = None;
-        let mut matched: Vec<(usize, String, Track)> = Vec::new();
-        let mut unmatched: Vec<String> = Vec::new();
-        for a in allowed {
+        // Matched and unmatched channels of the named animations [0] and of the others [1].
+        let mut matched: [Vec<(usize, String, Track)>; 2] = [Vec::new(), Vec::new()];
+        let mut unmatched: [Vec<String>; 2] = [Vec::new(), Vec::new()];
+        for a in animations {
             let Some(c) = a.channels().find(|c| {
                 c.target().node().index() == self.node.index()
                     && c.target().property() == self.property
@@ -243,47 +242,65 @@ impl Source<'_, '_> {
                 continue;
             };
             let track = read_track(&c, self.dim, buffers)?;
+            let group = usize::from(!a.name().is_some_and(|n| names.iter().any(|m| m == n)));
             if a.index() == weights_animation {
                 own = Some(track);
             } else if span.holds(&track) {
-                matched.push((a.index(), animation_name(a), track));
+                matched[group].push((a.index(), animation_name(a), track));
             } else {
                 let (a0, b0) = range(&track);
-                unmatched.push(format!("{} runs {a0:.3}-{b0:.3} s", animation_name(a)));
+                unmatched[group].push(format!("{} runs {a0:.3}-{b0:.3} s", animation_name(a)));
             }
         }
-        if (named || (own.is_none() && matched.is_empty())) && !unmatched.is_empty() {
-            return Err(format!(
+        let cannot_match = |unmatched: &[String]| {
+            format!(
                 "{what} cannot be matched to the weights' time range: {}, but the weights ({}) \
                  run {:.3}-{:.3} s; facegen takes head motion only over the weights' time range",
                 unmatched.join(", "),
                 span.name,
                 span.first,
                 span.last
-            ));
-        }
-        let names = |m: &[(usize, String, Track)]| {
-            m.iter()
-                .map(|(_, n, _)| n.as_str())
-                .collect::<Vec<_>>()
-                .join(" and ")
+            )
         };
-        match (own, matched.len()) {
-            (Some(track), 0) => Ok(Some((weights_animation, track))),
-            (None, 0) => Ok(None),
-            (None, 1) => Ok(matched.pop().map(|(i, _, t)| (i, t))),
-            (own, _) => Err(format!(
+        let several = |own: bool, m: &[(usize, String, Track)]| {
+            format!(
                 "{what} is animated by {}{} over the weights' time range ({:.3}-{:.3} s): name \
                  the animations to use with --animation",
-                if own.is_some() {
+                if own {
                     format!("the weights animation {} and ", span.name)
                 } else {
                     String::new()
                 },
-                names(&matched),
+                m.iter()
+                    .map(|(_, n, _)| n.as_str())
+                    .collect::<Vec<_>>()
+                    .join(" and "),
                 span.first,
                 span.last
-            )),
+            )
+        };
+        let [mut named, mut others] = matched;
+        if !unmatched[0].is_empty() {
+            return Err(cannot_match(&unmatched[0]));
+        }
+        if let Some(track) = own {
+            if !named.is_empty() || (names.is_empty() && !others.is_empty()) {
+                let competing = if named.is_empty() { &others } else { &named };
+                return Err(several(true, competing));
+            }
+            return Ok(Some((weights_animation, track)));
+        }
+        for group in [&mut named, &mut others] {
+            match group.len() {
+                0 => {}
+                1 => return Ok(group.pop().map(|(i, _, t)| (i, t))),
+                _ => return Err(several(false, group)),
+            }
+        }
+        if unmatched[1].is_empty() {
+            Ok(None)
+        } else {
+            Err(cannot_match(&unmatched[1]))
         }
     }
 }
