@@ -6,6 +6,7 @@ mod cells;
 mod crossval;
 mod estimate;
 mod fuzz_corpus;
+mod gltf_conventions;
 mod gltf_export;
 mod gltf_import;
 mod layering;

@@ -4,15 +4,30 @@
 
 use gltf::accessor::{DataType, Dimensions};
 
-/// A float `VEC3` accessor (positions, displacements); `what` names it in messages.
+/// A `VEC3` accessor of positions or displacements; `what` names it in messages. Float, or,
+/// with `quantized` (the file uses `KHR_mesh_quantization`), also 8- and 16-bit integers,
+/// normalized or not, as that extension allows.
 pub(super) fn read_vec3(
     accessor: &gltf::Accessor,
     buffers: &[&[u8]],
     what: &str,
+    quantized: bool,
 ) -> Result<Vec<f32>, String> {
-    if !matches!(accessor.dimensions(), Dimensions::Vec3) || accessor.data_type() != DataType::F32 {
+    let ty = accessor.data_type();
+    let allowed = ty == DataType::F32
+        || (quantized
+            && matches!(
+                ty,
+                DataType::I8 | DataType::U8 | DataType::I16 | DataType::U16
+            ));
+    if !matches!(accessor.dimensions(), Dimensions::Vec3) || !allowed {
+        let expected = if quantized {
+            "float, byte or short VEC3 (KHR_mesh_quantization)"
+        } else {
+            "float VEC3 (integers need KHR_mesh_quantization)"
+        };
         return Err(format!(
-            "{what}: expected float VEC3, found {:?} {:?}",
+            "{what}: expected {expected}, found {:?} {:?}",
             accessor.data_type(),
             accessor.dimensions()
         ));
@@ -59,14 +74,8 @@ pub(super) fn read_components(
     ) {
         return Err("matrix accessors are not read".into());
     }
-    if ty != DataType::F32
-        && !normalized
-        && ty != DataType::U32
-        && ty != DataType::U16
-        && ty != DataType::U8
-    {
-        return Err(format!("{ty:?} components that are not normalized"));
-    }
+    // Signed integers that are not normalized: KHR_mesh_quantization positions (the callers
+    // check which types each use allows).
     let element = size * dims;
     let total = count.checked_mul(dims).filter(|&n| n <= MAX_COMPONENTS).ok_or_else(|| {
         format!("{count} elements of {dims} components: more than facegen reads ({MAX_COMPONENTS} components)")

@@ -57,7 +57,12 @@ impl Weld {
 type SetKey = (usize, Vec<Option<usize>>);
 
 /// Base positions, target displacements and triangles of all primitives in one vertex set.
-pub(super) fn read_mesh(mesh: &gltf::Mesh, buffers: &[&[u8]]) -> Result<MeshData, String> {
+/// `quantized`: the file uses `KHR_mesh_quantization` (integer positions and displacements).
+pub(super) fn read_mesh(
+    mesh: &gltf::Mesh,
+    buffers: &[&[u8]],
+    quantized: bool,
+) -> Result<MeshData, String> {
     let name = mesh.name().map_or_else(
         || format!("mesh {}", mesh.index()),
         |n| format!("mesh '{n}'"),
@@ -97,35 +102,40 @@ pub(super) fn read_mesh(mesh: &gltf::Mesh, buffers: &[&[u8]]) -> Result<MeshData
                 .map(|t| t.positions().map(|a| a.index()))
                 .collect::<Vec<_>>(),
         );
-        let (offset, count) = if let Some(&(_, offset, count)) =
-            sets.iter().find(|(k, _, _)| *k == key)
-        {
-            (offset, count)
-        } else {
-            {
-                let positions = read_vec3(&position, buffers, &format!("{what} POSITION"))?;
-                let count = positions.len() / 3;
-                let offset = data.base.len() / 3;
-                for (i, (target, out)) in morph.iter().zip(&mut data.targets).enumerate() {
-                    match target.positions() {
-                        Some(a) => {
-                            let d = read_vec3(&a, buffers, &format!("{what} target {i} POSITION"))?;
-                            if d.len() != positions.len() {
-                                return Err(format!(
-                                    "{what} target {i}: {} displacements for {count} vertices",
-                                    d.len() / 3
-                                ));
-                            }
-                            out.extend_from_slice(&d);
-                        }
-                        None => out.resize(out.len() + positions.len(), 0.0),
-                    }
-                }
-                data.base.extend_from_slice(&positions);
-                sets.push((key, offset, count));
+        let (offset, count) =
+            if let Some(&(_, offset, count)) = sets.iter().find(|(k, _, _)| *k == key) {
                 (offset, count)
-            }
-        };
+            } else {
+                {
+                    let positions =
+                        read_vec3(&position, buffers, &format!("{what} POSITION"), quantized)?;
+                    let count = positions.len() / 3;
+                    let offset = data.base.len() / 3;
+                    for (i, (target, out)) in morph.iter().zip(&mut data.targets).enumerate() {
+                        match target.positions() {
+                            Some(a) => {
+                                let d = read_vec3(
+                                    &a,
+                                    buffers,
+                                    &format!("{what} target {i} POSITION"),
+                                    quantized,
+                                )?;
+                                if d.len() != positions.len() {
+                                    return Err(format!(
+                                        "{what} target {i}: {} displacements for {count} vertices",
+                                        d.len() / 3
+                                    ));
+                                }
+                                out.extend_from_slice(&d);
+                            }
+                            None => out.resize(out.len() + positions.len(), 0.0),
+                        }
+                    }
+                    data.base.extend_from_slice(&positions);
+                    sets.push((key, offset, count));
+                    (offset, count)
+                }
+            };
         let indices = read_indices(&primitive, count, buffers, &what)?;
         data.triangles.extend(
             indices
@@ -272,7 +282,7 @@ pub(crate) fn read_morph_mesh(path: &Path) -> Result<MorphMesh> {
     let mesh = node
         .mesh()
         .ok_or_else(|| bad("internal: the chosen node has no mesh".into()))?;
-    let mut data = read_mesh(&mesh, &buffers).map_err(bad)?;
+    let mut data = read_mesh(&mesh, &buffers, super::quantized(&doc)).map_err(bad)?;
     data.weld();
     let names = target_names(&mesh, data.targets.len()).map_err(bad)?;
     Ok(MorphMesh {
@@ -415,7 +425,7 @@ mod tests {
         let path = split_square(dir.path(), None);
         let (doc, buffers) = super::super::parse(&path).unwrap();
         let buffers: Vec<&[u8]> = buffers.iter().map(|b| &b.0[..]).collect();
-        let mut data = read_mesh(&doc.meshes().next().unwrap(), &buffers).unwrap();
+        let mut data = read_mesh(&doc.meshes().next().unwrap(), &buffers, false).unwrap();
         assert_eq!(data.unwelded().vertices, 7);
         let weld = data.weld();
         assert_eq!(weld.map, [0, 1, 2, 0, 2, 3, 4]);

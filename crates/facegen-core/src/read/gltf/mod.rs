@@ -345,7 +345,7 @@ impl Animated {
                 describe(&node)
             )));
         }
-        let mut mesh = read_mesh(&mesh, &buffers).map_err(bad)?;
+        let mut mesh = read_mesh(&mesh, &buffers, quantized(&doc)).map_err(bad)?;
         let weld = if options.weld {
             mesh.weld()
         } else {
@@ -353,6 +353,13 @@ impl Animated {
         };
         Ok(Self { mesh, weld, clip })
     }
+}
+
+const QUANTIZATION: &str = "KHR_mesh_quantization";
+
+/// Whether the file uses `KHR_mesh_quantization` (integer positions and displacements).
+fn quantized(doc: &gltf::Document) -> bool {
+    doc.extensions_used().any(|e| e == QUANTIZATION)
 }
 
 /// The file's document (validated) and buffers.
@@ -378,6 +385,7 @@ pub(super) fn parse(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Da
     };
     let root = gltf::json::Root::from_slice(&json_bytes)
         .map_err(|e| bad(format!("not a readable glTF file: {e}")))?;
+    let required = root.extensions_required.len();
     // The gltf crate's validation indexes POSITION accessors unchecked.
     for (m, mesh) in root.meshes.iter().enumerate() {
         for (p, primitive) in mesh.primitives.iter().enumerate() {
@@ -393,6 +401,16 @@ pub(super) fn parse(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Da
         }
     }
     check_channels(&root).map_err(bad)?;
+    // The gltf crate (1.4.1) does not know KHR_mesh_quantization and refuses a file that requires
+    // it; facegen decodes its integer accessors itself (accessors.rs), so it is taken off the
+    // list the crate checks and kept in `extensionsUsed`, where `quantized` finds it.
+    let mut root = root;
+    root.extensions_required.retain(|e| e != QUANTIZATION);
+    if !root.extensions_used.iter().any(|e| e == QUANTIZATION)
+        && root.extensions_required.len() < required
+    {
+        root.extensions_used.push(QUANTIZATION.to_owned());
+    }
     let doc =
         gltf::Document::from_json(root).map_err(|e| bad(format!("not a valid glTF file: {e}")))?;
     let base_dir = path.parent().unwrap_or(Path::new("."));
