@@ -884,4 +884,40 @@ mod tests {
             "{e}"
         );
     }
+
+    #[test]
+    fn a_take_that_welds_differently_is_an_error_naming_it() {
+        let import = |map: Vec<u32>| {
+            let vertices = map.iter().max().map_or(0, |&m| m as usize + 1);
+            GltfImport {
+                animations: vec!["'face'".into()],
+                file_vertices: map.len(),
+                vertices,
+                welded: true,
+                weld: Weld {
+                    map,
+                    vertices,
+                    dropped_triangles: 0,
+                },
+            }
+        };
+        let (a, b) = (Path::new("p/smile.glb"), Path::new("q/smile.glb"));
+        let first = import(vec![0, 1, 0, 2]);
+        assert!(check_same_mesh([(a, &first), (b, &import(vec![0, 1, 0, 2]))]).is_ok());
+        let e = check_same_mesh([(a, &first), (b, &import(vec![0, 1, 2, 3]))])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("q/smile.glb")
+                && e.contains("welds its 4 vertices into 4, p/smile.glb its 4 into 3"),
+            "{e}"
+        );
+        let e = check_same_mesh([(a, &first), (b, &import(vec![0, 1, 2, 0]))])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("welds its vertices differently from p/smile.glb: file vertex 2"),
+            "{e}"
+        );
+    }
 }
