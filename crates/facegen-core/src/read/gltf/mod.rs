@@ -32,24 +32,133 @@
 
 use std::path::{Path, PathBuf};
 
-use gltf::accessor::{DataType, Dimensions};
-use gltf::animation::Property;
-use nalgebra::{Matrix4, Vector4};
+use nalgebra::Vector4;
 
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
 
-use super::format::SequenceFile;
-use accessors::{read_components, read_vec3};
-use animation::{Local, Track, read_track};
+use super::format::{Open, SequenceFile};
+use mesh::{MeshData, Weld, read_mesh};
+use scene::{Clip, describe, pick_mesh_node, read_clip};
+
+pub use mesh::MorphMesh;
+pub(crate) use mesh::read_morph_mesh;
 
 mod accessors;
 mod animation;
+mod mesh;
+mod scene;
+
+/// How glTF takes are read: which animations, and whether their vertices are welded.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GltfOptions {
+    /// Merge vertices whose base position and displacements are identical (default: on).
+    pub weld: bool,
+    /// Read only these animations (empty: every animation; see [`scene`]).
+    pub animations: Vec<String>,
+}
+
+impl Default for GltfOptions {
+    fn default() -> Self {
+        Self {
+            weld: true,
+            animations: Vec::new(),
+        }
+    }
+}
+
+/// What reading a glTF take found, for `facegen train` to say.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GltfImport {
+    /// The animations used, quoted (`'KeyAction'`), the weights animation first.
+    pub animations: Vec<String>,
+    /// Vertices in the file (all primitives' vertex sets).
+    pub file_vertices: usize,
+    /// Vertices after welding (the file's count when not welded).
+    pub vertices: usize,
+    /// Whether the vertices were welded.
+    pub welded: bool,
+    /// Where each file vertex went: takes of one dataset must agree.
+    weld: Weld,
+}
+
+impl GltfImport {
+    /// `'KeyAction' (weights) + 'HeadAction'; 44576 vertices welded to 11248`.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        let mut animations = self.animations.clone();
+        if let Some(first) = animations.first_mut() {
+            first.push_str(" (weights)");
+        }
+        let vertices = if !self.welded {
+            format!("{} vertices, not welded", self.file_vertices)
+        } else if self.file_vertices == self.vertices {
+            format!("{} vertices, none to weld", self.vertices)
+        } else {
+            format!(
+                "{} vertices welded to {}",
+                self.file_vertices, self.vertices
+            )
+        };
+        format!("animations {}; {vertices}", animations.join(" + "))
+    }
+}
+
+/// After welding every glTF take of a dataset must have one mesh: the same vertices in the file,
+/// merged the same way. `takes`: each take's file and what reading it found.
+pub(super) fn check_same_mesh<'a>(
+    takes: impl IntoIterator<Item = (&'a Path, &'a GltfImport)>,
+) -> Result<()> {
+    let mut first: Option<(&Path, &GltfImport)> = None;
+    for (path, import) in takes {
+        let Some((first_path, reference)) = first else {
+            first = Some((path, import));
+            continue;
+        };
+        if !import.welded || !reference.welded || import.weld == reference.weld {
+            continue;
+        }
+        let (here, there) = (&import.weld, &reference.weld);
+        let why =
+            if here.file_vertices() != there.file_vertices() || here.vertices != there.vertices {
+                format!(
+                    "it welds its {} vertices into {}, {} its {} into {}",
+                    here.file_vertices(),
+                    here.vertices,
+                    first_path.display(),
+                    there.file_vertices(),
+                    there.vertices
+                )
+            } else {
+                let v = here
+                    .map
+                    .iter()
+                    .zip(&there.map)
+                    .position(|(a, b)| a != b)
+                    .unwrap_or(0);
+                format!(
+                    "it welds its vertices differently from {}: file vertex {v} becomes vertex {} \
+                 here, {} there",
+                    first_path.display(),
+                    here.map.get(v).copied().unwrap_or_default(),
+                    there.map.get(v).copied().unwrap_or_default()
+                )
+            };
+        return Err(Error::format(
+            path,
+            format!(
+                "{why}; after welding every take of a dataset must have the same mesh (another \
+                 rig, or other export options? --no-weld reads the files' vertices as they are)"
+            ),
+        ));
+    }
+    Ok(())
+}
 
 /// Reads a glTF file's header: the glTF entry of the format table. `fps`: the rate to sample the
 /// animation at (`None`: at its keyframes).
-pub(super) fn open(path: &Path, fps: Option<f32>) -> Result<Box<dyn SequenceFile>> {
-    Ok(Box::new(GltfHeader::read(path, fps)?))
+pub(super) fn open(path: &Path, open: &Open) -> Result<Box<dyn SequenceFile>> {
+    Ok(Box::new(GltfHeader::read(path, open.fps, &open.gltf)?))
 }
 
 /// The most frames sampled from one file at a given fps (an hour at 30 fps).
@@ -59,23 +168,24 @@ const MAX_SAMPLED_FRAMES: usize = 108_000;
 #[derive(Debug)]
 struct GltfHeader {
     path: PathBuf,
+    options: GltfOptions,
     frames: usize,
-    vertices: usize,
     /// The fps asked for (frames sampled at that rate), or the file's keyframe rate when its
     /// keyframes are evenly spaced.
     fps: Option<f32>,
-    /// The file's triangles.
+    /// The file's triangles (welded).
     topology: Topology,
     /// Sample times, seconds.
     times: Vec<f64>,
+    import: GltfImport,
 }
 
 impl GltfHeader {
     /// Reads the file and decides the sample times: every keyframe of the `weights` channel, or,
     /// with `fps`, from its first to its last keyframe at that rate.
-    fn read(path: &Path, fps: Option<f32>) -> Result<Self> {
-        let scene = Animated::load(path)?;
-        let keys = &scene.weights.times;
+    fn read(path: &Path, fps: Option<f32>, options: &GltfOptions) -> Result<Self> {
+        let scene = Animated::load(path, options)?;
+        let keys = &scene.clip.weights.times;
         let (first, last) = (f64::from(keys[0]), f64::from(keys[keys.len() - 1]));
         let (times, fps): (Vec<f64>, _) = match fps {
             Some(fps) => {
@@ -99,16 +209,24 @@ impl GltfHeader {
                 even_rate(keys),
             ),
         };
+        let vertices = scene.mesh.base.len() / 3;
         Ok(Self {
             path: path.to_path_buf(),
+            options: options.clone(),
             frames: times.len(),
-            vertices: scene.base.len() / 3,
             fps,
             topology: Topology {
-                vertex_count: scene.base.len() / 3,
-                faces: scene.triangles.iter().map(|t| t.to_vec()).collect(),
+                vertex_count: vertices,
+                faces: scene.mesh.triangles.iter().map(|t| t.to_vec()).collect(),
             },
             times,
+            import: GltfImport {
+                animations: scene.clip.used.clone(),
+                file_vertices: scene.weld.file_vertices(),
+                vertices,
+                welded: options.weld,
+                weld: scene.weld,
+            },
         })
     }
 }
@@ -119,7 +237,7 @@ impl SequenceFile for GltfHeader {
     }
 
     fn vertex_count(&self) -> usize {
-        self.vertices
+        self.import.vertices
     }
 
     fn fps(&self) -> Option<f32> {
@@ -130,32 +248,36 @@ impl SequenceFile for GltfHeader {
         Some(&self.topology)
     }
 
+    fn gltf_import(&self) -> Option<&GltfImport> {
+        Some(&self.import)
+    }
+
     /// Samples every frame into `out` (frames x 3V, world coordinates). Reads the file again:
     /// the header keeps only the sample times and the topology, not the buffers.
     fn read_into(&self, out: &mut [f32], _scratch: &mut Vec<u8>) -> Result<()> {
-        let scene = Animated::load(&self.path)?;
-        let v3 = scene.base.len();
-        if v3 != 3 * self.vertices || out.len() != self.times.len() * v3 {
+        let Animated { mesh, weld, clip } = Animated::load(&self.path, &self.options)?;
+        let v3 = mesh.base.len();
+        if weld != self.import.weld || out.len() != self.times.len() * v3 {
             return Err(Error::format(
                 &self.path,
                 "the file changed while the dataset was being read",
             ));
         }
-        let mut weights = vec![0.0_f32; scene.targets.len()];
+        let mut weights = vec![0.0_f32; mesh.targets.len()];
         let mut local = vec![0.0_f64; v3];
         for (frame, (&t, dest)) in self.times.iter().zip(out.chunks_exact_mut(v3)).enumerate() {
-            scene.weights.sample(t, &mut weights);
-            for (l, &p) in local.iter_mut().zip(&scene.base) {
+            clip.weights.sample(t, &mut weights);
+            for (l, &p) in local.iter_mut().zip(&mesh.base) {
                 *l = f64::from(p);
             }
-            for (target, &w) in scene.targets.iter().zip(&weights) {
+            for (target, &w) in mesh.targets.iter().zip(&weights) {
                 if w != 0.0 {
                     for (l, &d) in local.iter_mut().zip(target) {
                         *l += f64::from(w) * f64::from(d);
                     }
                 }
             }
-            let m = scene.world_from_mesh(t);
+            let m = clip.world_from_mesh(t);
             for (v, (o, p)) in dest
                 .chunks_exact_mut(3)
                 .zip(local.chunks_exact(3))
@@ -197,76 +319,51 @@ fn even_rate(times: &[f32]) -> Option<f32> {
 
 /// The parts of a glTF file a sequence is made of.
 struct Animated {
-    /// Base positions, 3V (the mesh node's frame).
-    base: Vec<f32>,
-    /// Target displacements, 3V each.
-    targets: Vec<Vec<f32>>,
-    triangles: Vec<[u32; 3]>,
-    weights: Track,
-    /// Local transforms from the scene root down to the mesh node.
-    chain: Vec<Local>,
+    mesh: MeshData,
+    weld: Weld,
+    clip: Clip,
 }
 
 impl Animated {
-    fn world_from_mesh(&self, t: f64) -> Matrix4<f64> {
-        self.chain
-            .iter()
-            .fold(Matrix4::identity(), |m, local| m * local.at(t))
-    }
-
-    fn load(path: &Path) -> Result<Self> {
+    fn load(path: &Path, options: &GltfOptions) -> Result<Self> {
         let bad = |m: String| Error::format(path, m);
         let (doc, buffers) = parse(path)?;
         let buffers: Vec<&[u8]> = buffers.iter().map(|b| &b.0[..]).collect();
 
         let node = pick_mesh_node(&doc).map_err(bad)?;
-        let animation = doc
-            .animations()
-            .find(|a| {
-                a.channels().any(|c| {
-                    c.target().node().index() == node.index()
-                        && c.target().property() == Property::MorphTargetWeights
-                })
-            })
-            .ok_or_else(|| {
-                bad(format!(
-                    "{} has morph targets but no animation of their weights",
-                    describe(&node)
-                ))
-            })?;
+        let mesh = node
+            .mesh()
+            .ok_or_else(|| bad("internal: the chosen node has no mesh".into()))?;
+        let targets = mesh
+            .primitives()
+            .next()
+            .map_or(0, |p| p.morph_targets().len());
+        let clip = read_clip(&doc, &node, targets, &options.animations, &buffers).map_err(bad)?;
         if node.skin().is_some() {
             return Err(bad(format!(
                 "{} is skinned; facegen reads morph targets and node transforms, not skeletons",
                 describe(&node)
             )));
         }
-        let mesh = node
-            .mesh()
-            .ok_or_else(|| bad("internal: the chosen node has no mesh".into()))?;
-        let (base, targets, triangles) = read_mesh(&mesh, &buffers).map_err(bad)?;
-
-        let channel = animation
-            .channels()
-            .find(|c| {
-                c.target().node().index() == node.index()
-                    && c.target().property() == Property::MorphTargetWeights
-            })
-            .ok_or_else(|| bad("internal: the weights channel vanished".into()))?;
-        let weights = read_track(&channel, targets.len(), &buffers).map_err(bad)?;
-
-        let chain = node_chain(&doc, &animation, node.index(), &buffers).map_err(bad)?;
-        Ok(Self {
-            base,
-            targets,
-            triangles,
-            weights,
-            chain,
-        })
+        let mut mesh = read_mesh(&mesh, &buffers, quantized(&doc)).map_err(bad)?;
+        let weld = if options.weld {
+            mesh.weld()
+        } else {
+            mesh.unwelded()
+        };
+        Ok(Self { mesh, weld, clip })
     }
 }
 
+const QUANTIZATION: &str = "KHR_mesh_quantization";
+
+/// Whether the file uses `KHR_mesh_quantization` (integer positions and displacements).
+fn quantized(doc: &gltf::Document) -> bool {
+    doc.extensions_used().any(|e| e == QUANTIZATION)
+}
+
 /// The file's document (validated) and buffers.
-fn parse(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>)> {
+pub(super) fn parse(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>)> {
     let bad = |m: String| Error::format(path, m);
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let (json_bytes, blob) = if bytes.starts_with(b"glTF") {
@@ -288,6 +385,7 @@ fn parse(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>)> {
     };
     let root = gltf::json::Root::from_slice(&json_bytes)
         .map_err(|e| bad(format!("not a readable glTF file: {e}")))?;
+    let required = root.extensions_required.len();
     // The gltf crate's validation indexes POSITION accessors unchecked.
     for (m, mesh) in root.meshes.iter().enumerate() {
         for (p, primitive) in mesh.primitives.iter().enumerate() {
@@ -303,6 +401,16 @@ fn parse(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>)> {
         }
     }
     check_channels(&root).map_err(bad)?;
+    // The gltf crate (1.4.1) does not know KHR_mesh_quantization and refuses a file that requires
+    // it; facegen decodes its integer accessors itself (accessors.rs), so it is taken off the
+    // list the crate checks and kept in `extensionsUsed`, where `quantized` finds it.
+    let mut root = root;
+    root.extensions_required.retain(|e| e != QUANTIZATION);
+    if !root.extensions_used.iter().any(|e| e == QUANTIZATION)
+        && root.extensions_required.len() < required
+    {
+        root.extensions_used.push(QUANTIZATION.to_owned());
+    }
     let doc =
         gltf::Document::from_json(root).map_err(|e| bad(format!("not a valid glTF file: {e}")))?;
     let base_dir = path.parent().unwrap_or(Path::new("."));
@@ -333,224 +441,6 @@ fn check_channels(root: &gltf::json::Root) -> Result<(), String> {
         }
     }
     Ok(())
-}
-
-/// The local transforms from the root down to node `node`, animated by `animation`.
-fn node_chain(
-    doc: &gltf::Document,
-    animation: &gltf::Animation,
-    node: usize,
-    buffers: &[&[u8]],
-) -> Result<Vec<Local>, String> {
-    let mut chain = Vec::new();
-    for n in ancestors(doc, node)? {
-        let Some(n) = doc.nodes().nth(n) else {
-            continue;
-        };
-        let tracks = [Property::Translation, Property::Rotation, Property::Scale].map(|property| {
-            animation.channels().find(|c| {
-                c.target().node().index() == n.index() && c.target().property() == property
-            })
-        });
-        let local = match n.transform() {
-            gltf::scene::Transform::Matrix { matrix } => {
-                if tracks.iter().any(Option::is_some) {
-                    return Err(format!(
-                        "{} has a matrix and is also animated, which glTF forbids",
-                        describe(&n)
-                    ));
-                }
-                Local::Matrix(Matrix4::from_fn(|r, c| f64::from(matrix[c][r])))
-            }
-            gltf::scene::Transform::Decomposed {
-                translation,
-                rotation,
-                scale,
-            } => {
-                let dims = [3, 4, 3];
-                let mut read = [None, None, None];
-                for (slot, (channel, dim)) in read.iter_mut().zip(tracks.iter().zip(dims)) {
-                    if let Some(c) = channel {
-                        *slot = Some(read_track(c, dim, buffers)?);
-                    }
-                }
-                Local::Trs {
-                    translation,
-                    rotation,
-                    scale,
-                    tracks: read,
-                }
-            }
-        };
-        chain.push(local);
-    }
-    Ok(chain)
-}
-
-/// `node 3 'face'`.
-fn describe(node: &gltf::Node) -> String {
-    match node.name() {
-        Some(name) => format!("node {} '{name}'", node.index()),
-        None => format!("node {}", node.index()),
-    }
-}
-
-/// The node whose mesh has morph targets; when several have, the one whose weights are animated.
-fn pick_mesh_node(doc: &gltf::Document) -> Result<gltf::Node<'_>, String> {
-    let morphs = |n: &gltf::Node| {
-        n.mesh()
-            .is_some_and(|m| m.primitives().any(|p| p.morph_targets().len() > 0))
-    };
-    let candidates: Vec<gltf::Node> = doc.nodes().filter(morphs).collect();
-    let animated = |n: &gltf::Node| {
-        doc.animations().any(|a| {
-            a.channels().any(|c| {
-                c.target().node().index() == n.index()
-                    && c.target().property() == Property::MorphTargetWeights
-            })
-        })
-    };
-    match candidates.len() {
-        0 => {
-            let meshes = doc.nodes().filter(|n| n.mesh().is_some()).count();
-            Err(format!(
-                "no mesh with morph targets ({meshes} mesh node(s) without): a glTF sequence is a mesh whose morph-target weights are animated"
-            ))
-        }
-        1 => Ok(candidates
-            .into_iter()
-            .next()
-            .ok_or("internal: no candidate")?),
-        _ => {
-            let live: Vec<gltf::Node> =
-                candidates.iter().filter(|n| animated(n)).cloned().collect();
-            if live.len() == 1 {
-                return Ok(live.into_iter().next().ok_or("internal: no candidate")?);
-            }
-            let names: Vec<String> = (if live.is_empty() { &candidates } else { &live })
-                .iter()
-                .map(describe)
-                .collect();
-            Err(format!(
-                "{} meshes with morph targets ({}); facegen reads one face mesh per file",
-                names.len(),
-                names.join(", ")
-            ))
-        }
-    }
-}
-
-/// Node indices from the root down to `node`.
-fn ancestors(doc: &gltf::Document, node: usize) -> Result<Vec<usize>, String> {
-    let count = doc.nodes().len();
-    let mut parent = vec![None; count];
-    for n in doc.nodes() {
-        for c in n.children() {
-            if let Some(other) = parent[c.index()].replace(n.index()) {
-                return Err(format!(
-                    "node {} has two parents ({other} and {}), which glTF forbids",
-                    c.index(),
-                    n.index()
-                ));
-            }
-        }
-    }
-    let mut chain = vec![node];
-    while let Some(p) = parent[chain[chain.len() - 1]] {
-        if chain.len() > count {
-            return Err("the node hierarchy has a cycle".into());
-        }
-        chain.push(p);
-    }
-    chain.reverse();
-    Ok(chain)
-}
-
-type MeshData = (Vec<f32>, Vec<Vec<f32>>, Vec<[u32; 3]>);
-
-/// Base positions, target displacements and triangles of all primitives, concatenated.
-fn read_mesh(mesh: &gltf::Mesh, buffers: &[&[u8]]) -> Result<MeshData, String> {
-    let name = mesh.name().map_or_else(
-        || format!("mesh {}", mesh.index()),
-        |n| format!("mesh '{n}'"),
-    );
-    let mut base: Vec<f32> = Vec::new();
-    let mut targets: Vec<Vec<f32>> = Vec::new();
-    let mut triangles = Vec::new();
-    for (p, primitive) in mesh.primitives().enumerate() {
-        let what = format!("{name} primitive {p}");
-        if primitive.mode() != gltf::mesh::Mode::Triangles {
-            return Err(format!(
-                "{what}: mode {:?}; facegen reads triangle meshes",
-                primitive.mode()
-            ));
-        }
-        let positions = primitive
-            .get(&gltf::Semantic::Positions)
-            .ok_or_else(|| format!("{what} has no POSITION"))?;
-        let positions = read_vec3(&positions, buffers, &format!("{what} POSITION"))?;
-        let count = positions.len() / 3;
-        let offset = base.len() / 3;
-        let morph: Vec<_> = primitive.morph_targets().collect();
-        if p == 0 {
-            targets = vec![Vec::new(); morph.len()];
-        } else if morph.len() != targets.len() {
-            return Err(format!(
-                "{what} has {} morph targets, primitive 0 has {}; glTF requires the same number",
-                morph.len(),
-                targets.len()
-            ));
-        }
-        for (i, (target, out)) in morph.iter().zip(&mut targets).enumerate() {
-            match target.positions() {
-                Some(a) => {
-                    let d = read_vec3(&a, buffers, &format!("{what} target {i} POSITION"))?;
-                    if d.len() != positions.len() {
-                        return Err(format!(
-                            "{what} target {i}: {} displacements for {count} vertices",
-                            d.len() / 3
-                        ));
-                    }
-                    out.extend_from_slice(&d);
-                }
-                None => out.resize(out.len() + positions.len(), 0.0),
-            }
-        }
-        let indices: Vec<u32> = match primitive.indices() {
-            Some(a) => {
-                if !matches!(a.dimensions(), Dimensions::Scalar)
-                    || !matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32)
-                {
-                    return Err(format!("{what}: indices must be unsigned integer scalars"));
-                }
-                let values =
-                    read_components(&a, buffers).map_err(|e| format!("{what} indices: {e}"))?;
-                values.iter().map(|&i| i as u32).collect()
-            }
-            None => (0..count as u32).collect(),
-        };
-        if !indices.len().is_multiple_of(3) {
-            return Err(format!(
-                "{what}: {} indices do not form triangles",
-                indices.len()
-            ));
-        }
-        if let Some(&bad) = indices.iter().find(|&&i| i as usize >= count) {
-            return Err(format!(
-                "{what}: index {bad} refers beyond its {count} vertices"
-            ));
-        }
-        triangles.extend(
-            indices
-                .chunks_exact(3)
-                .map(|t| [t[0], t[1], t[2]].map(|i| i + offset as u32)),
-        );
-        base.extend_from_slice(&positions);
-    }
-    if base.is_empty() {
-        return Err(format!("{name} has no vertices"));
-    }
-    Ok((base, targets, triangles))
 }
 
 #[cfg(test)]
@@ -707,7 +597,7 @@ mod tests {
         let (_, frames) = read_sequence(&seq.join("triangle.gltf")).unwrap();
         assert_eq!(frames.count, 3);
         assert_eq!(
-            GltfHeader::read(&seq.join("triangle.gltf"), None)
+            GltfHeader::read(&seq.join("triangle.gltf"), None, &GltfOptions::default())
                 .unwrap()
                 .fps,
             Some(1.0)
@@ -856,5 +746,178 @@ mod tests {
                 "expected '{expected}', got: {e}"
             );
         }
+    }
+
+    /// [`triangle`] with its head motion moved to a second animation, as Blender writes one
+    /// animation per object: `face` (weights) and `head` (translation).
+    fn split_clips(path: &Path, edit: impl Fn(&mut serde_json::Value)) {
+        let mut doc: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let both = doc["animations"][0].clone();
+        doc["animations"] = json!([
+            { "name": "face", "samplers": [both["samplers"][0]], "channels": [both["channels"][0]] },
+            { "name": "head", "samplers": [both["samplers"][1]],
+              "channels": [{ "sampler": 0, "target": both["channels"][1]["target"] }] }
+        ]);
+        edit(&mut doc);
+        std::fs::write(path, serde_json::to_vec(&doc).unwrap()).unwrap();
+    }
+
+    #[test]
+    fn head_motion_in_another_animation_over_the_same_time_range_is_applied() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = triangle(dir.path(), "LINEAR");
+        let (_, together) = read_sequence(&path).unwrap();
+        split_clips(&path, |_| {});
+        let (_, split) = read_sequence(&path).unwrap();
+        assert_eq!(together, split);
+        let header = GltfHeader::read(&path, None, &GltfOptions::default()).unwrap();
+        assert_eq!(header.import.animations, ["'face'", "'head'"]);
+        assert_eq!(
+            header.import.describe(),
+            "animations 'face' (weights) + 'head'; 3 vertices, none to weld"
+        );
+        // Naming the weights' clip still finds its head motion.
+        let named = GltfOptions {
+            animations: vec!["face".into()],
+            ..GltfOptions::default()
+        };
+        let header = GltfHeader::read(&path, None, &named).unwrap();
+        assert_eq!(header.import.animations, ["'face'", "'head'"]);
+    }
+
+    #[test]
+    fn node_motion_that_does_not_match_the_weights_is_an_error_that_says_so() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = triangle(dir.path(), "LINEAR");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let read = |names: &[&str]| {
+            let options = GltfOptions {
+                animations: names.iter().map(|&n| n.to_owned()).collect(),
+                ..GltfOptions::default()
+            };
+            GltfHeader::read(&path, None, &options)
+                .map(|h| h.import.animations)
+                .map_err(|e| e.to_string())
+        };
+        // The head clip runs 0-4 s (its time accessor's second key moved), the weights 0-2 s.
+        split_clips(&path, |d| {
+            d["bufferViews"][5]["byteOffset"] = d["bufferViews"][3]["byteOffset"].clone();
+            d["accessors"][5]["max"] = json!([1.0]);
+        });
+        // Accessor 5 now holds the weights' first two times (0, 1): inside the range, fine.
+        assert_eq!(read(&[]).unwrap(), ["'face'", "'head'"]);
+        std::fs::write(&path, &text).unwrap();
+        split_clips(&path, |d| {
+            // A head clip of its own length: keys 0..2 of the weights' times scaled by 2.
+            d["accessors"].as_array_mut().unwrap().push(json!({
+                "bufferView": 3, "componentType": 5126, "count": 2, "type": "SCALAR",
+                "byteOffset": 4, "min": [1.0], "max": [2.0]
+            }));
+            d["animations"][1]["samplers"][0]["input"] = json!(7);
+            d["animations"][0]["samplers"][0]["input"] = json!(3);
+            // The weights run 0-2 s; make them run 0-1 s by keeping two keys.
+            d["accessors"][3]["count"] = json!(2);
+            d["accessors"][3]["max"] = json!([1.0]);
+            d["accessors"][4]["count"] = json!(4);
+        });
+        let e = read(&[]).unwrap_err();
+        assert!(
+            e.contains("triangle.gltf")
+                && e.contains(
+                    "node 0 'head' translation cannot be matched to the weights' time range"
+                )
+                && e.contains("'head' runs 1.000-2.000 s")
+                && e.contains("run 0.000-1.000 s"),
+            "{e}"
+        );
+        for names in [&["face", "head"][..], &["face"]] {
+            let e = read(names).unwrap_err();
+            assert!(e.contains("cannot be matched"), "{e}");
+        }
+        let e = read(&["tail"]).unwrap_err();
+        assert!(
+            e.contains("no animation named 'tail' (the file's animations: 'face', 'head')"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn two_clips_are_an_error_unless_one_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = triangle(dir.path(), "LINEAR");
+        split_clips(&path, |d| {
+            let mut other = d["animations"][0].clone();
+            other["name"] = json!("frown");
+            d["animations"].as_array_mut().unwrap().push(other);
+            let mut head = d["animations"][1].clone();
+            head["name"] = json!("frown_head");
+            d["animations"].as_array_mut().unwrap().push(head);
+        });
+        let read = |names: &[&str]| {
+            let options = GltfOptions {
+                animations: names.iter().map(|&n| n.to_owned()).collect(),
+                ..GltfOptions::default()
+            };
+            GltfHeader::read(&path, None, &options)
+                .map(|h| h.import.animations)
+                .map_err(|e| e.to_string())
+        };
+        let e = read(&[]).unwrap_err();
+        assert!(
+            e.contains("2 animations animate the weights of node 1 'face' ('face', 'frown')")
+                && e.contains("--animation"),
+            "{e}"
+        );
+        // Naming the weights' clip alone leaves two head clips over its range; with its head
+        // clip named too, both.
+        let e = read(&["face"]).unwrap_err();
+        assert!(
+            e.contains("node 0 'head' translation is animated by 'head' and 'frown_head'"),
+            "{e}"
+        );
+        assert_eq!(read(&["face", "head"]).unwrap(), ["'face'", "'head'"]);
+        // Both head clips over the range: ambiguous.
+        let e = read(&["face", "head", "frown_head"]).unwrap_err();
+        assert!(
+            e.contains("node 0 'head' translation is animated by 'head' and 'frown_head'"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_take_that_welds_differently_is_an_error_naming_it() {
+        let import = |map: Vec<u32>| {
+            let vertices = map.iter().max().map_or(0, |&m| m as usize + 1);
+            GltfImport {
+                animations: vec!["'face'".into()],
+                file_vertices: map.len(),
+                vertices,
+                welded: true,
+                weld: Weld {
+                    map,
+                    vertices,
+                    dropped_triangles: 0,
+                },
+            }
+        };
+        let (a, b) = (Path::new("p/smile.glb"), Path::new("q/smile.glb"));
+        let first = import(vec![0, 1, 0, 2]);
+        assert!(check_same_mesh([(a, &first), (b, &import(vec![0, 1, 0, 2]))]).is_ok());
+        let e = check_same_mesh([(a, &first), (b, &import(vec![0, 1, 2, 3]))])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("q/smile.glb")
+                && e.contains("welds its 4 vertices into 4, p/smile.glb its 4 into 3"),
+            "{e}"
+        );
+        let e = check_same_mesh([(a, &first), (b, &import(vec![0, 1, 2, 0]))])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("welds its vertices differently from p/smile.glb: file vertex 2"),
+            "{e}"
+        );
     }
 }
