@@ -5,7 +5,8 @@
 //! - [`Rig::read`] reads a rig: a folder with `neutral.obj` (or `neutral.ply`) and one mesh per
 //!   shape named by its file stem; ICT-FaceKit's layout (`neutral.obj`, `expressions.npy` of
 //!   deltas and `expressions.txt` of names); or a `.glb` / `.gltf` whose mesh has named morph
-//!   targets.
+//!   targets (`mesh.extras.targetNames`; the base mesh in its node's own frame, welded as takes
+//!   are).
 //! - [`Placement`]: the rig's neutral need not sit in the model's frame or units. It is moved
 //!   rigidly (Kabsch) onto the model's mean neutral, and scaled by a power of ten where its size
 //!   says its units differ; the residual of that alignment is reported.
@@ -58,13 +59,33 @@ impl Rig {
             } else {
                 Self::read_shapes(path)
             }
+        } else if path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("glb") || e.eq_ignore_ascii_case("gltf"))
+        {
+            Self::read_gltf(path)
         } else {
             Err(Error::format(
                 path,
                 "a rig is a folder (neutral.obj and one obj or ply per shape, or ICT-FaceKit's \
-                 neutral.obj + expressions.npy + expressions.txt)",
+                 neutral.obj + expressions.npy + expressions.txt) or a .glb / .gltf with named \
+                 morph targets",
             ))
         }
+    }
+
+    /// The mesh with morph targets of a glTF file: its base as the neutral, its targets (named
+    /// by `targetNames`) as the shapes, welded as a take is.
+    fn read_gltf(path: &Path) -> Result<Self> {
+        let mesh = crate::read::gltf_morph_mesh(path)?;
+        let vertex_count = mesh.positions.len() / 3;
+        let topology = Topology {
+            vertex_count,
+            faces: mesh.triangles.iter().map(|t| t.to_vec()).collect(),
+        };
+        let deltas = mesh.targets.concat();
+        Self::new(path, mesh.names, mesh.positions, deltas, topology)
     }
 
     /// Number of shapes.

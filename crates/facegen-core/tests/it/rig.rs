@@ -302,3 +302,54 @@ fn ict_rig_weights_of_every_training_cell_match_the_truth() {
     assert!(mean <= 0.03, "mean |w - w_true| {mean}");
     assert!(worst <= 0.1, "{name}: {worst}");
 }
+
+/// A rig's glb (`write_rig`) read back as a rig: the same names, neutral and shapes (the demo
+/// model states no units, so nothing is rescaled), and the weights it plays.
+#[test]
+fn a_rigs_glb_reads_back_as_the_same_rig() {
+    use facegen_core::export::{RigExportOptions, write_rig};
+    use facegen_core::rig::arkit::ArkitMap;
+
+    let model = facegen_demo::trained();
+    let faces = four_cells(model);
+    let shapes: Vec<(&Face, f64)> = faces.iter().map(|f| (f, 0.5)).collect();
+    let rig = rig_of_frames(model, &shapes, UnitQuaternion::identity());
+    let arkit = ArkitMap::new(&rig.names, &std::collections::BTreeMap::new()).unwrap();
+    let driver = RigDriver::new(rig.clone(), model, RigOptions::default()).unwrap();
+    let request = facegen_core::Synthesis {
+        from: Mix::cell(model, 1, 1),
+        to: None,
+        frames: 9,
+        timing: None,
+        head_motion: true,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("rig.glb");
+    let options = RigExportOptions {
+        format: None,
+        fps: 30.0,
+        normals: true,
+    };
+    let summary = write_rig(&path, model, &request, &driver, &arkit, &options).unwrap();
+    println!("{summary}");
+    let back = Rig::read(&path).unwrap();
+    assert_eq!(back.names, rig.names);
+    assert_eq!(back.vertex_count(), rig.vertex_count());
+    let worst = |a: &[f32], b: &[f32]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max)
+    };
+    assert!(worst(&back.neutral, &rig.neutral) < 1e-5);
+    assert!(worst(&back.deltas, &rig.deltas) < 1e-5);
+    // Frame 4 of 9 is the cell's middle frame: shape 1 alone.
+    let (_, frames) = facegen_core::read::read_sequence(&path).unwrap();
+    assert_eq!(frames.count, 9);
+    let track = driver.fit_face(&model.face_of(&request), 9, true);
+    let w = track.weights_at(4);
+    assert!(
+        (w[1] - 1.0).abs() < 2e-3 && w[0] < 2e-3 && w[2] < 2e-3,
+        "{w:?}"
+    );
+}

@@ -273,7 +273,6 @@ pub struct MorphMesh {
 
 /// Reads the face mesh of a glTF file (the node whose mesh has morph targets, chosen as for a
 /// take) with its morph targets and their names, welded; no animation is needed.
-#[allow(dead_code, reason = "rig input (issue 11); the rig module calls it")]
 pub(crate) fn read_morph_mesh(path: &Path) -> Result<MorphMesh> {
     let bad = |m: String| Error::format(path, m);
     let (doc, buffers) = super::parse(path)?;
