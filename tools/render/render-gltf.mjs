@@ -132,9 +132,14 @@ try {
   const extras = gltf.parser.json.asset.extras?.facegen;
   const weights = (named) => Object.entries(named).filter(([, w]) => w > 0).map(([n, w]) => w === 1 ? n : n + " " + w.toFixed(2)).join(" + ");
   const describe = (mix) => "style " + weights(mix.style) + ", geometry " + weights(mix.geometry) + ", " + weights(mix.expression);
-  document.getElementById("title").textContent = (extras
+  const rigged = () => {
+    let mesh = null;
+    gltf.scene.traverse((o) => { if (o.isMesh) mesh = o; });
+    return "rig " + extras.rig.split("/").pop() + ", " + Object.keys(mesh.morphTargetDictionary ?? {}).length + " named shapes";
+  };
+  document.getElementById("title").textContent = (extras?.from
     ? describe(extras.from) + (extras.to ? "  \\u2192  " + describe(extras.to) : "")
-    : "") + "   (" + clip.duration.toFixed(2) + " s, played by three.js r" + THREE.REVISION + ")";
+    : extras?.rig ? rigged() : "") + "   (" + clip.duration.toFixed(2) + " s, played by three.js r" + THREE.REVISION + ")";
   renderer.setScissorTest(true);
   const captions = document.getElementById("captions");
   for (let i = 0; i < frames; i++) {

@@ -5,21 +5,20 @@
 //!
 //! # The file
 //!
-//! - One mesh, one primitive: `POSITION` (the base), `NORMAL` (unit normals of the first frame's
-//!   shape: normals are not linear in the weights, so targets carry `POSITION` only and
-//!   shading keeps the neutral face's normals), `indices` (the model's polygons, fan-triangulated),
-//!   one morph target per column above, named in `mesh.extras.targetNames` (`rbf07`,
-//!   `lambda*cos`, `lambda²`, ...), initial `mesh.weights` = frame 0.
+//! - One mesh, one primitive: `POSITION` (the base), `NORMAL` ([`MorphAnimation::normals`]),
+//!   `indices` (the model's polygons, fan-triangulated), one morph target per column above, named
+//!   in `mesh.extras.targetNames` (`rbf07`, `lambda*cos`, `lambda²`, ...), each with `NORMAL`
+//!   deltas where the animation has them ([`super::shading`]), initial `mesh.weights` = frame 0.
 //! - Two nodes: `head` (translation `c + r_t`, rotation `R_t`) above `face` (the mesh,
 //!   translation `-c`), so `world = R_t (x - c) + c + r_t`: the model's head pose about its pivot
 //!   `c` ([`crate::head`]). Without head motion `head` stays at translation `c`: the identity.
 //! - One animation, keyframe times `t / fps` seconds, LINEAR: a `weights` channel on `face` and,
 //!   with head motion, `translation` and `rotation` channels on `head` (rotation LINEAR is slerp;
 //!   quaternions are kept on one hemisphere).
-//! - Units are the training data's (the ICT data: centimetres, y up, as glTF) unless the export
-//!   converts them ([`crate::export::ExportOptions::units`]). glTF's unit is the metre, so a
-//!   viewer shows a centimetre model 100 times too large; converting to metres gives true size.
-//!   `asset.extras.facegen.units` records the units written (`m`, `cm`, `mm`) where known.
+//! - Units are the animation's: [`crate::export::write`] writes metres (glTF's unit) where the
+//!   model knows its units ([`crate::export::ExportOptions::units`]).
+//!   `asset.extras.facegen.units` records the units written (`m`, `cm`, `mm`) where known, and
+//!   `source_units` the training data's.
 //! - `asset.extras.facegen`: persons, expressions, the weights used, frames, fps, kernel, pivot.
 //! - `.glb`: binary container. `.gltf`: JSON with the buffer embedded as a base64 data URI, so
 //!   either output is one self-contained file, written atomically.

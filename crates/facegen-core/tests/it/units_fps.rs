@@ -277,9 +277,10 @@ fn exports_in_other_units_scale_positions_by_the_exact_ratio() {
         assert_eq!(y, (f64::from(c) * 10.0) as f32);
     }
 
-    // glTF: every keyframe, head motion included, is the centimetre one times the ratio.
-    let (glb_cm, _) = export("cm.glb", None);
-    let (glb_m, said) = export("m.glb", Some(Units::Metres));
+    // glTF: in metres unless asked otherwise; every keyframe, head motion included, is the
+    // centimetre one times the ratio.
+    let (glb_cm, _) = export("cm.glb", Some(Units::Centimetres));
+    let (glb_m, said) = export("m.glb", None);
     assert!(said.to_string().contains("in m,"), "{said}");
     let (a, b) = (read(&glb_cm), read(&glb_m));
     let worst = a
@@ -292,6 +293,7 @@ fn exports_in_other_units_scale_positions_by_the_exact_ratio() {
     let glb = gltf::Glb::from_slice(&bytes).unwrap();
     let json: serde_json::Value = serde_json::from_slice(&glb.json).unwrap();
     assert_eq!(json["asset"]["extras"]["facegen"]["units"], "m");
+    assert_eq!(json["asset"]["extras"]["facegen"]["source_units"], "cm");
 
     // A model that does not know its units cannot convert them.
     let options = ExportOptions {
