@@ -261,8 +261,8 @@ const SPIKE_MOTION: f32 = 0.1;
 /// `v` at frame `t`, the temporal residual `e_t(v) = m_t(v) - (m_{t-1}(v) + m_{t+1}(v)) / 2`
 /// (at the ends, `m_t` minus its extrapolation from the two frames beside it) minus the mean residual of `v`'s mesh neighbours is at the noise
 /// level for motion, even for a fast blink (the eyelid moves together), and large for a vertex
-/// thrown off alone. A vertex whose score is far above the noise ([`SPIKE_FACTOR`] x the median,
-/// [`SPIKE_TAIL`] x the 99.9th percentile) and largest among its own frames `t-1, t, t+1` and
+/// thrown off alone. A vertex whose score is far above the noise (`SPIKE_FACTOR` x the median,
+/// `SPIKE_TAIL` x the 99.9th percentile) and largest among its own frames `t-1, t, t+1` and
 /// among its neighbours (a spike also raises the score of the frames and vertices beside it)
 /// gets its neighbours' residual in place of its own. Two passes: the second finds spikes that
 /// stood beside larger ones.

@@ -382,7 +382,7 @@ impl Model {
     }
 
     /// Parses a model file's bytes (errors carry an empty path; [`Model::load`] fills it in).
-    /// Every header field is checked first (see [`header`]), then every tensor's dtype and
+    /// Every header field is checked first (the `model::header` checks), then every tensor's dtype and
     /// exact shape against what the header implies.
     #[allow(clippy::too_many_lines)] // one linear walk over the file's tensors, checked as read
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {

@@ -54,7 +54,7 @@ mod scene;
 pub struct GltfOptions {
     /// Merge vertices whose base position and displacements are identical (default: on).
     pub weld: bool,
-    /// Read only these animations (empty: every animation; see [`scene`]).
+    /// Read only these animations (empty: every animation; see the module docs).
     pub animations: Vec<String>,
 }
 
