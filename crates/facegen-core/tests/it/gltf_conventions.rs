@@ -1,7 +1,8 @@
 //! glTF files from other tools, read as training takes: the small fixtures in `tests/data/gltf/`
 //! were written by Blender 3.4.1's glTF exporter (`tools/fixtures/blender_conventions.py`),
 //! three.js r187's `GLTFExporter` under Node and glTF Transform 4.5.1
-//! (`tools/fixtures/three_conventions.mjs`), and evaluated by the glTF rules by three.js r187's
+//! (`tools/fixtures/three_conventions.mjs`) and gltfpack 1.3.0
+//! (`tools/fixtures/gltfpack_conventions.sh`), and evaluated by the glTF rules by three.js r187's
 //! `GLTFLoader` + `AnimationMixer` (`tools/fixtures/evaluate.mjs`, every animation played
 //! together) into `<name>.expected.json`. Each test checks that the file holds its convention,
 //! then that facegen samples it at the same times to the same positions. CI needs neither
@@ -200,4 +201,44 @@ fn gltf_transform_sparse_targets_follow_the_gltf_rules() {
     let (dense, _) = read("three_shared_quantized.glb", 48, true);
     let (sparse, _) = read(name, 48, true);
     assert_eq!(dense, sparse);
+}
+
+#[test]
+fn gltfpack_normalized_integer_weights_and_rotations_follow_the_gltf_rules() {
+    // Blender's file repacked by gltfpack 1.3.0 (tools/fixtures/gltfpack_conventions.sh).
+    let name = "gltfpack_quantized.glb";
+    let doc = glb_json(&fixture(name));
+    assert_eq!(
+        doc["extensionsRequired"],
+        serde_json::json!(["KHR_mesh_quantization"])
+    );
+    let output = |path: &str| {
+        let (animation, channel) = doc["animations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find_map(|a| {
+                a["channels"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .find(|c| c["target"]["path"] == path)
+                    .map(|c| (a, c))
+            })
+            .unwrap();
+        let sampler = &animation["samplers"][channel["sampler"].as_u64().unwrap() as usize];
+        let accessor = &doc["accessors"][sampler["output"].as_u64().unwrap() as usize];
+        (
+            accessor["componentType"].as_u64(),
+            accessor["normalized"].as_bool(),
+        )
+    };
+    // Weights as normalized unsigned bytes, rotations as normalized shorts.
+    assert_eq!(output("weights"), (Some(5121), Some(true)));
+    assert_eq!(output("rotation"), (Some(5122), Some(true)));
+    let position = &doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
+        .as_u64()
+        .unwrap() as usize];
+    assert_eq!(position["componentType"].as_u64(), Some(5123));
+    assert!(worst_against_expected(name) < 1e-5);
 }
