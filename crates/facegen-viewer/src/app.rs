@@ -11,6 +11,7 @@ use crate::headless::Timing;
 use crate::state::{ViewOptions, ViewerState};
 use crate::ui::FrameStats;
 use crate::ui::panel::{ExportUi, panel_ui};
+use crate::ui::rig::RigUi;
 use crate::ui::viewport::{ViewerResources, viewport_ui};
 use crate::{Error, Result};
 
@@ -18,6 +19,7 @@ use crate::{Error, Result};
 pub struct ViewerApp {
     pub state: ViewerState,
     pub export: ExportUi,
+    pub rig: RigUi,
     /// Where the face was drawn in the last frame (points).
     pub viewport: Option<egui::Rect>,
     stats: FrameStats,
@@ -51,6 +53,7 @@ impl ViewerApp {
         Ok(Self {
             state: ViewerState::new(model, options),
             export: ExportUi::default(),
+            rig: RigUi::default(),
             viewport: None,
             stats: FrameStats::default(),
             last_frame: None,
@@ -83,6 +86,10 @@ impl ViewerApp {
                 .advance(dt.min(0.1), self.state.animation.duration_secs());
         }
         self.last_frame = Some(now);
+        if self.state.update_rig() {
+            // A fit runs (or waits its turn) on another thread: look again soon.
+            ui.ctx().request_repaint_after(Duration::from_millis(50));
+        }
 
         egui::Panel::left("controls")
             .default_size(320.0)
@@ -93,6 +100,7 @@ impl ViewerApp {
                         ui,
                         &mut self.state,
                         &mut self.export,
+                        &mut self.rig,
                         &self.stats,
                         &self.adapter,
                     );

@@ -15,7 +15,8 @@
 //! [`scene`] (camera, lights, and the [`scene::Frame`] the state describes and the renderer
 //! draws), [`gpu`] (device, buffers, pipelines, renderer), `shaders/*.wgsl`, [`ui`] (egui panel
 //! and 3D view), [`app`] (the window), [`headless`] (screenshots, benchmark, tests; same GPU
-//! code path as the window), [`export`] (the export button).
+//! code path as the window), [`export`] (the export button), [`rig`] (a blendshape rig driven
+//! by the face shown: its weight curves and exports).
 
 pub mod animation;
 pub mod app;
@@ -23,6 +24,7 @@ pub mod error;
 pub mod export;
 pub mod gpu;
 pub mod headless;
+pub mod rig;
 pub mod scene;
 pub mod state;
 pub mod ui;
@@ -30,4 +32,5 @@ pub mod ui;
 pub use app::{ViewerApp, run_window};
 pub use error::{Error, Result};
 pub use headless::{BenchReport, Headless, bench, parse_size, screenshot};
+pub use rig::{RigCurves, ViewerRig};
 pub use state::{ViewOptions, ViewerState};

@@ -8,6 +8,7 @@ use std::sync::Arc;
 use facegen_core::{Mix, Model};
 
 use crate::animation::{Animation, training_amplitudes};
+use crate::rig::{RigCurves, ViewerRig};
 use crate::scene::{BACKGROUND, Camera, Frame, Look};
 
 /// How the viewer starts (`facegen view` options; [`ViewOptions::new`] for the defaults).
@@ -32,6 +33,8 @@ pub struct ViewOptions {
     pub samples: Option<u32>,
     /// Camera magnification over the framing on open (1: the whole mesh in view).
     pub zoom: f32,
+    /// A blendshape rig to drive: the panel shows its weight curves and exports them.
+    pub rig: Option<ViewerRig>,
 }
 
 impl ViewOptions {
@@ -49,6 +52,7 @@ impl ViewOptions {
             wireframe: false,
             samples: None,
             zoom: 1.0,
+            rig: None,
         }
     }
 }
@@ -198,6 +202,8 @@ pub struct ViewerState {
     pub display: Display,
     pub camera: Camera,
     pub animation: Animation,
+    /// The rig driven by the face shown, and its fit ([`crate::rig`]).
+    pub rig: Option<RigCurves>,
     /// Why the sliders do not describe a mix (all weights zero), if they do not.
     pub mix_error: Option<String>,
     initial: ViewOptions,
@@ -222,6 +228,7 @@ impl ViewerState {
         );
         camera.zoom(1.0 / options.zoom.max(1e-3));
         camera.set_home();
+        let rig = options.rig.clone().map(|r| RigCurves::new(r, &animation));
         Self {
             controls: MixControls::new(&options.mix, options.to.as_ref()),
             playback: Playback {
@@ -238,6 +245,7 @@ impl ViewerState {
             },
             camera,
             animation,
+            rig,
             mix_error: None,
             initial: options,
             max_displacement,
@@ -266,6 +274,19 @@ impl ViewerState {
                 self.mix_error = Some(e.to_string());
                 false
             }
+        }
+    }
+
+    /// Keeps the rig's fit following the face shown ([`RigCurves::update`]); returns whether
+    /// it still waits for one. Called once a frame.
+    pub fn update_rig(&mut self) -> bool {
+        self.rig.as_mut().is_some_and(|r| r.update(&self.animation))
+    }
+
+    /// Blocks until the rig's fit is of the face shown (tests, pictures).
+    pub fn wait_for_rig(&mut self) {
+        if let Some(r) = &mut self.rig {
+            r.wait(&self.animation);
         }
     }
 

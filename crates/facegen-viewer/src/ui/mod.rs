@@ -1,7 +1,9 @@
-//! The egui side: the control panel ([`panel`]) and the 3D view ([`viewport`]). Functions that
+//! The egui side: the control panel ([`panel`], its rig section [`rig`]) and the 3D view
+//! ([`viewport`]). Functions that
 //! draw widgets end in `_ui`.
 
 pub mod panel;
+pub mod rig;
 pub mod viewport;
 
 /// Frame time as the panel shows it (exponential moving average of wall time between frames).

@@ -1,5 +1,6 @@
 //! The control panel: mix sliders (shown normalized), transition and geometry morph,
-//! playback, display options, export, and timings.
+//! playback, display options, the rig's weight curves ([`super::rig`], with `--rig`), export,
+//! and timings.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -8,11 +9,16 @@ use std::sync::mpsc::{Receiver, channel};
 use egui::{RichText, Slider, Ui};
 
 use super::FrameStats;
+use super::rig::{RigUi, rig_ui};
+use crate::export::Target;
 use crate::state::ViewerState;
 
-/// The export box: where to write, and the result of the last export.
+/// The export box: where to write, what, and the result of the last export.
 pub struct ExportUi {
     pub path: String,
+    /// With a rig: write the rig's weights (for glb / gltf: the rig's mesh animated) rather
+    /// than the model's mesh. A .csv or .json path is the rig's either way.
+    pub rig: bool,
     pub status: Option<String>,
     running: Option<Receiver<String>>,
 }
@@ -21,6 +27,7 @@ impl Default for ExportUi {
     fn default() -> Self {
         Self {
             path: "viewer-export".into(),
+            rig: false,
             status: None,
             running: None,
         }
@@ -32,6 +39,7 @@ pub fn panel_ui(
     ui: &mut Ui,
     state: &mut ViewerState,
     export: &mut ExportUi,
+    rig: &mut RigUi,
     stats: &FrameStats,
     adapter: &str,
 ) {
@@ -63,6 +71,12 @@ pub fn panel_ui(
         }
     });
     ui.separator();
+    if state.rig.is_some() {
+        egui::CollapsingHeader::new("Rig")
+            .default_open(true)
+            .show(ui, |ui| rig_ui(ui, state, rig));
+        ui.separator();
+    }
     export_ui(ui, state, export);
     ui.separator();
     egui::CollapsingHeader::new("Timings")
@@ -188,29 +202,56 @@ pub fn display_ui(ui: &mut Ui, state: &mut ViewerState) {
     }
 }
 
-/// Export of the current mix, as `facegen export` writes it (obj folder, .npy, .glb or .gltf).
+/// Export of the current mix, as `facegen export` writes it (obj folder, .npy, .glb or .gltf;
+/// with a rig, its weights as .csv, .json, or the rig animated as .glb / .gltf).
 pub fn export_ui(ui: &mut Ui, state: &ViewerState, export: &mut ExportUi) {
     ui.label(RichText::new("Export the current mix").strong());
+    let rig = state.rig.as_ref().map(|r| r.rig.clone());
+    let hint = if rig.is_some() {
+        "a folder (obj frames) or a file ending in .npy, .glb or .gltf; the rig's weights: .csv \
+         (Live Link Face), .json, or .glb / .gltf with \"the rig's weights\" chosen"
+    } else {
+        "a folder (obj frames) or a file ending in .npy, .glb or .gltf"
+    };
     ui.horizontal(|ui| {
         ui.text_edit_singleline(&mut export.path)
-            .on_hover_text("a folder (obj frames) or a file ending in .npy, .glb or .gltf");
+            .on_hover_text(hint);
     });
+    let path = PathBuf::from(export.path.trim());
+    if rig.is_some() {
+        if matches!(Target::of(&path, true, false), Ok(Target::Rig(_))) {
+            // .csv and .json hold a rig's weights only.
+            export.rig = true;
+        }
+        ui.horizontal(|ui| {
+            ui.radio_value(&mut export.rig, false, "the model's mesh");
+            ui.radio_value(&mut export.rig, true, "the rig's weights");
+        });
+    }
+    let target = Target::of(&path, rig.is_some(), export.rig);
+    let shapes = rig.as_ref().map_or(0, |r| r.driver.shape_count());
+    match &target {
+        Ok(t) => ui.label(RichText::new(format!("writes {}", t.describe(shapes))).weak()),
+        Err(e) => ui.colored_label(ui.visuals().error_fg_color, e.to_string()),
+    };
     if let Some(rx) = &export.running {
         if let Ok(message) = rx.try_recv() {
             export.status = Some(message);
             export.running = None;
         } else {
-            ui.ctx().request_repaint();
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(50));
         }
     }
-    let idle = export.running.is_none();
+    let idle = export.running.is_none() && target.is_ok();
     if ui.add_enabled(idle, egui::Button::new("Export")).clicked() {
         let (tx, rx) = channel();
         let model = Arc::clone(state.model());
         let request = state.animation.synthesis(state.display.head_motion);
-        let path = PathBuf::from(export.path.trim());
+        let chosen = export.rig;
         std::thread::spawn(move || {
-            let message = match crate::export::export(&model, &request, &path) {
+            let written = crate::export::export_to(&model, &request, rig.as_ref(), chosen, &path);
+            let message = match written {
                 Ok(summary) => summary,
                 Err(e) => format!("Error: {e}"),
             };

@@ -8,6 +8,7 @@ use facegen_viewer::gpu::context::GpuContext;
 
 /// A headless device, or `None` after [`facegen_testing::skip`] (which fails the test under
 /// `FACEGEN_REQUIRE_ALL`, as in CI).
+#[allow(dead_code)] // not every test binary uses every helper
 pub fn gpu() -> Option<GpuContext> {
     let ctx = facegen_testing::needs(
         GpuContext::headless()
@@ -38,4 +39,44 @@ pub fn relative_error(a: &[f32], b: &[f32]) -> f64 {
         .fold(0.0, f64::max)
         .max(f64::MIN_POSITIVE);
     diff / scale
+}
+
+/// A rig on the demo model's mesh: alice's neutral and three shapes, each the apex frame
+/// (τ = ½, no head motion) of one of her cells, named as ICT-FaceKit names them (so that the
+/// Live Link Face map finds their columns).
+#[allow(dead_code)] // not every test binary uses every helper
+pub fn demo_rig(model: &Model) -> facegen_viewer::ViewerRig {
+    use facegen_core::Mix;
+    use facegen_core::rig::arkit::ArkitMap;
+    use facegen_core::rig::{Rig, RigDriver, RigOptions};
+
+    let shapes = [
+        ("mouthSmile_L", "soft_affection"),
+        ("browInnerUp_L", "coy_flirtation"),
+        ("jawOpen", "devious_smirk"),
+    ];
+    let v3 = 3 * model.vertex_count();
+    let neutral = model.face(&Mix::cell(model, 0, 0)).neutral[..v3].to_vec();
+    let mut deltas = Vec::new();
+    for (_, expression) in shapes {
+        let e = model
+            .expressions()
+            .iter()
+            .position(|x| x == expression)
+            .unwrap();
+        let face = model.face(&Mix::cell(model, 0, e));
+        let mut apex = vec![0.0; v3];
+        face.positions_into(0.5, &mut apex);
+        deltas.extend(apex.iter().zip(&face.neutral[..v3]).map(|(a, n)| a - n));
+    }
+    let rig = Rig {
+        source: "demo-rig".into(),
+        names: shapes.iter().map(|(n, _)| (*n).to_owned()).collect(),
+        neutral,
+        deltas,
+        topology: model.topology().clone(),
+    };
+    let arkit = ArkitMap::new(&rig.names, &std::collections::BTreeMap::new()).unwrap();
+    let driver = RigDriver::new(rig, model, RigOptions::default()).unwrap();
+    facegen_viewer::ViewerRig::new(driver, arkit)
 }
