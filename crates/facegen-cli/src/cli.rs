@@ -81,12 +81,15 @@ count and rate. Positions are in the training data's units unless --units conver
 facegen view smiles.facegen --style alice=0.5,bruno=0.5 --expression soft_affection=0.75,devious_smirk=0.25\n  \
 facegen view smiles.facegen --style alice=1 --expression soft_affection=1 --to-style chen=1 --to-expression devious_smirk=1\n  \
 facegen view smiles.facegen --screenshot face.png --phase 0.4 --size 800x600 --colormap\n  \
-facegen view smiles.facegen --bench --frames 300 --size 1280x720\n\n\
+facegen view smiles.facegen --bench --frames 300 --size 1280x720\n  \
+facegen view smiles.facegen --rig ict-face/ --style alice=1 --expression soft_affection=1\n\n\
 Without --style / --expression the viewer opens on the first person performing the first expression type. \
 The --to- options make a transition within the cycle, as `facegen export` does (the panel shows it under \
 \"Transition\" and \"Geometry morph\"). In the window: drag to orbit, right/middle drag (or shift-drag) to pan, scroll to zoom, double-click to \
 reset the camera. --screenshot and --bench need no window or X server (a software Vulkan adapter such as \
-Mesa's lavapipe works). --phase is normalized time, 0 (neutral) to 1 (neutral again).")]
+Mesa's lavapipe works). --phase is normalized time, 0 (neutral) to 1 (neutral again). With --rig the panel's \
+\"Rig\" section shows the rig's weights fitted to the mix over one cycle (as `facegen export --rig` fits them), \
+and its export box writes them (.csv Live Link Face, .json, or the rig animated as .glb / .gltf).")]
     View(ViewArgs),
     /// Estimate the expression type and style of a new performance (Eq. 17).
     #[command(
@@ -275,24 +278,8 @@ pub struct ExportArgs {
     /// animated). Default: from the output's extension; anything else is a folder.
     #[arg(long, value_parser = output_format_parser())]
     pub format: Option<String>,
-    /// Drive this blendshape rig instead of writing the model's own mesh: a folder with
-    /// neutral.obj (or .ply) and one obj / ply per shape, or ICT-FaceKit's neutral.obj +
-    /// expressions.npy + expressions.txt. It must have the model's vertex count; it is aligned
-    /// (and scaled by a power of ten where its units differ) to the model's mean neutral.
-    #[arg(long, value_name = "RIG")]
-    pub rig: Option<PathBuf>,
-    /// With --rig and a csv output: a JSON object from rig shape names to ARKit names (or null)
-    /// overriding the default name map (ICT-FaceKit's names to ARKit's, see docs/rigs.md).
-    #[arg(long, value_name = "FILE", requires = "rig")]
-    pub rig_map: Option<PathBuf>,
-    /// With --rig: temporal smoothness of the fitted weights (0: each frame on its own; 1: a
-    /// change of 1 between frames costs as much as an average shape's whole motion).
-    #[arg(long, default_value_t = 0.0, requires = "rig")]
-    pub rig_smoothing: f64,
-    /// With --rig: sparsity of the fitted weights (an L1 cost per unit weight, in the same
-    /// scale as --rig-smoothing).
-    #[arg(long, default_value_t = 0.0, requires = "rig")]
-    pub rig_sparsity: f64,
+    #[command(flatten)]
+    pub rig: RigArgs,
     /// Frames per second of the output (frame t plays at t / fps seconds; glb / gltf keyframes
     /// are at those times). Default: the training rate of the mix's heaviest cell (30 when the
     /// data stated none). Another rate resamples the performance to the same length in seconds,
@@ -318,6 +305,31 @@ pub struct ExportArgs {
     /// glb or gltf).
     #[arg(short, long)]
     pub output: PathBuf,
+}
+
+/// A blendshape rig driven by the synthesis (`export --rig`, `view --rig`).
+#[derive(Debug, Args)]
+pub struct RigArgs {
+    /// Drive this blendshape rig (export: its weights instead of the model's own mesh; view:
+    /// its weight curves in the panel, and rig exports): a folder with neutral.obj (or .ply)
+    /// and one obj / ply per shape, ICT-FaceKit's neutral.obj + expressions.npy +
+    /// expressions.txt, or a .glb / .gltf with named morph targets. It must have the model's
+    /// vertex count; it is aligned (and scaled by a power of ten where its units differ) to the
+    /// model's mean neutral.
+    #[arg(id = "rig", long = "rig", value_name = "RIG")]
+    pub path: Option<PathBuf>,
+    /// With --rig, for csv outputs: a JSON object from rig shape names to ARKit names (or null)
+    /// overriding the default name map (ICT-FaceKit's names to ARKit's, see docs/rigs.md).
+    #[arg(long = "rig-map", value_name = "FILE", requires = "rig")]
+    pub map: Option<PathBuf>,
+    /// With --rig: temporal smoothness of the fitted weights (0: each frame on its own; 1: a
+    /// change of 1 between frames costs as much as an average shape's whole motion).
+    #[arg(long = "rig-smoothing", default_value_t = 0.0, requires = "rig")]
+    pub smoothing: f64,
+    /// With --rig: sparsity of the fitted weights (an L1 cost per unit weight, in the same
+    /// scale as --rig-smoothing).
+    #[arg(long = "rig-sparsity", default_value_t = 0.0, requires = "rig")]
+    pub sparsity: f64,
 }
 
 /// The mix shown or exported, and the one a transition reaches at the end of the cycle
@@ -540,6 +552,8 @@ pub struct ViewArgs {
     /// 1 on a software rasterizer).
     #[arg(long)]
     pub samples: Option<u32>,
+    #[command(flatten)]
+    pub rig: RigArgs,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

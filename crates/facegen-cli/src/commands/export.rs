@@ -2,17 +2,15 @@
 
 use anyhow::{Context, Result, bail};
 use facegen_core::export::{ExportOptions, Format, RigExportOptions, RigFormat, write_rig};
-use facegen_core::rig::arkit::{ArkitMap, read_user_map};
-use facegen_core::rig::{Rig, RigDriver, RigOptions};
 use facegen_core::synthesize::frames_for;
-use facegen_core::{Model, Synthesis, Units};
+use facegen_core::{Model, Synthesis};
 
 use crate::cli::ExportArgs;
 
 pub fn run(args: &ExportArgs) -> Result<()> {
     let model = super::load_model(&args.model)?;
     let (request, fps) = request(&model, args)?;
-    if let Some(rig) = &args.rig {
+    if let Some(rig) = &args.rig.path {
         return run_rig(args, rig, &model, &request, fps);
     }
     let format = match args.format.as_deref() {
@@ -58,32 +56,7 @@ fn run_rig(
             "--units does not apply to rig exports: glTF is written in metres where the units are known, json in the rig's units"
         );
     }
-    let rig = Rig::read(rig_path)
-        .with_context(|| format!("cannot read the rig {}", rig_path.display()))?;
-    let options = RigOptions {
-        smoothing: args.rig_smoothing,
-        sparsity: args.rig_sparsity,
-    };
-    let driver = RigDriver::new(rig, model, options)?;
-    let user = match &args.rig_map {
-        Some(path) => read_user_map(path)?,
-        None => std::collections::BTreeMap::default(),
-    };
-    let arkit = ArkitMap::new(&driver.rig.names, &user)?;
-    let p = &driver.placement;
-    let mm = |x: f64| match model.units() {
-        Some(u) => format!("{:.3} mm", x * u.factor_to(Units::Millimetres)),
-        None => format!("{x:.5} (data units)"),
-    };
-    println!(
-        "rig {}: {} shapes; placed on the model's mean neutral with scale {} (size ratio {:.3}), rotation {:.2} degrees, residual {} RMS",
-        rig_path.display(),
-        driver.shape_count(),
-        p.scale,
-        p.size_ratio,
-        p.rigid.rotation.angle().to_degrees(),
-        mm(p.residual_rms)
-    );
+    let (driver, arkit) = super::rig::load(rig_path, &args.rig, model)?;
     if format == RigFormat::Csv && !arkit.unmapped.is_empty() {
         println!(
             "{} rig shapes make no ARKit column (left out of the csv): {}",

@@ -8,6 +8,7 @@ mod eval;
 mod export;
 mod info;
 mod plot;
+mod rig;
 mod train;
 mod view;
 

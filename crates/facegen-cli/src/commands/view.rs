@@ -5,17 +5,22 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
 use facegen_core::Model;
-use facegen_viewer::ViewOptions;
 use facegen_viewer::headless::Timing;
+use facegen_viewer::{ViewOptions, ViewerRig};
 
 use crate::cli::ViewArgs;
 
 pub fn run(args: &ViewArgs) -> Result<()> {
     let model = Arc::new(super::load_model(&args.model)?);
     let offscreen = args.screenshot.is_some() || args.bench;
-    let options = options(&model, args, offscreen)?;
+    let mut options = options(&model, args, offscreen)?;
     if args.frames == Some(0) {
         bail!("--frames must be at least 1");
+    }
+    // A bad rig is an error before any window or device opens.
+    if let Some(path) = &args.rig.path {
+        let (driver, arkit) = super::rig::load(path, &args.rig, &model)?;
+        options.rig = Some(ViewerRig::new(driver, arkit));
     }
     if let Some(path) = &args.screenshot {
         let size = facegen_viewer::parse_size(&args.size)?;
