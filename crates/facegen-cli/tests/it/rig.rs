@@ -7,7 +7,7 @@ use crate::common::{demo, fails, json, ok, s};
 
 /// A rig on the demo model's mesh: `neutral.obj` and two shapes, each the middle frame (τ = ½)
 /// of a cell exported without head motion, named as ICT-FaceKit names them.
-fn demo_rig(dir: &Path) -> std::path::PathBuf {
+pub(crate) fn demo_rig(dir: &Path) -> std::path::PathBuf {
     let model = s(&demo().model);
     let rig = dir.join("rig");
     std::fs::create_dir(&rig).unwrap();

@@ -1,7 +1,9 @@
 //! `facegen view`, the real binary: offscreen screenshots and benchmark (these need a GPU
 //! adapter, lavapipe will do, and say SKIPPED without one), and bad input (no adapter needed).
 
-use crate::common::{demo, facegen, s};
+use std::path::Path;
+
+use crate::common::{demo, facegen, fails, s};
 
 /// Runs an offscreen command; `None` (after [`facegen_testing::skip`], a failure under
 /// `FACEGEN_REQUIRE_ALL`) when there is no adapter.
@@ -205,5 +207,62 @@ fn bad_options_are_clear_errors_and_write_nothing() {
     assert!(
         !out.status.success() && stderr.contains("missing.facegen"),
         "{stderr}"
+    );
+}
+
+/// Owned arguments as the `&str`s the helpers take.
+fn args(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}
+
+#[test]
+fn view_reads_and_places_a_rig_before_it_opens() {
+    let model = &demo().model;
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("never.png");
+    let view = |rig: &Path, extra: &[&str]| {
+        let mut args = vec!["view", s(model), "--rig", s(rig), "--screenshot", s(&png)];
+        args.extend_from_slice(extra);
+        args.extend(["--size", "96x72"]);
+        args.into_iter().map(str::to_owned).collect::<Vec<_>>()
+    };
+
+    // A rig that is not there, and one that is not a rig: errors naming the file.
+    let missing = dir.path().join("no-such-rig");
+    fails(&args(&view(&missing, &[])), &["no-such-rig"]);
+    let text = dir.path().join("rig.txt");
+    std::fs::write(&text, "not a rig").unwrap();
+    fails(&args(&view(&text, &[])), &["rig.txt", "folder"]);
+
+    // A rig on another mesh: both vertex counts named.
+    let small = dir.path().join("small");
+    std::fs::create_dir(&small).unwrap();
+    let triangle = |z: u8| format!("v 0 0 {z}\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    std::fs::write(small.join("neutral.obj"), triangle(0)).unwrap();
+    std::fs::write(small.join("smile.obj"), triangle(1)).unwrap();
+    let vertices = facegen_core::Model::load(model).unwrap().vertex_count();
+    fails(
+        &args(&view(&small, &[])),
+        &["small", "3 vertices", &format!("the model {vertices}")],
+    );
+
+    // A name map that names a shape the rig lacks.
+    let rig = crate::rig::demo_rig(dir.path());
+    let map = dir.path().join("map.json");
+    std::fs::write(&map, r#"{"tongueOut_X": "tongueOut"}"#).unwrap();
+    fails(
+        &args(&view(&rig, &["--rig-map", s(&map)])),
+        &["tongueOut_X"],
+    );
+    assert!(!png.exists(), "nothing rendered");
+
+    // A good rig: placed (the line `facegen export --rig` prints), then the screenshot.
+    let Some(stdout) = offscreen(&args(&view(&rig, &[]))) else {
+        return;
+    };
+    assert!(
+        stdout.contains("2 shapes; placed on the model's mean neutral")
+            && stdout.contains("never.png"),
+        "{stdout}"
     );
 }
