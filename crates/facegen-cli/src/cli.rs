@@ -320,15 +320,32 @@ pub struct RigArgs {
     pub path: Option<PathBuf>,
     /// With --rig, for csv outputs: a JSON object from rig shape names to ARKit names (or null)
     /// overriding the default name map (ICT-FaceKit's names to ARKit's, see docs/rigs.md).
-    #[arg(long = "rig-map", value_name = "FILE", requires = "rig")]
+    #[arg(
+        id = "rig_map",
+        long = "rig-map",
+        value_name = "FILE",
+        requires = "rig"
+    )]
     pub map: Option<PathBuf>,
     /// With --rig: temporal smoothness of the fitted weights (0: each frame on its own; 1: a
     /// change of 1 between frames costs as much as an average shape's whole motion).
-    #[arg(long = "rig-smoothing", default_value_t = 0.0, requires = "rig")]
+    #[arg(
+        id = "rig_smoothing",
+        long = "rig-smoothing",
+        value_name = "RIG_SMOOTHING",
+        default_value_t = 0.0,
+        requires = "rig"
+    )]
     pub smoothing: f64,
     /// With --rig: sparsity of the fitted weights (an L1 cost per unit weight, in the same
     /// scale as --rig-smoothing).
-    #[arg(long = "rig-sparsity", default_value_t = 0.0, requires = "rig")]
+    #[arg(
+        id = "rig_sparsity",
+        long = "rig-sparsity",
+        value_name = "RIG_SPARSITY",
+        default_value_t = 0.0,
+        requires = "rig"
+    )]
     pub sparsity: f64,
 }
 
