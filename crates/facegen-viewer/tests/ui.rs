@@ -16,18 +16,7 @@ use facegen_viewer::gpu::context::GpuContext;
 use facegen_viewer::{ViewOptions, ViewerApp};
 
 fn render_state(ctx: GpuContext) -> egui_wgpu::RenderState {
-    let format = wgpu::TextureFormat::Rgba8Unorm;
-    let renderer =
-        egui_wgpu::Renderer::new(&ctx.device, format, egui_wgpu::RendererOptions::PREDICTABLE);
-    egui_wgpu::RenderState {
-        available_adapters: vec![ctx.adapter.clone()],
-        adapter: ctx.adapter,
-        instance: ctx.instance,
-        device: ctx.device,
-        queue: ctx.queue,
-        target_format: format,
-        renderer: Arc::new(egui::mutex::RwLock::new(renderer)),
-    }
+    ctx.into_render_state(wgpu::TextureFormat::Rgba8Unorm)
 }
 
 /// Pixels inside `rect` (points, 1 pixel per point) that differ by more than 8/255 in a channel.
@@ -125,4 +114,44 @@ fn moving_an_expression_slider_changes_the_rendered_face() {
     );
 
     harness.snapshot("viewer_chen_mix");
+}
+
+#[test]
+fn the_rig_curves_redraw_when_the_mix_changes() {
+    let Some(ctx) = gpu() else { return };
+    let model = demo_model();
+    let state = render_state(ctx);
+    let mut options = ViewOptions::new(&model);
+    options.playing = false;
+    options.phase = 0.45;
+    options.rig = Some(common::demo_rig(&model));
+    let app = ViewerApp::new(&state, Arc::clone(&model), options).unwrap();
+    let mut harness = Harness::builder()
+        .with_size(egui::Vec2::new(640.0, 1400.0))
+        .with_pixels_per_point(1.0)
+        .renderer(WgpuTestRenderer::from_render_state(state))
+        .build_ui_state(|ui, app: &mut ViewerApp| app.ui(ui), app);
+    harness.state_mut().state.wait_for_rig();
+    harness.run();
+    harness.get_by_label("Timings").click();
+    harness.run();
+    let before = harness.render().unwrap();
+    let plot = harness.state().rig.plot.expect("the curves were drawn");
+
+    harness
+        .get_by_role_and_label(Role::Slider, "expression soft_affection")
+        .set_value_accesskit(0.0);
+    harness
+        .get_by_role_and_label(Role::Slider, "expression devious_smirk")
+        .set_value_accesskit(1.0);
+    harness.run();
+    harness.state_mut().state.wait_for_rig();
+    harness.run();
+    let after = harness.render().unwrap();
+    assert_eq!(harness.state().rig.plot, Some(plot), "the plot stayed put");
+    let (changed, total) = changed_pixels(&before, &after, plot);
+    assert!(
+        changed * 50 > total,
+        "only {changed} of {total} pixels of the curves changed"
+    );
 }

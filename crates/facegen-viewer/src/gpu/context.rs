@@ -52,6 +52,26 @@ impl GpuContext {
     pub fn wait(&self) -> Result<()> {
         wait(&self.device)
     }
+
+    /// An egui-wgpu render state on this device, drawing to `format` (what eframe makes for
+    /// the window): to render the whole viewer offscreen, panel included (tests, pictures).
+    #[must_use]
+    pub fn into_render_state(self, format: wgpu::TextureFormat) -> egui_wgpu::RenderState {
+        let renderer = egui_wgpu::Renderer::new(
+            &self.device,
+            format,
+            egui_wgpu::RendererOptions::PREDICTABLE,
+        );
+        egui_wgpu::RenderState {
+            available_adapters: vec![self.adapter.clone()],
+            adapter: self.adapter,
+            instance: self.instance,
+            device: self.device,
+            queue: self.queue,
+            target_format: format,
+            renderer: std::sync::Arc::new(egui::mutex::RwLock::new(renderer)),
+        }
+    }
 }
 
 /// The device the viewer asks for: default features, and the adapter's own buffer limits (so

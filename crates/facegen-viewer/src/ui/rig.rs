@@ -172,13 +172,18 @@ fn curves_ui(
     }
     let marker = Stroke::new(1.0, visuals.strong_text_color());
     painter.line_segment([at(tau as f32, 0.0), at(tau as f32, 1.0)], marker);
-    painter.text(
-        plot.left_top(),
-        egui::Align2::LEFT_TOP,
-        "1",
-        egui::FontId::proportional(10.0),
-        visuals.weak_text_color(),
-    );
+    for (w, align) in [
+        (1.0, egui::Align2::LEFT_TOP),
+        (0.0, egui::Align2::LEFT_BOTTOM),
+    ] {
+        painter.text(
+            at(0.0, w) + vec2(2.0, 0.0),
+            align,
+            if w > 0.0 { "1" } else { "0" },
+            egui::FontId::proportional(10.0),
+            visuals.weak_text_color(),
+        );
+    }
     response.on_hover_ui_at_pointer(|ui| {
         let Some(p) = ui.ctx().pointer_latest_pos() else {
             return;
@@ -239,27 +244,34 @@ fn shapes_ui(
         .id_salt("rig shapes")
         .max_height(180.0)
         .show(ui, |ui| {
-            for &i in &fitted.by_peak {
-                if !filter.is_empty() && !names[i].to_lowercase().contains(&filter) {
-                    continue;
-                }
-                ui.horizontal(|ui| {
-                    let colour = shown
-                        .iter()
-                        .position(|&s| s == i)
-                        .map(|k| PALETTE[k % PALETTE.len()]);
-                    let (swatch, painter) = ui.allocate_painter(vec2(10.0, 10.0), Sense::hover());
-                    if let Some(c) = colour {
-                        painter.rect_filled(swatch.rect, 2.0, c);
+            egui::Grid::new("rig weights")
+                .num_columns(3)
+                .striped(true)
+                .show(ui, |ui| {
+                    for &i in &fitted.by_peak {
+                        if !filter.is_empty() && !names[i].to_lowercase().contains(&filter) {
+                            continue;
+                        }
+                        let colour = shown
+                            .iter()
+                            .position(|&s| s == i)
+                            .map(|k| PALETTE[k % PALETTE.len()]);
+                        ui.horizontal(|ui| {
+                            let (swatch, painter) =
+                                ui.allocate_painter(vec2(10.0, 10.0), Sense::hover());
+                            if let Some(c) = colour {
+                                painter.rect_filled(swatch.rect, 2.0, c);
+                            }
+                            let mut on = colour.is_some();
+                            if ui.checkbox(&mut on, names[i].as_str()).changed() {
+                                toggled = Some((i, on));
+                            }
+                        });
+                        ui.label(format!("{:.3}", weights[i]));
+                        ui.label(RichText::new(format!("peak {:.2}", fitted.peaks[i])).weak());
+                        ui.end_row();
                     }
-                    let mut on = colour.is_some();
-                    if ui.checkbox(&mut on, names[i].as_str()).changed() {
-                        toggled = Some((i, on));
-                    }
-                    ui.label(format!("{:.3}", weights[i]));
-                    ui.label(RichText::new(format!("peak {:.2}", fitted.peaks[i])).weak());
                 });
-            }
         });
     if let Some((i, on)) = toggled {
         let mut chosen = rig_ui.chosen.clone().unwrap_or_else(|| {
