@@ -3,10 +3,12 @@
 //!
 //! ```text
 //! cargo run -p facegen-viewer --example window_picture -- MODEL OUT.png \
-//!     [--rig RIG] [--cell PERSON,EXPRESSION] [--phase TAU] [--size WxH] [--hide SECTION]...
+//!     [--rig RIG] [--cell PERSON,EXPRESSION] [--phase TAU] [--size WxH] [--hide SECTION]... \
+//!     [--export PATH]
 //! ```
 //!
-//! `--hide` folds a panel section by its header (e.g. `Timings`).
+//! `--hide` folds a panel section by its header (e.g. `Timings`); `--export` fills the export
+//! box's path (it writes nothing).
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -28,11 +30,12 @@ struct Args {
     phase: f64,
     size: [u32; 2],
     hide: Vec<String>,
+    export: Option<String>,
 }
 
 fn parse() -> Result<Args, String> {
     let usage = "usage: window_picture MODEL OUT.png [--rig RIG] [--cell PERSON,EXPRESSION] \
-                 [--phase TAU] [--size WxH] [--hide SECTION]...";
+                 [--phase TAU] [--size WxH] [--hide SECTION]... [--export PATH]";
     let mut positional = Vec::new();
     let mut args = Args {
         model: PathBuf::new(),
@@ -42,6 +45,7 @@ fn parse() -> Result<Args, String> {
         phase: 0.45,
         size: [1280, 800],
         hide: Vec::new(),
+        export: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
@@ -64,6 +68,7 @@ fn parse() -> Result<Args, String> {
             }
             "--size" => args.size = parse_size(&value()?).map_err(|e| e.to_string())?,
             "--hide" => args.hide.push(value()?),
+            "--export" => args.export = Some(value()?),
             _ if a.starts_with("--") => return Err(format!("unknown option {a}; {usage}")),
             _ => positional.push(PathBuf::from(a)),
         }
@@ -107,10 +112,17 @@ fn run() -> Result<String, Box<dyn std::error::Error>> {
         .build_ui_state(|ui, app: &mut ViewerApp| app.ui(ui), app);
     harness.state_mut().state.wait_for_rig();
     harness.run();
+    if let Some(path) = &args.export {
+        harness.state_mut().export.path.clone_from(path);
+        harness.run();
+    }
     for section in &args.hide {
         harness.get_by_label(section).click();
         harness.run();
     }
+    // No pointer in the picture.
+    harness.event(egui::Event::PointerGone);
+    harness.run();
     let image = harness.render()?;
     let mut png = Vec::new();
     // The smallest file the encoder makes: these go into the repository.

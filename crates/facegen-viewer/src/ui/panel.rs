@@ -219,13 +219,15 @@ pub fn export_ui(ui: &mut Ui, state: &ViewerState, export: &mut ExportUi) {
     });
     let path = PathBuf::from(export.path.trim());
     if rig.is_some() {
-        if matches!(Target::of(&path, true, false), Ok(Target::Rig(_))) {
-            // .csv and .json hold a rig's weights only.
-            export.rig = true;
-        }
+        // .csv and .json hold a rig's weights only.
+        let rig_only = matches!(Target::of(&path, true, false), Ok(Target::Rig(_)));
+        export.rig |= rig_only;
         ui.horizontal(|ui| {
-            ui.radio_value(&mut export.rig, false, "the model's mesh");
-            ui.radio_value(&mut export.rig, true, "the rig's weights");
+            ui.add_enabled_ui(!rig_only, |ui| {
+                ui.radio_value(&mut export.rig, false, "the model's mesh");
+            });
+            ui.radio_value(&mut export.rig, true, "the rig's weights")
+                .on_hover_text("glb / gltf: the rig's mesh with its shapes, animated");
         });
     }
     let target = Target::of(&path, rig.is_some(), export.rig);
