@@ -217,3 +217,88 @@ impl RigCurves {
         self.last_start = Some(Instant::now());
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use facegen_core::rig::{Rig, RigOptions};
+    use facegen_core::{Mix, Model};
+
+    use super::*;
+
+    /// A one-shape rig on the demo model: alice's smile at its apex.
+    fn rig(model: &Model) -> ViewerRig {
+        let v3 = 3 * model.vertex_count();
+        let face = model.face(&Mix::cell(model, 0, 0));
+        let mut apex = vec![0.0; v3];
+        face.positions_into(0.5, &mut apex);
+        let neutral = face.neutral[..v3].to_vec();
+        let rig = Rig {
+            source: "smile-rig".into(),
+            names: vec!["mouthSmile_L".into()],
+            deltas: apex.iter().zip(&neutral).map(|(a, n)| a - n).collect(),
+            neutral,
+            topology: model.topology().clone(),
+        };
+        let arkit = ArkitMap::new(&rig.names, &std::collections::BTreeMap::new()).unwrap();
+        ViewerRig::new(
+            RigDriver::new(rig, model, RigOptions::default()).unwrap(),
+            arkit,
+        )
+    }
+
+    #[test]
+    fn fits_run_one_at_a_time_and_rest_between_starts() {
+        let model = Arc::new(facegen_demo::trained().clone());
+        let mut animation = Animation::new(Arc::clone(&model), Mix::cell(&model, 0, 0), None);
+        let mut curves = RigCurves::new(rig(&model), &animation);
+        curves.wait(&animation);
+        assert!(!curves.update(&animation), "the face shown has its fit");
+        let smile = curves.fitted.clone().unwrap();
+        assert!(
+            smile.peaks[0] > 0.9,
+            "the rig's own shape: {:?}",
+            smile.peaks
+        );
+
+        // A new mix right after the last start: it waits its turn, nothing starts yet.
+        animation.set_mix(Mix::cell(&model, 1, 2), None);
+        curves.last_start = Some(Instant::now());
+        assert!(curves.update(&animation), "the new face waits for its fit");
+        assert!(curves.job.is_none(), "no fit starts within MIN_INTERVAL");
+        // Rested: it starts.
+        curves.last_start = Instant::now().checked_sub(MIN_INTERVAL);
+        assert!(curves.update(&animation));
+        let first = curves.job.as_ref().map(|j| j.generation);
+        assert_eq!(first, Some(animation.coefficients().generation));
+
+        // The mix moves on while that fit runs: no second fit beside it; the last mix gets
+        // its fit once the running one is in.
+        animation.set_mix(Mix::cell(&model, 2, 1), None);
+        curves.last_start = Instant::now().checked_sub(MIN_INTERVAL);
+        curves.update(&animation);
+        if let Some(job) = &curves.job {
+            assert!(
+                job.generation == first.unwrap()
+                    || job.generation == animation.coefficients().generation,
+                "a fit of the running mix or the last one"
+            );
+        }
+        curves.wait(&animation);
+        let last = curves.fitted.as_ref().unwrap();
+        assert_eq!(last.generation, animation.coefficients().generation);
+        assert_eq!(last.track.frame_count(), animation.frames());
+        assert_ne!(last.track, smile.track, "another mix, other weights");
+        assert_eq!(
+            *last,
+            Fitted {
+                elapsed: last.elapsed,
+                ..Fitted::compute(
+                    &curves.rig.driver,
+                    animation.coefficients(),
+                    animation.frames()
+                )
+            },
+            "the worker's fit is the one made here"
+        );
+    }
+}

@@ -20,7 +20,14 @@ pub fn run(args: &ViewArgs) -> Result<()> {
     // A bad rig is an error before any window or device opens.
     if let Some(path) = &args.rig.path {
         let (driver, arkit) = super::rig::load(path, &args.rig, &model)?;
-        options.rig = Some(ViewerRig::new(driver, arkit));
+        if offscreen {
+            // Its curves are drawn in the window's panel; offscreen images show the face.
+            println!(
+                "(--screenshot and --bench draw the face only: the rig's curves are in the window's panel)"
+            );
+        } else {
+            options.rig = Some(ViewerRig::new(driver, arkit));
+        }
     }
     if let Some(path) = &args.screenshot {
         let size = facegen_viewer::parse_size(&args.size)?;
