@@ -24,7 +24,9 @@ pub const POSE_VERTICES: usize = 4000;
 /// A rigid transform `y = R x + t`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Rigid {
+    /// `R`.
     pub rotation: UnitQuaternion<f64>,
+    /// `t`.
     pub translation: Vector3<f64>,
 }
 
@@ -36,6 +38,7 @@ impl Default for Rigid {
 
 impl Rigid {
     #[must_use]
+    /// `y = x`.
     pub fn identity() -> Self {
         Self {
             rotation: UnitQuaternion::identity(),
@@ -44,6 +47,7 @@ impl Rigid {
     }
 
     #[must_use]
+    /// `x = Rᵀ (y − t)`.
     pub fn inverse(&self) -> Self {
         let r = self.rotation.inverse();
         Self {

@@ -27,8 +27,11 @@ pub const MIN_FRAMES: usize = 3;
 /// `x, y, z` interleaved, world coordinates, the data's units.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Frames {
+    /// Number of frames.
     pub count: usize,
+    /// Vertices per frame.
     pub vertex_count: usize,
+    /// `count x vertex_count x 3` floats.
     pub positions: Vec<f32>,
 }
 
@@ -44,12 +47,15 @@ impl Frames {
 /// One performance: a person performing an expression type, neutral to neutral.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sequence {
+    /// Who performs it (a style).
     pub person: String,
+    /// What they perform (an expression type).
     pub expression: String,
     /// Frames per second where the data says so.
     pub fps: Option<f32>,
     /// The file or folder the frames came from (for messages).
     pub source: PathBuf,
+    /// The tracked frames, world coordinates.
     pub frames: Frames,
 }
 
@@ -149,8 +155,11 @@ pub fn format_length(value: f64, units: Option<Units>, precision: usize) -> Stri
 /// Every sequence of a dataset folder.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Dataset {
+    /// The folder it was read from.
     pub root: PathBuf,
+    /// The faces every sequence shares.
     pub topology: Topology,
+    /// One per (person, expression) cell that was read.
     pub sequences: Vec<Sequence>,
     /// What one unit of the positions is, where the data says so (`dataset.toml`'s `units`,
     /// or [`Dataset::with_units`]); `None`: unknown, "the data's units".

@@ -10,13 +10,20 @@ pub enum Error {
     /// The operating system refused a read or write.
     #[error("{}: {source}", path.display())]
     Io {
+        /// The file or folder.
         path: PathBuf,
+        /// What the operating system said.
         #[source]
         source: std::io::Error,
     },
     /// A file was read but its content is not what it should be.
     #[error("{}: {message}", path.display())]
-    Format { path: PathBuf, message: String },
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
     /// The sequences read do not form a dataset the model can be trained on.
     #[error("{0}")]
     Dataset(String),
@@ -32,8 +39,11 @@ pub enum Error {
         path.display()
     )]
     ModelVersion {
+        /// The model file.
         path: PathBuf,
+        /// The version the file states.
         found: u32,
+        /// The newest version this facegen reads.
         supported: u32,
     },
     /// A numerical step failed (a singular system, a decomposition that did not converge).

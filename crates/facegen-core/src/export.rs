@@ -184,9 +184,13 @@ impl ExportOptions {
 /// What [`write()`] wrote; its `Display` is the one-line summary the CLI and the viewer print.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExportSummary {
+    /// What was written.
     pub format: Format,
+    /// Where.
     pub path: std::path::PathBuf,
+    /// Frames (glTF: keyframes).
     pub frames: usize,
+    /// Vertices per frame.
     pub vertices: usize,
     /// The units the positions are in, where known.
     pub units: Option<Units>,

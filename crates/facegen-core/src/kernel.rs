@@ -59,7 +59,9 @@ impl std::fmt::Display for Kernel {
 /// The kernel space shared by every sequence of a model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct KernelSpace {
+    /// The basis function `φ`.
     pub kernel: Kernel,
+    /// `N`, centres evenly spaced on the unit circle.
     pub centers: usize,
     /// Gaussian sigma on the unit circle (chord length units).
     pub sigma: f64,
@@ -71,6 +73,7 @@ pub struct KernelSpace {
 
 impl KernelSpace {
     #[must_use]
+    /// `centers` centres with a Gaussian width of `width` times the chord between neighbours.
     pub fn new(kernel: Kernel, centers: usize, width: f64) -> Self {
         let chord = 2.0 * (std::f64::consts::PI / centers as f64).sin();
         Self {

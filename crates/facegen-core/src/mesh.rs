@@ -7,6 +7,7 @@
 /// Polygonal faces over `vertex_count` vertices, kept as they were in the file.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Topology {
+    /// Number of vertices.
     pub vertex_count: usize,
     /// Each face lists zero-based vertex indices, counter-clockwise seen from outside.
     pub faces: Vec<Vec<u32>>,
@@ -29,6 +30,7 @@ impl Default for FaceHash {
 
 impl FaceHash {
     #[must_use]
+    /// The hash of no faces.
     pub fn new() -> Self {
         Self {
             state: 0x9e37_79b9_7f4a_7c15,
@@ -57,6 +59,7 @@ impl FaceHash {
     }
 
     #[must_use]
+    /// The hash of the faces pushed so far, with their count.
     pub fn finish(&self) -> u64 {
         self.state ^ self.faces as u64
     }
@@ -168,12 +171,15 @@ pub fn vertex_normals(triangles: &[[u32; 3]], positions: &[f32]) -> Vec<f32> {
 /// `indices[offsets[v]..offsets[v + 1]]`.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Neighbours {
+    /// Where each vertex's neighbours start in `indices` (V + 1 entries).
     pub offsets: Vec<usize>,
+    /// Every vertex's neighbours, one after the other.
     pub indices: Vec<u32>,
 }
 
 impl Neighbours {
     #[must_use]
+    /// The neighbours of vertex `v`.
     pub fn of(&self, v: usize) -> &[u32] {
         &self.indices[self.offsets[v]..self.offsets[v + 1]]
     }

@@ -50,6 +50,7 @@ pub enum GltfFormat {
 /// How to write a glTF export.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GltfOptions {
+    /// `.glb` or `.gltf`.
     pub format: GltfFormat,
     /// Keyframes per second: frame `t` plays at `t / fps` seconds.
     pub fps: f32,
@@ -67,9 +68,13 @@ impl Default for GltfOptions {
 /// What [`write_gltf`] wrote.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct GltfSummary {
+    /// Keyframes.
     pub frames: usize,
+    /// Morph targets.
     pub targets: usize,
+    /// Vertices of the mesh.
     pub vertices: usize,
+    /// Size of the file.
     pub bytes: usize,
 }
 

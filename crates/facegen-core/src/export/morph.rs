@@ -42,7 +42,9 @@ use crate::{Error, Result};
 /// One morph target: a displacement per vertex (3V, the mesh's frame, data units).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MorphTarget {
+    /// Its name in `mesh.extras.targetNames`.
     pub name: String,
+    /// `POSITION` displacement per vertex (3V).
     pub displacement: Vec<f32>,
     /// Normal deltas (3V), where the export carries them ([`super::shading`]).
     pub normals: Option<Vec<f32>>,
@@ -61,13 +63,16 @@ pub struct HeadKey {
 /// everything a glTF export holds, before it is serialized.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MorphAnimation {
+    /// Vertices of the mesh.
     pub vertex_count: usize,
+    /// Its faces, as triangles.
     pub triangles: Vec<[u32; 3]>,
     /// Base positions (3V, the mesh node's frame: the model's canonical frame).
     pub base: Vec<f32>,
     /// The `NORMAL` attribute (3V): unit normals of the first frame's shape, or of the base
     /// shape where the targets carry normal deltas ([`super::shading`]).
     pub normals: Vec<f32>,
+    /// The morph targets, in file order.
     pub targets: Vec<MorphTarget>,
     /// Keyframe times in seconds, `t / fps`.
     pub times_secs: Vec<f32>,

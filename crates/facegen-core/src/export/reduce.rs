@@ -23,15 +23,17 @@ use crate::dataset::Units;
 /// What [`MorphAnimation::reduce_targets`] did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TargetReduction {
-    /// Targets before and after.
+    /// Targets before.
     pub from: usize,
+    /// Targets after.
     pub to: usize,
     /// Share of the motion's variance (about its mean over the keyframes) the kept components
     /// hold.
     pub retained: f64,
-    /// Largest and mean per-vertex distance between a keyframe and its full version, over all
-    /// keyframes and vertices (the animation's units).
+    /// Largest per-vertex distance between a keyframe and its full version, over all keyframes
+    /// and vertices (the animation's units).
     pub max_error: f64,
+    /// The mean of those distances.
     pub mean_error: f64,
 }
 

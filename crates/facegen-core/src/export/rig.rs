@@ -40,9 +40,13 @@ use super::shading::ShadingError;
 /// What a rig export writes, by extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RigFormat {
+    /// Live Link Face's CSV: the 52 ARKit columns and the head angles.
     Csv,
+    /// Every shape's weight per frame, head poses and residuals.
     Json,
+    /// The rig itself, animated, binary glTF.
     Glb,
+    /// The same as glTF JSON with the buffer embedded.
     Gltf,
 }
 
@@ -80,13 +84,19 @@ pub struct RigExportOptions {
 /// What [`write_rig`] wrote.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RigSummary {
+    /// Where it was written.
     pub path: PathBuf,
+    /// What was written.
     pub format: RigFormat,
+    /// Frames.
     pub frames: usize,
+    /// The rig's shapes.
     pub shapes: usize,
-    /// RMS and largest per-frame residual (model units).
+    /// RMS of the per-frame residuals (model units).
     pub residual_rms: f64,
+    /// The largest per-frame residual.
     pub residual_max: f64,
+    /// The model's units, where known.
     pub units: Option<Units>,
     /// Seconds the face's fit matrices took ([`RigDriver::prepare`]), once per export.
     pub prepare_seconds: f64,

@@ -26,8 +26,11 @@ use super::morph::MorphAnimation;
 /// every keyframe, in degrees.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AngleStats {
+    /// Median.
     pub median: f64,
+    /// 95th percentile.
     pub p95: f64,
+    /// Largest.
     pub max: f64,
 }
 

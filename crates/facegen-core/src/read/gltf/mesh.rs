@@ -268,6 +268,7 @@ pub struct MorphMesh {
     pub targets: Vec<Vec<f32>>,
     /// `mesh.extras.targetNames` where the file has them, else `target_0`, `target_1`, ...
     pub names: Vec<String>,
+    /// The faces, welded vertex indices.
     pub triangles: Vec<[u32; 3]>,
 }
 
