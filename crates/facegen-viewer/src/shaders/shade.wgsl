@@ -92,7 +92,8 @@ fn fs_surface(in: Varyings, @builtin(front_facing) front: bool) -> @location(0) 
         base *= 0.45;
     }
     let sky = mix(vec3<f32>(0.20, 0.19, 0.18), vec3<f32>(0.38, 0.40, 0.44), 0.5 + 0.5 * dot(n, frame.up.xyz));
-    let key = max(dot(n, frame.key_light.xyz), 0.0);
+    let toward_key = dot(n, frame.key_light.xyz);
+    let key = max(toward_key, 0.0);
     let fill = max(dot(n, frame.fill_light.xyz), 0.0);
     let half_vector = normalize(frame.key_light.xyz + view);
     // (n . h)^40 by repeated squaring: x^32 x^8 (cheaper than pow on a software rasterizer).
@@ -100,7 +101,9 @@ fn fs_surface(in: Varyings, @builtin(front_facing) front: bool) -> @location(0) 
     let x2 = x * x;
     let x8 = x2 * x2 * x2 * x2;
     let x32 = x8 * x8 * x8 * x8;
-    let highlight = frame.surface.a * x32 * x8 * step(0.0, key);
+    // No highlight where the key light is behind the surface (n . l <= 0): seen at a grazing
+    // angle, the half vector still leans toward n there (tests/shading.rs).
+    let highlight = select(0.0, frame.surface.a * x32 * x8, toward_key > 0.0);
     let lit = base * (sky + 0.85 * key * vec3<f32>(1.0, 0.97, 0.92) + 0.30 * fill * vec3<f32>(0.85, 0.9, 1.0))
         + vec3<f32>(highlight);
     return vec4<f32>(srgb_encode(lit), 1.0);

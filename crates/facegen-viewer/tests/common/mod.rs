@@ -20,6 +20,7 @@ pub fn gpu() -> Option<GpuContext> {
 
 /// The model trained on the built-in demo data (3 persons x 3 smiles, 2,278 vertices), trained
 /// once per test binary ([`facegen_demo::trained`]).
+#[allow(dead_code)] // not every test binary uses every helper
 pub fn demo_model() -> Arc<Model> {
     Arc::new(facegen_demo::trained().clone())
 }
