@@ -225,6 +225,117 @@ fn compute_matches_a_direct_evaluation_inside_a_style_and_expression_transition(
     }
 }
 
+/// The quadratic block on the GPU, at phases between the frames: a transition that moves style
+/// and expression together (and geometry) has `B(τ) = B_0 + τ B_1 + τ² B_2`. Canonical positions
+/// and displacements `|B ψ|` from the compute pass against core's `Face::positions_into`, of the
+/// transition itself and of the mix `from.lerp(to, τ)` specialised on its own, and the motion
+/// (positions minus `n(τ)`) against `B ψ`; the `τ²` block moves the motion by 100 to 3,000 times
+/// the tolerance, so a GPU that dropped it would fail (in world positions, as the test above
+/// compares them, it shows at only 1.4 to 49 times the tolerance: the face is 10 cm, the
+/// quadratic part of its motion tenths of a millimetre).
+#[test]
+fn quadratic_transition_positions_and_displacements_match_core_between_frames() {
+    let Some(ctx) = gpu() else { return };
+    let model = demo_model();
+    let mut renderer = FaceRenderer::new(&ctx.device, &model, 1).unwrap();
+    let from = Mix::new(&model, &[0.7, 0.3, 0.0], &[0.0, 1.0, 0.0], &[1.0, 0.0, 0.0]).unwrap();
+    let to = Mix::new(&model, &[0.0, 0.2, 0.8], &[0.6, 0.0, 0.4], &[0.0, 1.0, 0.0]).unwrap();
+    let animation = Animation::new(Arc::clone(&model), from.clone(), Some(to.clone()));
+    let request = animation.synthesis(false);
+    // Core's own specialisation of the request (what `facegen export` evaluates).
+    let transition = model.face_of(&request);
+    assert_eq!(transition.blocks, 3, "style x expression: three blocks");
+    assert_eq!(animation.coefficients().face, transition);
+
+    let n3 = 3 * model.vertex_count();
+    let k = model.kernel_len();
+    // The same transition without its τ² block: what a GPU ignoring it would show.
+    let mut linear = transition.clone();
+    linear.blocks = 2;
+    linear.motion.truncate(2 * k * n3);
+    linear.neutral.truncate(2 * n3);
+    linear.head.truncate(2 * k * 7);
+
+    let mut core = vec![0.0_f32; n3];
+    let mut lerped = vec![0.0_f32; n3];
+    let mut without_square = vec![0.0_f32; n3];
+    let mut motion = vec![0.0_f32; n3];
+    let mut psi = vec![0.0_f32; k];
+    let mut worst = [0.0_f64; 4];
+    for tau in [0.11, 0.29, 0.46, 0.63, 0.87] {
+        let (canonical, _, displacement, _) = gpu_frame(&ctx, &mut renderer, &animation, tau);
+        transition.positions_into(tau, &mut core);
+        let e = relative_error(&canonical, &core);
+        assert!(
+            e <= TOLERANCE,
+            "tau {tau}: positions off the transition's by {e:e} relative"
+        );
+        worst[0] = worst[0].max(e);
+
+        let mut face = model.face(&from.lerp(&to, tau as f32));
+        face.timing = model.request_timing(&request);
+        face.positions_into(tau, &mut lerped);
+        let e = relative_error(&canonical, &lerped);
+        assert!(
+            e <= TOLERANCE,
+            "tau {tau}: positions off the lerped mix's by {e:e} relative"
+        );
+        worst[1] = worst[1].max(e);
+
+        // |B(s(τ), e(τ)) ψ(x(u(τ)))| of the lerped mix, vertex by vertex.
+        face.kernel.psi_into(face.phase_at(tau), &mut psi);
+        evaluate_into(&face.motion, &psi, None, &mut motion);
+        let length: Vec<f32> = motion
+            .chunks_exact(3)
+            .map(|m| (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt())
+            .collect();
+        let e = relative_error(&displacement, &length);
+        assert!(
+            e <= TOLERANCE,
+            "tau {tau}: displacements off by {e:e} relative"
+        );
+        worst[2] = worst[2].max(e);
+
+        // The motion alone, positions minus the neutral face n(τ) (the f32 rounding of ~10 cm
+        // coordinates, about 1e-6 cm, is far below 1e-4 of the motion here).
+        let gpu_motion: Vec<f32> = canonical
+            .iter()
+            .zip(&face.neutral)
+            .map(|(p, n)| p - n)
+            .collect();
+        let e_motion = relative_error(&gpu_motion, &motion);
+        assert!(
+            e_motion <= TOLERANCE,
+            "tau {tau}: motion off by {e_motion:e} relative"
+        );
+        worst[3] = worst[3].max(e_motion);
+
+        linear.positions_into(tau, &mut without_square);
+        let square_motion: Vec<f32> = without_square
+            .iter()
+            .zip(&face.neutral)
+            .map(|(p, n)| p - n)
+            .collect();
+        let dropped = relative_error(&square_motion, &motion);
+        assert!(
+            dropped > 10.0 * TOLERANCE,
+            "tau {tau}: without the τ² block the motion is off by only {dropped:e}: the test could not see it dropped"
+        );
+        eprintln!(
+            "tau {tau}: GPU vs transition {:.1e}, vs lerped mix {:.1e}, displacement {:.1e}, \
+             motion {e_motion:.1e}; without the τ² block the motion is off by {dropped:.1e}, positions by {:.1e}",
+            relative_error(&canonical, &core),
+            relative_error(&canonical, &lerped),
+            relative_error(&displacement, &length),
+            relative_error(&without_square, &core),
+        );
+    }
+    eprintln!(
+        "worst (relative): positions vs transition {:.1e}, vs lerped mix {:.1e}, displacements {:.1e}, motion {:.1e}",
+        worst[0], worst[1], worst[2], worst[3]
+    );
+}
+
 #[test]
 fn gpu_contraction_matches_cpu_coefficients() {
     let Some(ctx) = gpu() else { return };
