@@ -35,6 +35,24 @@ pub fn workgroups(n: u32, per_group: u32) -> (u32, u32) {
     }
 }
 
+const POSITION_ATTRIBUTES: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![0 => Float32x4];
+const NORMAL_ATTRIBUTES: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![1 => Float32x4];
+
+/// The vertex buffers of `shade.wgsl`'s `VertexIn`: slot 0 the compute pass's
+/// `[x, y, z, displacement]`, slot 1 its `[nx, ny, nz, 0]` ([`super::buffers::Vec4`] each).
+pub const VERTEX_BUFFERS: [Option<wgpu::VertexBufferLayout<'static>>; 2] = [
+    Some(wgpu::VertexBufferLayout {
+        array_stride: 16,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &POSITION_ATTRIBUTES,
+    }),
+    Some(wgpu::VertexBufferLayout {
+        array_stride: 16,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &NORMAL_ATTRIBUTES,
+    }),
+];
+
 /// The compute and render pipelines that draw a face.
 pub struct Pipelines {
     pub deform_layout: wgpu::BindGroupLayout,
@@ -162,18 +180,7 @@ impl Pipelines {
             bind_group_layouts: &[Some(&frame_layout)],
             immediate_size: 0,
         });
-        let vertex_buffers = [
-            Some(wgpu::VertexBufferLayout {
-                array_stride: 16,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &wgpu::vertex_attr_array![0 => Float32x4],
-            }),
-            Some(wgpu::VertexBufferLayout {
-                array_stride: 16,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &wgpu::vertex_attr_array![1 => Float32x4],
-            }),
-        ];
+        let vertex_buffers = VERTEX_BUFFERS;
         let render =
             |label: &str, vs: &str, fs: &str, topology, depth: wgpu::DepthStencilState, blend| {
                 device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {

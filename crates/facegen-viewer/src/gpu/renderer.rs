@@ -180,6 +180,20 @@ impl FaceRenderer {
         })
     }
 
+    /// V: vertices of the mesh.
+    #[must_use]
+    pub fn vertex_count(&self) -> u32 {
+        self.vertex_count
+    }
+
+    /// What the render pass reads: the vertex buffers ([`super::pipelines::VERTEX_BUFFERS`],
+    /// the compute passes' output) and the frame uniforms (`shade.wgsl`'s `frame`, as the last
+    /// [`FaceRenderer::encode_frame`] wrote them). For tests that check the vertex stage.
+    #[must_use]
+    pub fn render_inputs(&self) -> ([&wgpu::Buffer; 2], &wgpu::Buffer) {
+        ([&self.deformed, &self.normals], &self.frame)
+    }
+
     /// Samples per pixel the render pipelines draw with.
     #[must_use]
     pub fn samples(&self) -> u32 {

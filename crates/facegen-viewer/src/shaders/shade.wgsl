@@ -43,15 +43,26 @@ struct Varyings {
     @location(2) displacement: f32,
 }
 
-@vertex
-fn vs_surface(v: VertexIn) -> Varyings {
-    let world = frame.world_from_canonical * vec4<f32>(v.position.xyz, 1.0);
+// A canonical position in the world: the head pose as the model matrix.
+fn world_position(canonical: vec3<f32>) -> vec4<f32> {
+    return frame.world_from_canonical * vec4<f32>(canonical, 1.0);
+}
+
+// What the vertex stage computes for each vertex of the surface (also read back, vertex by
+// vertex, by tests/gpu_pose.rs).
+fn surface_vertex(v: VertexIn) -> Varyings {
+    let world = world_position(v.position.xyz);
     var out: Varyings;
     out.clip = frame.clip_from_world * world;
     out.world = world.xyz;
     out.normal = (frame.world_from_canonical * vec4<f32>(v.normal.xyz, 0.0)).xyz;
     out.displacement = v.position.w;
     return out;
+}
+
+@vertex
+fn vs_surface(v: VertexIn) -> Varyings {
+    return surface_vertex(v);
 }
 
 // Displacement colour map: dark blue (still) -> teal -> yellow-green -> orange -> red (the most
@@ -111,8 +122,7 @@ fn fs_surface(in: Varyings, @builtin(front_facing) front: bool) -> @location(0) 
 
 @vertex
 fn vs_wire(v: VertexIn) -> @builtin(position) vec4<f32> {
-    let world = frame.world_from_canonical * vec4<f32>(v.position.xyz, 1.0);
-    return frame.clip_from_world * world;
+    return frame.clip_from_world * world_position(v.position.xyz);
 }
 
 @fragment
