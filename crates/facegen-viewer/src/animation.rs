@@ -16,7 +16,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use facegen_core::map::evaluate_into;
+use facegen_core::map::{accumulate_into, evaluate_into};
 use facegen_core::{Face, Mix, Model, Pose, Synthesis};
 
 /// The face being shown, as uploaded to the GPU.
@@ -39,6 +39,39 @@ impl Coefficients {
     #[must_use]
     pub fn vertex_count(&self) -> usize {
         self.face.frame_len() / 3
+    }
+
+    /// What `deform.wgsl` computes, on the CPU, for coefficients larger than the GPU binds: with
+    /// the frame's `weights` ([`Face::weights_into`]) `[a_j, b_jk]`, the motion
+    /// `m = Σ b_jk B_j[k]` (core's product, into `motion`, 3V) and per vertex `out[v] =
+    /// [Σ a_j n_j[v] + m[v], |m[v]|]` (V entries).
+    ///
+    /// # Panics
+    /// If the lengths do not match the face (a programming error).
+    pub fn deform_into(&self, weights: &[f32], motion: &mut [f32], out: &mut [[f32; 4]]) {
+        let f = &self.face;
+        let (j, n3) = (f.blocks, f.frame_len());
+        assert_eq!(weights.len(), f.weights_len(), "weights of another face");
+        assert_eq!(
+            (motion.len(), 3 * out.len()),
+            (n3, n3),
+            "buffers of another mesh"
+        );
+        motion.fill(0.0);
+        accumulate_into(&f.motion, &weights[j..], motion);
+        for (v, (o, m)) in out.iter_mut().zip(motion.chunks_exact(3)).enumerate() {
+            let neutral = |c: usize| -> f32 {
+                (0..j)
+                    .map(|b| weights[b] * f.neutral[b * n3 + 3 * v + c])
+                    .sum()
+            };
+            *o = [
+                neutral(0) + m[0],
+                neutral(1) + m[1],
+                neutral(2) + m[2],
+                (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt(),
+            ];
+        }
     }
 }
 

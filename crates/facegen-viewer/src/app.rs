@@ -44,7 +44,7 @@ impl ViewerApp {
             context::live_samples(&render_state.adapter, options.samples),
         )?;
         let resources =
-            ViewerResources::new(&render_state.device, renderer, render_state.target_format);
+            ViewerResources::new(&render_state.device, renderer, render_state.target_format)?;
         render_state
             .renderer
             .write()
@@ -108,15 +108,23 @@ impl ViewerApp {
             });
         egui::CentralPanel::no_frame().show(ui, |ui| {
             self.viewport = Some(viewport_ui(ui, &mut self.state));
-            let error = self
+            let (error, fallback) = self
                 .render_state
                 .renderer
                 .read()
                 .callback_resources
                 .get::<ViewerResources>()
-                .and_then(|r| r.error.clone());
+                .map_or((None, None), |r| {
+                    (
+                        r.error.clone(),
+                        r.renderer.cpu_fallback().map(str::to_owned),
+                    )
+                });
             if let Some(e) = error {
                 ui.colored_label(ui.visuals().error_fg_color, e);
+            }
+            if let Some(note) = fallback {
+                ui.colored_label(ui.visuals().warn_fg_color, note);
             }
         });
         if self.state.playback.playing {

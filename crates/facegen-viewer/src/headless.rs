@@ -24,10 +24,21 @@ pub struct Headless {
 impl Headless {
     /// `samples`: per pixel (1 or 4; `None`: [`context::live_samples`]).
     pub fn new(model: &Model, size: [u32; 2], samples: Option<u32>) -> Result<Self> {
-        let ctx = GpuContext::headless()?;
+        Self::with_context(GpuContext::headless()?, model, size, samples)
+    }
+
+    /// As [`Headless::new`], on a device already opened (with other limits, say).
+    pub fn with_context(
+        ctx: GpuContext,
+        model: &Model,
+        size: [u32; 2],
+        samples: Option<u32>,
+    ) -> Result<Self> {
         let samples = context::live_samples(&ctx.adapter, samples);
         let renderer = FaceRenderer::new(&ctx.device, model, samples)?;
-        let target = RenderTarget::new(&ctx.device, size, samples)?;
+        let target = context::checked(&ctx.device, "creating the face image", || {
+            RenderTarget::new(&ctx.device, size, samples)
+        })?;
         Ok(Self {
             ctx,
             renderer,
@@ -38,27 +49,25 @@ impl Headless {
     /// Draws the state's current frame and waits for the GPU.
     pub fn draw(&mut self, state: &ViewerState) -> Result<()> {
         let frame = state.frame();
-        let mut encoder = self
-            .ctx
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        let (device, queue) = (&self.ctx.device, &self.ctx.queue);
+        context::checked(device, "drawing the face", || {
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame"),
             });
-        self.renderer.encode_frame(
-            &self.ctx.device,
-            &self.ctx.queue,
-            &mut encoder,
-            &self.target,
-            &frame,
-        )?;
-        self.ctx.queue.submit([encoder.finish()]);
+            self.renderer
+                .encode_frame(device, queue, &mut encoder, &self.target, &frame)?;
+            queue.submit([encoder.finish()]);
+            Ok(())
+        })?;
         self.ctx.wait()
     }
 
     /// Draws the state's current frame and reads the image back.
     pub fn render(&mut self, state: &ViewerState) -> Result<image::RgbaImage> {
         self.draw(state)?;
-        self.target.read_image(&self.ctx.device, &self.ctx.queue)
+        context::checked(&self.ctx.device, "reading the face image back", || {
+            self.target.read_image(&self.ctx.device, &self.ctx.queue)
+        })
     }
 }
 
@@ -149,6 +158,8 @@ pub struct BenchReport {
     pub mix_cpu_compute: Timing,
     /// Bytes uploaded per mix change.
     pub upload_bytes: usize,
+    /// Why the positions were computed on the CPU ([`FaceRenderer::cpu_fallback`]), if they were.
+    pub cpu_fallback: Option<String>,
 }
 
 impl std::fmt::Display for BenchReport {
@@ -188,7 +199,11 @@ impl std::fmt::Display for BenchReport {
             mb(self.upload_bytes),
             t(&self.mix_cpu),
             self.mix_cpu_compute.mean_ms
-        )
+        )?;
+        if let Some(note) = &self.cpu_fallback {
+            write!(f, "\nnote: {note}")?;
+        }
+        Ok(())
     }
 }
 
@@ -289,6 +304,7 @@ pub fn bench(
         mix_cpu: Timing::of(&mix_total),
         mix_cpu_compute: Timing::of(&mix_cpu),
         upload_bytes: 4 * state.animation.coefficients().face.motion.len(),
+        cpu_fallback: headless.renderer.cpu_fallback().map(str::to_owned),
     })
 }
 

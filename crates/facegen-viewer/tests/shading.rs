@@ -103,7 +103,7 @@ fn render(ctx: &GpuContext, key: Vec3, highlight: bool) -> image::RgbaImage {
     );
     let frame = init("frame", bytemuck::bytes_of(&uniforms), U::UNIFORM);
 
-    let pipelines = Pipelines::new(device, 1);
+    let pipelines = Pipelines::new(device, 1).unwrap();
     let target = RenderTarget::new(device, SIZE, 1).unwrap();
     let group = bind_buffers(device, "frame", &pipelines.frame_layout, &[&frame]);
     let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor::default());

@@ -2,6 +2,11 @@
 //!
 //! The backend follows `WGPU_BACKEND` (`vulkan`, `gl`, ...) when it is set. Without a GPU,
 //! Mesa's lavapipe (package `mesa-vulkan-drivers`) is a Vulkan adapter running on the CPU.
+//!
+//! wgpu reports most errors (a pipeline the device cannot build, a binding over a limit, out of
+//! memory) not as return values but to the device's error handler, whose default panics. The
+//! viewer's device work runs inside [`checked`], whose error scopes turn them into an
+//! [`Error::Gpu`] that names the work.
 
 use crate::{Error, Result};
 
@@ -16,6 +21,13 @@ pub struct GpuContext {
 impl GpuContext {
     /// Opens the best adapter there is (a GPU before a software one), headless.
     pub fn headless() -> Result<Self> {
+        Self::headless_with_limits(|_| {})
+    }
+
+    /// As [`GpuContext::headless`], with the device's limits changed by `adjust` after the
+    /// viewer has chosen them ([`device_descriptor`]): to see what a smaller GPU would do (tests
+    /// lower `max_storage_buffer_binding_size`, for one). Limits above the adapter's fail here.
+    pub fn headless_with_limits(adjust: impl FnOnce(&mut wgpu::Limits)) -> Result<Self> {
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
@@ -25,15 +37,15 @@ impl GpuContext {
             apply_limit_buckets: false,
         }))
         .map_err(|e| Error::NoAdapter(e.to_string()))?;
-        let (device, queue) = pollster::block_on(
-            adapter.request_device(&device_descriptor(&adapter)),
-        )
-        .map_err(|e| {
-            Error::NoAdapter(format!(
-                "{} would not open a device: {e}",
-                adapter.get_info().name
-            ))
-        })?;
+        let mut descriptor = device_descriptor(&adapter);
+        adjust(&mut descriptor.required_limits);
+        let (device, queue) =
+            pollster::block_on(adapter.request_device(&descriptor)).map_err(|e| {
+                Error::NoAdapter(format!(
+                    "{} would not open a device: {e}",
+                    adapter.get_info().name
+                ))
+            })?;
         Ok(Self {
             instance,
             adapter,
@@ -115,6 +127,43 @@ pub fn adapter_summary(adapter: &wgpu::Adapter) -> String {
     )
 }
 
+/// Runs `work` (device calls) inside error scopes for validation, out-of-memory and internal
+/// errors, and returns the first error they caught as [`Error::Gpu`] "`what`: ...", on one line,
+/// instead of leaving it to wgpu's default handler, which panics. Errors that `work` returns
+/// itself come second: a caught wgpu error is usually their cause. Scopes belong to the calling
+/// thread, as the work does.
+pub fn checked<T>(
+    device: &wgpu::Device,
+    what: &str,
+    work: impl FnOnce() -> Result<T>,
+) -> Result<T> {
+    let out_of_memory = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let internal = device.push_error_scope(wgpu::ErrorFilter::Internal);
+    let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let result = work();
+    // Innermost first; the pops take effect at once, the futures are ready on native backends.
+    let caught = [
+        pollster::block_on(validation.pop()),
+        pollster::block_on(internal.pop()),
+        pollster::block_on(out_of_memory.pop()),
+    ];
+    match caught.into_iter().flatten().next() {
+        Some(e) => Err(Error::Gpu(format!("{what}: {}", one_line(&e)))),
+        None => result,
+    }
+}
+
+/// A wgpu error's report ("Validation Error", "Caused by:", the chain of causes, one per line)
+/// on one line.
+fn one_line(e: &wgpu::Error) -> String {
+    e.to_string()
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && *l != "Caused by:")
+        .collect::<Vec<_>>()
+        .join(": ")
+}
+
 /// Blocks until the device is idle (at most 60 s: a software adapter can be slow).
 pub fn wait(device: &wgpu::Device) -> Result<()> {
     device
@@ -133,18 +182,20 @@ pub fn read_buffer(
     source: &wgpu::Buffer,
     len: u64,
 ) -> Result<Vec<u8>> {
-    let staging = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("readback"),
-        size: len,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-        label: Some("readback"),
-    });
-    encoder.copy_buffer_to_buffer(source, 0, &staging, 0, len);
-    queue.submit([encoder.finish()]);
-    map_read(device, &staging)
+    checked(device, "reading a buffer back", || {
+        let staging = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: len,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("readback"),
+        });
+        encoder.copy_buffer_to_buffer(source, 0, &staging, 0, len);
+        queue.submit([encoder.finish()]);
+        map_read(device, &staging)
+    })
 }
 
 /// Maps a `MAP_READ` buffer and returns its bytes.

@@ -1,7 +1,10 @@
 //! Every bind group layout and pipeline of the viewer, built once per device (and, for the
-//! render pipelines, per target format and sample count).
+//! render pipelines, per target format and sample count). A pipeline the device cannot build
+//! (a workgroup over its limits, say) is an [`crate::Error::Gpu`] naming it
+//! ([`super::context::checked`]).
 
-use super::shaders;
+use super::{context, shaders};
+use crate::Result;
 
 /// Formats of the offscreen face image.
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -166,8 +169,25 @@ pub fn compute(
 
 impl Pipelines {
     /// Pipelines drawing into [`COLOR_FORMAT`] + [`DEPTH_FORMAT`] targets of `samples` samples.
-    #[must_use]
-    pub fn new(device: &wgpu::Device, samples: u32) -> Self {
+    pub fn new(device: &wgpu::Device, samples: u32) -> Result<Self> {
+        // wgpu checks a workgroup size against the limits only where the WGSL writes a number,
+        // not where a pipeline constant sets it (wgpu-core 30): check it here.
+        let limits = device.limits();
+        let most = limits
+            .max_compute_workgroup_size_x
+            .min(limits.max_compute_invocations_per_workgroup);
+        if VERTEX_GROUP > most {
+            return Err(crate::Error::Gpu(format!(
+                "building the face pipelines: the device runs at most {most} threads per \
+                 workgroup, the viewer's compute passes {VERTEX_GROUP}"
+            )));
+        }
+        context::checked(device, "building the face pipelines", || {
+            Ok(Self::build(device, samples))
+        })
+    }
+
+    fn build(device: &wgpu::Device, samples: u32) -> Self {
         let [deform_layout, normals_layout, frame_layout] = layouts(device);
         let compute_shader =
             |name, layout| compute(device, name, shaders::source(name), layout, VERTEX_GROUP);
@@ -297,8 +317,13 @@ pub struct BlitPipeline {
 }
 
 impl BlitPipeline {
-    #[must_use]
-    pub fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Self {
+    pub fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Result<Self> {
+        context::checked(device, "building the blit pipeline", || {
+            Ok(Self::build(device, target_format))
+        })
+    }
+
+    fn build(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Self {
         let layout = layout(
             device,
             "blit",

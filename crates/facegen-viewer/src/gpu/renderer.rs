@@ -8,6 +8,14 @@
 //!
 //! Per frame only the weights (J + J K floats) and the [`FrameUniforms`] (240 bytes) are
 //! written; vertex data never leaves the GPU. Coefficients are written once per mix change.
+//!
+//! Coefficients larger than the device binds in one storage buffer (`J K 3V` floats: a
+//! transition has up to three times a mix's) are not uploaded: the CPU does pass 1 with the same
+//! weights ([`Coefficients::deform_into`]) and writes the positions each frame (16 bytes a
+//! vertex), and [`FaceRenderer::cpu_fallback`] says so. Device work runs in error scopes
+//! ([`context::checked`]): what wgpu rejects comes back as an [`Error::Gpu`].
+
+use std::sync::Arc;
 
 use bytemuck::cast_slice;
 use facegen_core::Model;
@@ -30,6 +38,19 @@ struct CoefficientBuffers {
     bind_group: wgpu::BindGroup,
 }
 
+/// Where pass 1 (positions) runs for the coefficients uploaded last.
+enum Deform {
+    /// On the GPU, `deform.wgsl` over these buffers.
+    Gpu(CoefficientBuffers),
+    /// On the CPU: the coefficients are larger than the device binds (`reason`).
+    Cpu {
+        coefficients: Arc<Coefficients>,
+        reason: String,
+        motion: Vec<f32>,
+        positions: Vec<Vec4>,
+    },
+}
+
 /// GPU buffers and pipelines of one model.
 pub struct FaceRenderer {
     pipelines: Pipelines,
@@ -45,7 +66,7 @@ pub struct FaceRenderer {
     frame: wgpu::Buffer,
     frame_group: wgpu::BindGroup,
     normals_group: wgpu::BindGroup,
-    coefficients: Option<CoefficientBuffers>,
+    deform: Option<Deform>,
     uploaded: u64,
 }
 
@@ -74,16 +95,25 @@ fn empty(device: &wgpu::Device, label: &str, size: u64, usage: wgpu::BufferUsage
     })
 }
 
-fn check_size(device: &wgpu::Device, what: &str, bytes: u64) -> Result<()> {
+/// The most bytes one storage buffer of this device may hold and bind.
+fn binding_limit(device: &wgpu::Device) -> u64 {
     let limits = device.limits();
-    let max = limits
+    limits
         .max_storage_buffer_binding_size
-        .min(limits.max_buffer_size);
+        .min(limits.max_buffer_size)
+}
+
+fn mib(bytes: u64) -> f64 {
+    bytes as f64 / 1_048_576.0
+}
+
+fn check_size(device: &wgpu::Device, what: &str, bytes: u64) -> Result<()> {
+    let max = binding_limit(device);
     if bytes > max {
         return Err(Error::TooLarge(format!(
             "{what} needs {:.1} MiB, the device binds at most {:.1} MiB",
-            bytes as f64 / 1_048_576.0,
-            max as f64 / 1_048_576.0
+            mib(bytes),
+            mib(max)
         )));
     }
     Ok(())
@@ -92,7 +122,6 @@ fn check_size(device: &wgpu::Device, what: &str, bytes: u64) -> Result<()> {
 impl FaceRenderer {
     /// Buffers for `model`'s mesh and pipelines drawing with `samples` samples per pixel.
     pub fn new(device: &wgpu::Device, model: &Model, samples: u32) -> Result<Self> {
-        use wgpu::BufferUsages as U;
         if ![1, 4].contains(&samples) {
             return Err(Error::Settings(format!(
                 "{samples} samples per pixel: 1 or 4 are supported"
@@ -103,7 +132,33 @@ impl FaceRenderer {
             u32::try_from(v).map_err(|_| Error::TooLarge(format!("{v} vertices")))?;
         let mesh = MeshIndices::new(model.topology());
         check_size(device, "the vertex positions", 16 * v as u64)?;
-        let pipelines = Pipelines::new(device, samples);
+        check_size(device, "the triangles", 4 * mesh.triangles.len() as u64)?;
+        check_size(
+            device,
+            "the triangles around each vertex",
+            4 * mesh.incident.len() as u64,
+        )?;
+        let pipelines = Pipelines::new(device, samples)?;
+        context::checked(device, "creating the face's GPU buffers", || {
+            Ok(Self::with_buffers(
+                device,
+                model,
+                pipelines,
+                &mesh,
+                vertex_count,
+            ))
+        })
+    }
+
+    fn with_buffers(
+        device: &wgpu::Device,
+        model: &Model,
+        pipelines: Pipelines,
+        mesh: &MeshIndices,
+        vertex_count: u32,
+    ) -> Self {
+        use wgpu::BufferUsages as U;
+        let v = vertex_count as usize;
         let triangles = buffer(
             device,
             "triangles",
@@ -123,7 +178,8 @@ impl FaceRenderer {
             U::STORAGE,
         );
         let edges = buffer(device, "edges", cast_slice(&mesh.edges), U::INDEX);
-        let per_vertex = U::STORAGE | U::VERTEX | U::COPY_SRC;
+        // COPY_DST: the CPU writes the positions when it does pass 1.
+        let per_vertex = U::STORAGE | U::VERTEX | U::COPY_SRC | U::COPY_DST;
         let deformed = empty(device, "deformed", 16 * v as u64, per_vertex);
         let normals = empty(device, "normals", 16 * v as u64, per_vertex);
         let deform_params = empty(
@@ -161,7 +217,7 @@ impl FaceRenderer {
                 &normals,
             ],
         );
-        Ok(Self {
+        Self {
             pipelines,
             vertex_count,
             terms: model.kernel_len(),
@@ -175,9 +231,9 @@ impl FaceRenderer {
             frame,
             frame_group,
             normals_group,
-            coefficients: None,
+            deform: None,
             uploaded: 0,
-        })
+        }
     }
 
     /// V: vertices of the mesh.
@@ -200,14 +256,24 @@ impl FaceRenderer {
         self.pipelines.samples
     }
 
-    /// Writes the coefficient blocks to the GPU (new buffers only when the block count changes).
+    /// Why pass 1 runs on the CPU for the coefficients uploaded last (they are larger than the
+    /// device binds), or `None` when it runs on the GPU.
+    #[must_use]
+    pub fn cpu_fallback(&self) -> Option<&str> {
+        match &self.deform {
+            Some(Deform::Cpu { reason, .. }) => Some(reason),
+            _ => None,
+        }
+    }
+
+    /// Writes the coefficient blocks to the GPU (new buffers only when the block count changes),
+    /// or, when they are larger than the device binds, keeps them for pass 1 on the CPU.
     pub fn upload(
         &mut self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
-        c: &Coefficients,
+        c: &Arc<Coefficients>,
     ) -> Result<()> {
-        use wgpu::BufferUsages as U;
         let f = &c.face;
         if c.vertex_count() != self.vertex_count as usize || c.terms() != self.terms {
             return Err(Error::Gpu(format!(
@@ -218,12 +284,37 @@ impl FaceRenderer {
                 self.terms
             )));
         }
-        if self
-            .coefficients
-            .as_ref()
-            .is_none_or(|b| b.blocks != f.blocks)
-        {
-            check_size(device, "the motion coefficients", 4 * f.motion.len() as u64)?;
+        let needed = 4 * f.motion.len().max(f.neutral.len()) as u64;
+        let limit = binding_limit(device);
+        if needed > limit {
+            let what = if f.blocks > 1 { "transition" } else { "mix" };
+            let reason = format!(
+                "positions computed on the CPU: the {what}'s coefficients ({} block{}, {:.1} MiB) \
+                 are more than this GPU binds in one buffer ({:.1} MiB)",
+                f.blocks,
+                if f.blocks == 1 { "" } else { "s" },
+                mib(needed),
+                mib(limit)
+            );
+            self.deform = Some(Deform::Cpu {
+                coefficients: Arc::clone(c),
+                reason,
+                motion: vec![0.0; f.frame_len()],
+                positions: vec![[0.0; 4]; self.vertex_count as usize],
+            });
+            self.uploaded = c.generation;
+            return Ok(());
+        }
+        context::checked(device, "uploading the coefficients", || {
+            self.upload_to_gpu(device, queue, c);
+            Ok(())
+        })
+    }
+
+    fn upload_to_gpu(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, c: &Coefficients) {
+        use wgpu::BufferUsages as U;
+        let f = &c.face;
+        if !matches!(&self.deform, Some(Deform::Gpu(b)) if b.blocks == f.blocks) {
             let neutral = empty(
                 device,
                 "neutral",
@@ -254,15 +345,17 @@ impl FaceRenderer {
                     &self.deformed,
                 ],
             );
-            self.coefficients = Some(CoefficientBuffers {
+            self.deform = Some(Deform::Gpu(CoefficientBuffers {
                 blocks: f.blocks,
                 neutral,
                 motion,
                 weights,
                 bind_group,
-            });
+            }));
         }
-        let b = self.coefficients.as_ref().expect("just created");
+        let Some(Deform::Gpu(b)) = &self.deform else {
+            unreachable!("just made")
+        };
         queue.write_buffer(&b.neutral, 0, cast_slice(&f.neutral));
         queue.write_buffer(&b.motion, 0, cast_slice(&f.motion));
         let params = DeformParams {
@@ -273,37 +366,52 @@ impl FaceRenderer {
         };
         queue.write_buffer(&self.deform_params, 0, bytemuck::bytes_of(&params));
         self.uploaded = c.generation;
-        Ok(())
     }
 
-    /// Records the compute passes (positions, then normals) for `weights`.
+    /// Records the compute passes (positions, then normals) for `weights`; with
+    /// [`FaceRenderer::cpu_fallback`], computes the positions here and writes them instead of
+    /// the first pass.
     pub fn encode_compute(
-        &self,
+        &mut self,
         queue: &wgpu::Queue,
         encoder: &mut wgpu::CommandEncoder,
         weights: &[f32],
     ) -> Result<()> {
-        let b = self
-            .coefficients
-            .as_ref()
-            .ok_or_else(|| Error::Gpu("no coefficients uploaded".into()))?;
-        if weights.len() != b.blocks * (1 + self.terms) {
+        let blocks = match &self.deform {
+            None => return Err(Error::Gpu("no coefficients uploaded".into())),
+            Some(Deform::Gpu(b)) => b.blocks,
+            Some(Deform::Cpu { coefficients, .. }) => coefficients.face.blocks,
+        };
+        if weights.len() != blocks * (1 + self.terms) {
             return Err(Error::Gpu(format!(
-                "{} frame weights for {} blocks of {} terms",
+                "{} frame weights for {blocks} blocks of {} terms",
                 weights.len(),
-                b.blocks,
                 self.terms
             )));
         }
-        queue.write_buffer(&b.weights, 0, cast_slice(weights));
+        match &mut self.deform {
+            Some(Deform::Gpu(b)) => queue.write_buffer(&b.weights, 0, cast_slice(weights)),
+            Some(Deform::Cpu {
+                coefficients,
+                motion,
+                positions,
+                ..
+            }) => {
+                coefficients.deform_into(weights, motion, positions);
+                queue.write_buffer(&self.deformed, 0, cast_slice(positions));
+            }
+            None => {}
+        }
         let (x, y) = workgroups(self.vertex_count, VERTEX_GROUP);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("deform + normals"),
             timestamp_writes: None,
         });
-        pass.set_pipeline(&self.pipelines.deform);
-        pass.set_bind_group(0, &b.bind_group, &[]);
-        pass.dispatch_workgroups(x, y, 1);
+        if let Some(Deform::Gpu(b)) = &self.deform {
+            pass.set_pipeline(&self.pipelines.deform);
+            pass.set_bind_group(0, &b.bind_group, &[]);
+            pass.dispatch_workgroups(x, y, 1);
+        }
         pass.set_pipeline(&self.pipelines.normals);
         pass.set_bind_group(0, &self.normals_group, &[]);
         pass.dispatch_workgroups(x, y, 1);

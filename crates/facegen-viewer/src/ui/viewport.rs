@@ -9,6 +9,7 @@ use egui::{PointerButton, Sense, Ui};
 use egui_wgpu::{CallbackResources, CallbackTrait, ScreenDescriptor};
 
 use crate::gpu::buffers::BlitParams;
+use crate::gpu::context;
 use crate::gpu::pipelines::BlitPipeline;
 use crate::gpu::renderer::FaceRenderer;
 use crate::gpu::target::RenderTarget;
@@ -27,12 +28,11 @@ pub struct ViewerResources {
 
 impl ViewerResources {
     /// `target_format`: the format of egui's render pass.
-    #[must_use]
     pub fn new(
         device: &wgpu::Device,
         renderer: FaceRenderer,
         target_format: wgpu::TextureFormat,
-    ) -> Self {
+    ) -> crate::Result<Self> {
         use wgpu::util::DeviceExt as _;
         let blit_params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("blit params"),
@@ -42,13 +42,13 @@ impl ViewerResources {
             }),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        Self {
+        Ok(Self {
             renderer,
-            blit: BlitPipeline::new(device, target_format),
+            blit: BlitPipeline::new(device, target_format)?,
             blit_params,
             target: None,
             error: None,
-        }
+        })
     }
 
     fn prepare(
@@ -103,10 +103,11 @@ impl CallbackTrait for FaceCallback {
         resources: &mut CallbackResources,
     ) -> Vec<wgpu::CommandBuffer> {
         if let Some(r) = resources.get_mut::<ViewerResources>() {
-            r.error = r
-                .prepare(device, queue, encoder, self.size, &self.frame)
-                .err()
-                .map(|e| e.to_string());
+            r.error = context::checked(device, "drawing the face", || {
+                r.prepare(device, queue, encoder, self.size, &self.frame)
+            })
+            .err()
+            .map(|e| e.to_string());
         }
         Vec::new()
     }

@@ -18,6 +18,16 @@ pub fn gpu() -> Option<GpuContext> {
     Some(ctx)
 }
 
+/// A headless device whose limits `adjust` changes (a smaller GPU), or `None` after a skip as
+/// [`gpu`].
+#[allow(dead_code)] // not every test binary uses every helper
+pub fn gpu_with_limits(adjust: impl FnOnce(&mut wgpu::Limits)) -> Option<GpuContext> {
+    facegen_testing::needs(
+        GpuContext::headless_with_limits(adjust)
+            .map_err(|e| format!("no GPU adapter (install mesa-vulkan-drivers): {e}")),
+    )
+}
+
 /// The model trained on the built-in demo data (3 persons x 3 smiles, 2,278 vertices), trained
 /// once per test binary ([`facegen_demo::trained`]).
 #[allow(dead_code)] // not every test binary uses every helper
