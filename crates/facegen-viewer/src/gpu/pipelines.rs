@@ -1,7 +1,10 @@
 //! Every bind group layout and pipeline of the viewer, built once per device (and, for the
-//! render pipelines, per target format and sample count).
+//! render pipelines, per target format and sample count). A pipeline the device cannot build
+//! (a workgroup over its limits, say) is an [`crate::Error::Gpu`] naming it
+//! ([`super::context::checked`]).
 
-use super::shaders;
+use super::{context, shaders};
+use crate::Result;
 
 /// Formats of the offscreen face image.
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -34,6 +37,24 @@ pub fn workgroups(n: u32, per_group: u32) -> (u32, u32) {
         (MAX, groups.div_ceil(MAX))
     }
 }
+
+const POSITION_ATTRIBUTES: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![0 => Float32x4];
+const NORMAL_ATTRIBUTES: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![1 => Float32x4];
+
+/// The vertex buffers of `shade.wgsl`'s `VertexIn`: slot 0 the compute pass's
+/// `[x, y, z, displacement]`, slot 1 its `[nx, ny, nz, 0]` ([`super::buffers::Vec4`] each).
+pub const VERTEX_BUFFERS: [Option<wgpu::VertexBufferLayout<'static>>; 2] = [
+    Some(wgpu::VertexBufferLayout {
+        array_stride: 16,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &POSITION_ATTRIBUTES,
+    }),
+    Some(wgpu::VertexBufferLayout {
+        array_stride: 16,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &NORMAL_ATTRIBUTES,
+    }),
+];
 
 /// The compute and render pipelines that draw a face.
 pub struct Pipelines {
@@ -148,8 +169,25 @@ pub fn compute(
 
 impl Pipelines {
     /// Pipelines drawing into [`COLOR_FORMAT`] + [`DEPTH_FORMAT`] targets of `samples` samples.
-    #[must_use]
-    pub fn new(device: &wgpu::Device, samples: u32) -> Self {
+    pub fn new(device: &wgpu::Device, samples: u32) -> Result<Self> {
+        // wgpu checks a workgroup size against the limits only where the WGSL writes a number,
+        // not where a pipeline constant sets it (wgpu-core 30): check it here.
+        let limits = device.limits();
+        let most = limits
+            .max_compute_workgroup_size_x
+            .min(limits.max_compute_invocations_per_workgroup);
+        if VERTEX_GROUP > most {
+            return Err(crate::Error::Gpu(format!(
+                "building the face pipelines: the device runs at most {most} threads per \
+                 workgroup, the viewer's compute passes {VERTEX_GROUP}"
+            )));
+        }
+        context::checked(device, "building the face pipelines", || {
+            Ok(Self::build(device, samples))
+        })
+    }
+
+    fn build(device: &wgpu::Device, samples: u32) -> Self {
         let [deform_layout, normals_layout, frame_layout] = layouts(device);
         let compute_shader =
             |name, layout| compute(device, name, shaders::source(name), layout, VERTEX_GROUP);
@@ -162,18 +200,7 @@ impl Pipelines {
             bind_group_layouts: &[Some(&frame_layout)],
             immediate_size: 0,
         });
-        let vertex_buffers = [
-            Some(wgpu::VertexBufferLayout {
-                array_stride: 16,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &wgpu::vertex_attr_array![0 => Float32x4],
-            }),
-            Some(wgpu::VertexBufferLayout {
-                array_stride: 16,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &wgpu::vertex_attr_array![1 => Float32x4],
-            }),
-        ];
+        let vertex_buffers = VERTEX_BUFFERS;
         let render =
             |label: &str, vs: &str, fs: &str, topology, depth: wgpu::DepthStencilState, blend| {
                 device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -290,8 +317,13 @@ pub struct BlitPipeline {
 }
 
 impl BlitPipeline {
-    #[must_use]
-    pub fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Self {
+    pub fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Result<Self> {
+        context::checked(device, "building the blit pipeline", || {
+            Ok(Self::build(device, target_format))
+        })
+    }
+
+    fn build(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Self {
         let layout = layout(
             device,
             "blit",

@@ -43,15 +43,26 @@ struct Varyings {
     @location(2) displacement: f32,
 }
 
-@vertex
-fn vs_surface(v: VertexIn) -> Varyings {
-    let world = frame.world_from_canonical * vec4<f32>(v.position.xyz, 1.0);
+// A canonical position in the world: the head pose as the model matrix.
+fn world_position(canonical: vec3<f32>) -> vec4<f32> {
+    return frame.world_from_canonical * vec4<f32>(canonical, 1.0);
+}
+
+// What the vertex stage computes for each vertex of the surface (also read back, vertex by
+// vertex, by tests/gpu_pose.rs).
+fn surface_vertex(v: VertexIn) -> Varyings {
+    let world = world_position(v.position.xyz);
     var out: Varyings;
     out.clip = frame.clip_from_world * world;
     out.world = world.xyz;
     out.normal = (frame.world_from_canonical * vec4<f32>(v.normal.xyz, 0.0)).xyz;
     out.displacement = v.position.w;
     return out;
+}
+
+@vertex
+fn vs_surface(v: VertexIn) -> Varyings {
+    return surface_vertex(v);
 }
 
 // Displacement colour map: dark blue (still) -> teal -> yellow-green -> orange -> red (the most
@@ -92,7 +103,8 @@ fn fs_surface(in: Varyings, @builtin(front_facing) front: bool) -> @location(0) 
         base *= 0.45;
     }
     let sky = mix(vec3<f32>(0.20, 0.19, 0.18), vec3<f32>(0.38, 0.40, 0.44), 0.5 + 0.5 * dot(n, frame.up.xyz));
-    let key = max(dot(n, frame.key_light.xyz), 0.0);
+    let toward_key = dot(n, frame.key_light.xyz);
+    let key = max(toward_key, 0.0);
     let fill = max(dot(n, frame.fill_light.xyz), 0.0);
     let half_vector = normalize(frame.key_light.xyz + view);
     // (n . h)^40 by repeated squaring: x^32 x^8 (cheaper than pow on a software rasterizer).
@@ -100,7 +112,9 @@ fn fs_surface(in: Varyings, @builtin(front_facing) front: bool) -> @location(0) 
     let x2 = x * x;
     let x8 = x2 * x2 * x2 * x2;
     let x32 = x8 * x8 * x8 * x8;
-    let highlight = frame.surface.a * x32 * x8 * step(0.0, key);
+    // No highlight where the key light is behind the surface (n . l <= 0): seen at a grazing
+    // angle, the half vector still leans toward n there (tests/shading.rs).
+    let highlight = select(0.0, frame.surface.a * x32 * x8, toward_key > 0.0);
     let lit = base * (sky + 0.85 * key * vec3<f32>(1.0, 0.97, 0.92) + 0.30 * fill * vec3<f32>(0.85, 0.9, 1.0))
         + vec3<f32>(highlight);
     return vec4<f32>(srgb_encode(lit), 1.0);
@@ -108,8 +122,7 @@ fn fs_surface(in: Varyings, @builtin(front_facing) front: bool) -> @location(0) 
 
 @vertex
 fn vs_wire(v: VertexIn) -> @builtin(position) vec4<f32> {
-    let world = frame.world_from_canonical * vec4<f32>(v.position.xyz, 1.0);
-    return frame.clip_from_world * world;
+    return frame.clip_from_world * world_position(v.position.xyz);
 }
 
 @fragment
