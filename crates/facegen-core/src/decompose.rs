@@ -20,11 +20,16 @@ use rayon::prelude::*;
 use crate::{Error, Result};
 
 pub mod fill;
+mod gram;
 
+use gram::gram;
+
+pub(crate) use fill::metric_gram;
 pub use fill::{FillOptions, FillReport, RankChoice, hosvd_with_holes};
 
-/// Columns of D handled together (fits the cells' share of a chunk in L2).
-const CHUNK: usize = 2048;
+/// Columns of D per task of the blocked combinations ([`gram::combine_piece`]): the piece of
+/// 240 cells is 480 KB, in L2 for every register tile of outputs.
+const GEMM_COLUMNS: usize = 512;
 
 /// A Tucker model `A x1 S x2 E x3 F` of a persons x expressions x D tensor.
 #[derive(Clone, Debug, PartialEq)]
@@ -96,31 +101,27 @@ fn hosvd_with_gram(
     let r = [s.ncols(), e.ncols(), v.ncols()];
     let sigma: Vec<f64> = sv3[..r[2]].to_vec();
 
-    // F = M V Sigma^{-1}, row k of the stored basis is column k of F. Computed chunk by chunk
-    // of D, so that each chunk of the cells is read from cache for every row.
-    let weights: Vec<Vec<f32>> = (0..r[2])
-        .map(|k| (0..n).map(|c| (v[(c, k)] / sigma[k]) as f32).collect())
+    // F = M V Sigma^{-1}, row k of the stored basis is column k of F: a GEMM, chunk by chunk
+    // of D, each chunk of the cells read from cache for a register tile of rows at a time.
+    let weights: Vec<f32> = (0..n)
+        .flat_map(|c| (0..r[2]).map(move |k| (c, k)))
+        .map(|(c, k)| (v[(c, k)] / sigma[k]) as f32)
         .collect();
     let mut basis = vec![0.0_f32; r[2] * dim];
-    let mut pieces: Vec<Vec<&mut [f32]>> = (0..dim.div_ceil(CHUNK))
+    let mut pieces: Vec<Vec<&mut [f32]>> = (0..dim.div_ceil(GEMM_COLUMNS))
         .map(|_| Vec::with_capacity(r[2]))
         .collect();
     for row in basis.chunks_mut(dim) {
-        for (i, piece) in row.chunks_mut(CHUNK).enumerate() {
+        for (i, piece) in row.chunks_mut(GEMM_COLUMNS).enumerate() {
             pieces[i].push(piece);
         }
     }
-    pieces.into_par_iter().enumerate().for_each(|(i, rows)| {
-        let start = i * CHUNK;
-        for (row, w) in rows.into_iter().zip(&weights) {
-            for (cell, &wc) in cells.iter().zip(w) {
-                let len = row.len();
-                for (b, &x) in row.iter_mut().zip(&cell[start..start + len]) {
-                    *b += wc * x;
-                }
-            }
-        }
-    });
+    pieces
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(i, mut rows)| {
+            gram::combine_piece(cells, &weights, i * GEMM_COLUMNS, &mut rows);
+        });
 
     // Core: A[i,j,k] = sum_{p,e} S[p,i] E[e,j] sigma_k V[(p,e),k].
     let mut core = vec![0.0; r[0] * r[1] * r[2]];
@@ -228,6 +229,54 @@ impl Tucker {
         });
     }
 
+    /// Whether the decomposition reproduces its tensor: no mode was truncated below its
+    /// numerical rank (every singular value left out is below `1e-6` of the mode's largest, the
+    /// threshold of the full numerical rank), so each training cell comes back within about
+    /// `1e-6` of its norm (and f32 rounding).
+    #[must_use]
+    pub fn is_exact(&self) -> bool {
+        self.singular_values
+            .iter()
+            .zip(self.ranks)
+            .all(|(values, r)| {
+                let top = values.first().copied().unwrap_or(0.0);
+                values.iter().skip(r).all(|&v| v <= top * 1e-6)
+            })
+    }
+
+    /// The reconstructed training cells `cells[i] = (p, e)` together (`A x1 s_p x2 e_e x3 F`
+    /// each): F is read once for all of them, chunk by chunk of D, instead of once per cell.
+    #[must_use]
+    pub fn cells(&self, cells: &[(usize, usize)]) -> Vec<Vec<f32>> {
+        let nb = cells.len();
+        // w[k * nb + b]: weight of basis row k in cell b (basis-row-major, as combine_piece
+        // takes it).
+        let mut weights = vec![0.0_f32; self.ranks[2] * nb];
+        for (b, &(p, e)) in cells.iter().enumerate() {
+            let w = self.basis_weights(self.style_of(p), self.expression_of(e));
+            for (k, &wk) in w.iter().enumerate() {
+                weights[k * nb + b] = wk as f32;
+            }
+        }
+        let rows: Vec<&[f32]> = self.basis.chunks_exact(self.dim).collect();
+        let mut out: Vec<Vec<f32>> = vec![vec![0.0; self.dim]; nb];
+        let mut pieces: Vec<Vec<&mut [f32]>> = (0..self.dim.div_ceil(GEMM_COLUMNS))
+            .map(|_| Vec::with_capacity(nb))
+            .collect();
+        for cell in &mut out {
+            for (i, piece) in cell.chunks_mut(GEMM_COLUMNS).enumerate() {
+                pieces[i].push(piece);
+            }
+        }
+        pieces
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(i, mut outs)| {
+                gram::combine_piece(&rows, &weights, i * GEMM_COLUMNS, &mut outs);
+            });
+        out
+    }
+
     /// The reconstructed training cell `(p, e)`.
     #[must_use]
     pub fn cell(&self, p: usize, e: usize) -> Vec<f32> {
@@ -237,44 +286,9 @@ impl Tucker {
     }
 }
 
-/// `G = Mᵀ M` over the cells, accumulated in f64, in parallel over chunks of D.
-fn gram(cells: &[&[f32]]) -> DMatrix<f64> {
-    let n = cells.len();
-    let dim = cells[0].len();
-    let chunk = 16_384;
-    let partial: Vec<Vec<f64>> = (0..dim.div_ceil(chunk))
-        .into_par_iter()
-        .map(|c| {
-            let range = c * chunk..((c + 1) * chunk).min(dim);
-            let mut g = vec![0.0_f64; n * n];
-            for a in 0..n {
-                let x = &cells[a][range.clone()];
-                for b in a..n {
-                    let y = &cells[b][range.clone()];
-                    g[a * n + b] = dot(x, y);
-                }
-            }
-            g
-        })
-        .collect();
-    let mut g = DMatrix::<f64>::zeros(n, n);
-    for part in partial {
-        for a in 0..n {
-            for b in a..n {
-                g[(a, b)] += part[a * n + b];
-            }
-        }
-    }
-    for a in 0..n {
-        for b in 0..a {
-            g[(a, b)] = g[(b, a)];
-        }
-    }
-    g
-}
-
-/// Dot product in f64 with eight independent f32 lanes per block (vectorizes).
-fn dot(x: &[f32], y: &[f32]) -> f64 {
+/// Dot product in f64 with eight independent f32 lanes per block (the tests' reference).
+#[cfg(test)]
+pub(crate) fn dot(x: &[f32], y: &[f32]) -> f64 {
     let mut acc = 0.0_f64;
     for (a, b) in x.chunks(512).zip(y.chunks(512)) {
         let mut lanes = [0.0_f32; 8];

@@ -6,12 +6,24 @@
 //! cell at `T` frames, head motion included, compared frame by frame in world coordinates: per
 //! frame the mean and the largest Euclidean distance over vertices ([`vertex_errors`]), then
 //! the mean of the per-frame means and the largest of the maxima, in the data's units.
+//!
+//! Cost: a cell's coefficients `B(s_p, e_e)` are `r3` rows of the basis combined (`r3 x K x 3V`
+//! products); [`reconstruction_errors`] rebuilds a batch of cells per pass over the basis
+//! ([`Tucker::cells`]), or takes them as given where the decomposition is exact
+//! ([`Tucker::is_exact`]: training passes its fitted coefficients), so that evaluating every
+//! training cell costs one synthesis per cell rather than one pass over the whole basis per cell.
 
-use crate::Result;
+use rayon::prelude::*;
+
 use crate::dataset::Sequence;
+use crate::decompose::Tucker;
 use crate::mesh::vertex_errors;
 use crate::model::{FitError, Model};
-use crate::synthesize::{Mix, Synthesis};
+use crate::synthesize::Face;
+use crate::{Error, Result};
+
+/// Cells rebuilt per pass over the basis in [`reconstruction_errors`].
+const BATCH: usize = 16;
 
 /// Mean / max per-vertex error of the model's synthesis of cell (p, e) against `sequence`,
 /// world coordinates, at the sequence's frame count.
@@ -21,21 +33,61 @@ pub fn reconstruction_error(
     e: usize,
     sequence: &Sequence,
 ) -> Result<FitError> {
+    let errors = reconstruction_errors(model, &[((p, e), sequence)], None)?;
+    Ok(errors[0])
+}
+
+/// [`reconstruction_error`] of many cells `((p, e), sequence)`. `coefficients`, where given,
+/// are the cells' motion coefficients `B(s_p, e_e)` (K x 3V each, in the order of `cells`);
+/// callers pass them only where the model reproduces them ([`Tucker::is_exact`] of its
+/// motion decomposition). Otherwise the cells are rebuilt from the model, [`BATCH`] per pass
+/// over its basis.
+pub fn reconstruction_errors(
+    model: &Model,
+    cells: &[((usize, usize), &Sequence)],
+    coefficients: Option<&[&[f32]]>,
+) -> Result<Vec<FitError>> {
+    let motion: &Tucker = model.motion_decomposition();
+    let mut out = Vec::with_capacity(cells.len());
+    for (b, batch) in cells.chunks(BATCH).enumerate() {
+        let rebuilt = match coefficients {
+            Some(given) => given[b * BATCH..b * BATCH + batch.len()]
+                .iter()
+                .map(|c| c.to_vec())
+                .collect(),
+            None => motion.cells(&batch.iter().map(|(c, _)| *c).collect::<Vec<_>>()),
+        };
+        for (&((p, e), sequence), coefficients) in batch.iter().zip(rebuilt) {
+            let face = model.cell_face(p, e, coefficients);
+            out.push(face_error(model, &face, sequence)?);
+        }
+    }
+    Ok(out)
+}
+
+/// The error of `face` (head motion included) against `sequence`, frame by frame in parallel.
+fn face_error(model: &Model, face: &Face, sequence: &Sequence) -> Result<FitError> {
     let frames = sequence.frames.count;
-    let synth = model.synthesize(&Synthesis {
-        from: Mix::cell(model, p, e),
-        to: None,
-        frames,
-        timing: None,
-        head_motion: true,
-    })?;
+    if frames < 2 {
+        return Err(Error::Config(format!(
+            "{}: at least 2 frames are needed, got {frames}",
+            sequence.source.display()
+        )));
+    }
     let n = 3 * model.vertex_count();
+    let last = (frames - 1) as f64;
+    let per_frame: Vec<(f64, f64)> = (0..frames)
+        .into_par_iter()
+        .map_init(
+            || vec![0.0_f32; n],
+            |buf, t| {
+                face.frame_into(t as f64 / last, true, buf);
+                vertex_errors(buf, sequence.frames.frame(t))
+            },
+        )
+        .collect();
     let (mut mean, mut max) = (0.0_f64, 0.0_f64);
-    for t in 0..frames {
-        let (m, x) = vertex_errors(
-            &synth.positions[t * n..(t + 1) * n],
-            sequence.frames.frame(t),
-        );
+    for (m, x) in per_frame {
         mean += m;
         max = max.max(x);
     }

@@ -407,6 +407,28 @@ impl Model {
         );
     }
 
+    /// The face of training cell `(p, e)` with the given motion coefficients (K x 3V): with
+    /// `motion` = [`Tucker::cell`]`(p, e)` this is [`Model::face`] of [`Mix::cell`], bit for
+    /// bit, without rebuilding the cell from the basis (evaluation rebuilds many cells at once).
+    #[must_use]
+    pub fn cell_face(&self, p: usize, e: usize, motion: Vec<f32>) -> Face {
+        assert_eq!(motion.len(), self.motion.dim, "motion has the wrong length");
+        let mut head = vec![0.0; self.head.dim];
+        self.head
+            .cell_into(self.head.style_of(p), self.head.expression_of(e), &mut head);
+        let mut neutral = vec![0.0; self.geometry.dim];
+        crate::geometry::neutral_into(&self.geometry, self.geometry.style_of(p), &mut neutral);
+        Face {
+            blocks: 1,
+            motion,
+            neutral,
+            head,
+            pivot: self.pivot.map(|c| c as f32),
+            timing: self.timing(p, e).clone(),
+            kernel: self.kernel.clone(),
+        }
+    }
+
     /// Samples of a timing curve made for a face: the longest training sequence's frames.
     fn timing_samples(&self) -> usize {
         self.frame_counts.iter().copied().max().unwrap_or(2)

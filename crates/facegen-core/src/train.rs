@@ -31,7 +31,7 @@ use crate::config::TrainConfig;
 use crate::dataset::{Dataset, MIN_FRAMES, Sequence};
 use crate::decompose::fill::{FillOptions, FillReport, additive_values, groups, hosvd_with_holes};
 use crate::embed::{TimingCurve, phases};
-use crate::evaluate::reconstruction_error;
+use crate::evaluate::reconstruction_errors;
 use crate::geometry::geometry_model;
 use crate::head::{estimate_pivot, head_coefficients};
 use crate::kernel::KernelSpace;
@@ -161,7 +161,6 @@ pub fn train_with(
             )
         })
         .collect();
-    drop(fits);
     model.units = dataset.units;
     model.cell_fps = cell_rates(&grid);
     times.decompose = t_dec.elapsed();
@@ -180,10 +179,18 @@ pub fn train_with(
         .filter_map(|(c, s)| Some((c, (*s)?)))
         .collect();
     let x = grid.expressions.len();
-    let errors = observed
-        .iter()
-        .map(|&(c, s)| reconstruction_error(&model, c / x, c % x, s))
-        .collect::<Result<Vec<_>>>()?;
+    let cells: Vec<((usize, usize), &Sequence)> =
+        observed.iter().map(|&(c, s)| ((c / x, c % x), s)).collect();
+    // Where the decomposition reproduces its cells, they are the fitted coefficients.
+    let fitted: Option<Vec<&[f32]>> = model.motion.is_exact().then(|| {
+        observed
+            .iter()
+            .filter_map(|&(c, _)| fits.cells[c].as_ref().map(|f| f.motion.as_slice()))
+            .collect()
+    });
+    let errors = reconstruction_errors(&model, &cells, fitted.as_deref())?;
+    drop(fitted);
+    drop(fits);
     for (&(c, _), e) in observed.iter().zip(&errors) {
         model.fit[c] = *e;
     }

@@ -197,14 +197,18 @@ pub fn amplitudes(model: &Model, motion: &[f32], samples: usize) -> Vec<f32> {
 }
 
 /// How much each vertex moves in all training cells together (the sum of their amplitudes over
-/// 16 phases): where a model's faces move, whichever mix is shown.
+/// 16 phases): where a model's faces move, whichever mix is shown. The cells are rebuilt 16 per
+/// pass over the model's basis ([`facegen_core::decompose::Tucker::cells`]), not one pass each.
 #[must_use]
 pub fn training_amplitudes(model: &Model) -> Vec<f32> {
     let mut total = vec![0.0_f32; model.vertex_count()];
-    for p in 0..model.persons().len() {
-        for e in 0..model.expressions().len() {
-            let face = model.face(&Mix::cell(model, p, e));
-            for (t, a) in total.iter_mut().zip(amplitudes(model, &face.motion, 16)) {
+    let x = model.expressions().len();
+    let cells: Vec<(usize, usize)> = (0..model.persons().len() * x)
+        .map(|c| (c / x, c % x))
+        .collect();
+    for batch in cells.chunks(16) {
+        for motion in model.motion_decomposition().cells(batch) {
+            for (t, a) in total.iter_mut().zip(amplitudes(model, &motion, 16)) {
                 *t += a;
             }
         }

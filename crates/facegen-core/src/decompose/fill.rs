@@ -60,7 +60,10 @@ use rayon::prelude::*;
 use crate::config::Fill;
 use crate::{Error, Result};
 
-use super::{CHUNK, Tucker, dot, gram, hosvd, hosvd_with_gram};
+#[cfg(test)]
+use super::dot;
+use super::gram::{gram, gram_by_panels, syrk_add};
+use super::{GEMM_COLUMNS as CHUNK, Tucker, hosvd, hosvd_with_gram};
 
 /// Iteration cap of the low-rank fill.
 pub const MAX_ITERATIONS: usize = 500;
@@ -385,7 +388,7 @@ pub fn hosvd_with_holes(
 /// `⟨a, b⟩ = tr(aᵀ G b)` between every pair of cells (K x (D / K) term-major), as a Gram
 /// matrix: with `G = L Lᵀ` it is the plain Gram of the cells `Lᵀ a`, made chunk by chunk
 /// of columns so that no transformed copy of the cells is held.
-fn metric_gram(cells: &[&[f32]], metric: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+pub(crate) fn metric_gram(cells: &[&[f32]], metric: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     let k = metric.nrows();
     let dim = cells[0].len();
     if k == 0 || metric.ncols() != k || !dim.is_multiple_of(k) {
@@ -401,48 +404,26 @@ fn metric_gram(cells: &[&[f32]], metric: &DMatrix<f64>) -> Result<DMatrix<f64>> 
         .map(|i| (eig.eigenvectors[(i / k, i % k)] * eig.eigenvalues[i % k].max(0.0).sqrt()) as f32)
         .collect();
     let m = cells.len();
-    let width = 256;
-    let partial: Vec<Vec<f64>> = (0..n.div_ceil(width))
-        .into_par_iter()
-        .map(|chunk| {
-            let start = chunk * width;
-            let w = width.min(n - start);
-            let mut t = vec![0.0_f32; m * k * w];
-            for (a, cell) in cells.iter().enumerate() {
-                for j in 0..k {
-                    let dst = &mut t[(a * k + j) * w..(a * k + j + 1) * w];
-                    for kk in 0..k {
-                        let f = l[kk * k + j];
-                        let src = &cell[kk * n + start..kk * n + start + w];
-                        for (d, &x) in dst.iter_mut().zip(src) {
-                            *d += f * x;
-                        }
+    // Per panel of columns: the transformed cells `Lᵀ a` of the panel (m x k x width), then
+    // the Gram of their k rows of each cell added term by term.
+    let g = gram_by_panels(m, n, &|start, w, packed, g| {
+        let mut t = vec![0.0_f32; m * k * w];
+        for (a, cell) in cells.iter().enumerate() {
+            for j in 0..k {
+                let dst = &mut t[(a * k + j) * w..(a * k + j + 1) * w];
+                for kk in 0..k {
+                    let f = l[kk * k + j];
+                    let src = &cell[kk * n + start..kk * n + start + w];
+                    for (d, &x) in dst.iter_mut().zip(src) {
+                        *d += f * x;
                     }
                 }
             }
-            let mut g = vec![0.0_f64; m * m];
-            for a in 0..m {
-                let x = &t[a * k * w..(a + 1) * k * w];
-                for b in a..m {
-                    g[a * m + b] = dot(x, &t[b * k * w..(b + 1) * k * w]);
-                }
-            }
-            g
-        })
-        .collect();
-    let mut g = DMatrix::<f64>::zeros(m, m);
-    for part in partial {
-        for a in 0..m {
-            for b in a..m {
-                g[(a, b)] += part[a * m + b];
-            }
         }
-    }
-    for a in 0..m {
-        for b in 0..a {
-            g[(a, b)] = g[(b, a)];
+        for j in 0..k {
+            syrk_add(m, |a| &t[(a * k + j) * w..(a * k + j + 1) * w], packed, g);
         }
-    }
+    });
     Ok(g)
 }
 

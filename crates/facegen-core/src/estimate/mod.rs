@@ -48,7 +48,7 @@ use crate::align::{
 };
 use crate::config::TrainConfig;
 use crate::dataset::{MIN_FRAMES, Sequence};
-use crate::decompose::Tucker;
+use crate::decompose::{Tucker, metric_gram};
 use crate::embed::{TimingCurve, phases};
 use crate::geometry::neutral_into;
 use crate::head::head_coefficients;
@@ -403,10 +403,9 @@ impl<'a> TuckerCells<'a> {
         let (persons, expressions) = (tucker.persons(), tucker.expressions());
         let r3 = tucker.ranks[2];
         let rows: Vec<&[f32]> = tucker.basis.chunks_exact(tucker.dim).collect();
-        // M = F^T G F (r3 x r3).
-        let g_rows: Vec<Vec<f32>> = rows.iter().map(|r| metric.apply(r)).collect();
-        let m = DMatrix::from_fn(r3, r3, |a, b| dot(&g_rows[a], rows[b]));
-        let m = (&m + m.transpose()) * 0.5;
+        // M = F^T G F (r3 x r3): the basis rows' Gram under G, as one blocked SYRK.
+        let m = metric_gram(&rows, &metric.gram)
+            .unwrap_or_else(|_| DMatrix::from_fn(r3, r3, |a, b| metric.inner(rows[a], rows[b])));
         let weights: Vec<Vec<f64>> = (0..persons * expressions)
             .map(|c| {
                 tucker.basis_weights(
