@@ -38,13 +38,19 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     model
         .save(&args.output)
         .with_context(|| format!("cannot write model {}", args.output.display()))?;
+    let model_bytes = std::fs::metadata(&args.output).map_or(0, |m| m.len());
     if args.json {
         let mut summary = summary_json(&model, &report, read_secs);
         summary["gltf"] = gltf_json(&imported);
+        summary["model_bytes"] = json!(model_bytes);
         super::print_json(&summary)?;
     } else {
         print_summary(&model, &report, read_secs);
-        println!("wrote {}", args.output.display());
+        println!(
+            "wrote {} ({:.1} MB)",
+            args.output.display(),
+            model_bytes as f64 / 1e6
+        );
     }
     Ok(())
 }
