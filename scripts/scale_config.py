@@ -1,5 +1,12 @@
-import json, sys, random
-base = json.load(open('/work/shared/tools/capture_smiles.json'))
+"""A config for ../shared/tools/capture_bake.py with many persons (docs/scale.md).
+
+usage: scale_config.py PERSONS SECONDS OUT.json
+The four types of capture_smiles.json plus wide_grin and frown; PERSONS random persons (seeded)
+at 30 fps with takes of about SECONDS; no withheld cells.
+"""
+import json, pathlib, sys, random
+tools = pathlib.Path(__file__).resolve().parents[2] / "shared" / "tools"
+base = json.load(open(tools / "capture_smiles.json"))
 P = int(sys.argv[1]); secs = float(sys.argv[2]); out = sys.argv[3]
 ex = dict(base['expressions'])
 ex['wide_grin'] = {"channels": {"mouthSmile_L": 0.8, "mouthSmile_R": 0.8, "jawOpen": 0.25, "cheekSquint_L": 0.5, "cheekSquint_R": 0.5}, "onset": 0.2, "apex": 0.3, "head": [0.0, -2.0, 2.0]}
