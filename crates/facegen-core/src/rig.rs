@@ -155,6 +155,13 @@ impl Rig {
             }
         }
         files.sort_by(|a, b| natural_cmp(&a.0, &b.0));
+        let neutrals = files.iter().filter(|(stem, _)| stem == "neutral").count();
+        if neutrals > 1 {
+            return Err(Error::format(
+                dir,
+                "holds both neutral.obj and neutral.ply: keep one neutral",
+            ));
+        }
         let Some(at) = files.iter().position(|(stem, _)| stem == "neutral") else {
             return Err(Error::format(
                 dir,

@@ -308,9 +308,7 @@ fn json(driver: &RigDriver, track: &RigTrack, fps: f32, units: Option<Units>) ->
             },
         },
     });
-    let mut text = serde_json::to_string(&doc).unwrap_or_default();
-    text.push('\n');
-    text
+    format!("{doc}\n")
 }
 
 /// The rig's neutral and shapes as a morph animation of the fitted weights, in the rig's frame,

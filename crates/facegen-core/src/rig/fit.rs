@@ -37,22 +37,13 @@ use super::{Placement, Rig};
 /// Forward-backward sweep pairs over time when smoothing couples the frames.
 pub const SWEEPS: usize = 6;
 
-/// How weights are fitted.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// How weights are fitted (default: neither smoothing nor sparsity).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RigOptions {
     /// `λ` (module docs): 0 fits each frame on its own.
     pub smoothing: f64,
     /// `μ` (module docs): 0 adds no sparsity.
     pub sparsity: f64,
-}
-
-impl Default for RigOptions {
-    fn default() -> Self {
-        Self {
-            smoothing: 0.0,
-            sparsity: 0.0,
-        }
-    }
 }
 
 /// A rig placed in a model's frame, ready to fit that model's faces.

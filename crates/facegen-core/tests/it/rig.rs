@@ -216,6 +216,12 @@ fn rig_folders_are_read_and_bad_ones_are_errors_naming_the_file() {
         "{err}"
     );
 
+    // Two neutrals: which one is meant is not guessed.
+    let ply = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
+    std::fs::write(dir.path().join("neutral.ply"), ply).unwrap();
+    let err = Rig::read(dir.path()).unwrap_err().to_string();
+    assert!(err.contains("both neutral.obj and neutral.ply"), "{err}");
+    std::fs::remove_file(dir.path().join("neutral.ply")).unwrap();
     write_obj(&dir.path().join("frown.obj"), &neutral[..6], "f 1 2 2\n");
     let err = Rig::read(dir.path()).unwrap_err().to_string();
     assert!(
