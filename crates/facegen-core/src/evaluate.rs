@@ -40,7 +40,7 @@ pub fn reconstruction_error(
 /// [`reconstruction_error`] of many cells `((p, e), sequence)`. `coefficients`, where given,
 /// are the cells' motion coefficients `B(s_p, e_e)` (K x 3V each, in the order of `cells`);
 /// callers pass them only where the model reproduces them ([`Tucker::is_exact`] of its
-/// motion decomposition). Otherwise the cells are rebuilt from the model, [`BATCH`] per pass
+/// motion decomposition). Otherwise the cells are rebuilt from the model, 16 per pass
 /// over its basis.
 pub fn reconstruction_errors(
     model: &Model,

@@ -255,7 +255,8 @@ impl std::fmt::Display for ExportSummary {
 
 /// Synthesizes `request` and writes it to `path` in the format `options` names (or the path
 /// implies): frames for obj and npy, the exact morph-target form for glTF, in the units
-/// `options` asks for (by default the model's). Atomic.
+/// `options` asks for ([`ExportOptions::units`]: by default the model's, metres for glTF), with
+/// normal deltas and at most [`ExportOptions::max_targets`] targets for glTF. Atomic.
 pub fn write(
     path: &Path,
     model: &Model,
