@@ -28,9 +28,10 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::estimate::mean_neutral;
 use crate::head::Pose;
 use crate::model::Model;
-use crate::synthesize::{Face, Mix};
+use crate::synthesize::Face;
 
 use super::{Placement, Rig};
 
@@ -171,16 +172,7 @@ impl RigDriver {
                 )));
             }
         }
-        let persons = model.persons().len();
-        let types = model.expressions().len();
-        let uniform = vec![1.0 / persons as f32; persons];
-        let mean = model.face(&Mix::new(
-            model,
-            &uniform,
-            &vec![1.0 / types as f32; types],
-            &uniform,
-        )?);
-        let placement = Placement::fit(&rig.neutral, &mean.neutral);
+        let placement = Placement::fit(&rig.neutral, &mean_neutral(model));
         let deltas: Vec<f32> = (0..rig.shape_count())
             .into_par_iter()
             .flat_map_iter(|i| placement.displacement(rig.delta(i)))

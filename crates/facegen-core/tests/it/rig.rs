@@ -24,10 +24,6 @@ fn motion(face: &Face, frames: usize) -> Vec<f32> {
 /// of its frames), on the model's mean neutral moved by `rotation`, shifted and given in
 /// millimetres (the demo model is in centimetres).
 fn rig_of_frames(model: &Model, shapes: &[(&Face, f64)], rotation: UnitQuaternion<f64>) -> Rig {
-    let persons = model.persons().len();
-    let uniform = vec![1.0 / persons as f32; persons];
-    let types = vec![1.0 / model.expressions().len() as f32; model.expressions().len()];
-    let mean = model.face(&Mix::new(model, &uniform, &types, &uniform).unwrap());
     let to_rig = |p: &[f32], shift: f64| -> Vec<f32> {
         p.chunks_exact(3)
             .flat_map(|v| {
@@ -49,7 +45,7 @@ fn rig_of_frames(model: &Model, shapes: &[(&Face, f64)], rotation: UnitQuaternio
     Rig {
         source: "rig-of-frames".into(),
         names: (0..shapes.len()).map(|k| format!("shape{k}")).collect(),
-        neutral: to_rig(&mean.neutral, 3.0),
+        neutral: to_rig(&facegen_core::estimate::mean_neutral(model), 3.0),
         deltas,
         topology: model.topology().clone(),
     }
