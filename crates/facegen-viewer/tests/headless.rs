@@ -6,30 +6,10 @@ mod common;
 
 use std::sync::Arc;
 
-use common::{demo_model, gpu};
+use common::{coverage, demo_model, difference, gpu};
 use facegen_core::Mix;
 use facegen_viewer::headless::Headless;
-use facegen_viewer::scene::BACKGROUND;
 use facegen_viewer::{ViewOptions, ViewerState};
-
-/// Fraction of pixels that are not the background.
-fn coverage(image: &image::RgbaImage) -> f64 {
-    let bg = BACKGROUND.map(|c| (c * 255.0).round() as i32);
-    let face = image
-        .pixels()
-        .filter(|p| (0..3).any(|i| (i32::from(p.0[i]) - bg[i]).abs() > 3))
-        .count();
-    face as f64 / f64::from(image.width() * image.height())
-}
-
-fn difference(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
-    let changed = a
-        .pixels()
-        .zip(b.pixels())
-        .filter(|(p, q)| p.0.iter().zip(q.0).any(|(u, v)| u.abs_diff(v) > 8))
-        .count();
-    changed as f64 / f64::from(a.width() * a.height())
-}
 
 #[test]
 fn headless_frames_show_the_face_and_follow_the_settings() {

@@ -91,3 +91,25 @@ pub fn demo_rig(model: &Model) -> facegen_viewer::ViewerRig {
     let driver = RigDriver::new(rig, model, RigOptions::default()).unwrap();
     facegen_viewer::ViewerRig::new(driver, arkit)
 }
+
+/// Fraction of an image's pixels that are not the background.
+#[allow(dead_code)] // not every test binary uses every helper
+pub fn coverage(image: &image::RgbaImage) -> f64 {
+    let bg = facegen_viewer::scene::BACKGROUND.map(|c| (c * 255.0).round() as i32);
+    let face = image
+        .pixels()
+        .filter(|p| (0..3).any(|i| (i32::from(p.0[i]) - bg[i]).abs() > 3))
+        .count();
+    face as f64 / f64::from(image.width() * image.height())
+}
+
+/// Fraction of pixels where a channel differs by more than 8 of 255.
+#[allow(dead_code)] // not every test binary uses every helper
+pub fn difference(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
+    let changed = a
+        .pixels()
+        .zip(b.pixels())
+        .filter(|(p, q)| p.0.iter().zip(q.0).any(|(u, v)| u.abs_diff(v) > 8))
+        .count();
+    changed as f64 / f64::from(a.width() * a.height())
+}
