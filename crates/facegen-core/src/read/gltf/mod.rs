@@ -786,20 +786,23 @@ mod tests {
         assert_eq!(header.import.animations, ["'face'", "'head'"]);
     }
 
+    /// The animations a read of `path` uses with `--animation` names `names`, or its error.
+    fn animations_used(path: &Path, names: &[&str]) -> std::result::Result<Vec<String>, String> {
+        let options = GltfOptions {
+            animations: names.iter().map(|&n| n.to_owned()).collect(),
+            ..GltfOptions::default()
+        };
+        GltfHeader::read(path, None, &options)
+            .map(|h| h.import.animations)
+            .map_err(|e| e.to_string())
+    }
+
     #[test]
     fn node_motion_that_does_not_match_the_weights_is_an_error_that_says_so() {
         let dir = tempfile::tempdir().unwrap();
         let path = triangle(dir.path(), "LINEAR");
         let text = std::fs::read_to_string(&path).unwrap();
-        let read = |names: &[&str]| {
-            let options = GltfOptions {
-                animations: names.iter().map(|&n| n.to_owned()).collect(),
-                ..GltfOptions::default()
-            };
-            GltfHeader::read(&path, None, &options)
-                .map(|h| h.import.animations)
-                .map_err(|e| e.to_string())
-        };
+        let read = |names: &[&str]| animations_used(&path, names);
         // The head clip runs 0-4 s (its time accessor's second key moved), the weights 0-2 s.
         split_clips(&path, |d| {
             d["bufferViews"][5]["byteOffset"] = d["bufferViews"][3]["byteOffset"].clone();
@@ -854,15 +857,7 @@ mod tests {
             head["name"] = json!("frown_head");
             d["animations"].as_array_mut().unwrap().push(head);
         });
-        let read = |names: &[&str]| {
-            let options = GltfOptions {
-                animations: names.iter().map(|&n| n.to_owned()).collect(),
-                ..GltfOptions::default()
-            };
-            GltfHeader::read(&path, None, &options)
-                .map(|h| h.import.animations)
-                .map_err(|e| e.to_string())
-        };
+        let read = |names: &[&str]| animations_used(&path, names);
         let e = read(&[]).unwrap_err();
         assert!(
             e.contains("2 animations animate the weights of node 1 'face' ('face', 'frown')")
