@@ -5,6 +5,7 @@
 #  - gcc (when there is no `cc`): the linker cargo calls.
 #  - mesa-vulkan-drivers + libvulkan1: lavapipe, a software Vulkan adapter, so the viewer's GPU
 #    tests and headless screenshots run without a GPU.
+#  - xvfb + xauth: a virtual X display, so the widget example's window opens in tests.
 #  - fonts-dejavu-core: DejaVu Sans, the font `facegen plot` lays out figure text with.
 #  - nodejs + npm (Debian's, when there is no npm) and gltf-validator (npm, into
 #    tools/node_modules): the Khronos glTF validator the export tests use.
@@ -15,7 +16,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-apt_packages=(mesa-vulkan-drivers libvulkan1 fonts-dejavu-core ca-certificates)
+apt_packages=(mesa-vulkan-drivers libvulkan1 xvfb xauth fonts-dejavu-core ca-certificates)
 venv=target/py
 python_ok() { "$1" -c "import numpy, safetensors" >/dev/null 2>&1; }
 need_venv=false

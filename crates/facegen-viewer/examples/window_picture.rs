@@ -103,7 +103,7 @@ fn run() -> Result<String, Box<dyn std::error::Error>> {
     let ctx = GpuContext::headless()?;
     let adapter = ctx.adapter_summary();
     let state = ctx.into_render_state(wgpu::TextureFormat::Rgba8Unorm);
-    let app = ViewerApp::new(&state, Arc::clone(&model), options)?;
+    let app = ViewerApp::new(&state, Arc::clone(&model), options);
     let [w, h] = args.size.map(|x| x as f32);
     let mut harness = Harness::builder()
         .with_size(egui::Vec2::new(w, h))

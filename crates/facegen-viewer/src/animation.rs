@@ -105,6 +105,7 @@ fn specialise(model: &Model, from: &Mix, to: Option<&Mix>, frames: usize) -> Coe
 }
 
 /// The model, the mix being shown and its coefficients.
+#[derive(Clone)]
 pub struct Animation {
     model: Arc<Model>,
     from: Mix,

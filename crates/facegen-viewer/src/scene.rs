@@ -17,7 +17,7 @@ use std::sync::Arc;
 use facegen_core::{Pose, Topology};
 use glam::{Mat4, Quat, Vec3, Vec4};
 
-use crate::animation::Coefficients;
+use crate::animation::{Animation, Coefficients, training_amplitudes};
 
 /// An orbit camera.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -35,7 +35,38 @@ pub struct Camera {
     home: (Vec3, f32),
 }
 
-/// How the face is lit and coloured.
+/// How the face is drawn.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shading {
+    /// Move the face with the model's head motion (Eq. 10-11); off: the head stays still.
+    pub head_motion: bool,
+    /// Colour each vertex by its displacement from the neutral face.
+    pub colormap: bool,
+    /// Displacement at the top of the colour map, in the model's units; `None`: the largest
+    /// displacement of the mix over its cycle.
+    pub colormap_max: Option<f32>,
+    /// Draw the mesh's edges over the surface.
+    pub wireframe: bool,
+    /// Samples per pixel, 1 or 4; `None`: 4 on a GPU, 1 on a software rasterizer.
+    pub samples: Option<u32>,
+    /// Background colour, sRGB-encoded RGBA.
+    pub background: [f64; 4],
+}
+
+impl Default for Shading {
+    fn default() -> Self {
+        Self {
+            head_motion: true,
+            colormap: false,
+            colormap_max: None,
+            wireframe: false,
+            samples: None,
+            background: BACKGROUND,
+        }
+    }
+}
+
+/// How the face is lit and coloured (what the shaders see of [`Shading`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Look {
     /// Colour by displacement from neutral.
@@ -45,6 +76,19 @@ pub struct Look {
 }
 
 impl Camera {
+    /// Frames `animation`'s neutral face, looking where the model's faces move
+    /// ([`Camera::frame`] with the training cells' amplitudes).
+    #[must_use]
+    pub fn framing(animation: &Animation) -> Self {
+        let c = animation.coefficients();
+        let model = animation.model();
+        Self::frame(
+            model.topology(),
+            &c.face.neutral[..3 * c.vertex_count()],
+            &training_amplitudes(model),
+        )
+    }
+
     /// Frames the neutral face `positions` (3V) of `topology`; `amplitude` (V) is how far
     /// each vertex moves (may be all zero).
     #[must_use]
@@ -222,6 +266,34 @@ pub struct Frame {
     pub wireframe: bool,
     /// Background, sRGB-encoded RGBA.
     pub clear: [f64; 4],
+}
+
+impl Frame {
+    /// `animation` at normalized time `tau` in [0, 1], seen by `camera`, drawn with `shading`.
+    /// Without `shading.colormap_max` the colour map's top is the mix's largest displacement,
+    /// computed here (32 phases of the whole mesh): pass it when making frames in a loop.
+    #[must_use]
+    pub fn of(animation: &Animation, tau: f64, camera: Camera, shading: &Shading) -> Self {
+        let inputs = animation.frame(tau, shading.head_motion);
+        let colormap_max = shading.colormap_max.unwrap_or_else(|| {
+            animation
+                .displacement_amplitudes()
+                .into_iter()
+                .fold(1e-6_f32, f32::max)
+        });
+        Self {
+            coefficients: Arc::clone(animation.coefficients()),
+            weights: inputs.weights,
+            pose: inputs.pose,
+            camera,
+            look: Look {
+                colormap: shading.colormap,
+                colormap_max,
+            },
+            wireframe: shading.wireframe,
+            clear: shading.background,
+        }
+    }
 }
 
 /// The signed coordinate axis closest to `v`'s direction.

@@ -7,9 +7,9 @@ use std::sync::Arc;
 
 use facegen_core::{Mix, Model};
 
-use crate::animation::{Animation, training_amplitudes};
+use crate::animation::Animation;
 use crate::rig::{RigCurves, ViewerRig};
-use crate::scene::{BACKGROUND, Camera, Frame, Look};
+use crate::scene::{Camera, Frame, Shading};
 
 /// How the viewer starts (`facegen view` options; [`ViewOptions::new`] for the defaults).
 #[derive(Clone, Debug, PartialEq)]
@@ -219,13 +219,7 @@ impl ViewerState {
             .displacement_amplitudes()
             .into_iter()
             .fold(0.0_f32, f32::max);
-        let c = animation.coefficients();
-        let model = animation.model();
-        let mut camera = Camera::frame(
-            model.topology(),
-            &c.face.neutral[..3 * c.vertex_count()],
-            &training_amplitudes(model),
-        );
+        let mut camera = Camera::framing(&animation);
         camera.zoom(1.0 / options.zoom.max(1e-3));
         camera.set_home();
         let rig = options.rig.clone().map(|r| RigCurves::new(r, &animation));
@@ -311,24 +305,29 @@ impl ViewerState {
         self.mix_error = None;
     }
 
+    /// How the face view draws the face now.
+    #[must_use]
+    pub fn shading(&self, samples: Option<u32>) -> Shading {
+        let d = self.display;
+        Shading {
+            head_motion: d.head_motion,
+            colormap: d.colormap,
+            colormap_max: Some(d.colormap_max),
+            wireframe: d.wireframe,
+            samples,
+            ..Shading::default()
+        }
+    }
+
     /// What the face view shows now.
     #[must_use]
     pub fn frame(&self) -> Frame {
-        let inputs = self
-            .animation
-            .frame(self.playback.tau, self.display.head_motion);
-        Frame {
-            coefficients: Arc::clone(self.animation.coefficients()),
-            weights: inputs.weights,
-            pose: inputs.pose,
-            camera: self.camera,
-            look: Look {
-                colormap: self.display.colormap,
-                colormap_max: self.display.colormap_max,
-            },
-            wireframe: self.display.wireframe,
-            clear: BACKGROUND,
-        }
+        Frame::of(
+            &self.animation,
+            self.playback.tau,
+            self.camera,
+            &self.shading(None),
+        )
     }
 }
 

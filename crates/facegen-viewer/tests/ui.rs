@@ -42,7 +42,7 @@ fn moving_an_expression_slider_changes_the_rendered_face() {
     let mut options = ViewOptions::new(&model);
     options.playing = false;
     options.phase = 0.45;
-    let app = ViewerApp::new(&state, Arc::clone(&model), options).unwrap();
+    let app = ViewerApp::new(&state, Arc::clone(&model), options);
     let mut harness = Harness::builder()
         .with_size(egui::Vec2::new(640.0, 440.0))
         .with_pixels_per_point(1.0)
@@ -125,7 +125,7 @@ fn the_rig_curves_redraw_when_the_mix_changes() {
     options.playing = false;
     options.phase = 0.45;
     options.rig = Some(common::demo_rig(&model));
-    let app = ViewerApp::new(&state, Arc::clone(&model), options).unwrap();
+    let app = ViewerApp::new(&state, Arc::clone(&model), options);
     let mut harness = Harness::builder()
         .with_size(egui::Vec2::new(640.0, 1400.0))
         .with_pixels_per_point(1.0)

@@ -7,17 +7,22 @@ use super::context;
 use super::pipelines::{COLOR_FORMAT, DEPTH_FORMAT};
 use crate::{Error, Result};
 
+/// A colour image with the depth (and multisampled colour) buffers a face is drawn with.
 pub struct RenderTarget {
     /// Width and height in pixels.
     pub size: [u32; 2],
+    /// Samples per pixel of the depth and multisampled buffers (1 or 4).
     pub samples: u32,
+    /// The image (single-sampled, [`COLOR_FORMAT`]).
     pub color: wgpu::Texture,
+    /// A view of the whole image.
     pub color_view: wgpu::TextureView,
     multisampled_view: Option<wgpu::TextureView>,
     depth_view: wgpu::TextureView,
 }
 
 impl RenderTarget {
+    /// A new `size` image that can be drawn, sampled and copied from.
     pub fn new(device: &wgpu::Device, size: [u32; 2], samples: u32) -> Result<Self> {
         let max = device.limits().max_texture_dimension_2d;
         if size[0] == 0 || size[1] == 0 || size[0] > max || size[1] > max {
@@ -26,46 +31,80 @@ impl RenderTarget {
                 size[0], size[1]
             )));
         }
+        let color = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("face image"),
+            size: wgpu::Extent3d {
+                width: size[0],
+                height: size[1],
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: COLOR_FORMAT,
+            usage: U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC,
+            view_formats: &[],
+        });
+        Self::for_texture(device, &color, samples)
+    }
+
+    /// Draws into the app's own `texture`: a 2-D, single-sampled [`COLOR_FORMAT`] texture with
+    /// `RENDER_ATTACHMENT` usage (the face is written sRGB-encoded, as for an `Rgba8UnormSrgb`
+    /// view). The depth and multisampled buffers are made here. [`RenderTarget::read_image`]
+    /// also needs `COPY_SRC`.
+    pub fn for_texture(
+        device: &wgpu::Device,
+        texture: &wgpu::Texture,
+        samples: u32,
+    ) -> Result<Self> {
+        let problem = if texture.format() != COLOR_FORMAT {
+            Some(format!(
+                "its format is {:?}, not {COLOR_FORMAT:?}",
+                texture.format()
+            ))
+        } else if !texture.usage().contains(U::RENDER_ATTACHMENT) {
+            Some("it lacks RENDER_ATTACHMENT usage".to_owned())
+        } else if texture.sample_count() != 1 || texture.dimension() != wgpu::TextureDimension::D2 {
+            Some("it is not a single-sampled 2-D texture".to_owned())
+        } else {
+            None
+        };
+        if let Some(problem) = problem {
+            return Err(Error::Settings(format!(
+                "cannot draw the face into the texture: {problem}"
+            )));
+        }
         let extent = wgpu::Extent3d {
-            width: size[0],
-            height: size[1],
             depth_or_array_layers: 1,
+            ..texture.size()
         };
-        let texture = |label, format, samples, usage| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: extent,
-                mip_level_count: 1,
-                sample_count: samples,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
+        let buffer = |label, format, usage| {
+            device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: extent,
+                    mip_level_count: 1,
+                    sample_count: samples,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage,
+                    view_formats: &[],
+                })
+                .create_view(&wgpu::TextureViewDescriptor::default())
         };
-        let color = texture(
-            "face image",
-            COLOR_FORMAT,
-            1,
-            U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC,
-        );
         let multisampled_view = (samples > 1).then(|| {
-            texture(
+            buffer(
                 "face image (multisampled)",
                 COLOR_FORMAT,
-                samples,
                 U::RENDER_ATTACHMENT,
             )
-            .create_view(&wgpu::TextureViewDescriptor::default())
         });
-        let depth_view = texture("face depth", DEPTH_FORMAT, samples, U::RENDER_ATTACHMENT)
-            .create_view(&wgpu::TextureViewDescriptor::default());
-        let color_view = color.create_view(&wgpu::TextureViewDescriptor::default());
+        let depth_view = buffer("face depth", DEPTH_FORMAT, U::RENDER_ATTACHMENT);
         Ok(Self {
-            size,
+            size: [extent.width, extent.height],
             samples,
-            color,
-            color_view,
+            color: texture.clone(),
+            color_view: texture.create_view(&wgpu::TextureViewDescriptor::default()),
             multisampled_view,
             depth_view,
         })

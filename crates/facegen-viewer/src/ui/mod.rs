@@ -1,10 +1,8 @@
-//! The egui side: the control panel ([`panel`], its rig section [`rig`]) and the 3D view
-//! ([`viewport`]). Functions that
-//! draw widgets end in `_ui`.
+//! The viewer's control panel ([`panel`], its rig section [`rig`]); the face beside it is a
+//! [`crate::FaceView`]. Functions that draw widgets end in `_ui`.
 
 pub mod panel;
 pub mod rig;
-pub mod viewport;
 
 /// Frame time as the panel shows it (exponential moving average of wall time between frames).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
