@@ -117,6 +117,7 @@ pub struct Animation {
 }
 
 impl Animation {
+    /// Specialises `model` to the mix `from` (moving to `to` over one cycle when given) on the CPU.
     #[must_use]
     pub fn new(model: Arc<Model>, from: Mix, to: Option<Mix>) -> Self {
         let start = Instant::now();
@@ -138,21 +139,25 @@ impl Animation {
         *self = Self::new(Arc::clone(&self.model), from, to);
     }
 
+    /// The model shown.
     #[must_use]
     pub fn model(&self) -> &Arc<Model> {
         &self.model
     }
 
+    /// The mix at the start of the cycle.
     #[must_use]
     pub fn from(&self) -> &Mix {
         &self.from
     }
 
+    /// The mix at the end of the cycle, for a transition or a geometry morph.
     #[must_use]
     pub fn to(&self) -> Option<&Mix> {
         self.to.as_ref()
     }
 
+    /// The coefficients the GPU evaluates (uploaded once per generation).
     #[must_use]
     pub fn coefficients(&self) -> &Arc<Coefficients> {
         &self.coefficients

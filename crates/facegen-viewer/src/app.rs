@@ -15,8 +15,11 @@ use crate::widget::FaceView;
 
 /// The viewer app.
 pub struct ViewerApp {
+    /// What the panel edits and the face view shows.
     pub state: ViewerState,
+    /// The panel's export box.
     pub export: ExportUi,
+    /// The panel's rig section.
     pub rig: RigUi,
     /// Where the face was drawn in the last frame (points).
     pub viewport: Option<egui::Rect>,

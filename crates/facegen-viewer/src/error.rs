@@ -26,7 +26,12 @@ pub enum Error {
     Window(String),
     /// Writing a screenshot failed.
     #[error("{}: {message}", path.display())]
-    Write { path: PathBuf, message: String },
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
     /// A facegen-core call failed (weights, synthesis, export).
     #[error(transparent)]
     Core(#[from] facegen_core::Error),

@@ -16,8 +16,11 @@ use crate::{Error, Result};
 
 /// A device, a face renderer and an offscreen image.
 pub struct Headless {
+    /// The device.
     pub ctx: GpuContext,
+    /// The model's buffers and pipelines.
     pub renderer: FaceRenderer,
+    /// The image drawn into.
     pub target: RenderTarget,
 }
 
@@ -114,12 +117,16 @@ pub fn screenshot(
 /// Mean and 95th percentile of durations, in milliseconds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Timing {
+    /// Mean time, milliseconds.
     pub mean_ms: f64,
+    /// 95th percentile, milliseconds.
     pub p95_ms: f64,
+    /// Samples measured.
     pub count: usize,
 }
 
 impl Timing {
+    /// Mean and 95th percentile of `samples`.
     #[must_use]
     pub fn of(samples: &[Duration]) -> Self {
         let mut ms: Vec<f64> = samples.iter().map(|d| d.as_secs_f64() * 1e3).collect();
@@ -140,11 +147,17 @@ impl Timing {
 /// What `facegen view --bench` measures.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BenchReport {
+    /// The adapter ([`context::adapter_summary`]).
     pub adapter: String,
+    /// Image width and height, pixels.
     pub size: [u32; 2],
+    /// Samples per pixel.
     pub samples: u32,
+    /// V: vertices of the model.
     pub vertices: usize,
+    /// Triangles drawn.
     pub triangles: usize,
+    /// K: kernel terms per frame.
     pub terms: usize,
     /// Compute + draw of one frame, submitted and waited for (no readback, no present).
     pub frame: Timing,

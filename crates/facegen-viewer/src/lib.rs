@@ -25,6 +25,7 @@
 //! [`headless`] (screenshots, benchmark, tests; the same GPU path), [`export`] (the export
 //! button), [`rig`] (a blendshape rig driven by the face shown).
 
+#![warn(missing_docs)]
 
 pub mod animation;
 pub mod app;

@@ -29,11 +29,14 @@ pub const MIN_INTERVAL: Duration = Duration::from_millis(250);
 /// Cheap to clone (shared); two values are equal when they share the same loaded rig.
 #[derive(Clone)]
 pub struct ViewerRig {
+    /// The fit of the rig's weights to the model's faces.
     pub driver: Arc<RigDriver>,
+    /// Which rig shape feeds each ARKit column of the CSV.
     pub arkit: Arc<ArkitMap>,
 }
 
 impl ViewerRig {
+    /// The rig `driver` fits, with `arkit`'s CSV names.
     #[must_use]
     pub fn new(driver: RigDriver, arkit: ArkitMap) -> Self {
         Self {
@@ -69,6 +72,7 @@ impl fmt::Debug for ViewerRig {
 pub struct Fitted {
     /// The [`Coefficients::generation`] fitted.
     pub generation: u64,
+    /// The weights per frame, and the head pose correction.
     pub track: RigTrack,
     /// Per shape, its largest weight over the cycle.
     pub peaks: Vec<f32>,
@@ -118,6 +122,7 @@ struct Job {
 
 /// The rig and the fit of the face shown, kept up to date as the mix changes.
 pub struct RigCurves {
+    /// The rig being driven.
     pub rig: ViewerRig,
     /// The latest finished fit (of the face shown, or of an earlier one while a newer fit runs).
     pub fitted: Option<Fitted>,

@@ -22,10 +22,13 @@ use crate::animation::{Animation, Coefficients, training_amplitudes};
 /// An orbit camera.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
+    /// The point the camera orbits and looks at (world).
     pub target: Vec3,
+    /// From the target to the eye (world units).
     pub distance: f32,
     /// Radians about `up`, and about the camera's right axis (positive: from above).
     pub yaw: f32,
+    /// Radians about the camera's right axis (positive: from above).
     pub pitch: f32,
     /// Vertical field of view, radians.
     pub fov_y: f32,
@@ -156,6 +159,7 @@ impl Camera {
             * self.front
     }
 
+    /// The camera's position (world).
     #[must_use]
     pub fn eye(&self) -> Vec3 {
         self.target + self.distance * self.direction()
@@ -241,9 +245,13 @@ impl Camera {
 /// the lights), from [`Camera::view`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct View {
+    /// World to clip space (depth 0..1).
     pub clip_from_world: Mat4,
+    /// The camera's position (world).
     pub eye: Vec3,
+    /// Unit direction toward the key light (world).
     pub key_light: Vec3,
+    /// Unit direction toward the fill light (world).
     pub fill_light: Vec3,
     /// The camera's orbit axis (+y, or +z for a face looking along +-y).
     pub up: Vec3,
@@ -261,8 +269,11 @@ pub struct Frame {
     pub weights: Vec<f32>,
     /// Head pose (identity without head motion).
     pub pose: Pose,
+    /// The camera at this frame.
     pub camera: Camera,
+    /// Colour map on or off, and its top.
     pub look: Look,
+    /// Draw the mesh's edges over the surface.
     pub wireframe: bool,
     /// Background, sRGB-encoded RGBA.
     pub clear: [f64; 4],

@@ -18,15 +18,21 @@ use crate::scene::{Camera, Frame, Shading};
     reason = "independent switches, as on the command line"
 )]
 pub struct ViewOptions {
+    /// The mix shown on open.
     pub mix: Mix,
     /// Transition / geometry-morph target over one cycle (Fig. 6, Eq. 18).
     pub to: Option<Mix>,
     /// Normalized time `tau` in [0, 1].
     pub phase: f64,
+    /// Play on open (otherwise paused at `phase`).
     pub playing: bool,
+    /// Playback speed, a multiple of the training frame rate.
     pub speed: f64,
+    /// Move the face with the model's head motion.
     pub head_motion: bool,
+    /// Colour by displacement from neutral.
     pub colormap: bool,
+    /// Draw the mesh's edges over the surface.
     pub wireframe: bool,
     /// Samples per pixel of the face image, 1 or 4; `None`: 4 on a GPU, 1 on a software
     /// rasterizer (where 4 cost 2.3-2.5x the frame time at 1280x720), and 4 for screenshots.
@@ -64,24 +70,31 @@ impl ViewOptions {
     reason = "independent switches of the panel"
 )]
 pub struct MixControls {
+    /// Style weight per person.
     pub style: Vec<f32>,
+    /// Expression weight per type.
     pub expression: Vec<f32>,
+    /// Geometry weight per person (used unless `geometry_follows_style`).
     pub geometry: Vec<f32>,
     /// Geometry weights = style weights.
     pub geometry_follows_style: bool,
     /// Expression A -> B within one cycle (Fig. 6).
     pub transition: bool,
+    /// Expression weights at the end of a transition.
     pub to_expression: Vec<f32>,
     /// Within a transition, the style moves too (to `to_style`); geometry that follows the
     /// style follows it there.
     pub style_transition: bool,
+    /// Style weights at the end of a style transition.
     pub to_style: Vec<f32>,
     /// Geometry morph over one cycle (Eq. 18).
     pub morph: bool,
+    /// Geometry weights at the end of a morph.
     pub to_geometry: Vec<f32>,
 }
 
 impl MixControls {
+    /// The sliders of the mix `from` (moving to `to`).
     #[must_use]
     pub fn new(from: &Mix, to: Option<&Mix>) -> Self {
         let geometry_follows_style = from.geometry == from.style;
@@ -161,9 +174,11 @@ fn last_one_hot(n: usize) -> Vec<f32> {
 pub struct Playback {
     /// Normalized time `tau` in [0, 1].
     pub tau: f64,
+    /// Advancing with wall time.
     pub playing: bool,
     /// Multiple of the training frame rate.
     pub speed: f64,
+    /// Back to the start at the end of the cycle (otherwise it stops there).
     pub looping: bool,
 }
 
@@ -188,8 +203,11 @@ impl Playback {
 /// Display options.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Display {
+    /// Move the face with the model's head motion.
     pub head_motion: bool,
+    /// Colour by displacement from neutral.
     pub colormap: bool,
+    /// Draw the mesh's edges over the surface.
     pub wireframe: bool,
     /// Displacement at the top of the colour map, data units.
     pub colormap_max: f32,
@@ -197,10 +215,15 @@ pub struct Display {
 
 /// The viewer's whole state.
 pub struct ViewerState {
+    /// The panel's sliders.
     pub controls: MixControls,
+    /// Normalized time and how it advances.
     pub playback: Playback,
+    /// Display options.
     pub display: Display,
+    /// The orbit camera.
     pub camera: Camera,
+    /// The mix shown, specialised.
     pub animation: Animation,
     /// The rig driven by the face shown, and its fit ([`crate::rig`]).
     pub rig: Option<RigCurves>,
@@ -212,6 +235,7 @@ pub struct ViewerState {
 }
 
 impl ViewerState {
+    /// The viewer's state on open: `options`' mix, playback and display, the camera framing the face.
     #[must_use]
     pub fn new(model: Arc<Model>, options: ViewOptions) -> Self {
         let animation = Animation::new(model, options.mix.clone(), options.to.clone());
@@ -246,6 +270,7 @@ impl ViewerState {
         }
     }
 
+    /// The model shown.
     #[must_use]
     pub fn model(&self) -> &Arc<Model> {
         self.animation.model()

@@ -12,6 +12,7 @@ use crate::scene::{Look, View};
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct DeformParams {
+    /// V: vertices to deform.
     pub vertex_count: u32,
     /// J: copies of (neutral, motion) in the coefficient buffers (1, or 3 for a transition).
     pub blocks: u32,
@@ -25,7 +26,9 @@ pub struct DeformParams {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct NormalParams {
+    /// V: vertices whose normals are computed.
     pub vertex_count: u32,
+    /// Padding to 16 bytes (WGSL uniform layout).
     pub pad: [u32; 3],
 }
 
@@ -33,12 +36,17 @@ pub struct NormalParams {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct FrameUniforms {
+    /// World to clip space, column-major.
     pub clip_from_world: [[f32; 4]; 4],
     /// The head pose (Eq. 14), [`facegen_core::Pose::matrix`]; identity without head motion.
     pub world_from_canonical: [[f32; 4]; 4],
+    /// Camera position (world), w = 1.
     pub eye: [f32; 4],
+    /// Unit direction toward the key light (world), w = 0.
     pub key_light: [f32; 4],
+    /// Unit direction toward the fill light (world), w = 0.
     pub fill_light: [f32; 4],
+    /// The camera's orbit axis (world), w = 0.
     pub up: [f32; 4],
     /// Linear RGB base colour, a = highlight strength.
     pub surface: [f32; 4],
@@ -82,7 +90,9 @@ impl FrameUniforms {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct BlitParams {
+    /// 1 when the target format is sRGB: the blit decodes the sRGB-encoded image first.
     pub decode_srgb: u32,
+    /// Padding to 16 bytes (WGSL uniform layout).
     pub pad: [u32; 3],
 }
 

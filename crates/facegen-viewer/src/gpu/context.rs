@@ -12,9 +12,13 @@ use crate::{Error, Result};
 
 /// Instance, adapter, device and queue.
 pub struct GpuContext {
+    /// The wgpu instance the adapter came from.
     pub instance: wgpu::Instance,
+    /// The adapter (hardware, or a software one such as lavapipe).
     pub adapter: wgpu::Adapter,
+    /// The device, with the limits the viewer asks for.
     pub device: wgpu::Device,
+    /// Its queue.
     pub queue: wgpu::Queue,
 }
 

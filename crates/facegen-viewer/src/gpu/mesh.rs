@@ -12,12 +12,14 @@ pub struct MeshIndices {
     pub triangles: Vec<u32>,
     /// `incident[offsets[v] .. offsets[v + 1]]` are the triangles around vertex v (V + 1 entries).
     pub offsets: Vec<u32>,
+    /// Triangle indices, grouped by vertex (see `offsets`).
     pub incident: Vec<u32>,
     /// Two vertex indices per unique polygon edge.
     pub edges: Vec<u32>,
 }
 
 impl MeshIndices {
+    /// The index buffers of `topology` (polygons fanned into triangles).
     #[must_use]
     pub fn new(topology: &Topology) -> Self {
         let v = topology.vertex_count;
@@ -59,6 +61,7 @@ impl MeshIndices {
         }
     }
 
+    /// Triangles after fanning.
     #[must_use]
     pub fn triangle_count(&self) -> usize {
         self.triangles.len() / 3

@@ -8,6 +8,7 @@ use crate::Result;
 
 /// Formats of the offscreen face image.
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// The depth buffer's format.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 /// Threads per workgroup of `deform.wgsl` and `normals.wgsl` (one thread per vertex). The one
@@ -58,13 +59,21 @@ pub const VERTEX_BUFFERS: [Option<wgpu::VertexBufferLayout<'static>>; 2] = [
 
 /// The compute and render pipelines that draw a face.
 pub struct Pipelines {
+    /// Bind group layout of `deform.wgsl`.
     pub deform_layout: wgpu::BindGroupLayout,
+    /// Bind group layout of `normals.wgsl`.
     pub normals_layout: wgpu::BindGroupLayout,
+    /// Bind group layout of the per-frame uniforms and vertex data (`shade.wgsl`).
     pub frame_layout: wgpu::BindGroupLayout,
+    /// Pass 1: positions and displacements.
     pub deform: wgpu::ComputePipeline,
+    /// Pass 2: vertex normals.
     pub normals: wgpu::ComputePipeline,
+    /// Pass 3: the lit surface.
     pub surface: wgpu::RenderPipeline,
+    /// Pass 3, optional: the wireframe over the surface.
     pub wire: wgpu::RenderPipeline,
+    /// Samples per pixel the render pipelines draw with.
     pub samples: u32,
 }
 
@@ -311,12 +320,16 @@ fn layouts(device: &wgpu::Device) -> [wgpu::BindGroupLayout; 3] {
 
 /// The pipeline that shows the face image in egui's render pass (`target_format`, 1 sample).
 pub struct BlitPipeline {
+    /// Bind group layout: the face image, its sampler, the blit parameters.
     pub layout: wgpu::BindGroupLayout,
+    /// The full-screen triangle that draws the image.
     pub pipeline: wgpu::RenderPipeline,
+    /// Linear sampler of the face image.
     pub sampler: wgpu::Sampler,
 }
 
 impl BlitPipeline {
+    /// The blit into targets of `target_format`; an error when the device cannot build it.
     pub fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Result<Self> {
         context::checked(device, "building the blit pipeline", || {
             Ok(Self::build(device, target_format))

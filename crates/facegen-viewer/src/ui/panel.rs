@@ -15,10 +15,12 @@ use crate::state::ViewerState;
 
 /// The export box: where to write, what, and the result of the last export.
 pub struct ExportUi {
+    /// Where to write (a folder of obj frames, .npy, .glb, .gltf, or with a rig .csv / .json).
     pub path: String,
     /// With a rig: write the rig's weights (for glb / gltf: the rig's mesh animated) rather
     /// than the model's mesh. A .csv or .json path is the rig's either way.
     pub rig: bool,
+    /// What the last export said.
     pub status: Option<String>,
     running: Option<Receiver<String>>,
 }
