@@ -232,6 +232,11 @@ pub struct ViewerState {
     initial: ViewOptions,
     /// The largest displacement of the initial mix over its cycle (data units).
     pub max_displacement: f32,
+    /// Each person's style vector on the plane of the style space's two main axes (the panel's
+    /// style map).
+    pub style_map: Vec<[f32; 2]>,
+    /// Each expression type's vector on the plane of the expression space's two main axes.
+    pub expression_map: Vec<[f32; 2]>,
 }
 
 impl ViewerState {
@@ -247,6 +252,11 @@ impl ViewerState {
         camera.zoom(1.0 / options.zoom.max(1e-3));
         camera.set_home();
         let rig = options.rig.clone().map(|r| RigCurves::new(r, &animation));
+        let motion = animation.model().motion_decomposition();
+        let [r1, r2, _] = motion.ranks;
+        let style_map = principal_plane(&motion.style, motion.style.len() / r1.max(1), r1);
+        let expression_map =
+            principal_plane(&motion.expression, motion.expression.len() / r2.max(1), r2);
         Self {
             controls: MixControls::new(&options.mix, options.to.as_ref()),
             playback: Playback {
@@ -267,6 +277,8 @@ impl ViewerState {
             mix_error: None,
             initial: options,
             max_displacement,
+            style_map,
+            expression_map,
         }
     }
 
@@ -356,9 +368,82 @@ impl ViewerState {
     }
 }
 
+/// The rows of `vectors` (`rows` x `cols`, row-major) projected onto their two principal axes
+/// (the top eigenvectors of the centred rows' Gram, by power iteration): a plane where rows
+/// near each other in the style (or expression) space are near each other.
+#[must_use]
+fn principal_plane(vectors: &[f64], rows: usize, cols: usize) -> Vec<[f32; 2]> {
+    let mean: Vec<f64> = (0..cols)
+        .map(|c| (0..rows).map(|r| vectors[r * cols + c]).sum::<f64>() / rows.max(1) as f64)
+        .collect();
+    let centred = |r: usize, c: usize| vectors[r * cols + c] - mean[c];
+    let mut gram = vec![0.0; rows * rows];
+    for a in 0..rows {
+        for b in 0..rows {
+            gram[a * rows + b] = (0..cols).map(|c| centred(a, c) * centred(b, c)).sum();
+        }
+    }
+    let mut axes: Vec<Vec<f64>> = Vec::new();
+    let mut out = vec![[0.0_f32; 2]; rows];
+    for axis in 0..2 {
+        // Power iteration, deflated against the axes found before.
+        // A start with no special structure (a regular one can miss an axis of a symmetric set).
+        let mut v: Vec<f64> = (0..rows)
+            .map(|i| ((i as f64 + 1.0) * 12.9898 + axis as f64).sin())
+            .collect();
+        let mut value = 0.0;
+        for _ in 0..300 {
+            for u in &axes {
+                let d: f64 = v.iter().zip(u).map(|(a, b)| a * b).sum();
+                v.iter_mut().zip(u).for_each(|(a, b)| *a -= d * b);
+            }
+            let w: Vec<f64> = (0..rows)
+                .map(|a| (0..rows).map(|b| gram[a * rows + b] * v[b]).sum())
+                .collect();
+            value = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if value < 1e-300 {
+                break;
+            }
+            v = w.into_iter().map(|x| x / value).collect();
+        }
+        for (o, x) in out.iter_mut().zip(&v) {
+            o[axis] = (x * value.sqrt()) as f32;
+        }
+        axes.push(v);
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_plane_keeps_distances_of_planar_rows() {
+        // Four rows on a plane inside 3-D (a square of side 2 at height 5): the projection keeps
+        // every pairwise distance.
+        let rows = [
+            [1.0, 1.0, 5.0],
+            [-1.0, 1.0, 5.0],
+            [-1.0, -1.0, 5.0],
+            [1.0, -1.0, 5.0],
+        ];
+        let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+        let plane = principal_plane(&flat, 4, 3);
+        for a in 0..4 {
+            for b in 0..4 {
+                let d3: f64 = (0..3)
+                    .map(|c| (rows[a][c] - rows[b][c]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                let d2 = f64::from(
+                    ((plane[a][0] - plane[b][0]).powi(2) + (plane[a][1] - plane[b][1]).powi(2))
+                        .sqrt(),
+                );
+                assert!((d3 - d2).abs() < 1e-5, "rows {a}, {b}: {d3} vs {d2}");
+            }
+        }
+    }
 
     fn mix(style: &[f32], expression: &[f32], geometry: &[f32]) -> Mix {
         Mix {

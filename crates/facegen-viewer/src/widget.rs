@@ -1,4 +1,4 @@
-//! [`FaceView`]: the face in any egui [`Ui`], drawn by the GPU through egui-wgpu's paint
+//! [`FaceView`]: the face in any egui `Ui`, drawn by the GPU through egui-wgpu's paint
 //! callback. The viewer window is built on it; an app shows a face with its own controls the same
 //! way.
 //!
@@ -27,7 +27,7 @@
 //! image in the view's rectangle. **When the mix changes** the view specialises the model to it
 //! once on the CPU ([`Animation::new`]) and uploads the coefficients once.
 //!
-//! Each view keeps its GPU resources (buffers, pipelines, the image) under its egui [`Id`] in
+//! Each view keeps its GPU resources (buffers, pipelines, the image) under its egui `Id` in
 //! egui-wgpu's callback resources, so any number of views can show different models or mixes.
 //! They are built on the view's first frame and rebuilt when its model or sample count changes.
 //! [`FaceView::release`] frees them for a view that is gone.
@@ -69,9 +69,9 @@ enum Time<'a> {
     Own,
 }
 
-/// A face shown in a [`Ui`]: a mix or a transition at a phase or on a clock, with an orbit camera
+/// A face shown in a `Ui`: a mix or a transition at a phase or on a clock, with an orbit camera
 /// (drag to turn, right- or shift-drag to pan, scroll or pinch to zoom, double-click to reset)
-/// and [`Shading`] options. Build one per frame and [`Ui::add`] it; see the
+/// and [`Shading`] options. Build one per frame and `Ui::add` it; see the
 /// [module docs](self) for the one-time [`FaceView::install`].
 pub struct FaceView<'a> {
     source: Source<'a>,
@@ -97,7 +97,7 @@ impl<'a> FaceView<'a> {
         }
     }
 
-    /// Frees the GPU resources of the view with `id` (the [`Response::id`] it returned), when the
+    /// Frees the GPU resources of the view with `id` (the `Response::id` it returned), when the
     /// app will not show it again.
     pub fn release(render_state: &egui_wgpu::RenderState, id: Id) {
         if let Some(views) = render_state

@@ -1,8 +1,10 @@
-//! The viewer's control panel ([`panel`], its rig section [`rig`]); the face beside it is a
+//! The viewer's control panel ([`panel`], its rig section [`rig`], weight lists and maps that
+//! stay usable with many persons [`weights`]); the face beside it is a
 //! [`crate::FaceView`]. Functions that draw widgets end in `_ui`.
 
 pub mod panel;
 pub mod rig;
+pub mod weights;
 
 /// Frame time as the panel shows it (exponential moving average of wall time between frames).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

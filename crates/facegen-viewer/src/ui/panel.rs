@@ -10,6 +10,7 @@ use egui::{RichText, Slider, Ui};
 
 use super::FrameStats;
 use super::rig::{RigUi, rig_ui};
+use super::weights::{LONG_LIST, map_ui, weights_ui};
 use crate::export::Target;
 use crate::state::ViewerState;
 
@@ -86,23 +87,6 @@ pub fn panel_ui(
         .show(ui, |ui| stats_ui(ui, state, stats, adapter));
 }
 
-/// Sliders for one weight vector, each followed by its normalized value.
-fn weights_ui(ui: &mut Ui, prefix: &str, names: &[String], weights: &mut [f32]) -> bool {
-    let total: f32 = weights.iter().sum();
-    let mut changed = false;
-    for (name, w) in names.iter().zip(weights.iter_mut()) {
-        ui.horizontal(|ui| {
-            changed |= ui
-                .add(Slider::new(w, 0.0..=1.0).text(format!("{prefix} {name}")))
-                .changed();
-            let normalized = if total > 0.0 { *w / total } else { 0.0 };
-            ui.label(RichText::new(format!("{normalized:.2}")).weak())
-                .on_hover_text("normalized weight");
-        });
-    }
-    changed
-}
-
 /// Style, expression and geometry weights, transition and geometry morph.
 pub fn mix_ui(ui: &mut Ui, state: &mut ViewerState) {
     let model = Arc::clone(state.model());
@@ -110,8 +94,22 @@ pub fn mix_ui(ui: &mut Ui, state: &mut ViewerState) {
     let mut changed = false;
     ui.label(RichText::new("Style (person)").strong());
     changed |= weights_ui(ui, "style", model.persons(), &mut c.style);
+    let (persons, expressions) = (model.persons(), model.expressions());
+    egui::CollapsingHeader::new("Style map")
+        .default_open(persons.len() > LONG_LIST)
+        .show(ui, |ui| {
+            ui.label(
+                RichText::new("the style vectors' two main axes: click or drag to mix").weak(),
+            );
+            changed |= map_ui(ui, persons, &state.style_map, &mut c.style);
+        });
     ui.label(RichText::new("Expression").strong());
-    changed |= weights_ui(ui, "expression", model.expressions(), &mut c.expression);
+    changed |= weights_ui(ui, "expression", expressions, &mut c.expression);
+    egui::CollapsingHeader::new("Expression map")
+        .default_open(expressions.len() > LONG_LIST)
+        .show(ui, |ui| {
+            changed |= map_ui(ui, expressions, &state.expression_map, &mut c.expression);
+        });
     ui.label(RichText::new("Geometry (neutral face)").strong());
     changed |= ui
         .checkbox(&mut c.geometry_follows_style, "same as style")
