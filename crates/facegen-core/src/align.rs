@@ -12,10 +12,10 @@
 //! mapping see them.
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
-use rayon::prelude::*;
 
 use crate::dataset::Sequence;
 use crate::mesh::Neighbours;
+use crate::par::prelude::*;
 
 /// Vertices used per frame for pose estimation (every k-th vertex of the mesh, see
 /// [`stride_for`]).

@@ -15,8 +15,8 @@
 //! tensor first ([`hosvd_with_holes`]), and a complete grid goes through [`hosvd`] unchanged.
 
 use nalgebra::{DMatrix, SymmetricEigen};
-use rayon::prelude::*;
 
+use crate::par::prelude::*;
 use crate::{Error, Result};
 
 pub mod fill;

@@ -13,12 +13,11 @@
 //! ([`Tucker::is_exact`]: training passes its fitted coefficients), so that evaluating every
 //! training cell costs one synthesis per cell rather than one pass over the whole basis per cell.
 
-use rayon::prelude::*;
-
 use crate::dataset::Sequence;
 use crate::decompose::Tucker;
 use crate::mesh::vertex_errors;
 use crate::model::{FitError, Model};
+use crate::par::prelude::*;
 use crate::synthesize::Face;
 use crate::{Error, Result};
 

@@ -29,13 +29,13 @@ use std::path::Path;
 
 use ndarray::ArrayView3;
 use ndarray_npy::WriteNpyExt;
-use rayon::prelude::*;
 
 use crate::dataset::{Frames, Units};
 use crate::error::{Error, Result};
 use crate::fs::{create_temp_dir, sibling, write_atomically, write_to};
 use crate::mesh::Topology;
 use crate::model::Model;
+use crate::par::prelude::*;
 use crate::synthesize::Synthesis;
 
 pub mod gltf;

@@ -46,6 +46,7 @@ pub mod fs;
 pub mod kernel;
 pub mod memory;
 pub mod mesh;
+mod par;
 
 pub mod align;
 pub mod crossval;

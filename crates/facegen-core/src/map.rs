@@ -68,7 +68,7 @@ impl KernelSpace {
 /// gives that chunk of every term's row of the term-major K x D result.
 #[must_use]
 pub fn apply_solver(solver: &DMatrix<f64>, samples: &[f32], d: usize) -> Vec<f32> {
-    use rayon::prelude::*;
+    use crate::par::prelude::*;
     const CHUNK: usize = 4096;
     let (k, t) = solver.shape();
     assert_eq!(samples.len(), t * d, "samples do not match the solver");
@@ -123,7 +123,7 @@ enum Start<'a> {
 }
 
 fn product_into(coefficients: &[f32], psi: &[f32], start: Start<'_>, out: &mut [f32]) {
-    use rayon::prelude::*;
+    use crate::par::prelude::*;
     /// Below this many outputs one thread is faster than waking others.
     const PARALLEL_FROM: usize = 16_384;
     let d = out.len();
@@ -169,9 +169,7 @@ fn product_into(coefficients: &[f32], psi: &[f32], start: Start<'_>, out: &mut [
     if d < PARALLEL_FROM {
         part(0, out);
     } else {
-        let chunk = d
-            .div_ceil(rayon::current_num_threads())
-            .next_multiple_of(64);
+        let chunk = d.div_ceil(crate::par::threads()).next_multiple_of(64);
         out.par_chunks_mut(chunk)
             .enumerate()
             .for_each(|(i, o)| part(i * chunk, o));

@@ -23,8 +23,6 @@
 //! cell has the model's one rate (30 fps), and the default frame count is the training frame
 //! counts blended by the mix, as before rates were per cell.
 
-use rayon::prelude::*;
-
 use crate::dataset::Frames;
 use crate::decompose::Tucker;
 use crate::embed::TimingCurve;
@@ -32,6 +30,7 @@ use crate::head::{POSE_DIM, Pose};
 use crate::kernel::{KernelSpace, MAX_LEN};
 use crate::map::{accumulate_into, evaluate_into};
 use crate::model::Model;
+use crate::par::prelude::*;
 use crate::{Error, Result};
 
 /// Convex weights over the model's persons (style and geometry) and expression types.

@@ -22,7 +22,6 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use nalgebra::{DMatrix, Vector3};
-use rayon::prelude::*;
 
 use crate::align::{
     POSE_VERTICES, Rigid, Track, despike, onto_canonical, person_neutral, stride_for, track,
@@ -38,6 +37,7 @@ use crate::kernel::KernelSpace;
 use crate::map::cycle_gram;
 use crate::mesh::{Neighbours, Topology};
 use crate::model::{FitError, Model};
+use crate::par::prelude::*;
 use crate::{Error, Result};
 
 /// A training stage, for progress reports.

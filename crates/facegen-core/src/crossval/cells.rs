@@ -29,8 +29,6 @@
 //! without the cell gives; a fold of person 0 keeps the whole grid's canonical frame (person
 //! 0's neutral face from all their takes), a choice of coordinates.
 
-use rayon::prelude::*;
-
 use crate::align::{POSE_VERTICES, stride_for};
 use crate::config::{Fill, TrainConfig};
 use crate::dataset::Dataset;
@@ -42,6 +40,7 @@ use crate::train::{CellFit, Grid, StageTimes, cell_grid, fill_metric, fit_grid, 
 use crate::{Error, Result};
 
 use super::{add_at_phase, resample};
+use crate::par::prelude::*;
 
 /// `grid` without `cells`.
 fn without<'a>(grid: &Grid<'a>, cells: &[usize]) -> Grid<'a> {

@@ -55,9 +55,9 @@
 //! before.
 
 use nalgebra::{DMatrix, SymmetricEigen};
-use rayon::prelude::*;
 
 use crate::config::Fill;
+use crate::par::prelude::*;
 use crate::{Error, Result};
 
 #[cfg(test)]

@@ -10,7 +10,8 @@
 //! small eigenvalues that carry their differences; f32 partial sums over a panel lost them.
 
 use nalgebra::DMatrix;
-use rayon::prelude::*;
+
+use crate::par::prelude::*;
 
 /// Columns of the vectors packed together (the packed panel of 240 vectors is 240 KB).
 pub(crate) const PANEL: usize = 256;

@@ -41,7 +41,6 @@ pub use style::{OFFSET_GRID, RIDGE_GRID, StyleEstimate, StyleFit};
 use std::path::{Path, PathBuf};
 
 use nalgebra::{DMatrix, Vector3};
-use rayon::prelude::*;
 
 use crate::align::{
     POSE_VERTICES, Rigid, Track, despike, onto_canonical, person_neutral, stride_for, track,
@@ -56,6 +55,7 @@ use crate::kernel::KernelSpace;
 use crate::map::{cycle_gram, evaluate_into};
 use crate::mesh::{Neighbours, vertex_errors};
 use crate::model::Model;
+use crate::par::prelude::*;
 use crate::{Error, Result};
 
 /// Columns per parallel block of [`MotionMetric::apply`].

@@ -15,10 +15,10 @@
 //! `A = (W − w̄) V Λ^½`.
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
-use rayon::prelude::*;
 
 use super::morph::{MorphAnimation, MorphTarget};
 use crate::dataset::Units;
+use crate::par::prelude::*;
 
 /// What [`MorphAnimation::reduce_targets`] did.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -191,7 +191,7 @@ impl MorphAnimation {
     /// Largest and mean per-vertex distance of the keyframes (before head motion) from `full`.
     fn distance_to(&self, full: &[Vec<f32>]) -> (f64, f64) {
         let v3 = self.base.len();
-        let (max, sum) = (0..self.frame_count())
+        let per_frame: Vec<(f64, f64)> = (0..self.frame_count())
             .into_par_iter()
             .map(|t| {
                 let mut out = vec![0.0; v3];
@@ -204,7 +204,10 @@ impl MorphAnimation {
                     })
                     .fold((0.0_f64, 0.0_f64), |(m, s), d| (m.max(d), s + d))
             })
-            .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1 + b.1));
+            .collect();
+        let (max, sum) = per_frame
+            .iter()
+            .fold((0.0_f64, 0.0_f64), |a, b| (a.0.max(b.0), a.1 + b.1));
         (max, sum / (self.frame_count() * v3 / 3).max(1) as f64)
     }
 }

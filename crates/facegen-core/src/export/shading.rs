@@ -16,11 +16,11 @@
 //! every keyframe's shape, with the file's deltas and without any.
 
 use nalgebra::DMatrix;
-use rayon::prelude::*;
 
 use crate::mesh::vertex_normals;
 
 use super::morph::MorphAnimation;
+use crate::par::prelude::*;
 
 /// Angles between the normals an engine shades with and the true ones, over every vertex of
 /// every keyframe, in degrees.

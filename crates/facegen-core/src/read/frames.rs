@@ -5,14 +5,13 @@ use std::fs::File;
 use std::io::Read;
 use std::path::Path;
 
-use rayon::prelude::*;
-
 use crate::dataset::Frames;
 use crate::error::{Error, Result};
 use crate::memory;
 use crate::mesh::{FaceHash, Topology};
 
 use super::format::{FrameReader, SequenceFile, Source};
+use crate::par::prelude::*;
 
 /// Reads the frames of every source, in parallel over frame files and sequence files.
 pub(super) fn read_sources(

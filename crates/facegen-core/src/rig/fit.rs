@@ -25,7 +25,6 @@
 //! then costs `(S + 6)·JK` for its right-hand side and the small solve, not `S·3V`.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::estimate::mean_neutral;
@@ -34,6 +33,7 @@ use crate::model::Model;
 use crate::synthesize::Face;
 
 use super::{Placement, Rig};
+use crate::par::prelude::*;
 
 /// Forward-backward sweep pairs over time when smoothing couples the frames.
 pub const SWEEPS: usize = 6;

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 /// decompose -> geometry / head -> the model -> synthesize -> evaluate -> estimate -> train
 /// (which runs the stages; estimation does not need it) -> crossval -> rig -> export.
 const ORDER: &[&str] = &[
+    "par",
     "error",
     "fs",
     "memory",
