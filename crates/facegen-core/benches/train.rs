@@ -73,14 +73,14 @@ fn main() {
         hosvd(&refs, p, x, [None; 3]).expect("hosvd");
     });
 
-    // One frame of synthesis for the full mesh: the product alone (what numpy does), and the
-    // whole frame (kernel vector, product, head pose).
+    // One frame of synthesis for the full mesh: the product with the neutral face added (what
+    // numpy does, `base + B psi`; here with the K-term kernel vector made too), and the whole
+    // frame (kernel vector, product, head pose).
     let face = model.face(&Mix::cell(&model, 0, 0));
     let mut out = vec![0.0_f32; 3 * model.vertex_count()];
-    let psi = model.kernel_space().psi(0.3);
     let product_secs = best_of(5, || {
         for _ in 0..200 {
-            facegen_core::map::evaluate_into(&face.motion, &psi, Some(&face.neutral), &mut out);
+            face.positions_into(0.3, &mut out);
         }
     }) / 200.0;
     let frame_secs = best_of(5, || {

@@ -8,8 +8,15 @@
 //! quaternions plus translations, in the data's units.
 //!
 //! Trackers also leave glitch frames: a few vertices of one frame thrown off the surface.
-//! [`despike`] finds them in the aligned motion and puts them back before the embedding and the
+//! Training finds them in the aligned motion and puts them back before the embedding and the
 //! mapping see them.
+//!
+//! **Why this stage is public.** Research on the method needs the rigid fit alone: the
+//! `phase_noise` example removes head motion from raw frames with [`robust_fit`] to measure
+//! Eq. 3 on them as the paper states it, beside facegen's own phases. [`Rigid`] is also the
+//! placement of a user's rig on the model ([`crate::rig::Placement::rigid`]). The rest of the
+//! stage (neutral faces, per-frame tracks, glitch removal) is internal: [`crate::train()`] and
+//! [`crate::estimate::observe`] run it.
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
@@ -19,7 +26,7 @@ use crate::par::prelude::*;
 
 /// Vertices used per frame for pose estimation (every k-th vertex of the mesh, see
 /// [`stride_for`]).
-pub const POSE_VERTICES: usize = 4000;
+pub(crate) const POSE_VERTICES: usize = 4000;
 
 /// A rigid transform `y = R x + t`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -125,7 +132,11 @@ pub fn robust_fit(
 
 /// Least-squares rigid transform with per-point weights (Kabsch / Umeyama without scale).
 #[must_use]
-pub fn weighted_kabsch(src: &[Vector3<f64>], dst: &[Vector3<f64>], weights: &[f64]) -> Rigid {
+pub(crate) fn weighted_kabsch(
+    src: &[Vector3<f64>],
+    dst: &[Vector3<f64>],
+    weights: &[f64],
+) -> Rigid {
     let total: f64 = weights.iter().sum::<f64>().max(f64::MIN_POSITIVE);
     let cs = src
         .iter()
@@ -159,7 +170,7 @@ pub fn weighted_kabsch(src: &[Vector3<f64>], dst: &[Vector3<f64>], weights: &[f6
 
 /// Stride that keeps about `target` vertices for pose estimation.
 #[must_use]
-pub fn stride_for(vertex_count: usize, target: usize) -> usize {
+pub(crate) fn stride_for(vertex_count: usize, target: usize) -> usize {
     vertex_count.div_ceil(target.max(1)).max(1)
 }
 
@@ -168,7 +179,11 @@ pub fn stride_for(vertex_count: usize, target: usize) -> usize {
 /// (`neutral_from_world`). Only first frames: a take starts at neutral, but a real one need not
 /// come back to it.
 #[must_use]
-pub fn person_neutral(row: &[&Sequence], stride: usize, iters: usize) -> (Vec<f32>, Vec<Rigid>) {
+pub(crate) fn person_neutral(
+    row: &[&Sequence],
+    stride: usize,
+    iters: usize,
+) -> (Vec<f32>, Vec<Rigid>) {
     let reference = row[0].frames.frame(0);
     let ends: Vec<&[f32]> = row.iter().map(|s| s.frames.frame(0)).collect();
     let mut neutral = reference.to_vec();
@@ -194,7 +209,7 @@ pub fn person_neutral(row: &[&Sequence], stride: usize, iters: usize) -> (Vec<f3
 /// sequence's first-frame pose (`neutral_from_world`) turned into `canonical_from_world`: a warm
 /// start for its [`track`].
 #[must_use]
-pub fn onto_canonical(
+pub(crate) fn onto_canonical(
     neutral: &[f32],
     poses: &[Rigid],
     canonical: &[f32],
@@ -212,7 +227,7 @@ pub fn onto_canonical(
 
 /// A sequence with its head motion removed (Eq. 1-2).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Track {
+pub(crate) struct Track {
     /// Facial motion `m_t = T_t^{-1} y_t - n` relative to the neutral face `n`, canonical frame,
     /// T x 3V row-major, data units.
     pub motion: Vec<f32>,
@@ -224,7 +239,7 @@ pub struct Track {
 /// warm-started from the previous frame's pose, the first from `first` (`canonical_from_world`,
 /// from [`onto_canonical`]).
 #[must_use]
-pub fn track(
+pub(crate) fn track(
     sequence: &Sequence,
     neutral: &[f32],
     first: &Rigid,
@@ -270,7 +285,7 @@ const SPIKE_MOTION: f32 = 0.1;
 /// among its neighbours (a spike also raises the score of the frames and vertices beside it)
 /// gets its neighbours' residual in place of its own. Two passes: the second finds spikes that
 /// stood beside larger ones.
-pub fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours) -> usize {
+pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours) -> usize {
     let vertices = neighbours.offsets.len().saturating_sub(1);
     if frames < 3 || vertices == 0 || motion.len() != frames * 3 * vertices {
         return 0;

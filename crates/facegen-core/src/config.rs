@@ -7,12 +7,26 @@ use crate::kernel::{Kernel, MAX_CENTERS};
 use crate::{Error, Result};
 
 /// Parameters of [`crate::train()`]. Build with `TrainConfig::default().with_...()`;
-/// `train` calls [`TrainConfig::validate`].
+/// `train` calls [`TrainConfig::validate`]. The defaults work on the demo data and on ICT-size
+/// captures without tuning.
+///
+/// ```
+/// use facegen_core::{Fill, Kernel, TrainConfig};
+///
+/// let config = TrainConfig::default()
+///     .with_centers(16)
+///     .with_kernel(Kernel::ThinPlate)
+///     .with_fill(Fill::Additive, None);
+/// config.validate()?;
+/// assert!(TrainConfig::default().with_centers(2).validate().is_err()); // at least 3 centres
+/// # Ok::<(), facegen_core::Error>(())
+/// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainConfig {
     /// Number N of GRBF centres, equally spaced on the unit circle (Eq. 4).
     pub centers: usize,
+    /// The radial basis function `φ` of those centres.
     pub kernel: Kernel,
     /// Gaussian width in units of the chord between neighbouring centres.
     pub kernel_width: f64,
@@ -23,22 +37,26 @@ pub struct TrainConfig {
     /// head to the last frame.
     #[serde(default = "default_head_smoothing")]
     pub head_smoothing: f64,
-    /// Truncation of the style / expression / coefficient modes of the HOSVD (None: full rank).
+    /// Rank kept of the style mode of the HOSVD (Eq. 7): the length of a style vector
+    /// (`None`: full rank, one per person).
     pub style_rank: Option<usize>,
+    /// Rank kept of the expression mode (`None`: full rank, one per expression type).
     pub expression_rank: Option<usize>,
+    /// Rank kept of the coefficient mode: the columns of the basis `F` (`None`: full rank, at
+    /// most persons x expressions).
     pub coefficient_rank: Option<usize>,
     /// Leading principal components of a sequence's motion used to measure its frame-to-frame
     /// displacement for the embedding (Eq. 3); tracking noise lives in the rest.
     pub phase_components: usize,
     /// Iterations of reweighted Procrustes per frame (head motion, Eq. 1-2).
     pub align_iterations: usize,
-    /// Adds the drift terms to the kernel vector (see [`crate::kernel`]), so that a take whose
+    /// Adds the two drift terms to the kernel vector ([`KernelSpace`](crate::KernelSpace)), so that a take whose
     /// head or face ends elsewhere than it began is reproduced at both ends. `false` is the
     /// paper's strictly periodic mapping (and what model files from before it hold).
     #[serde(default)]
     pub drift: bool,
-    /// How the decomposition fills the (person, expression) cells that have no sequence
-    /// ([`crate::decompose::fill`]); a complete grid is never filled.
+    /// How the decomposition fills the (person, expression) cells that have no sequence; a
+    /// complete grid is never filled.
     #[serde(default)]
     pub fill: Fill,
     /// Style and expression ranks of the low-rank fill (`None`: chosen by leave-one-cell-out
@@ -48,8 +66,8 @@ pub struct TrainConfig {
     pub fill_ranks: Option<[usize; 2]>,
 }
 
-/// How missing cells of the persons x expressions grid are filled (see
-/// [`crate::decompose::fill`] for the methods and how they compare).
+/// How missing cells of the persons x expressions grid are filled (`docs/missing-cells.md`
+/// compares the methods; [`crate::crossval::crossval_cells`] measures them on a dataset).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Fill {
@@ -98,30 +116,38 @@ fn default_head_smoothing() -> f64 {
 }
 
 impl TrainConfig {
+    /// [`TrainConfig::centers`]: N GRBF centres on the circle (3 to 256).
     #[must_use]
     pub fn with_centers(mut self, centers: usize) -> Self {
         self.centers = centers;
         self
     }
 
+    /// [`TrainConfig::kernel`]: the radial basis function.
     #[must_use]
     pub fn with_kernel(mut self, kernel: Kernel) -> Self {
         self.kernel = kernel;
         self
     }
 
+    /// [`TrainConfig::kernel_width`]: the Gaussian's width, in chords between neighbouring
+    /// centres (positive).
     #[must_use]
     pub fn with_kernel_width(mut self, width: f64) -> Self {
         self.kernel_width = width;
         self
     }
 
+    /// [`TrainConfig::smoothing`]: the ridge on the facial motion's kernel coefficients
+    /// (zero or positive; the head's is [`TrainConfig::head_smoothing`]).
     #[must_use]
     pub fn with_smoothing(mut self, smoothing: f64) -> Self {
         self.smoothing = smoothing;
         self
     }
 
+    /// The HOSVD's ranks of the style, expression and coefficient modes (`None`: full rank;
+    /// [`TrainConfig::style_rank`] and the two after it).
     #[must_use]
     pub fn with_ranks(
         mut self,
@@ -135,12 +161,15 @@ impl TrainConfig {
         self
     }
 
+    /// [`TrainConfig::phase_components`]: principal components the embedding measures motion
+    /// in (at least 1).
     #[must_use]
     pub fn with_phase_components(mut self, components: usize) -> Self {
         self.phase_components = components;
         self
     }
 
+    /// [`TrainConfig::drift`]: `false` for the paper's strictly periodic mapping.
     #[must_use]
     pub fn with_drift(mut self, drift: bool) -> Self {
         self.drift = drift;

@@ -25,14 +25,14 @@
 use crate::config::TrainConfig;
 use crate::dataset::{Dataset, Sequence};
 
-pub mod cells;
+mod cells;
 mod curve;
 mod shape;
 
 use crate::decompose::{Tucker, hosvd};
 use crate::estimate::{
     CellSpace, Estimator, Metric, Observation, PersonObservation, Projection, StyleEstimate, dot,
-    error_at_phases, mean_neutral, model_motion, observe,
+    error_at_phases, mean_neutral, observe,
 };
 use crate::model::Model;
 use crate::train::train;
@@ -80,9 +80,13 @@ impl Default for CrossvalConfig {
 /// Mean per-vertex motion errors at equal phase (data units), one per prediction.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Errors {
+    /// The decomposable nonlinear model: `Σ_p α_p C_{pj'} ψ(u)` (Eq. 8-9).
     pub model: f64,
+    /// The training persons' mean motion of the type at equal phase.
     pub mean: f64,
+    /// The linear multilinear model (HOSVD of phase-resampled frames).
     pub linear: f64,
+    /// The real take against its own GRBF fit: what no prediction can beat.
     pub floor: f64,
 }
 
@@ -104,6 +108,7 @@ impl Errors {
 pub struct Transfer {
     /// The predicted expression type.
     pub expression: String,
+    /// Each prediction's error against the real take of that type.
     pub errors: Errors,
     /// Amplitude and asymmetry of the real take and of each prediction.
     pub shapes: Shapes,
@@ -114,27 +119,35 @@ pub struct Transfer {
 pub struct Observed {
     /// Its true expression type.
     pub expression: String,
-    /// The type the model (Eq. 17) and the linear baseline classified it as.
+    /// The type the model classified it as (Eq. 17).
     pub classified: String,
+    /// The type the linear baseline classified it as.
     pub linear_classified: String,
-    /// The model's style weights (over `trained_on`) for the classified type, as estimated by
-    /// [`CrossvalConfig::style`], and the convex weights of the same fit (for reporting).
+    /// The model's style weights (over [`Fold::trained_on`]) for the classified type, as
+    /// estimated by [`CrossvalConfig::style`].
     pub style_weights: Vec<f64>,
+    /// The convex weights of the same fit (for reporting: "most like ...").
     pub convex_weights: Vec<f64>,
-    /// The ridge strength and residual share of the estimate ([`crate::estimate::StyleFit`]).
+    /// The ridge strength of the estimate ([`crate::estimate::StyleFit::ridge`]).
     pub ridge: f64,
+    /// The residual share of the estimate ([`crate::estimate::StyleFit::offset`]).
     pub offset: f64,
     /// Per-type RMS residuals of the model (data units), in the model's expression order.
     pub residuals: Vec<f64>,
+    /// The person's other types predicted from this take.
     pub transfers: Vec<Transfer>,
 }
 
 /// One held-out person.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Fold {
+    /// The held-out person.
     pub person: String,
+    /// The persons this fold's model was trained on.
     pub trained_on: Vec<String>,
+    /// The expression types, in the model's order.
     pub expressions: Vec<String>,
+    /// Each of the held-out person's takes.
     pub sequences: Vec<Observed>,
     /// The k-takes curve, k = 1 .. types - 1 (empty unless [`CrossvalConfig::curve`]).
     pub curve: Vec<TakesPoint>,
@@ -166,7 +179,9 @@ impl Fold {
 /// The whole run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Crossval {
+    /// One per held-out person (one for all of them with [`CrossvalConfig::together`]).
     pub folds: Vec<Fold>,
+    /// Phase samples `N` per sequence of the linear baseline.
     pub linear_samples: usize,
     /// How the held-out styles were estimated.
     pub style: StyleEstimate,
@@ -175,11 +190,15 @@ pub struct Crossval {
 /// The model's error over a baseline's, per (observed, predicted) pair.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Ratios {
+    /// The median ratio (below 1: the model is better in most pairs).
     pub median: f64,
+    /// The largest ratio.
     pub worst: f64,
+    /// The mean ratio.
     pub average: f64,
     /// Pairs where the model's error is below the baseline's, of `pairs`.
     pub wins: usize,
+    /// Pairs in all.
     pub pairs: usize,
 }
 
@@ -413,7 +432,7 @@ fn predict_person(
     let floors: Vec<f64> = observed
         .sequences
         .iter()
-        .map(|o| error_at_phases(o, |u, out| model_motion(model, &o.coefficients, u, out)))
+        .map(|o| error_at_phases(o, |u, out| model.motion_at_into(&o.coefficients, u, out)))
         .collect();
     let sides = Sides::of(&mean_neutral(model));
     let mut sequences = Vec::with_capacity(x);
@@ -441,7 +460,7 @@ fn predict_person(
                     &[analysis.expression],
                     k,
                 );
-                let model_at = |u: f64, out: &mut [f32]| model_motion(model, &b, u, out);
+                let model_at = |u: f64, out: &mut [f32]| model.motion_at_into(&b, u, out);
                 let mean_at = |u: f64, out: &mut [f32]| linear.predict_into(&uniform, k, u, out);
                 let linear_at =
                     |u: f64, out: &mut [f32]| linear.predict_into(linear_alpha, k, u, out);

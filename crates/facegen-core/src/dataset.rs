@@ -122,15 +122,20 @@ impl std::fmt::Display for Units {
 }
 
 impl std::str::FromStr for Units {
-    type Err = String;
+    type Err = Error;
 
-    /// `m`, `cm` or `mm` (any case, surrounding spaces ignored).
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    /// `m`, `cm` or `mm` (any case, surrounding spaces ignored); anything else is
+    /// [`Error::UnknownName`].
+    fn from_str(s: &str) -> Result<Self> {
         let given = s.trim();
         Self::ALL
             .into_iter()
             .find(|u| u.symbol().eq_ignore_ascii_case(given))
-            .ok_or_else(|| format!("units must be \"m\", \"cm\" or \"mm\", found \"{s}\""))
+            .ok_or_else(|| Error::UnknownName {
+                what: "units",
+                found: s.to_owned(),
+                allowed: Self::ALL.map(Self::symbol).to_vec(),
+            })
     }
 }
 
@@ -326,15 +331,15 @@ mod tests {
     #[allow(clippy::float_cmp, reason = "exact powers of ten")]
     fn units_parse_print_and_convert() {
         for u in Units::ALL {
-            assert_eq!(u.symbol().parse::<Units>(), Ok(u));
+            assert_eq!(u.symbol().parse::<Units>().ok(), Some(u));
             assert_eq!(u.to_string(), u.symbol());
             assert_eq!(u.factor_to(u), 1.0);
             let json = serde_json::to_string(&u).unwrap();
             assert_eq!(json, format!("\"{}\"", u.symbol()));
             assert_eq!(serde_json::from_str::<Units>(&json).unwrap(), u);
         }
-        assert_eq!(" CM ".parse::<Units>(), Ok(Units::Centimetres));
-        let e = "inch".parse::<Units>().unwrap_err();
+        assert_eq!(" CM ".parse::<Units>().ok(), Some(Units::Centimetres));
+        let e = "inch".parse::<Units>().unwrap_err().to_string();
         assert!(e.contains("\"inch\"") && e.contains("\"mm\""), "{e}");
         assert_eq!(Units::Centimetres.factor_to(Units::Metres), 0.01);
         assert_eq!(Units::Metres.factor_to(Units::Millimetres), 1000.0);

@@ -11,21 +11,29 @@
 //! `Fᵀ M = Σ Vᵀ`. No (D x D) matrix is formed; `M` is read twice (Gram, then `F`).
 //! Signs are deterministic: the largest-magnitude entry of each `S`, `E` and `V` column is positive.
 //!
-//! A grid whose persons did not all perform every expression has holes; [`fill`] completes the
-//! tensor first ([`hosvd_with_holes`]), and a complete grid goes through [`hosvd`] unchanged.
+//! A grid whose persons did not all perform every expression has holes; training completes the
+//! tensor first ([`crate::Fill`], reported as a [`FillReport`]), and a complete grid goes
+//! through [`hosvd`] unchanged.
+//!
+//! **Why this stage is public.** [`Tucker`] is the fitted model's own factorization
+//! ([`Model::motion_decomposition`](crate::Model::motion_decomposition) and the head and
+//! geometry ones): its style and expression vectors are what the paper plots and what
+//! `facegen plot` draws, and a research user reads its factors, rebuilds cells
+//! ([`Tucker::cell`]) and runs [`hosvd`] itself on other tensors (the training benchmark times
+//! it against numpy). The fill of missing cells stays internal.
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
 use crate::par::prelude::*;
 use crate::{Error, Result};
 
-pub mod fill;
+pub(crate) mod fill;
 mod gram;
 
 use gram::gram;
 
 pub(crate) use fill::metric_gram;
-pub use fill::{FillOptions, FillReport, RankChoice, hosvd_with_holes};
+pub use fill::{FillReport, RankChoice};
 
 /// Columns of D per task of the blocked combinations ([`gram::combine_piece`]): the piece of
 /// 240 cells is 480 KB, in L2 for every register tile of outputs.

@@ -12,6 +12,12 @@
 //!
 //! The timing curve `u(τ)` over normalized time `τ = t / (T-1)` is kept as a monotone
 //! piecewise-cubic (Fritsch-Carlson) interpolant of the samples `u_t`.
+//!
+//! **Why this stage is public.** The embedding is the part of the method most open to study:
+//! [`phases`] is facegen's Eq. 3 (with the noise handling above), [`raw_phases`] the equation as
+//! the paper writes it, and the `phase_noise` example compares the two on noisy captures
+//! (`docs/accuracy.md`). [`TimingCurve`] is a model's and a synthesis's timing
+//! ([`crate::Synthesis::timing`]).
 
 use nalgebra::{DMatrix, SymmetricEigen};
 use serde::{Deserialize, Serialize};
@@ -21,7 +27,12 @@ use serde::{Deserialize, Serialize};
 const NOISE_FACTOR: f64 = 4.0;
 
 /// Phases `u_t` in [0, 1] of T frames of motion (`frames` x `dim`, row-major), measured in at
-/// most `components` leading principal components (those above the noise level).
+/// most `components` leading principal components (those above the noise level). Training
+/// calls it on each take's motion relative to the neutral face, head motion removed
+/// (`dim` = 3V).
+///
+/// # Panics
+/// If `motion` does not hold `frames x dim` values.
 #[must_use]
 pub fn phases(motion: &[f32], frames: usize, dim: usize, components: usize) -> Vec<f64> {
     assert_eq!(
@@ -88,7 +99,11 @@ pub fn phases(motion: &[f32], frames: usize, dim: usize, components: usize) -> V
     q.iter().map(|&v| v / total).collect()
 }
 
-/// Phases from raw frame-to-frame displacement (Eq. 3 as written, no noise handling).
+/// Phases from raw frame-to-frame displacement (Eq. 3 as written, no noise handling), for
+/// `frames` x `dim` row-major motion.
+///
+/// # Panics
+/// If `motion` holds fewer than `frames x dim` values.
 #[must_use]
 pub fn raw_phases(motion: &[f32], frames: usize, dim: usize) -> Vec<f64> {
     let mut q = vec![0.0_f64; frames];

@@ -49,6 +49,27 @@ pub enum Error {
     /// A numerical step failed (a singular system, a decomposition that did not converge).
     #[error("numerical failure: {0}")]
     Numeric(String),
+    /// A name that is none of those allowed: what the `FromStr` of [`crate::Units`],
+    /// [`crate::export::Format`] and [`crate::estimate::StyleEstimate`] refuse.
+    #[error("{what} must be {}, found \"{found}\"", quoted_list(.allowed))]
+    UnknownName {
+        /// What the name names: `units`, `format`, `style estimate`.
+        what: &'static str,
+        /// The name given.
+        found: String,
+        /// The names allowed.
+        allowed: Vec<&'static str>,
+    },
+}
+
+/// `"a", "b" or "c"`.
+fn quoted_list(names: &[&str]) -> String {
+    let quoted: Vec<String> = names.iter().map(|n| format!("\"{n}\"")).collect();
+    match quoted.split_last() {
+        None => String::new(),
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+    }
 }
 
 /// Result with the crate's error.

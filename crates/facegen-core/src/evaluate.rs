@@ -24,24 +24,49 @@ use crate::{Error, Result};
 /// Cells rebuilt per pass over the basis in [`reconstruction_errors`].
 const BATCH: usize = 16;
 
-/// Mean / max per-vertex error of the model's synthesis of cell (p, e) against `sequence`,
-/// world coordinates, at the sequence's frame count.
-pub fn reconstruction_error(
-    model: &Model,
-    p: usize,
-    e: usize,
-    sequence: &Sequence,
-) -> Result<FitError> {
-    let errors = reconstruction_errors(model, &[((p, e), sequence)], None)?;
-    Ok(errors[0])
+impl Model {
+    /// How closely the model reproduces `sequence` as cell `(p, e)` (person `p` performing
+    /// expression `e`): the mean and the largest per-vertex distance between the model's
+    /// synthesis of the cell at the sequence's frame count and the sequence, frame by frame in
+    /// world coordinates with head motion, in the data's units (what `facegen eval` prints).
+    ///
+    /// # Errors
+    /// [`Error::Config`] for a cell the model does not have or a sequence of fewer than 2
+    /// frames, [`Error::Format`] (naming the sequence's file) for a sequence tracked on another
+    /// mesh than the model's.
+    pub fn reconstruction_error(
+        &self,
+        p: usize,
+        e: usize,
+        sequence: &Sequence,
+    ) -> Result<FitError> {
+        let (persons, expressions) = (self.persons().len(), self.expressions().len());
+        if p >= persons || e >= expressions {
+            return Err(Error::Config(format!(
+                "cell ({p}, {e}) is not in the model ({persons} persons x {expressions} expressions)"
+            )));
+        }
+        let vertices = sequence.frames.vertex_count;
+        if vertices != self.vertex_count() {
+            return Err(Error::format(
+                &sequence.source,
+                format!(
+                    "the sequence has {vertices} vertices, the model has {}",
+                    self.vertex_count()
+                ),
+            ));
+        }
+        let errors = reconstruction_errors(self, &[((p, e), sequence)], None)?;
+        Ok(errors[0])
+    }
 }
 
-/// [`reconstruction_error`] of many cells `((p, e), sequence)`. `coefficients`, where given,
+/// [`Model::reconstruction_error`] of many cells `((p, e), sequence)`. `coefficients`, where given,
 /// are the cells' motion coefficients `B(s_p, e_e)` (K x 3V each, in the order of `cells`);
 /// callers pass them only where the model reproduces them ([`Tucker::is_exact`] of its
 /// motion decomposition). Otherwise the cells are rebuilt from the model, 16 per pass
 /// over its basis.
-pub fn reconstruction_errors(
+pub(crate) fn reconstruction_errors(
     model: &Model,
     cells: &[((usize, usize), &Sequence)],
     coefficients: Option<&[&[f32]]>,

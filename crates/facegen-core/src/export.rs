@@ -11,6 +11,11 @@
 //! - [`write_rig`] ([`rig`]): a synthesized sequence as a blendshape rig's weights (Live Link
 //!   Face CSV, JSON, or the rig itself as an animated glTF).
 //!
+//! Three submodules are public for their documentation, each the reference of what it writes:
+//! [`gltf`] (the glTF file's layout), [`morph`] (the exact morph-target form of a synthesis,
+//! [`MorphAnimation`], for writers of other formats) and [`rig`] (the CSV and JSON layouts).
+//! Their items are re-exported here.
+//!
 //! [`write()`] writes a synthesis in the model's units (glTF: in metres, where the model knows
 //! its units), or converts it to the units [`ExportOptions::units`] asks for (metres,
 //! centimetres, millimetres: positions, head translations and the pivot scale by the ratio,
@@ -40,12 +45,12 @@ use crate::synthesize::Synthesis;
 
 pub mod gltf;
 pub mod morph;
-pub mod reduce;
+mod reduce;
 pub mod rig;
-pub mod shading;
+mod shading;
 
 pub use self::gltf::{GltfFormat, GltfOptions, GltfSummary, write_animation, write_gltf};
-pub use self::morph::MorphAnimation;
+pub use self::morph::{HeadKey, MorphAnimation, MorphTarget};
 pub use self::reduce::TargetReduction;
 pub use self::rig::{RigExportOptions, RigFormat, RigSummary, write_rig};
 pub use self::shading::{AngleStats, ShadingError};
@@ -110,15 +115,17 @@ impl Format {
 }
 
 impl std::str::FromStr for Format {
-    type Err = String;
+    type Err = Error;
 
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    /// A [`Format::name`], any case; anything else is [`Error::UnknownName`].
+    fn from_str(s: &str) -> Result<Self> {
         Self::ALL
             .into_iter()
             .find(|f| f.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| {
-                let names: Vec<&str> = Self::ALL.iter().map(|f| f.name()).collect();
-                format!("unknown format '{s}'; expected one of {}", names.join(", "))
+            .ok_or_else(|| Error::UnknownName {
+                what: "format",
+                found: s.to_owned(),
+                allowed: Self::ALL.map(Self::name).to_vec(),
             })
     }
 }
@@ -140,11 +147,12 @@ pub struct ExportOptions {
     /// the units it is in and the training data's (`asset.extras.facegen.units`,
     /// `source_units`).
     pub units: Option<Units>,
-    /// glTF: give the morph targets normal deltas ([`shading`]), so that engines shade each
+    /// glTF: give the morph targets normal deltas
+    /// ([`MorphAnimation::fit_normal_deltas`]), so that engines shade each
     /// frame's shape rather than the first frame's.
     pub normals: bool,
     /// glTF: at most this many morph targets, the principal components of the motion
-    /// ([`reduce`]); `None`: the exact targets.
+    /// ([`MorphAnimation::reduce_targets`]); `None`: the exact targets.
     pub max_targets: Option<usize>,
 }
 

@@ -5,6 +5,9 @@
 //! dataset reader skips), flushed, synced, and renamed over the target; the folder is then synced
 //! so that the new name survives a crash. On any failure the temporary file is removed and the
 //! target is left as it was.
+//!
+//! Public because the `facegen` binary and the viewer write their own outputs (figures,
+//! screenshots) through [`write_atomically`] too, with the same guarantee.
 
 use std::ffi::OsString;
 use std::fs::{self, File, OpenOptions};

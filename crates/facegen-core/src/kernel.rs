@@ -91,7 +91,7 @@ impl KernelSpace {
         self
     }
 
-    /// Length K of the kernel vector: N + 3, plus [`DRIFT_TERMS`] with drift.
+    /// Length K of the kernel vector: N + 3, and 2 more with drift.
     #[must_use]
     pub fn len(&self) -> usize {
         self.centers + 3 + if self.drift { DRIFT_TERMS } else { 0 }

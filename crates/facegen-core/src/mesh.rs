@@ -3,6 +3,10 @@
 //! Vertices are identified by their order in the source file (tracked-mesh correspondence).
 //! Positions everywhere in facegen are flat `f32` slices, `x, y, z` interleaved, vertex-major,
 //! in the data's units (the ICT data: centimetres, y up).
+//!
+//! Public for what an application compares and draws: [`vertex_errors`], the per-vertex
+//! distance every error in facegen is made of, and [`vertex_normals`]. [`Topology`] is also at
+//! the crate root.
 
 /// Polygonal faces over `vertex_count` vertices, kept as they were in the file.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -17,7 +21,7 @@ pub struct Topology {
 /// files hold the same faces when their hashes agree. Readers feed it face by face while they
 /// parse, so a frame's faces are compared with the topology's without being stored.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct FaceHash {
+pub(crate) struct FaceHash {
     state: u64,
     faces: usize,
 }
@@ -58,12 +62,6 @@ impl FaceHash {
         self.faces
     }
 
-    #[must_use]
-    /// The hash of the faces pushed so far, with their count.
-    pub fn finish(&self) -> u64 {
-        self.state ^ self.faces as u64
-    }
-
     /// One step of a multiply-rotate mix (order-sensitive: `[0, 1, 2]` and `[1, 2, 0]` differ).
     fn mix(&mut self, value: u64) {
         self.state = (self.state ^ value)
@@ -75,7 +73,7 @@ impl FaceHash {
 impl Topology {
     /// The hash of the face list ([`FaceHash`]).
     #[must_use]
-    pub fn face_hash(&self) -> FaceHash {
+    pub(crate) fn face_hash(&self) -> FaceHash {
         let mut hash = FaceHash::new();
         for face in &self.faces {
             hash.push(face);
@@ -97,7 +95,7 @@ impl Topology {
 
     /// Each vertex's neighbours along polygon edges, sorted and without repeats.
     #[must_use]
-    pub fn neighbours(&self) -> Neighbours {
+    pub(crate) fn neighbours(&self) -> Neighbours {
         let mut pairs: Vec<(u32, u32)> = Vec::new();
         for face in &self.faces {
             for (k, &a) in face.iter().enumerate() {
@@ -170,7 +168,7 @@ pub fn vertex_normals(triangles: &[[u32; 3]], positions: &[f32]) -> Vec<f32> {
 /// Vertex adjacency in compressed rows: the neighbours of `v` are
 /// `indices[offsets[v]..offsets[v + 1]]`.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct Neighbours {
+pub(crate) struct Neighbours {
     /// Where each vertex's neighbours start in `indices` (V + 1 entries).
     pub offsets: Vec<usize>,
     /// Every vertex's neighbours, one after the other.

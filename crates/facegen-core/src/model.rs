@@ -35,6 +35,24 @@ pub const FORMAT_VERSION: u32 = 1;
 const FORMAT_NAME: &str = "facegen-model";
 
 /// A trained model: immutable, `Send + Sync`, cheap to share behind an `Arc`.
+///
+/// Made by [`crate::train()`], written and read as one file ([`Model::save`], [`Model::load`]);
+/// cells are indexed by person `p` and expression type `e` in the order of [`Model::persons`]
+/// and [`Model::expressions`]. Synthesis ([`Model::synthesize`], [`Model::face`]) and analysis
+/// ([`crate::estimate`]) take it by reference.
+///
+/// ```
+/// use facegen_core::Model;
+///
+/// let model = facegen_demo::trained(); // the demo data's model, trained once per process
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("demo.facegen");
+/// model.save(&path)?;
+/// let loaded = Model::load(&path)?;
+/// assert_eq!(&loaded, model);
+/// assert_eq!(loaded.persons(), ["alice", "bruno", "chen"]);
+/// # Ok::<(), facegen_core::Error>(())
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
     pub(crate) persons: Vec<String>,
@@ -65,24 +83,38 @@ pub struct Model {
 /// Mean and maximum per-vertex distance between a model's reconstruction and its data.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FitError {
+    /// Mean over frames of the mean per-vertex distance, data units.
     pub mean: f64,
+    /// Largest per-vertex distance in any frame, data units.
     pub max: f64,
 }
 
-/// The self-describing part of a model file.
+/// The self-describing part of a model file: the JSON document in its header ([`Model::info`],
+/// `facegen info --json`). Cells are listed person-major, index `p * X + e` for `X`
+/// expression types.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelInfo {
+    /// The training persons, in the model's order.
     pub persons: Vec<String>,
+    /// The training expression types, in the model's order.
     pub expressions: Vec<String>,
+    /// Vertices of the model's mesh.
     pub vertices: usize,
+    /// Polygons of the model's mesh.
     pub faces: usize,
+    /// GRBF centres N on the circle (Eq. 4).
     pub centers: usize,
+    /// The kernel space every sequence was mapped in.
     pub kernel: KernelSpace,
+    /// The parameters the model was trained with.
     pub config: TrainConfig,
     /// Ranks `[style, expression, coefficients]` of the motion decomposition.
     pub motion_ranks: [usize; 3],
+    /// Ranks `[style, expression, coefficients]` of the head-motion decomposition.
     pub head_ranks: [usize; 3],
+    /// Ranks `[style, 1, coefficients]` of the neutral-geometry decomposition.
     pub geometry_ranks: [usize; 3],
+    /// Head rotation centre, canonical frame, data units.
     pub pivot: [f64; 3],
     /// The first stated frame rate of the training sequences (30 when none said): the rate of
     /// cells whose sequence did not say.
@@ -108,31 +140,37 @@ pub struct ModelInfo {
 }
 
 impl Model {
+    /// The training persons (the styles and geometries a [`crate::Mix`] weighs), in order.
     #[must_use]
     pub fn persons(&self) -> &[String] {
         &self.persons
     }
 
+    /// The training expression types, in order.
     #[must_use]
     pub fn expressions(&self) -> &[String] {
         &self.expressions
     }
 
+    /// The mesh every frame is on (vertex order = the training data's).
     #[must_use]
     pub fn topology(&self) -> &Topology {
         &self.topology
     }
 
+    /// Vertices V of the mesh; a frame is 3V floats.
     #[must_use]
     pub fn vertex_count(&self) -> usize {
         self.topology.vertex_count
     }
 
+    /// The parameters the model was trained with.
     #[must_use]
     pub fn config(&self) -> &TrainConfig {
         &self.config
     }
 
+    /// The kernel space `ψ` of the mapping (Eq. 4), shared by every cell.
     #[must_use]
     pub fn kernel_space(&self) -> &KernelSpace {
         &self.kernel
@@ -178,12 +216,13 @@ impl Model {
         self.pivot
     }
 
-    /// Index of a person or expression by name.
+    /// Index of a person by name (`None`: not a training person).
     #[must_use]
     pub fn person_index(&self, name: &str) -> Option<usize> {
         self.persons.iter().position(|p| p == name)
     }
 
+    /// Index of an expression type by name (`None`: not a training type).
     #[must_use]
     pub fn expression_index(&self, name: &str) -> Option<usize> {
         self.expressions.iter().position(|e| e == name)
@@ -222,11 +261,15 @@ impl Model {
         &self.motion
     }
 
+    /// The head-motion decomposition (Eq. 10-11): cells are the GRBF coefficients of the
+    /// head-pose track, K x 7 (translation and quaternion, see [`crate::Pose`]).
     #[must_use]
     pub fn head_decomposition(&self) -> &Tucker {
         &self.head
     }
 
+    /// The neutral-geometry decomposition (Eq. 12-13): persons x 1 x 3V, one neutral face per
+    /// person (canonical frame, data units).
     #[must_use]
     pub fn geometry_decomposition(&self) -> &Tucker {
         &self.geometry
@@ -262,7 +305,8 @@ impl Model {
         crate::fs::write_atomically(path, |w| w.write_all(&bytes))
     }
 
-    /// Reads a model file; a damaged file or one of a newer version is a clear error.
+    /// Reads a model file; a damaged file or one of a newer version is a clear error
+    /// ([`Error::Format`], [`Error::ModelVersion`], both naming the file).
     pub fn load(path: &Path) -> Result<Self> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
         Self::from_bytes(&bytes).map_err(|e| match e {
@@ -278,7 +322,7 @@ impl Model {
         })
     }
 
-    /// The file's bytes.
+    /// The model file's bytes (what [`Model::save`] writes).
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
         let info =
             serde_json::to_string(&self.info()).map_err(|e| Error::Numeric(e.to_string()))?;

@@ -10,7 +10,7 @@
 //! - [`Placement`]: the rig's neutral need not sit in the model's frame or units. It is moved
 //!   rigidly (Kabsch) onto the model's mean neutral, and scaled by a power of ten where its size
 //!   says its units differ; the residual of that alignment is reported.
-//! - [`RigDriver`] ([`fit`]): per frame, weights in [0, 1] on the placed shape deltas, by bounded
+//! - [`RigDriver`]: per frame, weights in [0, 1] on the placed shape deltas, by bounded
 //!   least squares with a precomputed Gram, optionally smoothed over time and sparse.
 //! - [`arkit`]: the 52 ARKit names in Live Link Face's column order, and the map from a rig's
 //!   names to them.
@@ -26,7 +26,7 @@ use crate::mesh::Topology;
 use crate::read::{natural_cmp, read_obj, read_ply};
 
 pub mod arkit;
-pub mod fit;
+pub(crate) mod fit;
 
 pub use fit::{FaceRig, RigDriver, RigOptions, RigTrack};
 

@@ -35,10 +35,25 @@ use crate::{Error, Result};
 
 /// Convex weights over the model's persons (style and geometry) and expression types.
 /// Each vector sums to 1 and has one entry per person / expression, in the model's order.
+///
+/// ```
+/// use facegen_core::Mix;
+///
+/// let model = facegen_demo::trained(); // persons alice, bruno, chen
+/// let w = |n: &str, x: f32| (n.to_owned(), x);
+/// let mix = Mix::from_names(model, &[w("alice", 1.0), w("chen", 3.0)], &[w("coy_flirtation", 1.0)], None)?;
+/// assert_eq!(mix.style, [0.25, 0.0, 0.75]); // normalized
+/// assert_eq!(mix.geometry, mix.style); // geometry follows the style unless given
+/// assert!(Mix::from_names(model, &[w("dana", 1.0)], &[w("coy_flirtation", 1.0)], None).is_err());
+/// # Ok::<(), facegen_core::Error>(())
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mix {
+    /// `α_p`: how much of each person's style of motion (Eq. 15).
     pub style: Vec<f32>,
+    /// `β_e`: how much of each expression type (Eq. 16).
     pub expression: Vec<f32>,
+    /// How much of each person's neutral face (Eq. 12-13, 18).
     pub geometry: Vec<f32>,
 }
 
@@ -173,7 +188,7 @@ pub const MAX_BLOCKS: usize = 3;
 /// is exactly zero.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Face {
-    /// `J`, 1 to [`MAX_BLOCKS`].
+    /// `J`: 1 for a fixed mix, 2 or 3 for a transition.
     pub blocks: usize,
     /// `B_j`, J x K x 3V, term-major: row `j K + k` is the motion of kernel term `k` times `τʲ`
     /// (canonical frame).
@@ -186,6 +201,7 @@ pub struct Face {
     pub pivot: [f32; 3],
     /// Phase over normalized time.
     pub timing: TimingCurve,
+    /// The model's kernel space: `ψ` of [`Face::weights_into`].
     pub kernel: KernelSpace,
 }
 
@@ -272,6 +288,34 @@ impl Face {
             }
             accumulate_into(&self.motion, w, out);
         }
+    }
+
+    /// The facial motion at normalized time `tau` into `out` (3V, canonical frame, data units):
+    /// `B(τ) ψ(x(u(τ)))`, what [`Face::positions_into`] adds to the neutral face `n(τ)`.
+    /// Allocates nothing.
+    pub fn motion_into(&self, tau: f64, out: &mut [f32]) {
+        let mut w = [0.0_f32; MAX_BLOCKS * MAX_LEN];
+        let w = &mut w[..self.blocks * self.kernel.len()];
+        self.row_weights_into(tau, self.phase_at(tau), w);
+        if self.blocks == 1 {
+            evaluate_into(&self.motion, w, None, out);
+        } else {
+            out.fill(0.0);
+            accumulate_into(&self.motion, w, out);
+        }
+    }
+
+    /// The facial motion `Σ_{j,k} a_j ψ_k B_jk` into `out` (3V, canonical frame, data units)
+    /// for per-frame `weights` as [`Face::weights_into`] writes them (their first `J` entries,
+    /// the neutral face's `a_j`, are not used): [`Face::motion_into`] when the weights are
+    /// already at hand, as in the viewer, whose compute shader evaluates the same sum.
+    ///
+    /// # Panics
+    /// If `weights` is not [`Face::weights_len`] long or `out` not [`Face::frame_len`].
+    pub fn motion_with_weights_into(&self, weights: &[f32], out: &mut [f32]) {
+        assert_eq!(weights.len(), self.weights_len(), "weights of another face");
+        out.fill(0.0);
+        accumulate_into(&self.motion, &weights[self.blocks..], out);
     }
 
     /// Head pose at normalized time `tau`.
@@ -538,8 +582,9 @@ impl Model {
         })
     }
 
-    /// Checks that `frames` frames of this model's mesh can be held in memory
-    /// ([`crate::memory`]): the error says how many bytes they need and what the limit is.
+    /// Checks that `frames` frames of this model's mesh can be held in memory (what this
+    /// machine has available: on Linux `MemAvailable + SwapFree`): the error says how many bytes
+    /// they need and what the limit is.
     pub fn check_frames(&self, frames: usize) -> Result<()> {
         let v = self.vertex_count();
         crate::memory::check(
@@ -599,6 +644,17 @@ impl Model {
     #[must_use]
     pub fn kernel_len(&self) -> usize {
         self.kernel.len()
+    }
+
+    /// `out = B ψ(x(u))`: the facial motion (3V, canonical frame, data units) of motion
+    /// coefficients `B` (K x 3V, term-major: a training cell's from
+    /// [`Tucker::cells`](crate::decompose::Tucker::cells), or one block of [`Face::motion`]) at
+    /// phase `u` of the performance (Eq. 9). Allocates nothing.
+    pub fn motion_at_into(&self, coefficients: &[f32], phase: f64, out: &mut [f32]) {
+        let mut psi = [0.0_f32; MAX_LEN];
+        let psi = &mut psi[..self.kernel.len()];
+        self.kernel.psi_into(phase, psi);
+        evaluate_into(coefficients, psi, None, out);
     }
 }
 

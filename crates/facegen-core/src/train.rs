@@ -56,26 +56,37 @@ pub enum Stage {
 /// Where training is: `done` of `total` units of `stage`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Progress {
+    /// The stage running.
     pub stage: Stage,
+    /// Units of the stage finished: sequences for [`Stage::Map`]; the other stages report
+    /// once, `1` of `1`, when they end.
     pub done: usize,
+    /// Units of the stage in all.
     pub total: usize,
 }
 
 /// Time spent per stage. Per-sequence stages run in parallel: their figures are thread time
-/// summed over sequences (`*_cpu`); `total_secs` is wall-clock.
+/// summed over sequences (`*_cpu`); the others, and `total`, are wall-clock.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct StageTimes {
+    /// Neutral faces, head poses and glitch removal (Eq. 1-2), thread time.
     pub align_cpu: Duration,
+    /// The embedding of every sequence (Eq. 3), thread time.
     pub embed_cpu: Duration,
+    /// The GRBF fits of every sequence (Eq. 4-6), thread time.
     pub map_cpu: Duration,
+    /// The decompositions of motion, head motion and geometry (Eq. 7, 10-13), wall-clock.
     pub decompose: Duration,
+    /// The reconstruction errors of the training sequences, wall-clock.
     pub evaluate: Duration,
+    /// The whole of training, wall-clock.
     pub total: Duration,
 }
 
-/// What training measured.
+/// What training measured, beside the model ([`train_with`]).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TrainReport {
+    /// Time spent in each stage.
     pub times: StageTimes,
     /// Reconstruction error of each training sequence (world coordinates, head motion
     /// included), in the data's units; filled cells have no sequence and are not listed.
@@ -88,13 +99,20 @@ pub struct TrainReport {
     pub warnings: Vec<String>,
 }
 
+/// How closely the model reproduces one training sequence.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SequenceFit {
+    /// The sequence's person.
     pub person: String,
+    /// The sequence's expression type.
     pub expression: String,
+    /// Its frame count.
     pub frames: usize,
+    /// The model's synthesis of its cell against it, world coordinates, head motion included,
+    /// data units ([`Model::reconstruction_error`]).
     pub error: FitError,
-    /// (frame, vertex) values replaced as tracker glitches ([`despike`]).
+    /// (frame, vertex) positions found thrown off the surface by the tracker and put back
+    /// before the embedding and the mapping saw them.
     pub glitches: usize,
 }
 
@@ -103,17 +121,55 @@ pub struct SequenceFit {
 pub struct FilledCells {
     /// `(person, expression)` of each filled cell, in cell order.
     pub cells: Vec<(String, String)>,
-    /// How the motion and the head-motion tensors were filled.
+    /// How the motion tensor was filled.
     pub motion: FillReport,
+    /// How the head-motion tensor was filled.
     pub head: FillReport,
 }
 
 /// Trains a model with `config` on every sequence of `dataset`.
+///
+/// ```
+/// use facegen_demo::{DemoConfig, demo_dataset};
+/// use facegen_core::{TrainConfig, train};
+///
+/// let data = demo_dataset(&DemoConfig::default()); // or read::read_dataset(path)?
+/// let model = train(&data, &TrainConfig::default().with_centers(12))?;
+/// assert_eq!(model.persons(), data.persons());
+/// assert!(model.fit_error(0, 0).mean < 0.05); // centimetres, the demo data's units
+/// # Ok::<(), facegen_core::Error>(())
+/// ```
+///
+/// # Errors
+/// [`Error::Config`] for a configuration [`TrainConfig::validate`] refuses,
+/// [`Error::Dataset`] for sequences that do not form a trainable grid (the message names what
+/// is missing), [`Error::Numeric`] where a decomposition fails.
 pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<Model> {
     train_with(dataset, config, &|_| {}).map(|(m, _)| m)
 }
 
-/// [`train`] with progress reports and a report of timings and training errors.
+/// [`train()`] with progress reports (`progress` is called from the training threads) and a
+/// report of timings and training errors.
+///
+/// ```
+/// use std::sync::atomic::{AtomicUsize, Ordering};
+///
+/// use facegen_demo::{DemoConfig, demo_dataset};
+/// use facegen_core::{Stage, TrainConfig, train_with};
+///
+/// let data = demo_dataset(&DemoConfig::default());
+/// let mapped = AtomicUsize::new(0);
+/// let (model, report) = train_with(&data, &TrainConfig::default(), &|p| {
+///     if p.stage == Stage::Map {
+///         mapped.fetch_max(p.done, Ordering::Relaxed);
+///     }
+/// })?;
+/// assert_eq!(mapped.into_inner(), data.sequences.len());
+/// assert_eq!(report.sequences.len(), data.sequences.len());
+/// assert!(report.filled.is_none() && report.warnings.is_empty());
+/// # let _ = model;
+/// # Ok::<(), facegen_core::Error>(())
+/// ```
 pub fn train_with(
     dataset: &Dataset,
     config: &TrainConfig,

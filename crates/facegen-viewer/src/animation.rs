@@ -16,7 +16,6 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use facegen_core::map::{accumulate_into, evaluate_into};
 use facegen_core::{Face, Mix, Model, Pose, Synthesis};
 
 /// The face being shown, as uploaded to the GPU.
@@ -43,7 +42,7 @@ impl Coefficients {
 
     /// What `deform.wgsl` computes, on the CPU, for coefficients larger than the GPU binds: with
     /// the frame's `weights` ([`Face::weights_into`]) `[a_j, b_jk]`, the motion
-    /// `m = Σ b_jk B_j[k]` (core's product, into `motion`, 3V) and per vertex `out[v] =
+    /// `m = Σ b_jk B_j[k]` (core's [`Face::motion_with_weights_into`], into `motion`, 3V) and per vertex `out[v] =
     /// [Σ a_j n_j[v] + m[v], |m[v]|]` (V entries).
     ///
     /// # Panics
@@ -57,8 +56,7 @@ impl Coefficients {
             (n3, n3),
             "buffers of another mesh"
         );
-        motion.fill(0.0);
-        accumulate_into(&f.motion, &weights[j..], motion);
+        f.motion_with_weights_into(weights, motion);
         for (v, (o, m)) in out.iter_mut().zip(motion.chunks_exact(3)).enumerate() {
             let neutral = |c: usize| -> f32 {
                 (0..j)
@@ -217,11 +215,9 @@ impl Animation {
 pub fn amplitudes(model: &Model, motion: &[f32], samples: usize) -> Vec<f32> {
     let v = model.vertex_count();
     let mut out = vec![0.0_f32; 3 * v];
-    let mut psi = vec![0.0_f32; model.kernel_len()];
     let mut amplitude = vec![0.0_f32; v];
     for i in 0..samples {
-        model.kernel_into(i as f64 / samples as f64, &mut psi);
-        evaluate_into(motion, &psi, None, &mut out);
+        model.motion_at_into(motion, i as f64 / samples as f64, &mut out);
         for (a, p) in amplitude.iter_mut().zip(out.chunks_exact(3)) {
             *a = a.max((p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt());
         }

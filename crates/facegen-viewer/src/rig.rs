@@ -16,9 +16,8 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, TryRecvError, channel};
 use std::time::{Duration, Instant};
 
-use facegen_core::rig::RigDriver;
 use facegen_core::rig::arkit::ArkitMap;
-use facegen_core::rig::fit::RigTrack;
+use facegen_core::rig::{RigDriver, RigTrack};
 
 use crate::animation::{Animation, Coefficients};
 

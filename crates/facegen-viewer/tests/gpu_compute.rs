@@ -11,7 +11,6 @@ use std::sync::Arc;
 
 use common::{demo_model, gpu, relative_error};
 use contract::GpuContraction;
-use facegen_core::map::evaluate_into;
 use facegen_core::{Mix, Model};
 use facegen_viewer::animation::Animation;
 use facegen_viewer::gpu::context::GpuContext;
@@ -87,7 +86,6 @@ fn compute_matches_cpu_synthesis_for_mixes_and_phases() {
     let mut cpu = vec![0.0_f32; 3 * model.vertex_count()];
     let mut cpu_world = cpu.clone();
     let mut cpu_motion = cpu.clone();
-    let mut psi = vec![0.0_f32; model.kernel_len()];
     for (name, mix) in mixes(&model) {
         let animation = Animation::new(Arc::clone(&model), mix.clone(), None);
         // The CPU reference: the model specialised to the mix, with the timing `facegen export` uses.
@@ -110,8 +108,7 @@ fn compute_matches_cpu_synthesis_for_mixes_and_phases() {
             );
 
             // The motion alone, B psi (small next to the face), is right too, and so is its length.
-            face.kernel.psi_into(face.phase_at(tau), &mut psi);
-            evaluate_into(&face.motion, &psi, None, &mut cpu_motion);
+            face.motion_into(tau, &mut cpu_motion);
             let cpu_length: Vec<f32> = cpu_motion
                 .chunks_exact(3)
                 .map(|m| (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt())
@@ -260,7 +257,6 @@ fn quadratic_transition_positions_and_displacements_match_core_between_frames() 
     let mut lerped = vec![0.0_f32; n3];
     let mut without_square = vec![0.0_f32; n3];
     let mut motion = vec![0.0_f32; n3];
-    let mut psi = vec![0.0_f32; k];
     let mut worst = [0.0_f64; 4];
     for tau in [0.11, 0.29, 0.46, 0.63, 0.87] {
         let (canonical, _, displacement, _) = gpu_frame(&ctx, &mut renderer, &animation, tau);
@@ -283,8 +279,7 @@ fn quadratic_transition_positions_and_displacements_match_core_between_frames() 
         worst[1] = worst[1].max(e);
 
         // |B(s(τ), e(τ)) ψ(x(u(τ)))| of the lerped mix, vertex by vertex.
-        face.kernel.psi_into(face.phase_at(tau), &mut psi);
-        evaluate_into(&face.motion, &psi, None, &mut motion);
+        face.motion_into(tau, &mut motion);
         let length: Vec<f32> = motion
             .chunks_exact(3)
             .map(|m| (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt())

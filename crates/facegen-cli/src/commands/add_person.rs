@@ -1,8 +1,8 @@
 //! `facegen add-person`: a new person's style, geometry and timing from their sequences.
 
 use anyhow::{Context, Result, bail};
-use facegen_core::dataset::format_length;
 use facegen_core::estimate::{StyleEstimate, add_person};
+use facegen_core::format_length;
 use serde_json::json;
 
 use super::analyze::{named, read_sequence};

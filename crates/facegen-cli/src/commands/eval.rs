@@ -4,7 +4,6 @@ use std::fmt::Write as _;
 
 use anyhow::{Result, bail};
 use facegen_core::Units;
-use facegen_core::evaluate::reconstruction_error;
 use serde_json::json;
 
 use crate::cli::EvalArgs;
@@ -39,7 +38,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             model.person_index(&s.person),
             model.expression_index(&s.expression),
         ) {
-            (Some(p), Some(e)) => rows.push((s, reconstruction_error(&model, p, e, s)?)),
+            (Some(p), Some(e)) => rows.push((s, model.reconstruction_error(p, e, s)?)),
             _ => skipped.push(format!("{}/{}", s.person, s.expression)),
         }
     }

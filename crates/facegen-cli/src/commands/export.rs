@@ -2,8 +2,7 @@
 
 use anyhow::{Context, Result, bail};
 use facegen_core::export::{ExportOptions, Format, RigExportOptions, RigFormat, write_rig};
-use facegen_core::synthesize::frames_for;
-use facegen_core::{Model, Synthesis};
+use facegen_core::{Model, Synthesis, frames_for};
 
 use crate::cli::ExportArgs;
 

@@ -3,10 +3,11 @@
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use facegen_core::dataset::format_length;
 use facegen_core::decompose::{FillReport, RankChoice};
-use facegen_core::train::FilledCells;
-use facegen_core::{Fill, Kernel, Model, Progress, Stage, TrainConfig, TrainReport, train_with};
+use facegen_core::{
+    Fill, FilledCells, Kernel, Model, Progress, Stage, TrainConfig, TrainReport, format_length,
+    train_with,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 

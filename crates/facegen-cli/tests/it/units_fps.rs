@@ -8,8 +8,8 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use facegen_core::frames_for;
 use facegen_core::read::read_sequence;
-use facegen_core::synthesize::frames_for;
 
 use crate::common::{demo, facegen, fails, json, ok, s};
 

@@ -82,7 +82,9 @@ impl Default for CellsConfig {
 /// One held-out cell: mean per-vertex motion errors at equal phase (data units).
 #[derive(Clone, Debug, PartialEq)]
 pub struct HeldOutCell {
+    /// The cell's person.
     pub person: String,
+    /// The cell's expression type.
     pub expression: String,
     /// Frames of the real take.
     pub frames: usize,
@@ -107,11 +109,14 @@ impl HeldOutCell {
 /// The whole run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CellsCrossval {
+    /// Each held-out cell, in cell order.
     pub cells: Vec<HeldOutCell>,
     /// `person/expression` of the observed cells that were not held out because the grid
     /// needs them (a person's or a type's only take, or the only link between two groups).
     pub kept: Vec<String>,
+    /// The fills scored ([`CellsConfig::methods`]).
     pub methods: Vec<Fill>,
+    /// Phase samples `N` per take of the mean baseline.
     pub samples: usize,
 }
 

@@ -4,8 +4,7 @@
 use crate::Result;
 use crate::dataset::Sequence;
 use crate::estimate::{
-    Estimator, PersonObservation, Projection, StyleEstimate, error_at_phases, model_motion,
-    observe, one_hot,
+    Estimator, PersonObservation, Projection, StyleEstimate, error_at_phases, observe, one_hot,
 };
 use crate::model::Model;
 
@@ -18,12 +17,15 @@ const MAX_SETS: usize = 20;
 /// of `takes` takes (all of them, or at most 20 drawn with a fixed seed).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TakesPoint {
+    /// k: takes the style is estimated from.
     pub takes: usize,
+    /// Sets of k takes tried.
     pub sets: usize,
     /// Mean over every (set, unseen type) pair.
     pub errors: Errors,
     /// Pairs where the model beats the mean baseline, of `pairs`.
     pub wins: usize,
+    /// (set, unseen type) pairs in all.
     pub pairs: usize,
 }
 
@@ -107,7 +109,7 @@ impl Predictor<'_> {
                 let j = types[t];
                 let b = style.predict(&self.model.motion, &seen, &seen_types, j);
                 all.push(Errors {
-                    model: error_at_phases(real, |u, out| model_motion(self.model, &b, u, out)),
+                    model: error_at_phases(real, |u, out| self.model.motion_at_into(&b, u, out)),
                     mean: error_at_phases(real, |u, out| {
                         self.linear.predict_into(&uniform, j, u, out);
                     }),

@@ -12,19 +12,27 @@
 use crate::estimate::Observation;
 use crate::mesh::vertex_errors;
 
-/// Amplitude and asymmetry of one motion.
+/// Amplitude and asymmetry of one motion (facial motion relative to the neutral face, over the
+/// frames of a take or of its prediction at the take's phases).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Shape {
+    /// RMS per-vertex motion over the frames, data units.
     pub amplitude: f64,
+    /// Motion energy on the person's left (+x) side minus the right's, over both sides', in
+    /// [-1, 1]: 0 for a symmetric motion (vertices on the midline count for neither side).
     pub asymmetry: f64,
 }
 
 /// The real take's shape and each prediction's.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Shapes {
+    /// The real take.
     pub real: Shape,
+    /// The model's prediction ([`crate::crossval::Errors::model`]).
     pub model: Shape,
+    /// The mean baseline's.
     pub mean: Shape,
+    /// The linear baseline's.
     pub linear: Shape,
 }
 

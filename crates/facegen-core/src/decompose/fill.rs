@@ -93,6 +93,7 @@ const ADDITIVE_TOLERANCE: f64 = 1e-10;
 /// How a tensor's missing cells were filled.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FillReport {
+    /// The method used ([`crate::TrainConfig::fill`]).
     pub method: Fill,
     /// The filled cells, `p * expressions + e`, in order (empty for a complete grid).
     pub filled: Vec<usize>,
@@ -115,7 +116,12 @@ pub enum RankChoice {
     Given,
     /// Chosen by leave-one-cell-out, with the relative error
     /// `Σ‖ℬ̂(c) - ℬ(c)‖² / Σ‖ℬ(c)‖²` of the held-out cells.
-    HeldOut { relative_error: f64, cells: usize },
+    HeldOut {
+        /// `Σ‖ℬ̂(c) - ℬ(c)‖² / Σ‖ℬ(c)‖²` over the held-out cells `c`, at the chosen ranks.
+        relative_error: f64,
+        /// How many observed cells were held out.
+        cells: usize,
+    },
     /// No observed cell could be held out (each is needed to keep the grid linked): (1, 1).
     NothingToHoldOut,
 }

@@ -15,7 +15,6 @@ use crate::config::TrainConfig;
 use crate::dataset::Sequence;
 use crate::decompose::{Tucker, hosvd};
 use crate::embed::TimingCurve;
-use crate::evaluate::reconstruction_error;
 use crate::geometry::geometry_model;
 use crate::model::{FitError, Model};
 use crate::synthesize::frames_for;
@@ -32,9 +31,10 @@ pub struct AddedPerson {
     pub classified: Vec<bool>,
     /// How the style was estimated.
     pub method: StyleEstimate,
-    /// The motion style and head-motion style over the model's persons: the weights the new
-    /// person's unseen types are predicted from, and the convex weights for reporting.
+    /// The motion style over the model's persons: the weights the new person's unseen types
+    /// are predicted from, and the convex weights for reporting.
     pub style: StyleFit,
+    /// The head-motion style, estimated the same way from the head-pose tracks (Eq. 10-11).
     pub head_style: StyleFit,
     /// RMS per-vertex motion residual of the style fit over all the sequences (data units).
     pub residual: f64,
@@ -118,7 +118,7 @@ pub fn add_person(
     }
     let mut fit = Vec::with_capacity(types.len());
     for (s, &j) in sequences.iter().zip(&types) {
-        let e = reconstruction_error(&new, persons, j, s)?;
+        let e = new.reconstruction_error(persons, j, s)?;
         new.fit[persons * x + j] = e;
         fit.push(e);
     }

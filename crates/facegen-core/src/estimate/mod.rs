@@ -10,7 +10,7 @@
 //! `min_{α, β} ‖ B_{new} - B(s(α), e(β)) ‖` with convex weights
 //! `s = Σ_p α_p s_p`, `e = Σ_j β_j e_j` (Eq. 15-16). The distance is measured in
 //! motion space, not between raw coefficients (which weigh kernel terms, not motion): with
-//! `G = ∫₀¹ ψ(u) ψ(u)ᵀ du` ([`crate::map::cycle_gram`], K x K),
+//! `G = ∫₀¹ ψ(u) ψ(u)ᵀ du` (the kernel's cycle Gram, K x K),
 //! `‖X‖_G² = tr(Xᵀ G X) = ∫₀¹ |Xᵀ ψ(u)|² du` is the squared motion of `X`
 //! summed over the 3V coordinates and averaged over one cycle. Residuals are reported as
 //! `√{‖·‖_G² / V}`: the RMS per-vertex motion distance over the cycle, in the data's
@@ -19,9 +19,9 @@
 //! Because `B(s, e)` is bilinear in `s` and `e`, `B(s(α), e(β)) =
 //! Σ_{p,j} α_p β_j C_{pj}` with `C_{pj}` the model's reconstructed training cells, so
 //! the whole problem lives in the (persons x expressions)² Gram matrix of the cells under `G`
-//! ([`CellSpace`]) and the observation's inner products with them ([`Projection`]). For one
+//! and the observation's inner products with them. For one
 //! expression type `j` the residual is a convex quadratic in `α` on the probability simplex,
-//! solved by accelerated projected gradient ([`simplex_least_squares`]); the type with the
+//! solved by accelerated projected gradient; the type with the
 //! smallest residual is the classification. The joint `(α, β)` alternates the two convex
 //! problems, starting from the best type.
 //!
@@ -35,8 +35,8 @@ mod simplex;
 mod style;
 
 pub use add_person::{AddedPerson, add_person};
-pub use simplex::simplex_least_squares;
-pub use style::{OFFSET_GRID, RIDGE_GRID, StyleEstimate, StyleFit};
+pub(crate) use simplex::simplex_least_squares;
+pub use style::{StyleEstimate, StyleFit};
 
 use std::path::{Path, PathBuf};
 
@@ -52,7 +52,7 @@ use crate::embed::{TimingCurve, phases};
 use crate::geometry::neutral_into;
 use crate::head::head_coefficients;
 use crate::kernel::KernelSpace;
-use crate::map::{cycle_gram, evaluate_into};
+use crate::map::cycle_gram;
 use crate::mesh::{Neighbours, vertex_errors};
 use crate::model::Model;
 use crate::par::prelude::*;
@@ -116,7 +116,7 @@ pub fn mean_neutral(model: &Model) -> Vec<f32> {
 }
 
 /// Checks that `sequence` can be analyzed with `model`: the same vertex count, enough frames.
-pub fn check_sequence(model: &Model, sequence: &Sequence) -> Result<()> {
+pub(crate) fn check_sequence(model: &Model, sequence: &Sequence) -> Result<()> {
     check_frames(
         model,
         &sequence.source,
@@ -241,7 +241,10 @@ pub(crate) fn observe_sequence(
 /// Mean over frames of the mean per-vertex distance (data units) between `observation`'s motion
 /// at frame `t` and `predict(u_t, out)`, the motion predicted at the frame's phase `u_t`.
 #[must_use]
-pub fn error_at_phases(observation: &Observation, mut predict: impl FnMut(f64, &mut [f32])) -> f64 {
+pub(crate) fn error_at_phases(
+    observation: &Observation,
+    mut predict: impl FnMut(f64, &mut [f32]),
+) -> f64 {
     let n = observation.motion.len() / observation.frames;
     let mut buf = vec![0.0_f32; n];
     let mut sum = 0.0;
@@ -252,19 +255,13 @@ pub fn error_at_phases(observation: &Observation, mut predict: impl FnMut(f64, &
     sum / observation.frames as f64
 }
 
-/// `out = B ψ(u)`: the motion of coefficients `B` (K x 3V) at phase `u`.
-pub fn model_motion(model: &Model, coefficients: &[f32], u: f64, out: &mut [f32]) {
-    let psi = model.kernel.psi(u);
-    evaluate_into(coefficients, &psi, None, out);
-}
-
 /// How closely `sequence` performs `reference` at equal phase: each frame of `reference` at its
 /// phase `u_t` against `sequence`'s GRBF motion at `u_t` (both observed with `model`); mean
 /// per-vertex distance, data units. Timing, head motion and neutral geometry do not enter.
 #[must_use]
 pub fn error_at_equal_phase(model: &Model, sequence: &Observation, reference: &Observation) -> f64 {
     error_at_phases(reference, |u, out| {
-        model_motion(model, &sequence.coefficients, u, out);
+        model.motion_at_into(&sequence.coefficients, u, out);
     })
 }
 
@@ -284,18 +281,12 @@ pub enum Metric {
 
 /// `⟨X, Y⟩_G = tr(Xᵀ G Y)` for term-major K x D coefficient matrices.
 #[derive(Clone, Debug, PartialEq)]
-pub struct MotionMetric {
+pub(crate) struct MotionMetric {
     /// `G`, K x K.
     pub gram: DMatrix<f64>,
 }
 
 impl MotionMetric {
-    /// The motion-space metric of `kernel`.
-    #[must_use]
-    pub fn new(kernel: &KernelSpace) -> Self {
-        Self::of(kernel, Metric::Motion)
-    }
-
     #[must_use]
     pub fn of(kernel: &KernelSpace, metric: Metric) -> Self {
         match metric {
@@ -370,7 +361,7 @@ pub(crate) fn dot(x: &[f32], y: &[f32]) -> f64 {
 /// A persons x expressions grid of cells seen through an inner product: their Gram matrix.
 /// Cell `(p, j)` has index `p * expressions + j`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct CellSpace {
+pub(crate) struct CellSpace {
     pub persons: usize,
     pub expressions: usize,
     /// `⟨C_a, C_b⟩`, (PX) x (PX).
@@ -380,7 +371,7 @@ pub struct CellSpace {
 /// An observation seen from a [`CellSpace`]: its inner products with the cells and its own
 /// squared norm, under the same inner product.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Projection {
+pub(crate) struct Projection {
     pub cross: Vec<f64>,
     pub norm2: f64,
 }
@@ -388,7 +379,7 @@ pub struct Projection {
 /// The cells of a Tucker model (its training style and expression rows) under `G`, ready to
 /// project coefficient matrices onto.
 #[derive(Clone, Debug)]
-pub struct TuckerCells<'a> {
+pub(crate) struct TuckerCells<'a> {
     tucker: &'a Tucker,
     metric: MotionMetric,
     /// Basis weights `A x1 s_p x2 e_j` of each cell (PX x r3).
@@ -547,7 +538,7 @@ impl CellSpace {
 
 /// What [`CellSpace::analyze`] found (squared residuals, in the space's inner product).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Fit {
+pub(crate) struct Fit {
     /// The expression type with the smallest residual.
     pub expression: usize,
     /// Per expression type: its best style weights and squared residual.
@@ -567,11 +558,28 @@ pub(crate) fn one_hot(n: usize, i: usize) -> Vec<f64> {
 
 /// The model's side of Eq. 17: its motion and head cells under the motion-space metric.
 /// Building it costs a few K x K x 3V products; reuse it for many observations.
+///
+/// ```
+/// use facegen_core::estimate::{Estimator, observe};
+/// use facegen_demo::{DemoConfig, demo_dataset};
+///
+/// let model = facegen_demo::trained();
+/// let data = demo_dataset(&DemoConfig::default());
+/// let take = data.sequence("chen", "devious_smirk").unwrap(); // or read::read_sequence
+/// let estimator = Estimator::new(model)?;
+/// let observed = observe(model, &[take])?; // the take through the training stages
+/// let analysis = estimator.analyze(&observed.sequences[0]);
+/// assert_eq!(model.expressions()[analysis.expression], "devious_smirk");
+/// let most_like = analysis.style_weights.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1));
+/// assert_eq!(model.persons()[most_like.unwrap().0], "chen");
+/// # Ok::<(), facegen_core::Error>(())
+/// ```
 pub struct Estimator<'a> {
+    /// The model estimated against.
     pub model: &'a Model,
     /// The motion cells `C_{pj}` (K x 3V each) and head-motion cells (K x 7) under `G`.
-    pub motion: TuckerCells<'a>,
-    pub head: TuckerCells<'a>,
+    pub(crate) motion: TuckerCells<'a>,
+    pub(crate) head: TuckerCells<'a>,
 }
 
 /// Eq. 17 for one sequence on a model.
@@ -579,23 +587,29 @@ pub struct Estimator<'a> {
 pub struct Analysis {
     /// The estimated expression type (smallest residual), index into the model's expressions.
     pub expression: usize,
-    /// Convex weights of the joint fit, one per expression type and one per training person.
+    /// `β`: convex weights of the joint fit, one per expression type.
     pub expression_weights: Vec<f64>,
+    /// `α`: convex weights of the joint fit, one per training person.
     pub style_weights: Vec<f64>,
-    /// `s = Σ_p α_p s_p` and `e = Σ_j β_j e_j` (raw vectors of the decomposition).
+    /// `s = Σ_p α_p s_p` (a raw style vector of the decomposition, length r1).
     pub style_vector: Vec<f64>,
+    /// `e = Σ_j β_j e_j` (a raw expression vector of the decomposition, length r2).
     pub expression_vector: Vec<f64>,
     /// RMS per-vertex motion distance over the cycle (data units) of the joint fit.
     pub residual: f64,
-    /// Per expression type: RMS residual with its best style, and that style's weights.
+    /// Per expression type: the RMS residual (data units) with that type's best style.
     pub residuals: Vec<f64>,
+    /// Per expression type: that best style's convex weights over the training persons.
     pub candidate_styles: Vec<Vec<f64>>,
     /// RMS per-vertex motion of the sequence itself over the cycle, for scale.
     pub motion_rms: f64,
 }
 
 impl<'a> Estimator<'a> {
-    /// Needs a model with at least two persons: with one, there is no style to estimate.
+    /// The estimator of `model`, with residuals measured in motion space ([`Metric::Motion`]).
+    ///
+    /// # Errors
+    /// [`Error::Config`] for a model of one person: with one, there is no style to estimate.
     pub fn new(model: &'a Model) -> Result<Self> {
         Self::with_metric(model, Metric::Motion)
     }
@@ -653,7 +667,7 @@ impl<'a> Estimator<'a> {
 /// The cell of style weights `alpha` and expression type `j` in `t`: `Σ_p α_p C_{pj}`, that is
 /// `A x1 (Sᵀα) x2 e_j x3 F`.
 #[must_use]
-pub fn predict_cell(t: &Tucker, alpha: &[f64], j: usize) -> Vec<f32> {
+pub(crate) fn predict_cell(t: &Tucker, alpha: &[f64], j: usize) -> Vec<f32> {
     let mut s = vec![0.0; t.ranks[0]];
     for (p, &a) in alpha.iter().enumerate() {
         for (o, &v) in s.iter_mut().zip(t.style_of(p)) {
@@ -763,7 +777,7 @@ mod tests {
     fn metric_is_the_motion_averaged_over_the_cycle() {
         // |X|_G^2 equals the mean over the circle of |X^T psi(u)|^2.
         let kernel = KernelSpace::new(crate::Kernel::Gaussian, 12, 1.0);
-        let metric = MotionMetric::new(&kernel);
+        let metric = MotionMetric::of(&kernel, Metric::Motion);
         let k = kernel.len();
         let d = 5;
         let x: Vec<f32> = (0..k * d)

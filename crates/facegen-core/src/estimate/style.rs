@@ -69,6 +69,8 @@ impl StyleEstimate {
         (Self::Offset, "offset"),
     ];
 
+    /// The command-line name (`convex`, `span`, `offset`; [`StyleEstimate::ALL`]), which
+    /// `str::parse` reads back.
     #[must_use]
     pub fn name(self) -> &'static str {
         Self::ALL
@@ -79,18 +81,18 @@ impl StyleEstimate {
 }
 
 impl std::str::FromStr for StyleEstimate {
-    type Err = String;
+    type Err = crate::Error;
 
-    fn from_str(s: &str) -> Result<Self, String> {
+    /// A [`StyleEstimate::name`]; anything else is [`crate::Error::UnknownName`].
+    fn from_str(s: &str) -> crate::Result<Self> {
         Self::ALL
             .iter()
             .find(|(_, n)| *n == s)
             .map(|(v, _)| *v)
-            .ok_or_else(|| {
-                format!(
-                    "unknown style estimate '{s}'; use {}",
-                    Self::ALL.map(|(_, n)| n).join(" or ")
-                )
+            .ok_or_else(|| crate::Error::UnknownName {
+                what: "style estimate",
+                found: s.to_owned(),
+                allowed: Self::ALL.map(|(_, n)| n).to_vec(),
             })
     }
 }
@@ -116,7 +118,13 @@ impl StyleFit {
     /// this fit, in decomposition `t`: `Σ_p α_p C_{pk} + γ r̄` with `r̄` the mean residual of
     /// the takes, `own_i - Σ_p α_p C_{p j_i}`.
     #[must_use]
-    pub fn predict(&self, t: &Tucker, own: &[&[f32]], types: &[usize], k: usize) -> Vec<f32> {
+    pub(crate) fn predict(
+        &self,
+        t: &Tucker,
+        own: &[&[f32]],
+        types: &[usize],
+        k: usize,
+    ) -> Vec<f32> {
         let mut out = predict_cell(t, &self.weights, k);
         if self.offset != 0.0 && !own.is_empty() {
             let share = (self.offset / own.len() as f64) as f32;

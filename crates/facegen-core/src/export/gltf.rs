@@ -8,10 +8,11 @@
 //! - One mesh, one primitive: `POSITION` (the base), `NORMAL` ([`MorphAnimation::normals`]),
 //!   `indices` (the model's polygons, fan-triangulated), one morph target per column above, named
 //!   in `mesh.extras.targetNames` (`rbf07`, `lambda*cos`, `lambda²`, ...), each with `NORMAL`
-//!   deltas where the animation has them ([`super::shading`]), initial `mesh.weights` = frame 0.
+//!   deltas where the animation has them
+//!   ([`MorphAnimation::fit_normal_deltas`]), initial `mesh.weights` = frame 0.
 //! - Two nodes: `head` (translation `c + r_t`, rotation `R_t`) above `face` (the mesh,
 //!   translation `-c`), so `world = R_t (x - c) + c + r_t`: the model's head pose about its pivot
-//!   `c` ([`crate::head`]). Without head motion `head` stays at translation `c`: the identity.
+//!   `c` ([`crate::Pose`]). Without head motion `head` stays at translation `c`: the identity.
 //! - One animation, keyframe times `t / fps` seconds, LINEAR: a `weights` channel on `face` and,
 //!   with head motion, `translation` and `rotation` channels on `head` (rotation LINEAR is slerp;
 //!   quaternions are kept on one hemisphere).

@@ -46,7 +46,8 @@ pub struct MorphTarget {
     pub name: String,
     /// `POSITION` displacement per vertex (3V).
     pub displacement: Vec<f32>,
-    /// Normal deltas (3V), where the export carries them ([`super::shading`]).
+    /// Normal deltas (3V), where the export carries them
+    /// ([`MorphAnimation::fit_normal_deltas`], [`MorphAnimation::shape_normal_deltas`]).
     pub normals: Option<Vec<f32>>,
 }
 
@@ -70,7 +71,8 @@ pub struct MorphAnimation {
     /// Base positions (3V, the mesh node's frame: the model's canonical frame).
     pub base: Vec<f32>,
     /// The `NORMAL` attribute (3V): unit normals of the first frame's shape, or of the base
-    /// shape where the targets carry normal deltas ([`super::shading`]).
+    /// shape where the targets carry normal deltas
+    /// ([`MorphAnimation::shape_normal_deltas`]).
     pub normals: Vec<f32>,
     /// The morph targets, in file order.
     pub targets: Vec<MorphTarget>,

@@ -77,7 +77,8 @@ pub struct RigExportOptions {
     pub format: Option<RigFormat>,
     /// Frames per second.
     pub fps: f32,
-    /// glTF: give the shapes normal deltas ([`super::shading`]).
+    /// glTF: give the shapes normal deltas
+    /// ([`MorphAnimation::shape_normal_deltas`](crate::export::MorphAnimation::shape_normal_deltas)).
     pub normals: bool,
 }
 

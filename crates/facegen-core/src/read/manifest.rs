@@ -230,7 +230,7 @@ pub(super) fn read_manifest(root: &Path, manifest_path: &Path) -> Result<Manifes
         .as_deref()
         .map(str::parse::<Units>)
         .transpose()
-        .map_err(bad)?;
+        .map_err(|e| bad(e.to_string()))?;
     let check_names = |names: Option<Names>, what: &str| checked_names(names, what).map_err(bad);
     let animations = check_names(manifest.animation, "")?;
     let mut person_animations = BTreeMap::new();

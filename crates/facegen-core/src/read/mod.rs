@@ -33,8 +33,8 @@
 //! # Formats
 //!
 //! Formats are told apart by their (lower-case) extension, in one table that every path goes
-//! through: the walker, the manifest and [`read_sequence`]. Each has its own module, with its
-//! rules:
+//! through: the walker, the manifest and [`read_sequence`]. Each has its own module, public for its
+//! documentation, which is that format's reference:
 //!
 //! - [`obj`]: one file per frame, in an expression folder (the subset facegen parses);
 //! - [`ply`]: one file per frame, ascii or binary (what is read, skipped and checked);
@@ -87,7 +87,7 @@ mod fixtures;
     reason = "rig input (issue 11); the rig module calls it"
 )]
 pub(crate) use gltf::read_morph_mesh as gltf_morph_mesh;
-pub use gltf::{GltfImport, GltfOptions, MorphMesh};
+pub use gltf::{GltfImport, GltfOptions};
 pub use manifest::MANIFEST_FILE;
 pub use obj::read_obj;
 pub use ply::read_ply;
@@ -242,7 +242,7 @@ pub fn read_sequence(path: &Path) -> Result<(Topology, Frames)> {
 /// else byte-wise; names equal as numbers (`a01`, `a1`) fall back to byte order, so the order is
 /// total and deterministic.
 #[must_use]
-pub fn natural_cmp(a: &str, b: &str) -> Ordering {
+pub(crate) fn natural_cmp(a: &str, b: &str) -> Ordering {
     let (mut x, mut y) = (a.as_bytes(), b.as_bytes());
     loop {
         match (x.first(), y.first()) {

@@ -13,11 +13,9 @@ use std::collections::HashMap;
 use std::path::Path;
 use std::sync::OnceLock;
 
-use facegen_core::export::morph::MorphAnimation;
-use facegen_core::export::{ExportOptions, Format};
+use facegen_core::export::{ExportOptions, Format, MorphAnimation};
 use facegen_core::read::read_sequence;
-use facegen_core::synthesize::frames_for;
-use facegen_core::{Mix, Model, Synthesis, TrainConfig, Units, train};
+use facegen_core::{Mix, Model, Synthesis, TrainConfig, Units, frames_for, train};
 use facegen_demo::{DemoConfig, demo_dataset, trained};
 use safetensors::SafeTensors;
 

@@ -261,7 +261,7 @@ impl MeshData {
 
 /// A glTF file's face mesh with its named morph targets, welded as takes are: rig input.
 #[derive(Clone, Debug, PartialEq)]
-pub struct MorphMesh {
+pub(crate) struct MorphMesh {
     /// Base `POSITION`, 3V, in the mesh node's own frame (no node transform applied).
     pub positions: Vec<f32>,
     /// Target displacements, 3V each, in the order of the file's targets.

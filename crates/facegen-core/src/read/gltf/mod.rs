@@ -41,7 +41,6 @@ use super::format::{Open, SequenceFile};
 use mesh::{MeshData, Weld, read_mesh};
 use scene::{Clip, describe, pick_mesh_node, read_clip};
 
-pub use mesh::MorphMesh;
 pub(crate) use mesh::read_morph_mesh;
 
 mod accessors;
