@@ -172,7 +172,7 @@ impl ExportOptions {
     /// The factor from the model's units to the ones written for `format` (see
     /// [`ExportOptions::units`]), and those units; an error when units are asked for and the
     /// model does not know its own.
-    pub fn scale(&self, model: &Model, format: Format) -> Result<(f64, Option<Units>)> {
+    pub(crate) fn scale(&self, model: &Model, format: Format) -> Result<(f64, Option<Units>)> {
         let gltf = matches!(format, Format::Glb | Format::Gltf);
         let units = self
             .units

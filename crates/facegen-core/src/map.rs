@@ -19,7 +19,7 @@ use nalgebra::{DMatrix, DVector};
 impl KernelSpace {
     /// The (K x T) matrix `P = (Ψᵀ Ψ + λ R)⁻¹ Ψᵀ` that maps T samples at
     /// `phases` to GRBF coefficients (Eq. 6); `smoothing` is relative to the mean kernel energy.
-    pub fn solver(&self, phases: &[f64], smoothing: f64) -> Result<DMatrix<f64>> {
+    pub(crate) fn solver(&self, phases: &[f64], smoothing: f64) -> Result<DMatrix<f64>> {
         let k = self.len();
         let t = phases.len();
         let mut psi = DMatrix::<f64>::zeros(t, k);
@@ -54,7 +54,7 @@ impl KernelSpace {
     }
 
     /// Fits term-major coefficients (K x D) to `samples` (T x D, row-major, f32) at `phases`.
-    pub fn fit(&self, phases: &[f64], samples: &[f32], smoothing: f64) -> Result<Vec<f32>> {
+    pub(crate) fn fit(&self, phases: &[f64], samples: &[f32], smoothing: f64) -> Result<Vec<f32>> {
         let t = phases.len();
         let d = samples.len() / t.max(1);
         let solver = self.solver(phases, smoothing)?;

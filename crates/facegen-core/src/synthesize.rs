@@ -454,7 +454,7 @@ impl Model {
     /// `motion` = [`Tucker::cell`]`(p, e)` this is [`Model::face`] of [`Mix::cell`], bit for
     /// bit, without rebuilding the cell from the basis (evaluation rebuilds many cells at once).
     #[must_use]
-    pub fn cell_face(&self, p: usize, e: usize, motion: Vec<f32>) -> Face {
+    pub(crate) fn cell_face(&self, p: usize, e: usize, motion: Vec<f32>) -> Face {
         assert_eq!(motion.len(), self.motion.dim, "motion has the wrong length");
         let mut head = vec![0.0; self.head.dim];
         self.head
@@ -585,7 +585,7 @@ impl Model {
     /// Checks that `frames` frames of this model's mesh can be held in memory (what this
     /// machine has available: on Linux `MemAvailable + SwapFree`): the error says how many bytes
     /// they need and what the limit is.
-    pub fn check_frames(&self, frames: usize) -> Result<()> {
+    pub(crate) fn check_frames(&self, frames: usize) -> Result<()> {
         let v = self.vertex_count();
         crate::memory::check(
             &format!("{frames} frames of {v} vertices (frames x 3 x vertices floats)"),

@@ -25,7 +25,7 @@
 //! smallest residual is the classification. The joint `(α, β)` alternates the two convex
 //! problems, starting from the best type.
 //!
-//! [`add_person`] stores the estimate as a new named style: a style row `Sᵀ α` in the motion
+//! [`add_person()`] stores the estimate as a new named style: a style row `Sᵀ α` in the motion
 //! decomposition, a head-motion style row estimated the same way from the head tracks (Eq. 10-11),
 //! the person's neutral face in a re-decomposed geometry model (Eq. 12-13), and per-cell timing
 //! curves and frame counts.
