@@ -19,7 +19,7 @@ use nalgebra::{DMatrix, DVector};
 impl KernelSpace {
     /// The (K x T) matrix `P = (Ψᵀ Ψ + λ R)⁻¹ Ψᵀ` that maps T samples at
     /// `phases` to GRBF coefficients (Eq. 6); `smoothing` is relative to the mean kernel energy.
-    pub fn solver(&self, phases: &[f64], smoothing: f64) -> Result<DMatrix<f64>> {
+    pub(crate) fn solver(&self, phases: &[f64], smoothing: f64) -> Result<DMatrix<f64>> {
         let k = self.len();
         let t = phases.len();
         let mut psi = DMatrix::<f64>::zeros(t, k);
@@ -54,7 +54,7 @@ impl KernelSpace {
     }
 
     /// Fits term-major coefficients (K x D) to `samples` (T x D, row-major, f32) at `phases`.
-    pub fn fit(&self, phases: &[f64], samples: &[f32], smoothing: f64) -> Result<Vec<f32>> {
+    pub(crate) fn fit(&self, phases: &[f64], samples: &[f32], smoothing: f64) -> Result<Vec<f32>> {
         let t = phases.len();
         let d = samples.len() / t.max(1);
         let solver = self.solver(phases, smoothing)?;
@@ -68,7 +68,7 @@ impl KernelSpace {
 /// gives that chunk of every term's row of the term-major K x D result.
 #[must_use]
 pub fn apply_solver(solver: &DMatrix<f64>, samples: &[f32], d: usize) -> Vec<f32> {
-    use rayon::prelude::*;
+    use crate::par::prelude::*;
     const CHUNK: usize = 4096;
     let (k, t) = solver.shape();
     assert_eq!(samples.len(), t * d, "samples do not match the solver");
@@ -123,7 +123,7 @@ enum Start<'a> {
 }
 
 fn product_into(coefficients: &[f32], psi: &[f32], start: Start<'_>, out: &mut [f32]) {
-    use rayon::prelude::*;
+    use crate::par::prelude::*;
     /// Below this many outputs one thread is faster than waking others.
     const PARALLEL_FROM: usize = 16_384;
     let d = out.len();
@@ -169,9 +169,7 @@ fn product_into(coefficients: &[f32], psi: &[f32], start: Start<'_>, out: &mut [
     if d < PARALLEL_FROM {
         part(0, out);
     } else {
-        let chunk = d
-            .div_ceil(rayon::current_num_threads())
-            .next_multiple_of(64);
+        let chunk = d.div_ceil(crate::par::threads()).next_multiple_of(64);
         out.par_chunks_mut(chunk)
             .enumerate()
             .for_each(|(i, o)| part(i * chunk, o));
