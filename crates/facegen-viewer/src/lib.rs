@@ -47,7 +47,7 @@ pub use error::{Error, Result};
 pub use headless::{BenchReport, Headless, bench, parse_size, screenshot};
 pub use rig::{RigCurves, ViewerRig};
 pub use scene::{Camera, Frame, Shading};
-pub use state::{ViewOptions, ViewerState};
+pub use state::{Playback, ViewOptions, ViewerState};
 pub use widget::FaceView;
 #[cfg(feature = "window")]
 pub use window::run_window;
