@@ -214,6 +214,15 @@ impl Animation {
             32,
         )
     }
+
+    /// The largest of the [`Animation::displacement_amplitudes`] (data units; 0 for a face that
+    /// does not move).
+    #[must_use]
+    pub fn max_displacement(&self) -> f32 {
+        self.displacement_amplitudes()
+            .into_iter()
+            .fold(0.0_f32, f32::max)
+    }
 }
 
 /// Per-vertex maximum of `|B psi(u)|` over `samples` phases, for K x 3V coefficients `motion`.

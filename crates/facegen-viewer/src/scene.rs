@@ -286,12 +286,9 @@ impl Frame {
     #[must_use]
     pub fn of(animation: &Animation, tau: f64, camera: Camera, shading: &Shading) -> Self {
         let inputs = animation.frame(tau, shading.head_motion);
-        let colormap_max = shading.colormap_max.unwrap_or_else(|| {
-            animation
-                .displacement_amplitudes()
-                .into_iter()
-                .fold(1e-6_f32, f32::max)
-        });
+        let colormap_max = shading
+            .colormap_max
+            .unwrap_or_else(|| animation.max_displacement().max(1e-6));
         Self {
             coefficients: Arc::clone(animation.coefficients()),
             weights: inputs.weights,

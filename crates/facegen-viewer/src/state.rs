@@ -244,10 +244,7 @@ impl ViewerState {
     #[must_use]
     pub fn new(model: Arc<Model>, options: ViewOptions) -> Self {
         let animation = Animation::new(model, options.mix.clone(), options.to.clone());
-        let max_displacement = animation
-            .displacement_amplitudes()
-            .into_iter()
-            .fold(0.0_f32, f32::max);
+        let max_displacement = animation.max_displacement();
         let mut camera = Camera::framing(&animation);
         camera.zoom(1.0 / options.zoom.max(1e-3));
         camera.set_home();

@@ -249,10 +249,7 @@ impl Widget for FaceView<'_> {
             (Some(max), _) => max,
             (None, Some((g, max))) if g == generation => max,
             (None, _) => {
-                let max = animation
-                    .displacement_amplitudes()
-                    .into_iter()
-                    .fold(1e-6_f32, f32::max);
+                let max = animation.max_displacement().max(1e-6);
                 memory.colormap_max = Some((generation, max));
                 max
             }
