@@ -174,19 +174,17 @@ pub(crate) fn stride_for(vertex_count: usize, target: usize) -> usize {
     vertex_count.div_ceil(target.max(1)).max(1)
 }
 
-/// A person's neutral face: the mean of the first frames of all their sequences (`row`), each
+/// A person's neutral face: the mean of the first frames of all their sequences (`ends`), each
 /// aligned onto the first one by a robust fit; also each sequence's first-frame pose
 /// (`neutral_from_world`). Only first frames: a take starts at neutral, but a real one need not
 /// come back to it.
 #[must_use]
 pub(crate) fn person_neutral(
-    row: &[&Sequence],
+    ends: &[&[f32]],
     stride: usize,
     iters: usize,
 ) -> (Vec<f32>, Vec<Rigid>) {
-    let reference = row[0].frames.frame(0);
-    let ends: Vec<&[f32]> = row.iter().map(|s| s.frames.frame(0)).collect();
-    let mut neutral = reference.to_vec();
+    let mut neutral = ends[0].to_vec();
     let mut poses = vec![Rigid::identity(); ends.len()];
     // Twice: onto the first frame, then onto the mean of the aligned neutral frames.
     for _ in 0..2 {

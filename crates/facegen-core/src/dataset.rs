@@ -12,8 +12,9 @@
 //! they let errors be printed in millimetres and exports be converted
 //! ([`crate::export::ExportOptions::units`]). Unknown units (`None`) stay "the data's units".
 
+use std::borrow::Cow;
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -57,6 +58,92 @@ pub struct Sequence {
     pub source: PathBuf,
     /// The tracked frames, world coordinates.
     pub frames: Frames,
+}
+
+/// What is known of a sequence before its frames are read: its labels, rate, file and size.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Take {
+    /// Who performs it (a style).
+    pub person: String,
+    /// What they perform (an expression type).
+    pub expression: String,
+    /// Frames per second where the data says so.
+    pub fps: Option<f32>,
+    /// The file or folder the frames come from (for messages).
+    pub source: PathBuf,
+    /// Number of frames.
+    pub frames: usize,
+    /// Vertices per frame.
+    pub vertices: usize,
+}
+
+impl Take {
+    /// The take of `sequence` (its frames left out).
+    #[must_use]
+    pub fn of(sequence: &Sequence) -> Self {
+        Self {
+            person: sequence.person.clone(),
+            expression: sequence.expression.clone(),
+            fps: sequence.fps,
+            source: sequence.source.clone(),
+            frames: sequence.frames.count,
+            vertices: sequence.frames.vertex_count,
+        }
+    }
+
+    /// Bytes of its frames as `f32`.
+    #[must_use]
+    pub fn bytes(&self) -> usize {
+        self.frames * self.vertices * 3 * 4
+    }
+}
+
+/// Sequences that training reads one at a time: a [`Dataset`] held in memory, or
+/// [`DatasetFiles`](crate::read::DatasetFiles) read from disk when asked, so that memory holds
+/// a few sequences in flight rather than the dataset. An app may implement it over its own
+/// storage.
+pub trait Sequences: Sync {
+    /// The dataset's folder (for messages).
+    fn root(&self) -> &Path;
+    /// The faces every sequence shares.
+    fn topology(&self) -> &Topology;
+    /// The data's units, where it says.
+    fn units(&self) -> Option<Units>;
+    /// Every sequence's [`Take`], in dataset order.
+    fn takes(&self) -> Cow<'_, [Take]>;
+    /// Sequence `i` (of [`Sequences::takes`]) with its frames.
+    ///
+    /// # Errors
+    /// Whatever reading it meets (the file named), or frames that disagree with its take.
+    fn sequence(&self, i: usize) -> Result<Cow<'_, Sequence>>;
+}
+
+impl Sequences for Dataset {
+    fn root(&self) -> &Path {
+        &self.root
+    }
+
+    fn topology(&self) -> &Topology {
+        &self.topology
+    }
+
+    fn units(&self) -> Option<Units> {
+        self.units
+    }
+
+    fn takes(&self) -> Cow<'_, [Take]> {
+        Cow::Owned(self.sequences.iter().map(Take::of).collect())
+    }
+
+    fn sequence(&self, i: usize) -> Result<Cow<'_, Sequence>> {
+        self.sequences.get(i).map(Cow::Borrowed).ok_or_else(|| {
+            Error::Dataset(format!(
+                "{}: no sequence {i} (the dataset has {})",
+                self.root.display(),
+                self.sequences.len()
+            ))
+        })
+    }
 }
 
 /// A length unit of positions: what one unit of the data is.
@@ -175,18 +262,8 @@ impl Dataset {
     /// The dataset with its units set to `units` (as `facegen train --units` does); an error
     /// when the data already names other units (its `dataset.toml`), which are not overridden.
     pub fn with_units(mut self, units: Units) -> Result<Self> {
-        match self.units {
-            Some(own) if own != units => Err(Error::Dataset(format!(
-                "{}: the dataset says units = \"{own}\" (dataset.toml), which disagrees with the \
-                 units asked for, \"{units}\"; positions are never rescaled on reading, so give \
-                 one of them",
-                self.root.display()
-            ))),
-            _ => {
-                self.units = Some(units);
-                Ok(self)
-            }
-        }
+        self.units = Some(units_of(&self.root, self.units, units)?);
+        Ok(self)
     }
 
     /// Person labels in order of first appearance.
@@ -219,20 +296,47 @@ impl Dataset {
     /// 1,234 frames, 2,345 vertices, 2,300 faces`.
     #[must_use]
     pub fn summary(&self) -> String {
-        let persons = self.persons();
-        let expressions = self.expressions();
-        format!(
-            "{}, {} ({}), {} ({}), {}, {}, {}",
-            counted(self.sequences.len(), "sequence"),
-            counted(persons.len(), "person"),
-            label_list(&persons),
-            counted(expressions.len(), "expression"),
-            label_list(&expressions),
-            counted(self.frame_count(), "frame"),
-            counted(self.topology.vertex_count, "vertex"),
-            counted(self.topology.faces.len(), "face"),
-        )
+        summary(&Sequences::takes(self), &self.topology)
     }
+}
+
+/// `units` for a dataset at `root` whose data says `own`: an error where they disagree (the
+/// data's units are never overridden; positions are never rescaled).
+pub(crate) fn units_of(root: &Path, own: Option<Units>, units: Units) -> Result<Units> {
+    match own {
+        Some(own) if own != units => Err(Error::Dataset(format!(
+            "{}: the dataset says units = \"{own}\" (dataset.toml), which disagrees with the \
+             units asked for, \"{units}\"; positions are never rescaled on reading, so give \
+             one of them",
+            root.display()
+        ))),
+        _ => Ok(units),
+    }
+}
+
+/// [`Dataset::summary`] of any takes on `topology`.
+pub(crate) fn summary(takes: &[Take], topology: &Topology) -> String {
+    let persons = unique(takes.iter().map(|t| t.person.as_str()));
+    let expressions = unique(takes.iter().map(|t| t.expression.as_str()));
+    format!(
+        "{}, {} ({}), {} ({}), {}, {}, {}",
+        counted(takes.len(), "sequence"),
+        counted(persons.len(), "person"),
+        label_list(&persons),
+        counted(expressions.len(), "expression"),
+        label_list(&expressions),
+        counted(takes.iter().map(|t| t.frames).sum(), "frame"),
+        counted(topology.vertex_count, "vertex"),
+        counted(topology.faces.len(), "face"),
+    )
+}
+
+/// Person labels, then expression labels, of `takes` in order of first appearance.
+pub(crate) fn labels(takes: &[Take]) -> (Vec<String>, Vec<String>) {
+    (
+        unique(takes.iter().map(|t| t.person.as_str())),
+        unique(takes.iter().map(|t| t.expression.as_str())),
+    )
 }
 
 fn unique<'a>(labels: impl Iterator<Item = &'a str>) -> Vec<String> {

@@ -13,6 +13,8 @@
 //! ([`Tucker::is_exact`]: training passes its fitted coefficients), so that evaluating every
 //! training cell costs one synthesis per cell rather than one pass over the whole basis per cell.
 
+use std::borrow::Cow;
+
 use crate::dataset::Sequence;
 use crate::decompose::Tucker;
 use crate::mesh::vertex_errors;
@@ -56,19 +58,22 @@ impl Model {
                 ),
             ));
         }
-        let errors = reconstruction_errors(self, &[((p, e), sequence)], None)?;
+        let errors =
+            reconstruction_errors(self, &[(p, e)], &|_| Ok(Cow::Borrowed(sequence)), None)?;
         Ok(errors[0])
     }
 }
 
-/// [`Model::reconstruction_error`] of many cells `((p, e), sequence)`. `coefficients`, where given,
-/// are the cells' motion coefficients `B(s_p, e_e)` (K x 3V each, in the order of `cells`);
-/// callers pass them only where the model reproduces them ([`Tucker::is_exact`] of its
-/// motion decomposition). Otherwise the cells are rebuilt from the model, 16 per pass
-/// over its basis.
-pub(crate) fn reconstruction_errors(
+/// [`Model::reconstruction_error`] of many cells `(p, e)`, cell `i`'s sequence given by
+/// `sequence(i)` (read when its turn comes, so a streamed dataset holds one sequence at a
+/// time). `coefficients`, where given, are the cells' motion coefficients `B(s_p, e_e)` (K x 3V
+/// each, in the order of `cells`); callers pass them only where the model reproduces them
+/// ([`Tucker::is_exact`] of its motion decomposition). Otherwise the cells are rebuilt from the
+/// model, 16 per pass over its basis.
+pub(crate) fn reconstruction_errors<'s>(
     model: &Model,
-    cells: &[((usize, usize), &Sequence)],
+    cells: &[(usize, usize)],
+    sequence: &dyn Fn(usize) -> Result<Cow<'s, Sequence>>,
     coefficients: Option<&[&[f32]]>,
 ) -> Result<Vec<FitError>> {
     let motion: &Tucker = model.motion_decomposition();
@@ -79,11 +84,11 @@ pub(crate) fn reconstruction_errors(
                 .iter()
                 .map(|c| c.to_vec())
                 .collect(),
-            None => motion.cells(&batch.iter().map(|(c, _)| *c).collect::<Vec<_>>()),
+            None => motion.cells(batch),
         };
-        for (&((p, e), sequence), coefficients) in batch.iter().zip(rebuilt) {
+        for (i, (&(p, e), coefficients)) in batch.iter().zip(rebuilt).enumerate() {
             let face = model.cell_face(p, e, coefficients);
-            out.push(face_error(model, &face, sequence)?);
+            out.push(face_error(model, &face, &*sequence(b * BATCH + i)?)?);
         }
     }
     Ok(out)

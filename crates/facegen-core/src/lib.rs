@@ -12,7 +12,9 @@
 //! - **Data in**: [`read`] ([`read::read_dataset`], [`read::read_dataset_with`] with
 //!   [`read::GltfOptions`] and a [`read::ReadReport`], [`read::read_sequence`]) builds a
 //!   [`Dataset`]: [`Sequence`]s of [`Frames`] on one [`Topology`], in [`Units`] where the data
-//!   says.
+//!   says; or [`read::DatasetFiles`], the same folder with only its headers read, whose
+//!   sequences training reads one person at a time (both are [`Sequences`], each sequence known
+//!   before its frames by its [`Take`]).
 //! - **Training**: [`TrainConfig`] (a validated builder; [`Fill`] for missing cells, [`Kernel`])
 //!   -> [`train()`], or [`train_with`] with [`Progress`] through each [`Stage`] and a
 //!   [`TrainReport`] -> [`Model`]: immutable, `Send + Sync`, one file ([`Model::save`],
@@ -113,7 +115,7 @@ mod synthesize;
 mod train;
 
 pub use config::{Fill, TrainConfig};
-pub use dataset::{Dataset, Frames, Sequence, Units, format_length};
+pub use dataset::{Dataset, Frames, Sequence, Sequences, Take, Units, format_length};
 pub use embed::TimingCurve;
 pub use error::{Error, Result};
 pub use head::Pose;

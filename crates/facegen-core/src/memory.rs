@@ -23,19 +23,30 @@ pub fn limit() -> (u64, &'static str) {
     }
 }
 
+/// The process's peak resident memory so far in bytes (`VmHWM` of `/proc/self/status`), where
+/// the system says (Linux); `None` elsewhere.
+#[must_use]
+pub fn peak_resident() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/self/status").ok()?;
+    kib_field(&text, "VmHWM:")
+}
+
+/// A `Name:   1234 kB` field of a `/proc` file, in bytes.
+fn kib_field(text: &str, name: &str) -> Option<u64> {
+    let line = text.lines().find(|l| l.starts_with(name))?;
+    let kib: u64 = line[name.len()..]
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    kib.checked_mul(1024)
+}
+
 /// `MemAvailable + SwapFree` in bytes, where `/proc/meminfo` says.
 fn available() -> Option<u64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let field = |name: &str| -> Option<u64> {
-        let line = text.lines().find(|l| l.starts_with(name))?;
-        let kib: u64 = line[name.len()..]
-            .trim()
-            .trim_end_matches("kB")
-            .trim()
-            .parse()
-            .ok()?;
-        kib.checked_mul(1024)
-    };
+    let field = |name: &str| kib_field(&text, name);
     let memory = field("MemAvailable:")?;
     Some(memory.saturating_add(field("SwapFree:").unwrap_or(0)))
 }

@@ -17,6 +17,7 @@
 //! (the bipartite graph of persons and types whose edges are the sequences is connected):
 //! otherwise the error names what is missing or the groups that nothing links.
 
+use std::borrow::Cow;
 use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -27,7 +28,7 @@ use crate::align::{
     POSE_VERTICES, Rigid, Track, despike, onto_canonical, person_neutral, stride_for, track,
 };
 use crate::config::TrainConfig;
-use crate::dataset::{Dataset, MIN_FRAMES, Sequence};
+use crate::dataset::{MIN_FRAMES, Sequence, Sequences, Take, labels};
 use crate::decompose::fill::{FillOptions, FillReport, additive_values, groups, hosvd_with_holes};
 use crate::embed::{TimingCurve, phases};
 use crate::evaluate::reconstruction_errors;
@@ -35,6 +36,7 @@ use crate::geometry::geometry_model;
 use crate::head::{estimate_pivot, head_coefficients};
 use crate::kernel::KernelSpace;
 use crate::map::cycle_gram;
+use crate::memory;
 use crate::mesh::{Neighbours, Topology};
 use crate::model::{FitError, Model};
 use crate::par::prelude::*;
@@ -69,6 +71,10 @@ pub struct Progress {
 /// summed over sequences (`*_cpu`); the others, and `total`, are wall-clock.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct StageTimes {
+    /// Reading the frames of every sequence where training reads them itself (a streamed
+    /// [`Sequences`] such as [`DatasetFiles`](crate::read::DatasetFiles); next to nothing for
+    /// a [`Dataset`](crate::Dataset) in memory, which is only borrowed), thread time.
+    pub read_cpu: Duration,
     /// Neutral faces, head poses and glitch removal (Eq. 1-2), thread time.
     pub align_cpu: Duration,
     /// The embedding of every sequence (Eq. 3), thread time.
@@ -81,6 +87,9 @@ pub struct StageTimes {
     pub evaluate: Duration,
     /// The whole of training, wall-clock.
     pub total: Duration,
+    /// The process's peak resident memory at the end of training, in bytes, where the system
+    /// says (Linux: `VmHWM` of `/proc/self/status`); `None` elsewhere.
+    pub peak_rss_bytes: Option<u64>,
 }
 
 /// What training measured, beside the model ([`train_with`]).
@@ -144,7 +153,7 @@ pub struct FilledCells {
 /// [`Error::Config`] for a configuration [`TrainConfig::validate`] refuses,
 /// [`Error::Dataset`] for sequences that do not form a trainable grid (the message names what
 /// is missing), [`Error::Numeric`] where a decomposition fails.
-pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<Model> {
+pub fn train(dataset: &dyn Sequences, config: &TrainConfig) -> Result<Model> {
     train_with(dataset, config, &|_| {}).map(|(m, _)| m)
 }
 
@@ -171,20 +180,21 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<Model> {
 /// # Ok::<(), facegen_core::Error>(())
 /// ```
 pub fn train_with(
-    dataset: &Dataset,
+    dataset: &dyn Sequences,
     config: &TrainConfig,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<(Model, TrainReport)> {
     let start = Instant::now();
     config.validate()?;
-    let grid = cell_grid(dataset, &dataset.persons(), &dataset.expressions())?;
+    let (persons, expressions) = labels(&dataset.takes());
+    let grid = cell_grid(dataset, &persons, &expressions)?;
     let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width)
         .with_drift(config.drift);
     let mut times = StageTimes::default();
     let fits = fit_grid(&grid, &kernel, config, progress, &mut times)?;
 
     let t_dec = Instant::now();
-    let fps = dataset.sequences.iter().find_map(|s| s.fps).unwrap_or(30.0);
+    let fps = grid.takes.iter().find_map(|t| t.fps).unwrap_or(30.0);
     let cell_fits: Vec<Option<&CellFit>> = fits.cells.iter().map(Option::as_ref).collect();
     let (mut model, filled) = assemble(
         &grid,
@@ -201,23 +211,8 @@ pub fn train_with(
         .iter()
         .map(|f| f.as_ref().map_or(0, |f| f.glitches))
         .collect();
-    let warnings = grid
-        .cells
-        .iter()
-        .zip(&fits.cells)
-        .enumerate()
-        .filter_map(|(c, (s, f))| Some((c, (*s)?, f.as_ref()?)))
-        .filter(|(_, _, f)| f.motionless)
-        .map(|(c, s, _)| {
-            format!(
-                "{} ({}) has no motion: after head alignment every frame equals the first within \
-                 float noise, so it teaches the model nothing about the expression",
-                grid.name(c),
-                s.source.display()
-            )
-        })
-        .collect();
-    model.units = dataset.units;
+    let warnings = motionless_warnings(&grid, &fits);
+    model.units = dataset.units();
     model.cell_fps = cell_rates(&grid);
     times.decompose = t_dec.elapsed();
     progress(Progress {
@@ -228,26 +223,31 @@ pub fn train_with(
 
     // Stage 4: how well the model reproduces each training sequence (filled cells have none).
     let t_eval = Instant::now();
-    let observed: Vec<(usize, &Sequence)> = grid
-        .cells
-        .iter()
-        .enumerate()
-        .filter_map(|(c, s)| Some((c, (*s)?)))
+    let observed: Vec<usize> = (0..grid.cells.len())
+        .filter(|&c| grid.cells[c].is_some())
         .collect();
     let x = grid.expressions.len();
-    let cells: Vec<((usize, usize), &Sequence)> =
-        observed.iter().map(|&(c, s)| ((c / x, c % x), s)).collect();
+    let cells: Vec<(usize, usize)> = observed.iter().map(|&c| (c / x, c % x)).collect();
     // Where the decomposition reproduces its cells, they are the fitted coefficients.
     let fitted: Option<Vec<&[f32]>> = model.motion.is_exact().then(|| {
         observed
             .iter()
-            .filter_map(|&(c, _)| fits.cells[c].as_ref().map(|f| f.motion.as_slice()))
+            .filter_map(|&c| fits.cells[c].as_ref().map(|f| f.motion.as_slice()))
             .collect()
     });
-    let errors = reconstruction_errors(&model, &cells, fitted.as_deref())?;
+    let read = Mutex::new(Duration::ZERO);
+    let errors = reconstruction_errors(
+        &model,
+        &cells,
+        &|i| timed(&read, || grid.sequence(observed[i])),
+        fitted.as_deref(),
+    )?;
+    times.read_cpu += read
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     drop(fitted);
     drop(fits);
-    for (&(c, _), e) in observed.iter().zip(&errors) {
+    for (&c, e) in observed.iter().zip(&errors) {
         model.fit[c] = *e;
     }
     times.evaluate = t_eval.elapsed();
@@ -257,14 +257,15 @@ pub fn train_with(
         total: 1,
     });
     times.total = start.elapsed();
+    times.peak_rss_bytes = memory::peak_resident();
 
     let sequences = observed
         .iter()
         .zip(errors)
-        .map(|(&(c, s), error)| SequenceFit {
+        .map(|(&c, error)| SequenceFit {
             person: grid.persons[c / x].clone(),
             expression: grid.expressions[c % x].clone(),
-            frames: s.frames.count,
+            frames: grid.take(c).map_or(0, |t| t.frames),
             error,
             glitches: glitches[c],
         })
@@ -280,12 +281,34 @@ pub fn train_with(
     ))
 }
 
-/// The dataset's sequences as a persons x expressions grid (cell `p * X + e`), `None` where a
-/// person did not perform an expression.
+/// One warning per sequence without motion (it trains, but teaches the model nothing).
+fn motionless_warnings(grid: &Grid<'_>, fits: &Fits) -> Vec<String> {
+    grid.cells
+        .iter()
+        .zip(&fits.cells)
+        .enumerate()
+        .filter_map(|(c, (s, f))| Some((c, grid.takes.get((*s)?)?, f.as_ref()?)))
+        .filter(|(_, _, f)| f.motionless)
+        .map(|(c, s, _)| {
+            format!(
+                "{} ({}) has no motion: after head alignment every frame equals the first within \
+                 float noise, so it teaches the model nothing about the expression",
+                grid.name(c),
+                s.source.display()
+            )
+        })
+        .collect()
+}
+
+/// The dataset's sequences as a persons x expressions grid (cell `p * X + e`, holding the index
+/// of its sequence among the dataset's takes), `None` where a person did not perform an
+/// expression. Frames are read from the dataset when a stage asks ([`Grid::sequence`]).
 pub(crate) struct Grid<'a> {
     pub persons: Vec<String>,
     pub expressions: Vec<String>,
-    pub cells: Vec<Option<&'a Sequence>>,
+    pub cells: Vec<Option<usize>>,
+    pub takes: Cow<'a, [Take]>,
+    pub data: &'a dyn Sequences,
     pub topology: &'a Topology,
     /// The dataset's folder (for messages).
     pub root: PathBuf,
@@ -297,13 +320,27 @@ impl<'a> Grid<'a> {
         self.cells.iter().map(Option::is_some).collect()
     }
 
-    /// Person `p`'s sequences, in expression order.
-    pub fn row(&self, p: usize) -> Vec<&'a Sequence> {
+    /// The take of cell `c`, where it has a sequence.
+    pub fn take(&self, c: usize) -> Option<&Take> {
+        self.takes.get(self.cells[c]?)
+    }
+
+    /// Cell `c`'s sequence with its frames (read now where the dataset streams).
+    pub fn sequence(&self, c: usize) -> Result<Cow<'a, Sequence>> {
+        match self.cells[c] {
+            Some(i) => self.data.sequence(i),
+            None => Err(Error::Numeric(format!(
+                "cell {} has no sequence",
+                self.name(c)
+            ))),
+        }
+    }
+
+    /// Person `p`'s observed cells, in expression order.
+    pub fn row(&self, p: usize) -> Vec<usize> {
         let x = self.expressions.len();
-        self.cells[p * x..(p + 1) * x]
-            .iter()
-            .flatten()
-            .copied()
+        (p * x..(p + 1) * x)
+            .filter(|&c| self.cells[c].is_some())
             .collect()
     }
 
@@ -315,6 +352,8 @@ impl<'a> Grid<'a> {
             persons: self.persons.clone(),
             expressions: self.expressions.clone(),
             cells,
+            takes: self.takes.clone(),
+            data: self.data,
             topology: self.topology,
             root: self.root.clone(),
         }
@@ -389,49 +428,52 @@ impl<'a> Grid<'a> {
 /// at most one sequence per cell, every sequence on the topology with enough frames, and a
 /// grid that can be trained ([`Grid::check_trainable`]).
 pub(crate) fn cell_grid<'a>(
-    dataset: &'a Dataset,
+    dataset: &'a dyn Sequences,
     persons: &[String],
     expressions: &[String],
 ) -> Result<Grid<'a>> {
-    if dataset.sequences.is_empty() {
+    let takes = dataset.takes();
+    let root = dataset.root();
+    if takes.is_empty() {
         return Err(Error::Dataset(format!(
             "{}: no sequences to train on",
-            dataset.root.display()
+            root.display()
         )));
     }
     let mut cells = Vec::with_capacity(persons.len() * expressions.len());
     for p in persons {
         for e in expressions {
-            let mut found = dataset
-                .sequences
+            let mut found = takes
                 .iter()
-                .filter(|s| &s.person == p && &s.expression == e);
+                .enumerate()
+                .filter(|(_, t)| &t.person == p && &t.expression == e);
             match (found.next(), found.next()) {
-                (Some(a), Some(b)) => {
+                (Some((_, a)), Some((_, b))) => {
                     return Err(Error::Dataset(format!(
                         "two sequences for {p} / {e}: {} and {}",
                         a.source.display(),
                         b.source.display()
                     )));
                 }
-                (found, _) => cells.push(found),
+                (found, _) => cells.push(found.map(|(i, _)| i)),
             }
         }
     }
-    for s in &dataset.sequences {
-        if s.frames.vertex_count != dataset.topology.vertex_count {
+    let topology = dataset.topology();
+    for t in takes.iter() {
+        if t.vertices != topology.vertex_count {
             return Err(Error::Dataset(format!(
                 "{}: {} vertices, the topology has {}",
-                s.source.display(),
-                s.frames.vertex_count,
-                dataset.topology.vertex_count
+                t.source.display(),
+                t.vertices,
+                topology.vertex_count
             )));
         }
-        if s.frames.count < MIN_FRAMES {
+        if t.frames < MIN_FRAMES {
             return Err(Error::Dataset(format!(
                 "{}: {} frames, at least {MIN_FRAMES} are needed",
-                s.source.display(),
-                s.frames.count
+                t.source.display(),
+                t.frames
             )));
         }
     }
@@ -439,11 +481,23 @@ pub(crate) fn cell_grid<'a>(
         persons: persons.to_vec(),
         expressions: expressions.to_vec(),
         cells,
-        topology: &dataset.topology,
-        root: dataset.root.clone(),
+        takes,
+        data: dataset,
+        topology,
+        root: root.to_path_buf(),
     };
     grid.check_trainable()?;
     Ok(grid)
+}
+
+/// `f()`, its thread time added to `total`.
+fn timed<T>(total: &Mutex<Duration>, f: impl FnOnce() -> T) -> T {
+    let t = Instant::now();
+    let out = f();
+    *total
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner) += t.elapsed();
+    out
 }
 
 /// Stages 1-2 of every observed cell.
@@ -459,8 +513,12 @@ pub(crate) struct Fits {
     pub firsts: Vec<Option<Rigid>>,
 }
 
-/// Stage 1 (each person's neutral face in the canonical frame: person 0's) and stage 2 (per
-/// observed sequence: head pose, motion, phase, GRBF coefficients).
+/// Stages 1-2, person by person: their neutral face in the canonical frame (person 0's, stage
+/// 1) and per observed sequence its head pose, motion, phase and GRBF coefficients (stage 2).
+///
+/// Memory: one person's sequences are read at a time (in parallel), fitted in parallel and
+/// dropped; what stays is their coefficients. Person 0 goes first, as their neutral face is
+/// the canonical frame; the others depend only on it.
 pub(crate) fn fit_grid(
     grid: &Grid<'_>,
     kernel: &KernelSpace,
@@ -469,77 +527,46 @@ pub(crate) fn fit_grid(
     times: &mut StageTimes,
 ) -> Result<Fits> {
     let persons = grid.persons.len();
-    let vertices = grid
-        .cells
-        .iter()
-        .flatten()
-        .next()
-        .map_or(0, |s| s.frames.vertex_count);
-    let stride = stride_for(vertices, POSE_VERTICES);
-    let iters = config.align_iterations;
-    let neighbours = grid.topology.neighbours();
-
-    // Stage 1: each person's neutral face in the canonical frame (person 0's first frame).
-    let t_align = Instant::now();
-    let rows: Vec<Vec<&Sequence>> = (0..persons).map(|p| grid.row(p)).collect();
-    let neutral_poses: Vec<(Vec<f32>, Vec<Rigid>)> = rows
-        .par_iter()
-        .map(|row| person_neutral(row, stride, iters))
-        .collect();
-    let canonical = neutral_poses[0].0.clone();
-    let mut neutrals = Vec::with_capacity(persons);
-    let mut firsts: Vec<Option<Rigid>> = vec![None; grid.cells.len()];
-    for (p, (neutral, poses)) in neutral_poses.iter().enumerate() {
-        let (n, frames) = onto_canonical(neutral, poses, &canonical, stride, iters);
-        neutrals.push(n);
-        place_row(grid, p, &frames, &mut firsts);
-    }
-    times.align_cpu += t_align.elapsed();
-    progress(Progress {
-        stage: Stage::Align,
-        done: 1,
-        total: 1,
-    });
-
-    // Stage 2, per sequence: head pose of every frame, motion, phase, GRBF coefficients.
-    let x = grid.expressions.len();
-    let observed: Vec<usize> = (0..grid.cells.len())
-        .filter(|&c| grid.cells[c].is_some())
-        .collect();
-    let done = Mutex::new(0_usize);
-    let fitted: Vec<CellFit> = observed
-        .par_iter()
-        .map(|&c| {
-            let fit = fit_cell(
-                grid,
-                c,
-                (&neutrals[c / x], &firsts),
-                kernel,
-                &neighbours,
-                config,
-                stride,
-            );
-            let mut d = done
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner);
-            *d += 1;
-            progress(Progress {
-                stage: Stage::Map,
-                done: *d,
-                total: observed.len(),
-            });
-            fit
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let observed = grid.cells.iter().flatten().count();
     let mut cells: Vec<Option<CellFit>> = (0..grid.cells.len()).map(|_| None).collect();
-    for (c, f) in observed.into_iter().zip(fitted) {
-        times.align_cpu += f.align;
-        times.embed_cpu += f.embed;
-        times.map_cpu += f.map;
-        cells[c] = Some(f);
+    let mut firsts: Vec<Option<Rigid>> = vec![None; grid.cells.len()];
+    let mut neutrals = Vec::with_capacity(persons);
+    let mut canonical: Option<Vec<f32>> = None;
+    let done = Mutex::new(0_usize);
+    let counted = || {
+        let mut d = done
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        *d += 1;
+        progress(Progress {
+            stage: Stage::Map,
+            done: *d,
+            total: observed,
+        });
+    };
+    for p in 0..persons {
+        let person = fit_person(grid, p, canonical.as_deref(), kernel, config, &counted)?;
+        if p == 0 {
+            progress(Progress {
+                stage: Stage::Align,
+                done: 1,
+                total: 1,
+            });
+        }
+        times.read_cpu += person.read;
+        times.align_cpu += person.align;
+        for (c, f, first) in person.cells {
+            times.align_cpu += f.align;
+            times.embed_cpu += f.embed;
+            times.map_cpu += f.map;
+            cells[c] = Some(f);
+            firsts[c] = Some(first);
+        }
+        neutrals.push(person.neutral);
+        canonical.get_or_insert(person.own_neutral);
     }
     Ok(Fits {
-        canonical,
+        canonical: canonical.unwrap_or_default(),
         neutrals,
         cells,
         firsts,
@@ -560,71 +587,81 @@ pub(crate) fn refit_person(
     kernel: &KernelSpace,
     config: &TrainConfig,
 ) -> Result<PersonFits> {
-    let row = grid.row(p);
-    let vertices = row.first().map_or(0, |s| s.frames.vertex_count);
-    let stride = stride_for(vertices, POSE_VERTICES);
+    let person = fit_person(grid, p, Some(canonical), kernel, config, &|| {})?;
+    let fits = person.cells.into_iter().map(|(c, f, _)| (c, f)).collect();
+    Ok((person.neutral, fits))
+}
+
+/// Stages 1-2 of one person ([`fit_person`]).
+struct PersonFit {
+    /// Their neutral face in their own first take's frame (the canonical face, for person 0).
+    own_neutral: Vec<f32>,
+    /// Their neutral face in the canonical frame.
+    neutral: Vec<f32>,
+    /// Per observed cell: its fit and the first frame's `canonical_from_world`.
+    cells: Vec<(usize, CellFit, Rigid)>,
+    /// Thread time reading their frames, and wall time finding their neutral face.
+    read: Duration,
+    align: Duration,
+}
+
+/// Reads person `p`'s sequences, finds their neutral face (from each sequence's first frame)
+/// and moves it onto `canonical` (`None`: their own neutral face is the canonical one), then
+/// fits each sequence (`fitted` is called after each). Their frames are dropped on return.
+fn fit_person(
+    grid: &Grid<'_>,
+    p: usize,
+    canonical: Option<&[f32]>,
+    kernel: &KernelSpace,
+    config: &TrainConfig,
+    fitted: &(dyn Fn() + Sync),
+) -> Result<PersonFit> {
+    let stride = stride_for(grid.topology.vertex_count, POSE_VERTICES);
     let iters = config.align_iterations;
-    let (neutral, poses) = person_neutral(&row, stride, iters);
-    let (neutral, frames) = onto_canonical(&neutral, &poses, canonical, stride, iters);
-    let neighbours = grid.topology.neighbours();
-    let mut firsts: Vec<Option<Rigid>> = vec![None; grid.cells.len()];
-    place_row(grid, p, &frames, &mut firsts);
-    let x = grid.expressions.len();
-    let cells: Vec<usize> = (p * x..(p + 1) * x)
-        .filter(|&c| grid.cells[c].is_some())
-        .collect();
-    let fits = cells
+    let row = grid.row(p);
+    let read = Mutex::new(Duration::ZERO);
+    let sequences: Vec<Cow<'_, Sequence>> = row
         .par_iter()
-        .map(|&c| {
-            fit_cell(
-                grid,
-                c,
-                (&neutral, &firsts),
+        .map(|&c| timed(&read, || grid.sequence(c)))
+        .collect::<Result<_>>()?;
+    let t_align = Instant::now();
+    let ends: Vec<&[f32]> = sequences.iter().map(|s| s.frames.frame(0)).collect();
+    let (own_neutral, poses) = person_neutral(&ends, stride, iters);
+    let canonical = canonical.unwrap_or(&own_neutral);
+    let (neutral, firsts) = onto_canonical(&own_neutral, &poses, canonical, stride, iters);
+    let align = t_align.elapsed();
+    let neighbours = grid.topology.neighbours();
+    let fits = sequences
+        .par_iter()
+        .zip(&firsts)
+        .map(|(sequence, first)| {
+            let fit = fit_sequence(
+                sequence,
+                (&neutral, first),
                 kernel,
                 &neighbours,
                 config,
                 stride,
-            )
-            .map(|f| (c, f))
+            );
+            fitted();
+            fit
         })
         .collect::<Result<Vec<_>>>()?;
-    Ok((neutral, fits))
-}
-
-/// Puts row `p`'s first-frame poses (one per observed sequence, in expression order) at their
-/// cells.
-fn place_row(grid: &Grid<'_>, p: usize, frames: &[Rigid], firsts: &mut [Option<Rigid>]) {
-    let x = grid.expressions.len();
-    let observed = (p * x..(p + 1) * x).filter(|&c| grid.cells[c].is_some());
-    for (c, pose) in observed.zip(frames) {
-        firsts[c] = Some(*pose);
-    }
-}
-
-/// [`fit_sequence`] of cell `c`, given its person's neutral face and the first-frame poses.
-fn fit_cell(
-    grid: &Grid<'_>,
-    c: usize,
-    (neutral, firsts): (&[f32], &[Option<Rigid>]),
-    kernel: &KernelSpace,
-    neighbours: &Neighbours,
-    config: &TrainConfig,
-    stride: usize,
-) -> Result<CellFit> {
-    let (Some(sequence), Some(first)) = (grid.cells[c], firsts[c]) else {
-        return Err(Error::Numeric(format!(
-            "cell {} has no sequence to fit",
-            grid.name(c)
-        )));
-    };
-    fit_sequence(
-        sequence,
-        (neutral, &first),
-        kernel,
-        neighbours,
-        config,
-        stride,
-    )
+    let cells = row
+        .into_iter()
+        .zip(fits)
+        .zip(firsts)
+        .map(|((c, f), first)| (c, f, first))
+        .collect();
+    Ok(PersonFit {
+        own_neutral,
+        neutral,
+        cells,
+        read: read
+            .into_inner()
+            .unwrap_or_else(std::sync::PoisonError::into_inner),
+        align,
+    })
 }
 
 /// Stage 3: head-pose tracks about one pivot, the three decompositions (filling the cells
@@ -727,7 +764,7 @@ pub(crate) fn fill_metric(kernel: &KernelSpace) -> DMatrix<f64> {
 /// person's pace times a type's length; [`additive_values`]).
 fn timing_and_frames(grid: &Grid<'_>, fits: &[Option<&CellFit>]) -> (Vec<TimingCurve>, Vec<usize>) {
     let (persons, x) = (grid.persons.len(), grid.expressions.len());
-    let frames = |c: usize| grid.cells[c].map(|s| s.frames.count);
+    let frames = |c: usize| grid.take(c).map(|t| t.frames);
     let samples = (0..grid.cells.len()).filter_map(frames).max().unwrap_or(2);
     let logs: Vec<Option<f64>> = (0..grid.cells.len())
         .map(|c| frames(c).map(|n| (n as f64).ln()))
@@ -817,10 +854,14 @@ fn cell_rates(grid: &Grid<'_>) -> Vec<Option<f32>> {
     let x = grid.expressions.len();
     (0..grid.cells.len())
         .map(|c| {
-            if let Some(s) = grid.cells[c] {
-                return s.fps;
+            if let Some(t) = grid.take(c) {
+                return t.fps;
             }
-            let mut rates = grid.row(c / x).into_iter().map(|s| s.fps);
+            let mut rates = grid
+                .row(c / x)
+                .into_iter()
+                .filter_map(|c| grid.take(c))
+                .map(|t| t.fps);
             let first = rates.next().flatten();
             rates.all(|r| r == first).then_some(first).flatten()
         })
@@ -951,6 +992,7 @@ pub(crate) mod fixtures {
 mod tests {
     use super::*;
     use crate::config::Fill;
+    use crate::dataset::Dataset;
 
     fn without(data: &Dataset, person: &str, expression: &str) -> Dataset {
         let mut d = data.clone();

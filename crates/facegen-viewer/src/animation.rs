@@ -240,21 +240,27 @@ pub fn amplitudes(model: &Model, motion: &[f32], samples: usize) -> Vec<f32> {
     amplitude
 }
 
-/// How much each vertex moves in all training cells together (the sum of their amplitudes over
-/// 16 phases): where a model's faces move, whichever mix is shown. The cells are rebuilt 16 per
-/// pass over the model's basis ([`facegen_core::decompose::Tucker::cells`]), not one pass each.
+/// How much each vertex moves in the training expressions: the sum over expression types of
+/// the mean person's amplitude over 16 phases (the mean of the style vectors with each
+/// expression vector). Where a model's faces move, whichever mix is shown, from one rebuilt
+/// cell per type: a model of 95 persons x 28 types rebuilds 28 cells, not 2,660.
 #[must_use]
 pub fn training_amplitudes(model: &Model) -> Vec<f32> {
+    let motion = model.motion_decomposition();
+    let persons = motion.persons();
+    let rank = motion.ranks[0];
+    let mut mean_style = vec![0.0_f64; rank];
+    for p in 0..persons {
+        for (m, s) in mean_style.iter_mut().zip(motion.style_of(p)) {
+            *m += s / persons as f64;
+        }
+    }
     let mut total = vec![0.0_f32; model.vertex_count()];
-    let x = model.expressions().len();
-    let cells: Vec<(usize, usize)> = (0..model.persons().len() * x)
-        .map(|c| (c / x, c % x))
-        .collect();
-    for batch in cells.chunks(16) {
-        for motion in model.motion_decomposition().cells(batch) {
-            for (t, a) in total.iter_mut().zip(amplitudes(model, &motion, 16)) {
-                *t += a;
-            }
+    let mut cell = vec![0.0_f32; motion.dim];
+    for e in 0..motion.expressions() {
+        motion.cell_into(&mean_style, motion.expression_of(e), &mut cell);
+        for (t, a) in total.iter_mut().zip(amplitudes(model, &cell, 16)) {
+            *t += a;
         }
     }
     total

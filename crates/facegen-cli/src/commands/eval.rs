@@ -3,14 +3,15 @@
 use std::fmt::Write as _;
 
 use anyhow::{Result, bail};
-use facegen_core::Units;
+use facegen_core::{Sequences, Units};
 use serde_json::json;
 
 use crate::cli::EvalArgs;
 
 pub fn run(args: &EvalArgs) -> Result<()> {
     let model = super::load_model(&args.model)?;
-    let (data, _) = super::read_dataset_gltf(&args.data, &args.gltf)?;
+    // One sequence in memory at a time.
+    let (data, _) = super::open_dataset_gltf(&args.data, &args.gltf)?;
     if let (Some(own), Some(theirs)) = (model.units(), data.units)
         && own != theirs
     {
@@ -33,12 +34,15 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     }
     let mut rows = Vec::new();
     let mut skipped = Vec::new();
-    for s in &data.sequences {
+    for (i, s) in data.takes().iter().enumerate() {
         match (
             model.person_index(&s.person),
             model.expression_index(&s.expression),
         ) {
-            (Some(p), Some(e)) => rows.push((s, model.reconstruction_error(p, e, s)?)),
+            (Some(p), Some(e)) => {
+                let sequence = data.sequence(i)?;
+                rows.push((s.clone(), model.reconstruction_error(p, e, &sequence)?));
+            }
             _ => skipped.push(format!("{}/{}", s.person, s.expression)),
         }
     }
@@ -46,7 +50,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         return super::print_json(&json!({
             "units": super::units_json(units),
             "sequences": rows.iter().map(|(s, err)| json!({
-                "person": s.person, "expression": s.expression, "frames": s.frames.count,
+                "person": s.person, "expression": s.expression, "frames": s.frames,
                 "mean_error": err.mean, "max_error": err.max,
                 "mean_error_mm": super::mm_json(err.mean, units),
                 "max_error_mm": super::mm_json(err.max, units),
@@ -70,7 +74,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     for (s, err) in &rows {
         let mut line = format!(
             "{:<12} {:<20} {:>6} {:>12.6} {:>12.6}",
-            s.person, s.expression, s.frames.count, err.mean, err.max
+            s.person, s.expression, s.frames, err.mean, err.max
         );
         if let Some(u) = units.filter(|_| mm_columns) {
             let mm = u.millimetres_per_unit();

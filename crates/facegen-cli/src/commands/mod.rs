@@ -19,7 +19,7 @@ use facegen_core::{Dataset, Model, Units};
 use serde_json::{Value, json};
 
 use crate::cli::{Command, GltfArgs};
-use facegen_core::read::{GltfOptions, ReadReport};
+use facegen_core::read::{DatasetFiles, GltfOptions, ReadReport};
 
 pub fn run(command: Command) -> Result<()> {
     match command {
@@ -48,14 +48,14 @@ pub fn read_dataset(path: &Path) -> Result<Dataset> {
         .with_context(|| format!("cannot read dataset {}", path.display()))
 }
 
-/// Reads a dataset folder with glTF takes read as `--animation` / `--no-weld` say, and what
-/// reading them found.
-pub fn read_dataset_gltf(path: &Path, gltf: &GltfArgs) -> Result<(Dataset, ReadReport)> {
+/// Opens a dataset folder (headers only, frames read when asked: what `train` streams) with
+/// glTF takes read as `--animation` / `--no-weld` say, and what reading them found.
+pub fn open_dataset_gltf(path: &Path, gltf: &GltfArgs) -> Result<(DatasetFiles, ReadReport)> {
     let options = GltfOptions {
         weld: !gltf.no_weld,
         animations: gltf.animations.clone(),
     };
-    facegen_core::read::read_dataset_with(path, &options)
+    DatasetFiles::open_with(path, &options)
         .with_context(|| format!("cannot read dataset {}", path.display()))
 }
 

@@ -5,8 +5,8 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use facegen_core::decompose::{FillReport, RankChoice};
 use facegen_core::{
-    Fill, FilledCells, Kernel, Model, Progress, Stage, TrainConfig, TrainReport, format_length,
-    train_with,
+    Fill, FilledCells, Kernel, Model, Progress, Sequences, Stage, TrainConfig, TrainReport,
+    format_length, train_with,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
@@ -16,8 +16,14 @@ use crate::cli::{FillArg, KernelArg, TrainArgs, TrainOptions};
 pub fn run(args: &TrainArgs) -> Result<()> {
     let config = config(&args.train)?;
     let started = Instant::now();
-    let (dataset, imported) = super::read_dataset_gltf(&args.data, &args.gltf)?;
-    let dataset = super::with_units(dataset, &args.data, args.units)?;
+    // Headers only: training reads the frames one person at a time.
+    let (dataset, imported) = super::open_dataset_gltf(&args.data, &args.gltf)?;
+    let dataset = match args.units {
+        None => dataset,
+        Some(u) => dataset
+            .with_units(u)
+            .with_context(|| format!("--units {u} for dataset {}", args.data.display()))?,
+    };
     let read_secs = started.elapsed().as_secs_f64();
     if !args.json {
         println!("read {}: {}", args.data.display(), dataset.summary());
@@ -29,7 +35,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             dataset
                 .units
                 .map_or("not stated (data units)", |u| u.symbol()),
-            super::rates_summary(dataset.sequences.iter().map(|s| s.fps))
+            super::rates_summary(dataset.takes().iter().map(|s| s.fps))
         );
     }
     let (model, report) = train_with_bar(&dataset, &config)?;
@@ -95,10 +101,10 @@ pub fn config(options: &TrainOptions) -> Result<TrainConfig> {
 
 /// Trains with a progress bar on a terminal (hidden otherwise).
 pub fn train_with_bar(
-    dataset: &facegen_core::Dataset,
+    dataset: &dyn Sequences,
     config: &TrainConfig,
 ) -> Result<(Model, TrainReport)> {
-    let bar = ProgressBar::new(dataset.sequences.len() as u64);
+    let bar = ProgressBar::new(dataset.takes().len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{spinner} {msg:<22} [{bar:30}] {pos}/{len} {elapsed}")
             .unwrap_or_else(|_| ProgressStyle::default_bar())
@@ -117,7 +123,7 @@ pub fn train_with_bar(
         }
     };
     let result = train_with(dataset, config, &progress)
-        .with_context(|| format!("training on {} failed", dataset.root.display()));
+        .with_context(|| format!("training on {} failed", dataset.root().display()));
     bar.finish_and_clear();
     result
 }
@@ -163,15 +169,22 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
     }
     let t = &report.times;
     println!(
-        "time: read {:.3} s, train {:.3} s (align {:.3}, embed {:.3}, map {:.3} thread-s; decompose {:.3} s; evaluate {:.3} s)",
+        "time: open {:.3} s (headers), train {:.3} s (read {:.3}, align {:.3}, embed {:.3}, map {:.3} thread-s; decompose {:.3} s; evaluate {:.3} s)",
         read_secs,
         t.total.as_secs_f64(),
+        t.read_cpu.as_secs_f64(),
         t.align_cpu.as_secs_f64(),
         t.embed_cpu.as_secs_f64(),
         t.map_cpu.as_secs_f64(),
         t.decompose.as_secs_f64(),
         t.evaluate.as_secs_f64()
     );
+    if let Some(bytes) = t.peak_rss_bytes {
+        println!(
+            "peak memory: {:.2} GB resident (VmHWM at the end of training)",
+            bytes as f64 / 1e9
+        );
+    }
 }
 
 /// `filled 2 missing cells: D/surprise, K/coy` and how each tensor was filled.
@@ -308,11 +321,13 @@ fn summary_json(model: &Model, report: &TrainReport, read_secs: f64) -> serde_js
             "head": fill_json(&f.head, model.expressions()),
         })),
         "warnings": report.warnings,
+        "peak_rss_bytes": t.peak_rss_bytes,
         "vertices": info.vertices,
         "centers": info.centers,
         "ranks": {"style": info.motion_ranks[0], "expression": info.motion_ranks[1], "coefficients": info.motion_ranks[2]},
         "seconds": {
-            "read": read_secs, "train": t.total.as_secs_f64(), "align_cpu": t.align_cpu.as_secs_f64(),
+            "open": read_secs, "train": t.total.as_secs_f64(), "read_cpu": t.read_cpu.as_secs_f64(),
+            "align_cpu": t.align_cpu.as_secs_f64(),
             "embed_cpu": t.embed_cpu.as_secs_f64(), "map_cpu": t.map_cpu.as_secs_f64(),
             "decompose": t.decompose.as_secs_f64(), "evaluate": t.evaluate.as_secs_f64(),
         },

@@ -232,11 +232,11 @@ pub fn crossval_cells(
     let stride = stride_for(dataset.topology.vertex_count, POSE_VERTICES);
     let neighbours = dataset.topology.neighbours();
     let observe = |c: usize, neutral: &[f32]| -> Result<Observation> {
-        let (Some(s), Some(first)) = (grid.cells[c], fits.firsts[c]) else {
+        let Some(first) = fits.firsts[c] else {
             return Err(Error::Numeric(format!("{} has no sequence", grid.name(c))));
         };
         observe_sequence(
-            s,
+            &*grid.sequence(c)?,
             (neutral, &first),
             &kernel,
             &neighbours,
@@ -422,7 +422,7 @@ mod tests {
             refit_person(&grid.without(c), 1, &fits.canonical, &kernel, &config.train).unwrap();
         let stride = stride_for(fixtures::VERTICES, POSE_VERTICES);
         let real = observe_sequence(
-            grid.cells[c].unwrap(),
+            &grid.sequence(c).unwrap(),
             (&neutral, &fits.firsts[c].unwrap()),
             &kernel,
             &data.topology.neighbours(),

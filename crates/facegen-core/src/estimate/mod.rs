@@ -156,7 +156,8 @@ pub fn observe(model: &Model, sequences: &[&Sequence]) -> Result<PersonObservati
     }
     let config = &model.config;
     let stride = stride_for(model.vertex_count(), POSE_VERTICES);
-    let (neutral, poses) = person_neutral(sequences, stride, config.align_iterations);
+    let ends: Vec<&[f32]> = sequences.iter().map(|s| s.frames.frame(0)).collect();
+    let (neutral, poses) = person_neutral(&ends, stride, config.align_iterations);
     let (neutral, firsts) = onto_canonical(
         &neutral,
         &poses,

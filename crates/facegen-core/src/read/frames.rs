@@ -13,14 +13,14 @@ use crate::mesh::{FaceHash, Topology};
 use super::format::{FrameReader, SequenceFile, Source};
 use crate::par::prelude::*;
 
-/// Reads the frames of every source, in parallel over frame files and sequence files.
-pub(super) fn read_sources(
+/// Checks that every sequence file's header states the topology's vertex count (frame files
+/// are checked as they are read).
+pub(super) fn check_vertex_counts(
     topology: &Topology,
     topology_source: &Path,
     sources: &[&Source],
-) -> Result<Vec<Frames>> {
+) -> Result<()> {
     let v = topology.vertex_count;
-    let floats_per_frame = 3 * v;
     for source in sources {
         let Source::File { path, file, .. } = source else {
             continue;
@@ -36,7 +36,18 @@ pub(super) fn read_sources(
             ));
         }
     }
+    Ok(())
+}
 
+/// Reads the frames of every source, in parallel over frame files and sequence files.
+pub(super) fn read_sources(
+    topology: &Topology,
+    topology_source: &Path,
+    sources: &[&Source],
+) -> Result<Vec<Frames>> {
+    check_vertex_counts(topology, topology_source, sources)?;
+    let v = topology.vertex_count;
+    let floats_per_frame = 3 * v;
     // Every buffer is bounded by what the machine can hold (a header's frame count, or
     // thousands of frame files, cannot abort the process), each and all together.
     let mut total = Some(0_usize);

@@ -59,17 +59,20 @@
 //! of the sequence's buffer, and a float64 npy is converted in chunks of 64 Ki values, so no
 //! second full copy is ever held.
 
+use std::borrow::Cow;
 use std::cmp::Ordering;
 use std::ffi::OsString;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use crate::dataset::{Dataset, Frames, MIN_FRAMES, Sequence, Units};
+use crate::dataset::{
+    Dataset, Frames, MIN_FRAMES, Sequence, Sequences, Take, Units, summary, units_of,
+};
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
 
 use format::{FrameReader, Open, OpenFile, Reader, SequenceFormat, Source};
-use frames::read_sources;
+use frames::{check_vertex_counts, read_sources};
 
 mod format;
 mod frames;
@@ -122,70 +125,190 @@ pub struct ReadReport {
 /// [`read_dataset`] with glTF takes read as `gltf` says (a `dataset.toml`'s `animation` and
 /// `weld` keys take precedence), and what reading them found.
 pub fn read_dataset_with(root: &Path, gltf: &GltfOptions) -> Result<(Dataset, ReadReport)> {
-    let meta = fs::metadata(root).map_err(|e| Error::io(root, e))?;
-    if !meta.is_dir() {
-        return Err(Error::format(root, "a dataset is a folder, this is a file"));
+    let (files, report) = DatasetFiles::open_with(root, gltf)?;
+    Ok((files.read_all()?, report))
+}
+
+/// A dataset folder with every sequence found and its header read, but no frames read: what
+/// training reads one sequence at a time ([`Sequences`]), so that memory holds a few
+/// sequences rather than the dataset. [`DatasetFiles::read_all`] reads them all (that is
+/// [`read_dataset`]).
+///
+/// Everything that can be checked without the frames is checked on opening: the layout, the
+/// topology, each file's header, its vertex count against the topology and its frame count. A
+/// frame file that turns out unreadable is an error when its sequence is read.
+#[derive(Debug)]
+pub struct DatasetFiles {
+    /// The folder it was opened from.
+    pub root: PathBuf,
+    /// The faces every sequence shares.
+    pub topology: Topology,
+    /// What one unit of the positions is, where the data says so (as [`Dataset::units`]).
+    pub units: Option<Units>,
+    takes: Vec<Take>,
+    sources: Vec<Source>,
+    topology_source: PathBuf,
+}
+
+impl DatasetFiles {
+    /// Opens the dataset folder `root` (layouts and rules in the [module docs](self)), glTF
+    /// takes read with the default [`GltfOptions`].
+    ///
+    /// # Errors
+    /// As [`read_dataset`], for everything but the frames themselves.
+    pub fn open(root: &Path) -> Result<Self> {
+        Self::open_with(root, &GltfOptions::default()).map(|(files, _)| files)
     }
-    let manifest_path = root.join(MANIFEST_FILE);
-    let (plans, topology_file, units) = if manifest_path.is_file() {
-        plan_from_manifest(root, &manifest_path, gltf)?
-    } else {
-        (plan_from_tree(root, None, gltf)?, topology_in(root)?, None)
-    };
-    let report = ReadReport {
-        gltf: plans
+
+    /// [`DatasetFiles::open`] with glTF takes read as `gltf` says, and what reading them found.
+    ///
+    /// # Errors
+    /// As [`read_dataset_with`], for everything but the frames themselves.
+    pub fn open_with(root: &Path, gltf: &GltfOptions) -> Result<(Self, ReadReport)> {
+        let meta = fs::metadata(root).map_err(|e| Error::io(root, e))?;
+        if !meta.is_dir() {
+            return Err(Error::format(root, "a dataset is a folder, this is a file"));
+        }
+        let manifest_path = root.join(MANIFEST_FILE);
+        let (plans, topology_file, units) = if manifest_path.is_file() {
+            plan_from_manifest(root, &manifest_path, gltf)?
+        } else {
+            (plan_from_tree(root, None, gltf)?, topology_in(root)?, None)
+        };
+        let report = ReadReport {
+            gltf: plans
+                .iter()
+                .filter_map(|p| match &p.source {
+                    Source::File { path, file, .. } => {
+                        Some((path.clone(), file.gltf_import()?.clone()))
+                    }
+                    Source::Frames { .. } => None,
+                })
+                .collect(),
+        };
+        gltf::check_same_mesh(report.gltf.iter().map(|(p, i)| (p.as_path(), i)))?;
+
+        if topology_file.is_none()
+            && let Some((plan, format)) = plans
+                .iter()
+                .find_map(|p| Some((p, p.source.faces_from_topology_file()?)))
+        {
+            return Err(Error::format(
+                &plan.path,
+                format!(
+                    "{} sequence takes its faces from {}, but neither exists",
+                    format.a(),
+                    or_list(topology_names().map(|n| root.join(n).display().to_string()))
+                ),
+            ));
+        }
+        let first = plans
+            .first()
+            .ok_or_else(|| Error::format(root, "no sequences found"))?;
+        let (topology, topology_source) = resolve_topology(topology_file, &first.source)?;
+        let sources: Vec<&Source> = plans.iter().map(|p| &p.source).collect();
+        check_vertex_counts(&topology, &topology_source, &sources)?;
+        let takes = plans
             .iter()
-            .filter_map(|p| match &p.source {
-                Source::File { path, file, .. } => {
-                    Some((path.clone(), file.gltf_import()?.clone()))
-                }
-                Source::Frames { .. } => None,
+            .map(|plan| Take {
+                person: plan.person.clone(),
+                expression: plan.expression.clone(),
+                fps: plan.fps,
+                source: plan.path.clone(),
+                frames: plan.source.frame_count(),
+                vertices: topology.vertex_count,
             })
-            .collect(),
-    };
-    gltf::check_same_mesh(report.gltf.iter().map(|(p, i)| (p.as_path(), i)))?;
-
-    if topology_file.is_none()
-        && let Some((plan, format)) = plans
-            .iter()
-            .find_map(|p| Some((p, p.source.faces_from_topology_file()?)))
-    {
-        return Err(Error::format(
-            &plan.path,
-            format!(
-                "{} sequence takes its faces from {}, but neither exists",
-                format.a(),
-                or_list(topology_names().map(|n| root.join(n).display().to_string()))
-            ),
-        ));
-    }
-    let first = plans
-        .first()
-        .ok_or_else(|| Error::format(root, "no sequences found"))?;
-    let (topology, topology_source) = resolve_topology(topology_file, &first.source)?;
-
-    let sources: Vec<&Source> = plans.iter().map(|p| &p.source).collect();
-    let frames = read_sources(&topology, &topology_source, &sources)?;
-    let sequences = plans
-        .into_iter()
-        .zip(frames)
-        .map(|(plan, frames)| Sequence {
-            person: plan.person,
-            expression: plan.expression,
-            fps: plan.fps,
-            source: plan.path,
-            frames,
-        })
-        .collect();
-    Ok((
-        Dataset {
+            .collect();
+        let files = Self {
             root: root.to_path_buf(),
             topology,
-            sequences,
             units,
-        },
-        report,
-    ))
+            takes,
+            sources: plans.into_iter().map(|p| p.source).collect(),
+            topology_source,
+        };
+        Ok((files, report))
+    }
+
+    /// The same files with their units set to `units` (as [`Dataset::with_units`]).
+    ///
+    /// # Errors
+    /// Where the data already names other units.
+    pub fn with_units(mut self, units: Units) -> Result<Self> {
+        self.units = Some(units_of(&self.root, self.units, units)?);
+        Ok(self)
+    }
+
+    /// One line for people, as [`Dataset::summary`].
+    #[must_use]
+    pub fn summary(&self) -> String {
+        summary(&self.takes, &self.topology)
+    }
+
+    /// Reads every sequence: the [`Dataset`].
+    ///
+    /// # Errors
+    /// The first file that cannot be read, named; or more frames than this machine can hold.
+    pub fn read_all(self) -> Result<Dataset> {
+        let sources: Vec<&Source> = self.sources.iter().collect();
+        let frames = read_sources(&self.topology, &self.topology_source, &sources)?;
+        let sequences = self
+            .takes
+            .into_iter()
+            .zip(frames)
+            .map(|(take, frames)| Sequence {
+                person: take.person,
+                expression: take.expression,
+                fps: take.fps,
+                source: take.source,
+                frames,
+            })
+            .collect();
+        Ok(Dataset {
+            root: self.root,
+            topology: self.topology,
+            sequences,
+            units: self.units,
+        })
+    }
+}
+
+impl Sequences for DatasetFiles {
+    fn root(&self) -> &Path {
+        &self.root
+    }
+
+    fn topology(&self) -> &Topology {
+        &self.topology
+    }
+
+    fn units(&self) -> Option<Units> {
+        self.units
+    }
+
+    fn takes(&self) -> Cow<'_, [Take]> {
+        Cow::Borrowed(&self.takes)
+    }
+
+    fn sequence(&self, i: usize) -> Result<Cow<'_, Sequence>> {
+        let (Some(take), Some(source)) = (self.takes.get(i), self.sources.get(i)) else {
+            return Err(Error::Dataset(format!(
+                "{}: no sequence {i} (the dataset has {})",
+                self.root.display(),
+                self.takes.len()
+            )));
+        };
+        let frames = read_sources(&self.topology, &self.topology_source, &[source])?
+            .pop()
+            .ok_or_else(|| Error::format(&take.source, "no frames read"))?;
+        Ok(Cow::Owned(Sequence {
+            person: take.person.clone(),
+            expression: take.expression.clone(),
+            fps: take.fps,
+            source: take.source.clone(),
+            frames,
+        }))
+    }
 }
 
 /// Reads one sequence given directly: a folder of obj or PLY frames (faces from its first

@@ -12,5 +12,6 @@ mod gltf_import;
 mod layering;
 mod model_header;
 mod rig;
+mod streaming;
 mod units_fps;
 mod warnings;

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Issue 10's measurements (docs/scale.md): bakes FaMoS-size data once (95 persons x 28 types on
+# the ICT rig, 11,248 vertices, at least 24 GB of float32 frames; needs ../shared), then trains on
+# the first 12, 24, 48 and all 95 persons (about 1/8, 1/4, 1/2 and the whole), each under
+# /usr/bin/time -v with default options, and prints the table (scripts/scale_table.py).
+# usage: scripts/scale.sh [DATA_DIR] [RUNS_DIR] [PERSONS...]   (defaults /tmp/famos /tmp/famos-runs 12 24 48 95)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+data=${1:-/tmp/famos}
+runs=${2:-/tmp/famos-runs}
+shift 2 2>/dev/null || shift $#
+sizes=("$@")
+[ ${#sizes[@]} -gt 0 ] || sizes=(12 24 48 95)
+rig=../shared/data/ict-face
+[ -d "$rig" ] || { echo "SKIPPED: $rig not found (the ICT rig lives in ../shared)"; exit 0; }
+cargo build --release -p facegen-cli
+fg=$PWD/target/release/facegen
+mkdir -p "$runs"
+if [ ! -f "$data/truth.json" ]; then
+  /usr/bin/time -v "$fg" demo-data --rig "$rig" --persons 95 --expressions 28 --seconds 2.5 \
+    --fps 30 --seed 1 "$data" > "$runs/generate.log" 2> "$runs/generate.time"
+  tail -3 "$runs/generate.log"
+fi
+for n in "${sizes[@]}"; do
+  sub=$runs/d$n
+  rm -rf "$sub" && mkdir -p "$sub"
+  for f in "$data"/*; do
+    [ -d "$f" ] || ln -s "$f" "$sub/"
+  done
+  ls -d "$data"/*/ | head -n "$n" | while read -r p; do ln -s "${p%/}" "$sub/"; done
+  echo "training on $n persons ($(du -sLh "$sub" | cut -f1))"
+  /usr/bin/time -v "$fg" train "$sub" -o "$runs/m$n.facegen" --json \
+    > "$runs/train$n.json" 2> "$runs/train$n.time"
+  /usr/bin/time -v "$fg" info "$runs/m$n.facegen" > /dev/null 2> "$runs/info$n.time"
+done
+python3 scripts/scale_table.py "$runs" "${sizes[@]}"
