@@ -70,10 +70,22 @@ count and rate. Positions are in the training data's units unless --units conver
     /// Train on the built-in demo data and export a few sequences.
     #[command(after_help = "Example:\n  facegen demo --out demo-out")]
     Demo(DemoArgs),
-    /// Regenerate the built-in demo data (deterministic) into a folder.
+    /// Regenerate the built-in demo data (deterministic) into a folder, or with --rig bake
+    /// capture-like data of any size (FaMoS: 95 persons x 28 types) from the ICT-FaceKit rig.
     #[command(
         name = "demo-data",
-        after_help = "Example:\n  facegen demo-data assets/demo"
+        after_help = "Examples:\n  facegen demo-data assets/demo\n  \
+facegen demo-data --rig ../shared/data/ict-face --persons 95 --expressions 28 --seconds 2.4 --fps 30 --seed 1 famos/\n  \
+facegen demo-data --rig ../shared/data/ict-face --persons 95 --expressions 28 --seconds 2.4 --dry-run famos/\n\n\
+Without --rig this writes the built-in data (3 persons x 3 smile types, 8.9 MB). With --rig (an ICT-FaceKit \
+folder: neutral.obj, expressions.npy, expressions.txt, identities.npy) each person gets their own neutral face \
+(identity modes), pace (0.8-1.25x --seconds), per-shape gains, asymmetry and timing; each expression type is \
+a fixed mix of a few blendshapes; each take runs neutral -> apex -> (almost) neutral with drifting head motion \
+about a neck pivot, a blink, smooth and white tracking noise and one tracker glitch. Files: topology.obj, \
+dataset.toml (units = \"cm\", fps), <person>/<type>.npy float32 (frames, 11248, 3), and truth.json last. The \
+folder must be new or empty. Takes are baked in parallel, one in memory per thread, each written to a \
+temporary file and renamed; the bytes depend only on --seed (and the sizes), not on --threads. \
+`facegen train OUT` reads the result."
     )]
     DemoData(DemoDataArgs),
     /// Open the live viewer: play and edit an expression (or render offscreen with --screenshot / --bench).
@@ -409,6 +421,34 @@ pub struct DemoArgs {
 pub struct DemoDataArgs {
     /// Folder to write (npy layout: topology.obj and <person>/<expression>.npy).
     pub out: PathBuf,
+    /// ICT-FaceKit folder to bake capture-like data from (instead of the built-in demo data).
+    #[arg(long)]
+    pub rig: Option<PathBuf>,
+    /// Number of persons (with --rig; default 95).
+    #[arg(long)]
+    pub persons: Option<usize>,
+    /// Number of expression types, at most 28 (with --rig; default 28).
+    #[arg(long)]
+    pub expressions: Option<usize>,
+    /// Nominal take length in seconds; each person's pace scales it by 0.8-1.25 (with --rig;
+    /// default 2.4).
+    #[arg(long)]
+    pub seconds: Option<f32>,
+    /// Frame rate of every take (with --rig; default 30).
+    #[arg(long)]
+    pub fps: Option<f32>,
+    /// Seed of every random draw (default 1; without --rig, of the noise only).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// White tracking noise per coordinate, centimetres (default 0.008 with --rig, 0 without).
+    #[arg(long)]
+    pub noise: Option<f32>,
+    /// Worker threads (with --rig; default: one per core).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Print the takes, frames and bytes a --rig bake would write, and write nothing.
+    #[arg(long)]
+    pub dry_run: bool,
 }
 
 #[derive(Debug, Args)]

@@ -44,10 +44,15 @@
 //! sequences as float32 npy files (frames x vertices x 3 x 4 bytes, plus a 128-byte header
 //! each) total 8,858,016 bytes (8.9 MB).
 //!
+//! [`capture`] is the other generator: capture-like data at FaMoS scale (95 persons x 28
+//! expression types, tens of GB) from the ICT-FaceKit rig, streamed to disk
+//! (`facegen demo-data --rig`).
+//!
 //! Files: `det.rs` (the exact arithmetic), `head.rs` (the mesh and a person's neutral shape),
 //! `channels.rs` (the expression channels), `performances.rs` (persons, smile types, weights
 //! and head pose over time); this file bakes them into a [`Dataset`].
 
+pub mod capture;
 mod channels;
 mod det;
 mod head;

@@ -167,12 +167,13 @@ pub(crate) const PERSONS: [PersonSpec; 3] = [
     },
 ];
 
-/// Envelope: 0 at `tau = 0` and `tau = 1`, rises over `[lag, lag + onset]`, holds for `apex`,
-/// falls to the end; `ease` shapes the rise (and its inverse the fall).
-pub(crate) fn envelope(tau: f64, lag: f64, onset: f64, apex: f64, ease: f64) -> f64 {
+/// Envelope: 0 at `tau = 0`, rises over `[lag, lag + onset]`, holds for `apex`, falls to
+/// `residual` at `tau = 1` (exactly 0 when `residual` is 0); `ease` shapes the rise (and its
+/// inverse the fall).
+pub(crate) fn envelope(tau: f64, lag: f64, onset: f64, apex: f64, ease: f64, residual: f64) -> f64 {
     let t2 = (lag + onset + apex).min(0.95);
     let rise = det::pow(smoothstep(lag, lag + onset, tau), ease);
-    let fall = det::pow(smoothstep(1.0, t2, tau), 1.0 / ease);
+    let fall = residual + (1.0 - residual) * det::pow(smoothstep(1.0, t2, tau), 1.0 / ease);
     rise.min(fall)
 }
 
@@ -185,7 +186,8 @@ pub(crate) fn weights(person: &PersonSpec, expression: &ExpressionSpec, tau: f64
         let lag = if channel.is_mouth() { 0.0 } else { person.lag };
         let side = 1.0 + person.asymmetry * channel.side();
         let i = CHANNELS.iter().position(|&c| c == channel).unwrap_or(0);
-        w[i] += amount * person.amplitude * side * envelope(tau, lag, onset, apex, person.ease);
+        w[i] +=
+            amount * person.amplitude * side * envelope(tau, lag, onset, apex, person.ease, 0.0);
     }
     if let Some(at) = person.blink_at {
         w[CHANNELS.len() - 1] += bump(tau - at, 0.07);
@@ -201,7 +203,7 @@ pub(crate) fn head_pose(
 ) -> ([f64; 4], [f64; 3]) {
     let onset = expression.onset * person.onset_scale * 1.2;
     let apex = expression.apex * person.apex_scale;
-    let env = envelope(tau, 0.05, onset, apex, 1.0);
+    let env = envelope(tau, 0.05, onset, apex, 1.0, 0.0);
     let sway = det::sin_cos_turns(tau).0;
     let angle =
         |k: usize| expression.head_deg[k] * person.head_scale * env + person.sway_deg[k] * sway;

@@ -2,11 +2,14 @@
 //! (the generator is the `facegen-demo` crate).
 
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use facegen_core::export::{ExportOptions, Format};
 use facegen_core::{Mix, Model, Synthesis, TrainConfig};
+use facegen_demo::capture::{Capture, CaptureConfig, CaptureRig, Take};
 use facegen_demo::{DemoConfig, demo_dataset};
+use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::cli::{DemoArgs, DemoDataArgs};
 
@@ -202,7 +205,29 @@ fn shell_word(path: &Path) -> String {
 }
 
 pub fn write_data(args: &DemoDataArgs) -> Result<()> {
-    let dataset = demo_dataset(&DemoConfig::default());
+    if let Some(rig) = &args.rig {
+        return write_capture(rig, args);
+    }
+    let rig_only = [
+        ("--persons", args.persons.is_some()),
+        ("--expressions", args.expressions.is_some()),
+        ("--seconds", args.seconds.is_some()),
+        ("--fps", args.fps.is_some()),
+        ("--threads", args.threads.is_some()),
+        ("--dry-run", args.dry_run),
+    ];
+    if let Some((flag, _)) = rig_only.iter().find(|(_, given)| *given) {
+        bail!(
+            "{flag} needs --rig (an ICT-FaceKit folder to bake capture-like data from); the \
+             built-in demo data is fixed at 3 persons x 3 smile types, 30 fps"
+        );
+    }
+    let defaults = DemoConfig::default();
+    let config = DemoConfig {
+        noise_cm: args.noise.unwrap_or(defaults.noise_cm),
+        seed: args.seed.unwrap_or(defaults.seed),
+    };
+    let dataset = demo_dataset(&config);
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let first = &dataset.sequences[0].frames;
@@ -219,4 +244,65 @@ pub fn write_data(args: &DemoDataArgs) -> Result<()> {
     }
     println!("wrote {} ({})", args.out.display(), dataset.summary());
     Ok(())
+}
+
+/// `demo-data --rig`: capture-like data from the ICT-FaceKit rig (`facegen_demo::capture`).
+fn write_capture(rig: &Path, args: &DemoDataArgs) -> Result<()> {
+    let defaults = CaptureConfig::default();
+    let config = CaptureConfig {
+        persons: args.persons.unwrap_or(defaults.persons),
+        expressions: args.expressions.unwrap_or(defaults.expressions),
+        seconds: args.seconds.unwrap_or(defaults.seconds),
+        fps: args.fps.unwrap_or(defaults.fps),
+        seed: args.seed.unwrap_or(defaults.seed),
+        noise_cm: args.noise.unwrap_or(defaults.noise_cm),
+        threads: args.threads.unwrap_or(defaults.threads),
+    };
+    let rig =
+        CaptureRig::read(rig).with_context(|| format!("cannot read the rig {}", rig.display()))?;
+    let capture = Capture::new(rig, config)?;
+    let takes = capture.takes().len();
+    let frames = capture.total_frames();
+    let payload = capture.payload_bytes();
+    println!(
+        "{} persons x {} types: {takes} takes, {frames} frames, {} of float32 positions ({payload} bytes)",
+        capture.config().persons,
+        capture.config().expressions,
+        gigabytes(payload),
+    );
+    if args.dry_run {
+        return Ok(());
+    }
+    let bar = ProgressBar::new(takes as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} {msg:<28} [{bar:30}] {pos}/{len} {elapsed} (eta {eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    let progress = |take: &Take| {
+        bar.set_message(take.path.display().to_string());
+        bar.inc(1);
+    };
+    let started = Instant::now();
+    let written = capture.write(&args.out, &progress);
+    bar.finish_and_clear();
+    let summary = written.with_context(|| format!("cannot write {}", args.out.display()))?;
+    let secs = started.elapsed().as_secs_f64();
+    println!(
+        "wrote {}: {} takes, {} frames, {} bytes ({}) in {secs:.1} s: {:.3} GB/s",
+        args.out.display(),
+        summary.takes,
+        summary.frames,
+        summary.bytes,
+        gigabytes(summary.bytes),
+        summary.bytes as f64 / 1e9 / secs.max(1e-9),
+    );
+    Ok(())
+}
+
+/// Bytes as decimal gigabytes, `24.31 GB`.
+fn gigabytes(bytes: u64) -> String {
+    format!("{:.2} GB", bytes as f64 / 1e9)
 }

@@ -4,6 +4,7 @@
 mod common;
 
 mod analysis;
+mod capture;
 mod cells;
 mod cli;
 mod export_gltf;

@@ -28,8 +28,9 @@ pub(super) fn open(path: &Path, _open: &Open) -> Result<Box<dyn SequenceFile>> {
 }
 
 /// Reads a whole npy array of shape `(n, vertices, 3)` or `(n, 3 x vertices)` as `n` meshes
-/// with the checks a sequence gets (a rig's shape deltas, `expressions.npy`).
-pub(crate) fn read_meshes(path: &Path) -> Result<Frames> {
+/// with the checks a sequence gets (a rig's shape deltas, `expressions.npy`; ICT-FaceKit's
+/// identity modes, `identities.npy`, which the `facegen-demo` capture generator reads).
+pub fn read_meshes(path: &Path) -> Result<Frames> {
     let header = NpyHeader::read(path)?;
     let mut positions = vec![0.0_f32; header.frames * header.vertices * 3];
     header.read_into(&mut positions, &mut Vec::new())?;
