@@ -75,8 +75,10 @@ count and rate. Positions are in the training data's units unless --units conver
     #[command(
         name = "demo-data",
         after_help = "Examples:\n  facegen demo-data assets/demo\n  \
-facegen demo-data --rig ../shared/data/ict-face --persons 95 --expressions 28 --seconds 2.4 --fps 30 --seed 1 famos/\n  \
-facegen demo-data --rig ../shared/data/ict-face --persons 95 --expressions 28 --seconds 2.4 --dry-run famos/\n\n\
+facegen demo-data --rig ../shared/data/ict-face --persons 95 --expressions 28 --seconds 2.2 --fps 30 --seed 1 famos/\n  \
+facegen demo-data --rig ../shared/data/ict-face --persons 12 --seconds 2.4 --dry-run small/\n\n\
+The first writes FaMoS's size: 2660 takes, 24.43 GB of float32 positions; --dry-run prints what a bake \
+would write (takes, frames, bytes) and writes nothing. \
 Without --rig this writes the built-in data (3 persons x 3 smile types, 8.9 MB). With --rig (an ICT-FaceKit \
 folder: neutral.obj, expressions.npy, expressions.txt, identities.npy) each person gets their own neutral face \
 (identity modes), pace (0.8-1.25x --seconds), per-shape gains, asymmetry and timing; each expression type is \

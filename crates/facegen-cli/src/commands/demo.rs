@@ -281,11 +281,21 @@ fn write_capture(rig: &Path, args: &DemoDataArgs) -> Result<()> {
         .unwrap_or_else(|_| ProgressStyle::default_bar())
         .progress_chars("=> "),
     );
+    // Where the bar is hidden (stderr is no terminal: a log), a line every 5% instead.
+    let step = (takes / 20).max(1) as u64;
+    let started = Instant::now();
     let progress = |take: &Take| {
         bar.set_message(take.path.display().to_string());
         bar.inc(1);
+        let done = bar.position();
+        if bar.is_hidden() && (done.is_multiple_of(step) || done == takes as u64) {
+            eprintln!(
+                "  {done}/{takes} takes ({}) after {:.1} s",
+                take.path.display(),
+                started.elapsed().as_secs_f64()
+            );
+        }
     };
-    let started = Instant::now();
     let written = capture.write(&args.out, &progress);
     bar.finish_and_clear();
     let summary = written.with_context(|| format!("cannot write {}", args.out.display()))?;
