@@ -192,15 +192,24 @@ pub struct TrainOptions {
     /// Ridge smoothing of the kernel coefficients (relative).
     #[arg(long)]
     pub smoothing: Option<f64>,
-    /// Keep only this many style modes (default: all).
+    /// Keep only this many style modes (default: chosen by --energy).
     #[arg(long)]
     pub style_rank: Option<usize>,
-    /// Keep only this many expression modes (default: all).
+    /// Keep only this many expression modes (default: chosen by --energy).
     #[arg(long)]
     pub expression_rank: Option<usize>,
-    /// Keep only this many coefficient modes (default: all).
+    /// Keep only this many coefficient modes (default: chosen by --energy).
     #[arg(long)]
     pub coefficient_rank: Option<usize>,
+    /// Where no rank is given, each mode of the motion and head-motion decompositions keeps the
+    /// fewest components that hold at least this fraction of its energy (the squared norm of
+    /// the GRBF coefficients; in (0, 1], default 0.999); 1 is full rank.
+    #[arg(long, value_name = "FRACTION")]
+    pub energy: Option<f64>,
+    /// Keep every mode at its full numerical rank (the same as --energy 1): the model
+    /// reproduces each training cell, and its file is as large as the coefficient tensor.
+    #[arg(long, conflicts_with = "energy")]
+    pub full_rank: bool,
     /// The paper's strictly periodic mapping: no drift terms, so every take is modelled as
     /// ending where it began (head pose and face).
     #[arg(long)]

@@ -18,7 +18,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use facegen_core::decompose::hosvd;
+use facegen_core::decompose::{Rank, hosvd};
 use facegen_core::read::read_dataset;
 use facegen_core::{Dataset, Mix, TrainConfig, train_with};
 
@@ -70,7 +70,7 @@ fn main() {
     let cells: Vec<Vec<f32>> = (0..p * x).map(|c| tucker.cell(c / x, c % x)).collect();
     let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
     let hosvd_secs = best_of(5, || {
-        hosvd(&refs, p, x, [None; 3]).expect("hosvd");
+        hosvd(&refs, p, x, [Rank::Full; 3]).expect("hosvd");
     });
 
     // One frame of synthesis for the full mesh: the product with the neutral face added (what

@@ -19,6 +19,7 @@ use crate::{Error, Result};
 ///     .with_fill(Fill::Additive, None);
 /// config.validate()?;
 /// assert!(TrainConfig::default().with_centers(2).validate().is_err()); // at least 3 centres
+/// assert!(TrainConfig::default().with_energy(1.5).validate().is_err()); // a fraction
 /// # Ok::<(), facegen_core::Error>(())
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -38,13 +39,25 @@ pub struct TrainConfig {
     #[serde(default = "default_head_smoothing")]
     pub head_smoothing: f64,
     /// Rank kept of the style mode of the HOSVD (Eq. 7): the length of a style vector
-    /// (`None`: full rank, one per person).
+    /// (`None`: chosen by [`TrainConfig::energy`], at most one per person).
     pub style_rank: Option<usize>,
-    /// Rank kept of the expression mode (`None`: full rank, one per expression type).
+    /// Rank kept of the expression mode (`None`: chosen by [`TrainConfig::energy`], at most
+    /// one per expression type).
     pub expression_rank: Option<usize>,
-    /// Rank kept of the coefficient mode: the columns of the basis `F` (`None`: full rank, at
-    /// most persons x expressions).
+    /// Rank kept of the coefficient mode: the columns of the basis `F` (`None`: chosen by
+    /// [`TrainConfig::energy`], at most persons x expressions).
     pub coefficient_rank: Option<usize>,
+    /// Fraction of each mode's energy the motion and head-motion decompositions keep where
+    /// no rank is given (the three ranks above; [`Rank::Energy`]): each mode keeps the fewest
+    /// leading components whose squared singular values sum to at least this fraction of the
+    /// mode's total. The energy is the coefficient tensor's Euclidean one (the squared norm of
+    /// the GRBF coefficients), not the motion they make. `1` keeps the full numerical rank, so
+    /// that the model reproduces every training cell; the default 0.999 keeps the model file
+    /// well below the coefficient tensor's size once cells run into the hundreds. The
+    /// neutral-geometry decomposition is always exact. Model files written before this
+    /// setting read as `1` (they were trained at full rank).
+    #[serde(default = "full_energy")]
+    pub energy: f64,
     /// Leading principal components of a sequence's motion used to measure its frame-to-frame
     /// displacement for the embedding (Eq. 3); tracking noise lives in the rest.
     pub phase_components: usize,
@@ -64,6 +77,61 @@ pub struct TrainConfig {
     /// ranks give the additive fill).
     #[serde(default)]
     pub fill_ranks: Option<[usize; 2]>,
+}
+
+/// How many components one mode of the HOSVD keeps.
+///
+/// Energies are the coefficient tensor's own (Euclidean) ones: mode m's squared singular values
+/// `σ²` sum to the tensor's squared norm `‖ℬ‖²`, whatever the mode, and keeping the leading `r`
+/// of them keeps `Σ_{k<r} σ_k² / Σ_k σ_k²` of it ([`crate::decompose::Tucker::retained_energy`]). No rank is ever
+/// above the mode's numerical rank (singular values above `1e-6` of the largest).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Rank {
+    /// The full numerical rank: the decomposition reproduces its tensor.
+    Full,
+    /// At most this many components (an error where the mode is smaller).
+    Fixed(usize),
+    /// The fewest leading components whose squared singular values sum to at least this
+    /// fraction (in `(0, 1]`) of the mode's total; `1` is [`Rank::Full`].
+    Energy(f64),
+}
+
+impl Rank {
+    /// `Some(r)`: [`Rank::Fixed`]; `None`: [`Rank::Energy`] at `energy` (the rule of
+    /// [`crate::TrainConfig::energy`]: an explicit rank wins).
+    #[must_use]
+    pub fn or_energy(rank: Option<usize>, energy: f64) -> Self {
+        rank.map_or(Self::Energy(energy), Self::Fixed)
+    }
+
+    /// The number of components kept of a mode whose singular values (all of them, descending)
+    /// are `values` and whose numerical rank is `numerical`.
+    pub(crate) fn kept(self, values: &[f64], numerical: usize, mode: &str) -> Result<usize> {
+        match self {
+            Self::Full => Ok(numerical),
+            Self::Fixed(r) if r > values.len() => Err(Error::Config(format!(
+                "{mode} rank {r} is larger than the mode's size {}",
+                values.len()
+            ))),
+            Self::Fixed(r) => Ok(r.min(numerical)),
+            Self::Energy(e) if !(e > 0.0 && e <= 1.0) => Err(Error::Config(format!(
+                "retained energy must be in (0, 1], got {e}"
+            ))),
+            Self::Energy(e) if e >= 1.0 => Ok(numerical),
+            Self::Energy(e) => {
+                let target = e * values.iter().map(|v| v * v).sum::<f64>();
+                let (mut sum, mut r) = (0.0, 0);
+                for v in values {
+                    if sum >= target {
+                        break;
+                    }
+                    sum += v * v;
+                    r += 1;
+                }
+                Ok(r.clamp(1, numerical))
+            }
+        }
+    }
 }
 
 /// How missing cells of the persons x expressions grid are filled (`docs/missing-cells.md`
@@ -102,6 +170,7 @@ impl Default for TrainConfig {
             style_rank: None,
             expression_rank: None,
             coefficient_rank: None,
+            energy: DEFAULT_ENERGY,
             phase_components: 6,
             align_iterations: 6,
             drift: true,
@@ -109,6 +178,13 @@ impl Default for TrainConfig {
             fill_ranks: None,
         }
     }
+}
+
+/// [`TrainConfig::energy`]'s default: 99.9 % of each mode's energy.
+pub const DEFAULT_ENERGY: f64 = 0.999;
+
+fn full_energy() -> f64 {
+    1.0
 }
 
 fn default_head_smoothing() -> f64 {
@@ -146,8 +222,8 @@ impl TrainConfig {
         self
     }
 
-    /// The HOSVD's ranks of the style, expression and coefficient modes (`None`: full rank;
-    /// [`TrainConfig::style_rank`] and the two after it).
+    /// The HOSVD's ranks of the style, expression and coefficient modes (`None`: chosen by
+    /// [`TrainConfig::energy`]; [`TrainConfig::style_rank`] and the two after it).
     #[must_use]
     pub fn with_ranks(
         mut self,
@@ -159,6 +235,22 @@ impl TrainConfig {
         self.expression_rank = expression;
         self.coefficient_rank = coefficients;
         self
+    }
+
+    /// [`TrainConfig::energy`]: the fraction of each mode's energy kept where no rank is
+    /// given, in `(0, 1]`; `1` is full rank.
+    #[must_use]
+    pub fn with_energy(mut self, energy: f64) -> Self {
+        self.energy = energy;
+        self
+    }
+
+    /// How the motion and head-motion decompositions truncate each mode: the given rank, else
+    /// [`TrainConfig::energy`].
+    #[must_use]
+    pub fn ranks(&self) -> [Rank; 3] {
+        [self.style_rank, self.expression_rank, self.coefficient_rank]
+            .map(|r| Rank::or_energy(r, self.energy))
     }
 
     /// [`TrainConfig::phase_components`]: principal components the embedding measures motion
@@ -216,6 +308,12 @@ impl TrainConfig {
             if rank == Some(0) {
                 return Err(Error::Config(format!("{name} must be at least 1")));
             }
+        }
+        if !(self.energy > 0.0 && self.energy <= 1.0) {
+            return Err(Error::Config(format!(
+                "energy (the fraction of each mode's energy kept) must be in (0, 1], got {}",
+                self.energy
+            )));
         }
         if self.phase_components == 0 {
             return Err(Error::Config("phase components must be at least 1".into()));

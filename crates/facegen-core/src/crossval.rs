@@ -29,7 +29,7 @@ mod cells;
 mod curve;
 mod shape;
 
-use crate::decompose::{Tucker, hosvd};
+use crate::decompose::{Rank, Tucker, hosvd};
 use crate::estimate::{
     CellSpace, Estimator, Metric, Observation, PersonObservation, Projection, StyleEstimate, dot,
     error_at_phases, mean_neutral, observe,
@@ -543,7 +543,12 @@ impl LinearModel {
             .flat_map(|r| r.sequences.iter().map(|o| resample(o, samples)))
             .collect();
         let refs: Vec<&[f32]> = frames.iter().map(Vec::as_slice).collect();
-        let tucker = hosvd(&refs, model.persons().len(), expressions.len(), [None; 3])?;
+        let tucker = hosvd(
+            &refs,
+            model.persons().len(),
+            expressions.len(),
+            [Rank::Full; 3],
+        )?;
         drop(frames);
         let x = expressions.len();
         let cells: Vec<Vec<f32>> = (0..model.persons().len() * x)

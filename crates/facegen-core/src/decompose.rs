@@ -24,6 +24,7 @@
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
+pub use crate::config::Rank;
 use crate::par::prelude::*;
 use crate::{Error, Result};
 
@@ -58,13 +59,13 @@ pub struct Tucker {
     pub singular_values: [Vec<f64>; 3],
 }
 
-/// HOSVD of the tensor whose cell `(p, e)` is `cells[p * expressions + e]` (each of length D).
-/// `ranks[m] = None` keeps the full numerical rank of mode m.
+/// HOSVD of the tensor whose cell `(p, e)` is `cells[p * expressions + e]` (each of length D),
+/// each mode `m` truncated as `ranks[m]` says.
 pub fn hosvd(
     cells: &[&[f32]],
     persons: usize,
     expressions: usize,
-    ranks: [Option<usize>; 3],
+    ranks: [Rank; 3],
 ) -> Result<Tucker> {
     let n = persons * expressions;
     if n == 0 || cells.len() != n {
@@ -87,7 +88,7 @@ fn hosvd_with_gram(
     gram: &DMatrix<f64>,
     persons: usize,
     expressions: usize,
-    ranks: [Option<usize>; 3],
+    ranks: [Rank; 3],
 ) -> Result<Tucker> {
     let n = persons * expressions;
     let dim = cells[0].len();
@@ -252,6 +253,18 @@ impl Tucker {
             })
     }
 
+    /// Per mode, the fraction of the tensor's squared norm the kept components hold:
+    /// `Σ_{k<r} σ_k² / Σ_k σ_k²` (1 at full rank; [`Rank::Energy`]).
+    #[must_use]
+    pub fn retained_energy(&self) -> [f64; 3] {
+        std::array::from_fn(|m| {
+            let values = &self.singular_values[m];
+            let total: f64 = values.iter().map(|v| v * v).sum();
+            let kept: f64 = values.iter().take(self.ranks[m]).map(|v| v * v).sum();
+            if total > 0.0 { kept / total } else { 1.0 }
+        })
+    }
+
     /// The reconstructed training cells `cells[i] = (p, e)` together (`A x1 s_p x2 e_e x3 F`
     /// each): F is read once for all of them, chunk by chunk of D, instead of once per cell.
     #[must_use]
@@ -321,7 +334,7 @@ pub(crate) fn dot(x: &[f32], y: &[f32]) -> f64 {
 /// signs fixed; returns them with the singular values `sqrt(lambda)` of every eigenvalue.
 fn leading_eigenvectors(
     g: &DMatrix<f64>,
-    rank: Option<usize>,
+    rank: Rank,
     mode: &str,
 ) -> Result<(DMatrix<f64>, Vec<f64>)> {
     let n = g.nrows();
@@ -342,15 +355,7 @@ fn leading_eigenvectors(
             "the {mode} mode is all zeros (no motion in the data?)"
         )));
     }
-    let r = match rank {
-        None => numerical,
-        Some(r) if r > n => {
-            return Err(Error::Config(format!(
-                "{mode} rank {r} is larger than the mode's size {n}"
-            )));
-        }
-        Some(r) => r.min(numerical),
-    };
+    let r = rank.kept(&values, numerical, mode)?;
     let mut out = DMatrix::<f64>::zeros(n, r);
     for (k, &i) in order.iter().take(r).enumerate() {
         let col = eig.eigenvectors.column(i);
@@ -398,7 +403,7 @@ mod tests {
         let (p, x, d) = (4, 3, 5000);
         let cells = tensor(p, x, d, 1);
         let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
-        let t = hosvd(&refs, p, x, [None; 3]).unwrap();
+        let t = hosvd(&refs, p, x, [Rank::Full; 3]).unwrap();
         assert_eq!(t.ranks, [4, 3, 12]);
         let n = (p * x * d) as f64;
         let tol = f64::from(f32::EPSILON) * n.sqrt();
@@ -424,7 +429,7 @@ mod tests {
         let (p, x, d) = (3, 4, 3000);
         let cells = tensor(p, x, d, 2);
         let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
-        let t = hosvd(&refs, p, x, [None; 3]).unwrap();
+        let t = hosvd(&refs, p, x, [Rank::Full; 3]).unwrap();
         let check = |f: &[f64], rows: usize, r: usize, name: &str| {
             for a in 0..r {
                 for b in 0..r {
@@ -452,8 +457,8 @@ mod tests {
     fn signs_are_deterministic_under_cell_order_noise() {
         let cells = tensor(2, 2, 1000, 3);
         let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
-        let a = hosvd(&refs, 2, 2, [None; 3]).unwrap();
-        let b = hosvd(&refs, 2, 2, [None; 3]).unwrap();
+        let a = hosvd(&refs, 2, 2, [Rank::Full; 3]).unwrap();
+        let b = hosvd(&refs, 2, 2, [Rank::Full; 3]).unwrap();
         assert_eq!(a, b);
         for k in 0..a.ranks[0] {
             let col: Vec<f64> = (0..2).map(|p| a.style[p * a.ranks[0] + k]).collect();
@@ -471,7 +476,7 @@ mod tests {
         let (p, x, d) = (3, 4, 1000);
         let cells = tensor(p, x, d, 7);
         let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
-        let a = hosvd(&refs, p, x, [None; 3]).unwrap();
+        let a = hosvd(&refs, p, x, [Rank::Full; 3]).unwrap();
         for (persons, types) in [
             ([2, 0, 1], [0, 1, 2, 3]),
             ([0, 1, 2], [3, 1, 0, 2]),
@@ -481,7 +486,7 @@ mod tests {
             let permuted: Vec<&[f32]> = (0..p * x)
                 .map(|c| refs[persons[c / x] * x + types[c % x]])
                 .collect();
-            let b = hosvd(&permuted, p, x, [None; 3]).unwrap();
+            let b = hosvd(&permuted, p, x, [Rank::Full; 3]).unwrap();
             assert_eq!(b.ranks, a.ranks);
             let close = |u: f64, v: f64, what: &str| {
                 assert!(
@@ -537,7 +542,7 @@ mod tests {
             })
             .collect();
         let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
-        let t = hosvd(&refs, p, x, [Some(1), None, None]).unwrap();
+        let t = hosvd(&refs, p, x, [Rank::Fixed(1), Rank::Full, Rank::Full]).unwrap();
         assert_eq!(t.ranks[0], 1);
         let r = t.cell(2, 1);
         let err: f32 = r
@@ -546,6 +551,45 @@ mod tests {
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f32::max);
         assert!(err < 1e-2, "rank-1 truncation error {err}");
-        assert!(hosvd(&refs, p, x, [Some(4), None, None]).is_err());
+        assert!(hosvd(&refs, p, x, [Rank::Fixed(4), Rank::Full, Rank::Full]).is_err());
+    }
+
+    #[test]
+    fn energy_keeps_the_fewest_components_that_reach_it() {
+        // Style mode of the tensor above: one dominant person direction, noise in the rest.
+        let (p, x, d) = (3, 2, 2000);
+        let base = tensor(1, x, d, 4);
+        let noise = tensor(p, x, d, 5);
+        let cells: Vec<Vec<f32>> = (0..p * x)
+            .map(|c| {
+                base[c % x]
+                    .iter()
+                    .zip(&noise[c])
+                    .map(|(b, n)| (1.0 + (c / x) as f32) * b + 1e-2 * n)
+                    .collect()
+            })
+            .collect();
+        let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
+        let full = hosvd(&refs, p, x, [Rank::Full; 3]).unwrap();
+        assert!(
+            full.retained_energy()
+                .iter()
+                .all(|&e| (e - 1.0).abs() < 1e-15)
+        );
+        let sv = &full.singular_values[0];
+        let total: f64 = sv.iter().map(|v| v * v).sum();
+        let first = sv[0] * sv[0] / total;
+        assert!(first > 0.99 && first < 1.0, "leading style energy {first}");
+        for (energy, want) in [(first - 1e-9, 1), (0.5 * (first + 1.0), 2), (1.0, 3)] {
+            let t = hosvd(&refs, p, x, [Rank::Energy(energy), Rank::Full, Rank::Full]).unwrap();
+            assert_eq!(t.ranks[0], want, "energy {energy}");
+            let kept = t.retained_energy()[0];
+            assert!(kept >= energy - 1e-12, "kept {kept} below {energy}");
+            assert_eq!(t.is_exact(), want == 3);
+        }
+        for bad in [0.0, -0.1, 1.5, f64::NAN] {
+            let e = hosvd(&refs, p, x, [Rank::Energy(bad), Rank::Full, Rank::Full]).unwrap_err();
+            assert!(e.to_string().contains("(0, 1]"), "{e}");
+        }
     }
 }

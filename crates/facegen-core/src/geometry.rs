@@ -8,12 +8,16 @@
 //! `n(g) = Σ_p α_p n_p` at full rank.
 
 use crate::Result;
-use crate::decompose::{Tucker, hosvd};
+use crate::decompose::{Rank, Tucker, hosvd};
 
-/// Decomposes the persons' neutral geometries (each `3 x vertices`).
+/// Decomposes the persons' neutral geometries (each `3 x vertices`), at full rank unless
+/// `rank` (the style rank) says otherwise: one neutral face per person is a small basis (95
+/// persons of 11,248 vertices: 13 MB), and at full rank a convex mix is exactly the mix of
+/// the persons' neutral faces.
 pub fn geometry_model(neutrals: &[Vec<f32>], rank: Option<usize>) -> Result<Tucker> {
     let cells: Vec<&[f32]> = neutrals.iter().map(Vec::as_slice).collect();
-    hosvd(&cells, neutrals.len(), 1, [rank, None, None])
+    let style = rank.map_or(Rank::Full, Rank::Fixed);
+    hosvd(&cells, neutrals.len(), 1, [style, Rank::Full, Rank::Full])
 }
 
 /// The neutral face for geometry style vector `g`.

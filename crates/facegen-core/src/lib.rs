@@ -112,7 +112,7 @@ mod par;
 mod synthesize;
 mod train;
 
-pub use config::{Fill, TrainConfig};
+pub use config::{Fill, Rank, TrainConfig};
 pub use dataset::{Dataset, Frames, Sequence, Units, format_length};
 pub use embed::TimingCurve;
 pub use error::{Error, Result};

@@ -14,10 +14,11 @@
 //! | `timing.samples` / `timing.offsets` | F32 / U32 | | per-cell timing curves, concatenated |
 //! | `topology.indices` / `topology.sizes` | U32 | | polygon vertex indices and polygon sizes |
 
+use std::borrow::Cow;
 use std::collections::HashMap;
+use std::io::{Read, Seek};
 use std::path::Path;
 
-use safetensors::{Dtype, SafeTensors, tensor::TensorView};
 use serde::{Deserialize, Serialize};
 
 use crate::config::TrainConfig;
@@ -28,7 +29,10 @@ use crate::kernel::KernelSpace;
 use crate::mesh::Topology;
 use crate::{Error, Result};
 
+mod file;
 mod header;
+
+use file::{Data, Reader, Writer};
 
 /// The newest model file version this build reads and the one it writes.
 pub const FORMAT_VERSION: u32 = 1;
@@ -114,6 +118,17 @@ pub struct ModelInfo {
     pub head_ranks: [usize; 3],
     /// Ranks `[style, 1, coefficients]` of the neutral-geometry decomposition.
     pub geometry_ranks: [usize; 3],
+    /// Per mode `[style, expression, coefficients]`, the fraction of the motion coefficient
+    /// tensor's energy the kept components hold ([`Tucker::retained_energy`]; 1 at full rank).
+    /// Derived from the stored singular values: a file's value is not read back.
+    #[serde(default)]
+    pub motion_energy: [f64; 3],
+    /// The same for the head-motion decomposition.
+    #[serde(default)]
+    pub head_energy: [f64; 3],
+    /// The same for the neutral-geometry decomposition.
+    #[serde(default)]
+    pub geometry_energy: [f64; 3],
     /// Head rotation centre, canonical frame, data units.
     pub pivot: [f64; 3],
     /// The first stated frame rate of the training sequences (30 when none said): the rate of
@@ -289,6 +304,9 @@ impl Model {
             motion_ranks: self.motion.ranks,
             head_ranks: self.head.ranks,
             geometry_ranks: self.geometry.ranks,
+            motion_energy: self.motion.retained_energy(),
+            head_energy: self.head.retained_energy(),
+            geometry_energy: self.geometry.retained_energy(),
             pivot: self.pivot,
             fps: self.fps,
             frame_counts: self.frame_counts.clone(),
@@ -299,31 +317,39 @@ impl Model {
         }
     }
 
-    /// Writes the model (temporary file + rename: never half-written).
+    /// Writes the model (temporary file + rename: never half-written), tensor by tensor: no
+    /// second copy of the model is made in memory.
     pub fn save(&self, path: &Path) -> Result<()> {
-        let bytes = self.to_bytes()?;
-        crate::fs::write_atomically(path, |w| w.write_all(&bytes))
+        let writer = self.writer()?;
+        crate::fs::write_atomically(path, |w| writer.write(w))
     }
 
-    /// Reads a model file; a damaged file or one of a newer version is a clear error
+    /// Reads a model file tensor by tensor (the memory of one model, not of the file and the
+    /// model); a damaged file or one of a newer version is a clear error
     /// ([`Error::Format`], [`Error::ModelVersion`], both naming the file).
     pub fn load(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        Self::from_bytes(&bytes).map_err(|e| match e {
-            Error::Format { message, .. } => Error::format(path, message),
-            Error::ModelVersion {
-                found, supported, ..
-            } => Error::ModelVersion {
-                path: path.into(),
-                found,
-                supported,
-            },
-            other => other,
-        })
+        let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+        Self::read_from(&mut std::io::BufReader::new(file), path)
     }
 
     /// The model file's bytes (what [`Model::save`] writes).
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        let writer = self.writer()?;
+        let mut bytes = Vec::with_capacity(writer.len());
+        writer
+            .write(&mut bytes)
+            .map_err(|e| Error::Numeric(format!("serializing the model: {e}")))?;
+        Ok(bytes)
+    }
+
+    /// Parses a model file's bytes (errors carry an empty path; [`Model::load`] names the file).
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
+        Self::read_from(&mut std::io::Cursor::new(bytes), Path::new(""))
+    }
+
+    /// The file laid out: its header, and its tensors borrowed from the model where it holds
+    /// them as stored.
+    fn writer(&self) -> Result<Writer<'_>> {
         let info =
             serde_json::to_string(&self.info()).map_err(|e| Error::Numeric(e.to_string()))?;
         let metadata = HashMap::from([
@@ -331,7 +357,7 @@ impl Model {
             ("version".to_owned(), FORMAT_VERSION.to_string()),
             ("model".to_owned(), info),
         ]);
-        let mut tensors: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = Vec::new();
+        let mut tensors: Vec<(String, Vec<usize>, Data<'_>)> = Vec::new();
         for (name, t) in [
             ("motion", &self.motion),
             ("head", &self.head),
@@ -340,41 +366,35 @@ impl Model {
             let [r1, r2, r3] = t.ranks;
             tensors.push((
                 format!("{name}.style"),
-                Dtype::F64,
                 vec![t.persons(), r1],
-                le_f64(&t.style),
+                Data::F64(Cow::Borrowed(&t.style)),
             ));
             tensors.push((
                 format!("{name}.expression"),
-                Dtype::F64,
                 vec![t.expressions(), r2],
-                le_f64(&t.expression),
+                Data::F64(Cow::Borrowed(&t.expression)),
             ));
             tensors.push((
                 format!("{name}.core"),
-                Dtype::F64,
                 vec![r1, r2, r3],
-                le_f64(&t.core),
+                Data::F64(Cow::Borrowed(&t.core)),
             ));
             tensors.push((
                 format!("{name}.basis"),
-                Dtype::F32,
                 vec![r3, t.dim],
-                le_f32(&t.basis),
+                Data::F32(Cow::Borrowed(&t.basis)),
             ));
             let sv: Vec<f64> = t.singular_values.iter().flatten().copied().collect();
             let sizes: Vec<u32> = t.singular_values.iter().map(|v| v.len() as u32).collect();
             tensors.push((
                 format!("{name}.singular_values"),
-                Dtype::F64,
                 vec![sv.len()],
-                le_f64(&sv),
+                Data::F64(Cow::Owned(sv)),
             ));
             tensors.push((
                 format!("{name}.singular_value_counts"),
-                Dtype::U32,
                 vec![3],
-                le_u32(&sizes),
+                Data::U32(sizes),
             ));
         }
         let samples: Vec<f32> = self
@@ -388,55 +408,33 @@ impl Model {
         }
         tensors.push((
             "timing.samples".into(),
-            Dtype::F32,
             vec![samples.len()],
-            le_f32(&samples),
+            Data::F32(Cow::Owned(samples)),
         ));
         tensors.push((
             "timing.offsets".into(),
-            Dtype::U32,
             vec![offsets.len()],
-            le_u32(&offsets),
+            Data::U32(offsets),
         ));
         let indices: Vec<u32> = self.topology.faces.iter().flatten().copied().collect();
         let sizes: Vec<u32> = self.topology.faces.iter().map(|f| f.len() as u32).collect();
         tensors.push((
             "topology.indices".into(),
-            Dtype::U32,
             vec![indices.len()],
-            le_u32(&indices),
+            Data::U32(indices),
         ));
-        tensors.push((
-            "topology.sizes".into(),
-            Dtype::U32,
-            vec![sizes.len()],
-            le_u32(&sizes),
-        ));
-
-        let views = tensors
-            .iter()
-            .map(|(name, dtype, shape, data)| {
-                TensorView::new(*dtype, shape.clone(), data)
-                    .map(|v| (name.clone(), v))
-                    .map_err(|e| Error::Numeric(format!("tensor {name}: {e}")))
-            })
-            .collect::<Result<Vec<_>>>()?;
-        safetensors::serialize(views, Some(metadata))
-            .map_err(|e| Error::Numeric(format!("serializing the model: {e}")))
+        tensors.push(("topology.sizes".into(), vec![sizes.len()], Data::U32(sizes)));
+        Writer::new(tensors, metadata)
     }
 
-    /// Parses a model file's bytes (errors carry an empty path; [`Model::load`] fills it in).
-    /// Every header field is checked first (the `model::header` checks), then every tensor's dtype and
-    /// exact shape against what the header implies.
+    /// Reads a model file from `reader`, tensor by tensor (`path` names it in errors).
+    /// Every header field is checked first (the `model::header` checks), then every tensor's
+    /// dtype and exact shape against what the header implies, before it is read.
     #[allow(clippy::too_many_lines)] // one linear walk over the file's tensors, checked as read
-    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
-        let bad = |m: String| Error::format("", m);
-        let (_, st_header) = SafeTensors::read_metadata(bytes).map_err(|e| {
-            bad(format!(
-                "not a facegen model file (safetensors header unreadable: {e})"
-            ))
-        })?;
-        let meta = st_header.metadata().clone().unwrap_or_default();
+    pub fn read_from<R: Read + Seek>(reader: &mut R, path: &Path) -> Result<Self> {
+        let bad = |m: String| Error::format(path, m);
+        let mut file = Reader::open(reader, path)?;
+        let meta = file.metadata();
         if meta.get("format").map(String::as_str) != Some(FORMAT_NAME) {
             return Err(bad(
                 "not a facegen model file (no 'format: facegen-model' in its header)".into(),
@@ -448,7 +446,7 @@ impl Model {
             .ok_or_else(|| bad("model file has no readable format version".into()))?;
         if version > FORMAT_VERSION {
             return Err(Error::ModelVersion {
-                path: "".into(),
+                path: path.into(),
                 found: version,
                 supported: FORMAT_VERSION,
             });
@@ -456,39 +454,10 @@ impl Model {
         let info: ModelInfo = serde_json::from_str(meta.get("model").map_or("", String::as_str))
             .map_err(|e| bad(format!("model description in the header is damaged: {e}")))?;
         let shapes = header::check(&info).map_err(bad)?;
-        let st = SafeTensors::deserialize(bytes)
-            .map_err(|e| bad(format!("tensor data damaged: {e}")))?;
-        let get = |name: &str, dtype: Dtype, shape: &[usize]| -> Result<TensorView<'_>> {
-            let t = st
-                .tensor(name)
-                .map_err(|_| bad(format!("tensor '{name}' is missing")))?;
-            if t.dtype() != dtype {
-                return Err(bad(format!(
-                    "tensor '{name}' has dtype {:?}, expected {dtype:?}",
-                    t.dtype()
-                )));
-            }
-            if t.shape() != shape {
-                return Err(bad(format!(
-                    "tensor '{name}': expected shape {shape:?} (from the header), found {:?}",
-                    t.shape()
-                )));
-            }
-            Ok(t)
-        };
-        let f64s = |name: &str, shape: &[usize]| {
-            get(name, Dtype::F64, shape).map(|t| from_le_f64(t.data()))
-        };
-        let f32s = |name: &str, shape: &[usize]| {
-            get(name, Dtype::F32, shape).map(|t| from_le_f32(t.data()))
-        };
-        let u32s = |name: &str, shape: &[usize]| {
-            get(name, Dtype::U32, shape).map(|t| from_le_u32(t.data()))
-        };
-        let tucker = |name: &str, shape: header::TuckerShape| -> Result<Tucker> {
-            let counts = u32s(&format!("{name}.singular_value_counts"), &[3])?;
+        let mut tucker = |name: &str, shape: header::TuckerShape| -> Result<Tucker> {
+            let counts: Vec<u32> = file.tensor(&format!("{name}.singular_value_counts"), &[3])?;
             let total = counts.iter().map(|&c| c as usize).sum::<usize>();
-            let sv = f64s(&format!("{name}.singular_values"), &[total])?;
+            let sv: Vec<f64> = file.tensor(&format!("{name}.singular_values"), &[total])?;
             let mut singular_values: [Vec<f64>; 3] = Default::default();
             let mut at = 0;
             for (m, &c) in counts.iter().enumerate() {
@@ -505,10 +474,10 @@ impl Model {
             Ok(Tucker {
                 ranks: shape.ranks,
                 dim: shape.dim,
-                style: f64s(&format!("{name}.style"), &shape.style())?,
-                expression: f64s(&format!("{name}.expression"), &shape.expression())?,
-                core: f64s(&format!("{name}.core"), &shape.core())?,
-                basis: f32s(&format!("{name}.basis"), &shape.basis())?,
+                style: file.tensor(&format!("{name}.style"), &shape.style())?,
+                expression: file.tensor(&format!("{name}.expression"), &shape.expression())?,
+                core: file.tensor(&format!("{name}.core"), &shape.core())?,
+                basis: file.tensor(&format!("{name}.basis"), &shape.basis())?,
                 singular_values,
             })
         };
@@ -517,9 +486,9 @@ impl Model {
         let geometry = tucker("geometry", shapes.geometry)?;
         let cells = shapes.cells;
 
-        let offsets = u32s("timing.offsets", &[cells + 1])?;
+        let offsets: Vec<u32> = file.tensor("timing.offsets", &[cells + 1])?;
         let total = offsets.last().copied().unwrap_or(0) as usize;
-        let samples = f32s("timing.samples", &[total])?;
+        let samples: Vec<f32> = file.tensor("timing.samples", &[total])?;
         if offsets[0] != 0 || offsets.windows(2).any(|w| w[1] < w[0]) {
             return Err(bad(
                 "tensor 'timing.offsets': expected offsets rising from 0, found others".into(),
@@ -538,14 +507,14 @@ impl Model {
                 samples: s.to_vec(),
             });
         }
-        let sizes = u32s("topology.sizes", &[info.faces])?;
+        let sizes: Vec<u32> = file.tensor("topology.sizes", &[info.faces])?;
         let corners = sizes.iter().map(|&s| s as usize).sum::<usize>();
         if let Some((f, s)) = sizes.iter().enumerate().find(|&(_, &s)| s < 3) {
             return Err(bad(format!(
                 "tensor 'topology.sizes'[{f}]: expected a polygon of at least 3 vertices, found {s}"
             )));
         }
-        let indices = u32s("topology.indices", &[corners])?;
+        let indices: Vec<u32> = file.tensor("topology.indices", &[corners])?;
         if let Some(i) = indices.iter().find(|&&i| i as usize >= info.vertices) {
             return Err(bad(format!(
                 "topology refers to vertex {i}, beyond the vertex count {}",
@@ -589,34 +558,4 @@ impl Model {
             units: info.units,
         })
     }
-}
-
-fn le_f64(v: &[f64]) -> Vec<u8> {
-    v.iter().flat_map(|x| x.to_le_bytes()).collect()
-}
-
-fn le_f32(v: &[f32]) -> Vec<u8> {
-    v.iter().flat_map(|x| x.to_le_bytes()).collect()
-}
-
-fn le_u32(v: &[u32]) -> Vec<u8> {
-    v.iter().flat_map(|x| x.to_le_bytes()).collect()
-}
-
-fn from_le_f64(b: &[u8]) -> Vec<f64> {
-    b.chunks_exact(8)
-        .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
-        .collect()
-}
-
-fn from_le_f32(b: &[u8]) -> Vec<f32> {
-    b.chunks_exact(4)
-        .map(|c| f32::from_le_bytes(c.try_into().unwrap_or([0; 4])))
-        .collect()
-}
-
-fn from_le_u32(b: &[u8]) -> Vec<u32> {
-    b.chunks_exact(4)
-        .map(|c| u32::from_le_bytes(c.try_into().unwrap_or([0; 4])))
-        .collect()
 }

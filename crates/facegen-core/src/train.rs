@@ -662,11 +662,7 @@ fn assemble(
             .transpose()
         })
         .collect::<Result<_>>()?;
-    let ranks = [
-        config.style_rank,
-        config.expression_rank,
-        config.coefficient_rank,
-    ];
+    let ranks = config.ranks();
     let motion_refs: Vec<Option<&[f32]>> = fits
         .iter()
         .map(|f| f.map(|f| f.motion.as_slice()))

@@ -12,6 +12,10 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         "style": info.motion_ranks[0], "expression": info.motion_ranks[1], "coefficients": info.motion_ranks[2],
         "head": info.head_ranks, "geometry": info.geometry_ranks,
     });
+    let energy = json!({
+        "target": info.config.energy, "motion": info.motion_energy, "head": info.head_energy,
+        "geometry": info.geometry_energy,
+    });
     let x = info.expressions.len();
     let cells: Vec<serde_json::Value> = (0..info.persons.len() * x)
         .map(|c| {
@@ -36,6 +40,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             "centers": info.centers,
             "kernel": info.kernel.kernel.to_string(),
             "ranks": ranks,
+            "energy": energy,
             "fps": info.fps,
             "cell_fps": info.cell_fps,
             "units": super::units_json(info.units),
@@ -61,6 +66,11 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         info.motion_ranks[2],
         info.head_ranks,
         info.geometry_ranks
+    );
+    println!(
+        "  energy:      motion {}, head {} (style / expression / coefficients)",
+        super::train::energies(info.motion_energy),
+        super::train::energies(info.head_energy)
     );
     if model.has_stated_fps() {
         println!(

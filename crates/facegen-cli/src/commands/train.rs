@@ -86,6 +86,12 @@ pub fn config(options: &TrainOptions) -> Result<TrainConfig> {
             ),
         },
     );
+    if let Some(e) = options.energy {
+        c = c.with_energy(e);
+    }
+    if options.full_rank {
+        c = c.with_energy(1.0);
+    }
     Ok(c.with_drift(!options.periodic).with_ranks(
         options.style_rank,
         options.expression_rank,
@@ -134,6 +140,16 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
         info.motion_ranks[1],
         info.motion_ranks[2]
     );
+    println!(
+        "retained energy ({}): motion {}, head {}",
+        if model.config().energy < 1.0 {
+            format!("at least {} per mode", percent(model.config().energy))
+        } else {
+            "full rank".to_owned()
+        },
+        energies(info.motion_energy),
+        energies(info.head_energy)
+    );
     let units = model.units();
     if let Some(filled) = &report.filled {
         print_filled(filled, model.expressions());
@@ -172,6 +188,16 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
         t.decompose.as_secs_f64(),
         t.evaluate.as_secs_f64()
     );
+}
+
+/// `99.95 %`: a fraction as a percentage, with enough digits to tell 99.9 % from 100 %.
+pub fn percent(fraction: f64) -> String {
+    format!("{:.3} %", 100.0 * fraction)
+}
+
+/// `99.950 % / 100.000 % / 99.921 %` (style / expression / coefficients).
+pub fn energies(per_mode: [f64; 3]) -> String {
+    per_mode.map(percent).join(" / ")
 }
 
 /// `filled 2 missing cells: D/surprise, K/coy` and how each tensor was filled.
@@ -310,7 +336,9 @@ fn summary_json(model: &Model, report: &TrainReport, read_secs: f64) -> serde_js
         "warnings": report.warnings,
         "vertices": info.vertices,
         "centers": info.centers,
-        "ranks": {"style": info.motion_ranks[0], "expression": info.motion_ranks[1], "coefficients": info.motion_ranks[2]},
+        "ranks": {"style": info.motion_ranks[0], "expression": info.motion_ranks[1], "coefficients": info.motion_ranks[2],
+                  "head": info.head_ranks},
+        "energy": {"target": model.config().energy, "motion": info.motion_energy, "head": info.head_energy},
         "seconds": {
             "read": read_secs, "train": t.total.as_secs_f64(), "align_cpu": t.align_cpu.as_secs_f64(),
             "embed_cpu": t.embed_cpu.as_secs_f64(), "map_cpu": t.map_cpu.as_secs_f64(),

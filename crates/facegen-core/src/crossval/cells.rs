@@ -275,11 +275,7 @@ pub fn crossval_cells(
         *slot = Some((sum, takes.len()));
     }
 
-    let ranks = [
-        train.style_rank,
-        train.expression_rank,
-        train.coefficient_rank,
-    ];
+    let ranks = train.ranks();
     let metric = fill_metric(&kernel);
     let motion_of = |coefficients: &[f32], u: f64, out: &mut [f32]| {
         evaluate_into(coefficients, &kernel.psi(u), None, out);

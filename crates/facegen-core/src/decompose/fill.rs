@@ -63,7 +63,7 @@ use crate::{Error, Result};
 #[cfg(test)]
 use super::dot;
 use super::gram::{gram, gram_by_panels, syrk_add};
-use super::{GEMM_COLUMNS as CHUNK, Tucker, hosvd, hosvd_with_gram};
+use super::{GEMM_COLUMNS as CHUNK, Rank, Tucker, hosvd, hosvd_with_gram};
 
 /// Iteration cap of the low-rank fill.
 pub const MAX_ITERATIONS: usize = 500;
@@ -225,7 +225,7 @@ pub fn hosvd_with_holes(
     cells: &[Option<&[f32]>],
     persons: usize,
     expressions: usize,
-    ranks: [Option<usize>; 3],
+    ranks: [Rank; 3],
     options: &FillOptions<'_>,
 ) -> Result<(Tucker, FillReport)> {
     let method = options.method;
@@ -869,12 +869,12 @@ mod tests {
     fn a_complete_grid_is_plain_hosvd_bit_for_bit() {
         let cells = amplitudes(3, 3, 500, 0.01);
         let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
-        let plain = hosvd(&refs, 3, 3, [None; 3]).unwrap();
+        let plain = hosvd(&refs, 3, 3, [Rank::Full; 3]).unwrap();
         let (t, report) = hosvd_with_holes(
             &with_holes(&cells, &[]),
             3,
             3,
-            [None; 3],
+            [Rank::Full; 3],
             &options(Fill::LowRank, None),
         )
         .unwrap();
@@ -896,7 +896,8 @@ mod tests {
         let hole = 3 * x + 1; // the largest amplitude
         let holes = with_holes(&cells, &[hole]);
         let error = |method| {
-            let (t, r) = hosvd_with_holes(&holes, p, x, [None; 3], &options(method, None)).unwrap();
+            let (t, r) =
+                hosvd_with_holes(&holes, p, x, [Rank::Full; 3], &options(method, None)).unwrap();
             assert_eq!(r.filled, [hole]);
             (relative_error(&t.cell(3, 1), &cells[hole]), r)
         };
@@ -942,7 +943,7 @@ mod tests {
             &with_holes(&cells, &holes),
             p,
             x,
-            [None; 3],
+            [Rank::Full; 3],
             &options(Fill::LowRank, None),
         )
         .unwrap();
@@ -956,7 +957,7 @@ mod tests {
             &with_holes(&cells, &holes),
             p,
             x,
-            [None; 3],
+            [Rank::Full; 3],
             &options(Fill::LowRank, Some(scaled)),
         )
         .unwrap();
@@ -973,8 +974,14 @@ mod tests {
         let cells = amplitudes(p, x, 300, 0.05);
         let holes = with_holes(&cells, &[2, 7]);
         for method in [Fill::LowRank, Fill::Additive, Fill::ExpressionMean] {
-            let (t, r) =
-                hosvd_with_holes(&holes, p, x, [None; 3], &options(method, Some([2, 2]))).unwrap();
+            let (t, r) = hosvd_with_holes(
+                &holes,
+                p,
+                x,
+                [Rank::Full; 3],
+                &options(method, Some([2, 2])),
+            )
+            .unwrap();
             assert_eq!(r.filled, [2, 7]);
             for (c, cell) in cells
                 .iter()
@@ -990,7 +997,7 @@ mod tests {
             &holes,
             p,
             x,
-            [None; 3],
+            [Rank::Full; 3],
             &options(Fill::ExpressionMean, None),
         )
         .unwrap();
@@ -1048,7 +1055,7 @@ mod tests {
                 &with_holes(&cells, &holes),
                 3,
                 3,
-                [None; 3],
+                [Rank::Full; 3],
                 &options(Fill::LowRank, None)
             )
             .is_err()
@@ -1062,7 +1069,7 @@ mod tests {
             &with_holes(&cells, &[0]),
             3,
             2,
-            [None; 3],
+            [Rank::Full; 3],
             &options(Fill::LowRank, Some([1, 3])),
         )
         .unwrap_err()

@@ -223,14 +223,5 @@ fn with_person(
         });
     }
     let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
-    hosvd(
-        &refs,
-        persons + 1,
-        x,
-        [
-            config.style_rank,
-            config.expression_rank,
-            config.coefficient_rank,
-        ],
-    )
+    hosvd(&refs, persons + 1, x, config.ranks())
 }
