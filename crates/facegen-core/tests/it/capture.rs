@@ -61,8 +61,11 @@ fn frame_errors(model: &Model, data: &Dataset, p: usize, e: usize) -> Vec<f64> {
 #[test]
 fn a_drifting_take_is_reproduced_at_its_ends_and_a_glitch_does_not_bend_it() {
     let (clean, glitched) = drifting();
-    let (model, report) = train_with(&glitched, &TrainConfig::default(), &|_| {}).unwrap();
-    let periodic = facegen_core::train(&clean, &TrainConfig::default().with_drift(false)).unwrap();
+    // Full rank: the drift terms are what this measures, not the 0.01 cm a 99.9 % energy
+    // truncation costs at the ends.
+    let full = TrainConfig::default().with_energy(1.0);
+    let (model, report) = train_with(&glitched, &full, &|_| {}).unwrap();
+    let periodic = facegen_core::train(&clean, &full.clone().with_drift(false)).unwrap();
 
     let mut lines = Vec::new();
     for p in 0..model.persons().len() {

@@ -177,8 +177,12 @@ fn unusable_inputs_are_clear_errors() {
 #[test]
 fn added_persons_performed_types_reproduce_their_takes_like_training_cells() {
     let data = demo_dataset(&DemoConfig::default());
-    let two = train(&demo_subset(&["alice", "bruno"]), &TrainConfig::default()).unwrap();
-    let all = facegen_demo::trained();
+    // Full rank for both: a take is reproduced as a training cell is only where neither model
+    // truncates (at 99.9 % energy the two-person model and the three-person one drop different
+    // components, and the comparison would measure that instead).
+    let full = TrainConfig::default().with_energy(1.0);
+    let two = train(&demo_subset(&["alice", "bruno"]), &full).unwrap();
+    let all = &train(&data, &full).unwrap();
     let coy = data.sequence("chen", "coy_flirtation").unwrap();
     let smirk = data.sequence("chen", "devious_smirk").unwrap();
     let c = all.person_index("chen").unwrap();

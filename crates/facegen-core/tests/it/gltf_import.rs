@@ -94,8 +94,10 @@ fn training_on_exports_gives_back_a_model_that_synthesizes_the_same_frames() {
     let model = trained();
     let dir = tempfile::tempdir().unwrap();
     export_cells(model, dir.path(), GltfFormat::Glb);
-    let again =
-        facegen_core::train(&read_dataset(dir.path()).unwrap(), &TrainConfig::default()).unwrap();
+    // Full rank: the exports are the model's own cells, which a truncated retraining would
+    // truncate a second time (99.9 % of the energy of the exports' coefficients, not all).
+    let full = TrainConfig::default().with_energy(1.0);
+    let again = facegen_core::train(&read_dataset(dir.path()).unwrap(), &full).unwrap();
     assert_eq!(again.persons(), model.persons());
     assert!((again.fps() - 30.0).abs() < 1e-4, "fps {}", again.fps());
     // The same mix for the retrained model, by names (its expressions are sorted by name).

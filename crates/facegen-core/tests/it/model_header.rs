@@ -314,3 +314,34 @@ fn a_saved_model_passes_its_own_checks() {
     let again = Model::load(&path).unwrap();
     assert_eq!(&again, model);
 }
+
+#[test]
+fn a_truncated_file_names_the_file_and_the_tensor_cut() {
+    let bytes = facegen_demo::trained().to_bytes().unwrap();
+    refused(
+        "cut.facegen",
+        &bytes[..bytes.len() / 2],
+        &["truncated", "tensor '", "ends at byte"],
+    );
+}
+
+#[test]
+fn the_header_records_the_retained_energy_of_each_mode() {
+    // The demo model is trained at the default 99.9 %: each motion mode keeps at least that,
+    // and the figures are the decomposition's own (derived again on loading).
+    let model = facegen_demo::trained();
+    let info = model.info();
+    assert!((info.config.energy - 0.999).abs() < 1e-12);
+    for (what, energy) in [("motion", info.motion_energy), ("head", info.head_energy)] {
+        assert!(
+            energy.iter().all(|&e| (0.999..=1.0 + 1e-12).contains(&e)),
+            "{what}: {energy:?}"
+        );
+    }
+    assert_eq!(
+        info.motion_energy,
+        model.motion_decomposition().retained_energy()
+    );
+    let reread = Model::from_bytes(&model.to_bytes().unwrap()).unwrap();
+    assert_eq!(reread.info(), info);
+}
