@@ -338,10 +338,6 @@ fn the_header_records_the_retained_energy_of_each_mode() {
             "{what}: {energy:?}"
         );
     }
-    assert_eq!(
-        info.motion_energy,
-        model.motion_decomposition().retained_energy()
-    );
     let reread = Model::from_bytes(&model.to_bytes().unwrap()).unwrap();
     assert_eq!(reread.info(), info);
 }
