@@ -201,8 +201,7 @@ pub struct TrainOptions {
     /// Keep only this many coefficient modes (default: chosen by --energy).
     #[arg(long)]
     pub coefficient_rank: Option<usize>,
-    /// Where no rank is given, each mode of the motion and head-motion decompositions keeps the
-    /// fewest components that hold at least this fraction of its energy (the squared norm of
+    /// Where no rank is given, each mode of the motion decomposition keeps the fewest components that hold at least this fraction of its energy (the squared norm of
     /// the GRBF coefficients; in (0, 1], default 0.999); 1 is full rank.
     #[arg(long, value_name = "FRACTION")]
     pub energy: Option<f64>,

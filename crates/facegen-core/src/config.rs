@@ -47,14 +47,14 @@ pub struct TrainConfig {
     /// Rank kept of the coefficient mode: the columns of the basis `F` (`None`: chosen by
     /// [`TrainConfig::energy`], at most persons x expressions).
     pub coefficient_rank: Option<usize>,
-    /// Fraction of each mode's energy the motion and head-motion decompositions keep where
-    /// no rank is given (the three ranks above; [`Rank::Energy`]): each mode keeps the fewest
+    /// Fraction of each mode's energy the motion decomposition keeps where no rank is given (the three ranks above; [`Rank::Energy`]): each mode keeps the fewest
     /// leading components whose squared singular values sum to at least this fraction of the
     /// mode's total. The energy is the coefficient tensor's Euclidean one (the squared norm of
     /// the GRBF coefficients), not the motion they make. `1` keeps the full numerical rank, so
     /// that the model reproduces every training cell; the default 0.999 keeps the model file
     /// well below the coefficient tensor's size once cells run into the hundreds. The
-    /// neutral-geometry decomposition is always exact. Model files written before this
+    /// head-motion and neutral-geometry decompositions stay exact ([`TrainConfig::head_ranks`],
+    /// [`crate::geometry::geometry_model`]): they are small. Model files written before this
     /// setting read as `1` (they were trained at full rank).
     #[serde(default = "full_energy")]
     pub energy: f64,
@@ -245,12 +245,21 @@ impl TrainConfig {
         self
     }
 
-    /// How the motion and head-motion decompositions truncate each mode: the given rank, else
+    /// How the motion decomposition truncates each mode: the given rank, else
     /// [`TrainConfig::energy`].
     #[must_use]
     pub fn ranks(&self) -> [Rank; 3] {
         [self.style_rank, self.expression_rank, self.coefficient_rank]
             .map(|r| Rank::or_energy(r, self.energy))
+    }
+
+    /// How the head-motion decomposition truncates each mode: the given rank, else full. Its
+    /// cells are K x 7 numbers (a few kB for all of them), and on the demo data dropping the
+    /// 0.09 % of its energy that 99.9 % leaves out multiplied the world error 30-fold.
+    #[must_use]
+    pub fn head_ranks(&self) -> [Rank; 3] {
+        [self.style_rank, self.expression_rank, self.coefficient_rank]
+            .map(|r| Rank::or_energy(r, 1.0))
     }
 
     /// [`TrainConfig::phase_components`]: principal components the embedding measures motion

@@ -675,7 +675,7 @@ fn assemble(
     };
     let (motion, motion_fill) = hosvd_with_holes(&motion_refs, persons, x, ranks, &fill)?;
     let head_refs: Vec<Option<&[f32]>> = head_cells.iter().map(Option::as_deref).collect();
-    let (head, head_fill) = hosvd_with_holes(&head_refs, persons, x, ranks, &fill)?;
+    let (head, head_fill) = hosvd_with_holes(&head_refs, persons, x, config.head_ranks(), &fill)?;
     let geometry = geometry_model(neutrals, config.style_rank)?;
 
     let observed = grid.observed();

@@ -11,7 +11,7 @@
 //! neutral face joins a re-decomposed geometry model (Eq. 12-13); each performed type keeps the
 //! sequence's own timing curve and frame count, the others take the training persons' mean.
 
-use crate::config::TrainConfig;
+use crate::config::Rank;
 use crate::dataset::Sequence;
 use crate::decompose::{Tucker, hosvd};
 use crate::embed::TimingCurve;
@@ -78,8 +78,14 @@ pub fn add_person(
 
     let mut new = model.clone();
     new.persons.push(name.to_owned());
-    new.motion = with_person(&model.motion, &motion, &types, &style, &model.config)?;
-    new.head = with_person(&model.head, &head, &types, &head_style, &model.config)?;
+    new.motion = with_person(&model.motion, &motion, &types, &style, model.config.ranks())?;
+    new.head = with_person(
+        &model.head,
+        &head,
+        &types,
+        &head_style,
+        model.config.head_ranks(),
+    )?;
     let mut neutrals: Vec<Vec<f32>> = (0..model.persons().len())
         .map(|p| model.geometry.cell(p, 0))
         .collect();
@@ -212,7 +218,7 @@ fn with_person(
     own: &[&[f32]],
     types: &[usize],
     style: &StyleFit,
-    config: &TrainConfig,
+    ranks: [Rank; 3],
 ) -> Result<Tucker> {
     let (persons, x) = (t.persons(), t.expressions());
     let mut cells: Vec<Vec<f32>> = (0..persons * x).map(|c| t.cell(c / x, c % x)).collect();
@@ -223,5 +229,5 @@ fn with_person(
         });
     }
     let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
-    hosvd(&refs, persons + 1, x, config.ranks())
+    hosvd(&refs, persons + 1, x, ranks)
 }
