@@ -699,11 +699,7 @@ fn assemble(
             .transpose()
         })
         .collect::<Result<_>>()?;
-    let ranks = [
-        config.style_rank,
-        config.expression_rank,
-        config.coefficient_rank,
-    ];
+    let ranks = config.ranks();
     let motion_refs: Vec<Option<&[f32]>> = fits
         .iter()
         .map(|f| f.map(|f| f.motion.as_slice()))
@@ -716,7 +712,7 @@ fn assemble(
     };
     let (motion, motion_fill) = hosvd_with_holes(&motion_refs, persons, x, ranks, &fill)?;
     let head_refs: Vec<Option<&[f32]>> = head_cells.iter().map(Option::as_deref).collect();
-    let (head, head_fill) = hosvd_with_holes(&head_refs, persons, x, ranks, &fill)?;
+    let (head, head_fill) = hosvd_with_holes(&head_refs, persons, x, config.head_ranks(), &fill)?;
     let geometry = geometry_model(neutrals, config.style_rank)?;
 
     let observed = grid.observed();
