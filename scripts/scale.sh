@@ -3,7 +3,8 @@
 # the ICT rig, 11,248 vertices, at least 24 GB of float32 frames; needs ../shared), then trains on
 # the first 12, 24, 48 and all 95 persons (about 1/8, 1/4, 1/2 and the whole), each under
 # /usr/bin/time -v with default options, and prints the table (scripts/scale_table.py).
-# usage: scripts/scale.sh [DATA_DIR] [RUNS_DIR] [PERSONS...]   (defaults /tmp/famos /tmp/famos-runs 12 24 48 95)
+# usage: [TRAIN_OPTS="--coefficient-rank 200"] scripts/scale.sh [DATA_DIR] [RUNS_DIR] [PERSONS...]
+#        (defaults /tmp/famos /tmp/famos-runs 12 24 48 95; TRAIN_OPTS: more `facegen train` options)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 data=${1:-/tmp/famos}
@@ -17,7 +18,7 @@ cargo build --release -p facegen-cli
 fg=$PWD/target/release/facegen
 mkdir -p "$runs"
 if [ ! -f "$data/truth.json" ]; then
-  /usr/bin/time -v "$fg" demo-data --rig "$rig" --persons 95 --expressions 28 --seconds 2.5 \
+  /usr/bin/time -v "$fg" demo-data --rig "$rig" --persons 95 --expressions 28 --seconds 2.2 \
     --fps 30 --seed 1 "$data" > "$runs/generate.log" 2> "$runs/generate.time"
   tail -3 "$runs/generate.log"
 fi
@@ -29,7 +30,8 @@ for n in "${sizes[@]}"; do
   done
   ls -d "$data"/*/ | head -n "$n" | while read -r p; do ln -s "${p%/}" "$sub/"; done
   echo "training on $n persons ($(du -sLh "$sub" | cut -f1))"
-  /usr/bin/time -v "$fg" train "$sub" -o "$runs/m$n.facegen" --json \
+  # shellcheck disable=SC2086
+  /usr/bin/time -v "$fg" train "$sub" -o "$runs/m$n.facegen" --json ${TRAIN_OPTS:-} \
     > "$runs/train$n.json" 2> "$runs/train$n.time"
   /usr/bin/time -v "$fg" info "$runs/m$n.facegen" > /dev/null 2> "$runs/info$n.time"
 done

@@ -19,8 +19,8 @@ def time_v(path):
     return secs, rss
 
 
-print("| persons | cells | frames | data (GB, f32) | wall (s) | s per 1k frames | read | align | embed | map (thread-s) | decompose | evaluate (s) | peak RSS (GB) | RSS / data | ranks | energy | model (GB) | load RSS (GB) |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+print("| persons | cells | frames | data (GB, f32) | wall (s) | s per 1k frames | read | align | embed | map (thread-s) | decompose | evaluate (s) | peak RSS (GB) | RSS / data | ranks | motion energy kept (%) | mean error (mm) | model (GB) | load RSS (GB) |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for n in sys.argv[2:]:
     summary = json.loads((runs / f"train{n}.json").read_text())
     wall, rss = time_v(runs / f"train{n}.time")
@@ -30,9 +30,11 @@ for n in sys.argv[2:]:
     data = frames * summary["vertices"] * 12
     s = summary["seconds"]
     r = summary["ranks"]
-    energy = summary.get("energy", {})
+    motion = summary.get("energy", {}).get("motion", [1, 1, 1])
+    energy = " / ".join(f"{100 * e:.2f}" for e in motion)
     print(f"| {n} | {len(seqs)} | {frames:,} | {data / 1e9:.2f} | {wall:.0f} | {1000 * wall / frames:.2f} "
           f"| {s.get('read_cpu', 0):.0f} | {s['align_cpu']:.0f} | {s['embed_cpu']:.0f} | {s['map_cpu']:.0f} "
           f"| {s['decompose']:.0f} | {s['evaluate']:.0f} | {rss / 1e9:.2f} | {rss / data:.2f} "
           f"| {r['style']}, {r['expression']}, {r['coefficients']} | {energy} "
+          f"| {sum(q['mean_error_mm'] for q in seqs) / len(seqs):.3f} "
           f"| {summary.get('model_bytes', 0) / 1e9:.2f} | {load_rss / 1e9:.2f} |")
