@@ -11,7 +11,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::par::prelude::*;
+use crate::par::{prelude::*, threads};
 
 /// Columns of the vectors packed together (the packed panel of 240 vectors is 240 KB).
 pub(crate) const PANEL: usize = 256;
@@ -111,28 +111,36 @@ pub(crate) fn gram(cells: &[&[f32]]) -> DMatrix<f64> {
 /// The Gram matrix of `n` vectors of length `dim` from a function that adds the products of
 /// columns `start..start + width` (one panel) to the upper triangle of `g`, run in parallel
 /// over groups of panels; the lower triangle is mirrored.
+///
+/// Memory: each group's partial Gram is `n x n` f64 (57 MB at 2,660 cells), so the groups run
+/// in waves of one per thread and each wave's partials are added (in group order, so the sums
+/// do not depend on the thread count) before the next wave starts: `threads x n x n`, never
+/// one partial per group (239 of them, 13.5 GB, at FaMoS size).
 pub(crate) fn gram_by_panels(n: usize, dim: usize, add: &PanelFn<'_>) -> DMatrix<f64> {
     let task = PANEL * PANELS_PER_TASK;
-    let partial: Vec<Vec<f64>> = (0..dim.div_ceil(task))
-        .into_par_iter()
-        .map(|t| {
-            let mut g = vec![0.0_f64; n * n];
-            let mut packed = Packed::new(n);
-            let end = ((t + 1) * task).min(dim);
-            let mut start = t * task;
-            while start < end {
-                let width = PANEL.min(end - start);
-                add(start, width, &mut packed, &mut g);
-                start += width;
-            }
-            g
-        })
-        .collect();
+    let tasks: Vec<usize> = (0..dim.div_ceil(task)).collect();
     let mut g = DMatrix::<f64>::zeros(n, n);
-    for part in partial {
-        for a in 0..n {
-            for b in a..n {
-                g[(a, b)] += part[a * n + b];
+    for wave in tasks.chunks(threads().max(1)) {
+        let partial: Vec<Vec<f64>> = wave
+            .par_iter()
+            .map(|&t| {
+                let mut g = vec![0.0_f64; n * n];
+                let mut packed = Packed::new(n);
+                let end = ((t + 1) * task).min(dim);
+                let mut start = t * task;
+                while start < end {
+                    let width = PANEL.min(end - start);
+                    add(start, width, &mut packed, &mut g);
+                    start += width;
+                }
+                g
+            })
+            .collect();
+        for part in partial {
+            for a in 0..n {
+                for b in a..n {
+                    g[(a, b)] += part[a * n + b];
+                }
             }
         }
     }
