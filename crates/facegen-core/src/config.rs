@@ -51,10 +51,11 @@ pub struct TrainConfig {
     /// leading components whose squared singular values sum to at least this fraction of the
     /// mode's total. The energy is the coefficient tensor's Euclidean one (the squared norm of
     /// the GRBF coefficients), not the motion they make. `1` keeps the full numerical rank, so
-    /// that the model reproduces every training cell; the default 0.999 keeps the model file
-    /// well below the coefficient tensor's size once cells run into the hundreds. The
+    /// that the model reproduces every training cell. Where every take carries its own noise
+    /// the spectrum is flat and 0.999 keeps nearly every component (335 of 336 cells on the
+    /// FaMoS-size bake, `docs/scale.md`); a fixed `coefficient_rank` bounds the model there. The
     /// head-motion and neutral-geometry decompositions stay exact ([`TrainConfig::head_ranks`],
-    /// [`crate::geometry::geometry_model`]): they are small. Model files written before this
+    /// and the geometry's own rank): they are small. Model files written before this
     /// setting read as `1` (they were trained at full rank).
     #[serde(default = "full_energy")]
     pub energy: f64,
