@@ -2,9 +2,10 @@
 //! head motion ([`crate::align`]), embedding ([`crate::embed`]), mapping ([`crate::map`]),
 //! decomposition ([`crate::decompose`], [`crate::geometry`], [`crate::head`]).
 //!
-//! Sequences are processed in parallel and one at a time each: a sequence's aligned motion
-//! lives only while its coefficients are fitted, so peak memory stays near the dataset's size
-//! plus the coefficient tensor.
+//! Training reads its sequences through [`Sequences`]: a [`Dataset`](crate::Dataset) in memory
+//! is borrowed, a [`DatasetFiles`](crate::read::DatasetFiles) folder is read one person's takes
+//! at a time (their frames dropped once fitted) and each take once more when it is evaluated.
+//! Peak memory is the coefficient tensor, the model and one person's takes, not the dataset.
 //!
 //! **Missing cells.** The persons need not all perform every expression type. A person's
 //! neutral face comes from the sequences they did perform; the decomposition fills the motion
