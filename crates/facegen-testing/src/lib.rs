@@ -55,6 +55,24 @@ pub fn needs<T, E: Display>(what: Result<T, E>) -> Option<T> {
     }
 }
 
+/// Every file under `dir`, recursively (folders left out), in `read_dir` order; panics on an
+/// unreadable folder (test fixtures only).
+#[must_use]
+pub fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display())) {
+        let path = entry
+            .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+            .path();
+        if path.is_dir() {
+            out.extend(files_under(&path));
+        } else {
+            out.push(path);
+        }
+    }
+    out
+}
+
 /// The repository's root folder (the workspace this crate was built in).
 #[must_use]
 pub fn repo_root() -> PathBuf {

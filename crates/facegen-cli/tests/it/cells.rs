@@ -5,12 +5,14 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
+use facegen_testing::files_under;
+
 use crate::common::{demo, fails, json, ok, s};
 
 /// A copy of the demo data (npy sequences and topology.obj) without `removed` (`person/type`).
 fn demo_without(dir: &Path, name: &str, removed: &[&str]) -> PathBuf {
     let data = dir.join(name);
-    for entry in walk(&demo().data) {
+    for entry in files_under(&demo().data) {
         let relative = entry.strip_prefix(&demo().data).unwrap();
         let label = relative.with_extension("");
         if removed.iter().any(|r| Path::new(r) == label) {
@@ -21,19 +23,6 @@ fn demo_without(dir: &Path, name: &str, removed: &[&str]) -> PathBuf {
         fs::copy(&entry, &to).unwrap();
     }
     data
-}
-
-fn walk(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for entry in fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        if path.is_dir() {
-            out.extend(walk(&path));
-        } else {
-            out.push(path);
-        }
-    }
-    out
 }
 
 #[test]

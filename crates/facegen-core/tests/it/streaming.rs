@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use facegen_core::read::{DatasetFiles, read_dataset};
 use facegen_core::{Sequences, TrainConfig, train_with};
+use facegen_testing::files_under;
 
 fn demo_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/demo")
@@ -45,7 +46,7 @@ fn streamed_training_equals_training_in_memory() {
 #[test]
 fn a_take_that_goes_bad_after_opening_is_an_error_naming_it() {
     let dir = tempfile::tempdir().unwrap();
-    for entry in walk(&demo_dir()) {
+    for entry in files_under(&demo_dir()) {
         let to = dir.path().join(entry.strip_prefix(demo_dir()).unwrap());
         std::fs::create_dir_all(to.parent().unwrap()).unwrap();
         std::fs::copy(&entry, &to).unwrap();
@@ -55,21 +56,7 @@ fn a_take_that_goes_bad_after_opening_is_an_error_naming_it() {
     let bytes = std::fs::read(&bad).unwrap();
     std::fs::write(&bad, &bytes[..bytes.len() / 2]).unwrap();
     let err = train_with(&files, &TrainConfig::default(), &|_| {})
-        .err()
-        .expect("a truncated take cannot train")
+        .expect_err("a truncated take cannot train")
         .to_string();
     assert!(err.contains("devious_smirk.npy"), "{err}");
-}
-
-fn walk(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        if path.is_dir() {
-            out.extend(walk(&path));
-        } else {
-            out.push(path);
-        }
-    }
-    out
 }
