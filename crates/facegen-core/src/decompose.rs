@@ -67,6 +67,23 @@ pub fn hosvd(
     expressions: usize,
     ranks: [Rank; 3],
 ) -> Result<Tucker> {
+    hosvd_in(cells, persons, expressions, ranks, None)
+}
+
+/// [`hosvd`] with the cells measured in the inner product `⟨a, b⟩ = tr(aᵀ G b)` of
+/// `metric = G` (K x K, for cells that are K x (D / K) term-major; `None`: the plain dot
+/// product). With `G = ∫₀¹ ψ(u) ψ(u)ᵀ du`, the kernel's Gram over one cycle, that is the motion's
+/// energy over the cycle: `S` and `E` are the leading directions of the motion, `F`'s columns are
+/// `G`-orthonormal, the singular values are the motion's, and a truncated mode leaves out exactly
+/// the motion energy its discarded `σ²` sum to. At full rank the tensor comes back as with
+/// [`hosvd`].
+pub fn hosvd_in(
+    cells: &[&[f32]],
+    persons: usize,
+    expressions: usize,
+    ranks: [Rank; 3],
+    metric: Option<&DMatrix<f64>>,
+) -> Result<Tucker> {
     let n = persons * expressions;
     if n == 0 || cells.len() != n {
         return Err(Error::Numeric(format!(
@@ -78,7 +95,21 @@ pub fn hosvd(
     if cells.iter().any(|c| c.len() != dim) {
         return Err(Error::Numeric("HOSVD cells differ in length".into()));
     }
-    hosvd_with_gram(cells, &gram(cells), persons, expressions, ranks)
+    hosvd_with_gram(
+        cells,
+        &cell_gram(cells, metric)?,
+        persons,
+        expressions,
+        ranks,
+    )
+}
+
+/// The cells' Gram matrix under `metric` ([`metric_gram`]), or their plain one (`None`).
+pub(crate) fn cell_gram(cells: &[&[f32]], metric: Option<&DMatrix<f64>>) -> Result<DMatrix<f64>> {
+    match metric {
+        Some(metric) => metric_gram(cells, metric),
+        None => Ok(gram(cells)),
+    }
 }
 
 /// [`hosvd`] with the cells' Gram matrix `G = Mᵀ M` already known (the cells are checked by
@@ -552,6 +583,87 @@ mod tests {
             .fold(0.0, f32::max);
         assert!(err < 1e-2, "rank-1 truncation error {err}");
         assert!(hosvd(&refs, p, x, [Rank::Fixed(4), Rank::Full, Rank::Full]).is_err());
+    }
+
+    #[test]
+    fn under_a_metric_the_basis_is_metric_orthonormal_and_truncation_loses_the_left_out_energy() {
+        // Cells of K = 3 terms x 400; a metric that weighs the third term a thousandth: in it the
+        // cells are nearly their first two terms, whose content is rank 2 over the cells; the
+        // third holds large noise (the nearly dependent kernel directions of real coefficients).
+        let (p, x, k, n) = (3, 4, 3, 400);
+        let noise = tensor(p, x, k * n, 11);
+        let shapes = tensor(2, 1, 2 * n, 12);
+        let cells: Vec<Vec<f32>> = (0..p * x)
+            .map(|c| {
+                let (a, b) = (1.0 + c as f32, 6.0 * (c as f32 * 0.7).sin());
+                let mut cell: Vec<f32> = noise[c].iter().map(|v| 10.0 * v).collect();
+                for i in 0..2 * n {
+                    cell[i] = a * shapes[0][i] + b * shapes[1][i] + 1e-3 * noise[c][i];
+                }
+                cell
+            })
+            .collect();
+        let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
+        let g = DMatrix::from_row_slice(3, 3, &[1.0, 0.2, 0.0, 0.2, 1.0, 0.0, 0.0, 0.0, 1e-3]);
+        let inner = |a: &[f32], b: &[f32]| -> f64 {
+            let mut sum = 0.0;
+            for i in 0..k {
+                for j in 0..k {
+                    sum += g[(i, j)] * dot(&a[i * n..(i + 1) * n], &b[j * n..(j + 1) * n]);
+                }
+            }
+            sum
+        };
+
+        let full = hosvd_in(&refs, p, x, [Rank::Full; 3], Some(&g)).unwrap();
+        assert_eq!(full.ranks, [3, 4, 12]);
+        for a in 0..12 {
+            for b in 0..12 {
+                let (ra, rb) = (
+                    &full.basis[a * k * n..][..k * n],
+                    &full.basis[b * k * n..][..k * n],
+                );
+                let want = if a == b { 1.0 } else { 0.0 };
+                let got = inner(ra, rb);
+                assert!((got - want).abs() < 1e-3, "F: {a}.{b} = {got} under G");
+            }
+        }
+        for c in 0..p * x {
+            let back = full.cell(c / x, c % x);
+            let err: f32 = back
+                .iter()
+                .zip(&cells[c])
+                .map(|(u, v)| (u - v).abs())
+                .fold(0.0, f32::max);
+            assert!(err < 1e-3, "cell {c} comes back {err} off");
+        }
+
+        // 99 % of the energy in the metric: two components, where the plain HOSVD needs more
+        // (the third term is as large as the others in plain numbers).
+        let metric = hosvd_in(
+            &refs,
+            p,
+            x,
+            [Rank::Full, Rank::Full, Rank::Energy(0.99)],
+            Some(&g),
+        )
+        .unwrap();
+        let plain = hosvd(&refs, p, x, [Rank::Full, Rank::Full, Rank::Energy(0.99)]).unwrap();
+        assert_eq!(metric.ranks[2], 2);
+        assert!(plain.ranks[2] > 6, "plain rank {}", plain.ranks[2]);
+        // What truncation leaves out, measured under G, is the discarded squared singular values.
+        let lost: f64 = (0..p * x)
+            .map(|c| {
+                let back = metric.cell(c / x, c % x);
+                let d: Vec<f32> = back.iter().zip(&cells[c]).map(|(u, v)| u - v).collect();
+                inner(&d, &d)
+            })
+            .sum();
+        let left_out: f64 = metric.singular_values[2][2..].iter().map(|v| v * v).sum();
+        assert!(
+            (lost - left_out).abs() < 1e-3 * left_out,
+            "lost {lost} vs the left-out energy {left_out}"
+        );
     }
 
     #[test]

@@ -705,7 +705,7 @@ fn assemble(
         .iter()
         .map(|f| f.map(|f| f.motion.as_slice()))
         .collect();
-    let metric = fill_metric(&kernel);
+    let metric = cell_metric(&kernel);
     let fill = FillOptions {
         method: config.fill,
         ranks: config.fill_ranks,
@@ -748,9 +748,9 @@ fn assemble(
     Ok((model, filled))
 }
 
-/// The inner product missing cells are filled in: the motion over one cycle
-/// ([`cycle_gram`], as Eq. 17 measures it in [`crate::estimate`]).
-pub(crate) fn fill_metric(kernel: &KernelSpace) -> DMatrix<f64> {
+/// The inner product the motion and head cells are decomposed and filled in: their motion over
+/// one cycle ([`cycle_gram`], as Eq. 17 measures it in [`crate::estimate`]).
+pub(crate) fn cell_metric(kernel: &KernelSpace) -> DMatrix<f64> {
     cycle_gram(kernel, 1024)
 }
 

@@ -36,7 +36,7 @@ use crate::decompose::fill::{FillOptions, hosvd_with_holes};
 use crate::estimate::{Observation, error_at_phases, observe_sequence};
 use crate::kernel::KernelSpace;
 use crate::map::evaluate_into;
-use crate::train::{CellFit, Grid, StageTimes, cell_grid, fill_metric, fit_grid, refit_person};
+use crate::train::{CellFit, Grid, StageTimes, cell_grid, cell_metric, fit_grid, refit_person};
 use crate::{Error, Result};
 
 use super::{add_at_phase, resample};
@@ -276,7 +276,7 @@ pub fn crossval_cells(
     }
 
     let ranks = train.ranks();
-    let metric = fill_metric(&kernel);
+    let metric = cell_metric(&kernel);
     let motion_of = |coefficients: &[f32], u: f64, out: &mut [f32]| {
         evaluate_into(coefficients, &kernel.psi(u), None, out);
     };

@@ -27,7 +27,8 @@
 //! capture-like data the raw held-out error was 0.57 of the cells' norm against 0.05 in motion,
 //! and the ranks it chose predicted worse; see `docs/missing-cells.md`). The fills are linear
 //! combinations of observed cells, so the inner product changes which combination, never what
-//! is combined; the final HOSVD is the usual one, on raw coefficients.
+//! is combined. The completed tensor's HOSVD measures in the same inner product
+//! ([`hosvd_in`]), so its ranks keep a share of the motion.
 //!
 //! **Fill ranks.** Unless given ([`crate::TrainConfig::fill_ranks`]), they are chosen for each
 //! expression with a missing cell, by leave-one-observed-cell-out over that expression's
@@ -50,9 +51,8 @@
 //! [`CHOICE_DIMENSIONS`] coordinates, each trial to [`CHOICE_TOLERANCE`] or at most
 //! [`CHOICE_ITERATIONS`] iterations). Each
 //! filled cell is then made once, as `Σ_o w_o ℬ(o)` with `w = Q Λ^{-1/2} y` (a second pass),
-//! and the completed tensor's raw Gram follows from the weights, so [`hosvd`] reads the data
-//! only once more (for its basis). A complete grid goes straight to [`hosvd`], bit for bit as
-//! before.
+//! and the completed tensor's Gram follows from the weights, so the HOSVD reads the data
+//! only once more (for its basis). A complete grid goes straight to [`hosvd_in`].
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
@@ -62,8 +62,8 @@ use crate::{Error, Result};
 
 #[cfg(test)]
 use super::dot;
-use super::gram::{gram, gram_by_panels, syrk_add};
-use super::{GEMM_COLUMNS as CHUNK, Rank, Tucker, hosvd, hosvd_with_gram};
+use super::gram::{gram_by_panels, syrk_add};
+use super::{GEMM_COLUMNS as CHUNK, Rank, Tucker, cell_gram, hosvd_in, hosvd_with_gram};
 
 /// Iteration cap of the low-rank fill.
 pub const MAX_ITERATIONS: usize = 500;
@@ -239,7 +239,7 @@ pub fn hosvd_with_holes(
     if cells.iter().all(Option::is_some) {
         let full: Vec<&[f32]> = cells.iter().flatten().copied().collect();
         return Ok((
-            hosvd(&full, persons, expressions, ranks)?,
+            hosvd_in(&full, persons, expressions, ranks, options.metric)?,
             FillReport::complete(method, persons, expressions),
         ));
     }
@@ -263,12 +263,8 @@ pub fn hosvd_with_holes(
         )));
     }
 
-    let g_raw = gram(&observed);
-    let g_fill = match options.metric {
-        Some(metric) => metric_gram(&observed, metric)?,
-        None => g_raw.clone(),
-    };
-    let (coordinates, back) = span(&g_fill)?;
+    let g_observed = cell_gram(&observed, options.metric)?;
+    let (coordinates, back) = span(&g_observed)?;
     let mut t: Vec<Vec<f64>> = vec![vec![0.0; back.ncols()]; n];
     for (i, c) in (0..n).filter(|&c| known[c]).enumerate() {
         t[c].clone_from(&coordinates[i]);
@@ -342,7 +338,7 @@ pub fn hosvd_with_holes(
         runs
     };
 
-    // Each filled cell as weights over the observed cells; the completed tensor's raw Gram.
+    // Each filled cell as weights over the observed cells; the completed tensor's Gram.
     let filled: Vec<usize> = (0..n).filter(|&c| !known[c]).collect();
     let mut weights: Vec<Vec<f64>> = Vec::with_capacity(n);
     let mut at = 0;
@@ -360,7 +356,7 @@ pub fn hosvd_with_holes(
     let raw: Vec<Vec<f64>> = weights
         .iter()
         .map(|w| {
-            (&g_raw * nalgebra::DVector::from_column_slice(w))
+            (&g_observed * nalgebra::DVector::from_column_slice(w))
                 .as_slice()
                 .to_vec()
         })
@@ -819,6 +815,7 @@ fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::decompose::hosvd;
 
     fn options(method: Fill, ranks: Option<[usize; 2]>) -> FillOptions<'static> {
         FillOptions {

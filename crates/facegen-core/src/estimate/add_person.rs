@@ -11,13 +11,16 @@
 //! neutral face joins a re-decomposed geometry model (Eq. 12-13); each performed type keeps the
 //! sequence's own timing curve and frame count, the others take the training persons' mean.
 
+use nalgebra::DMatrix;
+
 use crate::config::Rank;
 use crate::dataset::Sequence;
-use crate::decompose::{Tucker, hosvd};
+use crate::decompose::{Tucker, hosvd_in};
 use crate::embed::TimingCurve;
 use crate::geometry::geometry_model;
 use crate::model::{FitError, Model};
 use crate::synthesize::frames_for;
+use crate::train::cell_metric;
 use crate::{Error, Result};
 
 use super::{Estimator, PersonObservation, StyleEstimate, StyleFit, observe};
@@ -78,13 +81,22 @@ pub fn add_person(
 
     let mut new = model.clone();
     new.persons.push(name.to_owned());
-    new.motion = with_person(&model.motion, &motion, &types, &style, model.config.ranks())?;
+    let metric = cell_metric(&model.kernel);
+    new.motion = with_person(
+        &model.motion,
+        &motion,
+        &types,
+        &style,
+        model.config.ranks(),
+        &metric,
+    )?;
     new.head = with_person(
         &model.head,
         &head,
         &types,
         &head_style,
         model.config.head_ranks(),
+        &metric,
     )?;
     let mut neutrals: Vec<Vec<f32>> = (0..model.persons().len())
         .map(|p| model.geometry.cell(p, 0))
@@ -211,14 +223,15 @@ fn expression_types(
 
 /// `t` re-decomposed with one more person: their cells of the performed `types` are their own
 /// coefficients `own`, the others are predicted from their style ([`StyleFit::predict`]); the
-/// training persons' cells are `t`'s. At the model's ranks (full by default) every cell, the
-/// new person's performed ones included, is reproduced.
+/// training persons' cells are `t`'s. Decomposed in `metric`, as training does; at full ranks
+/// every cell, the new person's performed ones included, is reproduced.
 fn with_person(
     t: &Tucker,
     own: &[&[f32]],
     types: &[usize],
     style: &StyleFit,
     ranks: [Rank; 3],
+    metric: &DMatrix<f64>,
 ) -> Result<Tucker> {
     let (persons, x) = (t.persons(), t.expressions());
     let mut cells: Vec<Vec<f32>> = (0..persons * x).map(|c| t.cell(c / x, c % x)).collect();
@@ -229,5 +242,5 @@ fn with_person(
         });
     }
     let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
-    hosvd(&refs, persons + 1, x, ranks)
+    hosvd_in(&refs, persons + 1, x, ranks, Some(metric))
 }
