@@ -3,7 +3,7 @@
 # the ICT rig, 11,248 vertices, at least 24 GB of float32 frames; needs ../shared), then trains on
 # the first 12, 24, 48 and all 95 persons (about 1/8, 1/4, 1/2 and the whole), each under
 # /usr/bin/time -v with default options, and prints the table (scripts/scale_table.py).
-# usage: [TRAIN_OPTS="--coefficient-rank 200"] scripts/scale.sh [DATA_DIR] [RUNS_DIR] [PERSONS...]
+# usage: [TRAIN_OPTS="--coefficient-rank 200"] [FACEGEN_BIN=...] scripts/scale.sh [DATA_DIR] [RUNS_DIR] [PERSONS...]
 #        (defaults /tmp/famos /tmp/famos-runs 12 24 48 95; TRAIN_OPTS: more `facegen train` options)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,8 +14,14 @@ sizes=("$@")
 [ ${#sizes[@]} -gt 0 ] || sizes=(12 24 48 95)
 rig=../shared/data/ict-face
 [ -d "$rig" ] || { echo "SKIPPED: $rig not found (the ICT rig lives in ../shared)"; exit 0; }
-cargo build --release -p facegen-cli
-fg=$PWD/target/release/facegen
+# FACEGEN_BIN: a facegen binary to run instead of building target/release/facegen (a copy keeps
+# a long run's binary fixed while the tree changes).
+if [ -n "${FACEGEN_BIN:-}" ]; then
+  fg=$FACEGEN_BIN
+else
+  cargo build --release -p facegen-cli
+  fg=$PWD/target/release/facegen
+fi
 mkdir -p "$runs"
 if [ ! -f "$data/truth.json" ]; then
   /usr/bin/time -v "$fg" demo-data --rig "$rig" --persons 95 --expressions 28 --seconds 2.2 \

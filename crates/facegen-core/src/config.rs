@@ -49,11 +49,14 @@ pub struct TrainConfig {
     pub coefficient_rank: Option<usize>,
     /// Fraction of each mode's energy the motion decomposition keeps where no rank is given (the three ranks above; [`Rank::Energy`]): each mode keeps the fewest
     /// leading components whose squared singular values sum to at least this fraction of the
-    /// mode's total. The energy is the coefficient tensor's Euclidean one (the squared norm of
-    /// the GRBF coefficients), not the motion they make. `1` keeps the full numerical rank, so
+    /// mode's total. The energy is the motion's: cells are measured by the motion they make over
+    /// one cycle, `tr(Bᵀ G B)` with `G` the kernel's cycle Gram
+    /// ([`hosvd_in`](crate::decompose::hosvd_in)), so what a truncation leaves out is motion, not
+    /// coefficients of nearly dependent kernel terms. `1` keeps the full numerical rank, so
     /// that the model reproduces every training cell. Where every take carries its own noise
-    /// the spectrum is flat and 0.999 keeps nearly every component (335 of 336 cells on the
-    /// FaMoS-size bake, `docs/scale.md`); a fixed `coefficient_rank` bounds the model there. The
+    /// the last per mille is that noise, spread over every cell: on 12 persons of the FaMoS-size
+    /// bake 99 % of the motion is in 21 components, 99.9 % in 180 of 336 (`docs/scale.md`); a
+    /// fixed `coefficient_rank` bounds the model there. The
     /// head-motion and neutral-geometry decompositions stay exact ([`TrainConfig::head_ranks`],
     /// and the geometry's own rank): they are small. Model files written before this
     /// setting read as `1` (they were trained at full rank).
@@ -82,8 +85,9 @@ pub struct TrainConfig {
 
 /// How many components one mode of the HOSVD keeps.
 ///
-/// Energies are the coefficient tensor's own (Euclidean) ones: mode m's squared singular values
-/// `σ²` sum to the tensor's squared norm `‖ℬ‖²`, whatever the mode, and keeping the leading `r`
+/// Energies are the decomposed tensor's own, in the inner product it was decomposed in (the
+/// motion over a cycle in training, [`crate::decompose::hosvd_in`]): mode m's squared singular
+/// values `σ²` sum to the tensor's squared norm `‖ℬ‖²`, whatever the mode, and keeping the leading `r`
 /// of them keeps `Σ_{k<r} σ_k² / Σ_k σ_k²` of it ([`crate::decompose::Tucker::retained_energy`]). No rank is ever
 /// above the mode's numerical rank (singular values above `1e-6` of the largest).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -3,7 +3,8 @@
 //! The per-sequence coefficients (persons x expressions x D) form an order-3 tensor
 //! `ℬ = 𝒜 ×₁ S ×₂ E ×₃ F`. Rows of `S` are style vectors,
 //! rows of `E` expression vectors, columns of `F` an orthonormal basis of the coefficient space,
-//! `𝒜` the core tensor.
+//! `𝒜` the core tensor. Training measures the cells by their motion ([`hosvd_in`]): `F` is
+//! orthonormal in that inner product, and energy ranks keep a share of the motion.
 //!
 //! Everything is derived from the (persons x expressions)² Gram matrix `G = Mᵀ M` of the
 //! mode-3 unfolding `M` (D x PE): the mode-1 and mode-2 Grams are partial traces of `G`,
@@ -112,8 +113,8 @@ pub(crate) fn cell_gram(cells: &[&[f32]], metric: Option<&DMatrix<f64>>) -> Resu
     }
 }
 
-/// [`hosvd`] with the cells' Gram matrix `G = Mᵀ M` already known (the cells are checked by
-/// the caller: `persons * expressions` of them, all of one length).
+/// [`hosvd`] with the cells' Gram matrix already known, plain or in a metric ([`cell_gram`]);
+/// the cells are checked by the caller: `persons * expressions` of them, all of one length.
 fn hosvd_with_gram(
     cells: &[&[f32]],
     gram: &DMatrix<f64>,
@@ -628,11 +629,11 @@ mod tests {
                 assert!((got - want).abs() < 1e-3, "F: {a}.{b} = {got} under G");
             }
         }
-        for c in 0..p * x {
+        for (c, cell) in cells.iter().enumerate() {
             let back = full.cell(c / x, c % x);
             let err: f32 = back
                 .iter()
-                .zip(&cells[c])
+                .zip(cell)
                 .map(|(u, v)| (u - v).abs())
                 .fold(0.0, f32::max);
             assert!(err < 1e-3, "cell {c} comes back {err} off");

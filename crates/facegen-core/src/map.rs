@@ -191,6 +191,12 @@ pub fn cycle_gram(space: &KernelSpace, samples: usize) -> DMatrix<f64> {
     g / samples as f64
 }
 
+/// The inner product training decomposes and fills the motion and head cells in: their motion
+/// over one cycle ([`cycle_gram`], as Eq. 17 measures it in [`crate::estimate`]).
+pub(crate) fn cell_metric(kernel: &KernelSpace) -> DMatrix<f64> {
+    cycle_gram(kernel, 1024)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -23,7 +23,7 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::Vector3;
 
 use crate::align::{
     POSE_VERTICES, Rigid, Track, despike, onto_canonical, person_neutral, stride_for, track,
@@ -36,7 +36,7 @@ use crate::evaluate::reconstruction_errors;
 use crate::geometry::geometry_model;
 use crate::head::{estimate_pivot, head_coefficients};
 use crate::kernel::KernelSpace;
-use crate::map::cycle_gram;
+use crate::map::cell_metric;
 use crate::memory;
 use crate::mesh::{Neighbours, Topology};
 use crate::model::{FitError, Model};
@@ -746,12 +746,6 @@ fn assemble(
         units: None,
     };
     Ok((model, filled))
-}
-
-/// The inner product the motion and head cells are decomposed and filled in: their motion over
-/// one cycle ([`cycle_gram`], as Eq. 17 measures it in [`crate::estimate`]).
-pub(crate) fn cell_metric(kernel: &KernelSpace) -> DMatrix<f64> {
-    cycle_gram(kernel, 1024)
 }
 
 /// Per cell: an observed sequence's own timing curve and frame count; a filled cell `(p, e)`

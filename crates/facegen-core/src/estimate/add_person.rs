@@ -18,9 +18,9 @@ use crate::dataset::Sequence;
 use crate::decompose::{Tucker, hosvd_in};
 use crate::embed::TimingCurve;
 use crate::geometry::geometry_model;
+use crate::map::cell_metric;
 use crate::model::{FitError, Model};
 use crate::synthesize::frames_for;
-use crate::train::cell_metric;
 use crate::{Error, Result};
 
 use super::{Estimator, PersonObservation, StyleEstimate, StyleFit, observe};

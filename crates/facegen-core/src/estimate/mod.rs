@@ -52,7 +52,7 @@ use crate::embed::{TimingCurve, phases};
 use crate::geometry::neutral_into;
 use crate::head::head_coefficients;
 use crate::kernel::KernelSpace;
-use crate::map::cycle_gram;
+use crate::map::cell_metric;
 use crate::mesh::{Neighbours, vertex_errors};
 use crate::model::Model;
 use crate::par::prelude::*;
@@ -60,9 +60,6 @@ use crate::{Error, Result};
 
 /// Columns per parallel block of [`MotionMetric::apply`].
 const METRIC_BLOCK: usize = 2048;
-
-/// Points on the circle that [`cycle_gram`] averages over.
-const GRAM_SAMPLES: usize = 1024;
 
 /// One sequence after the training stages, in the model's canonical frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -292,7 +289,7 @@ impl MotionMetric {
     pub fn of(kernel: &KernelSpace, metric: Metric) -> Self {
         match metric {
             Metric::Motion => Self {
-                gram: cycle_gram(kernel, GRAM_SAMPLES),
+                gram: cell_metric(kernel),
             },
             Metric::Coefficients => Self {
                 gram: DMatrix::identity(kernel.len(), kernel.len()),
