@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# Bakes the ICT-FaceKit smile data (4 persons x 3 smiles, 11,248 vertices; needs ../shared and
-# python3 with numpy) into target/bench-data once, then runs the training benchmark, which
-# prints each stage beside a numpy baseline measured in the same run. The benchmark writes the
+# Bakes the ICT-FaceKit smile data (4 persons x 3 smiles, 11,248 vertices; needs ../shared, or
+# the folder FACEGEN_SHARED names, and python3 with numpy) into target/bench-data once, then runs
+# the training benchmark, which prints each stage beside a numpy implementation of the same
+# stages (benches/baseline_train.py) measured in the same run. The benchmark writes the
 # same frames once more as binary and ascii PLY (target/bench-data/ict_ply*) and times reading
 # them; FACEGEN_BENCH_CAPTURE=DIR also times a PLY dataset baked by capture_bake.py.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-shared=../shared
+shared=${FACEGEN_SHARED:-../shared} # as crates/facegen-testing finds it
 out=target/bench-data
 if [ ! -d "$out/ict_npy" ] || [ ! -d "$out/ict_obj" ]; then
   [ -f "$shared/tools/ict_bake.py" ] || { echo "SKIPPED: $shared/tools/ict_bake.py not found (the ICT data lives in ../shared)"; exit 0; }

@@ -110,7 +110,21 @@ fn main() {
         .collect();
 
     let k = model.kernel_len();
-    let baseline = numpy_baseline(&[p, x, tucker.dim, 3 * model.vertex_count(), k]);
+    let python = match facegen_testing::python(&["numpy"]) {
+        Ok(python) => Some(python),
+        Err(why) => {
+            println!("numpy baselines SKIPPED: {why}");
+            None
+        }
+    };
+    let baseline = python
+        .as_deref()
+        .and_then(|py| numpy_baseline(py, &[p, x, tucker.dim, 3 * model.vertex_count(), k]));
+    let numpy = python
+        .as_deref()
+        .and_then(|py| numpy_training(py, &npy_dir, &data.persons()));
+    let facegen_error = report.sequences.iter().map(|s| s.error.mean).sum::<f64>()
+        / report.sequences.len().max(1) as f64;
 
     println!();
     println!("{:<44} {:>12}  baseline / target", "stage", "this run");
@@ -150,30 +164,71 @@ fn main() {
             &format!("{rate:.0} MB/s of input{target}, {:.0} MB", mb(*bytes)),
         );
     }
-    row(
-        "align (thread time, all sequences)",
-        times.align_cpu.as_secs_f64(),
-        "",
-    );
-    row("embed (thread time)", times.embed_cpu.as_secs_f64(), "");
-    row("map (thread time)", times.map_cpu.as_secs_f64(), "");
-    row(
-        "decompose: motion + head + geometry HOSVD",
-        times.decompose.as_secs_f64(),
-        "",
-    );
-    row(
-        "evaluate (training reconstruction error)",
-        times.evaluate.as_secs_f64(),
-        "",
-    );
-    row("train wall-clock", train_secs, "");
     let whole = npy_secs + train_secs;
-    row(
-        "whole training from npy (read + train)",
-        whole,
-        &format!("target < 1 s: {}", pass(whole < 1.0)),
-    );
+    let stages = [
+        ("read npy (best of 3)", npy_secs, "read"),
+        (
+            "align (thread time, all sequences)",
+            times.align_cpu.as_secs_f64(),
+            "align",
+        ),
+        (
+            "embed (thread time)",
+            times.embed_cpu.as_secs_f64(),
+            "embed",
+        ),
+        ("map (thread time)", times.map_cpu.as_secs_f64(), "map"),
+        (
+            "decompose: motion + head + geometry HOSVD",
+            times.decompose.as_secs_f64(),
+            "decompose",
+        ),
+        (
+            "evaluate (training reconstruction error)",
+            times.evaluate.as_secs_f64(),
+            "evaluate",
+        ),
+        ("train wall-clock", train_secs, "train"),
+        ("whole training from npy (read + train)", whole, "whole"),
+    ];
+    println!();
+    match &numpy {
+        Some(n) => println!(
+            "{:<44} {:>12}  numpy {} ({}), same stages, same data, same run",
+            "stage", "facegen", n.version, n.blas
+        ),
+        None => println!(
+            "{:<44} {:>12}  numpy training baseline SKIPPED",
+            "stage", "facegen"
+        ),
+    }
+    for (name, secs, key) in stages {
+        let mut note = numpy
+            .as_ref()
+            .and_then(|n| n.secs(key))
+            .map_or_else(String::new, |b| {
+                let target = if key == "whole" {
+                    format!(" (target >= 10x: {})", pass(b / secs >= 10.0))
+                } else {
+                    String::new()
+                };
+                format!("{b:>8.3} s numpy, {:>5.1}x{target}", b / secs)
+            });
+        if key == "whole" {
+            let _ = write!(note, "; target < 1 s: {}", pass(secs < 1.0));
+        }
+        row(name, secs, &note);
+    }
+    if let Some(n) = &numpy {
+        println!(
+            // The ICT rig is in centimetres.
+            "{:<44} {:>10.4} mm  numpy {:.4} mm ({:+.2} %)",
+            "mean training reconstruction error",
+            facegen_error * 10.0,
+            n.mean_error * 10.0,
+            100.0 * (n.mean_error / facegen_error - 1.0)
+        );
+    }
     let shape = format!("{p} x {x} x {}", tucker.dim);
     if let Some(b) = &baseline {
         row(
@@ -333,21 +388,14 @@ struct Baseline {
     frame32: f64,
 }
 
-fn numpy_baseline(shape: &[usize]) -> Option<Baseline> {
+/// `benches/baseline.py`: numpy's HOSVD and per-frame product on random data of `shape`.
+fn numpy_baseline(python: &Path, shape: &[usize]) -> Option<Baseline> {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/baseline.py");
-    let out = Command::new("python3")
-        .arg(script)
-        .args(shape.iter().map(ToString::to_string))
-        .output()
-        .ok()?;
-    if !out.status.success() {
-        eprintln!(
-            "numpy baseline failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        return None;
-    }
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).ok()?;
+    let v = run_json(
+        Command::new(python)
+            .arg(script)
+            .args(shape.iter().map(ToString::to_string)),
+    )?;
     Some(Baseline {
         version: v["numpy"].as_str()?.to_owned(),
         hosvd64: v["hosvd_secs_float64"].as_f64()?,
@@ -355,6 +403,57 @@ fn numpy_baseline(shape: &[usize]) -> Option<Baseline> {
         frame64: v["frame_secs_float64"].as_f64()?,
         frame32: v["frame_secs_float32"].as_f64()?,
     })
+}
+
+/// What `benches/baseline_train.py` measured: numpy's version and BLAS, seconds per stage
+/// (keys `read`, `align`, `embed`, `map`, `decompose`, `evaluate`, `train`, `whole`) and the
+/// mean training reconstruction error (data units).
+struct TrainBaseline {
+    version: String,
+    blas: String,
+    secs: serde_json::Value,
+    mean_error: f64,
+}
+
+impl TrainBaseline {
+    fn secs(&self, stage: &str) -> Option<f64> {
+        self.secs[stage].as_f64()
+    }
+}
+
+/// `benches/baseline_train.py`: facegen's training stages written in numpy, on the npy dataset
+/// `dir`, trained on `persons`.
+fn numpy_training(python: &Path, dir: &Path, persons: &[String]) -> Option<TrainBaseline> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/baseline_train.py");
+    let v = run_json(Command::new(python).arg(script).arg(dir).args(persons))?;
+    Some(TrainBaseline {
+        version: v["numpy"].as_str()?.to_owned(),
+        blas: v["blas"].as_str()?.to_owned(),
+        secs: v["secs"].clone(),
+        mean_error: v["mean_error"].as_f64()?,
+    })
+}
+
+/// Runs `command` and parses its stdout as one JSON value; `None` (with the reason on stderr)
+/// where it fails.
+fn run_json(command: &mut Command) -> Option<serde_json::Value> {
+    let out = match command.output() {
+        Ok(out) => out,
+        Err(e) => {
+            eprintln!("numpy baseline did not start: {e}");
+            return None;
+        }
+    };
+    if !out.status.success() {
+        eprintln!(
+            "numpy baseline failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        return None;
+    }
+    serde_json::from_slice(&out.stdout)
+        .map_err(|e| eprintln!("numpy baseline printed no JSON: {e}"))
+        .ok()
 }
 
 fn peak_rss_bytes() -> usize {
