@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """numpy baseline for benches/train.rs: facegen's whole training, stage by stage, written as
 plain numpy (vectorized where natural, float32 where facegen keeps float32 data, float64 where
-it computes in float64), on the same npy dataset. Prints one JSON line: the time of each stage
-and the reconstruction error of every training sequence, so that a reader can check that it is
+it computes in float64), on the same npy dataset. Prints one JSON line: the time of each stage,
+the process's CPU time for the whole (all threads, BLAS's included) and the reconstruction error of every training sequence, so that a reader can check that it is
 the same computation as facegen's.
 
     baseline_train.py DATA PERSON...     DATA/<person>/<expression>.npy, DATA/topology.obj
@@ -311,11 +311,11 @@ def blas():
 
 def main():
     root, persons = sys.argv[1], sorted(sys.argv[2:])
-    times = {}
-    t0 = time.perf_counter()
+    times, cpu = {}, {}
+    t0, c0 = time.perf_counter(), time.process_time()
     faces, data, expressions = read(root)
     vertices = data[persons[0], expressions[0]].shape[1] // 3
-    times["read"] = time.perf_counter() - t0
+    times["read"], cpu["read"] = time.perf_counter() - t0, time.process_time() - c0
 
     t = time.perf_counter()
     table, counts = neighbours(faces, vertices)
@@ -373,8 +373,10 @@ def main():
     times["evaluate"] = time.perf_counter() - t
     times["train"] = sum(v for k, v in times.items() if k != "read")
     times["whole"] = time.perf_counter() - t0
-    print(json.dumps({"numpy": np.__version__, "blas": blas(), "secs": times, "errors": errors,
-                      "mean_error": float(np.mean(list(errors.values())))}))
+    cpu["whole"] = time.process_time() - c0
+    cpu["train"] = cpu["whole"] - cpu["read"]
+    print(json.dumps({"numpy": np.__version__, "blas": blas(), "secs": times, "cpu_secs": cpu,
+                      "errors": errors, "mean_error": float(np.mean(list(errors.values())))}))
 
 
 if __name__ == "__main__":

@@ -58,9 +58,14 @@ fn main() {
         mb(train_f32)
     );
 
+    let clock = thread_clock();
     let t = Instant::now();
     let (model, report) = train_with(&data, &TrainConfig::default(), &|_| {}).expect("training");
     let train_secs = t.elapsed().as_secs_f64();
+    // CPU time and run-queue wait of training, summed over the process's threads.
+    let train_clock = clock
+        .zip(thread_clock())
+        .map(|(a, b)| (b.0 - a.0, b.1 - a.1));
     let peak = peak_rss_bytes();
     let times = &report.times;
 
@@ -219,10 +224,25 @@ fn main() {
         }
         row(name, secs, &note);
     }
+    if let Some((cpu, waited)) = train_clock {
+        let numpy_cpu = numpy.as_ref().and_then(|n| n.cpu_secs("train"));
+        row(
+            "train CPU time (all threads)",
+            cpu,
+            &numpy_cpu.map_or_else(String::new, |b| {
+                format!("{b:>8.3} s numpy, {:>5.1}x", b / cpu)
+            }),
+        );
+        row(
+            "train: threads waiting for a CPU",
+            waited,
+            "(the machine's other load)",
+        );
+    }
     if let Some(n) = &numpy {
         println!(
             // The ICT rig is in centimetres.
-            "{:<44} {:>10.4} mm  numpy {:.4} mm ({:+.2} %)",
+            "{:<44} {:>9.5} mm  numpy {:.5} mm ({:+.2} %)",
             "mean training reconstruction error",
             facegen_error * 10.0,
             n.mean_error * 10.0,
@@ -412,12 +432,18 @@ struct TrainBaseline {
     version: String,
     blas: String,
     secs: serde_json::Value,
+    cpu_secs: serde_json::Value,
     mean_error: f64,
 }
 
 impl TrainBaseline {
     fn secs(&self, stage: &str) -> Option<f64> {
         self.secs[stage].as_f64()
+    }
+
+    /// CPU time of the process (all threads) for `read`, `train` or `whole`.
+    fn cpu_secs(&self, part: &str) -> Option<f64> {
+        self.cpu_secs[part].as_f64()
     }
 }
 
@@ -430,6 +456,7 @@ fn numpy_training(python: &Path, dir: &Path, persons: &[String]) -> Option<Train
         version: v["numpy"].as_str()?.to_owned(),
         blas: v["blas"].as_str()?.to_owned(),
         secs: v["secs"].clone(),
+        cpu_secs: v["cpu_secs"].clone(),
         mean_error: v["mean_error"].as_f64()?,
     })
 }
@@ -454,6 +481,19 @@ fn run_json(command: &mut Command) -> Option<serde_json::Value> {
     serde_json::from_slice(&out.stdout)
         .map_err(|e| eprintln!("numpy baseline printed no JSON: {e}"))
         .ok()
+}
+
+/// Seconds on a CPU and seconds runnable but waiting for one, summed over this process's
+/// threads (`/proc/self/task/*/schedstat`, Linux); `None` where the system does not say.
+fn thread_clock() -> Option<(f64, f64)> {
+    let mut total = (0.0, 0.0);
+    for task in fs::read_dir("/proc/self/task").ok()?.flatten() {
+        let text = fs::read_to_string(task.path().join("schedstat")).ok()?;
+        let mut fields = text.split_whitespace().map(|f| f.parse::<f64>().ok());
+        total.0 += fields.next()?? / 1e9;
+        total.1 += fields.next()?? / 1e9;
+    }
+    Some(total)
 }
 
 fn peak_rss_bytes() -> usize {

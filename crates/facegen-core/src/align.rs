@@ -290,12 +290,13 @@ pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours
     }
     let mut replaced = 0;
     for _ in 0..2 {
+        // Each frame's residuals once, then every vertex's spike from them.
         let scores: Vec<f32> = (0..frames)
             .into_par_iter()
             .flat_map_iter(|t| {
-                let motion = &*motion;
+                let residuals = residuals(motion, frames, t);
                 (0..vertices).map(move |v| {
-                    let s = spike(motion, frames, neighbours, t, v);
+                    let s = spike(&residuals, neighbours, v);
                     (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt()
                 })
             })
@@ -315,9 +316,15 @@ pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours
         if found.is_empty() {
             break;
         }
+        // `found` runs in frame order: one frame's residuals serve all of its spikes.
         let fixes: Vec<[f32; 3]> = found
-            .iter()
-            .map(|&(t, v)| spike(motion, frames, neighbours, t, v))
+            .chunk_by(|a, b| a.0 == b.0)
+            .flat_map(|spikes| {
+                let residuals = residuals(motion, frames, spikes[0].0);
+                spikes
+                    .iter()
+                    .map(move |&(_, v)| spike(&residuals, neighbours, v))
+            })
             .collect();
         for (&(t, v), fix) in found.iter().zip(&fixes) {
             let at = (t * vertices + v) * 3;
@@ -330,26 +337,43 @@ pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours
     replaced
 }
 
-/// `e_t(v)` minus the mean `e_t` of `v`'s neighbours (see [`despike`]).
-fn spike(motion: &[f32], frames: usize, neighbours: &Neighbours, t: usize, v: usize) -> [f32; 3] {
-    let d = 3 * (neighbours.offsets.len() - 1);
-    let residual = |v: usize, k: usize| {
-        let at = |t: usize| motion[t * d + 3 * v + k];
-        if t == 0 {
-            at(0) - (2.0 * at(1) - at(2))
-        } else if t + 1 == frames {
-            at(t) - (2.0 * at(t - 1) - at(t - 2))
-        } else {
-            at(t) - 0.5 * (at(t - 1) + at(t + 1))
-        }
+/// `e_t` of every coordinate of frame `t` of `motion` (frames x 3V; see [`despike`]): the
+/// frame minus the mean of the frames beside it, at the ends minus the line through the next
+/// two.
+fn residuals(motion: &[f32], frames: usize, t: usize) -> Vec<f32> {
+    let d = motion.len() / frames;
+    let at = |t: usize| &motion[t * d..(t + 1) * d];
+    let (own, a, b) = if t == 0 {
+        (at(0), at(1), at(2))
+    } else if t + 1 == frames {
+        (at(t), at(t - 1), at(t - 2))
+    } else {
+        (at(t), at(t - 1), at(t + 1))
     };
+    let ends = t == 0 || t + 1 == frames;
+    own.iter()
+        .zip(a)
+        .zip(b)
+        .map(|((&x, &a), &b)| {
+            if ends {
+                x - (2.0 * a - b)
+            } else {
+                x - 0.5 * (a + b)
+            }
+        })
+        .collect()
+}
+
+/// `e_t(v)` minus the mean `e_t` of `v`'s neighbours (see [`despike`]), from frame `t`'s
+/// [`residuals`].
+fn spike(residuals: &[f32], neighbours: &Neighbours, v: usize) -> [f32; 3] {
     let around = neighbours.of(v);
     std::array::from_fn(|k| {
-        let own = residual(v, k);
+        let own = residuals[3 * v + k];
         if around.is_empty() {
             return own;
         }
-        let sum: f32 = around.iter().map(|&u| residual(u as usize, k)).sum();
+        let sum: f32 = around.iter().map(|&u| residuals[3 * u as usize + k]).sum();
         own - sum / around.len() as f32
     })
 }
