@@ -1,5 +1,8 @@
-//! Benchmark of `facegen train` stages on ICT-size data, beside a numpy baseline measured in
-//! the same run. Not a test: it prints numbers and ratios.
+//! Benchmark of `facegen train` stages on ICT-size data, each beside the same stage in numpy
+//! (`benches/baseline_train.py`, run on the same npy files after facegen's training, with the
+//! Python `facegen_testing::python` finds), and numpy's HOSVD and per-frame product alone
+//! (`benches/baseline.py`). Not a test: it prints numbers, ratios and both models' training
+//! error, so that a reader can see the numpy reference computes the same thing.
 //!
 //! Data: `scripts/bench.sh` bakes the ICT-FaceKit smiles (needs `../shared` and numpy) into
 //! `target/bench-data/{ict_npy,ict_obj}` and runs this; `FACEGEN_BENCH_DATA` points elsewhere.
