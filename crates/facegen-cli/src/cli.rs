@@ -215,8 +215,9 @@ pub struct TrainOptions {
     /// Keep only this many coefficient modes (default: chosen by --energy).
     #[arg(long)]
     pub coefficient_rank: Option<usize>,
-    /// Where no rank is given, each mode of the motion decomposition keeps the fewest components that hold at least this fraction of its energy (the squared norm of
-    /// the GRBF coefficients; in (0, 1], default 0.999); 1 is full rank.
+    /// Where no rank is given, each mode of the motion decomposition keeps the fewest components
+    /// that hold at least this fraction of its energy (of the motion over a cycle; in (0, 1],
+    /// default 0.999); 1 is full rank.
     #[arg(long, value_name = "FRACTION")]
     pub energy: Option<f64>,
     /// Keep every mode at its full numerical rank (the same as --energy 1): the model
