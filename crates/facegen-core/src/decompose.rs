@@ -9,7 +9,8 @@
 //! Everything is derived from the (persons x expressions)² Gram matrix `G = Mᵀ M` of the
 //! mode-3 unfolding `M` (D x PE): the mode-1 and mode-2 Grams are partial traces of `G`,
 //! `M = F Σ Vᵀ` gives `F = M V Σ⁻¹`, and the core follows from
-//! `Fᵀ M = Σ Vᵀ`. No (D x D) matrix is formed; `M` is read twice (Gram, then `F`).
+//! `Fᵀ M = Σ Vᵀ`. No (D x D) matrix is formed; `M` is read twice (Gram, then `F`). In a metric
+//! ([`hosvd_in`]) the Gram is the cells' inner products in it and everything else is the same.
 //! Signs are deterministic: the largest-magnitude entry of each `S`, `E` and `V` column is positive.
 //!
 //! A grid whose persons did not all perform every expression has holes; training completes the

@@ -6,7 +6,7 @@
 //! ```
 //!
 //! Loads `MODEL`, builds the viewer's app (the camera framing included) and lays out and renders
-//! one 1280 x 900 frame of it through egui's test harness on a headless wgpu device (lavapipe
+//! one 1280 x 900 frame of it (at the apex of the cycle, phase 0.5) through egui's test harness on a headless wgpu device (lavapipe
 //! will do). `SEARCH` is typed into the style list's search box first (lists longer than a dozen
 //! names have one).
 
@@ -37,6 +37,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let app_start = Instant::now();
     let mut options = ViewOptions::new(&model);
     options.playing = false;
+    options.phase = 0.5;
     let app = ViewerApp::new(&state, Arc::clone(&model), options);
     let built = app_start.elapsed();
     let mut harness = Harness::builder()
