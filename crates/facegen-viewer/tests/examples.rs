@@ -1,6 +1,7 @@
 //! The viewer's examples, run as a user runs them: `offscreen_texture` writes a frame of its own
 //! texture, `face_widget` opens its eframe window (under Xvfb when there is no display), draws
-//! both face views and writes a screenshot. `cargo test` builds the examples before it runs the
+//! both face views and writes a screenshot, `panel_screenshot` renders the whole viewer window of
+//! a model file. `cargo test` builds the examples before it runs the
 //! tests; these run the built executables. Without an adapter, a built example, or (for the
 //! window) `xvfb-run` or a display, they say SKIPPED (a failure under `FACEGEN_REQUIRE_ALL`).
 
@@ -97,4 +98,37 @@ fn face_widget_opens_a_window_with_both_views() {
         share > 0.05,
         "faces cover only {share:.3} of the views' side\n{text}"
     );
+}
+
+#[test]
+fn panel_screenshot_renders_the_whole_window_of_a_model_file() {
+    let Some(_) = common::gpu() else { return };
+    let Some(exe) = example("panel_screenshot") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("demo.facegen");
+    common::demo_model().save(&model).unwrap();
+    let png = dir.path().join("window.png");
+    let mut command = Command::new(&exe);
+    command.arg(&model).arg(&png);
+    let text = run(command);
+    assert!(
+        text.contains("3 persons x 3 expressions") && text.contains("first frame after"),
+        "{text}"
+    );
+    let image = image::open(&png).unwrap().to_rgba8();
+    assert_eq!(image.dimensions(), (1280, 900));
+    let c = coverage(&image);
+    assert!(c > 0.05 && c < 0.9, "the face covers {c:.3} of the window");
+
+    // The demo's three names have no search box: a search is an error that says so.
+    let out = Command::new(&exe)
+        .arg(&model)
+        .arg(dir.path().join("search.png"))
+        .arg("ali")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("no search box"), "{err}");
 }

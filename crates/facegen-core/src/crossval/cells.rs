@@ -35,8 +35,7 @@ use crate::dataset::Dataset;
 use crate::decompose::fill::{FillOptions, hosvd_with_holes};
 use crate::estimate::{Observation, error_at_phases, observe_sequence};
 use crate::kernel::KernelSpace;
-use crate::map::cell_metric;
-use crate::map::evaluate_into;
+use crate::map::{cell_metric, evaluate_into};
 use crate::train::{CellFit, Grid, StageTimes, cell_grid, fit_grid, refit_person};
 use crate::{Error, Result};
 

@@ -353,7 +353,7 @@ pub fn hosvd_with_holes(
             weights.push(w.as_slice().to_vec());
         }
     }
-    let raw: Vec<Vec<f64>> = weights
+    let gw: Vec<Vec<f64>> = weights
         .iter()
         .map(|w| {
             (&g_observed * nalgebra::DVector::from_column_slice(w))
@@ -361,7 +361,7 @@ pub fn hosvd_with_holes(
                 .to_vec()
         })
         .collect();
-    let gram_all = DMatrix::from_fn(n, n, |a, b| dot64(&weights[a], &raw[b]));
+    let gram_all = DMatrix::from_fn(n, n, |a, b| dot64(&weights[a], &gw[b]));
     let made: Vec<Vec<f32>> = filled
         .iter()
         .map(|&c| combine(&observed, &weights[c], dim))
