@@ -130,5 +130,8 @@ fn panel_screenshot_renders_the_whole_window_of_a_model_file() {
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("no search box"), "{err}");
+    assert!(
+        !out.status.success() && err.contains("no search box"),
+        "{err}"
+    );
 }
