@@ -20,6 +20,7 @@ use egui_kittest::kittest::Queryable as _;
 use egui_kittest::wgpu::WgpuTestRenderer;
 use facegen_core::Model;
 use facegen_viewer::gpu::context::GpuContext;
+use facegen_viewer::ui::weights::LONG_LIST;
 use facegen_viewer::{ViewOptions, ViewerApp};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -47,8 +48,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .build_ui_state(|ui, app: &mut ViewerApp| app.ui(ui), app);
     harness.run();
     if let Some(text) = search {
+        let persons = model.persons().len();
+        if persons <= LONG_LIST {
+            return Err(format!(
+                "the style list has no search box ({persons} names; lists longer than {LONG_LIST} have one)"
+            )
+            .into());
+        }
+        // The style search is the panel's first text field.
         let input = harness.get_all_by_role(Role::TextInput).next();
-        let input = input.ok_or("the style list has no search box (a short list)")?;
+        let input = input.ok_or("no text field in the panel")?;
         input.focus();
         input.type_text(&text);
         harness.run();
