@@ -54,7 +54,7 @@ pub struct TrainConfig {
     /// ([`hosvd_in`](crate::decompose::hosvd_in)), so what a truncation leaves out is motion, not
     /// coefficients of nearly dependent kernel terms. `1` keeps the full numerical rank, so
     /// that the model reproduces every training cell. Where every take carries its own noise
-    /// the last per mille is that noise, spread over every cell: on 12 persons of the FaMoS-size
+    /// the last per mille is spread over almost every cell: on 12 persons of the FaMoS-size
     /// bake 99 % of the motion is in 21 components, 99.9 % in 180 of 336 (`docs/scale.md`); a
     /// fixed `coefficient_rank` bounds the model there. The
     /// head-motion and neutral-geometry decompositions stay exact ([`TrainConfig::head_ranks`],
