@@ -20,10 +20,18 @@ facegen=${FACEGEN:-target/release/facegen}
 mkdir -p "$work"
 python3 scripts/transfer_config.py "$work/transfer.json"
 [ -f "$work/npy/truth.json" ] || python3 "$shared/tools/capture_bake.py" "$work/transfer.json" "$work/npy" --format npy
+# The capture's units and frame rates, as a user states them (the bake's truth.json has the rates).
+python3 - "$work/npy" <<'PY'
+import json, pathlib, sys
+data = pathlib.Path(sys.argv[1])
+rates = {s["person"]: s["fps"] for s in json.loads((data / "truth.json").read_text())["sequences"]}
+toml = 'units = "cm"\n' + "".join(f"\n[person.{p}]\nfps = {f}\n" for p, f in sorted(rates.items()))
+(data / "dataset.toml").write_text(toml)
+PY
 
 for style in offset convex span; do
   echo "== crossval $work/npy --hold-out P08,P09 --together --style $style --curve"
-  "$facegen" crossval "$work/npy" --hold-out P08,P09 --together --units cm --style "$style" --curve 2>/dev/null
+  "$facegen" crossval "$work/npy" --hold-out P08,P09 --together --style "$style" --curve 2>/dev/null
 done
 
 ict=${ICT_NPY:-target/bench-data/ict_npy}
