@@ -38,9 +38,9 @@ use gram::gram;
 pub(crate) use fill::metric_gram;
 pub use fill::{FillReport, RankChoice};
 
-/// Columns of D per task of the blocked combinations ([`gram::combine_piece`]): the piece of
-/// 240 cells is 480 KB, in L2 for every register tile of outputs.
-const GEMM_COLUMNS: usize = 512;
+/// Columns of D per task of the blocked combinations ([`gram::combine`]): the packed
+/// piece of 2,660 cells is 22 MB.
+const GEMM_COLUMNS: usize = 2048;
 
 /// A Tucker model `A x1 S x2 E x3 F` of a persons x expressions x D tensor.
 #[derive(Clone, Debug, PartialEq)]
@@ -123,9 +123,106 @@ fn hosvd_with_gram(
     expressions: usize,
     ranks: [Rank; 3],
 ) -> Result<Tucker> {
-    let n = persons * expressions;
-    let dim = cells[0].len();
+    let (mut tucker, weights) = factors(gram, persons, expressions, ranks, cells[0].len())?;
+    tucker.basis = basis(cells, &weights, tucker.ranks[2]);
+    Ok(tucker)
+}
 
+/// [`hosvd_in`] of a complete tensor held in one buffer (cell `c` is
+/// `tensor[c * dim..(c + 1) * dim]`), which it builds the basis in where it can: if the
+/// decomposition is truncated (not [`Tucker::is_exact`]), `F = M V Σ⁻¹` is computed piece by
+/// piece of D into the place of the first `r3` cells (each piece of the output needs only the
+/// same piece of the cells), and the buffer, cut to those rows, becomes the basis. So memory
+/// peaks at the tensor, not at the tensor and the basis. An exact decomposition is made as
+/// [`hosvd_in`] makes it, and the tensor comes back unchanged (the second value), as the
+/// callers that reproduce cells from their coefficients need it.
+pub(crate) fn hosvd_in_place(
+    mut tensor: Vec<f32>,
+    dim: usize,
+    persons: usize,
+    expressions: usize,
+    ranks: [Rank; 3],
+    metric: Option<&DMatrix<f64>>,
+) -> Result<(Tucker, Option<Vec<f32>>)> {
+    let n = persons * expressions;
+    if n == 0 || dim == 0 || tensor.len() != n * dim {
+        return Err(Error::Numeric(format!(
+            "HOSVD needs {persons} x {expressions} cells of {dim}, got {} numbers",
+            tensor.len()
+        )));
+    }
+    let gram = cell_gram(&tensor.chunks_exact(dim).collect::<Vec<_>>(), metric)?;
+    let (mut tucker, weights) = factors(&gram, persons, expressions, ranks, dim)?;
+    let r3 = tucker.ranks[2];
+    if tucker.is_exact() {
+        tucker.basis = basis(&tensor.chunks_exact(dim).collect::<Vec<_>>(), &weights, r3);
+        return Ok((tucker, Some(tensor)));
+    }
+    let mut pieces: Vec<Vec<&mut [f32]>> = (0..dim.div_ceil(GEMM_COLUMNS))
+        .map(|_| Vec::with_capacity(n))
+        .collect();
+    for cell in tensor.chunks_mut(dim) {
+        for (i, piece) in cell.chunks_mut(GEMM_COLUMNS).enumerate() {
+            pieces[i].push(piece);
+        }
+    }
+    pieces.into_par_iter().for_each(|mut cells| {
+        let width = cells[0].len();
+        let out = gram::combine(
+            &cells.iter().map(|c| &**c).collect::<Vec<_>>(),
+            &weights,
+            r3,
+        );
+        for (cell, row) in cells.iter_mut().zip(out.chunks_exact(width)) {
+            cell.copy_from_slice(row);
+        }
+    });
+    // Cutting a buffer this large gives the pages of the other cells back to the system.
+    tensor.truncate(r3 * dim);
+    tensor.shrink_to_fit();
+    tucker.basis = tensor;
+    Ok((tucker, None))
+}
+
+/// `F = M V Σ⁻¹` (row k of the stored basis is column k of F) from the cells and the weights
+/// `V Σ⁻¹` (cell-major, `r3` per cell): a GEMM piece by piece of D, in parallel.
+fn basis(cells: &[&[f32]], weights: &[f32], r3: usize) -> Vec<f32> {
+    let dim = cells[0].len();
+    let mut basis = vec![0.0_f32; r3 * dim];
+    let mut pieces: Vec<Vec<&mut [f32]>> = (0..dim.div_ceil(GEMM_COLUMNS))
+        .map(|_| Vec::with_capacity(r3))
+        .collect();
+    for row in basis.chunks_mut(dim) {
+        for (i, piece) in row.chunks_mut(GEMM_COLUMNS).enumerate() {
+            pieces[i].push(piece);
+        }
+    }
+    pieces
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(i, mut rows)| {
+            let start = i * GEMM_COLUMNS;
+            let width = rows[0].len();
+            let piece: Vec<&[f32]> = cells.iter().map(|c| &c[start..start + width]).collect();
+            let out = gram::combine(&piece, weights, r3);
+            for (row, o) in rows.iter_mut().zip(out.chunks_exact(width)) {
+                row.copy_from_slice(o);
+            }
+        });
+    basis
+}
+
+/// Everything of the HOSVD but the basis, from the cells' Gram: the factors, the singular
+/// values and the core, in a [`Tucker`] whose `basis` is still empty, and the basis weights
+/// `V Σ⁻¹` (cell-major, `r3` per cell) that make it from the cells.
+fn factors(
+    gram: &DMatrix<f64>,
+    persons: usize,
+    expressions: usize,
+    ranks: [Rank; 3],
+    dim: usize,
+) -> Result<(Tucker, Vec<f32>)> {
+    let n = persons * expressions;
     // Mode 1 and 2 Grams as partial traces of the cell Gram.
     let g1 = DMatrix::from_fn(persons, persons, |p, q| {
         (0..expressions)
@@ -142,53 +239,50 @@ fn hosvd_with_gram(
     let (v, sv3) = leading_eigenvectors(gram, ranks[2], "coefficient")?;
     let r = [s.ncols(), e.ncols(), v.ncols()];
     let sigma: Vec<f64> = sv3[..r[2]].to_vec();
-
-    // F = M V Sigma^{-1}, row k of the stored basis is column k of F: a GEMM, chunk by chunk
-    // of D, each chunk of the cells read from cache for a register tile of rows at a time.
     let weights: Vec<f32> = (0..n)
         .flat_map(|c| (0..r[2]).map(move |k| (c, k)))
         .map(|(c, k)| (v[(c, k)] / sigma[k]) as f32)
         .collect();
-    let mut basis = vec![0.0_f32; r[2] * dim];
-    let mut pieces: Vec<Vec<&mut [f32]>> = (0..dim.div_ceil(GEMM_COLUMNS))
-        .map(|_| Vec::with_capacity(r[2]))
-        .collect();
-    for row in basis.chunks_mut(dim) {
-        for (i, piece) in row.chunks_mut(GEMM_COLUMNS).enumerate() {
-            pieces[i].push(piece);
-        }
-    }
-    pieces
-        .into_par_iter()
-        .enumerate()
-        .for_each(|(i, mut rows)| {
-            gram::combine_piece(cells, &weights, i * GEMM_COLUMNS, &mut rows);
-        });
 
-    // Core: A[i,j,k] = sum_{p,e} S[p,i] E[e,j] sigma_k V[(p,e),k].
-    let mut core = vec![0.0; r[0] * r[1] * r[2]];
-    for i in 0..r[0] {
-        for j in 0..r[1] {
-            for k in 0..r[2] {
-                let mut acc = 0.0;
-                for p in 0..persons {
-                    for x in 0..expressions {
-                        acc += s[(p, i)] * e[(x, j)] * sigma[k] * v[(p * expressions + x, k)];
-                    }
+    // Core: A[i,j,k] = sigma_k sum_p S[p,i] sum_e E[e,j] V[(p,e),k], one mode at a time
+    // (P X r2 r3 + P r1 r2 r3 products instead of P X r1 r2 r3).
+    let plane = r[1] * r[2];
+    let mut by_person = vec![0.0; persons * plane];
+    for p in 0..persons {
+        let t = &mut by_person[p * plane..(p + 1) * plane];
+        for x in 0..expressions {
+            let vrow = v.row(p * expressions + x);
+            for j in 0..r[1] {
+                let exj = e[(x, j)];
+                for (k, t) in t[j * r[2]..(j + 1) * r[2]].iter_mut().enumerate() {
+                    *t += exj * vrow[k];
                 }
-                core[(i * r[1] + j) * r[2] + k] = acc;
             }
         }
     }
-    Ok(Tucker {
+    let mut core = vec![0.0; r[0] * plane];
+    for p in 0..persons {
+        let t = &by_person[p * plane..(p + 1) * plane];
+        for i in 0..r[0] {
+            let spi = s[(p, i)];
+            for (a, &t) in core[i * plane..(i + 1) * plane].iter_mut().zip(t) {
+                *a += spi * t;
+            }
+        }
+    }
+    for (idx, a) in core.iter_mut().enumerate() {
+        *a *= sigma[idx % r[2]];
+    }
+    let tucker = Tucker {
         ranks: r,
         dim,
         style: row_major(&s),
         expression: row_major(&e),
         core,
-        basis,
+        basis: Vec::new(),
         singular_values: [sv1, sv2, sv3],
-    })
+    };
+    Ok((tucker, weights))
 }
 
 impl Tucker {
@@ -231,17 +325,31 @@ impl Tucker {
     /// `A x1 s x2 e`: the weights of F's columns for style vector `s` and expression vector `e`.
     #[must_use]
     pub fn basis_weights(&self, s: &[f64], e: &[f64]) -> Vec<f64> {
-        let [r1, r2, r3] = self.ranks;
-        let mut w = vec![0.0; r3];
-        for (i, &si) in s.iter().enumerate().take(r1) {
-            for (j, &ej) in e.iter().enumerate().take(r2) {
-                let se = si * ej;
-                if se == 0.0 {
-                    continue;
+        self.expression_weights(&self.style_plane(s), e)
+    }
+
+    /// `A x1 s`: the core contracted with a style vector (r2 x r3, row-major).
+    fn style_plane(&self, s: &[f64]) -> Vec<f64> {
+        let plane = self.ranks[1] * self.ranks[2];
+        let mut out = vec![0.0; plane];
+        for (&si, core) in s.iter().zip(self.core.chunks_exact(plane)) {
+            if si != 0.0 {
+                for (o, &a) in out.iter_mut().zip(core) {
+                    *o += si * a;
                 }
-                let core = &self.core[(i * r2 + j) * r3..(i * r2 + j + 1) * r3];
-                for (wk, &a) in w.iter_mut().zip(core) {
-                    *wk += se * a;
+            }
+        }
+        out
+    }
+
+    /// `(A x1 s) x2 e` from the style's plane ([`Self::style_plane`]).
+    fn expression_weights(&self, plane: &[f64], e: &[f64]) -> Vec<f64> {
+        let r3 = self.ranks[2];
+        let mut w = vec![0.0; r3];
+        for (&ej, row) in e.iter().zip(plane.chunks_exact(r3)) {
+            if ej != 0.0 {
+                for (wk, &a) in w.iter_mut().zip(row) {
+                    *wk += ej * a;
                 }
             }
         }
@@ -303,13 +411,19 @@ impl Tucker {
     #[must_use]
     pub fn cells(&self, cells: &[(usize, usize)]) -> Vec<Vec<f32>> {
         let nb = cells.len();
-        // w[k * nb + b]: weight of basis row k in cell b (basis-row-major, as combine_piece
+        // w[k * nb + b]: weight of basis row k in cell b (basis-row-major, as gram::combine
         // takes it).
+        // The style's plane once per run of cells of one person (the costly contraction).
         let mut weights = vec![0.0_f32; self.ranks[2] * nb];
-        for (b, &(p, e)) in cells.iter().enumerate() {
-            let w = self.basis_weights(self.style_of(p), self.expression_of(e));
-            for (k, &wk) in w.iter().enumerate() {
-                weights[k * nb + b] = wk as f32;
+        let mut b = 0;
+        for run in cells.chunk_by(|x, y| x.0 == y.0) {
+            let plane = self.style_plane(self.style_of(run[0].0));
+            for &(_, e) in run {
+                let w = self.expression_weights(&plane, self.expression_of(e));
+                for (k, &wk) in w.iter().enumerate() {
+                    weights[k * nb + b] = wk as f32;
+                }
+                b += 1;
             }
         }
         let rows: Vec<&[f32]> = self.basis.chunks_exact(self.dim).collect();
@@ -326,7 +440,13 @@ impl Tucker {
             .into_par_iter()
             .enumerate()
             .for_each(|(i, mut outs)| {
-                gram::combine_piece(&rows, &weights, i * GEMM_COLUMNS, &mut outs);
+                let start = i * GEMM_COLUMNS;
+                let width = outs[0].len();
+                let piece: Vec<&[f32]> = rows.iter().map(|r| &r[start..start + width]).collect();
+                let combined = gram::combine(&piece, &weights, nb);
+                for (o, c) in outs.iter_mut().zip(combined.chunks_exact(width)) {
+                    o.copy_from_slice(c);
+                }
             });
         out
     }
@@ -553,6 +673,38 @@ mod tests {
                 assert!(
                     (u - v).abs() < tol,
                     "{persons:?} {types:?}: F[{i}]: {u} vs {v} (a sign flipped?)"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn in_place_equals_the_borrowed_decomposition_and_gives_an_exact_tensor_back() {
+        // 4 x 3 cells of 2 terms x 2,500: wider than one GEMM piece, so the in-place basis
+        // is built over several pieces.
+        let (p, x, d) = (4, 3, 5000);
+        let cells = tensor(p, x, d, 11);
+        let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
+        let flat: Vec<f32> = cells.concat();
+        let metric = DMatrix::from_row_slice(2, 2, &[1.0, 0.3, 0.3, 0.5]);
+        for (ranks, exact) in [
+            ([Rank::Full, Rank::Full, Rank::Fixed(5)], false),
+            ([Rank::Full; 3], true),
+        ] {
+            let want = hosvd_in(&refs, p, x, ranks, Some(&metric)).unwrap();
+            let (got, back) = hosvd_in_place(flat.clone(), d, p, x, ranks, Some(&metric)).unwrap();
+            assert_eq!(got.ranks, want.ranks);
+            assert_eq!(got.is_exact(), exact);
+            assert_eq!(back.as_deref(), exact.then_some(&flat[..]));
+            assert_eq!(
+                (got.style.clone(), got.core.clone()),
+                (want.style, want.core)
+            );
+            assert_eq!(got.basis.len(), want.basis.len());
+            for (i, (a, b)) in got.basis.iter().zip(&want.basis).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-6 * b.abs().max(1.0),
+                    "basis {i}: {a} vs {b}"
                 );
             }
         }

@@ -23,8 +23,9 @@ use crate::par::prelude::*;
 use crate::synthesize::Face;
 use crate::{Error, Result};
 
-/// Cells rebuilt per pass over the basis in [`reconstruction_errors`].
-const BATCH: usize = 16;
+/// Bytes of rebuilt cells per pass over the basis in [`reconstruction_errors`] (128 cells of
+/// the ICT rig; every cell at once on small models): each pass reads the whole basis.
+const BATCH_BYTES: usize = 512 << 20;
 
 impl Model {
     /// How closely the model reproduces `sequence` as cell `(p, e)` (person `p` performing
@@ -69,7 +70,7 @@ impl Model {
 /// time). `coefficients`, where given, are the cells' motion coefficients `B(s_p, e_e)` (K x 3V
 /// each, in the order of `cells`); callers pass them only where the model reproduces them
 /// ([`Tucker::is_exact`] of its motion decomposition). Otherwise the cells are rebuilt from the
-/// model, 16 per pass over its basis.
+/// model, a batch of [`BATCH_BYTES`] per pass over its basis.
 pub(crate) fn reconstruction_errors<'s>(
     model: &Model,
     cells: &[(usize, usize)],
@@ -77,10 +78,11 @@ pub(crate) fn reconstruction_errors<'s>(
     coefficients: Option<&[&[f32]]>,
 ) -> Result<Vec<FitError>> {
     let motion: &Tucker = model.motion_decomposition();
+    let batch_cells = (BATCH_BYTES / (4 * motion.dim).max(1)).max(1);
     let mut out = Vec::with_capacity(cells.len());
-    for (b, batch) in cells.chunks(BATCH).enumerate() {
+    for (b, batch) in cells.chunks(batch_cells).enumerate() {
         let rebuilt = match coefficients {
-            Some(given) => given[b * BATCH..b * BATCH + batch.len()]
+            Some(given) => given[b * batch_cells..b * batch_cells + batch.len()]
                 .iter()
                 .map(|c| c.to_vec())
                 .collect(),
@@ -88,7 +90,7 @@ pub(crate) fn reconstruction_errors<'s>(
         };
         for (i, (&(p, e), coefficients)) in batch.iter().zip(rebuilt).enumerate() {
             let face = model.cell_face(p, e, coefficients);
-            out.push(face_error(model, &face, &*sequence(b * BATCH + i)?)?);
+            out.push(face_error(model, &face, &*sequence(b * batch_cells + i)?)?);
         }
     }
     Ok(out)

@@ -31,6 +31,7 @@ use crate::align::{
 use crate::config::TrainConfig;
 use crate::dataset::{MIN_FRAMES, Sequence, Sequences, Take, labels};
 use crate::decompose::fill::{FillOptions, FillReport, additive_values, groups, hosvd_with_holes};
+use crate::decompose::hosvd_in_place;
 use crate::embed::{TimingCurve, phases};
 use crate::evaluate::reconstruction_errors;
 use crate::geometry::geometry_model;
@@ -191,22 +192,23 @@ pub fn train_with(
     let grid = cell_grid(dataset, &persons, &expressions)?;
     let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width)
         .with_drift(config.drift);
+    // The coefficient tensor is held from the first take to the decomposition: what this
+    // machine cannot hold is refused here, not after hours of fitting.
+    let sequences = grid.cells.iter().flatten().count();
+    memory::check(
+        &format!(
+            "the motion coefficients of {sequences} sequences (sequences x terms x 3V floats)"
+        ),
+        &[sequences, kernel.len(), 3 * grid.topology.vertex_count],
+        4,
+    )
+    .map_err(Error::Config)?;
     let mut times = StageTimes::default();
-    let fits = fit_grid(&grid, &kernel, config, progress, &mut times)?;
+    let mut fits = fit_grid(&grid, &kernel, config, progress, &mut times, true)?;
 
     let t_dec = Instant::now();
     let fps = grid.takes.iter().find_map(|t| t.fps).unwrap_or(30.0);
-    let cell_fits: Vec<Option<&CellFit>> = fits.cells.iter().map(Option::as_ref).collect();
-    let (mut model, filled) = assemble(
-        &grid,
-        &fits.canonical,
-        &fits.neutrals,
-        &cell_fits,
-        kernel,
-        config,
-        fps,
-    )?;
-    drop(cell_fits);
+    let (mut model, filled) = assemble(&grid, &mut fits, kernel, config, fps)?;
     let glitches: Vec<usize> = fits
         .cells
         .iter()
@@ -230,12 +232,10 @@ pub fn train_with(
     let x = grid.expressions.len();
     let cells: Vec<(usize, usize)> = observed.iter().map(|&c| (c / x, c % x)).collect();
     // Where the decomposition reproduces its cells, they are the fitted coefficients.
-    let fitted: Option<Vec<&[f32]>> = model.motion.is_exact().then(|| {
-        observed
-            .iter()
-            .filter_map(|&c| fits.cells[c].as_ref().map(|f| f.motion.as_slice()))
-            .collect()
-    });
+    let fitted: Option<Vec<&[f32]>> = model
+        .motion
+        .is_exact()
+        .then(|| observed.iter().filter_map(|&c| fits.motion(c)).collect());
     let read = Mutex::new(Duration::ZERO);
     let errors = reconstruction_errors(
         &model,
@@ -509,6 +509,10 @@ pub(crate) struct Fits {
     pub neutrals: Vec<Vec<f32>>,
     /// Per cell; `None` where the grid has no sequence.
     pub cells: Vec<Option<CellFit>>,
+    /// Every cell's motion coefficients in one buffer (cell `c` at `c * dim`), where
+    /// [`fit_grid`] gathered them (a complete grid, asked to): the cells' own `motion` is
+    /// then empty. The motion decomposition builds its basis in this buffer.
+    pub tensor: Option<Vec<f32>>,
     /// Per cell: `canonical_from_world` of the sequence's first frame (the warm start of its
     /// track); `None` where the grid has no sequence.
     pub firsts: Vec<Option<Rigid>>,
@@ -519,16 +523,20 @@ pub(crate) struct Fits {
 ///
 /// Memory: one person's sequences are read at a time (in parallel), fitted in parallel and
 /// dropped; what stays is their coefficients. Person 0 goes first, as their neutral face is
-/// the canonical frame; the others depend only on it.
+/// the canonical frame; the others depend only on it. With `gather` and a complete grid the
+/// coefficients are moved into one buffer as each person is done ([`Fits::tensor`]).
 pub(crate) fn fit_grid(
     grid: &Grid<'_>,
     kernel: &KernelSpace,
     config: &TrainConfig,
     progress: &(dyn Fn(Progress) + Sync),
     times: &mut StageTimes,
+    gather: bool,
 ) -> Result<Fits> {
     let persons = grid.persons.len();
     let observed = grid.cells.iter().flatten().count();
+    let mut tensor: Option<Vec<f32>> = None;
+    let gather = gather && observed == grid.cells.len();
     let mut cells: Vec<Option<CellFit>> = (0..grid.cells.len()).map(|_| None).collect();
     let mut firsts: Vec<Option<Rigid>> = vec![None; grid.cells.len()];
     let mut neutrals = Vec::with_capacity(persons);
@@ -556,10 +564,16 @@ pub(crate) fn fit_grid(
         }
         times.read_cpu += person.read;
         times.align_cpu += person.align;
-        for (c, f, first) in person.cells {
+        for (c, mut f, first) in person.cells {
             times.align_cpu += f.align;
             times.embed_cpu += f.embed;
             times.map_cpu += f.map;
+            if gather {
+                // Cells come in order (person-major, every cell observed); the buffer's pages
+                // are touched only as cells are written.
+                let t = tensor.get_or_insert_with(|| Vec::with_capacity(observed * f.motion.len()));
+                t.extend_from_slice(&std::mem::take(&mut f.motion));
+            }
             cells[c] = Some(f);
             firsts[c] = Some(first);
         }
@@ -570,8 +584,23 @@ pub(crate) fn fit_grid(
         canonical: canonical.unwrap_or_default(),
         neutrals,
         cells,
+        tensor,
         firsts,
     })
+}
+
+impl Fits {
+    /// Cell `c`'s motion coefficients (K x 3V), from the gathered tensor or the cell's fit.
+    pub fn motion(&self, c: usize) -> Option<&[f32]> {
+        let fit = self.cells[c].as_ref()?;
+        Some(match &self.tensor {
+            Some(t) => {
+                let dim = t.len() / self.cells.len();
+                &t[c * dim..(c + 1) * dim]
+            }
+            None => &fit.motion,
+        })
+    }
 }
 
 /// A person's neutral face (canonical frame) and the fits of their sequences, `(cell, fit)`.
@@ -667,17 +696,34 @@ fn fit_person(
 
 /// Stage 3: head-pose tracks about one pivot, the three decompositions (filling the cells
 /// without a sequence), timing curves and frame counts: the model, with a zero fit error per
-/// cell (stage 4 measures it). `fits[c]` is `None` exactly where `grid` has no sequence.
+/// cell (stage 4 measures it). A gathered tensor ([`Fits::tensor`]) is decomposed in place:
+/// it is gone afterwards unless the decomposition is exact.
 fn assemble(
     grid: &Grid<'_>,
-    canonical: &[f32],
-    neutrals: &[Vec<f32>],
-    fits: &[Option<&CellFit>],
+    all: &mut Fits,
     kernel: KernelSpace,
     config: &TrainConfig,
     fps: f32,
 ) -> Result<(Model, Option<FilledCells>)> {
     let (persons, x) = (grid.persons.len(), grid.expressions.len());
+    let ranks = config.ranks();
+    let metric = cell_metric(&kernel);
+    let fill = FillOptions {
+        method: config.fill,
+        ranks: config.fill_ranks,
+        metric: Some(&metric),
+    };
+    let (motion, motion_fill) = if let Some(tensor) = all.tensor.take() {
+        let dim = tensor.len() / grid.cells.len();
+        let (tucker, back) = hosvd_in_place(tensor, dim, persons, x, ranks, Some(&metric))?;
+        all.tensor = back;
+        (tucker, FillReport::complete(config.fill, persons, x))
+    } else {
+        let refs: Vec<Option<&[f32]>> = (0..grid.cells.len()).map(|c| all.motion(c)).collect();
+        hosvd_with_holes(&refs, persons, x, ranks, &fill)?
+    };
+    let fits: Vec<Option<&CellFit>> = all.cells.iter().map(Option::as_ref).collect();
+    let canonical = &all.canonical;
     let all_poses: Vec<Rigid> = fits
         .iter()
         .flatten()
@@ -700,24 +746,12 @@ fn assemble(
             .transpose()
         })
         .collect::<Result<_>>()?;
-    let ranks = config.ranks();
-    let motion_refs: Vec<Option<&[f32]>> = fits
-        .iter()
-        .map(|f| f.map(|f| f.motion.as_slice()))
-        .collect();
-    let metric = cell_metric(&kernel);
-    let fill = FillOptions {
-        method: config.fill,
-        ranks: config.fill_ranks,
-        metric: Some(&metric),
-    };
-    let (motion, motion_fill) = hosvd_with_holes(&motion_refs, persons, x, ranks, &fill)?;
     let head_refs: Vec<Option<&[f32]>> = head_cells.iter().map(Option::as_deref).collect();
     let (head, head_fill) = hosvd_with_holes(&head_refs, persons, x, config.head_ranks(), &fill)?;
-    let geometry = geometry_model(neutrals, config.style_rank)?;
+    let geometry = geometry_model(&all.neutrals, config.style_rank)?;
 
     let observed = grid.observed();
-    let (timing, frame_counts) = timing_and_frames(grid, fits);
+    let (timing, frame_counts) = timing_and_frames(grid, &fits);
     let filled = (!motion_fill.filled.is_empty()).then(|| FilledCells {
         cells: motion_fill
             .filled

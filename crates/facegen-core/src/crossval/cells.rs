@@ -228,7 +228,14 @@ pub fn crossval_cells(
         "fitting the {} sequences once",
         grid.cells.iter().flatten().count()
     ));
-    let fits = fit_grid(&grid, &kernel, train, &|_| {}, &mut StageTimes::default())?;
+    let fits = fit_grid(
+        &grid,
+        &kernel,
+        train,
+        &|_| {},
+        &mut StageTimes::default(),
+        false,
+    )?;
     let stride = stride_for(dataset.topology.vertex_count, POSE_VERTICES);
     let neighbours = dataset.topology.neighbours();
     let observe = |c: usize, neutral: &[f32]| -> Result<Observation> {
@@ -410,6 +417,7 @@ mod tests {
             &config.train,
             &|_| {},
             &mut StageTimes::default(),
+            false,
         )
         .unwrap();
         let c = 3 + 2;

@@ -86,6 +86,9 @@ pub const CHOICE_TOLERANCE: f64 = 1e-5;
 /// Directions of the observed cells' span with eigenvalues below this fraction of the largest
 /// are dropped (they are rounding noise).
 const SPAN_EPS: f64 = 1e-12;
+/// Columns of each term per panel of a metric Gram ([`metric_gram`]): 2,660 cells of 29 terms
+/// make a packed f64 panel of 39 MB.
+const METRIC_PANEL: usize = 64;
 /// Sweep cap and relative tolerance of the additive fit.
 const ADDITIVE_SWEEPS: usize = 1000;
 const ADDITIVE_TOLERANCE: f64 = 1e-10;
@@ -140,7 +143,7 @@ impl FillReport {
         self.ranks.iter().find(|r| r.0 == e).map(|r| r.1)
     }
 
-    fn complete(method: Fill, persons: usize, expressions: usize) -> Self {
+    pub(crate) fn complete(method: Fill, persons: usize, expressions: usize) -> Self {
         Self {
             method,
             filled: Vec::new(),
@@ -402,14 +405,15 @@ pub(crate) fn metric_gram(cells: &[&[f32]], metric: &DMatrix<f64>) -> Result<DMa
     let n = dim / k;
     let eig = SymmetricEigen::new(metric.clone());
     // l[kk * k + j] = L[kk, j] = V[kk, j] sqrt(lambda_j).
-    let l: Vec<f32> = (0..k * k)
-        .map(|i| (eig.eigenvectors[(i / k, i % k)] * eig.eigenvalues[i % k].max(0.0).sqrt()) as f32)
+    let l: Vec<f64> = (0..k * k)
+        .map(|i| eig.eigenvectors[(i / k, i % k)] * eig.eigenvalues[i % k].max(0.0).sqrt())
         .collect();
     let m = cells.len();
-    // Per panel of columns: the transformed cells `Lᵀ a` of the panel (m x k x width), then
-    // the Gram of their k rows of each cell added term by term.
-    let g = gram_by_panels(m, n, &|start, w, packed, g| {
-        let mut t = vec![0.0_f32; m * k * w];
+    // Per panel of `w` columns of each term: the transformed cells `Lᵀ a` of the panel, cell
+    // `a`'s k x w numbers as row `a` of one m x (k w) matrix, whose Gram is the panel's share.
+    let g = gram_by_panels(m, n, METRIC_PANEL, &|start, w, t, g| {
+        t.clear();
+        t.resize(m * k * w, 0.0);
         for (a, cell) in cells.iter().enumerate() {
             for j in 0..k {
                 let dst = &mut t[(a * k + j) * w..(a * k + j + 1) * w];
@@ -417,14 +421,12 @@ pub(crate) fn metric_gram(cells: &[&[f32]], metric: &DMatrix<f64>) -> Result<DMa
                     let f = l[kk * k + j];
                     let src = &cell[kk * n + start..kk * n + start + w];
                     for (d, &x) in dst.iter_mut().zip(src) {
-                        *d += f * x;
+                        *d += f * f64::from(x);
                     }
                 }
             }
         }
-        for j in 0..k {
-            syrk_add(m, |a| &t[(a * k + j) * w..(a * k + j + 1) * w], packed, g);
-        }
+        syrk_add(t, m, g);
     });
     Ok(g)
 }

@@ -1,123 +1,84 @@
 //! Gram matrices `G = Mᵀ M` of many long vectors (the cells of a tensor, the rows of a basis)
-//! as a blocked SYRK: the vectors are cut into panels of [`PANEL`] columns, each panel is packed
-//! transposed (column `i` of the panel holds entry `i` of every vector, contiguous), and a
-//! register tile of `MR` x `NR` products accumulates over the panel's columns. Every entry is
-//! read from memory once per panel instead of once per pair, and the inner loop is a broadcast
-//! times a contiguous row (it vectorizes without reordering a floating-point sum).
+//! and linear combinations of them, as GEMMs through ndarray's `general_mat_mul` (the
+//! matrixmultiply crate: packed, cache-blocked, FMA kernels chosen at run time). The vectors are
+//! cut into panels of columns; each panel is packed into one contiguous matrix and multiplied
+//! as a whole, so every entry is read from memory once per panel, and the kernel runs near the
+//! core's arithmetic peak instead of at the speed of memory (a hand-written 4 x 8 register tile
+//! over separately allocated vectors ran at 1-2 GFMA/s on 2,660 cells, its panel rows 10 KB
+//! apart; `benches/decompose.rs` measures both).
 //!
-//! Accuracy: products and sums are f64 (exact products of the f32 entries), so the Gram of
-//! nearly equal vectors (neutral faces that differ by millimetres on a 20 cm head) keeps the
-//! small eigenvalues that carry their differences; f32 partial sums over a panel lost them.
+//! Accuracy: a Gram is accumulated in f64 over f64 copies of the f32 entries (exact products),
+//! so the Gram of nearly equal vectors (neutral faces that differ by millimetres on a 20 cm
+//! head) keeps the small eigenvalues that carry their differences; f32 partial sums over a panel
+//! lost them. Combinations are f32, as the cells are.
 
 use nalgebra::DMatrix;
+use ndarray::linalg::general_mat_mul;
+use ndarray::{ArrayView2, ArrayViewMut2, s};
 
 use crate::par::{prelude::*, threads};
 
-/// Columns of the vectors packed together (the packed panel of 240 vectors is 240 KB).
-pub(crate) const PANEL: usize = 256;
-/// Rows of the register tile (vectors on the left).
-const MR: usize = 4;
-/// Columns of the register tile (vectors on the right: two 4-lane f64 registers).
-const NR: usize = 8;
-/// Panels per parallel task.
+/// Columns of the vectors per panel of a plain Gram (the packed f64 panel of 2,660 vectors is
+/// 22 MB).
+pub(crate) const PANEL: usize = 1024;
+/// Panels per parallel task of a Gram: each task has its own `n x n` partial sum.
 const PANELS_PER_TASK: usize = 16;
+/// Vectors per block of a Gram: only the blocks on and above the diagonal are multiplied.
+const BLOCK: usize = 512;
 
-/// Adds one panel's products (`start`, `width`) to the upper triangle of a Gram matrix.
-pub(crate) type PanelFn<'f> = dyn Fn(usize, usize, &mut Packed, &mut [f64]) + Sync + 'f;
+/// Adds one panel's products (`start`, `width`) to the upper triangle of a Gram matrix, with a
+/// reusable scratch buffer for the packed panel.
+pub(crate) type PanelFn<'f> = dyn Fn(usize, usize, &mut Vec<f64>, &mut [f64]) + Sync + 'f;
 
-/// A packing buffer for [`syrk_add`]: `PANEL` rows of the vectors' count rounded up to `NR`.
-pub(crate) struct Packed {
-    stride: usize,
-    data: Vec<f32>,
-}
-
-impl Packed {
-    pub(crate) fn new(vectors: usize) -> Self {
-        let stride = vectors.div_ceil(NR).max(1) * NR;
-        Self {
-            stride,
-            data: vec![0.0; PANEL * stride],
-        }
+/// Adds `t tᵀ` to the blocks on and above the diagonal of `g` (n x n row-major), where `t` is
+/// the packed panel (n x depth row-major): `g[a][b] += Σ_i t[a][i] t[b][i]` for every `a <= b`
+/// (some entries below the diagonal of diagonal blocks are added too; callers read the upper
+/// triangle).
+pub(crate) fn syrk_add(t: &[f64], n: usize, g: &mut [f64]) {
+    if n == 0 {
+        return;
     }
-}
-
-/// Adds `Σ_i a[i] b[i]` over the columns `start..start + width` (at most [`PANEL`]) of every
-/// pair of `rows` to the upper triangle of `g` (n x n row-major, `a <= b`), where
-/// `column(a, start, width)` is that piece of vector `a`.
-pub(crate) fn syrk_add<'r>(
-    n: usize,
-    column: impl Fn(usize) -> &'r [f32],
-    packed: &mut Packed,
-    g: &mut [f64],
-) {
-    let stride = packed.stride;
-    let width = column(0).len();
-    debug_assert!(width <= PANEL && packed.data.len() >= width * stride);
-    let p = &mut packed.data;
-    for a in 0..n {
-        for (i, &x) in column(a).iter().enumerate() {
-            p[i * stride + a] = x;
-        }
+    let depth = t.len() / n;
+    let t = ArrayView2::from_shape((n, depth), t).expect("n x depth panel");
+    let mut g = ArrayViewMut2::from_shape((n, n), g).expect("n x n Gram");
+    for a0 in (0..n).step_by(BLOCK) {
+        let a1 = (a0 + BLOCK).min(n);
+        let rows = t.slice(s![a0..a1, ..]);
+        let cols = t.slice(s![a0.., ..]);
+        let mut out = g.slice_mut(s![a0..a1, a0..]);
+        general_mat_mul(1.0, &rows, &cols.t(), 1.0, &mut out);
     }
-    // Padding vectors (n..stride) stay zero: nothing ever writes there.
-    for a0 in (0..n).step_by(MR) {
-        for b0 in (a0 / NR * NR..stride).step_by(NR) {
-            let tile = micro_tile(&p[..width * stride], stride, a0, b0);
-            for (r, row) in tile.iter().enumerate() {
-                let a = a0 + r;
-                if a >= n {
-                    break;
-                }
-                for (l, &v) in row.iter().enumerate() {
-                    let b = b0 + l;
-                    if b >= a && b < n {
-                        g[a * n + b] += v;
-                    }
-                }
-            }
-        }
-    }
-}
-
-/// `tile[r][l] = Σ_i p[i][a0 + r] p[i][b0 + l]` over the packed panel `p` (rows of `stride`),
-/// products and sums in f64: the Gram of vectors that differ by little (persons' neutral
-/// faces) keeps their differences.
-#[inline]
-fn micro_tile(p: &[f32], stride: usize, a0: usize, b0: usize) -> [[f64; NR]; MR] {
-    let mut acc = [[0.0_f64; NR]; MR];
-    for row in p.chunks_exact(stride) {
-        let a: &[f32; MR] = row[a0..a0 + MR].try_into().expect("MR entries");
-        let b: &[f32; NR] = row[b0..b0 + NR].try_into().expect("NR entries");
-        let b: [f64; NR] = b.map(f64::from);
-        for r in 0..MR {
-            let ar = f64::from(a[r]);
-            for l in 0..NR {
-                acc[r][l] += ar * b[l];
-            }
-        }
-    }
-    acc
 }
 
 /// `G = Mᵀ M` over the cells (all of one length), accumulated in f64, in parallel over
 /// groups of panels.
 pub(crate) fn gram(cells: &[&[f32]]) -> DMatrix<f64> {
+    let n = cells.len();
     let dim = cells.first().map_or(0, |c| c.len());
-    gram_by_panels(cells.len(), dim, &|start, width, packed, g| {
-        syrk_add(cells.len(), |a| &cells[a][start..start + width], packed, g);
+    gram_by_panels(n, dim, PANEL, &|start, width, t, g| {
+        t.clear();
+        for cell in cells {
+            t.extend(cell[start..start + width].iter().map(|&x| f64::from(x)));
+        }
+        syrk_add(t, n, g);
     })
 }
 
 /// The Gram matrix of `n` vectors of length `dim` from a function that adds the products of
-/// columns `start..start + width` (one panel) to the upper triangle of `g`, run in parallel
-/// over groups of panels; the lower triangle is mirrored.
+/// columns `start..start + width` (one panel of at most `panel` columns) to the upper triangle
+/// of `g`, run in parallel over groups of panels; the lower triangle is mirrored.
 ///
 /// Memory: each group's partial Gram is `n x n` f64 (57 MB at 2,660 cells), so the groups run
 /// in waves of one per thread and each wave's partials are added (in group order, so the sums
 /// do not depend on the thread count) before the next wave starts: `threads x n x n`, never
-/// one partial per group (239 of them, 13.5 GB, at FaMoS size).
-pub(crate) fn gram_by_panels(n: usize, dim: usize, add: &PanelFn<'_>) -> DMatrix<f64> {
-    let task = PANEL * PANELS_PER_TASK;
+/// one partial per group.
+pub(crate) fn gram_by_panels(
+    n: usize,
+    dim: usize,
+    panel: usize,
+    add: &PanelFn<'_>,
+) -> DMatrix<f64> {
+    let task = panel * PANELS_PER_TASK;
     let tasks: Vec<usize> = (0..dim.div_ceil(task)).collect();
     let mut g = DMatrix::<f64>::zeros(n, n);
     for wave in tasks.chunks(threads().max(1)) {
@@ -125,12 +86,12 @@ pub(crate) fn gram_by_panels(n: usize, dim: usize, add: &PanelFn<'_>) -> DMatrix
             .par_iter()
             .map(|&t| {
                 let mut g = vec![0.0_f64; n * n];
-                let mut packed = Packed::new(n);
+                let mut scratch = Vec::new();
                 let end = ((t + 1) * task).min(dim);
                 let mut start = t * task;
                 while start < end {
-                    let width = PANEL.min(end - start);
-                    add(start, width, &mut packed, &mut g);
+                    let width = panel.min(end - start);
+                    add(start, width, &mut scratch, &mut g);
                     start += width;
                 }
                 g
@@ -152,50 +113,24 @@ pub(crate) fn gram_by_panels(n: usize, dim: usize, add: &PanelFn<'_>) -> DMatrix
     g
 }
 
-/// Linear combinations of long vectors, `out[k] = Σ_c w[c][k] cells[c]` (a GEMM), over one
-/// piece of their columns: `outs[k]` is the piece of output `k` that starts at column `start`,
-/// `w` is c-major with `rows` (= `outs.len()`) entries per cell. A register tile of `MR`
-/// outputs x `NR` columns accumulates over the cells, in cell order (the sum of each entry is
-/// the plain sequential one).
-pub(crate) fn combine_piece(cells: &[&[f32]], w: &[f32], start: usize, outs: &mut [&mut [f32]]) {
-    let rows = outs.len();
-    let width = outs.first().map_or(0, |o| o.len());
-    let full = width / NR * NR;
-    for k0 in (0..rows).step_by(MR) {
-        let weight = |c: usize, r: usize| {
-            if k0 + r < rows {
-                w[c * rows + k0 + r]
-            } else {
-                0.0
-            }
-        };
-        for j0 in (0..full).step_by(NR) {
-            let mut acc = [[0.0_f32; NR]; MR];
-            for (c, cell) in cells.iter().enumerate() {
-                let x: &[f32; NR] = cell[start + j0..start + j0 + NR]
-                    .try_into()
-                    .expect("NR entries");
-                let a: [f32; MR] = std::array::from_fn(|r| weight(c, r));
-                for r in 0..MR {
-                    for l in 0..NR {
-                        acc[r][l] += a[r] * x[l];
-                    }
-                }
-            }
-            for (r, row) in acc.iter().enumerate().take(rows - k0) {
-                outs[k0 + r][j0..j0 + NR].copy_from_slice(row);
-            }
-        }
-        for j in full..width {
-            for r in 0..MR.min(rows - k0) {
-                let mut acc = 0.0_f32;
-                for (c, cell) in cells.iter().enumerate() {
-                    acc += weight(c, r) * cell[start + j];
-                }
-                outs[k0 + r][j] = acc;
-            }
-        }
+/// Linear combinations of vectors, `out[k] = Σ_c w[c][k] pieces[c]` for `k < rows` (a GEMM in
+/// f32): `pieces` are all of one width (a piece of the same columns of each long vector), `w`
+/// is c-major with `rows` entries per piece. Returns the `rows x width` outputs, row-major.
+pub(crate) fn combine(pieces: &[&[f32]], w: &[f32], rows: usize) -> Vec<f32> {
+    let width = pieces.first().map_or(0, |p| p.len());
+    let mut out = vec![0.0_f32; rows * width];
+    if width == 0 || rows == 0 {
+        return out;
     }
+    let mut packed = Vec::with_capacity(pieces.len() * width);
+    for piece in pieces {
+        packed.extend_from_slice(piece);
+    }
+    let b = ArrayView2::from_shape((pieces.len(), width), &packed).expect("pieces x width");
+    let w = ArrayView2::from_shape((pieces.len(), rows), w).expect("pieces x rows weights");
+    let mut c = ArrayViewMut2::from_shape((rows, width), &mut out).expect("rows x width");
+    general_mat_mul(1.0, &w.t(), &b, 0.0, &mut c);
+    out
 }
 
 #[cfg(test)]
@@ -203,7 +138,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn blocked_combinations_equal_the_sequential_sums() {
+    fn blocked_combinations_equal_the_plain_sums() {
+        // Small integers times quarters: every partial sum is exact in f32, whatever order the
+        // GEMM adds in, so the bits must match.
         let (n, rows, dim) = (7, 6, 53);
         let cells: Vec<Vec<f32>> = (0..n)
             .map(|c| {
@@ -217,10 +154,9 @@ mod tests {
             .map(|i| ((i * 13) % 7) as f32 * 0.25 - 0.5)
             .collect();
         let start = 5;
-        let mut out = vec![vec![0.0_f32; dim - start]; rows];
-        let mut pieces: Vec<&mut [f32]> = out.iter_mut().map(Vec::as_mut_slice).collect();
-        combine_piece(&refs, &w, start, &mut pieces);
-        for (k, row) in out.iter().enumerate() {
+        let pieces: Vec<&[f32]> = refs.iter().map(|c| &c[start..]).collect();
+        let out = combine(&pieces, &w, rows);
+        for (k, row) in out.chunks_exact(dim - start).enumerate() {
             for (j, &got) in row.iter().enumerate() {
                 let mut want = 0.0_f32;
                 for c in 0..n {
@@ -237,7 +173,8 @@ mod tests {
     #[test]
     fn blocked_gram_equals_pairwise_dot_products() {
         // Sizes that are not multiples of the tile or the panel, and a single vector.
-        for (n, dim) in [(1, 7), (5, 300), (19, 1000), (37, 4100)] {
+        // 600 vectors: two blocks of BLOCK, the second one partial.
+        for (n, dim) in [(1, 7), (5, 300), (19, 1000), (37, 4100), (600, 40)] {
             let cells: Vec<Vec<f32>> = (0..n)
                 .map(|a| {
                     (0..dim)
