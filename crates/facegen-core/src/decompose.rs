@@ -410,16 +410,26 @@ impl Tucker {
     /// each): F is read once for all of them, chunk by chunk of D, instead of once per cell.
     #[must_use]
     pub fn cells(&self, cells: &[(usize, usize)]) -> Vec<Vec<f32>> {
-        let nb = cells.len();
+        let pairs: Vec<(&[f64], &[f64])> = cells
+            .iter()
+            .map(|&(p, e)| (self.style_of(p), self.expression_of(e)))
+            .collect();
+        self.cells_of(&pairs)
+    }
+
+    /// The cells `A x1 s x2 e x3 F` of many (style vector, expression vector) pairs together,
+    /// F read once for all of them ([`Tucker::cells`] for any vectors, as mixes make them).
+    #[must_use]
+    pub fn cells_of(&self, pairs: &[(&[f64], &[f64])]) -> Vec<Vec<f32>> {
+        let nb = pairs.len();
         // w[k * nb + b]: weight of basis row k in cell b (basis-row-major, as gram::combine
-        // takes it).
-        // The style's plane once per run of cells of one person (the costly contraction).
+        // takes it); the style's plane (the costly contraction) once per run of one style.
         let mut weights = vec![0.0_f32; self.ranks[2] * nb];
         let mut b = 0;
-        for run in cells.chunk_by(|x, y| x.0 == y.0) {
-            let plane = self.style_plane(self.style_of(run[0].0));
+        for run in pairs.chunk_by(|x, y| x.0 == y.0) {
+            let plane = self.style_plane(run[0].0);
             for &(_, e) in run {
-                let w = self.expression_weights(&plane, self.expression_of(e));
+                let w = self.expression_weights(&plane, e);
                 for (k, &wk) in w.iter().enumerate() {
                     weights[k * nb + b] = wk as f32;
                 }

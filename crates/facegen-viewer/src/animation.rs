@@ -243,7 +243,8 @@ pub fn amplitudes(model: &Model, motion: &[f32], samples: usize) -> Vec<f32> {
 /// How much each vertex moves in the training expressions: the sum over expression types of
 /// the mean person's amplitude over 16 phases (the mean of the style vectors with each
 /// expression vector). Where a model's faces move, whichever mix is shown, from one rebuilt
-/// cell per type: a model of 95 persons x 28 types rebuilds 28 cells, not 2,660.
+/// cell per type: a model of 95 persons x 28 types rebuilds 28 cells, not 2,660, in one pass
+/// over its basis.
 #[must_use]
 pub fn training_amplitudes(model: &Model) -> Vec<f32> {
     let motion = model.motion_decomposition();
@@ -255,10 +256,11 @@ pub fn training_amplitudes(model: &Model) -> Vec<f32> {
             *m += s / persons as f64;
         }
     }
+    let pairs: Vec<(&[f64], &[f64])> = (0..motion.expressions())
+        .map(|e| (mean_style.as_slice(), motion.expression_of(e)))
+        .collect();
     let mut total = vec![0.0_f32; model.vertex_count()];
-    let mut cell = vec![0.0_f32; motion.dim];
-    for e in 0..motion.expressions() {
-        motion.cell_into(&mean_style, motion.expression_of(e), &mut cell);
+    for cell in motion.cells_of(&pairs) {
         for (t, a) in total.iter_mut().zip(amplitudes(model, &cell, 16)) {
             *t += a;
         }
