@@ -185,31 +185,52 @@ pub(crate) fn hosvd_in_place(
 }
 
 /// `F = M V Σ⁻¹` (row k of the stored basis is column k of F) from the cells and the weights
-/// `V Σ⁻¹` (cell-major, `r3` per cell): a GEMM piece by piece of D, in parallel.
+/// `V Σ⁻¹` (cell-major, `r3` per cell).
 fn basis(cells: &[&[f32]], weights: &[f32], r3: usize) -> Vec<f32> {
     let dim = cells[0].len();
     let mut basis = vec![0.0_f32; r3 * dim];
+    combine_all(
+        cells,
+        weights,
+        &mut basis.chunks_mut(dim).collect::<Vec<_>>(),
+    );
+    basis
+}
+
+/// `outs[k] = Σ_c w[c][k] ins[c]` for every output (all vectors of one length, `w` c-major with
+/// `outs.len()` entries per input): a GEMM piece by piece of their columns, in parallel, each
+/// piece of the inputs read once for all the outputs.
+fn combine_all(ins: &[&[f32]], w: &[f32], outs: &mut [&mut [f32]]) {
+    let rows = outs.len();
+    let Some(dim) = ins.first().map(|x| x.len()) else {
+        for o in outs.iter_mut() {
+            o.fill(0.0);
+        }
+        return;
+    };
+    if rows == 0 {
+        return;
+    }
     let mut pieces: Vec<Vec<&mut [f32]>> = (0..dim.div_ceil(GEMM_COLUMNS))
-        .map(|_| Vec::with_capacity(r3))
+        .map(|_| Vec::with_capacity(rows))
         .collect();
-    for row in basis.chunks_mut(dim) {
-        for (i, piece) in row.chunks_mut(GEMM_COLUMNS).enumerate() {
+    for out in outs.iter_mut() {
+        for (i, piece) in out.chunks_mut(GEMM_COLUMNS).enumerate() {
             pieces[i].push(piece);
         }
     }
     pieces
         .into_par_iter()
         .enumerate()
-        .for_each(|(i, mut rows)| {
+        .for_each(|(i, mut outs)| {
             let start = i * GEMM_COLUMNS;
-            let width = rows[0].len();
-            let piece: Vec<&[f32]> = cells.iter().map(|c| &c[start..start + width]).collect();
-            let out = gram::combine(&piece, weights, r3);
-            for (row, o) in rows.iter_mut().zip(out.chunks_exact(width)) {
-                row.copy_from_slice(o);
+            let width = outs[0].len();
+            let piece: Vec<&[f32]> = ins.iter().map(|x| &x[start..start + width]).collect();
+            let combined = gram::combine(&piece, w, rows);
+            for (o, c) in outs.iter_mut().zip(combined.chunks_exact(width)) {
+                o.copy_from_slice(c);
             }
         });
-    basis
 }
 
 /// Everything of the HOSVD but the basis, from the cells' Gram: the factors, the singular
@@ -438,26 +459,11 @@ impl Tucker {
         }
         let rows: Vec<&[f32]> = self.basis.chunks_exact(self.dim).collect();
         let mut out: Vec<Vec<f32>> = vec![vec![0.0; self.dim]; nb];
-        let mut pieces: Vec<Vec<&mut [f32]>> = (0..self.dim.div_ceil(GEMM_COLUMNS))
-            .map(|_| Vec::with_capacity(nb))
-            .collect();
-        for cell in &mut out {
-            for (i, piece) in cell.chunks_mut(GEMM_COLUMNS).enumerate() {
-                pieces[i].push(piece);
-            }
-        }
-        pieces
-            .into_par_iter()
-            .enumerate()
-            .for_each(|(i, mut outs)| {
-                let start = i * GEMM_COLUMNS;
-                let width = outs[0].len();
-                let piece: Vec<&[f32]> = rows.iter().map(|r| &r[start..start + width]).collect();
-                let combined = gram::combine(&piece, &weights, nb);
-                for (o, c) in outs.iter_mut().zip(combined.chunks_exact(width)) {
-                    o.copy_from_slice(c);
-                }
-            });
+        combine_all(
+            &rows,
+            &weights,
+            &mut out.iter_mut().map(Vec::as_mut_slice).collect::<Vec<_>>(),
+        );
         out
     }
 
@@ -716,6 +722,31 @@ mod tests {
                     (a - b).abs() <= 1e-6 * b.abs().max(1.0),
                     "basis {i}: {a} vs {b}"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn cells_of_vector_pairs_equal_the_cells_one_by_one() {
+        let (p, x, d) = (3, 2, 3000);
+        let cells = tensor(p, x, d, 21);
+        let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
+        let t = hosvd(&refs, p, x, [Rank::Full, Rank::Full, Rank::Fixed(4)]).unwrap();
+        let mix: Vec<f64> = (0..t.ranks[0])
+            .map(|i| 0.5 * (t.style_of(0)[i] + t.style_of(2)[i]))
+            .collect();
+        let pairs = [
+            (mix.as_slice(), t.expression_of(1)),
+            (mix.as_slice(), t.expression_of(0)),
+            (t.style_of(1), t.expression_of(1)),
+        ];
+        let together = t.cells_of(&pairs);
+        assert!(t.cells_of(&[]).is_empty());
+        for ((s, e), got) in pairs.iter().zip(&together) {
+            let mut want = vec![0.0; d];
+            t.cell_into(s, e, &mut want);
+            for (a, b) in got.iter().zip(&want) {
+                assert!((a - b).abs() <= 1e-5 * b.abs().max(1.0), "{a} vs {b}");
             }
         }
     }
