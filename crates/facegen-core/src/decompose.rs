@@ -158,14 +158,7 @@ pub(crate) fn hosvd_in_place(
         tucker.basis = basis(&tensor.chunks_exact(dim).collect::<Vec<_>>(), &weights, r3);
         return Ok((tucker, Some(tensor)));
     }
-    let mut pieces: Vec<Vec<&mut [f32]>> = (0..dim.div_ceil(GEMM_COLUMNS))
-        .map(|_| Vec::with_capacity(n))
-        .collect();
-    for cell in tensor.chunks_mut(dim) {
-        for (i, piece) in cell.chunks_mut(GEMM_COLUMNS).enumerate() {
-            pieces[i].push(piece);
-        }
-    }
+    let pieces = by_piece(tensor.chunks_mut(dim), dim, n);
     pieces.into_par_iter().for_each(|mut cells| {
         let width = cells[0].len();
         let out = gram::combine(
@@ -211,15 +204,7 @@ fn combine_all(ins: &[&[f32]], w: &[f32], outs: &mut [&mut [f32]]) {
     if rows == 0 {
         return;
     }
-    let mut pieces: Vec<Vec<&mut [f32]>> = (0..dim.div_ceil(GEMM_COLUMNS))
-        .map(|_| Vec::with_capacity(rows))
-        .collect();
-    for out in outs.iter_mut() {
-        for (i, piece) in out.chunks_mut(GEMM_COLUMNS).enumerate() {
-            pieces[i].push(piece);
-        }
-    }
-    pieces
+    by_piece(outs.iter_mut().map(|o| &mut **o), dim, rows)
         .into_par_iter()
         .enumerate()
         .for_each(|(i, mut outs)| {
@@ -231,6 +216,25 @@ fn combine_all(ins: &[&[f32]], w: &[f32], outs: &mut [&mut [f32]]) {
                 o.copy_from_slice(c);
             }
         });
+}
+
+/// The [`GEMM_COLUMNS`]-wide pieces of `count` vectors of length `dim`, grouped by piece:
+/// element `i` holds piece `i` of every vector, in order, so that the pieces can be worked on
+/// in parallel.
+fn by_piece<'a>(
+    vectors: impl Iterator<Item = &'a mut [f32]>,
+    dim: usize,
+    count: usize,
+) -> Vec<Vec<&'a mut [f32]>> {
+    let mut pieces: Vec<Vec<&mut [f32]>> = (0..dim.div_ceil(GEMM_COLUMNS))
+        .map(|_| Vec::with_capacity(count))
+        .collect();
+    for vector in vectors {
+        for (i, piece) in vector.chunks_mut(GEMM_COLUMNS).enumerate() {
+            pieces[i].push(piece);
+        }
+    }
+    pieces
 }
 
 /// Everything of the HOSVD but the basis, from the cells' Gram: the factors, the singular

@@ -5,7 +5,8 @@
 //! as a whole, so every entry is read from memory once per panel, and the kernel runs near the
 //! core's arithmetic peak instead of at the speed of memory (a hand-written 4 x 8 register tile
 //! over separately allocated vectors ran at 1-2 GFMA/s on 2,660 cells, its panel rows 10 KB
-//! apart; `benches/decompose.rs` measures both).
+//! apart; `docs/scale.md` gives both, and `benches/decompose.rs` measures these kernels beside
+//! a straightforward implementation).
 //!
 //! Accuracy: a Gram is accumulated in f64 over f64 copies of the f32 entries (exact products),
 //! so the Gram of nearly equal vectors (neutral faces that differ by millimetres on a 20 cm
