@@ -259,9 +259,10 @@ fn factors(
             .map(|p| gram[(p * expressions + e, p * expressions + f)])
             .sum()
     });
-    let (s, sv1) = leading_eigenvectors(&g1, ranks[0], "style")?;
-    let (e, sv2) = leading_eigenvectors(&g2, ranks[1], "expression")?;
-    let (v, sv3) = leading_eigenvectors(gram, ranks[2], "coefficient")?;
+    let (s, sv1) = leading_eigenvectors(&g1, ranks[0], "style", persons)?;
+    let (e, sv2) = leading_eigenvectors(&g2, ranks[1], "expression", expressions)?;
+    // The cells' Gram has rank at most `dim` (the head motion: 29 x 7 numbers per cell).
+    let (v, sv3) = leading_eigenvectors(gram, ranks[2], "coefficient", dim)?;
     let r = [s.ncols(), e.ncols(), v.ncols()];
     let sigma: Vec<f64> = sv3[..r[2]].to_vec();
     let weights: Vec<f32> = (0..n)
@@ -503,20 +504,22 @@ pub(crate) fn dot(x: &[f32], y: &[f32]) -> f64 {
     acc
 }
 
-/// Eigenvectors of a symmetric PSD matrix for its largest eigenvalues, sorted descending,
-/// signs fixed; returns them with the singular values `sqrt(lambda)` of every eigenvalue.
+/// Eigenvectors of a symmetric PSD matrix of rank at most `bound` for its largest eigenvalues,
+/// sorted descending, signs fixed; returns them with the singular values `sqrt(lambda)` of every
+/// eigenvalue.
 fn leading_eigenvectors(
     g: &DMatrix<f64>,
     rank: Rank,
     mode: &str,
+    bound: usize,
 ) -> Result<(DMatrix<f64>, Vec<f64>)> {
     let n = g.nrows();
-    let eig = SymmetricEigen::new(g.clone());
+    let (eigenvalues, eigenvectors) = eigen(g, bound);
     let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    order.sort_by(|&a, &b| eigenvalues[b].total_cmp(&eigenvalues[a]));
     let values: Vec<f64> = order
         .iter()
-        .map(|&i| eig.eigenvalues[i].max(0.0).sqrt())
+        .map(|&i| eigenvalues[i].max(0.0).sqrt())
         .collect();
     let top = values.first().copied().unwrap_or(0.0);
     let numerical = values
@@ -531,7 +534,7 @@ fn leading_eigenvectors(
     let r = rank.kept(&values, numerical, mode)?;
     let mut out = DMatrix::<f64>::zeros(n, r);
     for (k, &i) in order.iter().take(r).enumerate() {
-        let col = eig.eigenvectors.column(i);
+        let col = eigenvectors.column(i);
         let pivot = (0..n)
             .max_by(|&a, &b| col[a].abs().total_cmp(&col[b].abs()))
             .unwrap_or(0);
@@ -541,6 +544,62 @@ fn leading_eigenvectors(
         }
     }
     Ok((out, values))
+}
+
+/// Eigenvalues (n of them, unsorted) and eigenvectors (one column per value, as far as there
+/// are columns) of a symmetric PSD `n x n` matrix of rank at most `bound`.
+///
+/// Where `bound` is under half of `n`, from a pivoted Cholesky factor `G = R Rᵀ` (`R` is
+/// `n x k`, `k <= bound`) and the small eigenproblem `Rᵀ R = U Λ Uᵀ`: the eigenvectors of `G`
+/// are `R U Λ^(-1/2)`, its other eigenvalues zero. That is `n k²` work instead of `n³`: the
+/// head motion's 2,660 cells of 203 numbers take milliseconds instead of a minute.
+fn eigen(g: &DMatrix<f64>, bound: usize) -> (Vec<f64>, DMatrix<f64>) {
+    let n = g.nrows();
+    if 2 * bound >= n {
+        let eig = SymmetricEigen::new(g.clone());
+        return (eig.eigenvalues.iter().copied().collect(), eig.eigenvectors);
+    }
+    let r = pivoted_cholesky(g, bound);
+    let small = SymmetricEigen::new(r.transpose() * &r);
+    let mut vectors = &r * &small.eigenvectors;
+    for (k, &lambda) in small.eigenvalues.iter().enumerate() {
+        let scale = if lambda > 0.0 { lambda.sqrt().recip() } else { 0.0 };
+        vectors.column_mut(k).scale_mut(scale);
+    }
+    let mut values: Vec<f64> = small.eigenvalues.iter().copied().collect();
+    values.resize(n, 0.0);
+    (values, vectors)
+}
+
+/// `R` (`n x k`, `k <= bound`) with `G = R Rᵀ` up to rounding, for a symmetric PSD `G`:
+/// Cholesky with the largest remaining diagonal as the pivot, stopped where what is left of
+/// the diagonal is at the level of rounding.
+fn pivoted_cholesky(g: &DMatrix<f64>, bound: usize) -> DMatrix<f64> {
+    let n = g.nrows();
+    let mut left: Vec<f64> = (0..n).map(|i| g[(i, i)]).collect();
+    let floor = 1e3 * f64::EPSILON * left.iter().copied().fold(0.0, f64::max);
+    let mut r = DMatrix::<f64>::zeros(n, bound.min(n));
+    let mut k = 0;
+    while k < r.ncols() {
+        let (p, &top) = left
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .unwrap_or((0, &0.0));
+        if top <= floor {
+            break;
+        }
+        let done = r.columns(0, k);
+        let mut col = g.column(p) - done * done.row(p).transpose();
+        col /= top.sqrt();
+        for (l, c) in left.iter_mut().zip(col.iter()) {
+            *l -= c * c;
+        }
+        left[p] = 0.0;
+        r.set_column(k, &col);
+        k += 1;
+    }
+    r.columns(0, k).into_owned()
 }
 
 fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
@@ -595,6 +654,38 @@ mod tests {
             rel < tol,
             "relative reconstruction error {rel} above eps*sqrt(n) = {tol}"
         );
+    }
+
+    #[test]
+    fn a_gram_of_low_rank_gives_the_eigenpairs_of_the_full_eigendecomposition() {
+        // 60 cells of 7 numbers (as the head motion's cells are few numbers each): rank 7.
+        let cells = tensor(12, 5, 7, 3);
+        let g = gram(&cells.iter().map(Vec::as_slice).collect::<Vec<_>>());
+        let sorted = |(values, vectors): (Vec<f64>, DMatrix<f64>)| {
+            let mut order: Vec<usize> = (0..values.len()).collect();
+            order.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
+            let top: Vec<DMatrix<f64>> = order[..7]
+                .iter()
+                .map(|&i| {
+                    let v = vectors.column(i);
+                    v * v.transpose()
+                })
+                .collect();
+            (order.iter().map(|&i| values[i]).collect::<Vec<_>>(), top)
+        };
+        let factored = eigen(&g, 7);
+        assert_eq!(factored.1.ncols(), 7, "the pivoted Cholesky path gives rank-many vectors");
+        let (low, low_projectors) = sorted(factored);
+        let (full, full_projectors) = sorted(eigen(&g, 60));
+        assert_eq!(low.len(), 60);
+        for (k, (a, b)) in low.iter().zip(&full).enumerate() {
+            assert!((a - b).abs() < 1e-9 * full[0], "eigenvalue {k}: {a} against {b}");
+        }
+        assert!(full[6] > 1e-3 * full[0] && full[7] < 1e-12 * full[0]);
+        // Each eigenvector up to its sign: the projector onto it.
+        for (a, b) in low_projectors.iter().zip(&full_projectors) {
+            assert!((a - b).amax() < 1e-9, "{}", (a - b).amax());
+        }
     }
 
     #[test]
