@@ -7,7 +7,7 @@
 //! `cargo bench -p facegen-core --bench decompose [-- PERSONS EXPRESSIONS DIM RANK]`
 //! (default 95 x 14 cells of 14,848 random numbers, coefficient rank 600: FaMoS's persons, half
 //! its types, cells 1/66 of the ICT rig's; the Gram and the basis scale with D, the
-//! eigendecomposition does not).
+//! eigendecomposition does not). `-- 95 28 203 150` is the head motion's HOSVD at FaMoS size.
 
 use std::time::Instant;
 
@@ -106,8 +106,15 @@ fn main() {
         gfma(nf * nf / 2.0 * df, gram_s),
         gfma(nf * rf * df, basis_s)
     );
+    // Cells shorter than half their count: the Gram's rank is at most `dim`, and facegen
+    // eigendecomposes it through a pivoted Cholesky factor instead (the head motion's case).
+    let eigen = if 2 * dim < n {
+        format!("facegen's goes through a rank-{dim} factor")
+    } else {
+        "both contain the same eigendecomposition".to_owned()
+    };
     println!(
-        "facegen hosvd: {hosvd_s:.2} s, {:.1}x faster (both contain the same eigendecomposition, {eig_s:.2} s here)",
+        "facegen hosvd: {hosvd_s:.2} s, {:.1}x faster ({eigen}; nalgebra's takes {eig_s:.2} s here)",
         plain / hosvd_s
     );
     println!(
