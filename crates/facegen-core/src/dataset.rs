@@ -116,6 +116,15 @@ pub trait Sequences: Sync {
     /// # Errors
     /// Whatever reading it meets (the file named), or frames that disagree with its take.
     fn sequence(&self, i: usize) -> Result<Cow<'_, Sequence>>;
+
+    /// The first frame of sequence `i` (`3 x vertices` floats): where the data streams, read
+    /// without the others.
+    ///
+    /// # Errors
+    /// As [`Sequences::sequence`].
+    fn first_frame(&self, i: usize) -> Result<Vec<f32>> {
+        Ok(self.sequence(i)?.frames.frame(0).to_vec())
+    }
 }
 
 impl Sequences for Dataset {

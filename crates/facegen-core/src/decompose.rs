@@ -563,7 +563,11 @@ fn eigen(g: &DMatrix<f64>, bound: usize) -> (Vec<f64>, DMatrix<f64>) {
     let small = SymmetricEigen::new(r.transpose() * &r);
     let mut vectors = &r * &small.eigenvectors;
     for (k, &lambda) in small.eigenvalues.iter().enumerate() {
-        let scale = if lambda > 0.0 { lambda.sqrt().recip() } else { 0.0 };
+        let scale = if lambda > 0.0 {
+            lambda.sqrt().recip()
+        } else {
+            0.0
+        };
         vectors.column_mut(k).scale_mut(scale);
     }
     let mut values: Vec<f64> = small.eigenvalues.iter().copied().collect();
@@ -674,12 +678,19 @@ mod tests {
             (order.iter().map(|&i| values[i]).collect::<Vec<_>>(), top)
         };
         let factored = eigen(&g, 7);
-        assert_eq!(factored.1.ncols(), 7, "the pivoted Cholesky path gives rank-many vectors");
+        assert_eq!(
+            factored.1.ncols(),
+            7,
+            "the pivoted Cholesky path gives rank-many vectors"
+        );
         let (low, low_projectors) = sorted(factored);
         let (full, full_projectors) = sorted(eigen(&g, 60));
         assert_eq!(low.len(), 60);
         for (k, (a, b)) in low.iter().zip(&full).enumerate() {
-            assert!((a - b).abs() < 1e-9 * full[0], "eigenvalue {k}: {a} against {b}");
+            assert!(
+                (a - b).abs() < 1e-9 * full[0],
+                "eigenvalue {k}: {a} against {b}"
+            );
         }
         assert!(full[6] > 1e-3 * full[0] && full[7] < 1e-12 * full[0]);
         // Each eigenvector up to its sign: the projector onto it.

@@ -328,13 +328,18 @@ impl<'a> Grid<'a> {
 
     /// Cell `c`'s sequence with its frames (read now where the dataset streams).
     pub fn sequence(&self, c: usize) -> Result<Cow<'a, Sequence>> {
-        match self.cells[c] {
-            Some(i) => self.data.sequence(i),
-            None => Err(Error::Numeric(format!(
-                "cell {} has no sequence",
-                self.name(c)
-            ))),
-        }
+        self.data.sequence(self.index(c)?)
+    }
+
+    /// Cell `c`'s first frame ([`Sequences::first_frame`]).
+    pub fn first_frame(&self, c: usize) -> Result<Vec<f32>> {
+        self.data.first_frame(self.index(c)?)
+    }
+
+    /// The index in [`Grid::data`] of cell `c`'s sequence.
+    fn index(&self, c: usize) -> Result<usize> {
+        self.cells[c]
+            .ok_or_else(|| Error::Numeric(format!("cell {} has no sequence", self.name(c))))
     }
 
     /// Person `p`'s observed cells, in expression order.
@@ -635,9 +640,10 @@ struct PersonFit {
     align: Duration,
 }
 
-/// Reads person `p`'s sequences, finds their neutral face (from each sequence's first frame)
-/// and moves it onto `canonical` (`None`: their own neutral face is the canonical one), then
-/// fits each sequence (`fitted` is called after each). Their frames are dropped on return.
+/// Finds person `p`'s neutral face from each sequence's first frame (read alone where the
+/// data streams) and moves it onto `canonical` (`None`: their own neutral face is the
+/// canonical one), then reads and fits each sequence, dropping its frames when its fit is done
+/// (`fitted` is called after each).
 fn fit_person(
     grid: &Grid<'_>,
     p: usize,
@@ -650,23 +656,26 @@ fn fit_person(
     let iters = config.align_iterations;
     let row = grid.row(p);
     let read = Mutex::new(Duration::ZERO);
-    let sequences: Vec<Cow<'_, Sequence>> = row
+    // Two passes: the first frames for the neutral face, then each sequence read, fitted and
+    // dropped, so that only the sequences being fitted are held.
+    let ends: Vec<Vec<f32>> = row
         .par_iter()
-        .map(|&c| timed(&read, || grid.sequence(c)))
+        .map(|&c| timed(&read, || grid.first_frame(c)))
         .collect::<Result<_>>()?;
     let t_align = Instant::now();
-    let ends: Vec<&[f32]> = sequences.iter().map(|s| s.frames.frame(0)).collect();
+    let ends: Vec<&[f32]> = ends.iter().map(Vec::as_slice).collect();
     let (own_neutral, poses) = person_neutral(&ends, stride, iters);
     let canonical = canonical.unwrap_or(&own_neutral);
     let (neutral, firsts) = onto_canonical(&own_neutral, &poses, canonical, stride, iters);
     let align = t_align.elapsed();
     let neighbours = grid.topology.neighbours();
-    let fits = sequences
+    let fits = row
         .par_iter()
         .zip(&firsts)
-        .map(|(sequence, first)| {
+        .map(|(&c, first)| {
+            let sequence = timed(&read, || grid.sequence(c))?;
             let fit = fit_sequence(
-                sequence,
+                &sequence,
                 (&neutral, first),
                 kernel,
                 &neighbours,

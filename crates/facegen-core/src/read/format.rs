@@ -118,6 +118,25 @@ pub(super) trait SequenceFile: fmt::Debug + Send + Sync {
     /// Reads every frame into `out` (`frame_count x 3 x vertex_count` floats, frame-major).
     /// `scratch` is a per-thread buffer the caller reuses across files.
     fn read_into(&self, out: &mut [f32], scratch: &mut Vec<u8>) -> Result<()>;
+
+    /// Reads the first frame into `out` (`3 x vertex_count` floats); by default by reading
+    /// them all ([`first_of_all`]).
+    fn read_first_into(&self, out: &mut [f32], scratch: &mut Vec<u8>) -> Result<()> {
+        first_of_all(self, out, scratch)
+    }
+}
+
+/// The first frame of `file` into `out`, by reading every frame.
+pub(super) fn first_of_all<F: SequenceFile + ?Sized>(
+    file: &F,
+    out: &mut [f32],
+    scratch: &mut Vec<u8>,
+) -> Result<()> {
+    let mut all = vec![0.0; file.frame_count() * out.len()];
+    file.read_into(&mut all, scratch)?;
+    let n = out.len();
+    out.copy_from_slice(&all[..n]);
+    Ok(())
 }
 
 impl SequenceFormat {

@@ -112,6 +112,40 @@ pub(super) fn read_sources(
         .collect())
 }
 
+/// The first frame of `source` alone (`3 x vertices` floats), checked as [`read_sources`]
+/// checks every frame: for a frame folder its first file, for a sequence file as much of it
+/// as its format needs ([`SequenceFile::read_first_into`]).
+pub(super) fn read_first_frame(
+    topology: &Topology,
+    topology_source: &Path,
+    source: &Source,
+) -> Result<Vec<f32>> {
+    let v = topology.vertex_count;
+    let mut out = vec![0.0; 3 * v];
+    let mut bytes = Vec::new();
+    match source {
+        Source::Frames { reader, paths } => {
+            let path = paths
+                .first()
+                .ok_or_else(|| Error::format(source.path(), "no frames"))?;
+            let mesh = Mesh {
+                vertex_count: v,
+                faces: topology.face_hash(),
+                source: topology_source,
+            };
+            Job::Frame {
+                reader: *reader,
+                path,
+                frame: 0,
+                out: &mut out,
+            }
+            .run(&mut bytes, &mesh)?;
+        }
+        Source::File { file, .. } => file.read_first_into(&mut out, &mut bytes)?,
+    }
+    Ok(out)
+}
+
 /// What every frame file must match: the topology's vertex count and faces.
 struct Mesh<'a> {
     vertex_count: usize,

@@ -72,7 +72,7 @@ use crate::error::{Error, Result};
 use crate::mesh::Topology;
 
 use format::{FrameReader, Open, OpenFile, Reader, SequenceFormat, Source};
-use frames::{check_vertex_counts, read_sources};
+use frames::{check_vertex_counts, read_first_frame, read_sources};
 
 mod format;
 mod frames;
@@ -308,6 +308,17 @@ impl Sequences for DatasetFiles {
             source: take.source.clone(),
             frames,
         }))
+    }
+
+    fn first_frame(&self, i: usize) -> Result<Vec<f32>> {
+        let source = self.sources.get(i).ok_or_else(|| {
+            Error::Dataset(format!(
+                "{}: no sequence {i} (the dataset has {})",
+                self.root.display(),
+                self.takes.len()
+            ))
+        })?;
+        read_first_frame(&self.topology, &self.topology_source, source)
     }
 }
 

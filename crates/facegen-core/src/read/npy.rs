@@ -19,7 +19,7 @@ use ndarray_npy::npy::header::Header as NpyFileHeader;
 use crate::dataset::Frames;
 use crate::error::{Error, Result};
 
-use super::format::{Open, SequenceFile};
+use super::format::{Open, SequenceFile, first_of_all};
 
 /// Reads an npy header: the npy entry of the format table. An fps asked for does not change
 /// what is read.
@@ -274,6 +274,14 @@ impl SequenceFile for NpyHeader {
     }
 
     /// Reads all values into `out` (C order, `f32`), converting chunk by chunk.
+    /// C order keeps the first frame at the start of the data: only it is read.
+    fn read_first_into(&self, out: &mut [f32], buf: &mut Vec<u8>) -> Result<()> {
+        if self.fortran {
+            return first_of_all(self, out, buf);
+        }
+        self.read_into(out, buf)
+    }
+
     fn read_into(&self, out: &mut [f32], buf: &mut Vec<u8>) -> Result<()> {
         let io = |e| Error::io(&self.path, e);
         let mut file = File::open(&self.path).map_err(io)?;
@@ -329,6 +337,41 @@ mod tests {
         let (topology, frames) = read_sequence(&root.join("A/wide.npy")).unwrap();
         assert_eq!(topology.faces, vec![vec![0, 1, 2, 3]]);
         assert_eq!(frames.positions, expected);
+    }
+
+    #[test]
+    fn a_streamed_first_frame_is_the_sequence_s_first_frame_and_reads_no_further() {
+        use crate::dataset::Sequences;
+        use crate::read::DatasetFiles;
+        use crate::read::fixtures::obj_folder;
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path();
+        write(&root.join(TOPOLOGY_FILE), &frame_obj(0, 4));
+        let values = |t: usize, v: usize, k: usize| (t * 100 + v * 10 + k) as f32 + 0.25;
+        let c = Array3::from_shape_fn((3, 4, 3), |(t, v, k)| values(t, v, k));
+        let fortran = Array3::from_shape_fn((3, 4, 3).f(), |(t, v, k)| values(t, v, k));
+        npy(&root.join("A/c.npy"), &c);
+        npy(&root.join("A/fortran.npy"), &fortran);
+        obj_folder(&root.join("B/frames"), 3, 4);
+        let files = DatasetFiles::open(root).unwrap();
+        for i in 0..3 {
+            let first = files.first_frame(i).unwrap();
+            let sequence = files.sequence(i).unwrap();
+            assert_eq!(first, sequence.frames.frame(0), "{}", sequence.expression);
+        }
+        // A NaN in the C-order file's second frame: the whole sequence no longer reads, its
+        // first frame still does (only it is read).
+        let mut damaged = c.clone();
+        damaged[[1, 2, 0]] = f32::NAN;
+        npy(&root.join("A/c.npy"), &damaged);
+        let files = DatasetFiles::open(root).unwrap();
+        let i = files
+            .takes()
+            .iter()
+            .position(|t| t.expression == "c")
+            .unwrap();
+        assert!(files.sequence(i).is_err());
+        assert_eq!(files.first_frame(i).unwrap(), c.as_slice().unwrap()[..12]);
     }
 
     #[test]
