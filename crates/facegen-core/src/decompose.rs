@@ -552,7 +552,8 @@ fn leading_eigenvectors(
 /// Where `bound` is under half of `n`, from a pivoted Cholesky factor `G = R Rᵀ` (`R` is
 /// `n x k`, `k <= bound`) and the small eigenproblem `Rᵀ R = U Λ Uᵀ`: the eigenvectors of `G`
 /// are `R U Λ^(-1/2)`, its other eigenvalues zero. That is `n k²` work instead of `n³`: the
-/// head motion's 2,660 cells of 203 numbers take milliseconds instead of a minute.
+/// whole HOSVD of the head motion's 2,660 cells of 203 numbers takes 0.6 s instead of a minute
+/// (`benches/decompose.rs`).
 fn eigen(g: &DMatrix<f64>, bound: usize) -> (Vec<f64>, DMatrix<f64>) {
     let n = g.nrows();
     if 2 * bound >= n {
