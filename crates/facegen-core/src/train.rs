@@ -526,8 +526,8 @@ pub(crate) struct Fits {
 /// Stages 1-2, person by person: their neutral face in the canonical frame (person 0's, stage
 /// 1) and per observed sequence its head pose, motion, phase and GRBF coefficients (stage 2).
 ///
-/// Memory: one person's sequences are read at a time (in parallel), fitted in parallel and
-/// dropped; what stays is their coefficients. Person 0 goes first, as their neutral face is
+/// Memory: one person at a time, their first frames read for the neutral face, then each
+/// sequence read, fitted and dropped (one per core); what stays is their coefficients. Person 0 goes first, as their neutral face is
 /// the canonical frame; the others depend only on it. With `gather` and a complete grid the
 /// coefficients are moved into one buffer as each person is done ([`Fits::tensor`]).
 pub(crate) fn fit_grid(

@@ -93,11 +93,7 @@ pub(super) fn read_sources(
             }),
         }
     }
-    let mesh = Mesh {
-        vertex_count: v,
-        faces: topology.face_hash(),
-        source: topology_source,
-    };
+    let mesh = Mesh::of(topology, topology_source);
     jobs.into_par_iter()
         .try_for_each_init(Vec::new, |bytes, job| job.run(bytes, &mesh))?;
 
@@ -128,18 +124,13 @@ pub(super) fn read_first_frame(
             let path = paths
                 .first()
                 .ok_or_else(|| Error::format(source.path(), "no frames"))?;
-            let mesh = Mesh {
-                vertex_count: v,
-                faces: topology.face_hash(),
-                source: topology_source,
-            };
             Job::Frame {
                 reader: *reader,
                 path,
                 frame: 0,
                 out: &mut out,
             }
-            .run(&mut bytes, &mesh)?;
+            .run(&mut bytes, &Mesh::of(topology, topology_source))?;
         }
         Source::File { file, .. } => file.read_first_into(&mut out, &mut bytes)?,
     }
@@ -152,6 +143,16 @@ struct Mesh<'a> {
     faces: FaceHash,
     /// Where the topology came from, for messages.
     source: &'a Path,
+}
+
+impl<'a> Mesh<'a> {
+    fn of(topology: &Topology, source: &'a Path) -> Self {
+        Self {
+            vertex_count: topology.vertex_count,
+            faces: topology.face_hash(),
+            source,
+        }
+    }
 }
 
 /// One unit of parallel reading: one frame file, or one whole sequence file.

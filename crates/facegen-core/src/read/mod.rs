@@ -291,13 +291,7 @@ impl Sequences for DatasetFiles {
     }
 
     fn sequence(&self, i: usize) -> Result<Cow<'_, Sequence>> {
-        let (Some(take), Some(source)) = (self.takes.get(i), self.sources.get(i)) else {
-            return Err(Error::Dataset(format!(
-                "{}: no sequence {i} (the dataset has {})",
-                self.root.display(),
-                self.takes.len()
-            )));
-        };
+        let (take, source) = self.entry(i)?;
         let frames = read_sources(&self.topology, &self.topology_source, &[source])?
             .pop()
             .ok_or_else(|| Error::format(&take.source, "no frames read"))?;
@@ -311,14 +305,22 @@ impl Sequences for DatasetFiles {
     }
 
     fn first_frame(&self, i: usize) -> Result<Vec<f32>> {
-        let source = self.sources.get(i).ok_or_else(|| {
-            Error::Dataset(format!(
+        let (_, source) = self.entry(i)?;
+        read_first_frame(&self.topology, &self.topology_source, source)
+    }
+}
+
+impl DatasetFiles {
+    /// Sequence `i`'s take and where its frames are.
+    fn entry(&self, i: usize) -> Result<(&Take, &Source)> {
+        let (Some(take), Some(source)) = (self.takes.get(i), self.sources.get(i)) else {
+            return Err(Error::Dataset(format!(
                 "{}: no sequence {i} (the dataset has {})",
                 self.root.display(),
                 self.takes.len()
-            ))
-        })?;
-        read_first_frame(&self.topology, &self.topology_source, source)
+            )));
+        };
+        Ok((take, source))
     }
 }
 

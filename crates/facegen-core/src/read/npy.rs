@@ -273,7 +273,6 @@ impl SequenceFile for NpyHeader {
         self.vertices
     }
 
-    /// Reads all values into `out` (C order, `f32`), converting chunk by chunk.
     /// C order keeps the first frame at the start of the data: only it is read.
     fn read_first_into(&self, out: &mut [f32], buf: &mut Vec<u8>) -> Result<()> {
         if self.fortran {
@@ -282,6 +281,7 @@ impl SequenceFile for NpyHeader {
         self.read_into(out, buf)
     }
 
+    /// Reads all values into `out` (C order, `f32`), converting chunk by chunk.
     fn read_into(&self, out: &mut [f32], buf: &mut Vec<u8>) -> Result<()> {
         let io = |e| Error::io(&self.path, e);
         let mut file = File::open(&self.path).map_err(io)?;
