@@ -237,6 +237,50 @@ pub struct TrainOptions {
     /// leave-one-cell-out on the observed cells).
     #[arg(long, value_delimiter = ',', num_args = 1, value_parser = clap::value_parser!(usize), value_name = "STYLE,EXPRESSION")]
     pub fill_ranks: Option<Vec<usize>>,
+    /// Memory training may use, e.g. `8G`, `512M`, `16GiB` (default: what is available when it
+    /// starts). Where the motion coefficients (sequences x terms x 3 x vertices floats) take
+    /// more than half of it, they are written to a temporary file in --spill-dir and read from
+    /// there, paged in by the system.
+    #[arg(long, value_name = "SIZE", value_parser = parse_bytes)]
+    pub memory: Option<u64>,
+    /// Folder for that file; it needs room for the coefficients (default: the model's folder
+    /// for `train`, the system's temporary folder for `crossval`). The file has no name there
+    /// and is gone when training ends, however it ends.
+    #[arg(long, value_name = "DIR")]
+    pub spill_dir: Option<PathBuf>,
+}
+
+/// `--memory`: bytes, with an optional k, M, G or T (powers of 1000) or Ki, Mi, Gi or Ti
+/// (powers of 1024) and an optional `B`; decimals allowed (`1.5G`).
+fn parse_bytes(text: &str) -> Result<u64, String> {
+    let t = text.trim();
+    let t = t.strip_suffix(['B', 'b']).unwrap_or(t);
+    let split = t
+        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .unwrap_or(t.len());
+    let (number, unit) = t.split_at(split);
+    let scale: f64 = match unit {
+        "" => 1.0,
+        "k" | "K" => 1e3,
+        "M" => 1e6,
+        "G" => 1e9,
+        "T" => 1e12,
+        "Ki" => 1024.0,
+        "Mi" => 1024.0_f64.powi(2),
+        "Gi" => 1024.0_f64.powi(3),
+        "Ti" => 1024.0_f64.powi(4),
+        _ => {
+            return Err(format!(
+                "unknown unit '{unit}' in '{text}': use k, M, G, T, Ki, Mi, Gi or Ti"
+            ));
+        }
+    };
+    match number.parse::<f64>() {
+        Ok(n) if n.is_finite() && n > 0.0 && n * scale < 1.8e19 => Ok((n * scale).round() as u64),
+        _ => Err(format!(
+            "'{text}' is not a size in bytes (e.g. 8G, 512M, 16GiB)"
+        )),
+    }
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

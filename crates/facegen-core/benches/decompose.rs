@@ -11,7 +11,7 @@
 
 use std::time::Instant;
 
-use facegen_core::decompose::{Rank, hosvd};
+use facegen_core::decompose::{Rank, hosvd, symmetric_eigen};
 use nalgebra::{DMatrix, SymmetricEigen};
 
 fn seconds(run: impl FnOnce()) -> f64 {
@@ -106,15 +106,9 @@ fn main() {
         gfma(nf * nf / 2.0 * df, gram_s),
         gfma(nf * rf * df, basis_s)
     );
-    // Cells shorter than half their count: the Gram's rank is at most `dim`, and facegen
-    // eigendecomposes it through a pivoted Cholesky factor instead (the head motion's case).
-    let eigen = if 2 * dim < n {
-        format!("facegen's goes through a rank-{dim} factor")
-    } else {
-        "both contain the same eigendecomposition".to_owned()
-    };
+    let eigen = eigen_note(&gram, dim, eig_s);
     println!(
-        "facegen hosvd: {hosvd_s:.2} s, {:.1}x faster ({eigen}; nalgebra's takes {eig_s:.2} s here)",
+        "facegen hosvd: {hosvd_s:.2} s, {:.1}x faster ({eigen})",
         plain / hosvd_s
     );
     println!(
@@ -122,4 +116,21 @@ fn main() {
         gfma(nf * rf * df, cells_s),
         plain_cells_s / cells_s
     );
+}
+
+/// Which eigendecomposition facegen's HOSVD took, and (the whole Gram's) its time against
+/// nalgebra's `eig_s` on the same Gram.
+fn eigen_note(gram: &DMatrix<f64>, dim: usize, eig_s: f64) -> String {
+    // Cells shorter than half their count: the Gram's rank is at most `dim`, and facegen
+    // eigendecomposes it through a pivoted Cholesky factor instead (the head motion's case).
+    if 2 * dim < gram.nrows() {
+        return format!("facegen's eigendecomposition goes through a rank-{dim} factor");
+    }
+    let faer_s = seconds(|| {
+        std::hint::black_box(symmetric_eigen(gram).unwrap());
+    });
+    format!(
+        "facegen's eigendecomposition of the same Gram (faer) takes {faer_s:.2} s, {:.1}x faster than nalgebra's",
+        eig_s / faer_s
+    )
 }

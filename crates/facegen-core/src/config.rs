@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::kernel::{Kernel, MAX_CENTERS};
+use crate::spill::MemoryBudget;
 use crate::{Error, Result};
 
 /// Parameters of [`crate::train()`]. Build with `TrainConfig::default().with_...()`;
@@ -81,6 +82,11 @@ pub struct TrainConfig {
     /// ranks give the additive fill).
     #[serde(default)]
     pub fill_ranks: Option<[usize; 2]>,
+    /// How much memory training may use, and where the coefficient tensor goes where it takes
+    /// more than half of that (a file, mapped). A property of the run, not of the model: it is
+    /// not saved with it.
+    #[serde(skip)]
+    pub memory: MemoryBudget,
 }
 
 /// How many components one mode of the HOSVD keeps.
@@ -181,6 +187,7 @@ impl Default for TrainConfig {
             drift: true,
             fill: Fill::LowRank,
             fill_ranks: None,
+            memory: MemoryBudget::default(),
         }
     }
 }
@@ -287,6 +294,13 @@ impl TrainConfig {
     pub fn with_fill(mut self, fill: Fill, ranks: Option<[usize; 2]>) -> Self {
         self.fill = fill;
         self.fill_ranks = ranks;
+        self
+    }
+
+    /// [`TrainConfig::memory`]: the memory budget and the folder to spill to.
+    #[must_use]
+    pub fn with_memory(mut self, memory: MemoryBudget) -> Self {
+        self.memory = memory;
         self
     }
 

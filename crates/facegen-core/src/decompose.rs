@@ -24,10 +24,12 @@
 //! ([`Tucker::cell`]) and runs [`hosvd`] itself on other tensors (the training benchmark times
 //! it against numpy). The fill of missing cells stays internal.
 
-use nalgebra::{DMatrix, SymmetricEigen};
+use nalgebra::DMatrix;
 
 pub use crate::config::Rank;
+use crate::memory;
 use crate::par::prelude::*;
+use crate::spill::{CellTensor, Spill};
 use crate::{Error, Result};
 
 pub(crate) mod fill;
@@ -135,16 +137,24 @@ fn hosvd_with_gram(
 /// same piece of the cells), and the buffer, cut to those rows, becomes the basis. So memory
 /// peaks at the tensor, not at the tensor and the basis. An exact decomposition is made as
 /// [`hosvd_in`] makes it, and the tensor comes back unchanged (the second value), as the
-/// callers that reproduce cells from their coefficients need it.
+/// callers that reproduce cells from their coefficients need it. A tensor spilled to a file
+/// ([`crate::spill`]) is only read: its basis is a buffer of its own.
 pub(crate) fn hosvd_in_place(
-    mut tensor: Vec<f32>,
+    tensor: CellTensor,
     dim: usize,
     persons: usize,
     expressions: usize,
     ranks: [Rank; 3],
     metric: Option<&DMatrix<f64>>,
-) -> Result<(Tucker, Option<Vec<f32>>)> {
+) -> Result<(Tucker, Option<CellTensor>)> {
     let n = persons * expressions;
+    let mut tensor = match tensor {
+        CellTensor::Memory(t) => t,
+        CellTensor::File(spill) => {
+            let tucker = hosvd_spilled(&spill, persons, expressions, ranks, metric)?;
+            return Ok((tucker, None));
+        }
+    };
     if n == 0 || dim == 0 || tensor.len() != n * dim {
         return Err(Error::Numeric(format!(
             "HOSVD needs {persons} x {expressions} cells of {dim}, got {} numbers",
@@ -156,7 +166,7 @@ pub(crate) fn hosvd_in_place(
     let r3 = tucker.ranks[2];
     if tucker.is_exact() {
         tucker.basis = basis(&tensor.chunks_exact(dim).collect::<Vec<_>>(), &weights, r3);
-        return Ok((tucker, Some(tensor)));
+        return Ok((tucker, Some(CellTensor::Memory(tensor))));
     }
     let pieces = by_piece(tensor.chunks_mut(dim), dim, n);
     pieces.into_par_iter().for_each(|mut cells| {
@@ -177,6 +187,74 @@ pub(crate) fn hosvd_in_place(
     Ok((tucker, None))
 }
 
+/// [`hosvd_in`] of a tensor spilled to a file, read back in blocks of cells
+/// ([`crate::spill`]): the Gram block pair by block pair (the Gram of the union of two blocks
+/// gives their cross terms, so the off-diagonal blocks cost twice the in-memory Gram's work),
+/// then the basis block by block, `F += M_b (V Σ⁻¹)_b`.
+fn hosvd_spilled(
+    spill: &Spill,
+    persons: usize,
+    expressions: usize,
+    ranks: [Rank; 3],
+    metric: Option<&DMatrix<f64>>,
+) -> Result<Tucker> {
+    let (n, dim) = (persons * expressions, spill.dim);
+    if n == 0 || dim == 0 || spill.cells != n {
+        return Err(Error::Numeric(format!(
+            "HOSVD needs {persons} x {expressions} cells of {dim}, got {} cells",
+            spill.cells
+        )));
+    }
+    let blocks = spill.blocks();
+    let mut g = DMatrix::<f64>::zeros(n, n);
+    for (i, a) in blocks.iter().enumerate() {
+        let cells_a = spill.read(a.clone())?;
+        let refs_a: Vec<&[f32]> = cells_a.chunks_exact(dim).collect();
+        if blocks.len() == 1 {
+            g = cell_gram(&refs_a, metric)?;
+            break;
+        }
+        for b in &blocks[i + 1..] {
+            let cells_b = spill.read(b.clone())?;
+            let both: Vec<&[f32]> = refs_a
+                .iter()
+                .copied()
+                .chain(cells_b.chunks_exact(dim))
+                .collect();
+            let pair = cell_gram(&both, metric)?;
+            let (la, lb) = (a.len(), b.len());
+            g.view_mut((a.start, a.start), (la, la))
+                .copy_from(&pair.view((0, 0), (la, la)));
+            g.view_mut((b.start, b.start), (lb, lb))
+                .copy_from(&pair.view((la, la), (lb, lb)));
+            g.view_mut((a.start, b.start), (la, lb))
+                .copy_from(&pair.view((0, la), (la, lb)));
+            g.view_mut((b.start, a.start), (lb, la))
+                .copy_from(&pair.view((la, 0), (lb, la)));
+        }
+    }
+    let (mut tucker, weights) = factors(&g, persons, expressions, ranks, dim)?;
+    let r3 = tucker.ranks[2];
+    memory::check(
+        &format!("the basis of {r3} components (components x D floats)"),
+        &[r3, dim],
+        4,
+    )
+    .map_err(|e| Error::Config(format!("{e}; a smaller coefficient rank bounds it")))?;
+    let mut basis = vec![0.0_f32; r3 * dim];
+    for block in blocks {
+        let cells = spill.read(block.clone())?;
+        combine_all(
+            &cells.chunks_exact(dim).collect::<Vec<_>>(),
+            &weights[block.start * r3..block.end * r3],
+            &mut basis.chunks_mut(dim).collect::<Vec<_>>(),
+            true,
+        );
+    }
+    tucker.basis = basis;
+    Ok(tucker)
+}
+
 /// `F = M V Σ⁻¹` (row k of the stored basis is column k of F) from the cells and the weights
 /// `V Σ⁻¹` (cell-major, `r3` per cell).
 fn basis(cells: &[&[f32]], weights: &[f32], r3: usize) -> Vec<f32> {
@@ -186,18 +264,21 @@ fn basis(cells: &[&[f32]], weights: &[f32], r3: usize) -> Vec<f32> {
         cells,
         weights,
         &mut basis.chunks_mut(dim).collect::<Vec<_>>(),
+        false,
     );
     basis
 }
 
-/// `outs[k] = Σ_c w[c][k] ins[c]` for every output (all vectors of one length, `w` c-major with
-/// `outs.len()` entries per input): a GEMM piece by piece of their columns, in parallel, each
+/// `outs[k] = Σ_c w[c][k] ins[c]` (`+=` with `add`) for every output (all vectors of one length,
+/// `w` c-major with `outs.len()` entries per input): a GEMM piece by piece of their columns, in parallel, each
 /// piece of the inputs read once for all the outputs.
-fn combine_all(ins: &[&[f32]], w: &[f32], outs: &mut [&mut [f32]]) {
+fn combine_all(ins: &[&[f32]], w: &[f32], outs: &mut [&mut [f32]], add: bool) {
     let rows = outs.len();
     let Some(dim) = ins.first().map(|x| x.len()) else {
-        for o in outs.iter_mut() {
-            o.fill(0.0);
+        if !add {
+            for o in outs.iter_mut() {
+                o.fill(0.0);
+            }
         }
         return;
     };
@@ -213,7 +294,13 @@ fn combine_all(ins: &[&[f32]], w: &[f32], outs: &mut [&mut [f32]]) {
             let piece: Vec<&[f32]> = ins.iter().map(|x| &x[start..start + width]).collect();
             let combined = gram::combine(&piece, w, rows);
             for (o, c) in outs.iter_mut().zip(combined.chunks_exact(width)) {
-                o.copy_from_slice(c);
+                if add {
+                    for (o, &c) in o.iter_mut().zip(c) {
+                        *o += c;
+                    }
+                } else {
+                    o.copy_from_slice(c);
+                }
             }
         });
 }
@@ -468,6 +555,7 @@ impl Tucker {
             &rows,
             &weights,
             &mut out.iter_mut().map(Vec::as_mut_slice).collect::<Vec<_>>(),
+            false,
         );
         out
     }
@@ -514,7 +602,7 @@ fn leading_eigenvectors(
     bound: usize,
 ) -> Result<(DMatrix<f64>, Vec<f64>)> {
     let n = g.nrows();
-    let (eigenvalues, eigenvectors) = eigen(g, bound);
+    let (eigenvalues, eigenvectors) = eigen(g, bound)?;
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| eigenvalues[b].total_cmp(&eigenvalues[a]));
     let values: Vec<f64> = order
@@ -554,16 +642,15 @@ fn leading_eigenvectors(
 /// are `R U Λ^(-1/2)`, its other eigenvalues zero. That is `n k²` work instead of `n³`: the
 /// whole HOSVD of the head motion's 2,660 cells of 203 numbers takes 0.6 s instead of a minute
 /// (`benches/decompose.rs`).
-fn eigen(g: &DMatrix<f64>, bound: usize) -> (Vec<f64>, DMatrix<f64>) {
+fn eigen(g: &DMatrix<f64>, bound: usize) -> Result<(Vec<f64>, DMatrix<f64>)> {
     let n = g.nrows();
     if 2 * bound >= n {
-        let eig = SymmetricEigen::new(g.clone());
-        return (eig.eigenvalues.iter().copied().collect(), eig.eigenvectors);
+        return symmetric_eigen(g);
     }
     let r = pivoted_cholesky(g, bound);
-    let small = SymmetricEigen::new(r.transpose() * &r);
-    let mut vectors = &r * &small.eigenvectors;
-    for (k, &lambda) in small.eigenvalues.iter().enumerate() {
+    let (mut values, small) = symmetric_eigen(&(r.transpose() * &r))?;
+    let mut vectors = &r * &small;
+    for (k, &lambda) in values.iter().enumerate() {
         let scale = if lambda > 0.0 {
             lambda.sqrt().recip()
         } else {
@@ -571,9 +658,31 @@ fn eigen(g: &DMatrix<f64>, bound: usize) -> (Vec<f64>, DMatrix<f64>) {
         };
         vectors.column_mut(k).scale_mut(scale);
     }
-    let mut values: Vec<f64> = small.eigenvalues.iter().copied().collect();
     values.resize(n, 0.0);
-    (values, vectors)
+    Ok((values, vectors))
+}
+
+/// Eigenvalues (ascending) and eigenvectors (column `k` for value `k`) of a symmetric matrix
+/// (its lower triangle is read): faer's blocked reduction to tridiagonal form and divide and
+/// conquer, on one thread, so that a model does not depend on the machine's core count. On a
+/// Gram of 2,660 cells that is 10.1 s against 62.9 s for nalgebra's `SymmetricEigen` (the same
+/// run of `benches/decompose.rs`, which prints both); it was the largest step of the HOSVD at
+/// FaMoS size.
+///
+/// # Errors
+/// [`Error::Numeric`] where the iteration does not converge (a matrix with non-finite entries).
+pub fn symmetric_eigen(g: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>)> {
+    let n = g.nrows();
+    let evd = faer::Mat::<f64>::from_fn(n, n, |i, j| g[(i, j)])
+        .self_adjoint_eigen(faer::Side::Lower)
+        .map_err(|e| {
+            Error::Numeric(format!(
+                "the eigendecomposition of a {n} x {n} Gram matrix did not converge ({e:?})"
+            ))
+        })?;
+    let (s, u) = (evd.S(), evd.U());
+    let values = (0..n).map(|k| s[k]).collect();
+    Ok((values, DMatrix::from_fn(n, n, |i, j| u[(i, j)])))
 }
 
 /// `R` (`n x k`, `k <= bound`) with `G = R Rᵀ` up to rounding, for a symmetric PSD `G`:
@@ -662,8 +771,10 @@ mod tests {
     }
 
     #[test]
-    fn a_gram_of_low_rank_gives_the_eigenpairs_of_the_full_eigendecomposition() {
+    fn both_eigendecompositions_give_the_eigenpairs_of_nalgebra_s() {
         // 60 cells of 7 numbers (as the head motion's cells are few numbers each): rank 7.
+        // Both of facegen's paths (faer's on the whole Gram, and the pivoted Cholesky factor's
+        // small problem) against nalgebra's `SymmetricEigen`, an independent implementation.
         let cells = tensor(12, 5, 7, 3);
         let g = gram(&cells.iter().map(Vec::as_slice).collect::<Vec<_>>());
         let sorted = |(values, vectors): (Vec<f64>, DMatrix<f64>)| {
@@ -678,25 +789,31 @@ mod tests {
                 .collect();
             (order.iter().map(|&i| values[i]).collect::<Vec<_>>(), top)
         };
-        let factored = eigen(&g, 7);
+        let factored = eigen(&g, 7).unwrap();
         assert_eq!(
             factored.1.ncols(),
             7,
             "the pivoted Cholesky path gives rank-many vectors"
         );
-        let (low, low_projectors) = sorted(factored);
-        let (full, full_projectors) = sorted(eigen(&g, 60));
-        assert_eq!(low.len(), 60);
-        for (k, (a, b)) in low.iter().zip(&full).enumerate() {
-            assert!(
-                (a - b).abs() < 1e-9 * full[0],
-                "eigenvalue {k}: {a} against {b}"
-            );
-        }
-        assert!(full[6] > 1e-3 * full[0] && full[7] < 1e-12 * full[0]);
-        // Each eigenvector up to its sign: the projector onto it.
-        for (a, b) in low_projectors.iter().zip(&full_projectors) {
-            assert!((a - b).amax() < 1e-9, "{}", (a - b).amax());
+        let reference = nalgebra::SymmetricEigen::new(g.clone());
+        let (want, want_projectors) = sorted((
+            reference.eigenvalues.iter().copied().collect(),
+            reference.eigenvectors,
+        ));
+        assert!(want[6] > 1e-3 * want[0] && want[7] < 1e-12 * want[0]);
+        for path in [factored, eigen(&g, 60).unwrap()] {
+            let (got, got_projectors) = sorted(path);
+            assert_eq!(got.len(), 60);
+            for (k, (a, b)) in got.iter().zip(&want).enumerate() {
+                assert!(
+                    (a - b).abs() < 1e-9 * want[0],
+                    "eigenvalue {k}: {a} against {b}"
+                );
+            }
+            // Each eigenvector up to its sign: the projector onto it.
+            for (a, b) in got_projectors.iter().zip(&want_projectors) {
+                assert!((a - b).amax() < 1e-9, "{}", (a - b).amax());
+            }
         }
     }
 
@@ -802,7 +919,7 @@ mod tests {
     }
 
     #[test]
-    fn in_place_equals_the_borrowed_decomposition_and_gives_an_exact_tensor_back() {
+    fn in_place_and_spilled_equal_the_borrowed_decomposition_and_give_an_exact_tensor_back() {
         // 4 x 3 cells of 2 terms x 2,500: wider than one GEMM piece, so the in-place basis
         // is built over several pieces.
         let (p, x, d) = (4, 3, 5000);
@@ -815,20 +932,39 @@ mod tests {
             ([Rank::Full; 3], true),
         ] {
             let want = hosvd_in(&refs, p, x, ranks, Some(&metric)).unwrap();
-            let (got, back) = hosvd_in_place(flat.clone(), d, p, x, ranks, Some(&metric)).unwrap();
-            assert_eq!(got.ranks, want.ranks);
-            assert_eq!(got.is_exact(), exact);
-            assert_eq!(back.as_deref(), exact.then_some(&flat[..]));
-            assert_eq!(
-                (got.style.clone(), got.core.clone()),
-                (want.style, want.core)
-            );
-            assert_eq!(got.basis.len(), want.basis.len());
-            for (i, (a, b)) in got.basis.iter().zip(&want.basis).enumerate() {
-                assert!(
-                    (a - b).abs() <= 1e-6 * b.abs().max(1.0),
-                    "basis {i}: {a} vs {b}"
+            // In memory, and spilled to a file (a budget of nothing spills every tensor).
+            let dir = tempfile::tempdir().unwrap();
+            let spill = crate::MemoryBudget {
+                bytes: Some(0),
+                spill_dir: Some(dir.path().to_path_buf()),
+            };
+            // One cell per block (an eighth of the budget), so every block pair is read.
+            let mut writer = crate::spill::TensorWriter::new(p * x, d, &spill).unwrap();
+            for c in &cells {
+                writer.push(c).unwrap();
+            }
+            let spilled = writer.finish().unwrap();
+            assert!(spilled.spilled_to().is_some());
+            for (t, in_memory) in [(CellTensor::Memory(flat.clone()), true), (spilled, false)] {
+                let (got, back) = hosvd_in_place(t, d, p, x, ranks, Some(&metric)).unwrap();
+                assert_eq!(got.ranks, want.ranks);
+                assert_eq!(got.is_exact(), exact);
+                // A spilled tensor is not given back: its file goes with it.
+                assert_eq!(
+                    back.as_ref().and_then(CellTensor::in_memory),
+                    (exact && in_memory).then_some(&flat[..])
                 );
+                assert_eq!(
+                    (got.style.clone(), got.core.clone()),
+                    (want.style.clone(), want.core.clone())
+                );
+                assert_eq!(got.basis.len(), want.basis.len());
+                for (i, (a, b)) in got.basis.iter().zip(&want.basis).enumerate() {
+                    assert!(
+                        (a - b).abs() <= 1e-6 * b.abs().max(1.0),
+                        "basis {i}: {a} vs {b}"
+                    );
+                }
             }
         }
     }

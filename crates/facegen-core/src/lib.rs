@@ -45,8 +45,9 @@
 //! (Eq. 8-9, 14-16) -> `evaluate` -> `estimate` (Eq. 17) -> `train` -> `crossval` -> `rig` ->
 //! `export`. Each imports only modules before it. What several stages share sits below them
 //! all: `error`, `fs` (atomic writes), `memory` (what a size from the user or a file may
-//! allocate), `mesh`, `kernel` (the GRBF kernel `φ`, `ψ(x)` and its ranges), `config`,
-//! `dataset` (the sequence types) and `par` (rayon, or one thread). The private stages' pages,
+//! allocate), `spill` (the coefficient tensor in memory or, past the memory budget, in a
+//! file), `mesh`, `kernel` (the GRBF kernel `φ`, `ψ(x)` and its ranges), `config`, `dataset`
+//! (the sequence types) and `par` (rayon, or one thread). The private stages' pages,
 //! with their equations, are in `cargo doc -p facegen-core --document-private-items`.
 //!
 //! # Features
@@ -111,6 +112,7 @@ mod map;
 mod memory;
 mod model;
 mod par;
+mod spill;
 mod synthesize;
 mod train;
 
@@ -122,6 +124,7 @@ pub use head::Pose;
 pub use kernel::{Kernel, KernelSpace};
 pub use mesh::Topology;
 pub use model::{FitError, Model, ModelInfo};
+pub use spill::MemoryBudget;
 pub use synthesize::{Face, Mix, Synthesis, frames_for};
 pub use train::{
     FilledCells, Progress, SequenceFit, Stage, StageTimes, TrainReport, train, train_with,

@@ -19,7 +19,7 @@
 //! otherwise the error names what is missing or the groups that nothing links.
 
 use std::borrow::Cow;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
@@ -42,6 +42,7 @@ use crate::memory;
 use crate::mesh::{Neighbours, Topology};
 use crate::model::{FitError, Model};
 use crate::par::prelude::*;
+use crate::spill::{CellTensor, TensorWriter};
 use crate::{Error, Result};
 
 /// A training stage, for progress reports.
@@ -108,6 +109,9 @@ pub struct TrainReport {
     /// What trained but deserves a look, one line each naming the person and expression (a
     /// sequence without motion).
     pub warnings: Vec<String>,
+    /// The folder the coefficient tensor was spilled to, where it took more than half of
+    /// [`TrainConfig::memory`] (`None`: it was held in memory).
+    pub spilled_to: Option<PathBuf>,
 }
 
 /// How closely the model reproduces one training sequence.
@@ -192,19 +196,14 @@ pub fn train_with(
     let grid = cell_grid(dataset, &persons, &expressions)?;
     let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width)
         .with_drift(config.drift);
-    // The coefficient tensor is held from the first take to the decomposition: what this
-    // machine cannot hold is refused here, not after hours of fitting.
-    let sequences = grid.cells.iter().flatten().count();
-    memory::check(
-        &format!(
-            "the motion coefficients of {sequences} sequences (sequences x terms x 3V floats)"
-        ),
-        &[sequences, kernel.len(), 3 * grid.topology.vertex_count],
-        4,
-    )
-    .map_err(Error::Config)?;
+    check_tensor_fits(&grid, &kernel, config)?;
     let mut times = StageTimes::default();
     let mut fits = fit_grid(&grid, &kernel, config, progress, &mut times, true)?;
+    let spilled_to = fits
+        .tensor
+        .as_ref()
+        .and_then(|t| t.spilled_to())
+        .map(Path::to_path_buf);
 
     let t_dec = Instant::now();
     let fps = grid.takes.iter().find_map(|t| t.fps).unwrap_or(30.0);
@@ -235,7 +234,8 @@ pub fn train_with(
     let fitted: Option<Vec<&[f32]>> = model
         .motion
         .is_exact()
-        .then(|| observed.iter().filter_map(|&c| fits.motion(c)).collect());
+        .then(|| observed.iter().map(|&c| fits.motion(c)).collect())
+        .flatten();
     let read = Mutex::new(Duration::ZERO);
     let errors = reconstruction_errors(
         &model,
@@ -278,6 +278,7 @@ pub fn train_with(
             sequences,
             filled,
             warnings,
+            spilled_to,
         },
     ))
 }
@@ -506,6 +507,29 @@ fn timed<T>(total: &Mutex<Duration>, f: impl FnOnce() -> T) -> T {
     out
 }
 
+/// The coefficient tensor is held from the first take to the decomposition: in memory or, for a
+/// complete grid past half the memory budget, in a file (`spill`). A tensor that must stay in
+/// memory and does not fit is refused here, not after hours of fitting.
+fn check_tensor_fits(grid: &Grid<'_>, kernel: &KernelSpace, config: &TrainConfig) -> Result<()> {
+    let sequences = grid.cells.iter().flatten().count();
+    let counts = [sequences, kernel.len(), 3 * grid.topology.vertex_count];
+    let bytes = counts
+        .iter()
+        .try_fold(4_u64, |a, &b| a.checked_mul(b as u64));
+    if sequences == grid.cells.len() && bytes.is_none_or(|b| config.memory.spills(b)) {
+        return Ok(());
+    }
+    memory::check(
+        &format!(
+            "the motion coefficients of {sequences} sequences (sequences x terms x 3V floats)"
+        ),
+        &counts,
+        4,
+    )
+    .map(drop)
+    .map_err(Error::Config)
+}
+
 /// Stages 1-2 of every observed cell.
 pub(crate) struct Fits {
     /// The canonical frame's face (person 0's neutral face, in its own frame).
@@ -516,8 +540,9 @@ pub(crate) struct Fits {
     pub cells: Vec<Option<CellFit>>,
     /// Every cell's motion coefficients in one buffer (cell `c` at `c * dim`), where
     /// [`fit_grid`] gathered them (a complete grid, asked to): the cells' own `motion` is
-    /// then empty. The motion decomposition builds its basis in this buffer.
-    pub tensor: Option<Vec<f32>>,
+    /// then empty. In memory, the motion decomposition builds its basis in this buffer;
+    /// past half of [`TrainConfig::memory`], it is a file ([`crate::spill`]).
+    pub tensor: Option<CellTensor>,
     /// Per cell: `canonical_from_world` of the sequence's first frame (the warm start of its
     /// track); `None` where the grid has no sequence.
     pub firsts: Vec<Option<Rigid>>,
@@ -540,7 +565,7 @@ pub(crate) fn fit_grid(
 ) -> Result<Fits> {
     let persons = grid.persons.len();
     let observed = grid.cells.iter().flatten().count();
-    let mut tensor: Option<Vec<f32>> = None;
+    let mut tensor: Option<TensorWriter> = None;
     let gather = gather && observed == grid.cells.len();
     let mut cells: Vec<Option<CellFit>> = (0..grid.cells.len()).map(|_| None).collect();
     let mut firsts: Vec<Option<Rigid>> = vec![None; grid.cells.len()];
@@ -576,8 +601,13 @@ pub(crate) fn fit_grid(
             if gather {
                 // Cells come in order (person-major, every cell observed); the buffer's pages
                 // are touched only as cells are written.
-                let t = tensor.get_or_insert_with(|| Vec::with_capacity(observed * f.motion.len()));
-                t.extend_from_slice(&std::mem::take(&mut f.motion));
+                let t = match &mut tensor {
+                    Some(t) => t,
+                    None => {
+                        tensor.insert(TensorWriter::new(observed, f.motion.len(), &config.memory)?)
+                    }
+                };
+                t.push(&std::mem::take(&mut f.motion))?;
             }
             cells[c] = Some(f);
             firsts[c] = Some(first);
@@ -589,22 +619,25 @@ pub(crate) fn fit_grid(
         canonical: canonical.unwrap_or_default(),
         neutrals,
         cells,
-        tensor,
+        tensor: tensor.map(TensorWriter::finish).transpose()?,
         firsts,
     })
 }
 
 impl Fits {
-    /// Cell `c`'s motion coefficients (K x 3V), from the gathered tensor or the cell's fit.
+    /// Cell `c`'s motion coefficients (K x 3V), from the gathered tensor or the cell's fit;
+    /// `None` where the cell has no sequence, or where its coefficients are no longer in
+    /// memory (spilled to a file, or gone into the basis).
     pub fn motion(&self, c: usize) -> Option<&[f32]> {
         let fit = self.cells[c].as_ref()?;
-        Some(match &self.tensor {
+        match &self.tensor {
             Some(t) => {
+                let t = t.in_memory()?;
                 let dim = t.len() / self.cells.len();
-                &t[c * dim..(c + 1) * dim]
+                Some(&t[c * dim..(c + 1) * dim])
             }
-            None => &fit.motion,
-        })
+            None => (!fit.motion.is_empty()).then_some(fit.motion.as_slice()),
+        }
     }
 }
 
@@ -723,7 +756,7 @@ fn assemble(
         metric: Some(&metric),
     };
     let (motion, motion_fill) = if let Some(tensor) = all.tensor.take() {
-        let dim = tensor.len() / grid.cells.len();
+        let dim = kernel.len() * 3 * grid.topology.vertex_count;
         let (tucker, back) = hosvd_in_place(tensor, dim, persons, x, ranks, Some(&metric))?;
         all.tensor = back;
         (tucker, FillReport::complete(config.fill, persons, x))

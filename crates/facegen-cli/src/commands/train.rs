@@ -5,8 +5,8 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use facegen_core::decompose::{FillReport, RankChoice};
 use facegen_core::{
-    Fill, FilledCells, Kernel, Model, Progress, Sequences, Stage, TrainConfig, TrainReport,
-    format_length, train_with,
+    Fill, FilledCells, Kernel, MemoryBudget, Model, Progress, Sequences, Stage, TrainConfig,
+    TrainReport, format_length, train_with,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
@@ -14,7 +14,12 @@ use serde_json::json;
 use crate::cli::{FillArg, KernelArg, TrainArgs, TrainOptions};
 
 pub fn run(args: &TrainArgs) -> Result<()> {
-    let config = config(&args.train)?;
+    let mut config = config(&args.train)?;
+    if config.memory.spill_dir.is_none() {
+        // The model's folder has room for a model; a system temporary folder may be in memory.
+        let folder = args.output.parent().filter(|p| !p.as_os_str().is_empty());
+        config.memory.spill_dir = Some(folder.map_or_else(|| ".".into(), Into::into));
+    }
     let started = Instant::now();
     // Headers only: training reads the frames one person at a time.
     let (dataset, imported) = super::open_dataset_gltf(&args.data, &args.gltf)?;
@@ -98,6 +103,10 @@ pub fn config(options: &TrainOptions) -> Result<TrainConfig> {
     if options.full_rank {
         c = c.with_energy(1.0);
     }
+    c = c.with_memory(MemoryBudget {
+        bytes: options.memory,
+        spill_dir: options.spill_dir.clone(),
+    });
     Ok(c.with_drift(!options.periodic).with_ranks(
         options.style_rank,
         options.expression_rank,
@@ -197,8 +206,19 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
     );
     if let Some(bytes) = t.peak_rss_bytes {
         println!(
-            "peak memory: {:.2} GB resident (VmHWM at the end of training)",
-            bytes as f64 / 1e9
+            "peak memory: {:.2} GB resident (VmHWM at the end of training{})",
+            bytes as f64 / 1e9,
+            if report.spilled_to.is_some() {
+                "; it counts the spilled file's pages while they were in memory"
+            } else {
+                ""
+            }
+        );
+    }
+    if let Some(dir) = &report.spilled_to {
+        println!(
+            "the motion coefficients took more than half of the memory budget: they were spilled to a temporary file in {}",
+            dir.display()
         );
     }
 }
@@ -348,6 +368,7 @@ fn summary_json(model: &Model, report: &TrainReport, read_secs: f64) -> serde_js
         })),
         "warnings": report.warnings,
         "peak_rss_bytes": t.peak_rss_bytes,
+        "spilled_to": report.spilled_to,
         "vertices": info.vertices,
         "centers": info.centers,
         "ranks": {"style": info.motion_ranks[0], "expression": info.motion_ranks[1], "coefficients": info.motion_ranks[2],

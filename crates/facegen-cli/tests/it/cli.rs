@@ -639,3 +639,62 @@ fn sizes_beyond_the_machine_are_one_clear_error_not_an_abort() {
         assert!(!out.exists(), "a refused export left {}", out.display());
     }
 }
+
+#[test]
+fn a_memory_budget_below_the_coefficients_spills_them_and_trains_the_same_model() {
+    let (data, model) = (&demo().data, &demo().model);
+    let out_dir = tempfile::tempdir().unwrap();
+    let spilled = out_dir.path().join("spilled.facegen");
+    // The demo's coefficients are about 2 MB: a 1 MB budget spills them (more than half).
+    let summary = json(&ok(&[
+        "train",
+        s(data),
+        "-o",
+        s(&spilled),
+        "--memory",
+        "1M",
+        "--json",
+    ]));
+    assert_eq!(
+        summary["spilled_to"],
+        s(out_dir.path()),
+        "the model's folder"
+    );
+    let in_memory = json(&ok(&["eval", s(model), s(data), "--json"]));
+    let from_file = json(&ok(&["eval", s(&spilled), s(data), "--json"]));
+    let rows = |v: &serde_json::Value| v["sequences"].as_array().unwrap().clone();
+    assert_eq!(rows(&in_memory).len(), 9);
+    for (a, b) in rows(&in_memory).iter().zip(&rows(&from_file)) {
+        let (a, b) = (
+            a["mean_error"].as_f64().unwrap(),
+            b["mean_error"].as_f64().unwrap(),
+        );
+        assert!((a - b).abs() <= 1e-6 * a, "{a} in memory, {b} spilled");
+    }
+    // The spill file had no name: the model is all that is left.
+    let left: Vec<_> = std::fs::read_dir(out_dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, [std::ffi::OsString::from("spilled.facegen")]);
+    // A default budget holds the demo in memory.
+    let summary = json(&ok(&["train", s(data), "-o", s(&spilled), "--json"]));
+    assert!(summary["spilled_to"].is_null(), "{}", summary["spilled_to"]);
+
+    let missing = out_dir.path().join("no-such-folder");
+    let other = out_dir.path().join("other.facegen");
+    let args = ["train", s(data), "-o", s(&other), "--memory", "1M"];
+    fails(
+        &[&args[..], &["--spill-dir", s(&missing)]].concat(),
+        &[s(&missing)],
+    );
+    assert!(!other.exists());
+    fails(
+        &["train", s(data), "-o", s(&other), "--memory", "8X"],
+        &["unknown unit 'X'"],
+    );
+    fails(
+        &["train", s(data), "-o", s(&other), "--memory", "0G"],
+        &["not a size"],
+    );
+}

@@ -435,10 +435,10 @@ pub(crate) fn metric_gram(cells: &[&[f32]], metric: &DMatrix<f64>) -> Result<DMa
 /// cell `i`'s), and the map back from coordinates to weights over the cells (O x r).
 fn span(g: &DMatrix<f64>) -> Result<(Vec<Vec<f64>>, DMatrix<f64>)> {
     let n = g.nrows();
-    let eig = SymmetricEigen::new(g.clone());
+    let (values, vectors) = super::symmetric_eigen(g)?;
     let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-    let top = order.first().map_or(0.0, |&i| eig.eigenvalues[i]);
+    order.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
+    let top = order.first().map_or(0.0, |&i| values[i]);
     if top.is_nan() || top <= 0.0 {
         return Err(Error::Numeric(
             "the observed cells are all zeros (no motion in the data?)".into(),
@@ -446,17 +446,17 @@ fn span(g: &DMatrix<f64>) -> Result<(Vec<Vec<f64>>, DMatrix<f64>)> {
     }
     let keep: Vec<usize> = order
         .into_iter()
-        .filter(|&i| eig.eigenvalues[i] > SPAN_EPS * top)
+        .filter(|&i| values[i] > SPAN_EPS * top)
         .collect();
     let coordinates = (0..n)
         .map(|c| {
             keep.iter()
-                .map(|&k| eig.eigenvalues[k].sqrt() * eig.eigenvectors[(c, k)])
+                .map(|&k| values[k].sqrt() * vectors[(c, k)])
                 .collect()
         })
         .collect();
     let back = DMatrix::from_fn(n, keep.len(), |c, j| {
-        eig.eigenvectors[(c, keep[j])] / eig.eigenvalues[keep[j]].sqrt()
+        vectors[(c, keep[j])] / values[keep[j]].sqrt()
     });
     Ok((coordinates, back))
 }

@@ -16,6 +16,7 @@ const ORDER: &[&str] = &[
     "error",
     "fs",
     "memory",
+    "spill",
     "mesh",
     "kernel",
     "config",
