@@ -239,8 +239,8 @@ pub struct TrainOptions {
     pub fill_ranks: Option<Vec<usize>>,
     /// Memory training may use, e.g. `8G`, `512M`, `16GiB` (default: what is available when it
     /// starts). Where the motion coefficients (sequences x terms x 3 x vertices floats) take
-    /// more than half of it, they are written to a temporary file in --spill-dir and read from
-    /// there, paged in by the system.
+    /// more than half of it, they are written to a temporary file in --spill-dir and read back
+    /// from there in blocks (slower, but training fits).
     #[arg(long, value_name = "SIZE", value_parser = parse_bytes)]
     pub memory: Option<u64>,
     /// Folder for that file; it needs room for the coefficients (default: the model's folder

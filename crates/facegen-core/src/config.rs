@@ -83,7 +83,7 @@ pub struct TrainConfig {
     #[serde(default)]
     pub fill_ranks: Option<[usize; 2]>,
     /// How much memory training may use, and where the coefficient tensor goes where it takes
-    /// more than half of that (a file, mapped). A property of the run, not of the model: it is
+    /// more than half of that (a file, read back in blocks). A property of the run, not of the model: it is
     /// not saved with it.
     #[serde(skip)]
     pub memory: MemoryBudget,

@@ -269,9 +269,9 @@ fn basis(cells: &[&[f32]], weights: &[f32], r3: usize) -> Vec<f32> {
     basis
 }
 
-/// `outs[k] = Σ_c w[c][k] ins[c]` (`+=` with `add`) for every output (all vectors of one length,
-/// `w` c-major with `outs.len()` entries per input): a GEMM piece by piece of their columns, in parallel, each
-/// piece of the inputs read once for all the outputs.
+/// `outs[k] = Σ_c w[c][k] ins[c]` (`+=` with `add`) for every output (all vectors of one
+/// length, `w` c-major with `outs.len()` entries per input): a GEMM piece by piece of their
+/// columns, in parallel, each piece of the inputs read once for all the outputs.
 fn combine_all(ins: &[&[f32]], w: &[f32], outs: &mut [&mut [f32]], add: bool) {
     let rows = outs.len();
     let Some(dim) = ins.first().map(|x| x.len()) else {

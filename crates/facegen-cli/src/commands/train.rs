@@ -206,13 +206,8 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
     );
     if let Some(bytes) = t.peak_rss_bytes {
         println!(
-            "peak memory: {:.2} GB resident (VmHWM at the end of training{})",
-            bytes as f64 / 1e9,
-            if report.spilled_to.is_some() {
-                "; it counts the spilled file's pages while they were in memory"
-            } else {
-                ""
-            }
+            "peak memory: {:.2} GB resident (VmHWM at the end of training)",
+            bytes as f64 / 1e9
         );
     }
     if let Some(dir) = &report.spilled_to {
