@@ -20,9 +20,8 @@
 //! the cells' Gram and the takes being fitted.
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
 use std::ops::Range;
-use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
 
 use crate::{Error, Result};
@@ -171,8 +170,10 @@ impl Spill {
     pub fn read(&self, range: Range<usize>) -> Result<Vec<f32>> {
         let mut out = vec![0.0_f32; range.len() * self.dim];
         let offset = (range.start * self.dim * 4) as u64;
-        self.file
-            .read_exact_at(bytemuck::cast_slice_mut(&mut out), offset)
+        // `&File` reads and seeks on every platform; the blocks are read one at a time.
+        let mut file = &self.file;
+        file.seek(SeekFrom::Start(offset))
+            .and_then(|_| file.read_exact(bytemuck::cast_slice_mut(&mut out)))
             .map_err(|source| self.error(source))?;
         Ok(out)
     }
