@@ -44,6 +44,16 @@ impl MemoryBudget {
         self.bytes.unwrap_or_else(|| crate::memory::limit().0)
     }
 
+    /// The budget with its bytes fixed at [`MemoryBudget::bytes`] now, for one run's
+    /// decisions to agree (the memory available changes while it runs).
+    #[must_use]
+    pub fn resolved(&self) -> Self {
+        Self {
+            bytes: Some(self.bytes()),
+            spill_dir: self.spill_dir.clone(),
+        }
+    }
+
     /// Whether a tensor of `bytes` is spilled: it takes more than half of the budget.
     #[must_use]
     pub fn spills(&self, bytes: u64) -> bool {

@@ -42,7 +42,7 @@ use crate::memory;
 use crate::mesh::{Neighbours, Topology};
 use crate::model::{FitError, Model};
 use crate::par::prelude::*;
-use crate::spill::{CellTensor, TensorWriter};
+use crate::spill::{CellTensor, MemoryBudget, TensorWriter};
 use crate::{Error, Result};
 
 /// A training stage, for progress reports.
@@ -196,9 +196,11 @@ pub fn train_with(
     let grid = cell_grid(dataset, &persons, &expressions)?;
     let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width)
         .with_drift(config.drift);
-    check_tensor_fits(&grid, &kernel, config)?;
+    // One reading of the memory available for every decision of this run.
+    let budget = config.memory.resolved();
+    check_tensor_fits(&grid, &kernel, &budget)?;
     let mut times = StageTimes::default();
-    let mut fits = fit_grid(&grid, &kernel, config, progress, &mut times, true)?;
+    let mut fits = fit_grid(&grid, &kernel, config, progress, &mut times, Some(&budget))?;
     let spilled_to = fits
         .tensor
         .as_ref()
@@ -510,13 +512,13 @@ fn timed<T>(total: &Mutex<Duration>, f: impl FnOnce() -> T) -> T {
 /// The coefficient tensor is held from the first take to the decomposition: in memory or, for a
 /// complete grid past half the memory budget, in a file (`spill`). A tensor that must stay in
 /// memory and does not fit is refused here, not after hours of fitting.
-fn check_tensor_fits(grid: &Grid<'_>, kernel: &KernelSpace, config: &TrainConfig) -> Result<()> {
+fn check_tensor_fits(grid: &Grid<'_>, kernel: &KernelSpace, budget: &MemoryBudget) -> Result<()> {
     let sequences = grid.cells.iter().flatten().count();
     let counts = [sequences, kernel.len(), 3 * grid.topology.vertex_count];
     let bytes = counts
         .iter()
         .try_fold(4_u64, |a, &b| a.checked_mul(b as u64));
-    if sequences == grid.cells.len() && bytes.is_none_or(|b| config.memory.spills(b)) {
+    if sequences == grid.cells.len() && bytes.is_none_or(|b| budget.spills(b)) {
         return Ok(());
     }
     memory::check(
@@ -553,20 +555,21 @@ pub(crate) struct Fits {
 ///
 /// Memory: one person at a time, their first frames read for the neutral face, then each
 /// sequence read, fitted and dropped (one per core); what stays is their coefficients. Person 0 goes first, as their neutral face is
-/// the canonical frame; the others depend only on it. With `gather` and a complete grid the
-/// coefficients are moved into one buffer as each person is done ([`Fits::tensor`]).
+/// the canonical frame; the others depend only on it. With `gather` (the memory budget it is
+/// held within) and a complete grid the coefficients are moved into one buffer as each person
+/// is done ([`Fits::tensor`]).
 pub(crate) fn fit_grid(
     grid: &Grid<'_>,
     kernel: &KernelSpace,
     config: &TrainConfig,
     progress: &(dyn Fn(Progress) + Sync),
     times: &mut StageTimes,
-    gather: bool,
+    gather: Option<&MemoryBudget>,
 ) -> Result<Fits> {
     let persons = grid.persons.len();
     let observed = grid.cells.iter().flatten().count();
     let mut tensor: Option<TensorWriter> = None;
-    let gather = gather && observed == grid.cells.len();
+    let gather = gather.filter(|_| observed == grid.cells.len());
     let mut cells: Vec<Option<CellFit>> = (0..grid.cells.len()).map(|_| None).collect();
     let mut firsts: Vec<Option<Rigid>> = vec![None; grid.cells.len()];
     let mut neutrals = Vec::with_capacity(persons);
@@ -598,14 +601,12 @@ pub(crate) fn fit_grid(
             times.align_cpu += f.align;
             times.embed_cpu += f.embed;
             times.map_cpu += f.map;
-            if gather {
+            if let Some(budget) = gather {
                 // Cells come in order (person-major, every cell observed); the buffer's pages
                 // are touched only as cells are written.
                 let t = match &mut tensor {
                     Some(t) => t,
-                    None => {
-                        tensor.insert(TensorWriter::new(observed, f.motion.len(), &config.memory)?)
-                    }
+                    None => tensor.insert(TensorWriter::new(observed, f.motion.len(), budget)?),
                 };
                 t.push(&std::mem::take(&mut f.motion))?;
             }

@@ -234,7 +234,7 @@ pub fn crossval_cells(
         train,
         &|_| {},
         &mut StageTimes::default(),
-        false,
+        None,
     )?;
     let stride = stride_for(dataset.topology.vertex_count, POSE_VERTICES);
     let neighbours = dataset.topology.neighbours();
@@ -417,7 +417,7 @@ mod tests {
             &config.train,
             &|_| {},
             &mut StageTimes::default(),
-            false,
+            None,
         )
         .unwrap();
         let c = 3 + 2;
