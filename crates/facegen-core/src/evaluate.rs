@@ -20,7 +20,7 @@ use crate::decompose::Tucker;
 use crate::mesh::vertex_errors;
 use crate::model::{FitError, Model};
 use crate::par::prelude::*;
-use crate::synthesize::Face;
+use crate::synthesize::{FRAME_BATCH, Face};
 use crate::{Error, Result};
 
 /// Bytes of rebuilt cells per pass over the basis in [`reconstruction_errors`] (128 cells of
@@ -107,15 +107,21 @@ fn face_error(model: &Model, face: &Face, sequence: &Sequence) -> Result<FitErro
     }
     let n = 3 * model.vertex_count();
     let last = (frames - 1) as f64;
-    let per_frame: Vec<(f64, f64)> = (0..frames)
+    let batches: Vec<usize> = (0..frames).step_by(FRAME_BATCH).collect();
+    let per_frame: Vec<(f64, f64)> = batches
         .into_par_iter()
-        .map_init(
-            || vec![0.0_f32; n],
-            |buf, t| {
-                face.frame_into(t as f64 / last, true, buf);
-                vertex_errors(buf, sequence.frames.frame(t))
-            },
-        )
+        .flat_map_iter(|first| {
+            let taus: Vec<f64> = (first..frames.min(first + FRAME_BATCH))
+                .map(|t| t as f64 / last)
+                .collect();
+            let mut synthesized = vec![0.0_f32; taus.len() * n];
+            face.frames_into(&taus, true, &mut synthesized);
+            synthesized
+                .chunks_exact(n)
+                .enumerate()
+                .map(|(i, s)| vertex_errors(s, sequence.frames.frame(first + i)))
+                .collect::<Vec<_>>()
+        })
         .collect();
     let (mut mean, mut max) = (0.0_f64, 0.0_f64);
     for (m, x) in per_frame {

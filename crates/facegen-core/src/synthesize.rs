@@ -337,7 +337,50 @@ impl Face {
             self.pose_at(tau).apply(out);
         }
     }
+
+    /// Frames at normalized times `taus` into `out` (`taus.len()` x 3V, row-major): what
+    /// [`Face::frame_into`] gives for each, as one matrix product over all of them, so that the
+    /// coefficients are read once for the batch rather than once per frame. The same frames but
+    /// for the order of the float sums.
+    ///
+    /// # Panics
+    /// If `out` does not hold `taus.len()` frames.
+    pub fn frames_into(&self, taus: &[f64], head_motion: bool, out: &mut [f32]) {
+        let n = self.frame_len();
+        assert_eq!(out.len(), taus.len() * n, "output of another frame count");
+        let rows = self.blocks * self.kernel.len();
+        let mut weights = vec![0.0_f32; taus.len() * rows];
+        for ((&tau, w), o) in taus
+            .iter()
+            .zip(weights.chunks_exact_mut(rows))
+            .zip(out.chunks_exact_mut(n))
+        {
+            self.row_weights_into(tau, self.phase_at(tau), w);
+            let a = self.powers(tau);
+            o.copy_from_slice(&self.neutral[..n]);
+            let blocks = a.iter().zip(self.neutral.chunks_exact(n));
+            for (&a, block) in blocks.take(self.blocks).skip(1) {
+                for (o, &b) in o.iter_mut().zip(block) {
+                    *o += a * b;
+                }
+            }
+        }
+        // Row-major `rows x 3V` coefficients and `frames x rows` weights are column-major
+        // `3V x rows` and `rows x frames`: out (column-major 3V x frames) += B W.
+        let b = nalgebra::DMatrixView::<f32>::from_slice(&self.motion, n, rows);
+        let w = nalgebra::DMatrixView::<f32>::from_slice(&weights, rows, taus.len());
+        nalgebra::DMatrixViewMut::<f32>::from_slice(out, n, taus.len()).gemm(1.0, &b, &w, 1.0);
+        if head_motion {
+            for (&tau, o) in taus.iter().zip(out.chunks_exact_mut(n)) {
+                self.pose_at(tau).apply(o);
+            }
+        }
+    }
 }
+
+/// Frames per [`Face::frames_into`] call where many frames are made: enough that the
+/// coefficients are read a few times per sequence, few enough that a batch stays small.
+pub(crate) const FRAME_BATCH: usize = 16;
 
 /// What to synthesize.
 #[derive(Clone, Debug, PartialEq)]
@@ -629,9 +672,14 @@ impl Model {
         }
         let last = (request.frames - 1) as f64;
         let face = self.face_of(request);
-        out.par_chunks_mut(n).enumerate().for_each(|(t, frame)| {
-            face.frame_into(t as f64 / last, request.head_motion, frame);
-        });
+        out.par_chunks_mut(FRAME_BATCH * n)
+            .enumerate()
+            .for_each(|(b, frames)| {
+                let taus: Vec<f64> = (0..frames.len() / n)
+                    .map(|i| (b * FRAME_BATCH + i) as f64 / last)
+                    .collect();
+                face.frames_into(&taus, request.head_motion, frames);
+            });
         Ok(())
     }
 
