@@ -119,11 +119,26 @@ pub fn raw_phases(motion: &[f32], frames: usize, dim: usize) -> Vec<f64> {
 
 /// `J G J` with `G` the Gram matrix of the frames and `J` the centring matrix: the Gram of
 /// the frames minus their mean. Row-major T x D frames are a column-major D x T matrix `X`;
-/// `Xᵀ X` is one blocked f32 matrix product (nalgebra's `tr_mul` would take column dot
-/// products one pair at a time, without cache blocking).
+/// `Xᵀ X` is one blocked f32 matrix product of which only the lower triangle is computed
+/// (faer's triangular product, on one thread: the sequences run in parallel already).
 fn centred_gram(motion: &[f32], frames: usize, dim: usize) -> DMatrix<f64> {
-    let x = nalgebra::DMatrixView::<f32>::from_slice(motion, dim, frames);
-    let g = (x.transpose() * x).cast::<f64>();
+    use faer::linalg::matmul::triangular::{BlockStructure, matmul};
+    let x = faer::MatRef::from_column_major_slice(motion, dim, frames);
+    let mut lower = faer::Mat::<f32>::zeros(frames, frames);
+    matmul(
+        lower.as_mut(),
+        BlockStructure::TriangularLower,
+        faer::Accum::Replace,
+        x.transpose(),
+        BlockStructure::Rectangular,
+        x,
+        BlockStructure::Rectangular,
+        1.0,
+        faer::Par::Seq,
+    );
+    let g = DMatrix::from_fn(frames, frames, |a, b| {
+        f64::from(lower[(a.max(b), a.min(b))])
+    });
     let n = frames as f64;
     let rows: Vec<f64> = (0..frames).map(|a| g.row(a).sum() / n).collect();
     let all = rows.iter().sum::<f64>() / n;
