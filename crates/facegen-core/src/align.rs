@@ -97,32 +97,24 @@ pub fn robust_fit(
     iterations: usize,
     init: &Rigid,
 ) -> Rigid {
-    let points: Vec<usize> = (0..source.len() / 3).step_by(stride.max(1)).collect();
-    let get = |s: &[f32], i: usize| {
-        Vector3::new(
-            f64::from(s[3 * i]),
-            f64::from(s[3 * i + 1]),
-            f64::from(s[3 * i + 2]),
-        )
-    };
-    let src: Vec<Vector3<f64>> = points.iter().map(|&i| get(source, i)).collect();
-    let dst: Vec<Vector3<f64>> = points.iter().map(|&i| get(target, i)).collect();
+    let (src, dst) = (Points::of(source, stride), Points::of(target, stride));
     let mut weights = vec![1.0_f64; src.len()];
     let mut pose = *init;
-    let mut residuals = vec![0.0_f64; src.len()];
+    // Squared residuals: their median is the squared median residual, and the weights need
+    // only `(r / c)^2`.
+    let mut squared = vec![0.0_f64; src.len()];
+    let mut sorted = vec![0.0_f64; src.len()];
     let warm = *init != Rigid::identity();
     for iteration in 0..iterations.max(1) {
         if iteration > 0 || warm {
-            let m = pose.rotation.to_rotation_matrix();
-            for ((r, s), d) in residuals.iter_mut().zip(&src).zip(&dst) {
-                *r = (m * s + pose.translation - d).norm();
-            }
-            let mut sorted = residuals.clone();
+            src.squared_distances(&pose, &dst, &mut squared);
+            sorted.copy_from_slice(&squared);
             let mid = sorted.len() / 2;
             let (_, median, _) = sorted.select_nth_unstable_by(mid, f64::total_cmp);
-            let scale = (2.385 * 1.4826 * *median).max(1e-9);
-            for (w, r) in weights.iter_mut().zip(&residuals) {
-                *w = 1.0 / (1.0 + (r / scale).powi(2));
+            let scale = (2.385 * 1.4826 * median.sqrt()).max(1e-9);
+            let inverse = 1.0 / (scale * scale);
+            for (w, r) in weights.iter_mut().zip(&squared) {
+                *w = 1.0 / (1.0 + r * inverse);
             }
         }
         pose = weighted_kabsch(&src, &dst, &weights);
@@ -130,30 +122,93 @@ pub fn robust_fit(
     pose
 }
 
+/// Points as three arrays of coordinates (f64): the layout in which the fit's loops over
+/// thousands of points run as vector instructions.
+pub(crate) struct Points {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+impl Points {
+    /// Every `stride`-th point of packed `x, y, z` positions.
+    pub(crate) fn of(packed: &[f32], stride: usize) -> Self {
+        let picked = || packed.chunks_exact(3).step_by(stride.max(1));
+        let axis = |k: usize| picked().map(|p| f64::from(p[k])).collect();
+        Self {
+            x: axis(0),
+            y: axis(1),
+            z: axis(2),
+        }
+    }
+
+    /// The points of `vectors`.
+    pub(crate) fn from_vectors(vectors: &[Vector3<f64>]) -> Self {
+        let axis = |k: usize| vectors.iter().map(|v| v[k]).collect();
+        Self {
+            x: axis(0),
+            y: axis(1),
+            z: axis(2),
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// `|pose(p_i) - to_i|²` of every point into `out`.
+    fn squared_distances(&self, pose: &Rigid, to: &Self, out: &mut [f64]) {
+        let m = pose.rotation.to_rotation_matrix().into_inner();
+        let t = pose.translation;
+        for (i, o) in out.iter_mut().enumerate().take(self.len()) {
+            let (x, y, z) = (self.x[i], self.y[i], self.z[i]);
+            let ex = m[(0, 0)] * x + m[(0, 1)] * y + m[(0, 2)] * z + t[0] - to.x[i];
+            let ey = m[(1, 0)] * x + m[(1, 1)] * y + m[(1, 2)] * z + t[1] - to.y[i];
+            let ez = m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + t[2] - to.z[i];
+            *o = ex * ex + ey * ey + ez * ez;
+        }
+    }
+}
+
 /// Least-squares rigid transform with per-point weights (Kabsch / Umeyama without scale).
 #[must_use]
-pub(crate) fn weighted_kabsch(
-    src: &[Vector3<f64>],
-    dst: &[Vector3<f64>],
-    weights: &[f64],
-) -> Rigid {
-    let total: f64 = weights.iter().sum::<f64>().max(f64::MIN_POSITIVE);
-    let cs = src
-        .iter()
-        .zip(weights)
-        .map(|(p, w)| p * *w)
-        .sum::<Vector3<f64>>()
-        / total;
-    let cd = dst
-        .iter()
-        .zip(weights)
-        .map(|(p, w)| p * *w)
-        .sum::<Vector3<f64>>()
-        / total;
-    let mut h = Matrix3::<f64>::zeros();
-    for ((s, d), w) in src.iter().zip(dst).zip(weights) {
-        h += (s - cs) * (d - cd).transpose() * *w;
+pub(crate) fn weighted_kabsch(src: &Points, dst: &Points, weights: &[f64]) -> Rigid {
+    // One pass: the weighted sums of the points and of their products, then the centred
+    // cross-covariance `H = Σ w s dᵀ - (Σ w s)(Σ w d)ᵀ / Σ w` (faces sit far nearer their
+    // centroid than f64's precision could lose). Each sum runs in `LANES` partial sums, which
+    // the compiler keeps in vector registers.
+    const LANES: usize = 4;
+    // Per lane: Σ w, Σ w s (3), Σ w d (3), Σ w s dᵀ (9, row-major).
+    let mut acc = [[0.0_f64; LANES]; 16];
+    let add = |l: usize, i: usize, acc: &mut [[f64; LANES]; 16]| {
+        let w = weights[i];
+        let s = [w * src.x[i], w * src.y[i], w * src.z[i]];
+        let d = [dst.x[i], dst.y[i], dst.z[i]];
+        acc[0][l] += w;
+        for k in 0..3 {
+            acc[1 + k][l] += s[k];
+            acc[4 + k][l] += w * d[k];
+            for j in 0..3 {
+                acc[7 + 3 * k + j][l] += s[k] * d[j];
+            }
+        }
+    };
+    let n = weights.len().min(src.len()).min(dst.len());
+    let full = n - n % LANES;
+    for start in (0..full).step_by(LANES) {
+        for l in 0..LANES {
+            add(l, start + l, &mut acc);
+        }
     }
+    for i in full..n {
+        add(0, i, &mut acc);
+    }
+    let sum = |q: usize| acc[q].iter().sum::<f64>();
+    let total = sum(0).max(f64::MIN_POSITIVE);
+    let ss = Vector3::new(sum(1), sum(2), sum(3));
+    let sd = Vector3::new(sum(4), sum(5), sum(6));
+    let (cs, cd) = (ss / total, sd / total);
+    let h = Matrix3::from_fn(|k, j| sum(7 + 3 * k + j)) - ss * cd.transpose();
     let svd = h.svd(true, true);
     let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
         return Rigid::identity();
@@ -291,16 +346,17 @@ pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours
     let mut replaced = 0;
     for _ in 0..2 {
         // Each frame's residuals once, then every vertex's spike from them.
-        let scores: Vec<f32> = (0..frames)
-            .into_par_iter()
-            .flat_map_iter(|t| {
+        let mut scores = vec![0.0_f32; frames * vertices];
+        scores
+            .par_chunks_mut(vertices)
+            .enumerate()
+            .for_each(|(t, scores)| {
                 let residuals = residuals(motion, frames, t);
-                (0..vertices).map(move |v| {
+                for (v, score) in scores.iter_mut().enumerate() {
                     let s = spike(&residuals, neighbours, v);
-                    (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt()
-                })
-            })
-            .collect();
+                    *score = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+                }
+            });
         let threshold = spike_threshold(&scores).max(SPIKE_MOTION * motion_scale(motion));
         let score = |t: usize, v: usize| scores[t * vertices + v];
         let found: Vec<(usize, usize)> = (0..frames)
@@ -368,37 +424,68 @@ fn residuals(motion: &[f32], frames: usize, t: usize) -> Vec<f32> {
 /// [`residuals`].
 fn spike(residuals: &[f32], neighbours: &Neighbours, v: usize) -> [f32; 3] {
     let around = neighbours.of(v);
-    std::array::from_fn(|k| {
-        let own = residuals[3 * v + k];
-        if around.is_empty() {
-            return own;
+    let own = [residuals[3 * v], residuals[3 * v + 1], residuals[3 * v + 2]];
+    if around.is_empty() {
+        return own;
+    }
+    let mut sum = [0.0_f32; 3];
+    for &u in around {
+        let r = &residuals[3 * u as usize..3 * u as usize + 3];
+        for (s, &r) in sum.iter_mut().zip(r) {
+            *s += r;
         }
-        let sum: f32 = around.iter().map(|&u| residuals[3 * u as usize + k]).sum();
-        own - sum / around.len() as f32
-    })
+    }
+    let n = around.len() as f32;
+    std::array::from_fn(|k| own[k] - sum[k] / n)
 }
 
 /// The score above which a vertex is a spike, from the noise (see [`despike`]).
 fn spike_threshold(scores: &[f32]) -> f32 {
-    let mut sorted = scores.to_vec();
-    let median = quantile(&mut sorted, 0.5);
-    let tail = quantile(&mut sorted, 0.999);
+    let [median, tail] = quantiles(scores, [0.5, 0.999]);
     (SPIKE_FACTOR * median).max(SPIKE_TAIL * tail)
 }
 
 /// The 99th percentile of the per-vertex displacement `|m_t(v)|`.
 fn motion_scale(motion: &[f32]) -> f32 {
-    let mut lengths: Vec<f32> = motion
+    // Of the squared lengths: the same vertex, and one square root.
+    let squared: Vec<f32> = motion
         .chunks_exact(3)
-        .map(|m| (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt())
+        .map(|m| m[0] * m[0] + m[1] * m[1] + m[2] * m[2])
         .collect();
-    quantile(&mut lengths, 0.99)
+    quantiles(&squared, [0.99])[0].sqrt()
 }
 
-/// The `q` quantile of `values` (reordered), `values` not empty.
-fn quantile(values: &mut [f32], q: f64) -> f32 {
-    let at = ((values.len() as f64 * q) as usize).min(values.len() - 1);
-    *values.select_nth_unstable_by(at, f32::total_cmp).1
+/// The `qs` quantiles of `values` (not empty): the values of rank `⌊len q⌋` in
+/// [`f32::total_cmp`]'s order, exactly as sorting would find them. One pass counts the values
+/// by the top 16 bits of an order-preserving key; each quantile is then selected among the
+/// few values that share its rank's bucket.
+fn quantiles<const N: usize>(values: &[f32], qs: [f64; N]) -> [f32; N] {
+    // total_cmp's order as unsigned integers: negatives reversed below the positives.
+    let key = |x: f32| {
+        let bits = x.to_bits();
+        if bits >> 31 == 1 {
+            !bits
+        } else {
+            bits | 1 << 31
+        }
+    };
+    let bucket = |x: f32| (key(x) >> 16) as usize;
+    let mut counts = vec![0_usize; 1 << 16];
+    for &x in values {
+        counts[bucket(x)] += 1;
+    }
+    qs.map(|q| {
+        let rank = ((values.len() as f64 * q) as usize).min(values.len() - 1);
+        let (mut b, mut below) = (0, 0);
+        while below + counts[b] <= rank {
+            below += counts[b];
+            b += 1;
+        }
+        let mut inside: Vec<f32> = values.iter().copied().filter(|&x| bucket(x) == b).collect();
+        *inside
+            .select_nth_unstable_by(rank - below, f32::total_cmp)
+            .1
+    })
 }
 
 #[cfg(test)]
@@ -418,6 +505,26 @@ mod tests {
                 ]
             })
             .collect()
+    }
+
+    #[test]
+    fn quantiles_are_the_sorted_values_at_their_ranks() {
+        // Negative and positive values, zeros of both signs, repeats, and runs that share
+        // their top 16 bits (one bucket holds many).
+        let mut values: Vec<f32> = (0..5000)
+            .map(|i| ((i * 7919) % 5003) as f32 * 0.37 - 600.0)
+            .chain((0..3000).map(|i| 1.0 + i as f32 * 1e-6))
+            .chain([0.0, -0.0, 0.0, f32::MAX, -f32::MAX])
+            .collect();
+        values.extend_from_within(..100);
+        let qs = [0.0, 0.01, 0.5, 0.99, 0.999, 1.0];
+        let mut sorted = values.clone();
+        sorted.sort_by(f32::total_cmp);
+        let at = |q: f64| sorted[((values.len() as f64 * q) as usize).min(values.len() - 1)];
+        let found = quantiles(&values, qs);
+        for (q, f) in qs.iter().zip(found) {
+            assert_eq!(f.to_bits(), at(*q).to_bits(), "quantile {q}");
+        }
     }
 
     #[test]

@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{UnitQuaternion, Vector3};
 
-use crate::align::{Rigid, weighted_kabsch};
+use crate::align::{Points, Rigid, weighted_kabsch};
 use crate::error::{Error, Result};
 use crate::mesh::Topology;
 use crate::read::{natural_cmp, read_obj, read_ply};
@@ -280,7 +280,11 @@ impl Placement {
             1.0
         };
         let scaled: Vec<Vector3<f64>> = src.iter().map(|p| p * scale).collect();
-        let rigid = weighted_kabsch(&scaled, &dst, &vec![1.0; src.len()]);
+        let rigid = weighted_kabsch(
+            &Points::from_vectors(&scaled),
+            &Points::from_vectors(&dst),
+            &vec![1.0; src.len()],
+        );
         let residual = scaled
             .iter()
             .zip(&dst)
