@@ -41,7 +41,7 @@ use crate::map::cell_metric;
 use crate::memory;
 use crate::mesh::{Neighbours, Topology};
 use crate::model::{FitError, Model};
-use crate::par::prelude::*;
+use crate::par::{prelude::*, threads};
 use crate::spill::{CellTensor, MemoryBudget, TensorWriter};
 use crate::{Error, Result};
 
@@ -553,9 +553,10 @@ pub(crate) struct Fits {
 /// Stages 1-2, person by person: their neutral face in the canonical frame (person 0's, stage
 /// 1) and per observed sequence its head pose, motion, phase and GRBF coefficients (stage 2).
 ///
-/// Memory: one person at a time, their first frames read for the neutral face, then each
-/// sequence read, fitted and dropped (one per core); what stays is their coefficients. Person 0 goes first, as their neutral face is
-/// the canonical frame; the others depend only on it. With `gather` (the memory budget it is
+/// Memory: a few persons at a time (one per core), their first frames read for the neutral
+/// face, then each sequence read, fitted and dropped (one per core); what stays is their
+/// coefficients. Person 0 goes first and alone, as their neutral face is the canonical frame;
+/// the others depend only on it. With `gather` (the memory budget it is
 /// held within) and a complete grid the coefficients are moved into one buffer as each person
 /// is done ([`Fits::tensor`]).
 pub(crate) fn fit_grid(
@@ -586,35 +587,50 @@ pub(crate) fn fit_grid(
             total: observed,
         });
     };
-    for p in 0..persons {
-        let person = fit_person(grid, p, canonical.as_deref(), kernel, config, &counted)?;
-        if p == 0 {
+    // Person 0 alone, then the others `threads()` at a time: a person's few takes need not
+    // split evenly over the threads (3 on 2 leaves one idle), several persons' takes do.
+    let step = threads().max(1);
+    let groups = (0..persons.min(1)).map(|p| p..p + 1).chain(
+        (1..persons)
+            .step_by(step)
+            .map(|p| p..(p + step).min(persons)),
+    );
+    for group in groups {
+        let canonical_face = canonical.as_deref();
+        let fitted: Vec<PersonFit> = group
+            .clone()
+            .into_par_iter()
+            .map(|p| fit_person(grid, p, canonical_face, kernel, config, &counted))
+            .collect::<Result<_>>()?;
+        if group.start == 0 {
             progress(Progress {
                 stage: Stage::Align,
                 done: 1,
                 total: 1,
             });
         }
-        times.read_cpu += person.read;
-        times.align_cpu += person.align;
-        for (c, mut f, first) in person.cells {
-            times.align_cpu += f.align;
-            times.embed_cpu += f.embed;
-            times.map_cpu += f.map;
-            if let Some(budget) = gather {
-                // Cells come in order (person-major, every cell observed); the buffer's pages
-                // are touched only as cells are written.
-                let t = match &mut tensor {
-                    Some(t) => t,
-                    None => tensor.insert(TensorWriter::new(observed, f.motion.len(), budget)?),
-                };
-                t.push(&std::mem::take(&mut f.motion))?;
+        for person in fitted {
+            times.read_cpu += person.read;
+            times.align_cpu += person.align;
+            for (c, mut f, first) in person.cells {
+                times.align_cpu += f.align;
+                times.embed_cpu += f.embed;
+                times.map_cpu += f.map;
+                if let Some(budget) = gather {
+                    // Cells come in order (person-major, every cell observed); the buffer's pages
+                    // are touched only as cells are written.
+                    let t = match &mut tensor {
+                        Some(t) => t,
+                        None => tensor.insert(TensorWriter::new(observed, f.motion.len(), budget)?),
+                    };
+                    t.push(&std::mem::take(&mut f.motion))?;
+                }
+                cells[c] = Some(f);
+                firsts[c] = Some(first);
             }
-            cells[c] = Some(f);
-            firsts[c] = Some(first);
+            neutrals.push(person.neutral);
+            canonical.get_or_insert(person.own_neutral);
         }
-        neutrals.push(person.neutral);
-        canonical.get_or_insert(person.own_neutral);
     }
     Ok(Fits {
         canonical: canonical.unwrap_or_default(),
