@@ -345,22 +345,24 @@ pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours
     }
     let mut replaced = 0;
     for _ in 0..2 {
-        // Each frame's residuals once, then every vertex's spike from them.
+        // Every vertex's residuals over all frames, then its spike at every frame from them;
+        // vertex-major (`v * frames + t`), so that a neighbour's residuals are one run of
+        // memory.
+        let residuals = residuals(motion, frames, vertices);
         let mut scores = vec![0.0_f32; frames * vertices];
         scores
-            .par_chunks_mut(vertices)
+            .par_chunks_mut(frames)
             .enumerate()
-            .for_each(|(t, scores)| {
-                let residuals = residuals(motion, frames, t);
-                for (v, score) in scores.iter_mut().enumerate() {
-                    let s = spike(&residuals, neighbours, v);
+            .for_each_init(Vec::new, |spikes, (v, scores)| {
+                spikes_into(&residuals, neighbours, v, frames, spikes);
+                for (score, s) in scores.iter_mut().zip(spikes.chunks_exact(3)) {
                     *score = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
                 }
             });
         let threshold = spike_threshold(&scores).max(SPIKE_MOTION * motion_scale(motion));
-        let score = |t: usize, v: usize| scores[t * vertices + v];
-        let found: Vec<(usize, usize)> = (0..frames)
-            .flat_map(|t| (0..vertices).map(move |v| (t, v)))
+        let score = |t: usize, v: usize| scores[v * frames + t];
+        let found: Vec<(usize, usize)> = (0..vertices)
+            .flat_map(|v| (0..frames).map(move |t| (t, v)))
             .filter(|&(t, v)| {
                 let s = score(t, v);
                 s > threshold
@@ -372,19 +374,12 @@ pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours
         if found.is_empty() {
             break;
         }
-        // `found` runs in frame order: one frame's residuals serve all of its spikes.
-        let fixes: Vec<[f32; 3]> = found
-            .chunk_by(|a, b| a.0 == b.0)
-            .flat_map(|spikes| {
-                let residuals = residuals(motion, frames, spikes[0].0);
-                spikes
-                    .iter()
-                    .map(move |&(_, v)| spike(&residuals, neighbours, v))
-            })
-            .collect();
-        for (&(t, v), fix) in found.iter().zip(&fixes) {
+        // Every fix from the residuals before any is made.
+        let mut spikes = Vec::new();
+        for &(t, v) in &found {
+            spikes_into(&residuals, neighbours, v, frames, &mut spikes);
             let at = (t * vertices + v) * 3;
-            for (m, f) in motion[at..at + 3].iter_mut().zip(fix) {
+            for (m, f) in motion[at..at + 3].iter_mut().zip(&spikes[3 * t..3 * t + 3]) {
                 *m -= f;
             }
         }
@@ -393,50 +388,71 @@ pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours
     replaced
 }
 
-/// `e_t` of every coordinate of frame `t` of `motion` (frames x 3V; see [`despike`]): the
-/// frame minus the mean of the frames beside it, at the ends minus the line through the next
-/// two.
-fn residuals(motion: &[f32], frames: usize, t: usize) -> Vec<f32> {
-    let d = motion.len() / frames;
+/// `e_t(v)` of every coordinate of `motion` (frames x 3V; see [`despike`]), vertex-major
+/// (`(v * frames + t) * 3 + k`): the frame minus the mean of the frames beside it, at the ends
+/// minus the line through the next two.
+fn residuals(motion: &[f32], frames: usize, vertices: usize) -> Vec<f32> {
+    // Blocks of vertices, each filled frame by frame from rows of `motion`.
+    const BLOCK: usize = 256;
+    let d = 3 * vertices;
     let at = |t: usize| &motion[t * d..(t + 1) * d];
-    let (own, a, b) = if t == 0 {
-        (at(0), at(1), at(2))
-    } else if t + 1 == frames {
-        (at(t), at(t - 1), at(t - 2))
-    } else {
-        (at(t), at(t - 1), at(t + 1))
-    };
-    let ends = t == 0 || t + 1 == frames;
-    own.iter()
-        .zip(a)
-        .zip(b)
-        .map(|((&x, &a), &b)| {
-            if ends {
-                x - (2.0 * a - b)
-            } else {
-                x - 0.5 * (a + b)
+    let mut out = vec![0.0_f32; motion.len()];
+    out.par_chunks_mut(3 * frames * BLOCK)
+        .enumerate()
+        .for_each(|(b, out)| {
+            let first = b * BLOCK;
+            for t in 0..frames {
+                let (own, a, c) = if t == 0 {
+                    (at(0), at(1), at(2))
+                } else if t + 1 == frames {
+                    (at(t), at(t - 1), at(t - 2))
+                } else {
+                    (at(t), at(t - 1), at(t + 1))
+                };
+                let ends = t == 0 || t + 1 == frames;
+                for (i, o) in out.chunks_exact_mut(3 * frames).enumerate() {
+                    let v = 3 * (first + i);
+                    for k in 0..3 {
+                        let (x, a, c) = (own[v + k], a[v + k], c[v + k]);
+                        o[3 * t + k] = if ends {
+                            x - (2.0 * a - c)
+                        } else {
+                            x - 0.5 * (a + c)
+                        };
+                    }
+                }
             }
-        })
-        .collect()
+        });
+    out
 }
 
-/// `e_t(v)` minus the mean `e_t` of `v`'s neighbours (see [`despike`]), from frame `t`'s
-/// [`residuals`].
-fn spike(residuals: &[f32], neighbours: &Neighbours, v: usize) -> [f32; 3] {
+/// `e_t(v)` minus the mean `e_t` of `v`'s neighbours at every frame `t` into `out` (3 per
+/// frame; see [`despike`]), from the vertex-major [`residuals`].
+fn spikes_into(
+    residuals: &[f32],
+    neighbours: &Neighbours,
+    v: usize,
+    frames: usize,
+    out: &mut Vec<f32>,
+) {
+    let of = |v: usize| &residuals[3 * frames * v..3 * frames * (v + 1)];
     let around = neighbours.of(v);
-    let own = [residuals[3 * v], residuals[3 * v + 1], residuals[3 * v + 2]];
+    out.clear();
     if around.is_empty() {
-        return own;
+        out.extend_from_slice(of(v));
+        return;
     }
-    let mut sum = [0.0_f32; 3];
+    // The neighbours' sum first, then the vertex's own residual less their mean.
+    out.resize(3 * frames, 0.0);
     for &u in around {
-        let r = &residuals[3 * u as usize..3 * u as usize + 3];
-        for (s, &r) in sum.iter_mut().zip(r) {
+        for (s, &r) in out.iter_mut().zip(of(u as usize)) {
             *s += r;
         }
     }
     let n = around.len() as f32;
-    std::array::from_fn(|k| own[k] - sum[k] / n)
+    for (o, &own) in out.iter_mut().zip(of(v)) {
+        *o = own - *o / n;
+    }
 }
 
 /// The score above which a vertex is a spike, from the noise (see [`despike`]).
