@@ -344,12 +344,15 @@ pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours
         return 0;
     }
     let mut replaced = 0;
+    // Both passes write over the same buffers.
+    let mut residuals = vec![0.0_f32; motion.len()];
+    let mut scores = vec![0.0_f32; frames * vertices];
+    let mut squared = vec![0.0_f32; frames * vertices];
     for _ in 0..2 {
         // Every vertex's residuals over all frames, then its spike at every frame from them;
         // vertex-major (`v * frames + t`), so that a neighbour's residuals are one run of
         // memory.
-        let residuals = residuals(motion, frames, vertices);
-        let mut scores = vec![0.0_f32; frames * vertices];
+        residuals_into(motion, frames, vertices, &mut residuals);
         scores
             .par_chunks_mut(frames)
             .enumerate()
@@ -359,7 +362,8 @@ pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours
                     *score = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
                 }
             });
-        let threshold = spike_threshold(&scores).max(SPIKE_MOTION * motion_scale(motion));
+        let threshold =
+            spike_threshold(&scores).max(SPIKE_MOTION * motion_scale(motion, &mut squared));
         let score = |t: usize, v: usize| scores[v * frames + t];
         let found: Vec<(usize, usize)> = (0..vertices)
             .flat_map(|v| (0..frames).map(move |t| (t, v)))
@@ -390,13 +394,12 @@ pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours
 
 /// `e_t(v)` of every coordinate of `motion` (frames x 3V; see [`despike`]), vertex-major
 /// (`(v * frames + t) * 3 + k`): the frame minus the mean of the frames beside it, at the ends
-/// minus the line through the next two.
-fn residuals(motion: &[f32], frames: usize, vertices: usize) -> Vec<f32> {
+/// minus the line through the next two. Every value of `out` (as long as `motion`) is written.
+fn residuals_into(motion: &[f32], frames: usize, vertices: usize, out: &mut [f32]) {
     // Blocks of vertices, each filled frame by frame from rows of `motion`.
     const BLOCK: usize = 256;
     let d = 3 * vertices;
     let at = |t: usize| &motion[t * d..(t + 1) * d];
-    let mut out = vec![0.0_f32; motion.len()];
     out.par_chunks_mut(3 * frames * BLOCK)
         .enumerate()
         .for_each(|(b, out)| {
@@ -423,7 +426,6 @@ fn residuals(motion: &[f32], frames: usize, vertices: usize) -> Vec<f32> {
                 }
             }
         });
-    out
 }
 
 /// `e_t(v)` minus the mean `e_t` of `v`'s neighbours at every frame `t` into `out` (3 per
@@ -461,14 +463,14 @@ fn spike_threshold(scores: &[f32]) -> f32 {
     (SPIKE_FACTOR * median).max(SPIKE_TAIL * tail)
 }
 
-/// The 99th percentile of the per-vertex displacement `|m_t(v)|`.
-fn motion_scale(motion: &[f32]) -> f32 {
+/// The 99th percentile of the per-vertex displacement `|m_t(v)|`; `squared` (one value per
+/// vertex and frame) is scratch.
+fn motion_scale(motion: &[f32], squared: &mut [f32]) -> f32 {
     // Of the squared lengths: the same vertex, and one square root.
-    let squared: Vec<f32> = motion
-        .chunks_exact(3)
-        .map(|m| m[0] * m[0] + m[1] * m[1] + m[2] * m[2])
-        .collect();
-    quantiles(&squared, [0.99])[0].sqrt()
+    for (s, m) in squared.iter_mut().zip(motion.chunks_exact(3)) {
+        *s = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
+    }
+    quantiles(squared, [0.99])[0].sqrt()
 }
 
 /// The `qs` quantiles of `values` (not empty): the values of rank `⌊len q⌋` in

@@ -287,6 +287,16 @@ impl SequenceFile for NpyHeader {
         let mut file = File::open(&self.path).map_err(io)?;
         file.seek(SeekFrom::Start(self.data_offset)).map_err(io)?;
         let little = self.little_endian;
+        if self.float == NpyFloat::F32 && !self.fortran && little == cfg!(target_endian = "little")
+        {
+            // The file's bytes are the values as they lie in memory: read them in place, then
+            // check them.
+            file.read_exact(bytemuck::cast_slice_mut(out)).map_err(io)?;
+            return match out.iter().position(|x| !x.is_finite()) {
+                Some(i) => Err(self.non_finite(i, f64::from(out[i]))),
+                None => Ok(()),
+            };
+        }
         match self.float {
             NpyFloat::F32 => self.convert::<4>(&mut file, out, buf, |b| {
                 f64::from(if little {
@@ -370,7 +380,11 @@ mod tests {
             .iter()
             .position(|t| t.expression == "c")
             .unwrap();
-        assert!(files.sequence(i).is_err());
+        let e = files.sequence(i).unwrap_err().to_string();
+        assert!(
+            e.contains("c.npy") && e.contains("frame 1, vertex 2") && e.contains("x coordinate"),
+            "{e}"
+        );
         assert_eq!(files.first_frame(i).unwrap(), c.as_slice().unwrap()[..12]);
     }
 
