@@ -378,13 +378,16 @@ pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours
         if found.is_empty() {
             break;
         }
-        // Every fix from the residuals before any is made.
+        // Every fix from the residuals before any is made; `found` runs vertex by vertex.
         let mut spikes = Vec::new();
-        for &(t, v) in &found {
+        for at_vertex in found.chunk_by(|a, b| a.1 == b.1) {
+            let v = at_vertex[0].1;
             spikes_into(&residuals, neighbours, v, frames, &mut spikes);
-            let at = (t * vertices + v) * 3;
-            for (m, f) in motion[at..at + 3].iter_mut().zip(&spikes[3 * t..3 * t + 3]) {
-                *m -= f;
+            for &(t, _) in at_vertex {
+                let at = (t * vertices + v) * 3;
+                for (m, f) in motion[at..at + 3].iter_mut().zip(&spikes[3 * t..3 * t + 3]) {
+                    *m -= f;
+                }
             }
         }
         replaced += found.len();
@@ -429,7 +432,7 @@ fn residuals_into(motion: &[f32], frames: usize, vertices: usize, out: &mut [f32
 }
 
 /// `e_t(v)` minus the mean `e_t` of `v`'s neighbours at every frame `t` into `out` (3 per
-/// frame; see [`despike`]), from the vertex-major [`residuals`].
+/// frame; see [`despike`]), from the vertex-major [`residuals_into`].
 fn spikes_into(
     residuals: &[f32],
     neighbours: &Neighbours,
