@@ -160,11 +160,12 @@ impl Points {
     fn squared_distances(&self, pose: &Rigid, to: &Self, out: &mut [f64]) {
         let m = pose.rotation.to_rotation_matrix().into_inner();
         let t = pose.translation;
-        for (i, o) in out.iter_mut().enumerate().take(self.len()) {
-            let (x, y, z) = (self.x[i], self.y[i], self.z[i]);
-            let ex = m[(0, 0)] * x + m[(0, 1)] * y + m[(0, 2)] * z + t[0] - to.x[i];
-            let ey = m[(1, 0)] * x + m[(1, 1)] * y + m[(1, 2)] * z + t[1] - to.y[i];
-            let ez = m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + t[2] - to.z[i];
+        let from = self.x.iter().zip(&self.y).zip(&self.z);
+        let onto = to.x.iter().zip(&to.y).zip(&to.z);
+        for (o, (((&x, &y), &z), ((&tx, &ty), &tz))) in out.iter_mut().zip(from.zip(onto)) {
+            let ex = m[(0, 0)] * x + m[(0, 1)] * y + m[(0, 2)] * z + t[0] - tx;
+            let ey = m[(1, 0)] * x + m[(1, 1)] * y + m[(1, 2)] * z + t[1] - ty;
+            let ez = m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + t[2] - tz;
             *o = ex * ex + ey * ey + ez * ez;
         }
     }
@@ -175,33 +176,35 @@ impl Points {
 pub(crate) fn weighted_kabsch(src: &Points, dst: &Points, weights: &[f64]) -> Rigid {
     // One pass: the weighted sums of the points and of their products, then the centred
     // cross-covariance `H = Σ w s dᵀ - (Σ w s)(Σ w d)ᵀ / Σ w` (faces sit far nearer their
-    // centroid than f64's precision could lose). Each sum runs in `LANES` partial sums, which
-    // the compiler keeps in vector registers.
-    const LANES: usize = 4;
-    // Per lane: Σ w, Σ w s (3), Σ w d (3), Σ w s dᵀ (9, row-major).
-    let mut acc = [[0.0_f64; LANES]; 16];
-    let add = |l: usize, i: usize, acc: &mut [[f64; LANES]; 16]| {
-        let w = weights[i];
-        let s = [w * src.x[i], w * src.y[i], w * src.z[i]];
-        let d = [dst.x[i], dst.y[i], dst.z[i]];
-        acc[0][l] += w;
-        for k in 0..3 {
-            acc[1 + k][l] += s[k];
-            acc[4 + k][l] += w * d[k];
-            for j in 0..3 {
-                acc[7 + 3 * k + j][l] += s[k] * d[j];
-            }
-        }
-    };
+    // centroid than f64's precision could lose). Each sum runs in `LANES` partial sums, point
+    // `i` in lane `i % LANES`, which the compiler keeps in vector registers.
+    fn chunks(v: &[f64], n: usize) -> &[[f64; LANES]] {
+        v[..n].as_chunks::<LANES>().0
+    }
     let n = weights.len().min(src.len()).min(dst.len());
-    let full = n - n % LANES;
-    for start in (0..full).step_by(LANES) {
+    let w = chunks(weights, n);
+    let m = w.len();
+    let (sx, sy, sz) = (
+        &chunks(&src.x, n)[..m],
+        &chunks(&src.y, n)[..m],
+        &chunks(&src.z, n)[..m],
+    );
+    let (dx, dy, dz) = (
+        &chunks(&dst.x, n)[..m],
+        &chunks(&dst.y, n)[..m],
+        &chunks(&dst.z, n)[..m],
+    );
+    let mut acc = [[0.0_f64; LANES]; 16];
+    for c in 0..m {
         for l in 0..LANES {
-            add(l, start + l, &mut acc);
+            let s = [sx[c][l], sy[c][l], sz[c][l]];
+            add_point(&mut acc, l, w[c][l], s, [dx[c][l], dy[c][l], dz[c][l]]);
         }
     }
-    for i in full..n {
-        add(0, i, &mut acc);
+    #[allow(clippy::needless_range_loop)] // seven arrays at one index
+    for i in m * LANES..n {
+        let s = [src.x[i], src.y[i], src.z[i]];
+        add_point(&mut acc, 0, weights[i], s, [dst.x[i], dst.y[i], dst.z[i]]);
     }
     let sum = |q: usize| acc[q].iter().sum::<f64>();
     let total = sum(0).max(f64::MIN_POSITIVE);
@@ -220,6 +223,24 @@ pub(crate) fn weighted_kabsch(src: &Points, dst: &Points, weights: &[f64]) -> Ri
     Rigid {
         rotation,
         translation: cd - rotation * cs,
+    }
+}
+
+/// Partial sums per lane of [`weighted_kabsch`].
+const LANES: usize = 4;
+
+/// Adds a point (weight `w`, source `s`, target `d`) to lane `l` of [`weighted_kabsch`]'s sums:
+/// per lane Σ w, Σ w s (3), Σ w d (3), Σ w s dᵀ (9, row-major).
+#[inline]
+fn add_point(acc: &mut [[f64; LANES]; 16], l: usize, w: f64, s: [f64; 3], d: [f64; 3]) {
+    acc[0][l] += w;
+    for k in 0..3 {
+        let ws = w * s[k];
+        acc[1 + k][l] += ws;
+        acc[4 + k][l] += w * d[k];
+        for j in 0..3 {
+            acc[7 + 3 * k + j][l] += ws * d[j];
+        }
     }
 }
 
