@@ -570,6 +570,42 @@ mod tests {
     }
 
     #[test]
+    fn weighted_kabsch_counts_every_point_wherever_it_lies() {
+        // Counts that leave 0-3 points after the chunks of LANES. The points in reverse order
+        // must give the same pose (a point left out in either order would change it), and
+        // the point moved far away has weight zero and must be left out.
+        let truth = Rigid {
+            rotation: UnitQuaternion::from_euler_angles(-0.3, 0.15, 0.4),
+            translation: Vector3::new(0.2, 3.0, -1.0),
+        };
+        let reversed =
+            |v: &[f32]| -> Vec<f32> { v.chunks_exact(3).rev().flatten().copied().collect() };
+        for n in [5, 6, 7, 8, 4003] {
+            let source = cloud(n);
+            let mut target = vec![0.0; source.len()];
+            truth.apply_into(&source, &mut target);
+            for (i, x) in target.iter_mut().enumerate() {
+                *x += 0.01 * (i as f32 * 1.7).sin();
+            }
+            target[0] += 50.0;
+            let mut weights: Vec<f64> = (0..n).map(|i| 0.5 + (i % 3) as f64).collect();
+            weights[0] = 0.0;
+            let fit = weighted_kabsch(&Points::of(&source, 1), &Points::of(&target, 1), &weights);
+            let back: Vec<f64> = weights.iter().rev().copied().collect();
+            let other = weighted_kabsch(
+                &Points::of(&reversed(&source), 1),
+                &Points::of(&reversed(&target), 1),
+                &back,
+            );
+            let apart = (fit.rotation.inverse() * other.rotation).angle()
+                + (fit.translation - other.translation).norm();
+            assert!(apart < 1e-9, "{n} points: the orders differ by {apart}");
+            let angle = (fit.rotation.inverse() * truth.rotation).angle();
+            assert!(angle < 0.05, "{n} points: {angle} rad off the truth");
+        }
+    }
+
+    #[test]
     fn recovers_a_known_pose_despite_a_deforming_region() {
         let n = 3000;
         let source = cloud(n);
