@@ -279,14 +279,22 @@ impl Face {
         if self.blocks == 1 {
             evaluate_into(&self.motion, w, Some(&self.neutral), out);
         } else {
-            let a = self.powers(tau);
-            let n = out.len();
-            for (i, o) in out.iter_mut().enumerate() {
-                *o = (0..self.blocks)
-                    .map(|j| a[j] * self.neutral[j * n + i])
-                    .sum();
-            }
+            self.neutral_into(tau, out);
             accumulate_into(&self.motion, w, out);
+        }
+    }
+
+    /// The neutral face `n(τ) = Σ_j τʲ n_j` at normalized time `tau` into `out` (3V).
+    fn neutral_into(&self, tau: f64, out: &mut [f32]) {
+        let n = out.len();
+        // τ⁰ = 1: the first block as it is.
+        out.copy_from_slice(&self.neutral[..n]);
+        let a = self.powers(tau);
+        let blocks = a.iter().zip(self.neutral.chunks_exact(n));
+        for (&a, block) in blocks.take(self.blocks).skip(1) {
+            for (o, &b) in out.iter_mut().zip(block) {
+                *o += a * b;
+            }
         }
     }
 
@@ -356,14 +364,7 @@ impl Face {
             .zip(out.chunks_exact_mut(n))
         {
             self.row_weights_into(tau, self.phase_at(tau), w);
-            let a = self.powers(tau);
-            o.copy_from_slice(&self.neutral[..n]);
-            let blocks = a.iter().zip(self.neutral.chunks_exact(n));
-            for (&a, block) in blocks.take(self.blocks).skip(1) {
-                for (o, &b) in o.iter_mut().zip(block) {
-                    *o += a * b;
-                }
-            }
+            self.neutral_into(tau, o);
         }
         // Row-major `rows x 3V` coefficients and `frames x rows` weights are column-major
         // `3V x rows` and `rows x frames`: out (column-major 3V x frames) += B W.
