@@ -29,6 +29,7 @@ ap.add_argument("--facegen", default="target/release/facegen")
 ap.add_argument("--units-mm", type=float, default=1000.0)
 ap.add_argument("--persons", default="", help="only these persons (comma-separated)")
 ap.add_argument("--held-out", default="", help="persons left out of training (comma-separated)")
+ap.add_argument("--style", default="offset", help="add-person's style estimate for --held-out")
 ap.add_argument("--takes", help="the noisy bake (the training data's format) for --held-out")
 ap.add_argument("--noisy", help="the noisy bake as npy (cm): the mean baseline is built from it, as "
                 "the model is, rather than from the clean twin")
@@ -174,7 +175,7 @@ if args.held_out:
             correct += found == e0
             added = tmp / f"added_{p}_{e0}.facegen"
             subprocess.run([args.facegen, "add-person", args.model, "--name", f"new_{p}",
-                            f"{e0}={take}", "-o", str(added)], check=True, capture_output=True)
+                            f"{e0}={take}", "--style", args.style, "-o", str(added)], check=True, capture_output=True)
             for (r, e), s in seqs.items():
                 if r != p or e == e0:
                     continue

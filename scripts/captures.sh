@@ -48,5 +48,8 @@ python3 scripts/capture_check.py "$work/train.facegen" "$work/clean" --facegen "
 
 echo "== persons S and U left out of training"
 "$facegen" train "$work/train_4p" --units m -o "$work/train_4p.facegen" > /dev/null
-python3 scripts/capture_check.py "$work/train_4p.facegen" "$work/clean" --facegen "$facegen" \
-  --noisy "$work/npy" --held-out S,U --takes "$work/ply" --persons none
+for style in offset habit; do
+  echo "-- add-person --style $style"
+  python3 scripts/capture_check.py "$work/train_4p.facegen" "$work/clean" --facegen "$facegen" \
+    --noisy "$work/npy" --held-out S,U --takes "$work/ply" --persons none --style "$style"
+done

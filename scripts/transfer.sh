@@ -29,14 +29,14 @@ toml = 'units = "cm"\n' + "".join(f"\n[person.{p}]\nfps = {f}\n" for p, f in sor
 (data / "dataset.toml").write_text(toml)
 PY
 
-for style in offset convex span; do
+for style in offset habit convex span; do
   echo "== crossval $work/npy --hold-out P08,P09 --together --style $style --curve"
   "$facegen" crossval "$work/npy" --hold-out P08,P09 --together --style "$style" --curve 2>/dev/null
 done
 
 ict=${ICT_NPY:-target/bench-data/ict_npy}
 if [ -f "$ict/topology.obj" ]; then
-  for style in offset convex span; do
+  for style in offset habit convex span; do
     echo "== crossval $ict --style $style (ICT smiles, each person held out in turn)"
     "$facegen" crossval "$ict" --style "$style" 2>/dev/null | tail -12
   done

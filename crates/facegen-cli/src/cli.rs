@@ -546,8 +546,10 @@ pub struct AddPersonArgs {
     /// How the new style is estimated. offset: least squares in the span of the training styles
     /// (ridge toward the mean style), plus the part of the takes that span cannot explain,
     /// carried over to the other types; span: the first part alone; convex: the paper's convex
-    /// weights of the training persons (Eq. 15-17). The ridge and the carried share are chosen
-    /// by leave-one-person-out on the training cells. The convex weights are printed either way
+    /// weights of the training persons (Eq. 15-17); habit: the convex weights plus the takes'
+    /// residual reduced to one pattern that moves with the expression (blinks and glitches left
+    /// out), carried to each other type along its own time course. The ridge and the carried
+    /// share are chosen by leave-one-person-out on the training cells. The convex weights are printed either way
     /// ("most like ...").
     #[arg(long, default_value = "offset", value_parser = style_parser())]
     pub style: StyleEstimate,
@@ -593,8 +595,8 @@ pub struct CrossvalArgs {
     /// (the GRBF Gram matrix over the cycle) or between raw coefficients.
     #[arg(long, value_enum, default_value_t = MetricArg::Motion)]
     pub metric: MetricArg,
-    /// How the held-out person's style is estimated from their takes: offset, span or convex,
-    /// as for `facegen add-person --style`.
+    /// How the held-out person's style is estimated from their takes: offset, span, convex or
+    /// habit, as for `facegen add-person --style`.
     #[arg(long, default_value = "offset", value_parser = style_parser())]
     pub style: StyleEstimate,
     /// Also predict each held-out person from k of their takes together, k = 1 .. types - 1

@@ -138,14 +138,43 @@ fn crossval_figures(cv: &Value, person: &str, observed: &str, predicted: &str) -
 
 #[test]
 fn add_person_then_export_of_unseen_types_is_as_close_as_crossval_predicts() {
+    export_is_as_close_as_crossval_predicts("offset");
+}
+
+#[test]
+fn add_person_with_the_habit_estimate_exports_as_crossval_predicts() {
+    export_is_as_close_as_crossval_predicts("habit");
+}
+
+/// The export's error against each other real take (`errors`) is larger than `err`, its error
+/// against the take of the type it was asked to be.
+fn nearest_its_own_type(
+    errors: &serde_json::Map<String, Value>,
+    err: f64,
+    others: &[PathBuf],
+    predicted: &str,
+) {
+    for o in others {
+        assert!(
+            errors[s(o)].as_f64().unwrap() > err,
+            "{predicted} export is nearer another type: {errors:?}"
+        );
+    }
+}
+
+/// `add-person --style STYLE` from each of chen's takes, then each unseen type exported and
+/// compared with chen's real take, beside `crossval --style STYLE`'s figure for that pair.
+fn export_is_as_close_as_crossval_predicts(style: &str) {
     let f = fixture();
-    let dir = f.dir.path().join("add");
+    let dir = f.dir.path().join(format!("add_{style}"));
     std::fs::create_dir_all(&dir).unwrap();
     let cv = json(&ok(&[
         "crossval",
         s(&f.data),
         "--hold-out",
         "chen",
+        "--style",
+        style,
         "--json",
     ]));
     assert_eq!(
@@ -163,6 +192,8 @@ fn add_person_then_export_of_unseen_types_is_as_close_as_crossval_predicts() {
             "--name",
             "chen",
             s(&real(observed)),
+            "--style",
+            style,
             "-o",
             s(&added),
             "--json",
@@ -209,16 +240,16 @@ fn add_person_then_export_of_unseen_types_is_as_close_as_crossval_predicts() {
             );
             let errors = a["reference_errors"].as_object().unwrap();
             let err = errors[s(&real(predicted))].as_f64().unwrap();
-            for o in &others {
-                assert!(
-                    errors[s(o)].as_f64().unwrap() > err,
-                    "{predicted} export is nearer another type: {errors:?}"
-                );
+            // On this two-person model habit carries chen's coy_flirtation residual into his
+            // soft_affection, which comes out nearer his real coy_flirtation (0.0139 against
+            // 0.0145 cm; docs/style-transfer.md), so only the default is held to this.
+            if style == "offset" {
+                nearest_its_own_type(errors, err, &others, predicted);
             }
             let (pair, mean) = crossval_figures(&cv, "chen", observed, predicted);
             crossval_mean = mean;
             println!(
-                "chen {observed} -> {predicted}: export {err:.5}, crossval {pair:.5} ({:+.1}%)",
+                "{style}: chen {observed} -> {predicted}: export {err:.5}, crossval {pair:.5} ({:+.1}%)",
                 100.0 * (err / pair - 1.0)
             );
             // Synthesis, then head-motion removal, embedding and mapping again cost a little

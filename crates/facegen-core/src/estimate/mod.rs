@@ -31,10 +31,12 @@
 //! curves and frame counts.
 
 mod add_person;
+mod habit;
 mod simplex;
 mod style;
 
 pub use add_person::{AddedPerson, add_person};
+pub use habit::Habit;
 pub(crate) use simplex::simplex_least_squares;
 pub use style::{StyleEstimate, StyleFit};
 
@@ -282,19 +284,23 @@ pub enum Metric {
 pub(crate) struct MotionMetric {
     /// `G`, K x K.
     pub gram: DMatrix<f64>,
+    /// `ψ(u_i)ᵀ` at [`habit::SAMPLES`] phases over the cycle, both ends included (S x K).
+    pub psi: DMatrix<f64>,
 }
 
 impl MotionMetric {
     #[must_use]
     pub fn of(kernel: &KernelSpace, metric: Metric) -> Self {
-        match metric {
-            Metric::Motion => Self {
-                gram: cell_metric(kernel),
-            },
-            Metric::Coefficients => Self {
-                gram: DMatrix::identity(kernel.len(), kernel.len()),
-            },
-        }
+        let last = (habit::SAMPLES - 1) as f64;
+        let rows: Vec<Vec<f32>> = (0..habit::SAMPLES)
+            .map(|i| kernel.psi(i as f64 / last))
+            .collect();
+        let psi = DMatrix::from_fn(rows.len(), kernel.len(), |i, k| f64::from(rows[i][k]));
+        let gram = match metric {
+            Metric::Motion => cell_metric(kernel),
+            Metric::Coefficients => DMatrix::identity(kernel.len(), kernel.len()),
+        };
+        Self { gram, psi }
     }
 
     /// `G X` (K x D).
@@ -451,7 +457,20 @@ impl TuckerCells<'_> {
     ) -> StyleFit {
         let projections: Vec<Projection> = coefficients.iter().map(|c| self.project(c)).collect();
         let refs: Vec<&Projection> = projections.iter().collect();
-        self.space.estimate_style(&refs, types, method)
+        let mut fit = self.space.estimate_style(&refs, types, method);
+        if method == StyleEstimate::Habit {
+            let patterns = habit::CellPatterns::new(self.tucker, &self.metric, types);
+            fit.offset = self.space.habit_share_by_persons(types, &patterns);
+            fit.habit = Some(habit::habit_of(
+                self.tucker,
+                &self.metric,
+                coefficients,
+                types,
+                &fit.weights,
+                fit.offset,
+            ));
+        }
+        fit
     }
 }
 

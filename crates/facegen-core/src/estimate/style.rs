@@ -19,6 +19,9 @@
 //! - [`StyleEstimate::Offset`] (the default): span, plus `γ` times the takes' mean residual
 //!   `x_i - Σ_p α_p C_{p j_i}` carried over to the unseen types at equal phase: a habit no
 //!   training person has (an extra channel that moves with every type) transfers with it.
+//! - [`StyleEstimate::Habit`]: convex weights, plus the takes' residual reduced to one spatial
+//!   pattern along each type's time course, pulses (blinks, glitches) left out
+//!   ([`super::habit`]): what offset carries, without what belongs to one take.
 //!
 //! `λ` and `γ` are chosen by leave-one-person-out on the model's own cells
 //! ([`CellSpace::transfer_by_persons`]): each training person in turn plays the new person, with
@@ -32,6 +35,7 @@ use nalgebra::DMatrix;
 
 use crate::decompose::Tucker;
 
+use super::habit::Habit;
 use super::simplex::simplex_least_squares;
 use super::{CellSpace, Projection, predict_cell};
 
@@ -42,9 +46,10 @@ pub const RIDGE_GRID: [f64; 16] = [
 
 /// How much smaller than the mean baseline's a squared error must be to count as a win in
 /// [`CellSpace::transfer_by_persons`] (so that the mean itself, at a huge ridge, never wins).
-const WIN_MARGIN: f64 = 1e-6;
+pub(crate) const WIN_MARGIN: f64 = 1e-6;
 
-/// Residual shares `γ` that [`CellSpace::transfer_by_persons`] tries.
+/// Residual shares `γ` that [`CellSpace::transfer_by_persons`] (offset) and
+/// `CellSpace::habit_share_by_persons` (habit) try.
 pub const OFFSET_GRID: [f64; 9] = [0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0];
 
 /// How a new person's style vector is estimated from their takes.
@@ -59,17 +64,22 @@ pub enum StyleEstimate {
     /// over to the unseen types at equal phase (scaled by `γ`, chosen with the ridge).
     #[default]
     Offset,
+    /// Convex weights (the paper's), plus the takes' residual reduced to the pattern that moves
+    /// with the expression, carried to each unseen type along its own time course
+    /// ([`super::habit`]).
+    Habit,
 }
 
 impl StyleEstimate {
     /// Every variant with its command-line name.
-    pub const ALL: [(Self, &'static str); 3] = [
+    pub const ALL: [(Self, &'static str); 4] = [
         (Self::Convex, "convex"),
         (Self::Span, "span"),
         (Self::Offset, "offset"),
+        (Self::Habit, "habit"),
     ];
 
-    /// The command-line name (`convex`, `span`, `offset`; [`StyleEstimate::ALL`]), which
+    /// The command-line name (`convex`, `span`, `offset`, `habit`; [`StyleEstimate::ALL`]), which
     /// `str::parse` reads back.
     #[must_use]
     pub fn name(self) -> &'static str {
@@ -107,8 +117,10 @@ pub struct StyleFit {
     /// The ridge strength used (relative to `h̄`; 0 for convex).
     pub ridge: f64,
     /// `γ`: how much of the takes' mean residual the unseen types carry (0 unless
-    /// [`StyleEstimate::Offset`]).
+    /// [`StyleEstimate::Offset`] or [`StyleEstimate::Habit`]).
     pub offset: f64,
+    /// The habit carried ([`StyleEstimate::Habit`]); for the others the residual itself is.
+    pub habit: Option<Habit>,
     /// Summed squared residual of the takes at `weights`.
     pub residual2: f64,
 }
@@ -126,7 +138,9 @@ impl StyleFit {
         k: usize,
     ) -> Vec<f32> {
         let mut out = predict_cell(t, &self.weights, k);
-        if self.offset != 0.0 && !own.is_empty() {
+        if let Some(habit) = &self.habit {
+            habit.add_to(k, &mut out);
+        } else if self.offset != 0.0 && !own.is_empty() {
             let share = (self.offset / own.len() as f64) as f32;
             for (x, &j) in own.iter().zip(types) {
                 let fitted = predict_cell(t, &self.weights, j);
@@ -198,7 +212,7 @@ impl CellSpace {
         let (h, b) = self.normal_equations(&observations);
         let convex = simplex_least_squares(&h, &b);
         let (weights, ridge, offset) = match method {
-            StyleEstimate::Convex => (convex.clone(), 0.0, 0.0),
+            StyleEstimate::Convex | StyleEstimate::Habit => (convex.clone(), 0.0, 0.0),
             StyleEstimate::Span | StyleEstimate::Offset => {
                 let (ridge, offset) =
                     self.transfer_by_persons(types, method == StyleEstimate::Offset);
@@ -211,6 +225,7 @@ impl CellSpace {
             convex,
             ridge,
             offset,
+            habit: None,
         }
     }
 
@@ -230,42 +245,14 @@ impl CellSpace {
             return (RIDGE_GRID[0], 0.0);
         }
         let offsets: &[f64] = if with_offset { &OFFSET_GRID } else { &[0.0] };
-        let g = |a: usize, b: usize| self.gram[(a, b)];
-        // A vector in the cell space as (cell, coefficient) pairs, and the inner product.
-        let inner = |u: &[(usize, f64)], v: &[(usize, f64)]| -> f64 {
-            u.iter()
-                .map(|&(a, wa)| wa * v.iter().map(|&(b, wb)| wb * g(a, b)).sum::<f64>())
-                .sum()
-        };
         // Per (λ, γ): the pairs where the prediction beats the mean, and the summed ratio.
         let mut wins = vec![vec![0_usize; offsets.len()]; RIDGE_GRID.len()];
         let mut total = vec![vec![0.0_f64; offsets.len()]; RIDGE_GRID.len()];
         for held in 0..n {
-            let others: Vec<usize> = (0..n).filter(|&p| p != held).collect();
+            let (others, h, b) = self.held_out(held, types);
             let m = others.len();
-            // H and b of the held person's seen cells against the others' cells.
-            let mut h = DMatrix::<f64>::zeros(m, m);
-            let mut b = vec![0.0; m];
-            for &j in types {
-                let own = self.cell(held, j);
-                for (a, &p) in others.iter().enumerate() {
-                    b[a] += g(own, self.cell(p, j));
-                    for (c, &q) in others.iter().enumerate() {
-                        h[(a, c)] += g(self.cell(p, j), self.cell(q, j));
-                    }
-                }
-            }
-            // The held person's cell of type k minus a combination of the others' cells.
-            let minus = |k: usize, weights: &[f64]| -> Vec<(usize, f64)> {
-                std::iter::once((self.cell(held, k), 1.0))
-                    .chain(
-                        others
-                            .iter()
-                            .zip(weights)
-                            .map(|(&p, &a)| (self.cell(p, k), -a)),
-                    )
-                    .collect()
-            };
+            let inner = |u: &[(usize, f64)], v: &[(usize, f64)]| self.inner(u, v);
+            let minus = |k: usize, weights: &[f64]| self.minus(held, &others, k, weights);
             let mean = vec![1.0 / m as f64; m];
             let baseline: Vec<f64> = unseen
                 .iter()
@@ -276,16 +263,7 @@ impl CellSpace {
                 .collect();
             for (i, &lambda) in RIDGE_GRID.iter().enumerate() {
                 let alpha = ridge_solve(&h, &b, lambda);
-                // r = mean over the seen types of their residuals.
-                let share = 1.0 / types.len() as f64;
-                let r: Vec<(usize, f64)> = types
-                    .iter()
-                    .flat_map(|&j| {
-                        minus(j, &alpha)
-                            .into_iter()
-                            .map(move |(c, w)| (c, w * share))
-                    })
-                    .collect();
+                let r = self.mean_residual(held, &others, types, &alpha);
                 let rr = inner(&r, &r);
                 for (&k, &em) in unseen.iter().zip(&baseline) {
                     let e = minus(k, &alpha);
@@ -310,6 +288,77 @@ impl CellSpace {
             }
         }
         (RIDGE_GRID[best.0], offsets[best.1])
+    }
+}
+
+impl CellSpace {
+    /// `⟨u, v⟩` of vectors in the cell space given as (cell, coefficient) pairs.
+    pub(crate) fn inner(&self, u: &[(usize, f64)], v: &[(usize, f64)]) -> f64 {
+        u.iter()
+            .map(|&(a, wa)| wa * v.iter().map(|&(b, wb)| wb * self.gram[(a, b)]).sum::<f64>())
+            .sum()
+    }
+
+    /// Person `held` left out: the others, and `H`, `b` of `held`'s cells of `types` as takes
+    /// against the others' cells.
+    pub(crate) fn held_out(
+        &self,
+        held: usize,
+        types: &[usize],
+    ) -> (Vec<usize>, DMatrix<f64>, Vec<f64>) {
+        let others: Vec<usize> = (0..self.persons).filter(|&p| p != held).collect();
+        let m = others.len();
+        let g = |a: usize, b: usize| self.gram[(a, b)];
+        let mut h = DMatrix::<f64>::zeros(m, m);
+        let mut b = vec![0.0; m];
+        for &j in types {
+            let own = self.cell(held, j);
+            for (a, &p) in others.iter().enumerate() {
+                b[a] += g(own, self.cell(p, j));
+                for (c, &q) in others.iter().enumerate() {
+                    h[(a, c)] += g(self.cell(p, j), self.cell(q, j));
+                }
+            }
+        }
+        (others, h, b)
+    }
+
+    /// The mean over `types` of `held`'s residuals against the combination `weights` of the
+    /// `others`.
+    pub(crate) fn mean_residual(
+        &self,
+        held: usize,
+        others: &[usize],
+        types: &[usize],
+        weights: &[f64],
+    ) -> Vec<(usize, f64)> {
+        let share = 1.0 / types.len() as f64;
+        types
+            .iter()
+            .flat_map(|&j| {
+                self.minus(held, others, j, weights)
+                    .into_iter()
+                    .map(move |(c, w)| (c, w * share))
+            })
+            .collect()
+    }
+
+    /// `held`'s cell of type `k` minus the combination `weights` of the `others`' cells of `k`.
+    pub(crate) fn minus(
+        &self,
+        held: usize,
+        others: &[usize],
+        k: usize,
+        weights: &[f64],
+    ) -> Vec<(usize, f64)> {
+        std::iter::once((self.cell(held, k), 1.0))
+            .chain(
+                others
+                    .iter()
+                    .zip(weights)
+                    .map(|(&p, &a)| (self.cell(p, k), -a)),
+            )
+            .collect()
     }
 }
 

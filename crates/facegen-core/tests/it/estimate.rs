@@ -186,11 +186,7 @@ fn added_persons_performed_types_reproduce_their_takes_like_training_cells() {
     let coy = data.sequence("chen", "coy_flirtation").unwrap();
     let smirk = data.sequence("chen", "devious_smirk").unwrap();
     let c = all.person_index("chen").unwrap();
-    for method in [
-        StyleEstimate::Convex,
-        StyleEstimate::Span,
-        StyleEstimate::Offset,
-    ] {
+    for (method, _) in StyleEstimate::ALL {
         let (added_model, added) =
             add_person(&two, "chen", &[coy, smirk], &[None, None], method).unwrap();
         for (i, &j) in added.expressions.iter().enumerate() {
