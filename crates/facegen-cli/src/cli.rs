@@ -543,15 +543,15 @@ pub struct AddPersonArgs {
     /// rate). The types not performed last the training persons' mean in seconds at this rate.
     #[arg(long)]
     pub fps: Option<f32>,
-    /// How the new style is estimated. offset: least squares in the span of the training styles
-    /// (ridge toward the mean style), plus the part of the takes that span cannot explain,
-    /// carried over to the other types; span: the first part alone; convex: the paper's convex
-    /// weights of the training persons (Eq. 15-17); habit: the convex weights plus the takes'
-    /// residual reduced to one pattern that moves with the expression (blinks and glitches left
-    /// out), carried to each other type along its own time course. The ridge and the carried
-    /// share are chosen by leave-one-person-out on the training cells. The convex weights are printed either way
-    /// ("most like ...").
-    #[arg(long, default_value = "offset", value_parser = style_parser())]
+    /// How the new style is estimated. habit: the paper's convex weights of the training
+    /// persons (Eq. 15-17), plus the takes' residual reduced to one pattern that moves with the
+    /// expression (blinks and glitches left out), carried to each other type along its own time
+    /// course; offset: least squares in the span of the training styles (ridge toward the mean
+    /// style), plus the whole part of the takes that span cannot explain, carried over to the
+    /// other types; span: offset's first part alone; convex: the convex weights alone. The
+    /// ridge and the carried share are chosen by leave-one-person-out on the training cells.
+    /// The convex weights are printed either way ("most like ...").
+    #[arg(long, default_value = "habit", value_parser = style_parser())]
     pub style: StyleEstimate,
     /// Model file to write.
     #[arg(short, long)]
@@ -597,7 +597,7 @@ pub struct CrossvalArgs {
     pub metric: MetricArg,
     /// How the held-out person's style is estimated from their takes: offset, span, convex or
     /// habit, as for `facegen add-person --style`.
-    #[arg(long, default_value = "offset", value_parser = style_parser())]
+    #[arg(long, default_value = "habit", value_parser = style_parser())]
     pub style: StyleEstimate,
     /// Also predict each held-out person from k of their takes together, k = 1 .. types - 1
     /// (every set of k takes, or 20 drawn with a fixed seed): the k-takes curve.

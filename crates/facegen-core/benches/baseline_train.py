@@ -149,6 +149,19 @@ def despike(motion, table, counts):
 
 # ---- embed ---------------------------------------------------------------------------------
 
+def running_median(x, half):
+    """Median over 2 half + 1 frames centred on each, narrower toward the ends."""
+    n = len(x)
+    out = x.copy()
+    if n > 2 * half:
+        windows = np.lib.stride_tricks.sliding_window_view(x, 2 * half + 1, axis=0)
+        out[half:n - half] = np.median(windows, axis=-1)
+    for t in [*range(min(half, n)), *range(max(n - half, half), n)]:
+        h = min(half, t, n - 1 - t)
+        out[t] = np.median(x[t - h:t + h + 1], axis=0)
+    return out
+
+
 def phases(motion):
     frames, dim = motion.shape
     g = (motion @ motion.T).astype(np.float64)
@@ -158,7 +171,7 @@ def phases(motion):
     values = np.maximum(lam[:frames - 1], 0.0)
     median = values[len(values) // 2]
     k = max(1, int(np.cumprod(values[:PHASE_COMPONENTS] > 4.0 * median).sum()))
-    coords = vec[:, :k] * np.sqrt(values[:k])
+    coords = running_median(vec[:, :k] * np.sqrt(values[:k]), max(1, int(0.15 * frames / 2 + 0.5)))
     padded = np.vstack([coords[:1], coords, coords[-1:]])
     smoothed = 0.25 * padded[:-2] + 0.5 * padded[1:-1] + 0.25 * padded[2:]
     noise = k * median / dim * (0.25 ** 2 + 0.25 ** 2 + 0.25 ** 2 + 0.25 ** 2)

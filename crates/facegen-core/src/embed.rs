@@ -10,6 +10,14 @@
 //! motion is), after light temporal smoothing, and the expected noise energy
 //! (estimated from the discarded components) is subtracted from each squared step.
 //!
+//! A blink (or a tracker's glitch) is a large, fast excursion that comes back: summed as it
+//! stands, it would put every later frame at a later phase than the same expression state in
+//! another take. So the principal coordinates pass through a running median over
+//! [`PULSE_WINDOW`] of the take before their steps are summed. A median keeps every monotone
+//! stretch (an onset, a hold, a release) exactly and takes out an excursion shorter than half
+//! its window; an apex shorter than that is flattened a little. Only the phases are measured
+//! this way: the mapping (Eq. 4-6) fits every frame as it is.
+//!
 //! The timing curve `u(τ)` over normalized time `τ = t / (T-1)` is kept as a monotone
 //! piecewise-cubic (Fritsch-Carlson) interpolant of the samples `u_t`.
 //!
@@ -25,6 +33,10 @@ use serde::{Deserialize, Serialize};
 /// A principal component counts as motion when its eigenvalue exceeds this multiple of the
 /// median (noise-level) eigenvalue.
 const NOISE_FACTOR: f64 = 4.0;
+
+/// The running median's window, as a share of the take's frames: an excursion shorter than
+/// half of it (a blink of 0.2-0.3 s in a take of 3 s) is taken out of the phases.
+const PULSE_WINDOW: f64 = 0.15;
 
 /// Phases `u_t` in [0, 1] of T frames of motion (`frames` x `dim`, row-major), measured in at
 /// most `components` leading principal components (those above the noise level). Training
@@ -72,8 +84,12 @@ pub fn phases(motion: &[f32], frames: usize, dim: usize, components: usize) -> V
         })
         .collect();
 
+    let half = ((PULSE_WINDOW * frames as f64 / 2.0).round() as usize).max(1);
     let kernel = [0.25, 0.5, 0.25];
-    let smoothed: Vec<Vec<f64>> = coords.iter().map(|c| smooth(c, &kernel)).collect();
+    let smoothed: Vec<Vec<f64>> = coords
+        .iter()
+        .map(|c| smooth(&running_median(c, half), &kernel))
+        .collect();
     // Variance of a smoothed difference of white noise: sum of the squared difference filter.
     let diff_gain: f64 = {
         let mut g = [0.0; 4];
@@ -143,6 +159,22 @@ fn centred_gram(motion: &[f32], frames: usize, dim: usize) -> DMatrix<f64> {
     let rows: Vec<f64> = (0..frames).map(|a| g.row(a).sum() / n).collect();
     let all = rows.iter().sum::<f64>() / n;
     DMatrix::from_fn(frames, frames, |a, b| g[(a, b)] - rows[a] - rows[b] + all)
+}
+
+/// The median of `x` over `2 half + 1` samples centred on each, narrower toward the ends so
+/// that it stays centred (the first and last samples are kept).
+fn running_median(x: &[f64], half: usize) -> Vec<f64> {
+    let n = x.len();
+    let mut window = Vec::with_capacity(2 * half + 1);
+    (0..n)
+        .map(|t| {
+            let h = half.min(t).min(n - 1 - t);
+            window.clear();
+            window.extend_from_slice(&x[t - h..=t + h]);
+            window.sort_by(f64::total_cmp);
+            window[h]
+        })
+        .collect()
 }
 
 /// Convolution with edge values held (the sequence rests at neutral at both ends).
@@ -319,6 +351,65 @@ mod tests {
             err(&raw),
             err(&robust)
         );
+    }
+
+    #[test]
+    fn a_blink_on_a_hold_does_not_move_the_later_phases() {
+        // Onset over frames 10-30, hold to 60, release to 80 of 90; a blink (frames 40-45) in
+        // coordinates the expression hardly moves.
+        let (frames, dim) = (90, 600);
+        let level = |t: usize| -> f64 {
+            match t {
+                11..=30 => (t - 10) as f64 / 20.0,
+                31..=60 => 1.0,
+                61..=80 => (80 - t) as f64 / 20.0,
+                _ => 0.0,
+            }
+        };
+        let take = |blink: bool| -> Vec<f32> {
+            (0..frames * dim)
+                .map(|i| {
+                    let (t, d) = (i / dim, i % dim);
+                    let face = level(t) * if d < 400 { 0.01 } else { 0.001 };
+                    let eyelid = if blink && d >= 500 && (40..=45).contains(&t) {
+                        0.02
+                    } else {
+                        0.0
+                    };
+                    (face + eyelid) as f32
+                })
+                .collect()
+        };
+        let (clean, blinking) = (take(false), take(true));
+        let worst = |a: &[f64], b: &[f64]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max)
+        };
+        let moved = worst(
+            &phases(&blinking, frames, dim, 8),
+            &phases(&clean, frames, dim, 8),
+        );
+        let raw_moved = worst(
+            &raw_phases(&blinking, frames, dim),
+            &raw_phases(&clean, frames, dim),
+        );
+        assert!(moved < 0.01, "the blink moved the phases by {moved}");
+        assert!(
+            raw_moved > 0.1,
+            "the blink is too small to test with: raw phases moved {raw_moved}"
+        );
+    }
+
+    #[test]
+    fn a_running_median_keeps_monotone_stretches_and_takes_out_a_short_excursion() {
+        let ramp: Vec<f64> = (0..20).map(|t| f64::from(t).sqrt()).collect();
+        assert_eq!(running_median(&ramp, 3), ramp);
+        let mut hold = vec![1.0; 20];
+        hold[9] = 5.0;
+        hold[10] = 4.0;
+        assert_eq!(running_median(&hold, 3), vec![1.0; 20]);
     }
 
     #[test]

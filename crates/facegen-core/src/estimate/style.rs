@@ -16,10 +16,10 @@
 //!   isotropic Gaussian prior on the style vector; directions the takes hardly constrain (small
 //!   eigenvalues of `H`) stay near the mean, the well-measured ones (amplitude, asymmetry) follow
 //!   the data, beyond the hull where it leads.
-//! - [`StyleEstimate::Offset`] (the default): span, plus `γ` times the takes' mean residual
+//! - [`StyleEstimate::Offset`]: span, plus `γ` times the takes' mean residual
 //!   `x_i - Σ_p α_p C_{p j_i}` carried over to the unseen types at equal phase: a habit no
 //!   training person has (an extra channel that moves with every type) transfers with it.
-//! - [`StyleEstimate::Habit`]: convex weights, plus the takes' residual reduced to one spatial
+//! - [`StyleEstimate::Habit`] (the default): convex weights, plus the takes' residual reduced to one spatial
 //!   pattern along each type's time course, pulses (blinks, glitches) left out
 //!   ([`super::habit`]): what offset carries, without what belongs to one take.
 //!
@@ -62,11 +62,12 @@ pub enum StyleEstimate {
     Span,
     /// [`StyleEstimate::Span`] plus the part of the takes the span cannot explain, carried
     /// over to the unseen types at equal phase (scaled by `γ`, chosen with the ridge).
-    #[default]
     Offset,
     /// Convex weights (the paper's), plus the takes' residual reduced to the pattern that moves
     /// with the expression, carried to each unseen type along its own time course
-    /// ([`super::habit`]).
+    /// ([`super::habit`]). The default: the best on capture-like data with blinks and noise,
+    /// level with offset on clean takes (`docs/style-transfer.md`).
+    #[default]
     Habit,
 }
 
