@@ -240,12 +240,7 @@ fn export_is_as_close_as_crossval_predicts(style: &str) {
             );
             let errors = a["reference_errors"].as_object().unwrap();
             let err = errors[s(&real(predicted))].as_f64().unwrap();
-            // On this two-person model habit carries chen's coy_flirtation residual into his
-            // soft_affection, which comes out nearer his real coy_flirtation (0.0139 against
-            // 0.0145 cm; docs/style-transfer.md), so only the default is held to this.
-            if style == "offset" {
-                nearest_its_own_type(errors, err, &others, predicted);
-            }
+            nearest_its_own_type(errors, err, &others, predicted);
             let (pair, mean) = crossval_figures(&cv, "chen", observed, predicted);
             crossval_mean = mean;
             println!(

@@ -2,11 +2,11 @@
 //! the model as a new named person.
 //!
 //! The person's style `α` is estimated from all their sequences together, each at its given or
-//! classified type ([`StyleEstimate`]: by default in the span of the training styles with the
-//! takes' unexplained part carried over, or the paper's convex weights). The motion decomposition
-//! is then redone with one more person: their performed types are their own coefficients (so
-//! exporting them reproduces the takes as a training cell is reproduced), the others the
-//! prediction ([`StyleFit::predict`]). The
+//! classified type ([`StyleEstimate`]: by default the paper's convex weights plus the takes'
+//! habit, their unexplained part that moves with the expression, carried over). The motion
+//! decomposition is then redone with one more person: their performed types are their own
+//! coefficients (so exporting them reproduces the takes as a training cell is reproduced), the
+//! others the prediction ([`StyleFit::predict`]). The
 //! head-motion decomposition is extended the same way from the head tracks (Eq. 10-11); the person's
 //! neutral face joins a re-decomposed geometry model (Eq. 12-13); each performed type keeps the
 //! sequence's own timing curve and frame count, the others take the training persons' mean.

@@ -145,9 +145,9 @@ pub(crate) fn habit_of(
     }
 }
 
-/// The cells' patterns `S_c = C_cᵀ G n_j / (n_jᵀ G n_j)` that [`CellSpace::habit_share_by_persons`]
-/// needs: their inner products, between the cells of the seen types and every cell, and
-/// `z_j = n_jᵀ G n_j` per type.
+/// What [`CellSpace::habit_share_by_persons`] needs of the cells' patterns
+/// `S_c = C_cᵀ G n_j / (n_jᵀ G n_j)`: their inner products, between the cells of the seen types
+/// and every cell, and `z_j = n_jᵀ G n_j` per type.
 pub(crate) struct CellPatterns {
     /// The cells of the seen types, in the order of `inner`'s rows.
     pub seen: Vec<usize>,

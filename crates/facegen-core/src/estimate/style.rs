@@ -19,8 +19,8 @@
 //! - [`StyleEstimate::Offset`]: span, plus `γ` times the takes' mean residual
 //!   `x_i - Σ_p α_p C_{p j_i}` carried over to the unseen types at equal phase: a habit no
 //!   training person has (an extra channel that moves with every type) transfers with it.
-//! - [`StyleEstimate::Habit`] (the default): convex weights, plus the takes' residual reduced to one spatial
-//!   pattern along each type's time course, pulses (blinks, glitches) left out
+//! - [`StyleEstimate::Habit`] (the default): convex weights, plus the takes' residual reduced
+//!   to one spatial pattern along each type's time course, pulses (blinks, glitches) left out
 //!   ([`super::habit`]): what offset carries, without what belongs to one take.
 //!
 //! `λ` and `γ` are chosen by leave-one-person-out on the model's own cells
