@@ -12,11 +12,11 @@
 //!
 //! A blink (or a tracker's glitch) is a large, fast excursion that comes back: summed as it
 //! stands, it would put every later frame at a later phase than the same expression state in
-//! another take. So the principal coordinates pass through a running median over
-//! [`PULSE_WINDOW`] of the take before their steps are summed. A median keeps every monotone
-//! stretch (an onset, a hold, a release) exactly and takes out an excursion shorter than half
-//! its window; an apex shorter than that is flattened a little. Only the phases are measured
-//! this way: the mapping (Eq. 4-6) fits every frame as it is.
+//! another take. So the principal coordinates pass through a running median over 15 % of the
+//! take before their steps are summed. A median keeps every monotone stretch (an onset, a hold,
+//! a release) exactly and takes out an excursion shorter than half its window; an apex shorter
+//! than that is flattened a little. Only the phases are measured this way: the mapping
+//! (Eq. 4-6) fits every frame as it is.
 //!
 //! The timing curve `u(τ)` over normalized time `τ = t / (T-1)` is kept as a monotone
 //! piecewise-cubic (Fritsch-Carlson) interpolant of the samples `u_t`.

@@ -64,9 +64,9 @@ pub enum StyleEstimate {
     /// over to the unseen types at equal phase (scaled by `γ`, chosen with the ridge).
     Offset,
     /// Convex weights (the paper's), plus the takes' residual reduced to the pattern that moves
-    /// with the expression, carried to each unseen type along its own time course
-    /// ([`super::habit`]). The default: the best on capture-like data with blinks and noise,
-    /// level with offset on clean takes (`docs/style-transfer.md`).
+    /// with the expression, carried to each unseen type along its own time course (the
+    /// `estimate::habit` module). The default: the best on capture-like data with blinks and
+    /// noise, level with offset on clean takes (`docs/style-transfer.md`).
     #[default]
     Habit,
 }
