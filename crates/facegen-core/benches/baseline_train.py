@@ -28,6 +28,7 @@ import numpy as np
 CENTERS, WIDTH, SMOOTHING, HEAD_SMOOTHING = 24, 1.0, 1e-3, 1e-4
 ENERGY, PHASE_COMPONENTS, ALIGN_ITERATIONS, POSE_VERTICES = 0.999, 6, 6, 4000
 SPIKE_FACTOR, SPIKE_TAIL, SPIKE_MOTION = 10.0, 3.0, 0.1
+PULSE_WINDOW = 0.15  # the running median of the phases, a share of the take (embed.rs)
 
 
 # ---- read ----------------------------------------------------------------------------------
@@ -171,7 +172,7 @@ def phases(motion):
     values = np.maximum(lam[:frames - 1], 0.0)
     median = values[len(values) // 2]
     k = max(1, int(np.cumprod(values[:PHASE_COMPONENTS] > 4.0 * median).sum()))
-    coords = running_median(vec[:, :k] * np.sqrt(values[:k]), max(1, int(0.15 * frames / 2 + 0.5)))
+    coords = running_median(vec[:, :k] * np.sqrt(values[:k]), max(1, int(PULSE_WINDOW * frames / 2 + 0.5)))
     padded = np.vstack([coords[:1], coords, coords[-1:]])
     smoothed = 0.25 * padded[:-2] + 0.5 * padded[1:-1] + 0.25 * padded[2:]
     noise = k * median / dim * (0.25 ** 2 + 0.25 ** 2 + 0.25 ** 2 + 0.25 ** 2)

@@ -59,7 +59,7 @@ impl Habit {
 }
 
 /// `n_j` of every type of `t`, each scaled to 1 at its extreme over `metric`'s cycle samples.
-fn courses(t: &Tucker, metric: &MotionMetric) -> Vec<DVector<f64>> {
+pub(crate) fn courses(t: &Tucker, metric: &MotionMetric) -> Vec<DVector<f64>> {
     let persons = t.persons();
     let mean = vec![1.0 / persons as f64; persons];
     (0..t.expressions())
@@ -115,17 +115,17 @@ fn pattern(r: &[f32], n: &DVector<f64>, metric: &MotionMetric) -> Vec<f64> {
     h.iter().copied().collect()
 }
 
-/// The habit of takes `own[i]` (types `types[i]`) against style weights `weights` in `t`:
-/// the mean of their patterns, times `gamma`.
+/// The habit of takes `own[i]` (types `types[i]`) against style weights `weights` in `t`,
+/// along the types' `courses`: the mean of their patterns, times `gamma`.
 pub(crate) fn habit_of(
     t: &Tucker,
     metric: &MotionMetric,
+    courses: &[DVector<f64>],
     own: &[&[f32]],
     types: &[usize],
     weights: &[f64],
     gamma: f64,
 ) -> Habit {
-    let courses = courses(t, metric);
     let d = t.dim / metric.gram.nrows();
     let mut sum = vec![0.0_f64; d];
     for (x, &j) in own.iter().zip(types) {
@@ -139,7 +139,7 @@ pub(crate) fn habit_of(
     Habit {
         pattern: sum.iter().map(|&s| (s * share) as f32).collect(),
         courses: courses
-            .into_iter()
+            .iter()
             .map(|c| c.iter().copied().collect())
             .collect(),
     }
@@ -158,14 +158,18 @@ pub(crate) struct CellPatterns {
 }
 
 impl CellPatterns {
-    /// The patterns of `t`'s cells, under `metric`, for the seen `types`. Each type's basis
-    /// patterns `F_rᵀ G n_j` are formed once (r3 x D), and a cell's pattern is its basis weights
-    /// times them.
-    pub fn new(t: &Tucker, metric: &MotionMetric, types: &[usize]) -> Self {
+    /// The patterns of `t`'s cells along the types' `courses`, under `metric`, for the seen
+    /// `types`. Each type's basis patterns `F_rᵀ G n_j` are formed once (r3 x D), and a cell's
+    /// pattern is its basis weights times them.
+    pub fn new(
+        t: &Tucker,
+        metric: &MotionMetric,
+        courses: &[DVector<f64>],
+        types: &[usize],
+    ) -> Self {
         let (persons, x) = (t.persons(), t.expressions());
         let k = metric.gram.nrows();
         let d = t.dim / k;
-        let courses = courses(t, metric);
         let norm2: Vec<f64> = courses.iter().map(|n| n.dot(&(&metric.gram * n))).collect();
         let patterns_of = |j: usize| -> Vec<Vec<f64>> {
             let g = &metric.gram * &courses[j] / norm2[j].max(f64::MIN_POSITIVE);
@@ -262,9 +266,8 @@ impl CellSpace {
             let habit = self.mean_residual(held, &others, types, &alpha);
             let hh = patterns.dot(&habit, &habit);
             for &k in &unseen {
-                let em = self
-                    .inner(&minus(k, &mean), &minus(k, &mean))
-                    .max(f64::MIN_POSITIVE);
+                let baseline = minus(k, &mean);
+                let em = self.inner(&baseline, &baseline).max(f64::MIN_POSITIVE);
                 let e = minus(k, &alpha);
                 let ee = self.inner(&e, &e);
                 let z = patterns.norm2[k];

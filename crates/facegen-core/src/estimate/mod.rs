@@ -459,11 +459,13 @@ impl TuckerCells<'_> {
         let refs: Vec<&Projection> = projections.iter().collect();
         let mut fit = self.space.estimate_style(&refs, types, method);
         if method == StyleEstimate::Habit {
-            let patterns = habit::CellPatterns::new(self.tucker, &self.metric, types);
+            let courses = habit::courses(self.tucker, &self.metric);
+            let patterns = habit::CellPatterns::new(self.tucker, &self.metric, &courses, types);
             fit.offset = self.space.habit_share_by_persons(types, &patterns);
             fit.habit = Some(habit::habit_of(
                 self.tucker,
                 &self.metric,
+                &courses,
                 coefficients,
                 types,
                 &fit.weights,
