@@ -474,7 +474,7 @@ pub struct DemoArgs {
 
 #[derive(Debug, Args)]
 pub struct DemoDataArgs {
-    /// Folder to write (npy layout: topology.obj and <person>/<expression>.npy).
+    /// Folder to write (npy layout: `topology.obj` and `PERSON/EXPRESSION.npy`).
     pub out: PathBuf,
     /// ICT-FaceKit folder to bake capture-like data from (instead of the built-in demo data).
     #[arg(long)]

@@ -11,13 +11,25 @@
 //!   deviation from the expression's mean. Start at the additive fill, then repeat: take the
 //!   completed tensor's expression means `b_e` and deviations `ℛ(p, e) = ℬ(p, e) - b_e`;
 //!   `U₁` (P x r₁) and `U₂` (X x r₂), the leading eigenvectors of the deviations' mode-1 and
-//!   mode-2 Grams; `ℛ̂ = ℛ ×₁ U₁U₁ᵀ ×₂ U₂U₂ᵀ`; replace **only** the missing cells by
-//!   `b_e + ℛ̂(p, e)`; stop when their RMS change is below [`TOLERANCE`] times the observed
-//!   cells' RMS, or after [`MAX_ITERATIONS`]. Mode 3 is kept whole: the fill asks which persons
+//!   mode-2 Grams; `ℛ̂ = ℛ ×₁ U₁ S U₁ᵀ ×₂ U₂U₂ᵀ`, with `S` the person mode's soft threshold
+//!   (below); replace **only** the missing cells by `b_e + ℛ̂(p, e)`; stop when their RMS
+//!   change is below [`TOLERANCE`] times the observed cells' RMS, or after
+//!   [`MAX_ITERATIONS`]. Mode 3 is kept whole: the fill asks which persons
 //!   and expressions deviate alike, not which coefficients matter. This is the missing-data
 //!   scheme of Bolkart and Wuhrer's robust multilinear model (on GRBF coefficients, centred per
 //!   expression). Ranks `(0, 0)` keep no deviation (the expression mean); full ranks keep the
 //!   start (the additive fill); the ranks in between are what the data decide.
+//!
+//! **The soft threshold.** `S = diag(max(0, 1 - σ_ν / σ_k))` lowers each kept singular value
+//! `σ_k` of the deviations' person unfolding by `σ_ν`, the RMS of the singular values the rank
+//! discards (the soft-impute step of Mazumder, Hastie and Tibshirani). Without it, a person who
+//! deviates from the others alone becomes the leading person component, and their missing cell
+//! is then held up by nothing but its own value: the iterations let it drift. On capture-like
+//! data with 4 persons, one person's missing surprise went to 9.6x the mean baseline's error
+//! after 500 iterations (13x after 2,000), never converging; with the threshold it stops at
+//! 0.69x in 63 iterations (`docs/missing-cells.md`). Exactly low-rank deviations discard nothing
+//! and are recovered exactly (more slowly); noise in some types lowers the other types' kept
+//! components a little (2.5 % in the unit test).
 //!
 //! **The inner product.** Cells are GRBF coefficient matrices (K x 3V, term-major), and the
 //! fills measure them by the motion they make over one cycle, `‖X‖² = tr(Xᵀ G X)` with `G`
@@ -66,7 +78,7 @@ use super::gram::{gram_by_panels, syrk_add};
 use super::{GEMM_COLUMNS as CHUNK, Rank, Tucker, cell_gram, hosvd_in, hosvd_with_gram};
 
 /// Iteration cap of the low-rank fill.
-pub const MAX_ITERATIONS: usize = 500;
+pub const MAX_ITERATIONS: usize = 2000;
 /// The low-rank fill stops when the filled cells' RMS change is below this fraction of the
 /// observed cells' RMS.
 pub const TOLERANCE: f64 = 1e-7;
@@ -724,7 +736,7 @@ fn low_rank(
                     .map(|p| dot64(&dev[cell(p, e)], &dev[cell(p, f)]))
                     .sum()
             });
-            let p1 = projector(&g1, r1);
+            let p1 = soft_projector(&g1, r1);
             let p2 = projector(&g2, r2);
             // Z_e(q) = Σ_f P2[e, f] dev(q, f), for the expressions that have a missing cell.
             let mut z: Vec<Option<Vec<Vec<f64>>>> = vec![None; expressions];
@@ -779,11 +791,53 @@ fn projector(g: &DMatrix<f64>, rank: usize) -> DMatrix<f64> {
     if rank >= n {
         return DMatrix::identity(n, n);
     }
+    let u = leading(g, rank).1;
+    &u * u.transpose()
+}
+
+/// The soft-thresholded projector of the person mode: `Σ_k max(0, 1 - σ_ν / σ_k) u_k u_kᵀ` over
+/// the `rank` leading eigenvectors `u_k` of the deviations' Gram `g` (eigenvalues `σ_k²`), with
+/// `σ_ν` the RMS singular value of the components the rank discards (those above rounding).
+/// Applied to the deviations, it is their rank-`rank` approximation with every singular value
+/// lowered by `σ_ν`, the soft-impute step: a component that only a filled cell's own value
+/// holds up (a person who deviates alone, whose fill would otherwise keep whatever value it
+/// has) shrinks by `σ_ν` each iteration until the observed cells hold it, instead of drifting.
+/// Exactly low-rank deviations (nothing discarded) are projected unchanged.
+fn soft_projector(g: &DMatrix<f64>, rank: usize) -> DMatrix<f64> {
+    let n = g.nrows();
+    let (values, u) = leading(g, n);
+    let top = values.first().copied().unwrap_or(0.0).max(0.0);
+    let rest: Vec<f64> = values
+        .iter()
+        .skip(rank)
+        .copied()
+        .filter(|&v| v > SPAN_EPS * top)
+        .collect();
+    let noise = if rest.is_empty() {
+        0.0
+    } else {
+        (rest.iter().sum::<f64>() / rest.len() as f64).sqrt()
+    };
+    let shrink = DMatrix::from_fn(n, n, |i, j| {
+        if i != j || i >= rank || values[i] <= 0.0 {
+            0.0
+        } else {
+            (1.0 - noise / values[i].sqrt()).max(0.0)
+        }
+    });
+    &u * shrink * u.transpose()
+}
+
+/// The eigenvalues of a symmetric matrix in decreasing order, and the eigenvectors of the
+/// `count` largest as columns.
+fn leading(g: &DMatrix<f64>, count: usize) -> (Vec<f64>, DMatrix<f64>) {
+    let n = g.nrows();
     let eig = SymmetricEigen::new(g.clone());
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-    let u = DMatrix::from_fn(n, rank, |i, k| eig.eigenvectors[(i, order[k])]);
-    &u * u.transpose()
+    let values = order.iter().map(|&i| eig.eigenvalues[i]).collect();
+    let u = DMatrix::from_fn(n, count.min(n), |i, k| eig.eigenvectors[(i, order[k])]);
+    (values, u)
 }
 
 /// `Σ_o w_o cells[o]`, accumulated in f64, in parallel over chunks of D.
@@ -827,15 +881,19 @@ mod tests {
         }
     }
 
-    /// Cells `a_p * C_e + n_pe` with `C_e` random, amplitudes `a_p`, noise of size `noise`.
-    fn amplitudes(persons: usize, expressions: usize, d: usize, noise: f32) -> Vec<Vec<f32>> {
-        let mut state = 7_u64;
-        let mut next = move || {
+    /// Uniform numbers in [-0.5, 0.5) from `seed` (a linear congruential generator).
+    fn uniform(mut state: u64) -> impl FnMut() -> f32 {
+        move || {
             state = state
                 .wrapping_mul(6_364_136_223_846_793_005)
                 .wrapping_add(1_442_695_040_888_963_407);
             ((state >> 33) as f32 / (1u64 << 31) as f32) - 0.5
-        };
+        }
+    }
+
+    /// Cells `a_p * C_e + n_pe` with `C_e` random, amplitudes `a_p`, noise of size `noise`.
+    fn amplitudes(persons: usize, expressions: usize, d: usize, noise: f32) -> Vec<Vec<f32>> {
+        let mut next = uniform(7);
         let base: Vec<Vec<f32>> = (0..expressions)
             .map(|_| (0..d).map(|_| next()).collect())
             .collect();
@@ -920,6 +978,59 @@ mod tests {
     }
 
     #[test]
+    fn a_person_who_deviates_alone_does_not_drift_into_their_missing_cell() {
+        // Person 0 deviates from the others along a pattern of their own in types 0-2; type 3
+        // has only small, unrelated deviations, and person 0's type 3 is missing (as with one
+        // odd person's surprise among smiles). At style rank 1 the person mode's leading
+        // component is person 0 against the rest, which leaves their missing cell held up by
+        // its own value alone: plain SVD imputation lets it drift (measured: 12x the expression
+        // mean's error after 500 iterations, not converged); the soft threshold holds it near
+        // what the observed cells support (1.8x).
+        let (p, x, d) = (4, 4, 300);
+        let mut next = uniform(11);
+        let shapes: Vec<Vec<f32>> = (0..2 * x)
+            .map(|_| (0..d).map(|_| next()).collect())
+            .collect();
+        let odd = [1.0_f32, -0.3, -0.3, -0.4];
+        let cells: Vec<Vec<f32>> = (0..p * x)
+            .map(|c| {
+                let (q, e) = (c / x, c % x);
+                (0..d)
+                    .map(|i| {
+                        let own = if e < 3 {
+                            odd[q] * shapes[x + e][i]
+                        } else {
+                            0.0
+                        };
+                        shapes[e][i] + own + 0.05 * next()
+                    })
+                    .collect()
+            })
+            .collect();
+        let holes = [3, x, 2 * x + 1];
+        let (tucker, report) = hosvd_with_holes(
+            &with_holes(&cells, &holes),
+            p,
+            x,
+            [Rank::Full; 3],
+            &options(Fill::LowRank, Some([1, x])),
+        )
+        .unwrap();
+        let (mean, _) = hosvd_with_holes(
+            &with_holes(&cells, &holes),
+            p,
+            x,
+            [Rank::Full; 3],
+            &options(Fill::ExpressionMean, None),
+        )
+        .unwrap();
+        let low = relative_error(&tucker.cell(0, 3), &cells[3]);
+        let mean = relative_error(&mean.cell(0, 3), &cells[3]);
+        assert!(low < 2.0 * mean, "low-rank {low} against the mean's {mean}");
+        assert!(report.converged, "{report:?}");
+    }
+
+    #[test]
     fn each_type_gets_the_ranks_its_own_cells_choose() {
         // Types 0-2: persons scale one shape per type (rank 1 in persons, as above). Type 3: each
         // person's take is the type's shape plus deviations of their own that carry over from
@@ -950,7 +1061,10 @@ mod tests {
         let odd = report.ranks_of(3).unwrap();
         assert_eq!(scaled[0], 1, "{report:?}");
         assert_ne!(odd, scaled, "type 3 is not filled like type 1: {report:?}");
-        assert!(relative_error(&tucker.cell(2, 1), &cells[2 * x + 1]) < 1e-3);
+        // Not exact: the soft threshold lowers the kept person component by the size of what
+        // the rank discards, here type 3's deviations (measured: 2.5 %; below 1e-3 without it).
+        let e21 = relative_error(&tucker.cell(2, 1), &cells[2 * x + 1]);
+        assert!(e21 < 0.05, "{e21} {report:?}");
         // Type 3 at type 1's ranks would be worse than its mean.
         let (forced, _) = hosvd_with_holes(
             &with_holes(&cells, &holes),

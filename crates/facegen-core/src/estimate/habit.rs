@@ -210,7 +210,20 @@ impl CellPatterns {
             .collect();
         let mut inner = DMatrix::zeros(seen_patterns.len(), persons * x);
         for j in 0..x {
-            for (p, s) in patterns_of(j).iter().enumerate() {
+            // A seen type's patterns are made above already (the first of a repeated type's).
+            let unseen;
+            let of_j: Vec<&Vec<f64>> = if types.contains(&j) {
+                (0..persons)
+                    .map(|p| {
+                        let c = p * x + j;
+                        &seen_patterns.iter().find(|(a, _)| *a == c).expect("seen").1
+                    })
+                    .collect()
+            } else {
+                unseen = patterns_of(j);
+                unseen.iter().collect()
+            };
+            for (p, s) in of_j.into_iter().enumerate() {
                 for (a, (_, sa)) in seen_patterns.iter().enumerate() {
                     inner[(a, p * x + j)] = sa.iter().zip(s).map(|(u, v)| u * v).sum();
                 }

@@ -252,23 +252,22 @@ impl CellSpace {
         for held in 0..n {
             let (others, h, b) = self.held_out(held, types);
             let m = others.len();
-            let inner = |u: &[(usize, f64)], v: &[(usize, f64)]| self.inner(u, v);
             let minus = |k: usize, weights: &[f64]| self.minus(held, &others, k, weights);
             let mean = vec![1.0 / m as f64; m];
             let baseline: Vec<f64> = unseen
                 .iter()
                 .map(|&k| {
                     let e = minus(k, &mean);
-                    inner(&e, &e).max(f64::MIN_POSITIVE)
+                    self.inner(&e, &e).max(f64::MIN_POSITIVE)
                 })
                 .collect();
             for (i, &lambda) in RIDGE_GRID.iter().enumerate() {
                 let alpha = ridge_solve(&h, &b, lambda);
                 let r = self.mean_residual(held, &others, types, &alpha);
-                let rr = inner(&r, &r);
+                let rr = self.inner(&r, &r);
                 for (&k, &em) in unseen.iter().zip(&baseline) {
                     let e = minus(k, &alpha);
-                    let (ee, er) = (inner(&e, &e), inner(&e, &r));
+                    let (ee, er) = (self.inner(&e, &e), self.inner(&e, &r));
                     for (c, &gamma) in offsets.iter().enumerate() {
                         let ratio = (ee - 2.0 * gamma * er + gamma * gamma * rr).max(0.0) / em;
                         wins[i][c] += usize::from(ratio < 1.0 - WIN_MARGIN);
