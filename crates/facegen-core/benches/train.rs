@@ -25,6 +25,9 @@ use facegen_core::decompose::{Rank, hosvd};
 use facegen_core::read::read_dataset;
 use facegen_core::{Dataset, Mix, TrainConfig, train_with};
 
+/// Rounds of facegen's and numpy's whole training, alternating.
+const ROUNDS: usize = 3;
+
 #[allow(clippy::too_many_lines)] // one report, row after row
 fn main() {
     let root = std::env::var_os("FACEGEN_BENCH_DATA").map_or_else(
@@ -131,6 +134,27 @@ fn main() {
     let numpy = python
         .as_deref()
         .and_then(|py| numpy_training(py, &npy_dir, &data.persons()));
+    // Two more rounds, each facegen's whole training (the warm read's time, the training
+    // again) and then numpy's, one after the other: on a shared machine either side's speed
+    // moves by up to 2x from one minute to the next, so one round's ratio says little.
+    let rounds: Vec<(f64, f64)> = numpy.as_ref().map_or_else(Vec::new, |first| {
+        let mut rounds = vec![(
+            npy_secs + train_secs,
+            first.secs("whole").unwrap_or(f64::NAN),
+        )];
+        for _ in 1..ROUNDS {
+            let t = Instant::now();
+            drop(train_with(&data, &TrainConfig::default(), &|_| {}).expect("training"));
+            let ours = npy_secs + t.elapsed().as_secs_f64();
+            let theirs = python
+                .as_deref()
+                .and_then(|py| numpy_training(py, &npy_dir, &data.persons()))
+                .and_then(|n| n.secs("whole"))
+                .unwrap_or(f64::NAN);
+            rounds.push((ours, theirs));
+        }
+        rounds
+    });
     let facegen_error = report.sequences.iter().map(|s| s.error.mean).sum::<f64>()
         / report.sequences.len().max(1) as f64;
 
@@ -226,6 +250,30 @@ fn main() {
             let _ = write!(note, "; target < 1 s: {}", pass(secs < 1.0));
         }
         row(name, secs, &note);
+    }
+    if !rounds.is_empty() {
+        let mut ratios: Vec<f64> = rounds.iter().map(|(ours, theirs)| theirs / ours).collect();
+        ratios.sort_by(f64::total_cmp);
+        let median = ratios[ratios.len() / 2];
+        let span = |side: fn(&(f64, f64)) -> f64| {
+            let v: Vec<f64> = rounds.iter().map(side).collect();
+            let (lo, hi) = v.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &x| {
+                (lo.min(x), hi.max(x))
+            });
+            format!("{lo:.3}-{hi:.3} s")
+        };
+        println!(
+            "{:<44} {:>12}  numpy {}, ratios {}, median {median:.1}x (target >= 10x: {})",
+            format!("whole training, {} alternating rounds", rounds.len()),
+            span(|r| r.0),
+            span(|r| r.1),
+            ratios
+                .iter()
+                .map(|r| format!("{r:.1}x"))
+                .collect::<Vec<_>>()
+                .join(" "),
+            pass(median >= 10.0)
+        );
     }
     if let Some((cpu, waited)) = train_clock {
         let numpy_cpu = numpy.as_ref().and_then(|n| n.cpu_secs("train"));

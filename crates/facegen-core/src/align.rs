@@ -97,29 +97,65 @@ pub fn robust_fit(
     iterations: usize,
     init: &Rigid,
 ) -> Rigid {
-    let (src, dst) = (Points::of(source, stride), Points::of(target, stride));
-    let mut weights = vec![1.0_f64; src.len()];
-    let mut pose = *init;
-    // Squared residuals: their median is the squared median residual, and the weights need
-    // only `(r / c)^2`.
-    let mut squared = vec![0.0_f64; src.len()];
-    let mut sorted = vec![0.0_f64; src.len()];
-    let warm = *init != Rigid::identity();
-    for iteration in 0..iterations.max(1) {
-        if iteration > 0 || warm {
-            src.squared_distances(&pose, &dst, &mut squared);
-            sorted.copy_from_slice(&squared);
-            let mid = sorted.len() / 2;
-            let (_, median, _) = sorted.select_nth_unstable_by(mid, f64::total_cmp);
-            let scale = (2.385 * 1.4826 * median.sqrt()).max(1e-9);
-            let inverse = 1.0 / (scale * scale);
-            for (w, r) in weights.iter_mut().zip(&squared) {
-                *w = 1.0 / (1.0 + r * inverse);
-            }
+    let mut fitter = RobustFitter::onto(target, stride);
+    fitter.fit(source, iterations, init)
+}
+
+/// [`robust_fit`] of many sources onto one target: the target's points are picked once, and
+/// the buffers of every fit are reused.
+pub(crate) struct RobustFitter {
+    stride: usize,
+    dst: Points,
+    src: Points,
+    weights: Vec<f64>,
+    /// Squared residuals: their median is the squared median residual, and the weights need
+    /// only `(r / c)^2`.
+    squared: Vec<f64>,
+    /// The squared residuals' bits, where the median is selected: a non-negative `f64`'s
+    /// bits order as it does, and integers compare faster.
+    keys: Vec<u64>,
+}
+
+impl RobustFitter {
+    /// A fitter onto every `stride`-th vertex of `target`.
+    pub(crate) fn onto(target: &[f32], stride: usize) -> Self {
+        let dst = Points::of(target, stride);
+        let n = dst.len();
+        Self {
+            stride,
+            dst,
+            src: Points::of(&[], 1),
+            weights: vec![0.0; n],
+            squared: vec![0.0; n],
+            keys: vec![0; n],
         }
-        pose = weighted_kabsch(&src, &dst, &weights);
     }
-    pose
+
+    /// [`robust_fit`] of `source` onto the target.
+    pub(crate) fn fit(&mut self, source: &[f32], iterations: usize, init: &Rigid) -> Rigid {
+        self.src.pick(source, self.stride);
+        self.weights.fill(1.0);
+        let mut pose = *init;
+        let warm = *init != Rigid::identity();
+        for iteration in 0..iterations.max(1) {
+            if iteration > 0 || warm {
+                self.src
+                    .squared_distances(&pose, &self.dst, &mut self.squared);
+                for (k, r) in self.keys.iter_mut().zip(&self.squared) {
+                    *k = r.to_bits();
+                }
+                let mid = self.keys.len() / 2;
+                let median = f64::from_bits(*self.keys.select_nth_unstable(mid).1);
+                let scale = (2.385 * 1.4826 * median.sqrt()).max(1e-9);
+                let inverse = 1.0 / (scale * scale);
+                for (w, r) in self.weights.iter_mut().zip(&self.squared) {
+                    *w = 1.0 / (1.0 + r * inverse);
+                }
+            }
+            pose = weighted_kabsch(&self.src, &self.dst, &self.weights);
+        }
+        pose
+    }
 }
 
 /// Points as three arrays of coordinates (f64): the layout in which the fit's loops over
@@ -133,12 +169,24 @@ pub(crate) struct Points {
 impl Points {
     /// Every `stride`-th point of packed `x, y, z` positions.
     pub(crate) fn of(packed: &[f32], stride: usize) -> Self {
-        let picked = || packed.chunks_exact(3).step_by(stride.max(1));
-        let axis = |k: usize| picked().map(|p| f64::from(p[k])).collect();
-        Self {
-            x: axis(0),
-            y: axis(1),
-            z: axis(2),
+        let mut points = Self {
+            x: Vec::new(),
+            y: Vec::new(),
+            z: Vec::new(),
+        };
+        points.pick(packed, stride);
+        points
+    }
+
+    /// Every `stride`-th point of packed `x, y, z` positions, in place of these points.
+    fn pick(&mut self, packed: &[f32], stride: usize) {
+        self.x.clear();
+        self.y.clear();
+        self.z.clear();
+        for p in packed.chunks_exact(3).step_by(stride.max(1)) {
+            self.x.push(f64::from(p[0]));
+            self.y.push(f64::from(p[1]));
+            self.z.push(f64::from(p[2]));
         }
     }
 
@@ -309,24 +357,50 @@ pub(crate) struct Track {
     pub world_from_canonical: Vec<Rigid>,
 }
 
+/// Memory that [`track`] and [`despike`] reuse from one sequence to the next: a take's buffers
+/// are tens of megabytes, and fresh pages cost a fault and a zeroing each (the kernel's share
+/// of training was a quarter before they were kept).
+#[derive(Default)]
+pub(crate) struct Buffers {
+    motion: Vec<f32>,
+    residuals: Vec<f32>,
+    scores: Vec<f32>,
+    squared: Vec<f32>,
+}
+
+impl Buffers {
+    /// Takes back a [`Track`]'s motion for the next [`track`].
+    pub(crate) fn recycle(&mut self, motion: Vec<f32>) {
+        self.motion = motion;
+    }
+}
+
+/// `buffer` holding `len` zeros, its memory kept.
+fn zeroed(buffer: &mut Vec<f32>, len: usize) {
+    buffer.clear();
+    buffer.resize(len, 0.0);
+}
+
 /// Tracks every frame of `sequence` onto `neutral` (canonical frame): a robust fit per frame,
 /// warm-started from the previous frame's pose, the first from `first` (`canonical_from_world`,
-/// from [`onto_canonical`]).
+/// from [`onto_canonical`]). The motion's memory comes from `buffers`.
 #[must_use]
 pub(crate) fn track(
     sequence: &Sequence,
     neutral: &[f32],
     first: &Rigid,
-    stride: usize,
-    iters: usize,
+    (stride, iters): (usize, usize),
+    buffers: &mut Buffers,
 ) -> Track {
     let n = neutral.len();
-    let mut motion = vec![0.0_f32; sequence.frames.count * n];
+    let mut motion = std::mem::take(&mut buffers.motion);
+    zeroed(&mut motion, sequence.frames.count * n);
     let mut world_from_canonical = Vec::with_capacity(sequence.frames.count);
     let mut pose = *first;
+    let mut fitter = RobustFitter::onto(neutral, stride);
     for (t, m) in motion.chunks_exact_mut(n).enumerate() {
         let frame = sequence.frames.frame(t);
-        pose = robust_fit(frame, neutral, stride, iters, &pose);
+        pose = fitter.fit(frame, iters, &pose);
         pose.apply_into(frame, m);
         for (x, &b) in m.iter_mut().zip(neutral) {
             *x -= b;
@@ -359,32 +433,42 @@ const SPIKE_MOTION: f32 = 0.1;
 /// among its neighbours (a spike also raises the score of the frames and vertices beside it)
 /// gets its neighbours' residual in place of its own. Two passes: the second finds spikes that
 /// stood beside larger ones.
-pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours) -> usize {
+pub(crate) fn despike(
+    motion: &mut [f32],
+    frames: usize,
+    neighbours: &Neighbours,
+    buffers: &mut Buffers,
+) -> usize {
     let vertices = neighbours.offsets.len().saturating_sub(1);
     if frames < 3 || vertices == 0 || motion.len() != frames * 3 * vertices {
         return 0;
     }
     let mut replaced = 0;
     // Both passes write over the same buffers.
-    let mut residuals = vec![0.0_f32; motion.len()];
-    let mut scores = vec![0.0_f32; frames * vertices];
-    let mut squared = vec![0.0_f32; frames * vertices];
+    let Buffers {
+        residuals,
+        scores,
+        squared,
+        ..
+    } = buffers;
+    zeroed(residuals, motion.len());
+    zeroed(scores, frames * vertices);
+    zeroed(squared, frames * vertices);
     for _ in 0..2 {
         // Every vertex's residuals over all frames, then its spike at every frame from them;
         // vertex-major (`v * frames + t`), so that a neighbour's residuals are one run of
         // memory.
-        residuals_into(motion, frames, vertices, &mut residuals);
+        residuals_into(motion, frames, vertices, residuals);
         scores
             .par_chunks_mut(frames)
             .enumerate()
             .for_each_init(Vec::new, |spikes, (v, scores)| {
-                spikes_into(&residuals, neighbours, v, frames, spikes);
+                spikes_into(residuals, neighbours, v, frames, spikes);
                 for (score, s) in scores.iter_mut().zip(spikes.chunks_exact(3)) {
                     *score = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
                 }
             });
-        let threshold =
-            spike_threshold(&scores).max(SPIKE_MOTION * motion_scale(motion, &mut squared));
+        let threshold = spike_threshold(scores).max(SPIKE_MOTION * motion_scale(motion, squared));
         let score = |t: usize, v: usize| scores[v * frames + t];
         let found: Vec<(usize, usize)> = (0..vertices)
             .flat_map(|v| (0..frames).map(move |t| (t, v)))
@@ -403,7 +487,7 @@ pub(crate) fn despike(motion: &mut [f32], frames: usize, neighbours: &Neighbours
         let mut spikes = Vec::new();
         for at_vertex in found.chunk_by(|a, b| a.1 == b.1) {
             let v = at_vertex[0].1;
-            spikes_into(&residuals, neighbours, v, frames, &mut spikes);
+            spikes_into(residuals, neighbours, v, frames, &mut spikes);
             for &(t, _) in at_vertex {
                 let at = (t * vertices + v) * 3;
                 for (m, f) in motion[at..at + 3].iter_mut().zip(&spikes[3 * t..3 * t + 3]) {
@@ -688,7 +772,12 @@ mod tests {
             let at = 30 * d + 3 * (i * n + j);
             motion[at + k % 3] += 0.4 + 0.1 * k as f32;
         }
-        let replaced = despike(&mut motion, frames, &topology.neighbours());
+        let replaced = despike(
+            &mut motion,
+            frames,
+            &topology.neighbours(),
+            &mut Buffers::default(),
+        );
         assert_eq!(replaced, glitched_vertices.len());
         for (t, (m, x)) in motion.chunks(d).zip(noisy.chunks(d)).enumerate() {
             for v in 0..n * n {
@@ -709,7 +798,15 @@ mod tests {
         // Clean, noisy or glitch-free motion is left exactly as it is.
         for data in [&clean, &noisy] {
             let mut copy = data.clone();
-            assert_eq!(despike(&mut copy, frames, &topology.neighbours()), 0);
+            assert_eq!(
+                despike(
+                    &mut copy,
+                    frames,
+                    &topology.neighbours(),
+                    &mut Buffers::default()
+                ),
+                0
+            );
             assert_eq!(&copy, data);
         }
     }

@@ -85,9 +85,14 @@ pub fn apply_solver(solver: &DMatrix<f64>, samples: &[f32], d: usize) -> Vec<f32
     pieces.into_par_iter().enumerate().for_each(|(i, rows)| {
         let start = i * CHUNK;
         let width = rows.first().map_or(0, |r| r.len());
-        let x = DMatrix::<f64>::from_fn(width, t, |c, frame| {
-            f64::from(samples[frame * d + start + c])
-        });
+        // Column `frame` of `x` is that frame's piece, converted as one run of memory.
+        let mut x = DMatrix::<f64>::zeros(width, t);
+        for (frame, column) in x.as_mut_slice().chunks_exact_mut(width).enumerate() {
+            let piece = &samples[frame * d + start..frame * d + start + width];
+            for (o, &v) in column.iter_mut().zip(piece) {
+                *o = f64::from(v);
+            }
+        }
         let product = x * &p_t;
         for (term, row) in rows.into_iter().enumerate() {
             for (o, &v) in row.iter_mut().zip(product.column(term).iter()) {

@@ -28,6 +28,29 @@ pub(crate) fn threads() -> usize {
     }
 }
 
+/// Values (scratch buffers) that parallel tasks borrow and give back, so that each is made once
+/// per thread at work rather than once per task.
+pub(crate) struct Pool<T>(std::sync::Mutex<Vec<T>>);
+
+impl<T: Default> Pool<T> {
+    pub(crate) fn new() -> Self {
+        Self(std::sync::Mutex::new(Vec::new()))
+    }
+
+    /// `f` with a value of the pool (a new one where none is free), given back afterwards.
+    pub(crate) fn with<R>(&self, f: impl FnOnce(&mut T) -> R) -> R {
+        let lock = || {
+            self.0
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+        };
+        let mut value = lock().pop().unwrap_or_default();
+        let result = f(&mut value);
+        lock().push(value);
+        result
+    }
+}
+
 /// rayon's entry points and adapters as `std` iterators.
 #[cfg(not(feature = "parallel"))]
 mod serial {

@@ -26,7 +26,8 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector3;
 
 use crate::align::{
-    POSE_VERTICES, Rigid, Track, despike, onto_canonical, person_neutral, stride_for, track,
+    Buffers, POSE_VERTICES, Rigid, Track, despike, onto_canonical, person_neutral, stride_for,
+    track,
 };
 use crate::config::TrainConfig;
 use crate::dataset::{MIN_FRAMES, Sequence, Sequences, Take, labels};
@@ -41,7 +42,7 @@ use crate::map::cell_metric;
 use crate::memory;
 use crate::mesh::{Neighbours, Topology};
 use crate::model::{FitError, Model};
-use crate::par::{prelude::*, threads};
+use crate::par::{Pool, prelude::*, threads};
 use crate::spill::{CellTensor, MemoryBudget, TensorWriter};
 use crate::{Error, Result};
 
@@ -590,6 +591,7 @@ pub(crate) fn fit_grid(
     // Person 0 alone, then the others `threads()` at a time: a person's few takes need not
     // split evenly over the threads (3 on 2 leaves one idle), several persons' takes do.
     let step = threads().max(1);
+    let buffers = Pool::new();
     let groups = (0..persons.min(1)).map(|p| p..p + 1).chain(
         (1..persons)
             .step_by(step)
@@ -600,7 +602,16 @@ pub(crate) fn fit_grid(
         let fitted: Vec<PersonFit> = group
             .clone()
             .into_par_iter()
-            .map(|p| fit_person(grid, p, canonical_face, kernel, config, &counted))
+            .map(|p| {
+                fit_person(
+                    grid,
+                    p,
+                    canonical_face,
+                    (kernel, config),
+                    &buffers,
+                    &counted,
+                )
+            })
             .collect::<Result<_>>()?;
         if group.start == 0 {
             progress(Progress {
@@ -672,7 +683,14 @@ pub(crate) fn refit_person(
     kernel: &KernelSpace,
     config: &TrainConfig,
 ) -> Result<PersonFits> {
-    let person = fit_person(grid, p, Some(canonical), kernel, config, &|| {})?;
+    let person = fit_person(
+        grid,
+        p,
+        Some(canonical),
+        (kernel, config),
+        &Pool::new(),
+        &|| {},
+    )?;
     let fits = person.cells.into_iter().map(|(c, f, _)| (c, f)).collect();
     Ok((person.neutral, fits))
 }
@@ -698,8 +716,8 @@ fn fit_person(
     grid: &Grid<'_>,
     p: usize,
     canonical: Option<&[f32]>,
-    kernel: &KernelSpace,
-    config: &TrainConfig,
+    (kernel, config): (&KernelSpace, &TrainConfig),
+    buffers: &Pool<Buffers>,
     fitted: &(dyn Fn() + Sync),
 ) -> Result<PersonFit> {
     let stride = stride_for(grid.topology.vertex_count, POSE_VERTICES);
@@ -724,14 +742,17 @@ fn fit_person(
         .zip(&firsts)
         .map(|(&c, first)| {
             let sequence = timed(&read, || grid.sequence(c))?;
-            let fit = fit_sequence(
-                &sequence,
-                (&neutral, first),
-                kernel,
-                &neighbours,
-                config,
-                stride,
-            );
+            let fit = buffers.with(|buffers| {
+                fit_sequence(
+                    &sequence,
+                    (&neutral, first),
+                    kernel,
+                    &neighbours,
+                    config,
+                    stride,
+                    buffers,
+                )
+            });
             fitted();
             fit
         })
@@ -895,14 +916,21 @@ fn fit_sequence(
     neighbours: &Neighbours,
     config: &TrainConfig,
     stride: usize,
+    buffers: &mut Buffers,
 ) -> Result<CellFit> {
     let t0 = Instant::now();
     let Track {
         mut motion,
         world_from_canonical,
-    } = track(sequence, neutral, first, stride, config.align_iterations);
+    } = track(
+        sequence,
+        neutral,
+        first,
+        (stride, config.align_iterations),
+        buffers,
+    );
     let motionless = motionless(&motion, neutral);
-    let glitches = despike(&mut motion, sequence.frames.count, neighbours);
+    let glitches = despike(&mut motion, sequence.frames.count, neighbours, buffers);
     let align = t0.elapsed();
     let t1 = Instant::now();
     let u = phases(
@@ -920,6 +948,7 @@ fn fit_sequence(
             other => other,
         })?;
     let map = t2.elapsed();
+    buffers.recycle(motion);
     Ok(CellFit {
         motion: coefficients,
         world_from_canonical,

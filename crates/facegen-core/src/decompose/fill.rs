@@ -67,6 +67,8 @@
 //! only once more (for its basis). A complete grid goes straight to [`hosvd_in`].
 
 use nalgebra::{DMatrix, SymmetricEigen};
+use ndarray::linalg::general_mat_mul;
+use ndarray::{ArrayView2, ArrayViewMut2};
 
 use crate::config::Fill;
 use crate::par::prelude::*;
@@ -420,23 +422,26 @@ pub(crate) fn metric_gram(cells: &[&[f32]], metric: &DMatrix<f64>) -> Result<DMa
     let l: Vec<f64> = (0..k * k)
         .map(|i| eig.eigenvectors[(i / k, i % k)] * eig.eigenvalues[i % k].max(0.0).sqrt())
         .collect();
+    let l = ArrayView2::from_shape((k, k), &l).expect("k x k factor");
     let m = cells.len();
-    // Per panel of `w` columns of each term: the transformed cells `Lᵀ a` of the panel, cell
-    // `a`'s k x w numbers as row `a` of one m x (k w) matrix, whose Gram is the panel's share.
+    // Per panel of `w` columns of each term: the transformed cells `Lᵀ a` of the panel (one
+    // GEMM per cell from its f64 copy), cell `a`'s k x w numbers as row `a` of one m x (k w)
+    // matrix, whose Gram is the panel's share.
     let g = gram_by_panels(m, n, METRIC_PANEL, &|start, w, t, g| {
         t.clear();
         t.resize(m * k * w, 0.0);
+        let mut panel = vec![0.0_f64; k * w];
         for (a, cell) in cells.iter().enumerate() {
-            for j in 0..k {
-                let dst = &mut t[(a * k + j) * w..(a * k + j + 1) * w];
-                for kk in 0..k {
-                    let f = l[kk * k + j];
-                    let src = &cell[kk * n + start..kk * n + start + w];
-                    for (d, &x) in dst.iter_mut().zip(src) {
-                        *d += f * f64::from(x);
-                    }
+            for (kk, row) in panel.chunks_exact_mut(w).enumerate() {
+                let src = &cell[kk * n + start..kk * n + start + w];
+                for (d, &x) in row.iter_mut().zip(src) {
+                    *d = f64::from(x);
                 }
             }
+            let panel = ArrayView2::from_shape((k, w), &panel).expect("k x w panel");
+            let mut out = ArrayViewMut2::from_shape((k, w), &mut t[a * k * w..(a + 1) * k * w])
+                .expect("k x w rows");
+            general_mat_mul(1.0, &l.t(), &panel, 0.0, &mut out);
         }
         syrk_add(t, m, g);
     });

@@ -45,7 +45,8 @@ use std::path::{Path, PathBuf};
 use nalgebra::{DMatrix, Vector3};
 
 use crate::align::{
-    POSE_VERTICES, Rigid, Track, despike, onto_canonical, person_neutral, stride_for, track,
+    Buffers, POSE_VERTICES, Rigid, Track, despike, onto_canonical, person_neutral, stride_for,
+    track,
 };
 use crate::config::TrainConfig;
 use crate::dataset::{MIN_FRAMES, Sequence};
@@ -200,11 +201,18 @@ pub(crate) fn observe_sequence(
     pivot: Option<Vector3<f64>>,
     stride: usize,
 ) -> Result<Observation> {
+    let mut buffers = Buffers::default();
     let Track {
         mut motion,
         world_from_canonical,
-    } = track(s, neutral, first, stride, config.align_iterations);
-    despike(&mut motion, s.frames.count, neighbours);
+    } = track(
+        s,
+        neutral,
+        first,
+        (stride, config.align_iterations),
+        &mut buffers,
+    );
+    despike(&mut motion, s.frames.count, neighbours, &mut buffers);
     let phases = phases(
         &motion,
         s.frames.count,
