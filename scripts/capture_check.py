@@ -12,7 +12,12 @@ noise-free twin of the same bake. Prints two tables (millimetres):
 
 3. with --held-out P,Q --takes NOISY_DIR: persons left out of training. `analyze` classifies each
    of their takes; `add-person` from one take predicts their other types, scored like table 2
-   against the mean baseline placed on the neutral from the first frame of the take seen.
+   against the mean baseline placed on the neutral from the first frame of the take seen, and
+   against a second mean baseline built the way the model sees the data: the added model's
+   export of the training persons' mean style (equal weights) on the added person's neutral
+   (`--style P1=1,P2=1,... --geometry NEW=1`), which is their mean motion of that type, its
+   poses and phases estimated from the noisy takes as the model estimated them. The first
+   baseline is the stronger: it is phase-aligned by the clean twin, which no method sees.
 
 usage: capture_check.py MODEL CLEAN_NPY_DIR [--facegen PATH] [--units-mm MM_PER_MODEL_UNIT]
                         [--held-out P,Q --takes NOISY_DIR]
@@ -81,11 +86,16 @@ def kabsch_error(a, b):
     return np.linalg.norm((a - ca) @ r.T + cb - b, axis=1).mean()
 
 
-def export(p, e, frames, head=True, model=None):
+def export(p, e, frames, head=True, model=None, geometry=None):
+    """Cell (p, e) exported (p: a person or a style mix `P=W,...`; geometry: the neutral's
+    person, by default the style's), cm."""
     out = tmp / f"{p}_{e}.npy"
-    subprocess.run([args.facegen, "export", model or args.model, "--style", f"{p}=1", "--expression",
+    style = p if "=" in p else f"{p}=1"
+    subprocess.run([args.facegen, "export", model or args.model, "--style", style, "--expression",
                     f"{e}=1", "--frames", str(frames), "-o", str(out)]
-                   + ([] if head else ["--no-head-motion"]), check=True, capture_output=True)
+                   + ([] if head else ["--no-head-motion"])
+                   + (["--geometry", f"{geometry}=1"] if geometry else []),
+                   check=True, capture_output=True)
     return np.load(out).astype(np.float64) * args.units_mm / 10.0  # -> cm
 
 
@@ -159,8 +169,9 @@ if args.held_out:
     print("\nPersons left out of training: analyze, and add-person from one take (mm, equal phase, "
           "head motion removed):")
     print(f"{'person':<8} {'take seen':<18} {'analyze':<18} {'predicted':<18} {'model':>7} "
-          f"{'mean baseline':>13} {'ratio':>6}")
-    wins = pairs = correct = classified = 0
+          f"{'mean baseline':>13} {'ratio':>6} {'model mean':>10} {'ratio':>6}")
+    wins = model_wins = pairs = correct = classified = 0
+    mean_style = ",".join(f"{q}=1" for q in sorted(persons))
     for p in args.held_out.split(","):
         for (q, e0), s0 in seqs.items():
             if q != p:
@@ -181,8 +192,14 @@ if args.held_out:
                     continue
                 got = export(f"new_{p}", e, s["frames"], head=False, model=added)
                 m, b = predicted(p, e, got, (p, e0))
+                mean = export(mean_style, e, s["frames"], head=False, model=added,
+                              geometry=f"new_{p}")
+                real = at_phases(local(seqs[p, e], takes[p, e]))
+                bm = mm(np.mean([kabsch_error(g, r) for g, r in zip(at_phases(mean), real)]))
                 pairs += 1
                 wins += m < b
-                print(f"{p:<8} {e0:<18} {found:<18} {e:<18} {m:7.3f} {b:13.3f} {m / b:6.2f}")
+                model_wins += m < bm
+                print(f"{p:<8} {e0:<18} {found:<18} {e:<18} {m:7.3f} {b:13.3f} {m / b:6.2f} "
+                      f"{bm:10.3f} {m / bm:6.2f}")
     print(f"analyze: {correct} of {classified} takes classified correctly; add-person beat the mean "
-          f"baseline in {wins} of {pairs} pairs")
+          f"baseline in {wins} of {pairs} pairs, the model's mean baseline in {model_wins}")
