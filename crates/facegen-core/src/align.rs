@@ -718,6 +718,32 @@ mod tests {
         );
     }
 
+    #[test]
+    fn a_fitter_reused_over_frames_fits_each_as_robust_fit_does() {
+        // Frames of other poses, one after another through one fitter: each fit must
+        // be exactly the fresh one (nothing of an earlier frame kept in the buffers).
+        let target = cloud(3000);
+        let mut fitter = RobustFitter::onto(&target, 2);
+        for (i, angle) in [0.1_f64, -0.3, 0.2].into_iter().enumerate() {
+            let pose = Rigid {
+                rotation: UnitQuaternion::from_euler_angles(angle, 0.5 * angle, -angle),
+                translation: Vector3::new(angle, 1.0, -2.0 * angle),
+            };
+            let mut frame = vec![0.0; target.len()];
+            pose.apply_into(&target, &mut frame);
+            frame[3 * i] += 5.0;
+            let init = if i == 1 { pose } else { Rigid::identity() };
+            let reused = fitter.fit(&frame, 6, &init);
+            assert_eq!(
+                reused,
+                robust_fit(&frame, &target, 2, 6, &init),
+                "frame {i}"
+            );
+            let back = (reused.rotation * pose.rotation).angle();
+            assert!(back < 1e-4, "frame {i}: {back} rad from the inverse pose");
+        }
+    }
+
     /// An n x n grid of quads.
     fn grid(n: usize) -> Topology {
         let at = |i: usize, j: usize| (i * n + j) as u32;
@@ -772,6 +798,7 @@ mod tests {
             let at = 30 * d + 3 * (i * n + j);
             motion[at + k % 3] += 0.4 + 0.1 * k as f32;
         }
+        let glitched = motion.clone();
         let replaced = despike(
             &mut motion,
             frames,
@@ -809,6 +836,14 @@ mod tests {
             );
             assert_eq!(&copy, data);
         }
+        // Buffers left by another take (twice as long, other values) change nothing.
+        let mut used = Buffers::default();
+        let mut longer: Vec<f32> = noisy.iter().chain(&noisy).map(|x| 3.0 * x).collect();
+        despike(&mut longer, 2 * frames, &topology.neighbours(), &mut used);
+        let mut again = glitched;
+        let found = despike(&mut again, frames, &topology.neighbours(), &mut used);
+        assert_eq!(found, replaced);
+        assert_eq!(again, motion);
     }
 
     #[test]
