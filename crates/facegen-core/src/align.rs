@@ -359,7 +359,8 @@ pub(crate) struct Track {
 
 /// Memory that [`track`] and [`despike`] reuse from one sequence to the next: a take's buffers
 /// are tens of megabytes, and fresh pages cost a fault and a zeroing each (the kernel's share
-/// of training was a quarter before they were kept).
+/// of training was a quarter before they were kept). They hold the largest take seen so far,
+/// the size it needed anyway while it was fitted.
 #[derive(Default)]
 pub(crate) struct Buffers {
     motion: Vec<f32>,
