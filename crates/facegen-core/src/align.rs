@@ -119,22 +119,24 @@ pub(crate) struct RobustFitter {
 impl RobustFitter {
     /// A fitter onto every `stride`-th vertex of `target`.
     pub(crate) fn onto(target: &[f32], stride: usize) -> Self {
-        let dst = Points::of(target, stride);
-        let n = dst.len();
         Self {
             stride,
-            dst,
+            dst: Points::of(target, stride),
             src: Points::of(&[], 1),
-            weights: vec![0.0; n],
-            squared: vec![0.0; n],
-            keys: vec![0; n],
+            weights: Vec::new(),
+            squared: Vec::new(),
+            keys: Vec::new(),
         }
     }
 
     /// [`robust_fit`] of `source` onto the target.
     pub(crate) fn fit(&mut self, source: &[f32], iterations: usize, init: &Rigid) -> Rigid {
         self.src.pick(source, self.stride);
-        self.weights.fill(1.0);
+        let n = self.src.len().min(self.dst.len());
+        self.weights.clear();
+        self.weights.resize(n, 1.0);
+        self.squared.resize(n, 0.0);
+        self.keys.resize(n, 0);
         let mut pose = *init;
         let warm = *init != Rigid::identity();
         for iteration in 0..iterations.max(1) {
