@@ -554,12 +554,12 @@ pub(crate) struct Fits {
 /// Stages 1-2, person by person: their neutral face in the canonical frame (person 0's, stage
 /// 1) and per observed sequence its head pose, motion, phase and GRBF coefficients (stage 2).
 ///
-/// Memory: a few persons at a time (one per core), their first frames read for the neutral
-/// face, then each sequence read, fitted and dropped (one per core); what stays is their
-/// coefficients. Person 0 goes first and alone, as their neutral face is the canonical frame;
-/// the others depend only on it. With `gather` (the memory budget it is
-/// held within) and a complete grid the coefficients are moved into one buffer as each person
-/// is done ([`Fits::tensor`]).
+/// Person 0's neutral face comes first, as it is the canonical frame; everything else depends
+/// only on it. Then groups of consecutive persons, each large enough to keep every core busy
+/// ([`GROUP_TAKES`] takes per core, or one person): their neutral faces from their first frames,
+/// then all their takes at once, each read, fitted and dropped. What stays is their
+/// coefficients. With `gather` (the memory budget it is held within) and a complete grid the
+/// coefficients are moved into one buffer as each group is done ([`Fits::tensor`]).
 pub(crate) fn fit_grid(
     grid: &Grid<'_>,
     kernel: &KernelSpace,
@@ -575,7 +575,6 @@ pub(crate) fn fit_grid(
     let mut cells: Vec<Option<CellFit>> = (0..grid.cells.len()).map(|_| None).collect();
     let mut firsts: Vec<Option<Rigid>> = vec![None; grid.cells.len()];
     let mut neutrals = Vec::with_capacity(persons);
-    let mut canonical: Option<Vec<f32>> = None;
     let done = Mutex::new(0_usize);
     let counted = || {
         let mut d = done
@@ -588,69 +587,74 @@ pub(crate) fn fit_grid(
             total: observed,
         });
     };
-    // Person 0 alone, then the others `threads()` at a time: a person's few takes need not
-    // split evenly over the threads (3 on 2 leaves one idle), several persons' takes do.
-    let step = threads().max(1);
     let buffers = Pool::new();
-    let groups = (0..persons.min(1)).map(|p| p..p + 1).chain(
-        (1..persons)
-            .step_by(step)
-            .map(|p| p..(p + step).min(persons)),
-    );
-    for group in groups {
-        let canonical_face = canonical.as_deref();
-        let fitted: Vec<PersonFit> = group
-            .clone()
-            .into_par_iter()
-            .map(|p| {
-                fit_person(
-                    grid,
-                    p,
-                    canonical_face,
-                    (kernel, config),
-                    &buffers,
-                    &counted,
-                )
-            })
-            .collect::<Result<_>>()?;
-        if group.start == 0 {
-            progress(Progress {
-                stage: Stage::Align,
-                done: 1,
-                total: 1,
-            });
+    let mut first = if persons > 0 {
+        Some(neutral_of(grid, 0, None, config)?)
+    } else {
+        None
+    };
+    let canonical = first.as_ref().map(|n| n.own.clone()).unwrap_or_default();
+    progress(Progress {
+        stage: Stage::Align,
+        done: 1,
+        total: 1,
+    });
+    let mut start = 0;
+    while start < persons {
+        let mut end = start + 1;
+        let mut takes = grid.row(start).len();
+        while end < persons && takes < GROUP_TAKES * threads() {
+            takes += grid.row(end).len();
+            end += 1;
         }
-        for person in fitted {
+        let group: Vec<PersonNeutral> = (start..end)
+            .into_par_iter()
+            .map(|p| match first.as_ref().filter(|_| p == 0) {
+                Some(_) => Ok(None),
+                None => neutral_of(grid, p, Some(&canonical), config).map(Some),
+            })
+            .collect::<Result<Vec<_>>>()?
+            .into_iter()
+            .map(|n| n.or_else(|| first.take()).expect("person 0's neutral face"))
+            .collect();
+        let fitted = fit_takes(grid, &group, (kernel, config), &buffers, &counted)?;
+        for (mut f, &(c, pose)) in fitted.into_iter().zip(group.iter().flat_map(|n| &n.firsts)) {
+            times.align_cpu += f.align;
+            times.embed_cpu += f.embed;
+            times.map_cpu += f.map;
+            times.read_cpu += f.read;
+            if let Some(budget) = gather {
+                // Cells come in order (person-major, every cell observed); the buffer's pages
+                // are touched only as cells are written.
+                let t = match &mut tensor {
+                    Some(t) => t,
+                    None => tensor.insert(TensorWriter::new(observed, f.motion.len(), budget)?),
+                };
+                t.push(&std::mem::take(&mut f.motion))?;
+            }
+            cells[c] = Some(f);
+            firsts[c] = Some(pose);
+        }
+        for person in group {
             times.read_cpu += person.read;
             times.align_cpu += person.align;
-            for (c, mut f, first) in person.cells {
-                times.align_cpu += f.align;
-                times.embed_cpu += f.embed;
-                times.map_cpu += f.map;
-                if let Some(budget) = gather {
-                    // Cells come in order (person-major, every cell observed); the buffer's pages
-                    // are touched only as cells are written.
-                    let t = match &mut tensor {
-                        Some(t) => t,
-                        None => tensor.insert(TensorWriter::new(observed, f.motion.len(), budget)?),
-                    };
-                    t.push(&std::mem::take(&mut f.motion))?;
-                }
-                cells[c] = Some(f);
-                firsts[c] = Some(first);
-            }
-            neutrals.push(person.neutral);
-            canonical.get_or_insert(person.own_neutral);
+            neutrals.push(person.canonical);
         }
+        start = end;
     }
     Ok(Fits {
-        canonical: canonical.unwrap_or_default(),
+        canonical,
         neutrals,
         cells,
         tensor: tensor.map(TensorWriter::finish).transpose()?,
         firsts,
     })
 }
+
+/// Takes per core that a group of persons in [`fit_grid`] gathers before its takes are fitted:
+/// enough that the last ones leave few cores idle, few enough that their coefficients are a
+/// small share of memory.
+const GROUP_TAKES: usize = 4;
 
 impl Fits {
     /// Cell `c`'s motion coefficients (K x 3V), from the gathered tensor or the cell's fit;
@@ -683,95 +687,99 @@ pub(crate) fn refit_person(
     kernel: &KernelSpace,
     config: &TrainConfig,
 ) -> Result<PersonFits> {
-    let person = fit_person(
-        grid,
-        p,
-        Some(canonical),
-        (kernel, config),
-        &Pool::new(),
-        &|| {},
-    )?;
-    let fits = person.cells.into_iter().map(|(c, f, _)| (c, f)).collect();
-    Ok((person.neutral, fits))
+    let person = [neutral_of(grid, p, Some(canonical), config)?];
+    let fits = fit_takes(grid, &person, (kernel, config), &Pool::new(), &|| {})?;
+    let [person] = person;
+    let cells = person.firsts.iter().map(|&(c, _)| c).zip(fits).collect();
+    Ok((person.canonical, cells))
 }
 
-/// Stages 1-2 of one person ([`fit_person`]).
-struct PersonFit {
-    /// Their neutral face in their own first take's frame (the canonical face, for person 0).
-    own_neutral: Vec<f32>,
-    /// Their neutral face in the canonical frame.
-    neutral: Vec<f32>,
-    /// Per observed cell: its fit and the first frame's `canonical_from_world`.
-    cells: Vec<(usize, CellFit, Rigid)>,
-    /// Thread time reading their frames, and wall time finding their neutral face.
+/// A person's neutral face for stages 1-2 ([`neutral_of`]).
+struct PersonNeutral {
+    /// In their own first take's frame (the canonical face, for person 0).
+    own: Vec<f32>,
+    /// In the canonical frame.
+    canonical: Vec<f32>,
+    /// Per observed cell of their row, in order: the cell and its first frame's
+    /// `canonical_from_world`.
+    firsts: Vec<(usize, Rigid)>,
+    /// Thread time reading the first frames, and wall time finding the neutral face.
     read: Duration,
     align: Duration,
 }
 
-/// Finds person `p`'s neutral face from each sequence's first frame (read alone where the
-/// data streams) and moves it onto `canonical` (`None`: their own neutral face is the
-/// canonical one), then reads and fits each sequence, dropping its frames when its fit is done
-/// (`fitted` is called after each).
-fn fit_person(
+/// Person `p`'s neutral face from each sequence's first frame (read alone where the data
+/// streams), moved onto `canonical` (`None`: their own neutral face is the canonical one).
+fn neutral_of(
     grid: &Grid<'_>,
     p: usize,
     canonical: Option<&[f32]>,
-    (kernel, config): (&KernelSpace, &TrainConfig),
-    buffers: &Pool<Buffers>,
-    fitted: &(dyn Fn() + Sync),
-) -> Result<PersonFit> {
+    config: &TrainConfig,
+) -> Result<PersonNeutral> {
     let stride = stride_for(grid.topology.vertex_count, POSE_VERTICES);
     let iters = config.align_iterations;
     let row = grid.row(p);
     let read = Mutex::new(Duration::ZERO);
-    // Two passes: the first frames for the neutral face, then each sequence read, fitted and
-    // dropped, so that only the sequences being fitted are held.
     let ends: Vec<Vec<f32>> = row
         .par_iter()
         .map(|&c| timed(&read, || grid.first_frame(c)))
         .collect::<Result<_>>()?;
     let t_align = Instant::now();
     let ends: Vec<&[f32]> = ends.iter().map(Vec::as_slice).collect();
-    let (own_neutral, poses) = person_neutral(&ends, stride, iters);
-    let canonical = canonical.unwrap_or(&own_neutral);
-    let (neutral, firsts) = onto_canonical(&own_neutral, &poses, canonical, stride, iters);
-    let align = t_align.elapsed();
+    let (own, poses) = person_neutral(&ends, stride, iters);
+    let (neutral, firsts) = onto_canonical(&own, &poses, canonical.unwrap_or(&own), stride, iters);
+    Ok(PersonNeutral {
+        canonical: neutral,
+        own,
+        firsts: row.into_iter().zip(firsts).collect(),
+        read: read
+            .into_inner()
+            .unwrap_or_else(std::sync::PoisonError::into_inner),
+        align: t_align.elapsed(),
+    })
+}
+
+/// Every take of `persons` read, fitted ([`fit_sequence`]) and dropped, all at once, in the
+/// persons' order and each row's (`fitted` is called after each).
+fn fit_takes(
+    grid: &Grid<'_>,
+    persons: &[PersonNeutral],
+    (kernel, config): (&KernelSpace, &TrainConfig),
+    buffers: &Pool<Buffers>,
+    fitted: &(dyn Fn() + Sync),
+) -> Result<Vec<CellFit>> {
+    let stride = stride_for(grid.topology.vertex_count, POSE_VERTICES);
     let neighbours = grid.topology.neighbours();
-    let fits = row
-        .par_iter()
-        .zip(&firsts)
-        .map(|(&c, first)| {
-            let sequence = timed(&read, || grid.sequence(c))?;
-            let fit = buffers.with(|buffers| {
+    let takes: Vec<(&[f32], usize, &Rigid)> = persons
+        .iter()
+        .flat_map(|n| {
+            n.firsts
+                .iter()
+                .map(|(c, first)| (n.canonical.as_slice(), *c, first))
+        })
+        .collect();
+    takes
+        .into_par_iter()
+        .map(|(neutral, c, first)| {
+            let t_read = Instant::now();
+            let sequence = grid.sequence(c)?;
+            let read = t_read.elapsed();
+            let mut fit = buffers.with(|buffers| {
                 fit_sequence(
                     &sequence,
-                    (&neutral, first),
+                    (neutral, first),
                     kernel,
                     &neighbours,
                     config,
                     stride,
                     buffers,
                 )
-            });
+            })?;
+            fit.read = read;
             fitted();
-            fit
+            Ok(fit)
         })
-        .collect::<Result<Vec<_>>>()?;
-    let cells = row
-        .into_iter()
-        .zip(fits)
-        .zip(firsts)
-        .map(|((c, f), first)| (c, f, first))
-        .collect();
-    Ok(PersonFit {
-        own_neutral,
-        neutral,
-        cells,
-        read: read
-            .into_inner()
-            .unwrap_or_else(std::sync::PoisonError::into_inner),
-        align,
-    })
+        .collect()
 }
 
 /// Stage 3: head-pose tracks about one pivot, the three decompositions (filling the cells
@@ -900,6 +908,8 @@ pub(crate) struct CellFit {
     glitches: usize,
     /// Whether every aligned frame equals the first within float noise ([`motionless`]).
     motionless: bool,
+    /// Thread time of each stage, reading the take included.
+    read: Duration,
     align: Duration,
     embed: Duration,
     map: Duration,
@@ -955,6 +965,7 @@ fn fit_sequence(
         timing: TimingCurve::new(&u),
         glitches,
         motionless,
+        read: Duration::ZERO,
         align,
         embed,
         map,
