@@ -607,16 +607,14 @@ pub(crate) fn fit_grid(
             takes += grid.row(end).len();
             end += 1;
         }
-        let group: Vec<PersonNeutral> = (start..end)
-            .into_par_iter()
-            .map(|p| match first.as_ref().filter(|_| p == 0) {
-                Some(_) => Ok(None),
-                None => neutral_of(grid, p, Some(&canonical), config).map(Some),
-            })
-            .collect::<Result<Vec<_>>>()?
-            .into_iter()
-            .map(|n| n.or_else(|| first.take()).expect("person 0's neutral face"))
-            .collect();
+        // Person 0's neutral face is there already (the first group only).
+        let mut group: Vec<PersonNeutral> = first.take().into_iter().collect();
+        group.extend(
+            (start.max(1)..end)
+                .into_par_iter()
+                .map(|p| neutral_of(grid, p, Some(&canonical), config))
+                .collect::<Result<Vec<_>>>()?,
+        );
         let fitted = fit_takes(grid, &group, (kernel, config), &buffers, &counted)?;
         for (mut f, &(c, pose)) in fitted.into_iter().zip(group.iter().flat_map(|n| &n.firsts)) {
             times.align_cpu += f.align;
