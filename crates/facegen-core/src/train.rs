@@ -551,8 +551,8 @@ pub(crate) struct Fits {
     pub firsts: Vec<Option<Rigid>>,
 }
 
-/// Stages 1-2, person by person: their neutral face in the canonical frame (person 0's, stage
-/// 1) and per observed sequence its head pose, motion, phase and GRBF coefficients (stage 2).
+/// Stages 1-2 of every person: their neutral face in the canonical frame (person 0's, stage 1)
+/// and per observed sequence its head pose, motion, phase and GRBF coefficients (stage 2).
 ///
 /// Person 0's neutral face comes first, as it is the canonical frame; everything else depends
 /// only on it. Then groups of consecutive persons, each large enough to keep every core busy
