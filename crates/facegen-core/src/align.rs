@@ -378,9 +378,11 @@ impl Buffers {
     }
 }
 
-/// `buffer` holding `len` zeros, its memory kept.
-fn zeroed(buffer: &mut Vec<f32>, len: usize) {
-    buffer.clear();
+/// `buffer` at length `len`, its memory kept. What it held before stays where it fits: every
+/// user of [`Buffers`] writes each value before it reads it (a unit test reuses buffers of a
+/// longer take), so clearing them again would only be a second pass over tens of megabytes.
+fn sized(buffer: &mut Vec<f32>, len: usize) {
+    buffer.truncate(len);
     buffer.resize(len, 0.0);
 }
 
@@ -397,7 +399,7 @@ pub(crate) fn track(
 ) -> Track {
     let n = neutral.len();
     let mut motion = std::mem::take(&mut buffers.motion);
-    zeroed(&mut motion, sequence.frames.count * n);
+    sized(&mut motion, sequence.frames.count * n);
     let mut world_from_canonical = Vec::with_capacity(sequence.frames.count);
     let mut pose = *first;
     let mut fitter = RobustFitter::onto(neutral, stride);
@@ -454,9 +456,9 @@ pub(crate) fn despike(
         squared,
         ..
     } = buffers;
-    zeroed(residuals, motion.len());
-    zeroed(scores, frames * vertices);
-    zeroed(squared, frames * vertices);
+    sized(residuals, motion.len());
+    sized(scores, frames * vertices);
+    sized(squared, frames * vertices);
     for _ in 0..2 {
         // Every vertex's residuals over all frames, then its spike at every frame from them;
         // vertex-major (`v * frames + t`), so that a neighbour's residuals are one run of
