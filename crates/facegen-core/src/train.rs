@@ -588,6 +588,7 @@ pub(crate) fn fit_grid(
         });
     };
     let buffers = Pool::new();
+    let neighbours = grid.topology.neighbours();
     let mut first = if persons > 0 {
         Some(neutral_of(grid, 0, None, config)?)
     } else {
@@ -615,7 +616,13 @@ pub(crate) fn fit_grid(
                 .map(|p| neutral_of(grid, p, Some(&canonical), config))
                 .collect::<Result<Vec<_>>>()?,
         );
-        let fitted = fit_takes(grid, &group, (kernel, config), &buffers, &counted)?;
+        let fitted = fit_takes(
+            grid,
+            &group,
+            (kernel, config),
+            (&neighbours, &buffers),
+            &counted,
+        )?;
         for (mut f, &(c, pose)) in fitted.into_iter().zip(group.iter().flat_map(|n| &n.firsts)) {
             times.align_cpu += f.align;
             times.embed_cpu += f.embed;
@@ -686,7 +693,14 @@ pub(crate) fn refit_person(
     config: &TrainConfig,
 ) -> Result<PersonFits> {
     let person = [neutral_of(grid, p, Some(canonical), config)?];
-    let fits = fit_takes(grid, &person, (kernel, config), &Pool::new(), &|| {})?;
+    let neighbours = grid.topology.neighbours();
+    let fits = fit_takes(
+        grid,
+        &person,
+        (kernel, config),
+        (&neighbours, &Pool::new()),
+        &|| {},
+    )?;
     let [person] = person;
     let cells = person.firsts.iter().map(|&(c, _)| c).zip(fits).collect();
     Ok((person.canonical, cells))
@@ -743,11 +757,10 @@ fn fit_takes(
     grid: &Grid<'_>,
     persons: &[PersonNeutral],
     (kernel, config): (&KernelSpace, &TrainConfig),
-    buffers: &Pool<Buffers>,
+    (neighbours, buffers): (&Neighbours, &Pool<Buffers>),
     fitted: &(dyn Fn() + Sync),
 ) -> Result<Vec<CellFit>> {
     let stride = stride_for(grid.topology.vertex_count, POSE_VERTICES);
-    let neighbours = grid.topology.neighbours();
     let takes: Vec<(&[f32], usize, &Rigid)> = persons
         .iter()
         .flat_map(|n| {
@@ -767,7 +780,7 @@ fn fit_takes(
                     &sequence,
                     (neutral, first),
                     kernel,
-                    &neighbours,
+                    neighbours,
                     config,
                     stride,
                     buffers,
