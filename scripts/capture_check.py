@@ -24,7 +24,7 @@ usage: capture_check.py MODEL CLEAN_NPY_DIR [--facegen PATH] [--units-mm MM_PER_
 CLEAN_NPY_DIR is the clean twin baked with --format npy (centimetres); the model may be in any
 units (--units-mm: millimetres per model unit, 1000 for metres).
 """
-import argparse, json, pathlib, subprocess, tempfile
+import argparse, functools, json, pathlib, subprocess, tempfile
 import numpy as np
 
 ap = argparse.ArgumentParser()
@@ -103,10 +103,21 @@ def mm(x):
     return 10.0 * x
 
 
+@functools.cache
+def real_at_phases(p, e):
+    """The clean take (p, e), head motion removed, at equal phase (made once per cell)."""
+    return at_phases(local(seqs[p, e], takes[p, e]))
+
+
+def error_mm(frames, real):
+    """Mean error (mm) of `frames` (cm) resampled at equal phase against `real`."""
+    return mm(np.mean([kabsch_error(g, r) for g, r in zip(at_phases(frames), real)]))
+
+
 def predicted(p, e, got, seen):
     """Errors (mm) of a prediction `got` (no head motion) of cell (p, e) and of the mean
     baseline on the neutral of take `seen`, both at equal phase with head motion removed."""
-    real = at_phases(local(seqs[p, e], takes[p, e]))
+    real = real_at_phases(p, e)
     others = [k for k, o in seqs.items() if k[1] == e and k[0] != p and not o["withheld"]
               and k[0] in persons]
 
@@ -116,7 +127,7 @@ def predicted(p, e, got, seen):
     motion = np.mean([at_phases(seen_as_data(k), local(seqs[k], takes[k])) - seen_as_data(k)[0]
                       for k in others], axis=0)
     baseline = seen_as_data(seen)[0] + motion
-    m = mm(np.mean([kabsch_error(g, r) for g, r in zip(at_phases(got), real)]))
+    m = error_mm(got, real)
     b = mm(np.mean([kabsch_error(g, r) for g, r in zip(baseline, real)]))
     return m, b
 
@@ -194,8 +205,7 @@ if args.held_out:
                 m, b = predicted(p, e, got, (p, e0))
                 mean = export(mean_style, e, s["frames"], head=False, model=added,
                               geometry=f"new_{p}")
-                real = at_phases(local(seqs[p, e], takes[p, e]))
-                bm = mm(np.mean([kabsch_error(g, r) for g, r in zip(at_phases(mean), real)]))
+                bm = error_mm(mean, real_at_phases(p, e))
                 pairs += 1
                 wins += m < b
                 model_wins += m < bm
