@@ -224,6 +224,11 @@ pub struct TrainOptions {
     /// reproduces each training cell, and its file is as large as the coefficient tensor.
     #[arg(long, conflicts_with = "energy")]
     pub full_rank: bool,
+    /// Keep the coefficient components at the tracking noise's floor too: by default, on
+    /// 100 or more cells whose singular values end in a flat tail (every take's own noise),
+    /// the coefficient rank stops where that floor begins, even short of --energy.
+    #[arg(long)]
+    pub keep_noise: bool,
     /// The paper's strictly periodic mapping: no drift terms, so every take is modelled as
     /// ending where it began (head pose and face).
     #[arg(long)]

@@ -56,13 +56,21 @@ pub struct TrainConfig {
     /// coefficients of nearly dependent kernel terms. `1` keeps the full numerical rank, so
     /// that the model reproduces every training cell. Where every take carries its own noise
     /// the last per mille is spread over almost every cell: on 12 persons of the FaMoS-size
-    /// bake 99 % of the motion is in 21 components, 99.9 % in 180 of 336 (`docs/scale.md`); a
-    /// fixed `coefficient_rank` bounds the model there. The
+    /// bake 99 % of the motion is in 21 components, 99.9 % in 180 of 336 (`docs/scale.md`);
+    /// [`TrainConfig::noise_floor`] stops the coefficient rank there at 96. The
     /// head-motion and neutral-geometry decompositions stay exact ([`TrainConfig::head_ranks`],
     /// and the geometry's own rank): they are small. Model files written before this
     /// setting read as `1` (they were trained at full rank).
     #[serde(default = "full_energy")]
     pub energy: f64,
+    /// Stops the coefficient rank chosen by [`TrainConfig::energy`] where its singular values
+    /// reach the floor that every take's own tracking noise lays under them
+    /// ([`Rank::EnergyAboveNoise`]): on the FaMoS-size bake what 99.9 % keeps beyond that
+    /// floor is the takes' white tracking noise (without it the rank at 99.9 % is a quarter),
+    /// and it made the rank grow with the cells. `false` keeps the energy's rank (and is what
+    /// model files from before this setting hold).
+    #[serde(default)]
+    pub noise_floor: bool,
     /// Leading principal components of a sequence's motion used to measure its frame-to-frame
     /// displacement for the embedding (Eq. 3); tracking noise lives in the rest.
     pub phase_components: usize,
@@ -105,7 +113,20 @@ pub enum Rank {
     /// The fewest leading components whose squared singular values sum to at least this
     /// fraction (in `(0, 1]`) of the mode's total; `1` is [`Rank::Full`].
     Energy(f64),
+    /// [`Rank::Energy`], but no component at the noise floor. Where the mode has at least
+    /// 100 singular values and they end in a flat tail (the smallest
+    /// at least half the median: independent noise in every cell, which spreads evenly over
+    /// all of them, where a noise-free mode's values keep falling), the components kept are
+    /// at most those above Gavish and Donoho's hard threshold for noise of unknown level,
+    /// `ω(β)` times the median singular value (`β`: the Gram's size over the vectors'
+    /// length, or its inverse; `ω ≈ 1.43` for long vectors). Elsewhere it is
+    /// [`Rank::Energy`].
+    EnergyAboveNoise(f64),
 }
+
+/// The fewest singular values of a mode in which [`Rank::EnergyAboveNoise`] looks for a noise
+/// floor: the median of fewer is too coarse an estimate of the noise's level.
+pub(crate) const NOISE_FLOOR_MIN_VALUES: usize = 100;
 
 impl Rank {
     /// `Some(r)`: [`Rank::Fixed`]; `None`: [`Rank::Energy`] at `energy` (the rule of
@@ -116,9 +137,20 @@ impl Rank {
     }
 
     /// The number of components kept of a mode whose singular values (all of them, descending)
-    /// are `values` and whose numerical rank is `numerical`.
-    pub(crate) fn kept(self, values: &[f64], numerical: usize, mode: &str) -> Result<usize> {
+    /// are `values` and whose numerical rank is `numerical`: those of a Gram of `values.len()`
+    /// vectors of length `length`.
+    pub(crate) fn kept(
+        self,
+        values: &[f64],
+        numerical: usize,
+        length: usize,
+        mode: &str,
+    ) -> Result<usize> {
         match self {
+            Self::EnergyAboveNoise(e) => {
+                let energy = Self::Energy(e).kept(values, numerical, length, mode)?;
+                Ok(above_noise_floor(values, length).map_or(energy, |r| energy.min(r.max(1))))
+            }
             Self::Full => Ok(numerical),
             Self::Fixed(r) if r > values.len() => Err(Error::Config(format!(
                 "{mode} rank {r} is larger than the mode's size {}",
@@ -143,6 +175,21 @@ impl Rank {
             }
         }
     }
+}
+
+/// The number of singular values (descending) above the hard threshold of their noise floor
+/// ([`Rank::EnergyAboveNoise`]), or `None` where they show no floor.
+pub(crate) fn above_noise_floor(values: &[f64], length: usize) -> Option<usize> {
+    let n = values.len();
+    let median = *values.get(n / 2)?;
+    let smallest = *values.last()?;
+    if n < NOISE_FLOOR_MIN_VALUES || median.is_nan() || median <= 0.0 || smallest < 0.5 * median {
+        return None;
+    }
+    let beta = n.min(length) as f64 / n.max(length).max(1) as f64;
+    // Gavish and Donoho (2014), Eq. 5: the optimal threshold over the median singular value.
+    let omega = ((0.56 * beta - 0.95) * beta + 1.82) * beta + 1.43;
+    Some(values.iter().filter(|&&v| v > omega * median).count())
 }
 
 /// How missing cells of the persons x expressions grid are filled (`docs/missing-cells.md`
@@ -182,6 +229,7 @@ impl Default for TrainConfig {
             expression_rank: None,
             coefficient_rank: None,
             energy: DEFAULT_ENERGY,
+            noise_floor: true,
             phase_components: 6,
             align_iterations: 6,
             drift: true,
@@ -257,12 +305,27 @@ impl TrainConfig {
         self
     }
 
+    /// [`TrainConfig::noise_floor`]: `false` keeps the coefficient components at the noise
+    /// floor that [`TrainConfig::energy`] asks for.
+    #[must_use]
+    pub fn with_noise_floor(mut self, noise_floor: bool) -> Self {
+        self.noise_floor = noise_floor;
+        self
+    }
+
     /// How the motion decomposition truncates each mode: the given rank, else
-    /// [`TrainConfig::energy`].
+    /// [`TrainConfig::energy`], the coefficients' above the noise floor
+    /// ([`TrainConfig::noise_floor`]).
     #[must_use]
     pub fn ranks(&self) -> [Rank; 3] {
-        [self.style_rank, self.expression_rank, self.coefficient_rank]
-            .map(|r| Rank::or_energy(r, self.energy))
+        let [style, expression, coefficients] =
+            [self.style_rank, self.expression_rank, self.coefficient_rank]
+                .map(|r| Rank::or_energy(r, self.energy));
+        let coefficients = match coefficients {
+            Rank::Energy(e) if self.noise_floor && e < 1.0 => Rank::EnergyAboveNoise(e),
+            rank => rank,
+        };
+        [style, expression, coefficients]
     }
 
     /// How the head-motion decomposition truncates each mode: the given rank, else full. Its
@@ -350,5 +413,36 @@ impl TrainConfig {
             return Err(Error::Config("align iterations must be at least 1".into()));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_coefficient_rank_stops_at_the_noise_floor_unless_told_otherwise() {
+        let e = DEFAULT_ENERGY;
+        let config = TrainConfig::default();
+        assert_eq!(
+            config.ranks(),
+            [Rank::Energy(e), Rank::Energy(e), Rank::EnergyAboveNoise(e)]
+        );
+        assert_eq!(
+            config.clone().with_noise_floor(false).ranks()[2],
+            Rank::Energy(e)
+        );
+        // Full rank and a given rank are kept as asked.
+        assert_eq!(
+            config.clone().with_energy(1.0).ranks()[2],
+            Rank::Energy(1.0)
+        );
+        let fixed = config.clone().with_ranks(None, None, Some(7));
+        assert_eq!(fixed.ranks()[2], Rank::Fixed(7));
+        // A model file from before the setting reads without it: the energy's rank alone.
+        let mut saved = serde_json::to_value(&config).unwrap();
+        saved.as_object_mut().unwrap().remove("noise_floor");
+        let old: TrainConfig = serde_json::from_value(saved).unwrap();
+        assert!(!old.noise_floor);
     }
 }

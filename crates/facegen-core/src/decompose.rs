@@ -35,6 +35,7 @@ use crate::{Error, Result};
 pub(crate) mod fill;
 mod gram;
 
+pub(crate) use gram::Products;
 use gram::gram;
 
 pub(crate) use fill::metric_gram;
@@ -101,18 +102,35 @@ pub fn hosvd_in(
     }
     hosvd_with_gram(
         cells,
-        &cell_gram(cells, metric)?,
+        &cell_gram(cells, metric, Products::F64)?,
         persons,
         expressions,
         ranks,
     )
 }
 
-/// The cells' Gram matrix under `metric` ([`metric_gram`]), or their plain one (`None`).
-pub(crate) fn cell_gram(cells: &[&[f32]], metric: Option<&DMatrix<f64>>) -> Result<DMatrix<f64>> {
+/// The cells' Gram matrix under `metric` ([`metric_gram`], its products in `products`), or
+/// their plain one (`None`, in f64).
+pub(crate) fn cell_gram(
+    cells: &[&[f32]],
+    metric: Option<&DMatrix<f64>>,
+    products: Products,
+) -> Result<DMatrix<f64>> {
     match metric {
-        Some(metric) => metric_gram(cells, metric),
+        Some(metric) => metric_gram(cells, metric, products),
         None => Ok(gram(cells)),
+    }
+}
+
+/// The products training's motion Gram is built from ([`hosvd_in_place`]): f32 where the
+/// coefficient rank is chosen by an energy below 1, f64 otherwise. Such a rank leaves out the
+/// components that hold the last share of the energy (a per mille by default); the f32
+/// products' errors lie orders of magnitude below them, at the level of the cells' own f32
+/// rounding. An exact or fixed-rank decomposition may keep components of any size.
+fn training_products(rank: Rank) -> Products {
+    match rank {
+        Rank::Energy(e) | Rank::EnergyAboveNoise(e) if e < 1.0 => Products::F32,
+        _ => Products::F64,
     }
 }
 
@@ -161,7 +179,12 @@ pub(crate) fn hosvd_in_place(
             tensor.len()
         )));
     }
-    let gram = cell_gram(&tensor.chunks_exact(dim).collect::<Vec<_>>(), metric)?;
+    let products = training_products(ranks[2]);
+    let gram = cell_gram(
+        &tensor.chunks_exact(dim).collect::<Vec<_>>(),
+        metric,
+        products,
+    )?;
     let (mut tucker, weights) = factors(&gram, persons, expressions, ranks, dim)?;
     let r3 = tucker.ranks[2];
     if tucker.is_exact() {
@@ -211,7 +234,7 @@ fn hosvd_spilled(
         let cells_a = spill.read(a.clone())?;
         let refs_a: Vec<&[f32]> = cells_a.chunks_exact(dim).collect();
         if blocks.len() == 1 {
-            g = cell_gram(&refs_a, metric)?;
+            g = cell_gram(&refs_a, metric, training_products(ranks[2]))?;
             break;
         }
         for b in &blocks[i + 1..] {
@@ -221,7 +244,7 @@ fn hosvd_spilled(
                 .copied()
                 .chain(cells_b.chunks_exact(dim))
                 .collect();
-            let pair = cell_gram(&both, metric)?;
+            let pair = cell_gram(&both, metric, training_products(ranks[2]))?;
             let (la, lb) = (a.len(), b.len());
             g.view_mut((a.start, a.start), (la, la))
                 .copy_from(&pair.view((0, 0), (la, la)));
@@ -346,8 +369,9 @@ fn factors(
             .map(|p| gram[(p * expressions + e, p * expressions + f)])
             .sum()
     });
-    let (s, sv1) = leading_eigenvectors(&g1, ranks[0], "style", persons)?;
-    let (e, sv2) = leading_eigenvectors(&g2, ranks[1], "expression", expressions)?;
+    // A mode's vectors are the unfolding's rows: a person's cells, a type's cells, a cell.
+    let (s, sv1) = leading_eigenvectors(&g1, ranks[0], "style", expressions * dim)?;
+    let (e, sv2) = leading_eigenvectors(&g2, ranks[1], "expression", persons * dim)?;
     // The cells' Gram has rank at most `dim` (the head motion: 29 x 7 numbers per cell).
     let (v, sv3) = leading_eigenvectors(gram, ranks[2], "coefficient", dim)?;
     let r = [s.ncols(), e.ncols(), v.ncols()];
@@ -592,17 +616,17 @@ pub(crate) fn dot(x: &[f32], y: &[f32]) -> f64 {
     acc
 }
 
-/// Eigenvectors of a symmetric PSD matrix of rank at most `bound` for its largest eigenvalues,
-/// sorted descending, signs fixed; returns them with the singular values `sqrt(lambda)` of every
-/// eigenvalue.
+/// Eigenvectors of the Gram `g` of vectors of length `length` (so of rank at most that) for
+/// its largest eigenvalues, sorted descending, signs fixed; returns them with the singular
+/// values `sqrt(lambda)` of every eigenvalue.
 fn leading_eigenvectors(
     g: &DMatrix<f64>,
     rank: Rank,
     mode: &str,
-    bound: usize,
+    length: usize,
 ) -> Result<(DMatrix<f64>, Vec<f64>)> {
     let n = g.nrows();
-    let (eigenvalues, eigenvectors) = eigen(g, bound)?;
+    let (eigenvalues, eigenvectors) = eigen(g, length)?;
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| eigenvalues[b].total_cmp(&eigenvalues[a]));
     let values: Vec<f64> = order
@@ -619,7 +643,7 @@ fn leading_eigenvectors(
             "the {mode} mode is all zeros (no motion in the data?)"
         )));
     }
-    let r = rank.kept(&values, numerical, mode)?;
+    let r = rank.kept(&values, numerical, length, mode)?;
     let mut out = DMatrix::<f64>::zeros(n, r);
     for (k, &i) in order.iter().take(r).enumerate() {
         let col = eigenvectors.column(i);
@@ -992,6 +1016,75 @@ mod tests {
                 assert!((a - b).abs() <= 1e-5 * b.abs().max(1.0), "{a} vs {b}");
             }
         }
+    }
+
+    #[test]
+    fn the_noise_floor_stops_the_coefficient_rank_at_the_signal() {
+        // 120 cells of a rank-5 signal plus independent noise in every cell that holds 0.6 %
+        // of the energy: 99.9 % keeps most of the noise's components, the floor only the signal.
+        let (p, x, d, signal) = (10, 12, 3000, 5);
+        let base = tensor(1, signal, d, 11);
+        let weights = tensor(p * x, signal, 1, 12);
+        let noise = tensor(p, x, d, 13);
+        let clean: Vec<Vec<f32>> = (0..p * x)
+            .map(|c| {
+                (0..d)
+                    .map(|i| {
+                        (0..signal)
+                            .map(|j| weights[c * signal + j][0] * base[j][i])
+                            .sum()
+                    })
+                    .collect()
+            })
+            .collect();
+        let noisy: Vec<Vec<f32>> = clean
+            .iter()
+            .zip(&noise)
+            .map(|(c, n)| c.iter().zip(n).map(|(a, b)| a + 0.05 * b).collect())
+            .collect();
+        let refs: Vec<&[f32]> = noisy.iter().map(Vec::as_slice).collect();
+        let fit = |rank| hosvd(&refs, p, x, [Rank::Full, Rank::Full, rank]).unwrap();
+        let energy = fit(Rank::Energy(0.999));
+        let floor = fit(Rank::EnergyAboveNoise(0.999));
+        assert!(energy.ranks[2] > 50, "99.9 % keeps {}", energy.ranks[2]);
+        assert_eq!(floor.ranks[2], signal);
+        // What the floor leaves out is noise: its cells are nearer the noise-free ones.
+        let error = |t: &Tucker| -> f64 {
+            (0..p * x)
+                .map(|c| {
+                    let cell = t.cell(c / x, c % x);
+                    cell.iter()
+                        .zip(&clean[c])
+                        .map(|(a, b)| f64::from(a - b).powi(2))
+                        .sum::<f64>()
+                })
+                .sum()
+        };
+        let (with_noise, without) = (error(&energy), error(&floor));
+        assert!(without < 0.2 * with_noise, "{without} vs {with_noise}");
+    }
+
+    #[test]
+    fn without_a_flat_tail_or_with_few_values_the_floor_keeps_the_energy_rank() {
+        // A tail that keeps falling (a noise-free mode), and a flat one with too few values.
+        let falling: Vec<f64> = (0..300).map(|i| 0.97_f64.powi(i)).collect();
+        let flat: Vec<f64> = (0..crate::config::NOISE_FLOOR_MIN_VALUES - 1)
+            .map(|i| if i < 5 { 1.0 } else { 0.05 })
+            .collect();
+        for values in [falling, flat] {
+            let n = values.len();
+            let energy = Rank::Energy(0.999).kept(&values, n, 1 << 20, "c").unwrap();
+            let floor = Rank::EnergyAboveNoise(0.999)
+                .kept(&values, n, 1 << 20, "c")
+                .unwrap();
+            assert_eq!(floor, energy, "{n} values");
+        }
+        // The same flat tail with enough values has its floor at the 5 leading ones.
+        let flat: Vec<f64> = (0..200).map(|i| if i < 5 { 1.0 } else { 0.05 }).collect();
+        let floor = Rank::EnergyAboveNoise(0.999)
+            .kept(&flat, 200, 1 << 20, "c")
+            .unwrap();
+        assert_eq!(floor, 5);
     }
 
     #[test]

@@ -66,31 +66,45 @@ impl Model {
 }
 
 /// [`Model::reconstruction_error`] of many cells `(p, e)`, cell `i`'s sequence given by
-/// `sequence(i)` (read when its turn comes, so a streamed dataset holds one sequence at a
-/// time). `coefficients`, where given, are the cells' motion coefficients `B(s_p, e_e)` (K x 3V
-/// each, in the order of `cells`); callers pass them only where the model reproduces them
-/// ([`Tucker::is_exact`] of its motion decomposition). Otherwise the cells are rebuilt from the
-/// model, a batch of [`BATCH_BYTES`] per pass over its basis.
+/// `sequence(i)` (read when its turn comes, so a streamed dataset holds one sequence per thread
+/// at a time). `coefficients`, where given, are the cells' motion coefficients `B(s_p, e_e)`
+/// (K x 3V each, in the order of `cells`); callers pass them only where the model reproduces
+/// them ([`Tucker::is_exact`] of its motion decomposition). Otherwise the cells are rebuilt
+/// from the model, a batch of [`BATCH_BYTES`] per pass over its basis.
+///
+/// The cells of a batch are evaluated in parallel, one per task, so that each thread reads its
+/// own sequence while the others synthesize. The batches go from the last to the first: a
+/// streamed training has just read its takes in order, and the last of them are the ones still
+/// in the page cache.
 pub(crate) fn reconstruction_errors<'s>(
     model: &Model,
     cells: &[(usize, usize)],
-    sequence: &dyn Fn(usize) -> Result<Cow<'s, Sequence>>,
+    sequence: &(dyn Fn(usize) -> Result<Cow<'s, Sequence>> + Sync),
     coefficients: Option<&[&[f32]]>,
 ) -> Result<Vec<FitError>> {
     let motion: &Tucker = model.motion_decomposition();
     let batch_cells = (BATCH_BYTES / (4 * motion.dim).max(1)).max(1);
-    let mut out = Vec::with_capacity(cells.len());
-    for (b, batch) in cells.chunks(batch_cells).enumerate() {
+    let mut out = vec![FitError::default(); cells.len()];
+    for (b, batch) in cells.chunks(batch_cells).enumerate().rev() {
+        let first = b * batch_cells;
         let rebuilt = match coefficients {
-            Some(given) => given[b * batch_cells..b * batch_cells + batch.len()]
+            Some(given) => given[first..first + batch.len()]
                 .iter()
                 .map(|c| c.to_vec())
                 .collect(),
             None => motion.cells(batch),
         };
-        for (i, (&(p, e), coefficients)) in batch.iter().zip(rebuilt).enumerate() {
-            let face = model.cell_face(p, e, coefficients);
-            out.push(face_error(model, &face, &*sequence(b * batch_cells + i)?)?);
+        let errors: Vec<Result<FitError>> = batch
+            .par_iter()
+            .zip(rebuilt)
+            .enumerate()
+            .map(|(i, (&(p, e), coefficients))| {
+                let face = model.cell_face(p, e, coefficients);
+                face_error(model, &face, &*sequence(first + i)?)
+            })
+            .collect();
+        for (slot, error) in out[first..].iter_mut().zip(errors) {
+            *slot = error?;
         }
     }
     Ok(out)

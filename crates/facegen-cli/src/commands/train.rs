@@ -100,6 +100,7 @@ pub fn config(options: &TrainOptions) -> Result<TrainConfig> {
     if let Some(e) = options.energy {
         c = c.with_energy(e);
     }
+    c = c.with_noise_floor(!options.keep_noise);
     if options.full_rank {
         c = c.with_energy(1.0);
     }
@@ -143,6 +144,12 @@ pub fn train_with_bar(
     result
 }
 
+/// Whether the coefficient rank stopped short of the energy target, at the noise floor.
+fn stopped_at_noise_floor(model: &Model) -> bool {
+    let target = model.config().energy;
+    target < 1.0 && model.info().motion_energy[2] < target
+}
+
 fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
     let info = model.info();
     println!(
@@ -155,10 +162,19 @@ fn print_summary(model: &Model, report: &TrainReport, read_secs: f64) {
         info.motion_ranks[1],
         info.motion_ranks[2]
     );
+    let target = model.config().energy;
     println!(
         "retained energy ({}): motion {}, head {}",
-        if model.config().energy < 1.0 {
-            format!("at least {} per mode", percent(model.config().energy))
+        if target < 1.0 {
+            format!(
+                "at least {} per mode{}",
+                percent(target),
+                if stopped_at_noise_floor(model) {
+                    ", except the coefficients: they stop at the noise floor (--keep-noise keeps it)"
+                } else {
+                    ""
+                }
+            )
         } else {
             "full rank".to_owned()
         },
@@ -368,7 +384,8 @@ fn summary_json(model: &Model, report: &TrainReport, read_secs: f64) -> serde_js
         "centers": info.centers,
         "ranks": {"style": info.motion_ranks[0], "expression": info.motion_ranks[1], "coefficients": info.motion_ranks[2],
                   "head": info.head_ranks},
-        "energy": {"target": model.config().energy, "motion": info.motion_energy, "head": info.head_energy},
+        "energy": {"target": model.config().energy, "motion": info.motion_energy, "head": info.head_energy,
+                   "noise_floor": stopped_at_noise_floor(model)},
         "seconds": {
             "open": read_secs, "train": t.total.as_secs_f64(), "read_cpu": t.read_cpu.as_secs_f64(),
             "align_cpu": t.align_cpu.as_secs_f64(),

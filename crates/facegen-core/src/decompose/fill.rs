@@ -68,7 +68,7 @@
 
 use nalgebra::{DMatrix, SymmetricEigen};
 use ndarray::linalg::general_mat_mul;
-use ndarray::{ArrayView2, ArrayViewMut2};
+use ndarray::{ArrayView2, ArrayViewMut2, ShapeBuilder};
 
 use crate::config::Fill;
 use crate::par::prelude::*;
@@ -76,7 +76,7 @@ use crate::{Error, Result};
 
 #[cfg(test)]
 use super::dot;
-use super::gram::{gram_by_panels, syrk_add};
+use super::gram::{Products, gram_by_panels, syrk_add, syrk_add_f32};
 use super::{GEMM_COLUMNS as CHUNK, Rank, Tucker, cell_gram, hosvd_in, hosvd_with_gram};
 
 /// Iteration cap of the low-rank fill.
@@ -280,7 +280,7 @@ pub fn hosvd_with_holes(
         )));
     }
 
-    let g_observed = cell_gram(&observed, options.metric)?;
+    let g_observed = cell_gram(&observed, options.metric, Products::F64)?;
     let (coordinates, back) = span(&g_observed)?;
     let mut t: Vec<Vec<f64>> = vec![vec![0.0; back.ncols()]; n];
     for (i, c) in (0..n).filter(|&c| known[c]).enumerate() {
@@ -406,8 +406,12 @@ pub fn hosvd_with_holes(
 
 /// `⟨a, b⟩ = tr(aᵀ G b)` between every pair of cells (K x (D / K) term-major), as a Gram
 /// matrix: with `G = L Lᵀ` it is the plain Gram of the cells `Lᵀ a`, made chunk by chunk
-/// of columns so that no transformed copy of the cells is held.
-pub(crate) fn metric_gram(cells: &[&[f32]], metric: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+/// of columns so that no transformed copy of the cells is held; its products in `products`.
+pub(crate) fn metric_gram(
+    cells: &[&[f32]],
+    metric: &DMatrix<f64>,
+    products: Products,
+) -> Result<DMatrix<f64>> {
     let k = metric.nrows();
     let dim = cells[0].len();
     if k == 0 || metric.ncols() != k || !dim.is_multiple_of(k) {
@@ -422,28 +426,46 @@ pub(crate) fn metric_gram(cells: &[&[f32]], metric: &DMatrix<f64>) -> Result<DMa
     let l: Vec<f64> = (0..k * k)
         .map(|i| eig.eigenvectors[(i / k, i % k)] * eig.eigenvalues[i % k].max(0.0).sqrt())
         .collect();
+    let l32: Vec<f32> = l.iter().map(|&x| x as f32).collect();
     let l = ArrayView2::from_shape((k, k), &l).expect("k x k factor");
+    let l32 = ArrayView2::from_shape((k, k), &l32).expect("k x k factor");
     let m = cells.len();
     // Per panel of `w` columns of each term: the transformed cells `Lᵀ a` of the panel (one
-    // GEMM per cell from its f64 copy), cell `a`'s k x w numbers as row `a` of one m x (k w)
-    // matrix, whose Gram is the panel's share.
-    let g = gram_by_panels(m, n, METRIC_PANEL, &|start, w, t, g| {
-        t.clear();
-        t.resize(m * k * w, 0.0);
-        let mut panel = vec![0.0_f64; k * w];
-        for (a, cell) in cells.iter().enumerate() {
-            for (kk, row) in panel.chunks_exact_mut(w).enumerate() {
-                let src = &cell[kk * n + start..kk * n + start + w];
-                for (d, &x) in row.iter_mut().zip(src) {
-                    *d = f64::from(x);
+    // GEMM per cell), cell `a`'s k x w numbers as row `a` of one m x (k w) matrix, whose Gram
+    // is the panel's share.
+    let g = gram_by_panels(m, n, METRIC_PANEL, &|start, w, scratch, g| match products {
+        Products::F64 => {
+            let t = &mut scratch.wide;
+            t.clear();
+            t.resize(m * k * w, 0.0);
+            let mut panel = vec![0.0_f64; k * w];
+            for (a, cell) in cells.iter().enumerate() {
+                for (kk, row) in panel.chunks_exact_mut(w).enumerate() {
+                    let src = &cell[kk * n + start..kk * n + start + w];
+                    for (d, &x) in row.iter_mut().zip(src) {
+                        *d = f64::from(x);
+                    }
                 }
+                let panel = ArrayView2::from_shape((k, w), &panel).expect("k x w panel");
+                let mut out = ArrayViewMut2::from_shape((k, w), &mut t[a * k * w..(a + 1) * k * w])
+                    .expect("k x w rows");
+                general_mat_mul(1.0, &l.t(), &panel, 0.0, &mut out);
             }
-            let panel = ArrayView2::from_shape((k, w), &panel).expect("k x w panel");
-            let mut out = ArrayViewMut2::from_shape((k, w), &mut t[a * k * w..(a + 1) * k * w])
-                .expect("k x w rows");
-            general_mat_mul(1.0, &l.t(), &panel, 0.0, &mut out);
+            syrk_add(t, m, g);
         }
-        syrk_add(t, m, g);
+        Products::F32 => {
+            let t = &mut scratch.narrow;
+            t.resize(m * k * w, 0.0);
+            for (a, cell) in cells.iter().enumerate() {
+                // The cell's panel in place: k rows of w, a term's length apart.
+                let panel = ArrayView2::from_shape((k, w).strides((n, 1)), &cell[start..])
+                    .expect("k x w panel of the cell");
+                let mut out = ArrayViewMut2::from_shape((k, w), &mut t[a * k * w..(a + 1) * k * w])
+                    .expect("k x w rows");
+                general_mat_mul(1.0, &l32.t(), &panel, 0.0, &mut out);
+            }
+            syrk_add_f32(t, m, &mut scratch.partial, g);
+        }
     });
     Ok(g)
 }
@@ -1131,21 +1153,49 @@ mod tests {
         let cells = amplitudes(2, 2, 15, 0.3);
         let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
         let g = DMatrix::from_row_slice(3, 3, &[2.0, 0.5, 0.1, 0.5, 1.0, -0.2, 0.1, -0.2, 0.7]);
-        let m = metric_gram(&refs, &g).unwrap();
-        for a in 0..4 {
-            for b in 0..4 {
-                let mut want = 0.0;
-                for k in 0..3 {
-                    for l in 0..3 {
-                        let row = |c: usize, r: usize| &cells[c][r * 5..(r + 1) * 5];
-                        want += g[(k, l)] * dot(row(a, k), row(b, l));
+        for products in [Products::F64, Products::F32] {
+            let m = metric_gram(&refs, &g, products).unwrap();
+            for a in 0..4 {
+                for b in 0..4 {
+                    let mut want = 0.0;
+                    for k in 0..3 {
+                        for l in 0..3 {
+                            let row = |c: usize, r: usize| &cells[c][r * 5..(r + 1) * 5];
+                            want += g[(k, l)] * dot(row(a, k), row(b, l));
+                        }
                     }
+                    assert!(
+                        (m[(a, b)] - want).abs() < 1e-5 * want.abs().max(1.0),
+                        "{products:?} {a},{b}: {} vs {want}",
+                        m[(a, b)]
+                    );
                 }
-                assert!(
-                    (m[(a, b)] - want).abs() < 1e-5 * want.abs().max(1.0),
-                    "{a},{b}: {} vs {want}",
-                    m[(a, b)]
-                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_metric_gram_in_f32_products_is_the_f64_one_to_the_cells_precision() {
+        // 600 cells (two blocks of 512, the second partial) of K = 3 terms of 150 columns
+        // (three panels, the last partial): every block and panel edge.
+        let (n, k, w) = (600, 3, 150);
+        let cells: Vec<Vec<f32>> = (0..n)
+            .map(|a| {
+                (0..k * w)
+                    .map(|i| (((a * 7919 + i * 104_729) % 1000) as f32 / 500.0) - 1.0)
+                    .collect()
+            })
+            .collect();
+        let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
+        let g = DMatrix::from_row_slice(3, 3, &[2.0, 0.5, 0.1, 0.5, 1.0, -0.2, 0.1, -0.2, 0.7]);
+        let wide = metric_gram(&refs, &g, Products::F64).unwrap();
+        let narrow = metric_gram(&refs, &g, Products::F32).unwrap();
+        for a in 0..n {
+            for b in 0..n {
+                let scale = (wide[(a, a)] * wide[(b, b)]).sqrt();
+                let off = (narrow[(a, b)] - wide[(a, b)]).abs();
+                assert!(off < 1e-6 * scale, "{a},{b}: {off} of {scale}");
+                assert_eq!(narrow[(a, b)].to_bits(), narrow[(b, a)].to_bits());
             }
         }
     }

@@ -11,7 +11,8 @@
 //! Accuracy: a Gram is accumulated in f64 over f64 copies of the f32 entries (exact products),
 //! so the Gram of nearly equal vectors (neutral faces that differ by millimetres on a 20 cm
 //! head) keeps the small eigenvalues that carry their differences; f32 partial sums over a panel
-//! lost them. Combinations are f32, as the cells are.
+//! lost them. A truncated decomposition of the motion may take [`Products::F32`] instead.
+//! Combinations are f32, as the cells are.
 
 use nalgebra::DMatrix;
 use ndarray::linalg::general_mat_mul;
@@ -27,9 +28,34 @@ const PANELS_PER_TASK: usize = 16;
 /// Vectors per block of a Gram: only the blocks on and above the diagonal are multiplied.
 const BLOCK: usize = 512;
 
-/// Adds one panel's products (`start`, `width`) to the upper triangle of a Gram matrix, with a
-/// reusable scratch buffer for the packed panel.
-pub(crate) type PanelFn<'f> = dyn Fn(usize, usize, &mut Vec<f64>, &mut [f64]) + Sync + 'f;
+/// The numbers a Gram's products are taken in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Products {
+    /// f64 copies of the f32 entries: exact products, summed in f64.
+    F64,
+    /// The f32 entries as they are, each panel's products summed in f32 ([`syrk_add_f32`]) and
+    /// the panels' sums in f64: 2-2.5 times the speed (matrixmultiply's f32 kernels against its
+    /// f64 ones), with errors of about 1e-7 of an entry's scale per panel, the size of the
+    /// entries' own f32 rounding. Only for decompositions that keep no component near that
+    /// level: an exact one needs its smallest components, and nearly equal vectors (neutral
+    /// faces) their small differences.
+    F32,
+}
+
+/// Reusable buffers of one task of [`gram_by_panels`].
+#[derive(Default)]
+pub(crate) struct Scratch {
+    /// The packed panel in f64 ([`Products::F64`]).
+    pub(crate) wide: Vec<f64>,
+    /// The packed panel in f32 ([`Products::F32`]).
+    pub(crate) narrow: Vec<f32>,
+    /// One block row of the panel's Gram in f32 ([`syrk_add_f32`]).
+    pub(crate) partial: Vec<f32>,
+}
+
+/// Adds one panel's products (`start`, `width`) to the upper triangle of a Gram matrix, with
+/// reusable buffers for the packed panel.
+pub(crate) type PanelFn<'f> = dyn Fn(usize, usize, &mut Scratch, &mut [f64]) + Sync + 'f;
 
 /// Adds `t tᵀ` to the blocks on and above the diagonal of `g` (n x n row-major), where `t` is
 /// the packed panel (n x depth row-major): `g[a][b] += Σ_i t[a][i] t[b][i]` for every `a <= b`
@@ -51,12 +77,46 @@ pub(crate) fn syrk_add(t: &[f64], n: usize, g: &mut [f64]) {
     }
 }
 
+/// [`syrk_add`] of an f32 panel: each block row's products are summed in f32 (`partial`,
+/// reused), then added to `g` in f64 ([`Products::F32`]).
+pub(crate) fn syrk_add_f32(t: &[f32], n: usize, partial: &mut Vec<f32>, g: &mut [f64]) {
+    if n == 0 {
+        return;
+    }
+    let depth = t.len() / n;
+    let t = ArrayView2::from_shape((n, depth), t).expect("n x depth panel");
+    for a0 in (0..n).step_by(BLOCK) {
+        let a1 = (a0 + BLOCK).min(n);
+        let (rows, cols) = (a1 - a0, n - a0);
+        if partial.len() < rows * cols {
+            partial.resize(rows * cols, 0.0);
+        }
+        let block = &mut partial[..rows * cols];
+        let mut out = ArrayViewMut2::from_shape((rows, cols), &mut *block).expect("block row");
+        // beta 0: the GEMM overwrites the block without reading it.
+        general_mat_mul(
+            1.0,
+            &t.slice(s![a0..a1, ..]),
+            &t.slice(s![a0.., ..]).t(),
+            0.0,
+            &mut out,
+        );
+        for (r, row) in block.chunks_exact(cols).enumerate() {
+            let dst = &mut g[(a0 + r) * n + a0..(a0 + r + 1) * n];
+            for (d, &x) in dst.iter_mut().zip(row) {
+                *d += f64::from(x);
+            }
+        }
+    }
+}
+
 /// `G = Mᵀ M` over the cells (all of one length), accumulated in f64, in parallel over
 /// groups of panels.
 pub(crate) fn gram(cells: &[&[f32]]) -> DMatrix<f64> {
     let n = cells.len();
     let dim = cells.first().map_or(0, |c| c.len());
-    gram_by_panels(n, dim, PANEL, &|start, width, t, g| {
+    gram_by_panels(n, dim, PANEL, &|start, width, scratch, g| {
+        let t = &mut scratch.wide;
         t.clear();
         for cell in cells {
             t.extend(cell[start..start + width].iter().map(|&x| f64::from(x)));
@@ -87,7 +147,7 @@ pub(crate) fn gram_by_panels(
             .par_iter()
             .map(|&t| {
                 let mut g = vec![0.0_f64; n * n];
-                let mut scratch = Vec::new();
+                let mut scratch = Scratch::default();
                 let end = ((t + 1) * task).min(dim);
                 let mut start = t * task;
                 while start < end {

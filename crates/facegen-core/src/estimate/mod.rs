@@ -407,7 +407,7 @@ impl<'a> TuckerCells<'a> {
         let r3 = tucker.ranks[2];
         let rows: Vec<&[f32]> = tucker.basis.chunks_exact(tucker.dim).collect();
         // M = F^T G F (r3 x r3): the basis rows' Gram under G, as one blocked SYRK.
-        let m = metric_gram(&rows, &metric.gram)
+        let m = metric_gram(&rows, &metric.gram, crate::decompose::Products::F64)
             .unwrap_or_else(|_| DMatrix::from_fn(r3, r3, |a, b| metric.inner(rows[a], rows[b])));
         let weights: Vec<Vec<f64>> = (0..persons * expressions)
             .map(|c| {
