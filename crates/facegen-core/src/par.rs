@@ -126,15 +126,6 @@ mod serial {
             self.flat_map(f)
         }
 
-        fn map_init<S, R>(
-            self,
-            init: impl FnOnce() -> S,
-            mut f: impl FnMut(&mut S, Self::Item) -> R,
-        ) -> impl Iterator<Item = R> {
-            let mut state = init();
-            self.map(move |x| f(&mut state, x))
-        }
-
         fn try_for_each_init<S, E>(
             mut self,
             init: impl FnOnce() -> S,
@@ -142,6 +133,11 @@ mod serial {
         ) -> Result<(), E> {
             let mut state = init();
             self.try_for_each(|x| f(&mut state, x))
+        }
+
+        fn for_each_init<S>(self, init: impl FnOnce() -> S, mut f: impl FnMut(&mut S, Self::Item)) {
+            let mut state = init();
+            self.for_each(|x| f(&mut state, x));
         }
     }
     impl<I: Iterator> ParallelIterator for I {}

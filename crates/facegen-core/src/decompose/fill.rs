@@ -103,6 +103,9 @@ const SPAN_EPS: f64 = 1e-12;
 /// Columns of each term per panel of a metric Gram ([`metric_gram`]): 2,660 cells of 29 terms
 /// make a packed f64 panel of 39 MB.
 const METRIC_PANEL: usize = 64;
+/// Eigenvalues of a metric below this fraction of its largest are its null directions
+/// ([`metric_gram`] leaves them out).
+const NULL_METRIC: f64 = 1e-12;
 /// Sweep cap and relative tolerance of the additive fit.
 const ADDITIVE_SWEEPS: usize = 1000;
 const ADDITIVE_TOLERANCE: f64 = 1e-10;
@@ -422,22 +425,32 @@ pub(crate) fn metric_gram(
     }
     let n = dim / k;
     let eig = SymmetricEigen::new(metric.clone());
-    // l[kk * k + j] = L[kk, j] = V[kk, j] sqrt(lambda_j).
-    let l: Vec<f64> = (0..k * k)
-        .map(|i| eig.eigenvectors[(i / k, i % k)] * eig.eigenvalues[i % k].max(0.0).sqrt())
+    // The metric's null directions add nothing (the kernel's cycle Gram has three, about 1e-15
+    // of its largest eigenvalue: its constant and first harmonic lie in the Gaussians' span),
+    // so L keeps only the `r` others: l[kk * r + j] = L[kk, j] = V[kk, j] sqrt(lambda_j).
+    let top = eig.eigenvalues.max();
+    let kept: Vec<usize> = (0..k)
+        .filter(|&j| eig.eigenvalues[j] > NULL_METRIC * top)
+        .collect();
+    let r = kept.len();
+    let l: Vec<f64> = (0..k * r)
+        .map(|i| {
+            let j = kept[i % r];
+            eig.eigenvectors[(i / r, j)] * eig.eigenvalues[j].sqrt()
+        })
         .collect();
     let l32: Vec<f32> = l.iter().map(|&x| x as f32).collect();
-    let l = ArrayView2::from_shape((k, k), &l).expect("k x k factor");
-    let l32 = ArrayView2::from_shape((k, k), &l32).expect("k x k factor");
+    let l = ArrayView2::from_shape((k, r), &l).expect("k x r factor");
+    let l32 = ArrayView2::from_shape((k, r), &l32).expect("k x r factor");
     let m = cells.len();
     // Per panel of `w` columns of each term: the transformed cells `Lᵀ a` of the panel (one
-    // GEMM per cell), cell `a`'s k x w numbers as row `a` of one m x (k w) matrix, whose Gram
+    // GEMM per cell), cell `a`'s r x w numbers as row `a` of one m x (r w) matrix, whose Gram
     // is the panel's share.
     let g = gram_by_panels(m, n, METRIC_PANEL, &|start, w, scratch, g| match products {
         Products::F64 => {
             let t = &mut scratch.wide;
             t.clear();
-            t.resize(m * k * w, 0.0);
+            t.resize(m * r * w, 0.0);
             let mut panel = vec![0.0_f64; k * w];
             for (a, cell) in cells.iter().enumerate() {
                 for (kk, row) in panel.chunks_exact_mut(w).enumerate() {
@@ -447,21 +460,21 @@ pub(crate) fn metric_gram(
                     }
                 }
                 let panel = ArrayView2::from_shape((k, w), &panel).expect("k x w panel");
-                let mut out = ArrayViewMut2::from_shape((k, w), &mut t[a * k * w..(a + 1) * k * w])
-                    .expect("k x w rows");
+                let mut out = ArrayViewMut2::from_shape((r, w), &mut t[a * r * w..(a + 1) * r * w])
+                    .expect("r x w rows");
                 general_mat_mul(1.0, &l.t(), &panel, 0.0, &mut out);
             }
             syrk_add(t, m, g);
         }
         Products::F32 => {
             let t = &mut scratch.narrow;
-            t.resize(m * k * w, 0.0);
+            t.resize(m * r * w, 0.0);
             for (a, cell) in cells.iter().enumerate() {
                 // The cell's panel in place: k rows of w, a term's length apart.
                 let panel = ArrayView2::from_shape((k, w).strides((n, 1)), &cell[start..])
                     .expect("k x w panel of the cell");
-                let mut out = ArrayViewMut2::from_shape((k, w), &mut t[a * k * w..(a + 1) * k * w])
-                    .expect("k x w rows");
+                let mut out = ArrayViewMut2::from_shape((r, w), &mut t[a * r * w..(a + 1) * r * w])
+                    .expect("r x w rows");
                 general_mat_mul(1.0, &l32.t(), &panel, 0.0, &mut out);
             }
             syrk_add_f32(t, m, &mut scratch.partial, g);
@@ -1152,9 +1165,15 @@ mod tests {
         // Cells of K = 3 rows of 5: <a, b> = tr(a^T G b) = sum_kl G_kl <a_k, b_l>.
         let cells = amplitudes(2, 2, 15, 0.3);
         let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
-        let g = DMatrix::from_row_slice(3, 3, &[2.0, 0.5, 0.1, 0.5, 1.0, -0.2, 0.1, -0.2, 0.7]);
-        for products in [Products::F64, Products::F32] {
-            let m = metric_gram(&refs, &g, products).unwrap();
+        let full = DMatrix::from_row_slice(3, 3, &[2.0, 0.5, 0.1, 0.5, 1.0, -0.2, 0.1, -0.2, 0.7]);
+        // One with a null direction (eigenvalues 2, 0.5 and 0), which the Gram leaves out.
+        let null = DMatrix::from_row_slice(3, 3, &[1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.5]);
+        for (g, products) in [
+            (&full, Products::F64),
+            (&full, Products::F32),
+            (&null, Products::F64),
+        ] {
+            let m = metric_gram(&refs, g, products).unwrap();
             for a in 0..4 {
                 for b in 0..4 {
                     let mut want = 0.0;
