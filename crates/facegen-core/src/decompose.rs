@@ -1066,8 +1066,9 @@ mod tests {
 
     #[test]
     fn without_a_flat_tail_or_with_few_values_the_floor_keeps_the_energy_rank() {
-        // A tail that keeps falling (a noise-free mode), and a flat one with too few values.
-        let falling: Vec<f64> = (0..300).map(|i| 0.97_f64.powi(i)).collect();
+        // A tail that keeps falling (a noise-free mode; the threshold alone would keep 115 of
+        // its 300, the energy 283), and a flat one with too few values.
+        let falling: Vec<f64> = (0..300).map(|i| 0.99_f64.powi(i)).collect();
         let flat: Vec<f64> = (0..crate::config::NOISE_FLOOR_MIN_VALUES - 1)
             .map(|i| if i < 5 { 1.0 } else { 0.05 })
             .collect();
