@@ -179,11 +179,10 @@ pub(crate) fn hosvd_in_place(
             tensor.len()
         )));
     }
-    let products = training_products(ranks[2]);
     let gram = cell_gram(
         &tensor.chunks_exact(dim).collect::<Vec<_>>(),
         metric,
-        products,
+        training_products(ranks[2]),
     )?;
     let (mut tucker, weights) = factors(&gram, persons, expressions, ranks, dim)?;
     let r3 = tucker.ranks[2];
@@ -229,12 +228,13 @@ fn hosvd_spilled(
         )));
     }
     let blocks = spill.blocks();
+    let products = training_products(ranks[2]);
     let mut g = DMatrix::<f64>::zeros(n, n);
     for (i, a) in blocks.iter().enumerate() {
         let cells_a = spill.read(a.clone())?;
         let refs_a: Vec<&[f32]> = cells_a.chunks_exact(dim).collect();
         if blocks.len() == 1 {
-            g = cell_gram(&refs_a, metric, training_products(ranks[2]))?;
+            g = cell_gram(&refs_a, metric, products)?;
             break;
         }
         for b in &blocks[i + 1..] {
@@ -244,7 +244,7 @@ fn hosvd_spilled(
                 .copied()
                 .chain(cells_b.chunks_exact(dim))
                 .collect();
-            let pair = cell_gram(&both, metric, training_products(ranks[2]))?;
+            let pair = cell_gram(&both, metric, products)?;
             let (la, lb) = (a.len(), b.len());
             g.view_mut((a.start, a.start), (la, la))
                 .copy_from(&pair.view((0, 0), (la, la)));
