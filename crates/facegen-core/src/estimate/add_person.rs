@@ -72,6 +72,15 @@ pub fn add_person(
         .map(|o| o.coefficients.as_slice())
         .collect();
     let style = estimator.motion.estimate_style(&motion, &types, method);
+    // What the neutral face got wrong moves from the takes' motion into the face.
+    let corrected = estimator.motion.less_neutral_offset(&motion, &style);
+    let motion: Vec<&[f32]> = corrected.iter().map(Vec::as_slice).collect();
+    let mut neutral = observed.neutral.clone();
+    if let Some(offset) = &style.neutral_offset {
+        for (n, o) in neutral.iter_mut().zip(offset) {
+            *n += o;
+        }
+    }
     let head: Vec<&[f32]> = observed
         .sequences
         .iter()
@@ -101,7 +110,7 @@ pub fn add_person(
     let mut neutrals: Vec<Vec<f32>> = (0..model.persons().len())
         .map(|p| model.geometry.cell(p, 0))
         .collect();
-    neutrals.push(observed.neutral.clone());
+    neutrals.push(neutral);
     new.geometry = geometry_model(&neutrals, model.config.style_rank)?;
     let samples = model.frame_counts.iter().copied().max().unwrap_or(2);
     let persons = model.persons().len();

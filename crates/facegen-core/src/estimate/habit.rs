@@ -9,6 +9,13 @@
 //! samples the fit misses by far. The prediction of an unseen type `k` is the convex one plus
 //! `γ n_k(u) h`: the same pattern along that type's own time course.
 //!
+//! Beside `h`, [`pattern`] fits a constant `c`, the median over the kept samples of what `h`
+//! leaves. A take's neutral face is its first frame (the mean of the first frames of takes
+//! observed together), and that frame's tracking noise is in all of the take's motion, at every
+//! phase. Left in, part of it went into `h` and so into every unseen type; [`neutral_offset`]
+//! measures it so that the style is estimated again without it and `add-person` moves it into
+//! the person's neutral face.
+//!
 //! `n_j` is the leading time course of the training persons' mean cell of type `j` (its first
 //! left singular vector, K), scaled so that its value of largest magnitude over the cycle is 1:
 //! a habit moves as far at every type's apex. At equal phase the persons' time courses of one
@@ -35,7 +42,7 @@ pub(crate) const SAMPLES: usize = 128;
 const PULSE: f64 = 4.0;
 
 /// Rounds of fitting and leaving out.
-const ROUNDS: usize = 3;
+const ROUNDS: usize = 4;
 
 /// The habit a fit carries: its pattern and each type's time course.
 #[derive(Clone, Debug, PartialEq)]
@@ -84,10 +91,11 @@ fn course(x: &[f32], metric: &MotionMetric) -> DVector<f64> {
     if extreme == 0.0 { top } else { top / extreme }
 }
 
-/// `h` (D) with `r(u) ≈ n(u) h` over the cycle's samples, for residual coefficients `r`
-/// (K x D): least squares, then again without the samples it misses by more than [`PULSE`]
-/// times the median sample, [`ROUNDS`] times.
-fn pattern(r: &[f32], n: &DVector<f64>, metric: &MotionMetric) -> Vec<f64> {
+/// `h` and `c` (D each) with `r(u) ≈ n(u) h + c` over the cycle's samples, for residual
+/// coefficients `r` (K x D): least squares, then again without the samples it misses by more
+/// than [`PULSE`] times the median sample, [`ROUNDS`] times. `c`, the same at every phase, is
+/// what the take's neutral face got wrong; `h` moves with the expression.
+fn pattern(r: &[f32], n: &DVector<f64>, metric: &MotionMetric) -> (Vec<f64>, Vec<f64>) {
     let k = n.len();
     let d = r.len() / k;
     let rows = DMatrix::from_fn(k, d, |a, c| f64::from(r[a * d + c]));
@@ -95,15 +103,30 @@ fn pattern(r: &[f32], n: &DVector<f64>, metric: &MotionMetric) -> Vec<f64> {
     let ns = &metric.psi * n;
     let mut keep = vec![true; ns.len()];
     let mut h = DVector::zeros(d);
-    for _ in 0..ROUNDS {
+    let mut c = DVector::zeros(d);
+    let mut column = Vec::with_capacity(ns.len());
+    for round in 0..ROUNDS {
         let weights = DVector::from_fn(ns.len(), |i, _| if keep[i] { ns[i] } else { 0.0 });
         let norm2 = weights.dot(&ns);
         if norm2 <= 0.0 {
-            return vec![0.0; d];
+            return (vec![0.0; d], vec![0.0; d]);
         }
-        h = samples.tr_mul(&weights) / norm2;
+        h = (samples.tr_mul(&weights) - &c * weights.sum()) / norm2;
+        // The constant: the median over the kept samples, which a pulse does not move.
+        if round > 0 {
+            for col in 0..d {
+                column.clear();
+                column.extend(
+                    (0..ns.len())
+                        .filter(|&i| keep[i])
+                        .map(|i| samples[(i, col)] - ns[i] * h[col]),
+                );
+                let mid = column.len() / 2;
+                c[col] = *column.select_nth_unstable_by(mid, f64::total_cmp).1;
+            }
+        }
         let misses: Vec<f64> = (0..ns.len())
-            .map(|i| (samples.row(i).transpose() - &h * ns[i]).norm_squared())
+            .map(|i| (samples.row(i).transpose() - &h * ns[i] - &c).norm_squared())
             .collect();
         let mut sorted = misses.clone();
         sorted.sort_by(f64::total_cmp);
@@ -112,7 +135,52 @@ fn pattern(r: &[f32], n: &DVector<f64>, metric: &MotionMetric) -> Vec<f64> {
             *kept = m <= PULSE * median;
         }
     }
-    h.iter().copied().collect()
+    (h.iter().copied().collect(), c.iter().copied().collect())
+}
+
+/// The coefficients (K) of the constant 1 over the cycle: least squares over the samples.
+fn constant(metric: &MotionMetric) -> DVector<f64> {
+    let ones = DVector::from_element(metric.psi.nrows(), 1.0);
+    metric
+        .psi
+        .clone()
+        .svd(true, true)
+        .solve(&ones, 1e-10)
+        .unwrap_or_else(|_| DVector::zeros(metric.psi.ncols()))
+}
+
+/// What the neutral face of takes `own[i]` (types `types[i]`) got wrong, against style weights
+/// `weights`: the part of their residuals that is the same at every phase of the cycle, fitted
+/// beside the habit ([`pattern`]), their mean (D).
+pub(crate) fn neutral_offset(
+    t: &Tucker,
+    metric: &MotionMetric,
+    courses: &[DVector<f64>],
+    own: &[&[f32]],
+    types: &[usize],
+    weights: &[f64],
+) -> Vec<f32> {
+    let d = t.dim / metric.gram.nrows();
+    let mut sum = vec![0.0_f64; d];
+    for (x, &j) in own.iter().zip(types) {
+        let fitted = predict_cell(t, weights, j);
+        let r: Vec<f32> = x.iter().zip(&fitted).map(|(&a, &f)| a - f).collect();
+        for (s, c) in sum.iter_mut().zip(pattern(&r, &courses[j], metric).1) {
+            *s += c;
+        }
+    }
+    let n = own.len().max(1) as f64;
+    sum.iter().map(|&s| (s / n) as f32).collect()
+}
+
+/// Coefficients `x` (K x D) less the constant `c` (D) at every phase.
+pub(crate) fn without_constant(x: &[f32], c: &[f32], metric: &MotionMetric) -> Vec<f32> {
+    let kappa = constant(metric);
+    let d = c.len();
+    x.iter()
+        .enumerate()
+        .map(|(i, &v)| v - kappa[i / d] as f32 * c[i % d])
+        .collect()
 }
 
 /// The habit of takes `own[i]` (types `types[i]`) against style weights `weights` in `t`,
@@ -131,7 +199,7 @@ pub(crate) fn habit_of(
     for (x, &j) in own.iter().zip(types) {
         let fitted = predict_cell(t, weights, j);
         let r: Vec<f32> = x.iter().zip(&fitted).map(|(&a, &f)| a - f).collect();
-        for (s, h) in sum.iter_mut().zip(pattern(&r, &courses[j], metric)) {
+        for (s, h) in sum.iter_mut().zip(pattern(&r, &courses[j], metric).0) {
             *s += h;
         }
     }
@@ -339,7 +407,7 @@ mod tests {
             *o += b;
         }
         let n = DVector::from_vec(n);
-        let h = pattern(&r, &n, &metric);
+        let (h, _) = pattern(&r, &n, &metric);
         // The same fit with every sample kept, for comparison.
         let rows = DMatrix::from_fn(k, 30, |a, c| f64::from(r[a * 30 + c]));
         let ns = &metric.psi * &n;
@@ -364,7 +432,7 @@ mod tests {
             error(&plain)
         );
         // Without a pulse the fit is the habit itself.
-        let clean = pattern(&outer(n.as_slice(), &habit), &n, &metric);
+        let (clean, _) = pattern(&outer(n.as_slice(), &habit), &n, &metric);
         assert!(error(&clean) < 1e-4 * norm);
     }
 
@@ -389,7 +457,8 @@ mod tests {
     }
 
     #[test]
-    fn a_habit_no_training_person_has_is_carried_to_the_unseen_type() {
+    fn a_habit_no_training_person_has_is_carried_to_the_unseen_type_and_the_neutral_offset_is_not()
+    {
         use crate::config::Rank;
         use crate::decompose::hosvd_in;
         use crate::estimate::{StyleEstimate, TuckerCells};
@@ -432,7 +501,7 @@ mod tests {
             .collect();
         let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
         let tucker = hosvd_in(&refs, persons, 2, [Rank::Full; 3], Some(&metric.gram)).unwrap();
-        let cells_of = TuckerCells::new(&tucker, metric.clone());
+        let cells_of = TuckerCells::new(&tucker, metric.clone()).measured_from_neutral();
         let own: Vec<f64> = spread(40).iter().map(|v| 0.6 * v).collect();
         let take = cell(1.0, &own, 0);
         let truth = cell(1.0, &own, 1);
@@ -443,10 +512,10 @@ mod tests {
         let fit = |method| cells_of.estimate_style(&[&take], &[0], method);
         let (convex, habit) = (fit(StyleEstimate::Convex), fit(StyleEstimate::Habit));
         assert!(habit.offset > 0.0, "no habit share chosen");
-        assert_eq!(
-            habit.weights, convex.weights,
-            "habit synthesizes from the convex weights"
-        );
+        // The take has no offset to take out, so its convex weights are the convex estimate's.
+        for (a, b) in habit.weights.iter().zip(&convex.weights) {
+            assert!((a - b).abs() < 1e-9, "habit weights {a} against convex {b}");
+        }
         let error =
             |f: &crate::estimate::StyleFit| distance(&f.predict(&tucker, &[&take], &[0], 1));
         assert!(
@@ -454,6 +523,25 @@ mod tests {
             "habit {} against convex {}",
             error(&habit),
             error(&convex)
+        );
+
+        // The same take off by a constant (the noise of the neutral face it was measured from):
+        // the constant is taken out, not carried to the other type as habit.
+        let kappa = constant(&metric);
+        let shift: Vec<f64> = spread(77).iter().map(|v| 0.6 * v).collect();
+        let constant_part = outer(kappa.as_slice(), &shift);
+        let shifted: Vec<f32> = take
+            .iter()
+            .zip(&constant_part)
+            .map(|(a, b)| a + b)
+            .collect();
+        let moved = cells_of.estimate_style(&[&shifted], &[0], StyleEstimate::Habit);
+        let moved_error = distance(&moved.predict(&tucker, &[&shifted], &[0], 1));
+        let size = metric.inner(&constant_part, &constant_part).sqrt();
+        assert!(
+            moved_error < error(&habit) + 0.02 * size,
+            "with the offset {moved_error}, without {}, offset {size}",
+            error(&habit)
         );
     }
 }

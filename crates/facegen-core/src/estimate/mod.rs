@@ -397,6 +397,9 @@ pub(crate) struct TuckerCells<'a> {
     /// Basis weights `A x1 s_p x2 e_j` of each cell (PX x r3).
     weights: Vec<Vec<f64>>,
     pub space: CellSpace,
+    /// Whether a take's coefficients are measured from its neutral face (facial motion, not
+    /// head poses): the habit estimate then takes out the neutral's error first.
+    neutral_origin: bool,
 }
 
 impl<'a> TuckerCells<'a> {
@@ -428,7 +431,30 @@ impl<'a> TuckerCells<'a> {
                 expressions,
                 gram,
             },
+            neutral_origin: false,
         }
+    }
+
+    /// The same, for facial motion measured from a neutral face ([`StyleEstimate::Habit`] then
+    /// corrects that face).
+    #[must_use]
+    pub fn measured_from_neutral(self) -> Self {
+        Self {
+            neutral_origin: true,
+            ..self
+        }
+    }
+
+    /// Takes `takes` less `fit`'s neutral offset, as its style was estimated from them.
+    #[must_use]
+    pub fn less_neutral_offset(&self, takes: &[&[f32]], fit: &StyleFit) -> Vec<Vec<f32>> {
+        takes
+            .iter()
+            .map(|x| match &fit.neutral_offset {
+                Some(c) => habit::without_constant(x, c, &self.metric),
+                None => x.to_vec(),
+            })
+            .collect()
     }
 
     /// Inner products of coefficients `x` (K x D) with every cell, and `|x|_G²`.
@@ -459,27 +485,58 @@ impl TuckerCells<'_> {
     #[must_use]
     pub fn estimate_style(
         &self,
-        coefficients: &[&[f32]],
+        takes: &[&[f32]],
         types: &[usize],
         method: StyleEstimate,
     ) -> StyleFit {
-        let projections: Vec<Projection> = coefficients.iter().map(|c| self.project(c)).collect();
-        let refs: Vec<&Projection> = projections.iter().collect();
-        let mut fit = self.space.estimate_style(&refs, types, method);
-        if method == StyleEstimate::Habit {
-            let courses = habit::courses(self.tucker, &self.metric);
-            let patterns = habit::CellPatterns::new(self.tucker, &self.metric, &courses, types);
-            fit.offset = self.space.habit_share_by_persons(types, &patterns);
-            fit.habit = Some(habit::habit_of(
+        let estimate = |takes: &[&[f32]]| {
+            let projections: Vec<Projection> = takes.iter().map(|c| self.project(c)).collect();
+            let refs: Vec<&Projection> = projections.iter().collect();
+            self.space.estimate_style(&refs, types, method)
+        };
+        let mut fit = estimate(takes);
+        if method != StyleEstimate::Habit {
+            return fit;
+        }
+        let courses = habit::courses(self.tucker, &self.metric);
+        // What the takes' neutral face got wrong is taken out of them, and the style estimated
+        // again from what is left ([`habit`]).
+        let offset = self.neutral_origin.then(|| {
+            habit::neutral_offset(
                 self.tucker,
                 &self.metric,
                 &courses,
-                coefficients,
+                takes,
                 types,
                 &fit.weights,
-                fit.offset,
-            ));
+            )
+        });
+        let corrected: Vec<Vec<f32>> = offset.as_ref().map_or_else(Vec::new, |c| {
+            takes
+                .iter()
+                .map(|x| habit::without_constant(x, c, &self.metric))
+                .collect()
+        });
+        let takes: Vec<&[f32]> = if offset.is_some() {
+            corrected.iter().map(Vec::as_slice).collect()
+        } else {
+            takes.to_vec()
+        };
+        if offset.is_some() {
+            fit = estimate(&takes);
         }
+        fit.neutral_offset = offset;
+        let patterns = habit::CellPatterns::new(self.tucker, &self.metric, &courses, types);
+        fit.offset = self.space.habit_share_by_persons(types, &patterns);
+        fit.habit = Some(habit::habit_of(
+            self.tucker,
+            &self.metric,
+            &courses,
+            &takes,
+            types,
+            &fit.weights,
+            fit.offset,
+        ));
         fit
     }
 }
@@ -653,7 +710,7 @@ impl<'a> Estimator<'a> {
         let metric = MotionMetric::of(&model.kernel, metric);
         Ok(Self {
             model,
-            motion: TuckerCells::new(&model.motion, metric.clone()),
+            motion: TuckerCells::new(&model.motion, metric.clone()).measured_from_neutral(),
             head: TuckerCells::new(&model.head, metric),
         })
     }

@@ -122,6 +122,10 @@ pub struct StyleFit {
     pub offset: f64,
     /// The habit carried ([`StyleEstimate::Habit`]); for the others the residual itself is.
     pub habit: Option<Habit>,
+    /// What the takes' neutral face got wrong, the same at every phase of their motion (D,
+    /// [`StyleEstimate::Habit`] on facial motion): the neutral face plus it is the person's,
+    /// and the takes less it are the motion.
+    pub neutral_offset: Option<Vec<f32>>,
     /// Summed squared residual of the takes at `weights`.
     pub residual2: f64,
 }
@@ -227,6 +231,7 @@ impl CellSpace {
             ridge,
             offset,
             habit: None,
+            neutral_offset: None,
         }
     }
 
