@@ -42,7 +42,7 @@ pub(crate) const SAMPLES: usize = 128;
 const PULSE: f64 = 4.0;
 
 /// Rounds of fitting and leaving out.
-const ROUNDS: usize = 4;
+const ROUNDS: usize = 3;
 
 /// The habit a fit carries: its pattern and each type's time course.
 #[derive(Clone, Debug, PartialEq)]
@@ -104,27 +104,28 @@ fn pattern(r: &[f32], n: &DVector<f64>, metric: &MotionMetric) -> (Vec<f64>, Vec
     let mut keep = vec![true; ns.len()];
     let mut h = DVector::zeros(d);
     let mut c = DVector::zeros(d);
-    let mut column = Vec::with_capacity(ns.len());
-    for round in 0..ROUNDS {
+    let mut ratios = Vec::with_capacity(ns.len());
+    for _ in 0..ROUNDS {
         let weights = DVector::from_fn(ns.len(), |i, _| if keep[i] { ns[i] } else { 0.0 });
         let norm2 = weights.dot(&ns);
         if norm2 <= 0.0 {
             return (vec![0.0; d], vec![0.0; d]);
         }
-        h = (samples.tr_mul(&weights) - &c * weights.sum()) / norm2;
-        // The constant: the median over the kept samples, which a pulse does not move.
-        if round > 0 {
-            for col in 0..d {
-                column.clear();
-                column.extend(
-                    (0..ns.len())
-                        .filter(|&i| keep[i])
-                        .map(|i| samples[(i, col)] - ns[i] * h[col]),
-                );
-                let mid = column.len() / 2;
-                c[col] = *column.select_nth_unstable_by(mid, f64::total_cmp).1;
-            }
+        // h(c) = h₀ - β c is the least squares `h` for a given `c`; the sample residuals are
+        // then e_i - c a_i, with e_i the residual of h₀ and a_i = 1 - β n_i, and `c` minimizes
+        // their summed magnitudes: the median of e_i / a_i weighted by |a_i|, which a pulse
+        // (a few samples) does not move.
+        let h0 = samples.tr_mul(&weights) / norm2;
+        let beta = weights.sum() / norm2;
+        for col in 0..d {
+            ratios.clear();
+            ratios.extend((0..ns.len()).filter(|&i| keep[i]).filter_map(|i| {
+                let a = 1.0 - beta * ns[i];
+                (a.abs() > 1e-9).then(|| ((samples[(i, col)] - ns[i] * h0[col]) / a, a.abs()))
+            }));
+            c[col] = weighted_median(&mut ratios);
         }
+        h = &h0 - &c * beta;
         let misses: Vec<f64> = (0..ns.len())
             .map(|i| (samples.row(i).transpose() - &h * ns[i] - &c).norm_squared())
             .collect();
@@ -136,6 +137,20 @@ fn pattern(r: &[f32], n: &DVector<f64>, metric: &MotionMetric) -> (Vec<f64>, Vec
         }
     }
     (h.iter().copied().collect(), c.iter().copied().collect())
+}
+
+/// The value at half the total weight of `(value, weight)` pairs (sorted in place); 0 if none.
+fn weighted_median(pairs: &mut [(f64, f64)]) -> f64 {
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let half = 0.5 * pairs.iter().map(|p| p.1).sum::<f64>();
+    let mut acc = 0.0;
+    for &(v, w) in pairs.iter() {
+        acc += w;
+        if acc >= half {
+            return v;
+        }
+    }
+    0.0
 }
 
 /// The coefficients (K) of the constant 1 over the cycle: least squares over the samples.

@@ -212,3 +212,57 @@ fn added_persons_performed_types_reproduce_their_takes_like_training_cells() {
         assert!(!added_model.observed(2, unseen));
     }
 }
+
+/// A take's neutral face is its first frame, tracking noise and all; that noise is then in all of
+/// the take's motion. The habit estimate measures it, and add-person moves it into the person's
+/// neutral face, which comes out nearer the noise-free one than the first frame is.
+#[test]
+fn add_person_takes_the_first_frame_s_noise_out_of_the_neutral_face() {
+    let two = &train(&demo_subset(&["alice", "bruno"]), &TrainConfig::default()).unwrap();
+    let data = demo_dataset(&DemoConfig::default());
+    let clean = data.sequence("chen", "coy_flirtation").unwrap();
+    let mut noisy = clean.clone();
+    // A smooth, non-rigid field on the first frame only, 0.02 data units RMS per coordinate.
+    let n = 3 * noisy.frames.vertex_count;
+    let first = &mut noisy.frames.positions[..n];
+    let mut sum2 = 0.0_f64;
+    for (i, v) in first.chunks_exact_mut(3).enumerate() {
+        let a = i as f32 * 0.37;
+        let d = [
+            0.02 * a.sin(),
+            0.02 * (1.3 * a).cos(),
+            0.02 * (0.7 * a).sin(),
+        ];
+        for (x, e) in v.iter_mut().zip(d) {
+            *x += e;
+            sum2 += f64::from(e * e);
+        }
+    }
+    let field = (sum2 / n as f64 * 3.0).sqrt();
+    let neutral = |take: &Sequence, method| {
+        let (model, _) = add_person(two, "chen", &[take], &[None], method).unwrap();
+        model.geometry_decomposition().cell(2, 0)
+    };
+    let truth = neutral(clean, StyleEstimate::Habit);
+    let distance = |face: &[f32]| -> f64 {
+        let d2: f64 = face
+            .iter()
+            .zip(&truth)
+            .map(|(a, b)| f64::from(a - b).powi(2))
+            .sum();
+        (d2 / (face.len() / 3) as f64).sqrt()
+    };
+    let habit = distance(&neutral(&noisy, StyleEstimate::Habit));
+    let convex = distance(&neutral(&noisy, StyleEstimate::Convex));
+    println!(
+        "field {field:.5}: neutral face off by {habit:.5} with habit, {convex:.5} with convex"
+    );
+    assert!(
+        convex > 0.7 * field,
+        "the first frame's noise did not reach the neutral face"
+    );
+    assert!(
+        habit < 0.3 * convex,
+        "habit left {habit} of the first frame's {convex}"
+    );
+}
