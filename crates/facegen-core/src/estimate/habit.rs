@@ -54,6 +54,17 @@ pub struct Habit {
 }
 
 impl Habit {
+    /// The habit `gamma h` along the types' `courses`.
+    pub(crate) fn new(h: &[f64], gamma: f64, courses: &[DVector<f64>]) -> Self {
+        Self {
+            pattern: h.iter().map(|&v| (v * gamma) as f32).collect(),
+            courses: courses
+                .iter()
+                .map(|c| c.iter().copied().collect())
+                .collect(),
+        }
+    }
+
     /// Adds `n_k ⊗ γh` to the coefficients `out` (K x D) of type `k`.
     pub fn add_to(&self, k: usize, out: &mut [f32]) {
         let d = self.pattern.len();
@@ -165,28 +176,29 @@ fn constant(metric: &MotionMetric) -> DVector<f64> {
         .unwrap_or_else(|_| DVector::zeros(metric.psi.ncols()))
 }
 
-/// What the neutral face of takes `own[i]` (types `types[i]`) got wrong, against style weights
-/// `weights`: the part of their residuals that is the same at every phase of the cycle, fitted
-/// beside the habit ([`pattern`]), their mean (D).
-pub(crate) fn neutral_offset(
+/// The mean over takes `own[i]` (types `types[i]`) of their residuals' fits ([`pattern`])
+/// against style weights `weights` in `t`, along the types' `courses`: `(h, c)`, the habit's
+/// pattern and what the takes' neutral face got wrong.
+pub(crate) fn mean_fit(
     t: &Tucker,
     metric: &MotionMetric,
     courses: &[DVector<f64>],
     own: &[&[f32]],
     types: &[usize],
     weights: &[f64],
-) -> Vec<f32> {
+) -> (Vec<f64>, Vec<f64>) {
     let d = t.dim / metric.gram.nrows();
-    let mut sum = vec![0.0_f64; d];
+    let (mut h, mut c) = (vec![0.0_f64; d], vec![0.0_f64; d]);
+    let n = own.len().max(1) as f64;
     for (x, &j) in own.iter().zip(types) {
         let fitted = predict_cell(t, weights, j);
         let r: Vec<f32> = x.iter().zip(&fitted).map(|(&a, &f)| a - f).collect();
-        for (s, c) in sum.iter_mut().zip(pattern(&r, &courses[j], metric).1) {
-            *s += c;
+        let (hj, cj) = pattern(&r, &courses[j], metric);
+        for (sum, v) in h.iter_mut().zip(hj).chain(c.iter_mut().zip(cj)) {
+            *sum += v / n;
         }
     }
-    let n = own.len().max(1) as f64;
-    sum.iter().map(|&s| (s / n) as f32).collect()
+    (h, c)
 }
 
 /// Coefficients `x` (K x D) less the constant `c` (D) at every phase.
@@ -197,36 +209,6 @@ pub(crate) fn without_constant(x: &[f32], c: &[f32], metric: &MotionMetric) -> V
         .enumerate()
         .map(|(i, &v)| v - kappa[i / d] as f32 * c[i % d])
         .collect()
-}
-
-/// The habit of takes `own[i]` (types `types[i]`) against style weights `weights` in `t`,
-/// along the types' `courses`: the mean of their patterns, times `gamma`.
-pub(crate) fn habit_of(
-    t: &Tucker,
-    metric: &MotionMetric,
-    courses: &[DVector<f64>],
-    own: &[&[f32]],
-    types: &[usize],
-    weights: &[f64],
-    gamma: f64,
-) -> Habit {
-    let d = t.dim / metric.gram.nrows();
-    let mut sum = vec![0.0_f64; d];
-    for (x, &j) in own.iter().zip(types) {
-        let fitted = predict_cell(t, weights, j);
-        let r: Vec<f32> = x.iter().zip(&fitted).map(|(&a, &f)| a - f).collect();
-        for (s, h) in sum.iter_mut().zip(pattern(&r, &courses[j], metric).0) {
-            *s += h;
-        }
-    }
-    let share = gamma / own.len().max(1) as f64;
-    Habit {
-        pattern: sum.iter().map(|&s| (s * share) as f32).collect(),
-        courses: courses
-            .iter()
-            .map(|c| c.iter().copied().collect())
-            .collect(),
-    }
 }
 
 /// What [`CellSpace::habit_share_by_persons`] needs of the cells' patterns

@@ -502,14 +502,15 @@ impl TuckerCells<'_> {
         // What the takes' neutral face got wrong is taken out of them, and the style estimated
         // again from what is left ([`habit`]).
         let offset = self.neutral_origin.then(|| {
-            habit::neutral_offset(
+            let (_, c) = habit::mean_fit(
                 self.tucker,
                 &self.metric,
                 &courses,
                 takes,
                 types,
                 &fit.weights,
-            )
+            );
+            c.iter().map(|&v| v as f32).collect::<Vec<f32>>()
         });
         let corrected: Vec<Vec<f32>> = offset.as_ref().map_or_else(Vec::new, |c| {
             takes
@@ -528,15 +529,15 @@ impl TuckerCells<'_> {
         fit.neutral_offset = offset;
         let patterns = habit::CellPatterns::new(self.tucker, &self.metric, &courses, types);
         fit.offset = self.space.habit_share_by_persons(types, &patterns);
-        fit.habit = Some(habit::habit_of(
+        let (h, _) = habit::mean_fit(
             self.tucker,
             &self.metric,
             &courses,
             &takes,
             types,
             &fit.weights,
-            fit.offset,
-        ));
+        );
+        fit.habit = Some(Habit::new(&h, fit.offset, &courses));
         fit
     }
 }
