@@ -10,11 +10,11 @@
 //! `γ n_k(u) h`: the same pattern along that type's own time course.
 //!
 //! Beside `h`, [`pattern`] fits a constant `c`: least squares for `h`, least absolute values for
-//! `c`, so that a pulse moves neither. A take's neutral face is its first frame (the mean of the first frames of takes
-//! observed together), and that frame's tracking noise is in all of the take's motion, at every
-//! phase. Left in, part of it went into `h` and so into every unseen type; [`neutral_offset`]
-//! measures it so that the style is estimated again without it and `add-person` moves it into
-//! the person's neutral face.
+//! `c`, so that a pulse moves neither. A take's neutral face is its first frame (the mean of the
+//! first frames of takes observed together), and that frame's tracking noise is in all of the
+//! take's motion, at every phase. Left in, part of it went into `h` and so into every unseen
+//! type. [`mean_fit`] measures it, so that the style is estimated again without it, and
+//! `add-person` moves it into the person's neutral face.
 //!
 //! `n_j` is the leading time course of the training persons' mean cell of type `j` (its first
 //! left singular vector, K), scaled so that its value of largest magnitude over the cycle is 1:
@@ -105,8 +105,8 @@ fn course(x: &[f32], metric: &MotionMetric) -> DVector<f64> {
 /// `h` and `c` (D each) with `r(u) ≈ n(u) h + c` over the cycle's samples, for residual
 /// coefficients `r` (K x D): `h` by least squares for the `c` that leaves the smallest summed
 /// absolute residual, then again without the samples the fit misses by more than [`PULSE`]
-/// times the median sample, [`ROUNDS`] times. `c`, the same at every phase, is
-/// what the take's neutral face got wrong; `h` moves with the expression.
+/// times the median sample, [`ROUNDS`] times. `c`, the same at every phase, is what the take's
+/// neutral face got wrong; `h` moves with the expression.
 fn pattern(r: &[f32], n: &DVector<f64>, metric: &MotionMetric) -> (Vec<f64>, Vec<f64>) {
     let k = n.len();
     let d = r.len() / k;

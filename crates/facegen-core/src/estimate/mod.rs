@@ -501,7 +501,7 @@ impl TuckerCells<'_> {
         let courses = habit::courses(self.tucker, &self.metric);
         // What the takes' neutral face got wrong is taken out of them, and the style estimated
         // again from what is left ([`habit`]).
-        let offset = self.neutral_origin.then(|| {
+        fit.neutral_offset = self.neutral_origin.then(|| {
             let (_, c) = habit::mean_fit(
                 self.tucker,
                 &self.metric,
@@ -512,21 +512,12 @@ impl TuckerCells<'_> {
             );
             c.iter().map(|&v| v as f32).collect::<Vec<f32>>()
         });
-        let corrected: Vec<Vec<f32>> = offset.as_ref().map_or_else(Vec::new, |c| {
-            takes
-                .iter()
-                .map(|x| habit::without_constant(x, c, &self.metric))
-                .collect()
-        });
-        let takes: Vec<&[f32]> = if offset.is_some() {
-            corrected.iter().map(Vec::as_slice).collect()
-        } else {
-            takes.to_vec()
-        };
-        if offset.is_some() {
+        let corrected = self.less_neutral_offset(takes, &fit);
+        let takes: Vec<&[f32]> = corrected.iter().map(Vec::as_slice).collect();
+        if let Some(offset) = fit.neutral_offset.take() {
             fit = estimate(&takes);
+            fit.neutral_offset = Some(offset);
         }
-        fit.neutral_offset = offset;
         let patterns = habit::CellPatterns::new(self.tucker, &self.metric, &courses, types);
         fit.offset = self.space.habit_share_by_persons(types, &patterns);
         let (h, _) = habit::mean_fit(
