@@ -129,12 +129,17 @@ fn pattern(r: &[f32], n: &DVector<f64>, metric: &MotionMetric) -> (Vec<f64>, Vec
         // (a few samples) does not move.
         let h0 = samples.tr_mul(&weights) / norm2;
         let beta = weights.sum() / norm2;
+        let kept: Vec<(usize, f64)> = (0..ns.len())
+            .filter(|&i| keep[i])
+            .map(|i| (i, 1.0 - beta * ns[i]))
+            .filter(|&(_, a)| a.abs() > 1e-9)
+            .collect();
         for col in 0..d {
             ratios.clear();
-            ratios.extend((0..ns.len()).filter(|&i| keep[i]).filter_map(|i| {
-                let a = 1.0 - beta * ns[i];
-                (a.abs() > 1e-9).then(|| ((samples[(i, col)] - ns[i] * h0[col]) / a, a.abs()))
-            }));
+            ratios.extend(
+                kept.iter()
+                    .map(|&(i, a)| ((samples[(i, col)] - ns[i] * h0[col]) / a, a.abs())),
+            );
             c[col] = weighted_median(&mut ratios);
         }
         h = &h0 - &c * beta;
@@ -201,13 +206,22 @@ pub(crate) fn mean_fit(
     (h, c)
 }
 
-/// Coefficients `x` (K x D) less the constant `c` (D) at every phase.
-pub(crate) fn without_constant(x: &[f32], c: &[f32], metric: &MotionMetric) -> Vec<f32> {
+/// Coefficients `takes[i]` (K x D each) less the constant `c` (D) at every phase.
+pub(crate) fn without_constant(
+    takes: &[&[f32]],
+    c: &[f32],
+    metric: &MotionMetric,
+) -> Vec<Vec<f32>> {
     let kappa = constant(metric);
     let d = c.len();
-    x.iter()
-        .enumerate()
-        .map(|(i, &v)| v - kappa[i / d] as f32 * c[i % d])
+    takes
+        .iter()
+        .map(|x| {
+            x.iter()
+                .enumerate()
+                .map(|(i, &v)| v - kappa[i / d] as f32 * c[i % d])
+                .collect()
+        })
         .collect()
 }
 

@@ -448,13 +448,10 @@ impl<'a> TuckerCells<'a> {
     /// Takes `takes` less `fit`'s neutral offset, as its style was estimated from them.
     #[must_use]
     pub fn less_neutral_offset(&self, takes: &[&[f32]], fit: &StyleFit) -> Vec<Vec<f32>> {
-        takes
-            .iter()
-            .map(|x| match &fit.neutral_offset {
-                Some(c) => habit::without_constant(x, c, &self.metric),
-                None => x.to_vec(),
-            })
-            .collect()
+        match &fit.neutral_offset {
+            Some(c) => habit::without_constant(takes, c, &self.metric),
+            None => takes.iter().map(|x| x.to_vec()).collect(),
+        }
     }
 
     /// Inner products of coefficients `x` (K x D) with every cell, and `|x|_G²`.
