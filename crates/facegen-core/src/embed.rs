@@ -7,8 +7,8 @@
 //! Tracking noise of a fraction of a millimetre per coordinate, summed over tens of thousands of
 //! coordinates, outweighs the true motion between frames and would flatten `u_t` toward uniform
 //! time. So displacement is measured in the sequence's leading principal components (where the
-//! motion is), after light temporal smoothing, and the expected noise energy
-//! (estimated from the discarded components) is subtracted from each squared step.
+//! motion is), after a Gaussian smoothing in time over 4 % of the take, and the expected noise
+//! energy (estimated from the discarded components) is subtracted from each squared step.
 //!
 //! A blink (or a tracker's glitch) is a large, fast excursion that comes back: summed as it
 //! stands, it would put every later frame at a later phase than the same expression state in
@@ -37,6 +37,15 @@ const NOISE_FACTOR: f64 = 4.0;
 /// The running median's window, as a share of the take's frames: an excursion shorter than
 /// half of it (a blink of 0.2-0.3 s in a take of 3 s) is taken out of the phases.
 const PULSE_WINDOW: f64 = 0.15;
+
+/// The Gaussian that smooths the principal coordinates before their steps are summed: its
+/// standard deviation as a share of the take's frames, and at least `SMOOTH_MIN` frames. Each
+/// step of a noisy coordinate adds to the path length whether or not the face moved, so what
+/// noise is left after the median makes the phase creep through a hold. 4 % (0.1-0.15 s of a
+/// take of 3 s) was the best of a sweep over 3-8 % on capture-like takes
+/// (`docs/style-transfer.md`, the phases' smoothing).
+const SMOOTH_SHARE: f64 = 0.04;
+const SMOOTH_MIN: f64 = 0.7;
 
 /// Phases `u_t` in [0, 1] of T frames of motion (`frames` x `dim`, row-major), measured in at
 /// most `components` leading principal components (those above the noise level). Training
@@ -85,14 +94,14 @@ pub fn phases(motion: &[f32], frames: usize, dim: usize, components: usize) -> V
         .collect();
 
     let half = ((PULSE_WINDOW * frames as f64 / 2.0).round() as usize).max(1);
-    let kernel = [0.25, 0.5, 0.25];
+    let kernel = gaussian((SMOOTH_SHARE * frames as f64).max(SMOOTH_MIN));
     let smoothed: Vec<Vec<f64>> = coords
         .iter()
         .map(|c| smooth(&running_median(c, half), &kernel))
         .collect();
     // Variance of a smoothed difference of white noise: sum of the squared difference filter.
     let diff_gain: f64 = {
-        let mut g = [0.0; 4];
+        let mut g = vec![0.0; kernel.len() + 1];
         for (i, &h) in kernel.iter().enumerate() {
             g[i + 1] += h;
             g[i] -= h;
@@ -177,14 +186,28 @@ fn running_median(x: &[f64], half: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Convolution with edge values held (the sequence rests at neutral at both ends).
-fn smooth(x: &[f64], kernel: &[f64; 3]) -> Vec<f64> {
+/// A normalized Gaussian of standard deviation `sigma` samples, cut at 3 `sigma`.
+fn gaussian(sigma: f64) -> Vec<f64> {
+    let r = (3.0 * sigma).ceil() as usize;
+    let w: Vec<f64> = (0..=2 * r)
+        .map(|i| (-0.5 * ((i as f64 - r as f64) / sigma).powi(2)).exp())
+        .collect();
+    let total: f64 = w.iter().sum();
+    w.into_iter().map(|v| v / total).collect()
+}
+
+/// Convolution with a centred, odd-length `kernel`, edge values held (the sequence rests at
+/// neutral at both ends).
+fn smooth(x: &[f64], kernel: &[f64]) -> Vec<f64> {
     let n = x.len();
+    let r = kernel.len() / 2;
     (0..n)
         .map(|t| {
-            let before = x[t.saturating_sub(1)];
-            let after = x[(t + 1).min(n - 1)];
-            kernel[0] * before + kernel[1] * x[t] + kernel[2] * after
+            kernel
+                .iter()
+                .enumerate()
+                .map(|(i, &k)| k * x[(t + i).saturating_sub(r).min(n - 1)])
+                .sum()
         })
         .collect()
 }
@@ -399,6 +422,59 @@ mod tests {
         assert!(
             raw_moved > 0.1,
             "the blink is too small to test with: raw phases moved {raw_moved}"
+        );
+    }
+
+    #[test]
+    fn smooth_tracking_noise_moves_the_phases_little() {
+        // Onset over frames 10-30, hold to 60, release to 80 of 90, in 600 coordinates, plus
+        // a tracker's slowly wandering error: AR(1) (rho 0.9) in 3 spatial patterns.
+        let (frames, dim) = (90, 600);
+        let level = |t: usize| -> f64 {
+            match t {
+                11..=30 => (t - 10) as f64 / 20.0,
+                31..=60 => 1.0,
+                61..=80 => (80 - t) as f64 / 20.0,
+                _ => 0.0,
+            }
+        };
+        let mut state = 11_u64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut ar = [0.0_f64; 3];
+        let mut wander = vec![[0.0_f64; 3]; frames];
+        for w in &mut wander {
+            for a in &mut ar {
+                *a = 0.9 * *a + 0.19 * 3.46 * uniform();
+            }
+            *w = ar;
+        }
+        let take = |noisy: bool| -> Vec<f32> {
+            (0..frames * dim)
+                .map(|i| {
+                    let (t, d) = (i / dim, i % dim);
+                    let face = level(t) * if d % 3 == 0 { 0.01 } else { -0.004 };
+                    let noise: f64 = (0..3)
+                        .map(|f| wander[t][f] * (((d * (7 + 5 * f)) % 13) as f64 / 13.0 - 0.5))
+                        .sum();
+                    (face + if noisy { 0.002 * noise } else { 0.0 }) as f32
+                })
+                .collect()
+        };
+        let (clean, noisy) = (take(false), take(true));
+        let moved = phases(&noisy, frames, dim, 8)
+            .iter()
+            .zip(phases(&clean, frames, dim, 8))
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        // Measured: 0.014, against 0.037 with the 3-tap smoothing this one replaced.
+        assert!(
+            moved < 0.025,
+            "the tracker's error moved the phases by {moved}"
         );
     }
 
