@@ -21,6 +21,11 @@
 //!   Its prediction `Σ_p α_p T_{pj'}` is interpolated at `u` the same way.
 //! - **floor**: the real sequence against its own GRBF fit: what tracking noise and the mapping
 //!   leave even with the person's own coefficients.
+//!
+//! **Cost.** Every take is read and fitted once (stages 1-2, [`FittedGrid`]); each fold then
+//! decomposes its training persons' fits, which are what training on them alone would fit, as
+//! a person's fits depend only on their own takes and the canonical frame. A fold that holds
+//! out person 0 keeps person 0's neutral face as the canonical frame, a choice of coordinates.
 
 use crate::config::TrainConfig;
 use crate::dataset::{Dataset, Sequence};
@@ -35,7 +40,7 @@ use crate::estimate::{
     error_at_phases, mean_neutral, observe,
 };
 use crate::model::Model;
-use crate::train::train;
+use crate::train::FittedGrid;
 use crate::{Error, Result};
 pub use cells::{CellsConfig, CellsCrossval, HeldOutCell, crossval_cells};
 use curve::Predictor;
@@ -331,6 +336,8 @@ pub fn crossval(
     } else {
         held.chunks(1).collect()
     };
+    progress("fitting every take once (stages 1-2); each fold then decomposes its persons' fits");
+    let mut fitted = FittedGrid::new(dataset, &config.train)?;
     let mut folds = Vec::with_capacity(held.len());
     for (i, group) in groups.iter().enumerate() {
         progress(&format!(
@@ -339,7 +346,7 @@ pub fn crossval(
             groups.len(),
             group.join(", ")
         ));
-        folds.extend(fold(dataset, group, config, progress)?);
+        folds.extend(fold(dataset, &mut fitted, group, config, progress)?);
     }
     Ok(Crossval {
         folds,
@@ -377,26 +384,16 @@ fn row<'a>(
         .collect()
 }
 
-/// One model trained without the persons `held`, and each of them predicted with it.
+/// One model trained without the persons `held` (from the fits of the others' takes), and each
+/// of them predicted with it.
 fn fold(
     dataset: &Dataset,
+    fitted: &mut FittedGrid<'_>,
     held: &[String],
     config: &CrossvalConfig,
     progress: &dyn Fn(&str),
 ) -> Result<Vec<Fold>> {
-    let training = Dataset {
-        root: dataset.root.clone(),
-        topology: dataset.topology.clone(),
-        sequences: dataset
-            .sequences
-            .iter()
-            .filter(|s| !held.contains(&s.person))
-            .cloned()
-            .collect(),
-        units: dataset.units,
-    };
-    let model = train(&training, &config.train)?;
-    drop(training);
+    let model = fitted.train_without(held)?;
     let estimator = Estimator::with_metric(&model, config.metric)?;
     progress(&format!(
         "  trained on {}; building the linear baseline",

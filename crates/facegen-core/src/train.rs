@@ -286,6 +286,120 @@ pub fn train_with(
     ))
 }
 
+/// Stages 1-2 of a whole dataset, kept so that models of subsets of its persons need only
+/// stage 3 ([`FittedGrid::train_without`]): leave-one-person-out cross-validation fits each take
+/// once, not once per fold.
+pub(crate) struct FittedGrid<'a> {
+    grid: Grid<'a>,
+    fits: Fits,
+    kernel: KernelSpace,
+    config: TrainConfig,
+}
+
+impl<'a> FittedGrid<'a> {
+    /// Every take of `dataset` fitted ([`fit_grid`]), its coefficients kept per cell.
+    pub(crate) fn new(dataset: &'a dyn Sequences, config: &TrainConfig) -> Result<Self> {
+        config.validate()?;
+        let (persons, expressions) = labels(&dataset.takes());
+        let grid = cell_grid(dataset, &persons, &expressions)?;
+        let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width)
+            .with_drift(config.drift);
+        let fits = fit_grid(
+            &grid,
+            &kernel,
+            config,
+            &|_| {},
+            &mut StageTimes::default(),
+            None,
+        )?;
+        Ok(Self {
+            grid,
+            fits,
+            kernel,
+            config: config.clone(),
+        })
+    }
+
+    /// The model that [`train`] gives on the dataset without the persons named in `held`,
+    /// from the kept fits (stage 3; the training errors of stage 4 are not measured and stay
+    /// zero). A person's fits depend only on their own takes and the canonical frame, person
+    /// 0's neutral face: where person 0 is not held out this is the model `train` gives; where
+    /// they are, the model keeps their frame (`train` would take the next person's), a choice
+    /// of coordinates.
+    pub(crate) fn train_without(&mut self, held: &[String]) -> Result<Model> {
+        let full = &self.grid;
+        let kept: Vec<Take> = full
+            .takes
+            .iter()
+            .filter(|t| !held.contains(&t.person))
+            .cloned()
+            .collect();
+        let (persons, expressions) = labels(&kept);
+        // A kept take's labels are the whole grid's.
+        let index = |labels: &[String], name: &String| {
+            labels
+                .iter()
+                .position(|l| l == name)
+                .expect("a label of the whole grid")
+        };
+        let fx = full.expressions.len();
+        // Per cell of the fold's grid, in order: its cell in the whole grid.
+        let of_full: Vec<usize> = persons
+            .iter()
+            .flat_map(|p| expressions.iter().map(move |e| (p, e)))
+            .map(|(p, e)| index(&full.persons, p) * fx + index(&full.expressions, e))
+            .collect();
+        let grid = Grid {
+            persons,
+            expressions,
+            cells: of_full.iter().map(|&c| full.cells[c]).collect(),
+            takes: full.takes.clone(),
+            data: full.data,
+            topology: full.topology,
+            root: full.root.clone(),
+        };
+        grid.check_trainable()?;
+        // As `train` does: a complete grid's coefficients gathered into one tensor (copied, as
+        // its decomposition uses the buffer up).
+        let tensor = if grid.cells.iter().all(Option::is_some) {
+            let budget = self.config.memory.resolved();
+            let dim = self.kernel.len() * 3 * grid.topology.vertex_count;
+            let mut t = TensorWriter::new(grid.cells.len(), dim, &budget)?;
+            for &c in &of_full {
+                t.push(
+                    self.fits
+                        .motion(c)
+                        .expect("an observed cell's coefficients"),
+                )?;
+            }
+            Some(t.finish()?)
+        } else {
+            None
+        };
+        let mut fits = Fits {
+            canonical: self.fits.canonical.clone(),
+            neutrals: grid
+                .persons
+                .iter()
+                .map(|p| self.fits.neutrals[index(&full.persons, p)].clone())
+                .collect(),
+            // Moved out for stage 3 and back afterwards, not copied.
+            cells: of_full.iter().map(|&c| self.fits.cells[c].take()).collect(),
+            tensor,
+            firsts: of_full.iter().map(|&c| self.fits.firsts[c]).collect(),
+        };
+        let fps = kept.iter().find_map(|t| t.fps).unwrap_or(30.0);
+        let assembled = assemble(&grid, &mut fits, self.kernel.clone(), &self.config, fps);
+        for (&c, fit) in of_full.iter().zip(fits.cells) {
+            self.fits.cells[c] = fit;
+        }
+        let (mut model, _) = assembled?;
+        model.units = grid.data.units();
+        model.cell_fps = cell_rates(&grid);
+        Ok(model)
+    }
+}
+
 /// One warning per sequence without motion (it trains, but teaches the model nothing).
 fn motionless_warnings(grid: &Grid<'_>, fits: &Fits) -> Vec<String> {
     grid.cells
@@ -1169,6 +1283,45 @@ mod tests {
             "low-rank fill {low_rank} vs expression mean {by_mean} ({:?})",
             filled.motion
         );
+    }
+
+    #[test]
+    fn a_fold_from_the_kept_fits_is_the_model_training_on_the_fold_gives() {
+        let data = fixtures::amplitude_grid(4, 3);
+        let config = TrainConfig::default();
+        let mut fitted = FittedGrid::new(&data, &config).unwrap();
+        let fold = |held: &str| {
+            let mut d = data.clone();
+            d.sequences.retain(|s| s.person != held);
+            train(&d, &config).unwrap()
+        };
+        for held in ["p2", "p0"] {
+            let reused = fitted.train_without(&[held.to_owned()]).unwrap();
+            let mut trained = fold(held);
+            assert_eq!(reused.persons(), trained.persons());
+            assert!(reused.fit.iter().all(|f| *f == FitError::default()));
+            if held == "p2" {
+                // Stage 4's training errors are the only difference.
+                trained.fit.clone_from(&reused.fit);
+                assert!(reused == trained, "holding out {held}");
+            } else {
+                // p0's neutral face stays the canonical frame: the same model, turned.
+                for c in 0..reused.persons().len() * 3 {
+                    let norm = |m: &Model| {
+                        let cell = m.motion.cell(c / 3, c % 3);
+                        cell.iter()
+                            .map(|v| f64::from(*v).powi(2))
+                            .sum::<f64>()
+                            .sqrt()
+                    };
+                    let (a, b) = (norm(&reused), norm(&trained));
+                    assert!((a - b).abs() < 1e-3 * b, "cell {c}: {a} against {b}");
+                }
+            }
+        }
+        // The fits are back in place: the whole grid again.
+        let all = fitted.train_without(&[]).unwrap();
+        assert_eq!(all.persons().len(), 4);
     }
 
     #[test]
