@@ -29,6 +29,7 @@ CENTERS, WIDTH, SMOOTHING, HEAD_SMOOTHING = 24, 1.0, 1e-3, 1e-4
 ENERGY, PHASE_COMPONENTS, ALIGN_ITERATIONS, POSE_VERTICES = 0.999, 6, 6, 4000
 SPIKE_FACTOR, SPIKE_TAIL, SPIKE_MOTION = 10.0, 3.0, 0.1
 PULSE_WINDOW = 0.15  # the running median of the phases, a share of the take (embed.rs)
+SMOOTH_SHARE, SMOOTH_MIN = 0.04, 0.7  # the Gaussian after it: sd as a share of the take, frames
 
 
 # ---- read ----------------------------------------------------------------------------------
@@ -173,9 +174,13 @@ def phases(motion):
     median = values[len(values) // 2]
     k = max(1, int(np.cumprod(values[:PHASE_COMPONENTS] > 4.0 * median).sum()))
     coords = running_median(vec[:, :k] * np.sqrt(values[:k]), max(1, int(PULSE_WINDOW * frames / 2 + 0.5)))
-    padded = np.vstack([coords[:1], coords, coords[-1:]])
-    smoothed = 0.25 * padded[:-2] + 0.5 * padded[1:-1] + 0.25 * padded[2:]
-    noise = k * median / dim * (0.25 ** 2 + 0.25 ** 2 + 0.25 ** 2 + 0.25 ** 2)
+    sigma = max(SMOOTH_SHARE * frames, SMOOTH_MIN)
+    r = int(np.ceil(3 * sigma))
+    kernel = np.exp(-0.5 * ((np.arange(2 * r + 1) - r) / sigma) ** 2)
+    kernel /= kernel.sum()
+    padded = np.vstack([np.repeat(coords[:1], r, 0), coords, np.repeat(coords[-1:], r, 0)])
+    smoothed = np.stack([np.convolve(padded[:, c], kernel, "valid") for c in range(k)], 1)
+    noise = k * median / dim * (np.diff(np.r_[0.0, kernel, 0.0]) ** 2).sum()
     steps = np.sqrt(np.maximum((np.diff(smoothed, axis=0) ** 2).sum(1) - noise, 0.0))
     q = np.r_[0.0, np.cumsum(steps)]
     return q / q[-1] if q[-1] > np.finfo(float).eps else np.linspace(0.0, 1.0, frames)
