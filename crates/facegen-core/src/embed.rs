@@ -376,24 +376,26 @@ mod tests {
         );
     }
 
+    /// An expression's level at frame `t` of 90: onset over frames 10-30, hold to 60, release
+    /// to 80.
+    fn onset_hold_release(t: usize) -> f64 {
+        match t {
+            11..=30 => (t - 10) as f64 / 20.0,
+            31..=60 => 1.0,
+            61..=80 => (80 - t) as f64 / 20.0,
+            _ => 0.0,
+        }
+    }
+
     #[test]
     fn a_blink_on_a_hold_does_not_move_the_later_phases() {
-        // Onset over frames 10-30, hold to 60, release to 80 of 90; a blink (frames 40-45) in
-        // coordinates the expression hardly moves.
+        // A blink (frames 40-45) on the hold, in coordinates the expression hardly moves.
         let (frames, dim) = (90, 600);
-        let level = |t: usize| -> f64 {
-            match t {
-                11..=30 => (t - 10) as f64 / 20.0,
-                31..=60 => 1.0,
-                61..=80 => (80 - t) as f64 / 20.0,
-                _ => 0.0,
-            }
-        };
         let take = |blink: bool| -> Vec<f32> {
             (0..frames * dim)
                 .map(|i| {
                     let (t, d) = (i / dim, i % dim);
-                    let face = level(t) * if d < 400 { 0.01 } else { 0.001 };
+                    let face = onset_hold_release(t) * if d < 400 { 0.01 } else { 0.001 };
                     let eyelid = if blink && d >= 500 && (40..=45).contains(&t) {
                         0.02
                     } else {
@@ -427,17 +429,9 @@ mod tests {
 
     #[test]
     fn smooth_tracking_noise_moves_the_phases_little() {
-        // Onset over frames 10-30, hold to 60, release to 80 of 90, in 600 coordinates, plus
-        // a tracker's slowly wandering error: AR(1) (rho 0.9) in 3 spatial patterns.
+        // In 600 coordinates, plus a tracker's slowly wandering error: AR(1) (rho 0.9) in 3
+        // spatial patterns.
         let (frames, dim) = (90, 600);
-        let level = |t: usize| -> f64 {
-            match t {
-                11..=30 => (t - 10) as f64 / 20.0,
-                31..=60 => 1.0,
-                61..=80 => (80 - t) as f64 / 20.0,
-                _ => 0.0,
-            }
-        };
         let mut state = 11_u64;
         let mut uniform = move || {
             state ^= state << 13;
@@ -457,7 +451,7 @@ mod tests {
             (0..frames * dim)
                 .map(|i| {
                     let (t, d) = (i / dim, i % dim);
-                    let face = level(t) * if d % 3 == 0 { 0.01 } else { -0.004 };
+                    let face = onset_hold_release(t) * if d % 3 == 0 { 0.01 } else { -0.004 };
                     let noise: f64 = (0..3)
                         .map(|f| wander[t][f] * (((d * (7 + 5 * f)) % 13) as f64 / 13.0 - 0.5))
                         .sum();
