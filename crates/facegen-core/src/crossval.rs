@@ -22,7 +22,7 @@
 //! - **floor**: the real sequence against its own GRBF fit: what tracking noise and the mapping
 //!   leave even with the person's own coefficients.
 //!
-//! **Cost.** Every take is read and fitted once (stages 1-2, [`FittedGrid`]); each fold then
+//! **Cost.** Every take is read and fitted once (stages 1-2, `train::FittedGrid`); each fold then
 //! decomposes its training persons' fits, which are what training on them alone would fit, as
 //! a person's fits depend only on their own takes and the canonical frame. A fold that holds
 //! out person 0 keeps person 0's neutral face as the canonical frame, a choice of coordinates.
