@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::kernel::{Kernel, MAX_CENTERS};
+use crate::kernel::{Kernel, KernelSpace, MAX_CENTERS};
 use crate::spill::MemoryBudget;
 use crate::{Error, Result};
 
@@ -311,6 +311,14 @@ impl TrainConfig {
     pub fn with_noise_floor(mut self, noise_floor: bool) -> Self {
         self.noise_floor = noise_floor;
         self
+    }
+
+    /// The kernel space every take is mapped in (Eq. 4-6): [`TrainConfig::kernel`] at
+    /// [`TrainConfig::centers`] and [`TrainConfig::kernel_width`], with the drift terms where
+    /// [`TrainConfig::drift`].
+    #[must_use]
+    pub fn kernel_space(&self) -> KernelSpace {
+        KernelSpace::new(self.kernel, self.centers, self.kernel_width).with_drift(self.drift)
     }
 
     /// How the motion decomposition truncates each mode: the given rank, else

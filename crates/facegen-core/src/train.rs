@@ -195,8 +195,7 @@ pub fn train_with(
     config.validate()?;
     let (persons, expressions) = labels(&dataset.takes());
     let grid = cell_grid(dataset, &persons, &expressions)?;
-    let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width)
-        .with_drift(config.drift);
+    let kernel = config.kernel_space();
     // One reading of the memory available for every decision of this run.
     let budget = config.memory.resolved();
     check_tensor_fits(&grid, &kernel, &budget)?;
@@ -302,8 +301,7 @@ impl<'a> FittedGrid<'a> {
         config.validate()?;
         let (persons, expressions) = labels(&dataset.takes());
         let grid = cell_grid(dataset, &persons, &expressions)?;
-        let kernel = KernelSpace::new(config.kernel, config.centers, config.kernel_width)
-            .with_drift(config.drift);
+        let kernel = config.kernel_space();
         let fits = fit_grid(
             &grid,
             &kernel,

@@ -34,7 +34,6 @@ use crate::config::{Fill, TrainConfig};
 use crate::dataset::Dataset;
 use crate::decompose::fill::{FillOptions, hosvd_with_holes};
 use crate::estimate::{Observation, error_at_phases, observe_sequence};
-use crate::kernel::KernelSpace;
 use crate::map::{cell_metric, evaluate_into};
 use crate::train::{CellFit, Grid, StageTimes, cell_grid, fit_grid, refit_person};
 use crate::{Error, Result};
@@ -222,8 +221,7 @@ pub fn crossval_cells(
     let held: Vec<usize> = folds.iter().flatten().copied().collect();
 
     let train = &config.train;
-    let kernel =
-        KernelSpace::new(train.kernel, train.centers, train.kernel_width).with_drift(train.drift);
+    let kernel = train.kernel_space();
     progress(&format!(
         "fitting the {} sequences once",
         grid.cells.iter().flatten().count()
