@@ -549,12 +549,13 @@ pub struct AddPersonArgs {
     #[arg(long)]
     pub fps: Option<f32>,
     /// How the new style is estimated. habit: the paper's convex weights of the training
-    /// persons (Eq. 15-17), plus the takes' residual reduced to one pattern that moves with the
-    /// expression (blinks and glitches left out), carried to each other type along its own time
-    /// course; offset: least squares in the span of the training styles (ridge toward the mean
+    /// persons (Eq. 15-17), plus the person's left-right asymmetry beyond that mix as a gain on
+    /// each other type's motion, plus the takes' residual reduced to one pattern that moves with
+    /// the expression (blinks and glitches left out), carried to each other type along its own
+    /// time course; offset: least squares in the span of the training styles (ridge toward the mean
     /// style), plus the whole part of the takes that span cannot explain, carried over to the
     /// other types; span: offset's first part alone; convex: the convex weights alone. The
-    /// ridge and the carried share are chosen by leave-one-person-out on the training cells.
+    /// ridge and the carried shares are chosen by leave-one-person-out on the training cells.
     /// The convex weights are printed either way ("most like ...").
     #[arg(long, default_value = "habit", value_parser = style_parser())]
     pub style: StyleEstimate,

@@ -137,6 +137,8 @@ pub struct Observed {
     pub ridge: f64,
     /// The residual share of the estimate ([`crate::estimate::StyleFit::offset`]).
     pub offset: f64,
+    /// The asymmetry gain carried ([`crate::estimate::Asymmetry::gain`]; 0 if none).
+    pub asymmetry_gain: f64,
     /// Per-type RMS residuals of the model (data units), in the model's expression order.
     pub residuals: Vec<f64>,
     /// The person's other types predicted from this take.
@@ -491,6 +493,7 @@ fn predict_person(
             convex_weights: style.convex,
             ridge: style.ridge,
             offset: style.offset,
+            asymmetry_gain: style.asymmetry.as_ref().map_or(0.0, |a| f64::from(a.gain)),
             residuals: analysis.residuals,
             transfers,
         });

@@ -89,6 +89,12 @@ pub fn run(args: &AddPersonArgs) -> Result<()> {
             weights(&added.style.weights)
         );
     }
+    if let Some(a) = &added.style.asymmetry {
+        println!(
+            "left-right asymmetry carried to the other types: gain {:+.4} on the +x side",
+            a.gain
+        );
+    }
     println!("convex style weights: {}", weights(&added.style.convex));
     println!("head-motion style: {}", weights(&added.head_style.weights));
     println!(

@@ -70,6 +70,7 @@ fn result_json(r: &Crossval, units: Option<Units>) -> Value {
                 "convex_weights": named(&f.trained_on, &s.convex_weights),
                 "ridge": s.ridge,
                 "offset": s.offset,
+                "asymmetry_gain": s.asymmetry_gain,
                 "residuals": named(&f.expressions, &s.residuals),
                 "transfers": s.transfers.iter().map(|t| {
                     let mut v = errors_json(&t.errors);

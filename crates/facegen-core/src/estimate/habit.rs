@@ -31,7 +31,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::decompose::Tucker;
 
-use super::style::OFFSET_GRID;
+use super::style::ShareTally;
 use super::{CellSpace, MotionMetric, predict_cell};
 
 /// Samples of the cycle a pattern is fitted over.
@@ -335,7 +335,7 @@ impl CellPatterns {
 }
 
 impl CellSpace {
-    /// The habit share `γ` (from [`OFFSET_GRID`]) that transfers best on the training persons
+    /// The habit share `γ` (from [`super::style::OFFSET_GRID`]) that transfers best on the training persons
     /// themselves: each in turn is fitted with convex weights over the others from their cells
     /// of `types`, and their other types are predicted with the habit of those cells' residuals.
     /// Chosen as [`CellSpace::transfer_by_persons`] chooses: the most wins over the others' mean
@@ -348,8 +348,7 @@ impl CellSpace {
         if unseen.is_empty() || n < 2 || types.is_empty() {
             return 0.0;
         }
-        let mut wins = [0_usize; OFFSET_GRID.len()];
-        let mut total = [0.0_f64; OFFSET_GRID.len()];
+        let mut tally = ShareTally::new();
         for held in 0..n {
             let (others, h, b) = self.held_out(held, types);
             let alpha = super::simplex_least_squares(&h, &b);
@@ -360,25 +359,16 @@ impl CellSpace {
             let hh = patterns.dot(&habit, &habit);
             for &k in &unseen {
                 let baseline = minus(k, &mean);
-                let em = self.inner(&baseline, &baseline).max(f64::MIN_POSITIVE);
                 let e = minus(k, &alpha);
                 let ee = self.inner(&e, &e);
                 let z = patterns.norm2[k];
                 let eh = z * patterns.dot(&habit, &e);
-                for (i, &gamma) in OFFSET_GRID.iter().enumerate() {
-                    let ratio = (ee - 2.0 * gamma * eh + gamma * gamma * z * hh).max(0.0) / em;
-                    wins[i] += usize::from(ratio < 1.0 - super::style::WIN_MARGIN);
-                    total[i] += ratio.sqrt();
-                }
+                tally.add(self.inner(&baseline, &baseline), |gamma| {
+                    ee - 2.0 * gamma * eh + gamma * gamma * z * hh
+                });
             }
         }
-        let mut best = 0;
-        for i in 1..OFFSET_GRID.len() {
-            if wins[i] > wins[best] || (wins[i] == wins[best] && total[i] < total[best]) {
-                best = i;
-            }
-        }
-        OFFSET_GRID[best]
+        tally.best()
     }
 }
 
@@ -477,7 +467,7 @@ mod tests {
         let kernel = KernelSpace::new(Kernel::Gaussian, 24, 1.0);
         let metric = MotionMetric::of(&kernel, Metric::Motion);
         let k = kernel.len();
-        let d = 40;
+        let d = 42;
         // Two types with their own courses and patterns; each training person a scale of them
         // and a habit of their own (an index of the pool), the new person one nobody has.
         let course = |j: usize| -> Vec<f64> {
@@ -513,7 +503,8 @@ mod tests {
             .collect();
         let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
         let tucker = hosvd_in(&refs, persons, 2, [Rank::Full; 3], Some(&metric.gram)).unwrap();
-        let cells_of = TuckerCells::new(&tucker, metric.clone()).measured_from_neutral();
+        // A neutral face with every vertex on the midline: no asymmetry to carry.
+        let cells_of = TuckerCells::new(&tucker, metric.clone()).measured_from_neutral(&[0.0; 42]);
         let own: Vec<f64> = spread(40).iter().map(|v| 0.6 * v).collect();
         let take = cell(1.0, &own, 0);
         let truth = cell(1.0, &own, 1);

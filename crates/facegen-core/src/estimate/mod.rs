@@ -32,15 +32,18 @@
 
 mod add_person;
 mod habit;
+mod sides;
 mod simplex;
 mod style;
 
 pub use add_person::{AddedPerson, add_person};
 pub use habit::Habit;
+pub use sides::Asymmetry;
 pub(crate) use simplex::simplex_least_squares;
 pub use style::{StyleEstimate, StyleFit};
 
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use nalgebra::{DMatrix, Vector3};
 
@@ -397,9 +400,12 @@ pub(crate) struct TuckerCells<'a> {
     /// Basis weights `A x1 s_p x2 e_j` of each cell (PX x r3).
     weights: Vec<Vec<f64>>,
     pub space: CellSpace,
-    /// Whether a take's coefficients are measured from its neutral face (facial motion, not
-    /// head poses): the habit estimate then takes out the neutral's error first.
-    neutral_origin: bool,
+    /// Each vertex's side of the face ([`sides`]), where a take's coefficients are measured
+    /// from its neutral face (facial motion, not head poses): the habit estimate then takes out
+    /// the neutral's error first, and carries the person's asymmetry.
+    sides: Option<Vec<f32>>,
+    /// The cells' Gram matrices weighted by `sides`, made when first needed.
+    sided_grams: OnceLock<sides::SidedGrams>,
 }
 
 impl<'a> TuckerCells<'a> {
@@ -431,16 +437,18 @@ impl<'a> TuckerCells<'a> {
                 expressions,
                 gram,
             },
-            neutral_origin: false,
+            sides: None,
+            sided_grams: OnceLock::new(),
         }
     }
 
-    /// The same, for facial motion measured from a neutral face ([`StyleEstimate::Habit`] then
-    /// corrects that face).
+    /// The same, for facial motion measured from the neutral face `neutral` (3V, canonical
+    /// frame): [`StyleEstimate::Habit`] then corrects a take's neutral face and carries the
+    /// person's left-right asymmetry.
     #[must_use]
-    pub fn measured_from_neutral(self) -> Self {
+    pub fn measured_from_neutral(self, neutral: &[f32]) -> Self {
         Self {
-            neutral_origin: true,
+            sides: Some(sides::of_face(neutral)),
             ..self
         }
     }
@@ -498,7 +506,7 @@ impl TuckerCells<'_> {
         let courses = habit::courses(self.tucker, &self.metric);
         // What the takes' neutral face got wrong is taken out of them, and the style estimated
         // again from what is left ([`habit`]).
-        fit.neutral_offset = self.neutral_origin.then(|| {
+        fit.neutral_offset = self.sides.is_some().then(|| {
             let (_, c) = habit::mean_fit(
                 self.tucker,
                 &self.metric,
@@ -515,6 +523,37 @@ impl TuckerCells<'_> {
             fit = estimate(&takes);
             fit.neutral_offset = Some(offset);
         }
+        // The person's asymmetry beyond the convex mix, as a gain on each type's own motion;
+        // the habit is fitted on what it leaves.
+        let fitted: Vec<Vec<f32>> = types
+            .iter()
+            .map(|&j| predict_cell(self.tucker, &fit.weights, j))
+            .collect();
+        fit.asymmetry = self.sides.as_ref().map(|s| {
+            let grams = self.sided_grams.get_or_init(|| {
+                sides::SidedGrams::new(self.tucker, &self.weights, &self.metric, s)
+            });
+            let share = self.space.side_share_by_persons(types, grams);
+            Asymmetry {
+                gain: (share * sides::gain(&takes, &fitted, s, &self.metric)) as f32,
+                sides: s.clone(),
+            }
+        });
+        let symmetric: Vec<Vec<f32>> = match &fit.asymmetry {
+            Some(a) => takes
+                .iter()
+                .zip(&fitted)
+                .map(|(x, f)| {
+                    let sided = sides::sided(f, &a.sides);
+                    x.iter()
+                        .zip(&sided)
+                        .map(|(&x, &s)| x - a.gain * s)
+                        .collect()
+                })
+                .collect(),
+            None => takes.iter().map(|x| x.to_vec()).collect(),
+        };
+        let takes: Vec<&[f32]> = symmetric.iter().map(Vec::as_slice).collect();
         let patterns = habit::CellPatterns::new(self.tucker, &self.metric, &courses, types);
         fit.offset = self.space.habit_share_by_persons(types, &patterns);
         let (h, _) = habit::mean_fit(
@@ -699,7 +738,8 @@ impl<'a> Estimator<'a> {
         let metric = MotionMetric::of(&model.kernel, metric);
         Ok(Self {
             model,
-            motion: TuckerCells::new(&model.motion, metric.clone()).measured_from_neutral(),
+            motion: TuckerCells::new(&model.motion, metric.clone())
+                .measured_from_neutral(&mean_neutral(model)),
             head: TuckerCells::new(&model.head, metric),
         })
     }

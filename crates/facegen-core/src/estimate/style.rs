@@ -36,6 +36,7 @@ use nalgebra::DMatrix;
 use crate::decompose::Tucker;
 
 use super::habit::Habit;
+use super::sides::Asymmetry;
 use super::simplex::simplex_least_squares;
 use super::{CellSpace, Projection, predict_cell};
 
@@ -122,6 +123,8 @@ pub struct StyleFit {
     pub offset: f64,
     /// The habit carried ([`StyleEstimate::Habit`]); for the others the residual itself is.
     pub habit: Option<Habit>,
+    /// The left-right asymmetry carried ([`StyleEstimate::Habit`] on facial motion).
+    pub asymmetry: Option<Asymmetry>,
     /// What the takes' neutral face got wrong, the same at every phase of their motion (D,
     /// [`StyleEstimate::Habit`] on facial motion): the neutral face plus it is the person's,
     /// and the takes less it are the motion.
@@ -143,6 +146,9 @@ impl StyleFit {
         k: usize,
     ) -> Vec<f32> {
         let mut out = predict_cell(t, &self.weights, k);
+        if let Some(asymmetry) = &self.asymmetry {
+            asymmetry.apply(&mut out);
+        }
         if let Some(habit) = &self.habit {
             habit.add_to(k, &mut out);
         } else if self.offset != 0.0 && !own.is_empty() {
@@ -231,6 +237,7 @@ impl CellSpace {
             ridge,
             offset,
             habit: None,
+            asymmetry: None,
             neutral_offset: None,
         }
     }
@@ -296,12 +303,57 @@ impl CellSpace {
     }
 }
 
+/// Leave-one-person-out pairs tallied per share of [`OFFSET_GRID`]: in how many the prediction
+/// beats the others' mean cell, and the summed error ratio.
+pub(crate) struct ShareTally {
+    wins: [usize; OFFSET_GRID.len()],
+    total: [f64; OFFSET_GRID.len()],
+}
+
+impl ShareTally {
+    pub fn new() -> Self {
+        Self {
+            wins: [0; OFFSET_GRID.len()],
+            total: [0.0; OFFSET_GRID.len()],
+        }
+    }
+
+    /// One pair: `error2(share)` is its squared error at each share, `baseline2` the mean
+    /// cell's.
+    pub fn add(&mut self, baseline2: f64, error2: impl Fn(f64) -> f64) {
+        let baseline2 = baseline2.max(f64::MIN_POSITIVE);
+        for (i, &share) in OFFSET_GRID.iter().enumerate() {
+            let ratio = error2(share).max(0.0) / baseline2;
+            self.wins[i] += usize::from(ratio < 1.0 - WIN_MARGIN);
+            self.total[i] += ratio.sqrt();
+        }
+    }
+
+    /// The share with the most wins; among those, the smallest summed ratio.
+    pub fn best(&self) -> f64 {
+        let mut best = 0;
+        for i in 1..OFFSET_GRID.len() {
+            if self.wins[i] > self.wins[best]
+                || (self.wins[i] == self.wins[best] && self.total[i] < self.total[best])
+            {
+                best = i;
+            }
+        }
+        OFFSET_GRID[best]
+    }
+}
+
+/// `Σ u_a v_b m_ab` for vectors in a cell space given as (cell, coefficient) pairs.
+pub(crate) fn bilinear(m: &DMatrix<f64>, u: &[(usize, f64)], v: &[(usize, f64)]) -> f64 {
+    u.iter()
+        .map(|&(a, wa)| wa * v.iter().map(|&(b, wb)| wb * m[(a, b)]).sum::<f64>())
+        .sum()
+}
+
 impl CellSpace {
     /// `⟨u, v⟩` of vectors in the cell space given as (cell, coefficient) pairs.
     pub(crate) fn inner(&self, u: &[(usize, f64)], v: &[(usize, f64)]) -> f64 {
-        u.iter()
-            .map(|&(a, wa)| wa * v.iter().map(|&(b, wb)| wb * self.gram[(a, b)]).sum::<f64>())
-            .sum()
+        bilinear(&self.gram, u, v)
     }
 
     /// Person `held` left out: the others, and `H`, `b` of `held`'s cells of `types` as takes
