@@ -1,7 +1,7 @@
 //! `facegen add-person`: a new person's style, geometry and timing from their sequences.
 
 use anyhow::{Context, Result, bail};
-use facegen_core::estimate::{StyleEstimate, add_person};
+use facegen_core::estimate::{StyleEstimate, StyleFit, add_person};
 use facegen_core::format_length;
 use serde_json::json;
 
@@ -45,6 +45,7 @@ pub fn run(args: &AddPersonArgs) -> Result<()> {
             "style_weights": named(model.persons(), &added.style.weights),
             "convex_style_weights": named(model.persons(), &added.style.convex),
             "ridge": added.style.ridge,
+            "asymmetry_gain": added.style.asymmetry.as_ref().map(|a| a.gain),
             "head_style_weights": named(model.persons(), &added.head_style.weights),
             "convex_head_style_weights": named(model.persons(), &added.head_style.convex),
             "residual": added.residual,
@@ -89,11 +90,8 @@ pub fn run(args: &AddPersonArgs) -> Result<()> {
             weights(&added.style.weights)
         );
     }
-    if let Some(a) = &added.style.asymmetry {
-        println!(
-            "left-right asymmetry carried to the other types: gain {:+.4} on the +x side",
-            a.gain
-        );
+    if let Some(line) = asymmetry_line(&added.style) {
+        println!("{line}");
     }
     println!("convex style weights: {}", weights(&added.style.convex));
     println!("head-motion style: {}", weights(&added.head_style.weights));
@@ -107,6 +105,19 @@ pub fn run(args: &AddPersonArgs) -> Result<()> {
         added_model.persons().join(", ")
     );
     Ok(())
+}
+
+/// What `style` carries of the person's left-right asymmetry, where it was estimated.
+fn asymmetry_line(style: &StyleFit) -> Option<String> {
+    let a = style.asymmetry.as_ref()?;
+    Some(if a.gain == 0.0 {
+        "left-right asymmetry: none carried (its leave-one-person-out share is 0)".to_owned()
+    } else {
+        format!(
+            "left-right asymmetry carried to the other types: gain {:+.4} on the +x side",
+            a.gain
+        )
+    })
 }
 
 /// The persons with the largest convex weights, largest first, down to 90 % of the weight.

@@ -201,6 +201,21 @@ fn export_is_as_close_as_crossval_predicts(style: &str) {
         assert_eq!(summary["sequences"][0]["expression"], observed);
         assert_eq!(summary["sequences"][0]["classified"], true);
         weights_are_convex(&summary["convex_style_weights"], &["alice", "bruno"]);
+        // Habit carries an asymmetry gain, the one crossval estimated from the same take.
+        let seen = cv["folds"][0]["sequences"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|q| q["expression"] == observed)
+            .unwrap();
+        match summary["asymmetry_gain"].as_f64() {
+            Some(gain) => {
+                assert_eq!(style, "habit", "{summary}");
+                let crossval = seen["asymmetry_gain"].as_f64().unwrap();
+                assert!((gain - crossval).abs() < 1e-6, "{gain} against {crossval}");
+            }
+            None => assert_ne!(style, "habit", "{summary}"),
+        }
         let info = json(&ok(&["info", s(&added), "--json"]));
         assert_eq!(
             info["persons"],

@@ -11,7 +11,9 @@
 //!
 //! `s` comes from the model's mean neutral face: the position along x about the centroid,
 //! reaching ±1 at [`RAMP`] of the face's width from the midline, so that the midline's
-//! vertices have no side. `β`, the share of `b` carried, is chosen by leave-one-person-out on
+//! vertices have no side. x is the face's left-right axis in the ICT and FLAME registrations;
+//! where a dataset's is another, the gain explains little of the training persons' cells and
+//! its share can fall to 0. `β`, the share of `b` carried, is chosen by leave-one-person-out on
 //! the model's cells as the habit's share is ([`CellSpace::side_share_by_persons`]); every
 //! error there is a quadratic in `β` of the cells' Gram entries under `G` and under `G` with
 //! the columns weighted by `s` and by `s²` ([`SidedGrams`]).
@@ -130,11 +132,11 @@ impl SidedGrams {
 }
 
 impl CellSpace {
-    /// The asymmetry share `β` (from [`super::style::OFFSET_GRID`]) that transfers best on the training
-    /// persons themselves: each in turn is fitted with convex weights over the others from
-    /// their cells of `types`, their gain `b` fitted on those cells' residuals, and their other
-    /// types predicted as `(1 + β b s) ⊙` the convex prediction. Chosen as the habit's share
-    /// is: the most wins over the others' mean cell, then the smallest mean error ratio.
+    /// The asymmetry share `β` (from [`super::style::OFFSET_GRID`]) that transfers best on the
+    /// training persons themselves: each in turn is fitted with convex weights over the others
+    /// from their cells of `types`, their gain `b` fitted on those cells' residuals, and their
+    /// other types predicted as `(1 + β b s) ⊙` the convex prediction. Chosen as the habit's
+    /// share is: the most wins over the others' mean cell, then the smallest mean error ratio.
     #[must_use]
     pub(crate) fn side_share_by_persons(&self, types: &[usize], grams: &SidedGrams) -> f64 {
         let (n, x) = (self.persons, self.expressions);
