@@ -568,11 +568,7 @@ impl LinearModel {
             samples,
             tucker,
             cells,
-            space: CellSpace {
-                persons: model.persons().len(),
-                expressions: x,
-                gram,
-            },
+            space: CellSpace::new(model.persons().len(), x, gram),
         })
     }
 

@@ -164,6 +164,30 @@ fn nearest_its_own_type(
 
 /// `add-person --style STYLE` from each of chen's takes, then each unseen type exported and
 /// compared with chen's real take, beside `crossval --style STYLE`'s figure for that pair.
+/// Habit carries an asymmetry gain, the one `crossval` estimated from the same take; the other
+/// estimates none.
+fn asymmetry_is_crossval_s(
+    summary: &serde_json::Value,
+    cv: &serde_json::Value,
+    observed: &str,
+    style: &str,
+) {
+    let seen = cv["folds"][0]["sequences"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|q| q["expression"] == observed)
+        .unwrap();
+    match summary["asymmetry_gain"].as_f64() {
+        Some(gain) => {
+            assert_eq!(style, "habit", "{summary}");
+            let crossval = seen["asymmetry_gain"].as_f64().unwrap();
+            assert!((gain - crossval).abs() < 1e-6, "{gain} against {crossval}");
+        }
+        None => assert_ne!(style, "habit", "{summary}"),
+    }
+}
+
 fn export_is_as_close_as_crossval_predicts(style: &str) {
     let f = fixture();
     let dir = f.dir.path().join(format!("add_{style}"));
@@ -201,21 +225,7 @@ fn export_is_as_close_as_crossval_predicts(style: &str) {
         assert_eq!(summary["sequences"][0]["expression"], observed);
         assert_eq!(summary["sequences"][0]["classified"], true);
         weights_are_convex(&summary["convex_style_weights"], &["alice", "bruno"]);
-        // Habit carries an asymmetry gain, the one crossval estimated from the same take.
-        let seen = cv["folds"][0]["sequences"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|q| q["expression"] == observed)
-            .unwrap();
-        match summary["asymmetry_gain"].as_f64() {
-            Some(gain) => {
-                assert_eq!(style, "habit", "{summary}");
-                let crossval = seen["asymmetry_gain"].as_f64().unwrap();
-                assert!((gain - crossval).abs() < 1e-6, "{gain} against {crossval}");
-            }
-            None => assert_ne!(style, "habit", "{summary}"),
-        }
+        asymmetry_is_crossval_s(&summary, &cv, observed, style);
         let info = json(&ok(&["info", s(&added), "--json"]));
         assert_eq!(
             info["persons"],

@@ -349,7 +349,7 @@ impl CellSpace {
             return 0.0;
         }
         let mut tally = ShareTally::new();
-        for held in 0..n {
+        for held in self.stand_ins(types) {
             let (others, h, b) = self.held_out(held, types);
             let alpha = super::simplex_least_squares(&h, &b);
             let mean = vec![1.0 / others.len() as f64; others.len()];
@@ -357,7 +357,7 @@ impl CellSpace {
             // The habit: the pattern of the mean over the seen types of their residuals.
             let habit = self.mean_residual(held, &others, types, &alpha);
             let hh = patterns.dot(&habit, &habit);
-            for &k in &unseen {
+            for k in self.scored(held, &unseen) {
                 let baseline = minus(k, &mean);
                 let e = minus(k, &alpha);
                 let ee = self.inner(&e, &e);

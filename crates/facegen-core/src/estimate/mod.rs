@@ -381,6 +381,8 @@ pub(crate) struct CellSpace {
     pub expressions: usize,
     /// `⟨C_a, C_b⟩`, (PX) x (PX).
     pub gram: DMatrix<f64>,
+    /// Whether each cell was observed in training (false: filled by the decomposition).
+    pub observed: Vec<bool>,
 }
 
 /// An observation seen from a [`CellSpace`]: its inner products with the cells and its own
@@ -432,11 +434,7 @@ impl<'a> TuckerCells<'a> {
             tucker,
             metric,
             weights,
-            space: CellSpace {
-                persons,
-                expressions,
-                gram,
-            },
+            space: CellSpace::new(persons, expressions, gram),
             sides: None,
             sided_grams: OnceLock::new(),
         }
@@ -451,6 +449,14 @@ impl<'a> TuckerCells<'a> {
             sides: Some(sides::of_face(neutral)),
             ..self
         }
+    }
+
+    /// The same, with the cells a model filled marked (`observed[p * X + j]`, [`Model::observed`]):
+    /// the leave-one-person-out choices score only observed cells.
+    #[must_use]
+    pub fn with_observed(mut self, observed: Vec<bool>) -> Self {
+        self.space.observed = observed;
+        self
     }
 
     /// Takes `takes` less `fit`'s neutral offset, as its style was estimated from them.
@@ -573,6 +579,16 @@ impl TuckerCells<'_> {
 // Eq. 17 on a cell space (convex weights by [`simplex_least_squares`])
 
 impl CellSpace {
+    /// The cells of a complete grid with Gram matrix `gram`.
+    pub(crate) fn new(persons: usize, expressions: usize, gram: DMatrix<f64>) -> Self {
+        Self {
+            persons,
+            expressions,
+            gram,
+            observed: vec![true; persons * expressions],
+        }
+    }
+
     pub(crate) fn cell(&self, p: usize, j: usize) -> usize {
         p * self.expressions + j
     }
@@ -736,11 +752,16 @@ impl<'a> Estimator<'a> {
             )));
         }
         let metric = MotionMetric::of(&model.kernel, metric);
+        let x = model.expressions().len();
+        let observed: Vec<bool> = (0..model.persons().len() * x)
+            .map(|c| model.observed(c / x, c % x))
+            .collect();
         Ok(Self {
             model,
             motion: TuckerCells::new(&model.motion, metric.clone())
-                .measured_from_neutral(&mean_neutral(model)),
-            head: TuckerCells::new(&model.head, metric),
+                .measured_from_neutral(&mean_neutral(model))
+                .with_observed(observed.clone()),
+            head: TuckerCells::new(&model.head, metric).with_observed(observed),
         })
     }
 
@@ -803,11 +824,7 @@ mod tests {
         let gram = DMatrix::from_fn(n, n, |a, b| {
             cells[a].iter().zip(&cells[b]).map(|(x, y)| x * y).sum()
         });
-        CellSpace {
-            persons,
-            expressions,
-            gram,
-        }
+        CellSpace::new(persons, expressions, gram)
     }
 
     fn project(cells: &[Vec<f64>], x: &[f64]) -> Projection {

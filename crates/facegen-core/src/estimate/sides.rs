@@ -145,7 +145,7 @@ impl CellSpace {
             return 0.0;
         }
         let mut tally = ShareTally::new();
-        for held in 0..n {
+        for held in self.stand_ins(types) {
             let (others, h, b) = self.held_out(held, types);
             let alpha = super::simplex_least_squares(&h, &b);
             let mean = vec![1.0 / others.len() as f64; others.len()];
@@ -163,7 +163,7 @@ impl CellSpace {
                 den += bilinear(&grams.sided, &f, &f);
             }
             let gain = if den > 0.0 { num / den } else { 0.0 };
-            for &k in &unseen {
+            for k in self.scored(held, &unseen) {
                 let baseline = self.minus(held, &others, k, &mean);
                 let (e, f) = (self.minus(held, &others, k, &alpha), fit(k));
                 let ee = self.inner(&e, &e);

@@ -261,12 +261,13 @@ impl CellSpace {
         // Per (λ, γ): the pairs where the prediction beats the mean, and the summed ratio.
         let mut wins = vec![vec![0_usize; offsets.len()]; RIDGE_GRID.len()];
         let mut total = vec![vec![0.0_f64; offsets.len()]; RIDGE_GRID.len()];
-        for held in 0..n {
+        for held in self.stand_ins(types) {
             let (others, h, b) = self.held_out(held, types);
             let m = others.len();
             let minus = |k: usize, weights: &[f64]| self.minus(held, &others, k, weights);
             let mean = vec![1.0 / m as f64; m];
-            let baseline: Vec<f64> = unseen
+            let scored = self.scored(held, &unseen);
+            let baseline: Vec<f64> = scored
                 .iter()
                 .map(|&k| {
                     let e = minus(k, &mean);
@@ -277,7 +278,7 @@ impl CellSpace {
                 let alpha = ridge_solve(&h, &b, lambda);
                 let r = self.mean_residual(held, &others, types, &alpha);
                 let rr = self.inner(&r, &r);
-                for (&k, &em) in unseen.iter().zip(&baseline) {
+                for (&k, &em) in scored.iter().zip(&baseline) {
                     let e = minus(k, &alpha);
                     let (ee, er) = (self.inner(&e, &e), self.inner(&e, &r));
                     for (c, &gamma) in offsets.iter().enumerate() {
@@ -351,6 +352,25 @@ pub(crate) fn bilinear(m: &DMatrix<f64>, u: &[(usize, f64)], v: &[(usize, f64)])
 }
 
 impl CellSpace {
+    /// The training persons who can play the new person in a leave-one-person-out from their
+    /// cells of `types`: those whose cells of `types` were observed (a filled cell is the
+    /// model's own prediction, not a take).
+    pub(crate) fn stand_ins(&self, types: &[usize]) -> Vec<usize> {
+        (0..self.persons)
+            .filter(|&p| types.iter().all(|&j| self.observed[self.cell(p, j)]))
+            .collect()
+    }
+
+    /// The types of `unseen` whose cell of `held` was observed: the ones a prediction can be
+    /// scored on.
+    pub(crate) fn scored(&self, held: usize, unseen: &[usize]) -> Vec<usize> {
+        unseen
+            .iter()
+            .copied()
+            .filter(|&k| self.observed[self.cell(held, k)])
+            .collect()
+    }
+
     /// `⟨u, v⟩` of vectors in the cell space given as (cell, coefficient) pairs.
     pub(crate) fn inner(&self, u: &[(usize, f64)], v: &[(usize, f64)]) -> f64 {
         bilinear(&self.gram, u, v)
@@ -464,11 +484,7 @@ mod tests {
             let gram = DMatrix::from_fn(n, n, |a, b| dot(&cells[a], &cells[b]));
             Self {
                 cells,
-                space: CellSpace {
-                    persons,
-                    expressions,
-                    gram,
-                },
+                space: CellSpace::new(persons, expressions, gram),
             }
         }
 
@@ -624,5 +640,42 @@ mod tests {
         let singular = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 1.0]);
         let s = ridge_solve(&singular, &[2.0, 2.0], 0.0);
         assert!((s[0] + s[1] - 2.0).abs() < 1e-9, "{s:?}");
+    }
+
+    #[test]
+    fn a_filled_cell_is_neither_a_take_nor_a_target_of_the_leave_one_person_out() {
+        // Every person's cells are the type's base plus a habit of their own, so the offset
+        // carried whole (γ = 1) transfers exactly. Person 3's type 1 is then replaced by what
+        // a poor fill might give, marked filled or not.
+        let habit =
+            |p: usize| -> Vec<f64> { (0..6).map(|i| if i == p + 2 { 0.5 } else { 0.0 }).collect() };
+        let cell = |p: usize, j: usize, fill: bool| -> Vec<f64> {
+            let h = habit(p);
+            let sign = if fill && p == 3 && j == 1 { -3.0 } else { 1.0 };
+            (0..6)
+                .map(|i| f64::from(u8::from(i == j)) + sign * h[i])
+                .collect()
+        };
+        let share = |fill: bool, observed: bool| {
+            let mut grid = Grid::new(4, 2, |p, j| cell(p, j, fill));
+            grid.space.observed[3 * 2 + 1] = observed;
+            grid.space.transfer_by_persons(&[0], true).1
+        };
+        let mut space = CellSpace::new(4, 2, DMatrix::zeros(8, 8));
+        space.observed[3 * 2 + 1] = false;
+        assert_eq!(space.scored(3, &[0, 1]), vec![0]);
+        assert_eq!(space.stand_ins(&[1]), vec![0, 1, 2]);
+        assert!((share(false, true) - 1.0).abs() < 1e-12);
+        // Scored as person 3's real type 1, the poor fill drives the share to nothing; marked
+        // filled, it moves the share only through the others' mixes, where it is the model.
+        let (marked, scored) = (share(true, false), share(true, true));
+        assert!(
+            scored < 0.5,
+            "the fill scored as a take left the share at {scored}"
+        );
+        assert!(
+            marked >= 0.75,
+            "the filled cell moved the share to {marked}"
+        );
     }
 }
