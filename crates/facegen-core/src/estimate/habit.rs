@@ -31,7 +31,6 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::decompose::Tucker;
 
-use super::style::ShareTally;
 use super::{CellSpace, MotionMetric, predict_cell};
 
 /// Samples of the cycle a pattern is fitted over.
@@ -343,32 +342,19 @@ impl CellSpace {
     /// predict: 0.
     #[must_use]
     pub(crate) fn habit_share_by_persons(&self, types: &[usize], patterns: &CellPatterns) -> f64 {
-        let (n, x) = (self.persons, self.expressions);
-        let unseen: Vec<usize> = (0..x).filter(|j| !types.contains(j)).collect();
-        if unseen.is_empty() || n < 2 || types.is_empty() {
-            return 0.0;
-        }
-        let mut tally = ShareTally::new();
-        for held in self.stand_ins(types) {
-            let (others, h, b) = self.held_out(held, types);
-            let alpha = super::simplex_least_squares(&h, &b);
-            let mean = vec![1.0 / others.len() as f64; others.len()];
-            let minus = |k: usize, weights: &[f64]| self.minus(held, &others, k, weights);
+        self.share_by_persons(
+            types,
             // The habit: the pattern of the mean over the seen types of their residuals.
-            let habit = self.mean_residual(held, &others, types, &alpha);
-            let hh = patterns.dot(&habit, &habit);
-            for k in self.scored(held, &unseen) {
-                let baseline = minus(k, &mean);
-                let e = minus(k, &alpha);
-                let ee = self.inner(&e, &e);
+            |fold| {
+                let habit = self.mean_residual(fold.held, &fold.others, types, &fold.alpha);
+                let hh = patterns.dot(&habit, &habit);
+                (habit, hh)
+            },
+            |_, (habit, hh), k, e| {
                 let z = patterns.norm2[k];
-                let eh = z * patterns.dot(&habit, &e);
-                tally.add(self.inner(&baseline, &baseline), |gamma| {
-                    ee - 2.0 * gamma * eh + gamma * gamma * z * hh
-                });
-            }
-        }
-        tally.best()
+                (z * patterns.dot(habit, e), z * hh)
+            },
+        )
     }
 }
 

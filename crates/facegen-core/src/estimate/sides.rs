@@ -22,7 +22,7 @@ use nalgebra::DMatrix;
 
 use crate::decompose::{Products, Tucker, metric_gram};
 
-use super::style::{ShareTally, bilinear};
+use super::style::bilinear;
 use super::{CellSpace, MotionMetric};
 
 /// Distance from the midline, as a share of the face's width along x, where a vertex's side
@@ -139,42 +139,27 @@ impl CellSpace {
     /// share is: the most wins over the others' mean cell, then the smallest mean error ratio.
     #[must_use]
     pub(crate) fn side_share_by_persons(&self, types: &[usize], grams: &SidedGrams) -> f64 {
-        let (n, x) = (self.persons, self.expressions);
-        let unseen: Vec<usize> = (0..x).filter(|j| !types.contains(j)).collect();
-        if unseen.is_empty() || n < 2 || types.is_empty() {
-            return 0.0;
-        }
-        let mut tally = ShareTally::new();
-        for held in self.stand_ins(types) {
-            let (others, h, b) = self.held_out(held, types);
-            let alpha = super::simplex_least_squares(&h, &b);
-            let mean = vec![1.0 / others.len() as f64; others.len()];
-            let fit = |k: usize| -> Vec<(usize, f64)> {
-                others
-                    .iter()
-                    .zip(&alpha)
-                    .map(|(&p, &a)| (self.cell(p, k), a))
-                    .collect()
-            };
-            let (mut num, mut den) = (0.0, 0.0);
-            for &j in types {
-                let f = fit(j);
-                num += bilinear(&grams.cross, &self.minus(held, &others, j, &alpha), &f);
-                den += bilinear(&grams.sided, &f, &f);
-            }
-            let gain = if den > 0.0 { num / den } else { 0.0 };
-            for k in self.scored(held, &unseen) {
-                let baseline = self.minus(held, &others, k, &mean);
-                let (e, f) = (self.minus(held, &others, k, &alpha), fit(k));
-                let ee = self.inner(&e, &e);
-                let es = gain * bilinear(&grams.cross, &e, &f);
-                let ss = gain * gain * bilinear(&grams.sided, &f, &f);
-                tally.add(self.inner(&baseline, &baseline), |beta| {
-                    ee - 2.0 * beta * es + beta * beta * ss
-                });
-            }
-        }
-        tally.best()
+        self.share_by_persons(
+            types,
+            // The fold's person's gain, from their seen cells' residuals.
+            |fold| {
+                let (mut num, mut den) = (0.0, 0.0);
+                for &j in types {
+                    let f = fold.mix(self, j);
+                    let r = self.minus(fold.held, &fold.others, j, &fold.alpha);
+                    num += bilinear(&grams.cross, &r, &f);
+                    den += bilinear(&grams.sided, &f, &f);
+                }
+                if den > 0.0 { num / den } else { 0.0 }
+            },
+            |fold, &gain, k, e| {
+                let f = fold.mix(self, k);
+                (
+                    gain * bilinear(&grams.cross, e, &f),
+                    gain * gain * bilinear(&grams.sided, &f, &f),
+                )
+            },
+        )
     }
 }
 

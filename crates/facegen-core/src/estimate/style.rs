@@ -306,13 +306,13 @@ impl CellSpace {
 
 /// Leave-one-person-out pairs tallied per share of [`OFFSET_GRID`]: in how many the prediction
 /// beats the others' mean cell, and the summed error ratio.
-pub(crate) struct ShareTally {
+struct ShareTally {
     wins: [usize; OFFSET_GRID.len()],
     total: [f64; OFFSET_GRID.len()],
 }
 
 impl ShareTally {
-    pub fn new() -> Self {
+    fn new() -> Self {
         Self {
             wins: [0; OFFSET_GRID.len()],
             total: [0.0; OFFSET_GRID.len()],
@@ -321,7 +321,7 @@ impl ShareTally {
 
     /// One pair: `error2(share)` is its squared error at each share, `baseline2` the mean
     /// cell's.
-    pub fn add(&mut self, baseline2: f64, error2: impl Fn(f64) -> f64) {
+    fn add(&mut self, baseline2: f64, error2: impl Fn(f64) -> f64) {
         let baseline2 = baseline2.max(f64::MIN_POSITIVE);
         for (i, &share) in OFFSET_GRID.iter().enumerate() {
             let ratio = error2(share).max(0.0) / baseline2;
@@ -331,7 +331,7 @@ impl ShareTally {
     }
 
     /// The share with the most wins; among those, the smallest summed ratio.
-    pub fn best(&self) -> f64 {
+    fn best(&self) -> f64 {
         let mut best = 0;
         for i in 1..OFFSET_GRID.len() {
             if self.wins[i] > self.wins[best]
@@ -341,6 +341,69 @@ impl ShareTally {
             }
         }
         OFFSET_GRID[best]
+    }
+}
+
+/// One fold of a leave-one-person-out: `held` plays the new person, fitted by the convex
+/// weights `alpha` over the `others` from their cells of the seen types.
+pub(crate) struct Fold {
+    pub held: usize,
+    pub others: Vec<usize>,
+    pub alpha: Vec<f64>,
+}
+
+impl Fold {
+    /// The others' cells of type `k` in the fold's mix.
+    pub fn mix(&self, space: &CellSpace, k: usize) -> Vec<(usize, f64)> {
+        self.others
+            .iter()
+            .zip(&self.alpha)
+            .map(|(&p, &a)| (space.cell(p, k), a))
+            .collect()
+    }
+}
+
+impl CellSpace {
+    /// The share (from [`OFFSET_GRID`]) of what a prediction carries beyond the convex mix that
+    /// transfers best on the training persons themselves. Each stand-in ([`CellSpace::stand_ins`])
+    /// in turn is a [`Fold`]; `prepare` estimates what the fold's person carries, and for each
+    /// unseen type `k` they performed, `quadratic(fold, prepared, k, e)` gives `(eq, qq)` with
+    /// `e` the convex prediction's error, so that the error at share `s` is
+    /// `|e|² - 2 s eq + s² qq`. Chosen by [`ShareTally`]; 0 with nothing to predict.
+    pub(crate) fn share_by_persons<P>(
+        &self,
+        types: &[usize],
+        prepare: impl Fn(&Fold) -> P,
+        quadratic: impl Fn(&Fold, &P, usize, &[(usize, f64)]) -> (f64, f64),
+    ) -> f64 {
+        let unseen: Vec<usize> = (0..self.expressions)
+            .filter(|j| !types.contains(j))
+            .collect();
+        if unseen.is_empty() || self.persons < 2 || types.is_empty() {
+            return 0.0;
+        }
+        let mut tally = ShareTally::new();
+        for held in self.stand_ins(types) {
+            let (others, h, b) = self.held_out(held, types);
+            let alpha = simplex_least_squares(&h, &b);
+            let mean = vec![1.0 / others.len() as f64; others.len()];
+            let fold = Fold {
+                held,
+                others,
+                alpha,
+            };
+            let prepared = prepare(&fold);
+            for k in self.scored(held, &unseen) {
+                let baseline = self.minus(held, &fold.others, k, &mean);
+                let e = self.minus(held, &fold.others, k, &fold.alpha);
+                let ee = self.inner(&e, &e);
+                let (eq, qq) = quadratic(&fold, &prepared, k, &e);
+                tally.add(self.inner(&baseline, &baseline), |share| {
+                    ee - 2.0 * share * eq + share * share * qq
+                });
+            }
+        }
+        tally.best()
     }
 }
 
