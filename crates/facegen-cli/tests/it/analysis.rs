@@ -162,8 +162,6 @@ fn nearest_its_own_type(
     }
 }
 
-/// `add-person --style STYLE` from each of chen's takes, then each unseen type exported and
-/// compared with chen's real take, beside `crossval --style STYLE`'s figure for that pair.
 /// Habit carries an asymmetry gain, the one `crossval` estimated from the same take; the other
 /// estimates none.
 fn asymmetry_is_crossval_s(
@@ -188,6 +186,8 @@ fn asymmetry_is_crossval_s(
     }
 }
 
+/// `add-person --style STYLE` from each of chen's takes, then each unseen type exported and
+/// compared with chen's real take, beside `crossval --style STYLE`'s figure for that pair.
 fn export_is_as_close_as_crossval_predicts(style: &str) {
     let f = fixture();
     let dir = f.dir.path().join(format!("add_{style}"));

@@ -334,12 +334,10 @@ impl CellPatterns {
 }
 
 impl CellSpace {
-    /// The habit share `γ` (from [`super::style::OFFSET_GRID`]) that transfers best on the training persons
-    /// themselves: each in turn is fitted with convex weights over the others from their cells
-    /// of `types`, and their other types are predicted with the habit of those cells' residuals.
-    /// Chosen as [`CellSpace::transfer_by_persons`] chooses: the most wins over the others' mean
-    /// cell, then the smallest mean error ratio. With every type seen there is nothing to
-    /// predict: 0.
+    /// The habit share `γ` that transfers best on the training persons themselves
+    /// ([`CellSpace::share_by_persons`]): each in turn is fitted with convex weights over the
+    /// others from their cells of `types`, and their other types are predicted with the habit
+    /// of those cells' residuals.
     #[must_use]
     pub(crate) fn habit_share_by_persons(&self, types: &[usize], patterns: &CellPatterns) -> f64 {
         self.share_by_persons(

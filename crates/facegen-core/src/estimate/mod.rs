@@ -549,13 +549,7 @@ impl TuckerCells<'_> {
             Some(a) => takes
                 .iter()
                 .zip(&fitted)
-                .map(|(x, f)| {
-                    let sided = sides::sided(f, &a.sides);
-                    x.iter()
-                        .zip(&sided)
-                        .map(|(&x, &s)| x - a.gain * s)
-                        .collect()
-                })
+                .map(|(x, f)| a.take_out(x, f))
                 .collect(),
             None => takes.iter().map(|x| x.to_vec()).collect(),
         };

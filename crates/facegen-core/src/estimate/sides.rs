@@ -14,7 +14,7 @@
 //! vertices have no side. x is the face's left-right axis in the ICT and FLAME registrations;
 //! where a dataset's is another, the gain explains little of the training persons' cells and
 //! its share can fall to 0. `β`, the share of `b` carried, is chosen by leave-one-person-out on
-//! the model's cells as the habit's share is ([`CellSpace::side_share_by_persons`]); every
+//! the model's observed cells as the habit's share is ([`CellSpace::side_share_by_persons`]); every
 //! error there is a quadratic in `β` of the cells' Gram entries under `G` and under `G` with
 //! the columns weighted by `s` and by `s²` ([`SidedGrams`]).
 
@@ -43,6 +43,15 @@ impl Asymmetry {
     pub fn apply(&self, out: &mut [f32]) {
         scale_vertices(out, &self.sides, |s| 1.0 + self.gain * s);
     }
+
+    /// A take `x` less what the gain adds to its convex fit `fitted` (K x 3V each).
+    pub(crate) fn take_out(&self, x: &[f32], fitted: &[f32]) -> Vec<f32> {
+        let added = sided(fitted, &self.sides);
+        x.iter()
+            .zip(&added)
+            .map(|(&v, &s)| v - self.gain * s)
+            .collect()
+    }
 }
 
 /// Each vertex's side of `neutral` (3V): `(x - x̄) / (RAMP w)` clamped to -1..1, with `x̄` the
@@ -66,7 +75,7 @@ pub(crate) fn of_face(neutral: &[f32]) -> Vec<f32> {
 }
 
 /// `s ⊙ x` for coefficients `x` (K x 3V).
-pub(crate) fn sided(x: &[f32], sides: &[f32]) -> Vec<f32> {
+fn sided(x: &[f32], sides: &[f32]) -> Vec<f32> {
     let mut out = x.to_vec();
     scale_vertices(&mut out, sides, |s| s);
     out
@@ -110,7 +119,7 @@ pub(crate) struct SidedGrams {
 impl SidedGrams {
     /// From `t`'s basis rows: `Fᵀ G_w F` (r3 x r3) for the weights `w = √s⁺`, `√s⁻`, `s⁺`,
     /// `s⁻` (a column weight `w²` is the rows scaled by `w`), then the cells' basis `weights`
-    /// (PX x r3) on both sides.
+    /// (PX x r3) on both sides. It holds one scaled copy of the basis while it runs.
     pub fn new(t: &Tucker, weights: &[Vec<f64>], metric: &MotionMetric, sides: &[f32]) -> Self {
         let r3 = t.basis.len() / t.dim;
         let mut scaled = vec![0.0_f32; t.basis.len()];
@@ -132,11 +141,10 @@ impl SidedGrams {
 }
 
 impl CellSpace {
-    /// The asymmetry share `β` (from [`super::style::OFFSET_GRID`]) that transfers best on the
-    /// training persons themselves: each in turn is fitted with convex weights over the others
-    /// from their cells of `types`, their gain `b` fitted on those cells' residuals, and their
-    /// other types predicted as `(1 + β b s) ⊙` the convex prediction. Chosen as the habit's
-    /// share is: the most wins over the others' mean cell, then the smallest mean error ratio.
+    /// The asymmetry share `β` that transfers best on the training persons themselves
+    /// ([`CellSpace::share_by_persons`]): each in turn is fitted with convex weights over the
+    /// others from their cells of `types`, their gain `b` fitted on those cells' residuals, and
+    /// their other types predicted as `(1 + β b s) ⊙` the convex prediction.
     #[must_use]
     pub(crate) fn side_share_by_persons(&self, types: &[usize], grams: &SidedGrams) -> f64 {
         self.share_by_persons(
