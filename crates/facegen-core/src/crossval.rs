@@ -45,7 +45,6 @@ use crate::{Error, Result};
 pub use cells::{CellsConfig, CellsCrossval, HeldOutCell, crossval_cells};
 use curve::Predictor;
 pub use curve::TakesPoint;
-use nalgebra::DMatrix;
 use shape::Sides;
 pub use shape::{Shape, Shapes};
 
@@ -554,16 +553,9 @@ impl LinearModel {
         let cells: Vec<Vec<f32>> = (0..model.persons().len() * x)
             .map(|c| tucker.cell(c / x, c % x))
             .collect();
-        let n = cells.len();
-        let scale = 1.0 / samples as f64;
-        let mut gram = DMatrix::<f64>::zeros(n, n);
-        for a in 0..n {
-            for b in a..n {
-                let v = scale * dot(&cells[a], &cells[b]);
-                gram[(a, b)] = v;
-                gram[(b, a)] = v;
-            }
-        }
+        // One blocked SYRK over the cells, not a dot product per pair.
+        let refs: Vec<&[f32]> = cells.iter().map(Vec::as_slice).collect();
+        let gram = crate::decompose::gram(&refs) / samples as f64;
         Ok(Self {
             samples,
             tucker,

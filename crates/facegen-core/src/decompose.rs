@@ -36,7 +36,7 @@ pub(crate) mod fill;
 mod gram;
 
 pub(crate) use gram::Products;
-use gram::gram;
+pub(crate) use gram::gram;
 
 pub(crate) use fill::metric_gram;
 pub use fill::{FillReport, RankChoice};
