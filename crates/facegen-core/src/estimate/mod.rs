@@ -529,31 +529,33 @@ impl TuckerCells<'_> {
             fit = estimate(&takes);
             fit.neutral_offset = Some(offset);
         }
-        // The person's asymmetry beyond the convex mix, as a gain on each type's own motion;
-        // the habit is fitted on what it leaves.
-        let fitted: Vec<Vec<f32>> = types
-            .iter()
-            .map(|&j| predict_cell(self.tucker, &fit.weights, j))
-            .collect();
-        fit.asymmetry = self.sides.as_ref().map(|s| {
+        // The person's asymmetry beyond the convex mix, as a gain on each type's own motion
+        // (facial motion only); the habit is fitted on what it leaves.
+        let symmetric: Option<Vec<Vec<f32>>> = self.sides.as_ref().map(|s| {
+            let fitted: Vec<Vec<f32>> = types
+                .iter()
+                .map(|&j| predict_cell(self.tucker, &fit.weights, j))
+                .collect();
             let grams = self.sided_grams.get_or_init(|| {
                 sides::SidedGrams::new(self.tucker, &self.weights, &self.metric, s)
             });
             let share = self.space.side_share_by_persons(types, grams);
-            Asymmetry {
+            let asymmetry = Asymmetry {
                 gain: (share * sides::gain(&takes, &fitted, s, &self.metric)) as f32,
                 sides: s.clone(),
-            }
-        });
-        let symmetric: Vec<Vec<f32>> = match &fit.asymmetry {
-            Some(a) => takes
+            };
+            let less: Vec<Vec<f32>> = takes
                 .iter()
                 .zip(&fitted)
-                .map(|(x, f)| a.take_out(x, f))
-                .collect(),
-            None => takes.iter().map(|x| x.to_vec()).collect(),
+                .map(|(x, f)| asymmetry.take_out(x, f))
+                .collect();
+            fit.asymmetry = Some(asymmetry);
+            less
+        });
+        let takes: Vec<&[f32]> = match &symmetric {
+            Some(less) => less.iter().map(Vec::as_slice).collect(),
+            None => takes,
         };
-        let takes: Vec<&[f32]> = symmetric.iter().map(Vec::as_slice).collect();
         let patterns = habit::CellPatterns::new(self.tucker, &self.metric, &courses, types);
         fit.offset = self.space.habit_share_by_persons(types, &patterns);
         let (h, _) = habit::mean_fit(
