@@ -287,9 +287,9 @@ fn add_point(acc: &mut [[f64; LANES]; 16], l: usize, w: f64, s: [f64; 3], d: [f6
     for k in 0..3 {
         let ws = w * s[k];
         acc[1 + k][l] += ws;
-        acc[4 + k][l] += w * d[k];
+        acc[4 + k][l] = w.mul_add(d[k], acc[4 + k][l]);
         for j in 0..3 {
-            acc[7 + 3 * k + j][l] += ws * d[j];
+            acc[7 + 3 * k + j][l] = ws.mul_add(d[j], acc[7 + 3 * k + j][l]);
         }
     }
 }
@@ -368,7 +368,6 @@ pub(crate) struct Buffers {
     motion: Vec<f32>,
     residuals: Vec<f32>,
     scores: Vec<f32>,
-    squared: Vec<f32>,
 }
 
 impl Buffers {
@@ -451,15 +450,13 @@ pub(crate) fn despike(
     let mut replaced = 0;
     // Both passes write over the same buffers.
     let Buffers {
-        residuals,
-        scores,
-        squared,
-        ..
+        residuals, scores, ..
     } = buffers;
     sized(residuals, motion.len());
     sized(scores, frames * vertices);
-    sized(squared, frames * vertices);
     for _ in 0..2 {
+        // The motion's scale first, in the residuals' memory, which is written next.
+        let scale = motion_scale(motion, residuals);
         // Every vertex's residuals over all frames, then its spike at every frame from them;
         // vertex-major (`v * frames + t`), so that a neighbour's residuals are one run of
         // memory.
@@ -473,7 +470,7 @@ pub(crate) fn despike(
                     *score = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
                 }
             });
-        let threshold = spike_threshold(scores).max(SPIKE_MOTION * motion_scale(motion, squared));
+        let threshold = spike_threshold(scores).max(SPIKE_MOTION * scale);
         let score = |t: usize, v: usize| scores[v * frames + t];
         let found: Vec<(usize, usize)> = (0..vertices)
             .flat_map(|v| (0..frames).map(move |t| (t, v)))
@@ -576,10 +573,11 @@ fn spike_threshold(scores: &[f32]) -> f32 {
     (SPIKE_FACTOR * median).max(SPIKE_TAIL * tail)
 }
 
-/// The 99th percentile of the per-vertex displacement `|m_t(v)|`; `squared` (one value per
-/// vertex and frame) is scratch.
-fn motion_scale(motion: &[f32], squared: &mut [f32]) -> f32 {
+/// The 99th percentile of the per-vertex displacement `|m_t(v)|`; the start of `scratch` (at
+/// least one value per vertex and frame) is overwritten.
+fn motion_scale(motion: &[f32], scratch: &mut [f32]) -> f32 {
     // Of the squared lengths: the same vertex, and one square root.
+    let squared = &mut scratch[..motion.len() / 3];
     for (s, m) in squared.iter_mut().zip(motion.chunks_exact(3)) {
         *s = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
     }

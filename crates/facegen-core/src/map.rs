@@ -55,25 +55,51 @@ impl KernelSpace {
 
     /// Fits term-major coefficients (K x D) to `samples` (T x D, row-major, f32) at `phases`.
     pub(crate) fn fit(&self, phases: &[f64], samples: &[f32], smoothing: f64) -> Result<Vec<f32>> {
+        let d = samples.len() / phases.len().max(1);
+        let mut out = vec![0.0; self.len() * d];
+        self.fit_into(phases, samples, smoothing, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`KernelSpace::fit`] into `out` (K x D, every value written).
+    pub(crate) fn fit_into(
+        &self,
+        phases: &[f64],
+        samples: &[f32],
+        smoothing: f64,
+        out: &mut [f32],
+    ) -> Result<()> {
         let t = phases.len();
         let d = samples.len() / t.max(1);
         let solver = self.solver(phases, smoothing)?;
-        Ok(apply_solver(&solver, samples, d))
+        apply_solver_into(&solver, samples, d, out);
+        Ok(())
     }
 }
 
 /// `coefficients = P samples`: (K x T) times (T x D), as blocked f64 matrix products over
 /// chunks of D (P can be ill-conditioned when smoothing is tiny, so no f32 products).
 /// A chunk of row-major T x D samples is a column-major (chunk x T) matrix `X`, and `X Pᵀ`
-/// gives that chunk of every term's row of the term-major K x D result.
+/// (faer's product, on one thread per chunk) gives that chunk of every term's row of the
+/// term-major K x D result. Each worker reuses its chunk's buffers.
 #[must_use]
 pub fn apply_solver(solver: &DMatrix<f64>, samples: &[f32], d: usize) -> Vec<f32> {
+    let mut out = vec![0.0_f32; solver.nrows() * d];
+    apply_solver_into(solver, samples, d, &mut out);
+    out
+}
+
+/// [`apply_solver`] into `out` (K x D), every value of which is written.
+///
+/// # Panics
+/// If `samples` or `out` do not match the solver and `d`.
+pub fn apply_solver_into(solver: &DMatrix<f64>, samples: &[f32], d: usize, out: &mut [f32]) {
     use crate::par::prelude::*;
     const CHUNK: usize = 4096;
     let (k, t) = solver.shape();
     assert_eq!(samples.len(), t * d, "samples do not match the solver");
-    let p_t = solver.transpose();
-    let mut out = vec![0.0_f32; k * d];
+    assert_eq!(out.len(), k * d, "output does not match the solver");
+    let p_t = faer::Mat::<f64>::from_fn(t, k, |a, b| solver[(b, a)]);
     let mut pieces: Vec<Vec<&mut [f32]>> = (0..d.div_ceil(CHUNK))
         .map(|_| Vec::with_capacity(k))
         .collect();
@@ -82,25 +108,34 @@ pub fn apply_solver(solver: &DMatrix<f64>, samples: &[f32], d: usize) -> Vec<f32
             pieces[i].push(piece);
         }
     }
-    pieces.into_par_iter().enumerate().for_each(|(i, rows)| {
-        let start = i * CHUNK;
-        let width = rows.first().map_or(0, |r| r.len());
-        // Column `frame` of `x` is that frame's piece, converted as one run of memory.
-        let mut x = DMatrix::<f64>::zeros(width, t);
-        for (frame, column) in x.as_mut_slice().chunks_exact_mut(width).enumerate() {
-            let piece = &samples[frame * d + start..frame * d + start + width];
-            for (o, &v) in column.iter_mut().zip(piece) {
-                *o = f64::from(v);
+    let buffers = || (Vec::<f64>::new(), faer::Mat::<f64>::zeros(CHUNK, k));
+    pieces
+        .into_par_iter()
+        .enumerate()
+        .for_each_init(buffers, |(x, product), (i, rows)| {
+            let start = i * CHUNK;
+            let width = rows.first().map_or(0, |r| r.len());
+            // Column `frame` of `x` is that frame's piece, converted as one run of memory.
+            x.clear();
+            for frame in 0..t {
+                let piece = &samples[frame * d + start..frame * d + start + width];
+                x.extend(piece.iter().map(|&v| f64::from(v)));
             }
-        }
-        let product = x * &p_t;
-        for (term, row) in rows.into_iter().enumerate() {
-            for (o, &v) in row.iter_mut().zip(product.column(term).iter()) {
-                *o = v as f32;
+            let x = faer::MatRef::from_column_major_slice(x, width, t);
+            faer::linalg::matmul::matmul(
+                product.as_mut().subrows_mut(0, width),
+                faer::Accum::Replace,
+                x,
+                p_t.as_ref(),
+                1.0,
+                faer::Par::Seq,
+            );
+            for (term, row) in rows.into_iter().enumerate() {
+                for (o, &v) in row.iter_mut().zip(product.col(term).iter()) {
+                    *o = v as f32;
+                }
             }
-        }
-    });
-    out
+        });
 }
 
 /// `out = base + coefficientsᵀ psi`: evaluates term-major coefficients (K x D) at one kernel

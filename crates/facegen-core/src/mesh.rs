@@ -184,18 +184,26 @@ impl Neighbours {
 }
 
 /// Mean and maximum Euclidean distance between corresponding vertices of two position slices.
+/// The distances are f32 (a difference of nearby f32 coordinates is exact), summed in f64 per
+/// block of vertices.
 #[must_use]
 pub fn vertex_errors(a: &[f32], b: &[f32]) -> (f64, f64) {
+    const BLOCK: usize = 256;
     assert_eq!(a.len(), b.len(), "position slices of different length");
-    let (mut sum, mut max) = (0.0_f64, 0.0_f64);
-    for (p, q) in a.chunks_exact(3).zip(b.chunks_exact(3)) {
-        let d = ((f64::from(p[0]) - f64::from(q[0])).powi(2)
-            + (f64::from(p[1]) - f64::from(q[1])).powi(2)
-            + (f64::from(p[2]) - f64::from(q[2])).powi(2))
-        .sqrt();
-        sum += d;
-        max = max.max(d);
+    let (mut sum, mut max) = (0.0_f64, 0.0_f32);
+    let mut distances = [0.0_f32; BLOCK];
+    for (p, q) in a.chunks(3 * BLOCK).zip(b.chunks(3 * BLOCK)) {
+        let block = &mut distances[..p.len() / 3];
+        for (d, (p, q)) in block
+            .iter_mut()
+            .zip(p.chunks_exact(3).zip(q.chunks_exact(3)))
+        {
+            let (x, y, z) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
+            *d = (x * x + y * y + z * z).sqrt();
+        }
+        sum += block.iter().map(|&d| f64::from(d)).sum::<f64>();
+        max = block.iter().copied().fold(max, f32::max);
     }
     let n = (a.len() / 3).max(1);
-    (sum / n as f64, max)
+    (sum / n as f64, f64::from(max))
 }

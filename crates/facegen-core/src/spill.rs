@@ -119,6 +119,19 @@ impl TensorWriter {
         Ok(())
     }
 
+    /// In memory, the next `n` cells of `dim` numbers each, zeroed, for their fits to write in
+    /// place (`None` for a file: those cells are [`TensorWriter::push`]ed).
+    pub fn slots(&mut self, n: usize, dim: usize) -> Option<std::slice::ChunksExactMut<'_, f32>> {
+        match self {
+            Self::Memory(v) => {
+                let start = v.len();
+                v.resize(start + n * dim, 0.0);
+                Some(v[start..].chunks_exact_mut(dim.max(1)))
+            }
+            Self::File { .. } => None,
+        }
+    }
+
     /// The tensor, in memory or in its file.
     pub fn finish(self) -> Result<CellTensor> {
         match self {

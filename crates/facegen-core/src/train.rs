@@ -671,7 +671,8 @@ pub(crate) struct Fits {
 /// ([`GROUP_TAKES`] takes per core, or one person): their neutral faces from their first frames,
 /// then all their takes at once, each read, fitted and dropped. What stays is their
 /// coefficients. With `gather` (the memory budget it is held within) and a complete grid the
-/// coefficients are moved into one buffer as each group is done ([`Fits::tensor`]).
+/// coefficients go into one buffer ([`Fits::tensor`]): in memory, each fit writes its own
+/// cell of it; in a spill file, each group's are written as it is done.
 pub(crate) fn fit_grid(
     grid: &Grid<'_>,
     kernel: &KernelSpace,
@@ -682,8 +683,11 @@ pub(crate) fn fit_grid(
 ) -> Result<Fits> {
     let persons = grid.persons.len();
     let observed = grid.cells.iter().flatten().count();
-    let mut tensor: Option<TensorWriter> = None;
     let gather = gather.filter(|_| observed == grid.cells.len());
+    let dim = kernel.len() * 3 * grid.topology.vertex_count;
+    let mut tensor = gather
+        .map(|budget| TensorWriter::new(observed, dim, budget))
+        .transpose()?;
     let mut cells: Vec<Option<CellFit>> = (0..grid.cells.len()).map(|_| None).collect();
     let mut firsts: Vec<Option<Rigid>> = vec![None; grid.cells.len()];
     let mut neutrals = Vec::with_capacity(persons);
@@ -728,11 +732,20 @@ pub(crate) fn fit_grid(
                 .map(|p| neutral_of(grid, p, Some(&canonical), config))
                 .collect::<Result<Vec<_>>>()?,
         );
+        // Cells come in order (person-major, every cell observed): in memory, the group's
+        // fits write their coefficients into the tensor itself.
+        let group_takes = group.iter().map(|n| n.firsts.len()).sum();
+        let slots: Vec<Option<&mut [f32]>> =
+            match tensor.as_mut().and_then(|t| t.slots(group_takes, dim)) {
+                Some(slots) => slots.map(Some).collect(),
+                None => (0..group_takes).map(|_| None).collect(),
+            };
         let fitted = fit_takes(
             grid,
             &group,
             (kernel, config),
             (&neighbours, &buffers),
+            slots,
             &counted,
         )?;
         for (mut f, &(c, pose)) in fitted.into_iter().zip(group.iter().flat_map(|n| &n.firsts)) {
@@ -740,13 +753,9 @@ pub(crate) fn fit_grid(
             times.embed_cpu += f.embed;
             times.map_cpu += f.map;
             times.read_cpu += f.read;
-            if let Some(budget) = gather {
-                // Cells come in order (person-major, every cell observed); the buffer's pages
-                // are touched only as cells are written.
-                let t = match &mut tensor {
-                    Some(t) => t,
-                    None => tensor.insert(TensorWriter::new(observed, f.motion.len(), budget)?),
-                };
+            if let Some(t) = &mut tensor
+                && !f.motion.is_empty()
+            {
                 t.push(&std::mem::take(&mut f.motion))?;
             }
             cells[c] = Some(f);
@@ -806,11 +815,13 @@ pub(crate) fn refit_person(
 ) -> Result<PersonFits> {
     let person = [neutral_of(grid, p, Some(canonical), config)?];
     let neighbours = grid.topology.neighbours();
+    let takes = person[0].firsts.len();
     let fits = fit_takes(
         grid,
         &person,
         (kernel, config),
         (&neighbours, &Pool::new()),
+        (0..takes).map(|_| None).collect(),
         &|| {},
     )?;
     let [person] = person;
@@ -864,12 +875,14 @@ fn neutral_of(
 }
 
 /// Every take of `persons` read, fitted ([`fit_sequence`]) and dropped, all at once, in the
-/// persons' order and each row's (`fitted` is called after each).
+/// persons' order and each row's (`fitted` is called after each). A take's coefficients go
+/// into its slot where it has one (the fit's `motion` is then empty).
 fn fit_takes(
     grid: &Grid<'_>,
     persons: &[PersonNeutral],
     (kernel, config): (&KernelSpace, &TrainConfig),
     (neighbours, buffers): (&Neighbours, &Pool<Buffers>),
+    slots: Vec<Option<&mut [f32]>>,
     fitted: &(dyn Fn() + Sync),
 ) -> Result<Vec<CellFit>> {
     let stride = stride_for(grid.topology.vertex_count, POSE_VERTICES);
@@ -883,7 +896,8 @@ fn fit_takes(
         .collect();
     takes
         .into_par_iter()
-        .map(|(neutral, c, first)| {
+        .zip(slots)
+        .map(|((neutral, c, first), slot)| {
             let t_read = Instant::now();
             let sequence = grid.sequence(c)?;
             let read = t_read.elapsed();
@@ -891,11 +905,11 @@ fn fit_takes(
                 fit_sequence(
                     &sequence,
                     (neutral, first),
-                    kernel,
-                    neighbours,
+                    (kernel, neighbours),
                     config,
                     stride,
                     buffers,
+                    slot,
                 )
             })?;
             fit.read = read;
@@ -1045,11 +1059,11 @@ pub(crate) struct CellFit {
 fn fit_sequence(
     sequence: &Sequence,
     (neutral, first): (&[f32], &Rigid),
-    kernel: &KernelSpace,
-    neighbours: &Neighbours,
+    (kernel, neighbours): (&KernelSpace, &Neighbours),
     config: &TrainConfig,
     stride: usize,
     buffers: &mut Buffers,
+    slot: Option<&mut [f32]>,
 ) -> Result<CellFit> {
     let t0 = Instant::now();
     let Track {
@@ -1074,8 +1088,13 @@ fn fit_sequence(
     );
     let embed = t1.elapsed();
     let t2 = Instant::now();
-    let coefficients = kernel
-        .fit(&u, &motion, config.smoothing)
+    let mut own = Vec::new();
+    let out = slot.unwrap_or_else(|| {
+        own.resize(kernel.len() * neutral.len(), 0.0);
+        &mut own
+    });
+    kernel
+        .fit_into(&u, &motion, config.smoothing, out)
         .map_err(|e| match e {
             Error::Numeric(m) => Error::Numeric(format!("{}: {m}", sequence.source.display())),
             other => other,
@@ -1083,7 +1102,7 @@ fn fit_sequence(
     let map = t2.elapsed();
     buffers.recycle(motion);
     Ok(CellFit {
-        motion: coefficients,
+        motion: own,
         world_from_canonical,
         timing: TimingCurve::new(&u),
         glitches,
