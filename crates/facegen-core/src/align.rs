@@ -587,7 +587,8 @@ fn motion_scale(motion: &[f32], scratch: &mut [f32]) -> f32 {
 /// The `qs` quantiles of `values` (not empty): the values of rank `⌊len q⌋` in
 /// [`f32::total_cmp`]'s order, exactly as sorting would find them. One pass counts the values
 /// by the top 16 bits of an order-preserving key; each quantile is then selected among the
-/// few values that share its rank's bucket.
+/// keys of the few values that share its rank's bucket (integers compare faster than
+/// `total_cmp`).
 fn quantiles<const N: usize>(values: &[f32], qs: [f64; N]) -> [f32; N] {
     // total_cmp's order as unsigned integers: negatives reversed below the positives.
     let key = |x: f32| {
@@ -598,22 +599,26 @@ fn quantiles<const N: usize>(values: &[f32], qs: [f64; N]) -> [f32; N] {
             bits | 1 << 31
         }
     };
-    let bucket = |x: f32| (key(x) >> 16) as usize;
-    let mut counts = vec![0_usize; 1 << 16];
+    let value = |k: u32| f32::from_bits(if k >> 31 == 1 { k & !(1 << 31) } else { !k });
+    let mut counts = vec![0_u32; 1 << 16];
     for &x in values {
-        counts[bucket(x)] += 1;
+        counts[(key(x) >> 16) as usize] += 1;
     }
     qs.map(|q| {
         let rank = ((values.len() as f64 * q) as usize).min(values.len() - 1);
         let (mut b, mut below) = (0, 0);
-        while below + counts[b] <= rank {
-            below += counts[b];
+        while below + counts[b] as usize <= rank {
+            below += counts[b] as usize;
             b += 1;
         }
-        let mut inside: Vec<f32> = values.iter().copied().filter(|&x| bucket(x) == b).collect();
-        *inside
-            .select_nth_unstable_by(rank - below, f32::total_cmp)
-            .1
+        let mut inside: Vec<u32> = Vec::with_capacity(counts[b] as usize);
+        inside.extend(
+            values
+                .iter()
+                .map(|&x| key(x))
+                .filter(|&k| (k >> 16) as usize == b),
+        );
+        value(*inside.select_nth_unstable(rank - below).1)
     })
 }
 
