@@ -24,7 +24,7 @@ usage: capture_check.py MODEL CLEAN_NPY_DIR [--facegen PATH] [--units-mm MM_PER_
 CLEAN_NPY_DIR is the clean twin baked with --format npy (centimetres); the model may be in any
 units (--units-mm: millimetres per model unit, 1000 for metres).
 """
-import argparse, functools, json, pathlib, subprocess, tempfile
+import argparse, atexit, functools, json, pathlib, shutil, subprocess, tempfile
 import numpy as np
 
 ap = argparse.ArgumentParser()
@@ -44,7 +44,8 @@ truth = json.loads((clean / "truth.json").read_text())
 info = json.loads(subprocess.run([args.facegen, "info", "--json", args.model], check=True,
                                  capture_output=True, text=True).stdout)
 persons = set(info["persons"])
-tmp = pathlib.Path(tempfile.mkdtemp())
+tmp = pathlib.Path(tempfile.mkdtemp())  # the exports, hundreds of MB: gone at exit
+atexit.register(shutil.rmtree, tmp, ignore_errors=True)
 PHASES = np.linspace(0.0, 1.0, 50)
 
 

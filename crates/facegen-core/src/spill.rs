@@ -67,7 +67,9 @@ impl MemoryBudget {
 
 /// Gathers the cells' coefficients in order, into memory or into the spill file.
 pub(crate) enum TensorWriter {
-    Memory(Vec<f32>),
+    /// The whole tensor, zeroed (its pages untouched until written), and how many of its
+    /// numbers are written.
+    Memory { tensor: Vec<f32>, filled: usize },
     File {
         out: BufWriter<File>,
         /// The spill, its `file` a handle on the same file that `out` writes.
@@ -81,7 +83,10 @@ impl TensorWriter {
     pub fn new(cells: usize, dim: usize, budget: &MemoryBudget) -> Result<Self> {
         let bytes = (cells as u64).saturating_mul(dim as u64).saturating_mul(4);
         if !budget.spills(bytes) {
-            return Ok(Self::Memory(Vec::with_capacity(cells * dim)));
+            return Ok(Self::Memory {
+                tensor: vec![0.0; cells * dim],
+                filled: 0,
+            });
         }
         let dir = budget.dir();
         let file = tempfile::tempfile_in(&dir).map_err(|source| Error::Io {
@@ -109,7 +114,10 @@ impl TensorWriter {
     /// Appends one cell's coefficients.
     pub fn push(&mut self, cell: &[f32]) -> Result<()> {
         match self {
-            Self::Memory(v) => v.extend_from_slice(cell),
+            Self::Memory { tensor, filled } => {
+                tensor[*filled..*filled + cell.len()].copy_from_slice(cell);
+                *filled += cell.len();
+            }
             Self::File { out, spill } => {
                 out.write_all(bytemuck::cast_slice(cell))
                     .map_err(|source| spill.error(source))?;
@@ -119,14 +127,15 @@ impl TensorWriter {
         Ok(())
     }
 
-    /// In memory, the next `n` cells of `dim` numbers each, zeroed, for their fits to write in
-    /// place (`None` for a file: those cells are [`TensorWriter::push`]ed).
+    /// In memory, the next `n` cells of `dim` numbers each, for their fits to write in place
+    /// (`None` for a file: those cells are [`TensorWriter::push`]ed). Their pages are touched
+    /// by those writes, on the threads that make them.
     pub fn slots(&mut self, n: usize, dim: usize) -> Option<std::slice::ChunksExactMut<'_, f32>> {
         match self {
-            Self::Memory(v) => {
-                let start = v.len();
-                v.resize(start + n * dim, 0.0);
-                Some(v[start..].chunks_exact_mut(dim.max(1)))
+            Self::Memory { tensor, filled } => {
+                let start = *filled;
+                *filled += n * dim;
+                Some(tensor[start..*filled].chunks_exact_mut(dim.max(1)))
             }
             Self::File { .. } => None,
         }
@@ -135,7 +144,10 @@ impl TensorWriter {
     /// The tensor, in memory or in its file.
     pub fn finish(self) -> Result<CellTensor> {
         match self {
-            Self::Memory(v) => Ok(CellTensor::Memory(v)),
+            Self::Memory { mut tensor, filled } => {
+                tensor.truncate(filled);
+                Ok(CellTensor::Memory(tensor))
+            }
             Self::File { out, spill } => {
                 out.into_inner().map_err(|e| spill.error(e.into_error()))?;
                 Ok(CellTensor::File(spill))
