@@ -471,17 +471,22 @@ pub(crate) fn despike(
                 }
             });
         let threshold = spike_threshold(scores).max(SPIKE_MOTION * scale);
-        let score = |t: usize, v: usize| scores[v * frames + t];
-        let found: Vec<(usize, usize)> = (0..vertices)
-            .flat_map(|v| (0..frames).map(move |t| (t, v)))
-            .filter(|&(t, v)| {
-                let s = score(t, v);
-                s > threshold
-                    && (t == 0 || s >= score(t - 1, v))
-                    && (t + 1 == frames || s >= score(t + 1, v))
-                    && neighbours.of(v).iter().all(|&u| s >= score(t, u as usize))
-            })
-            .collect();
+        // Vertex by vertex; nearly every score is below the threshold.
+        let mut found: Vec<(usize, usize)> = Vec::new();
+        for (v, row) in scores.chunks_exact(frames).enumerate() {
+            for (t, &s) in row.iter().enumerate() {
+                if s > threshold
+                    && (t == 0 || s >= row[t - 1])
+                    && (t + 1 == frames || s >= row[t + 1])
+                    && neighbours
+                        .of(v)
+                        .iter()
+                        .all(|&u| s >= scores[u as usize * frames + t])
+                {
+                    found.push((t, v));
+                }
+            }
+        }
         if found.is_empty() {
             break;
         }
