@@ -184,8 +184,8 @@ impl Neighbours {
 }
 
 /// Mean and maximum Euclidean distance between corresponding vertices of two position slices.
-/// The distances are f32 (a difference of nearby f32 coordinates is exact), summed in f64 per
-/// block of vertices.
+/// The distances are f32 (the difference of two nearby f32 coordinates is exact, and a
+/// distance is within f32's rounding of the f64 one), summed in f64 per block of vertices.
 #[must_use]
 pub fn vertex_errors(a: &[f32], b: &[f32]) -> (f64, f64) {
     const BLOCK: usize = 256;
