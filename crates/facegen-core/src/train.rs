@@ -1088,17 +1088,17 @@ fn fit_sequence(
     );
     let embed = t1.elapsed();
     let t2 = Instant::now();
-    let mut own = Vec::new();
-    let out = slot.unwrap_or_else(|| {
-        own.resize(kernel.len() * neutral.len(), 0.0);
-        &mut own
-    });
-    kernel
-        .fit_into(&u, &motion, config.smoothing, out)
-        .map_err(|e| match e {
-            Error::Numeric(m) => Error::Numeric(format!("{}: {m}", sequence.source.display())),
-            other => other,
-        })?;
+    // Into the slot where there is one; otherwise the fit's own buffer.
+    let own = match slot {
+        Some(out) => kernel
+            .fit_into(&u, &motion, config.smoothing, out)
+            .map(|()| Vec::new()),
+        None => kernel.fit(&u, &motion, config.smoothing),
+    }
+    .map_err(|e| match e {
+        Error::Numeric(m) => Error::Numeric(format!("{}: {m}", sequence.source.display())),
+        other => other,
+    })?;
     let map = t2.elapsed();
     buffers.recycle(motion);
     Ok(CellFit {

@@ -748,16 +748,12 @@ impl<'a> Estimator<'a> {
             )));
         }
         let metric = MotionMetric::of(&model.kernel, metric);
-        let x = model.expressions().len();
-        let observed: Vec<bool> = (0..model.persons().len() * x)
-            .map(|c| model.observed(c / x, c % x))
-            .collect();
         Ok(Self {
             model,
             motion: TuckerCells::new(&model.motion, metric.clone())
                 .measured_from_neutral(&mean_neutral(model))
-                .with_observed(observed.clone()),
-            head: TuckerCells::new(&model.head, metric).with_observed(observed),
+                .with_observed(model.observed.clone()),
+            head: TuckerCells::new(&model.head, metric).with_observed(model.observed.clone()),
         })
     }
 
