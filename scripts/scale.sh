@@ -2,7 +2,8 @@
 # Issue 10's measurements (docs/scale.md): bakes FaMoS-size data once (95 persons x 28 types on
 # the ICT rig, 11,248 vertices, at least 24 GB of float32 frames; needs ../shared), then trains on
 # the first 12, 24, 48 and all 95 persons (about 1/8, 1/4, 1/2 and the whole), each under
-# /usr/bin/time -v with default options, and prints the table (scripts/scale_table.py).
+# /usr/bin/time -v with default options and the page cache dropped first (as root), and prints
+# the table (scripts/scale_table.py).
 # usage: [TRAIN_OPTS="--coefficient-rank 200"] [FACEGEN_BIN=...] scripts/scale.sh [DATA_DIR] [RUNS_DIR] [PERSONS...]
 #        (defaults /tmp/famos /tmp/famos-runs 12 24 48 95; TRAIN_OPTS: more `facegen train` options)
 set -euo pipefail
@@ -35,7 +36,14 @@ for n in "${sizes[@]}"; do
     [ -d "$f" ] || ln -s "$f" "$sub/"
   done
   ls -d "$data"/*/ | head -n "$n" | while read -r p; do ln -s "${p%/}" "$sub/"; done
-  echo "training on $n persons ($(du -sLh "$sub" | cut -f1))"
+  # Every size reads its takes from disk, as the whole data (larger than this machine's memory)
+  # must: the smaller subsets would otherwise come from the page cache of the run before.
+  if sync && echo 3 2>/dev/null > /proc/sys/vm/drop_caches; then
+    cache="page cache dropped"
+  else
+    cache="page cache NOT dropped (needs root): smaller sizes may read from memory"
+  fi
+  echo "training on $n persons ($(du -sLh "$sub" | cut -f1)); $cache"
   # shellcheck disable=SC2086
   /usr/bin/time -v "$fg" train "$sub" -o "$runs/m$n.facegen" --json ${TRAIN_OPTS:-} \
     > "$runs/train$n.json" 2> "$runs/train$n.time"

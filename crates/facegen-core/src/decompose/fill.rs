@@ -66,9 +66,9 @@
 //! and the completed tensor's Gram follows from the weights, so the HOSVD reads the data
 //! only once more (for its basis). A complete grid goes straight to [`hosvd_in`].
 
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
 use nalgebra::{DMatrix, SymmetricEigen};
-use ndarray::linalg::general_mat_mul;
-use ndarray::{ArrayView2, ArrayViewMut2, ShapeBuilder};
 
 use crate::config::Fill;
 use crate::par::prelude::*;
@@ -440,8 +440,6 @@ pub(crate) fn metric_gram(
         })
         .collect();
     let l32: Vec<f32> = l.iter().map(|&x| x as f32).collect();
-    let l = ArrayView2::from_shape((k, r), &l).expect("k x r factor");
-    let l32 = ArrayView2::from_shape((k, r), &l32).expect("k x r factor");
     let m = cells.len();
     // Per panel of `w` columns of each term: the transformed cells `Lᵀ a` of the panel (one
     // GEMM per cell), cell `a`'s r x w numbers as row `a` of one m x (r w) matrix, whose Gram
@@ -459,10 +457,8 @@ pub(crate) fn metric_gram(
                         *d = f64::from(x);
                     }
                 }
-                let panel = ArrayView2::from_shape((k, w), &panel).expect("k x w panel");
-                let mut out = ArrayViewMut2::from_shape((r, w), &mut t[a * r * w..(a + 1) * r * w])
-                    .expect("r x w rows");
-                general_mat_mul(1.0, &l.t(), &panel, 0.0, &mut out);
+                let panel = MatRef::from_column_major_slice(&panel, w, k);
+                transform(panel, &l, &mut t[a * r * w..(a + 1) * r * w]);
             }
             syrk_add(t, m, g);
         }
@@ -471,16 +467,33 @@ pub(crate) fn metric_gram(
             t.resize(m * r * w, 0.0);
             for (a, cell) in cells.iter().enumerate() {
                 // The cell's panel in place: k rows of w, a term's length apart.
-                let panel = ArrayView2::from_shape((k, w).strides((n, 1)), &cell[start..])
-                    .expect("k x w panel of the cell");
-                let mut out = ArrayViewMut2::from_shape((r, w), &mut t[a * r * w..(a + 1) * r * w])
-                    .expect("r x w rows");
-                general_mat_mul(1.0, &l32.t(), &panel, 0.0, &mut out);
+                let panel = MatRef::from_column_major_slice_with_stride(&cell[start..], w, k, n);
+                transform(panel, &l32, &mut t[a * r * w..(a + 1) * r * w]);
             }
             syrk_add_f32(t, m, &mut scratch.partial, g);
         }
     });
     Ok(g)
+}
+
+/// A cell's panel `P` (k rows of w, as the column-major `w x k` view `panel`) transformed by the
+/// metric's factor `l` (k x r, row-major): `out = Lᵀ P`, r rows of w (row-major), on one thread.
+fn transform<T: faer::traits::ComplexField + From<f32>>(
+    panel: MatRef<'_, T>,
+    l: &[T],
+    out: &mut [T],
+) {
+    let (w, k) = (panel.nrows(), panel.ncols());
+    let r = l.len() / k;
+    // Column-major: `outᵀ = Pᵀ L`, with `L`'s row-major buffer the column-major `Lᵀ`.
+    matmul(
+        MatMut::from_column_major_slice_mut(out, w, r),
+        Accum::Replace,
+        panel,
+        MatRef::from_column_major_slice(l, r, k).transpose(),
+        T::from(1.0),
+        Par::Seq,
+    );
 }
 
 /// Isometric coordinates of the observed cells in their span (row `i` of the first value is

@@ -1,12 +1,14 @@
 //! Gram matrices `G = Mᵀ M` of many long vectors (the cells of a tensor, the rows of a basis)
-//! and linear combinations of them, as GEMMs through ndarray's `general_mat_mul` (the
-//! matrixmultiply crate: packed, cache-blocked, FMA kernels chosen at run time). The vectors are
+//! and linear combinations of them, as faer's matrix products (packed, cache-blocked, with
+//! kernels chosen at run time: AVX-512 where the CPU has it; a Gram is its triangular product,
+//! half the work of a full one). The vectors are
 //! cut into panels of columns; each panel is packed into one contiguous matrix and multiplied
 //! as a whole, so every entry is read from memory once per panel, and the kernel runs near the
 //! core's arithmetic peak instead of at the speed of memory (a hand-written 4 x 8 register tile
 //! over separately allocated vectors ran at 1-2 GFMA/s on 2,660 cells, its panel rows 10 KB
 //! apart; `docs/scale.md` gives both, and `benches/decompose.rs` measures these kernels beside
-//! a straightforward implementation).
+//! a straightforward implementation). faer's products replaced matrixmultiply's (through
+//! ndarray's `general_mat_mul`) on 2026-12-25: `docs/performance.md` has the measurements.
 //!
 //! Accuracy: a Gram is accumulated in f64 over f64 copies of the f32 entries (exact products),
 //! so the Gram of nearly equal vectors (neutral faces that differ by millimetres on a 20 cm
@@ -14,9 +16,10 @@
 //! lost them. A truncated decomposition of the motion may take [`Products::F32`] instead.
 //! Combinations are f32, as the cells are.
 
+use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::{self, BlockStructure};
+use faer::{Accum, MatMut, MatRef, Par};
 use nalgebra::DMatrix;
-use ndarray::linalg::general_mat_mul;
-use ndarray::{ArrayView2, ArrayViewMut2, s};
 
 use crate::par::{prelude::*, threads};
 
@@ -25,8 +28,6 @@ use crate::par::{prelude::*, threads};
 pub(crate) const PANEL: usize = 1024;
 /// Panels per parallel task of a Gram: each task has its own `n x n` partial sum.
 const PANELS_PER_TASK: usize = 16;
-/// Vectors per block of a Gram: only the blocks on and above the diagonal are multiplied.
-const BLOCK: usize = 512;
 
 /// The numbers a Gram's products are taken in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -34,7 +35,7 @@ pub(crate) enum Products {
     /// f64 copies of the f32 entries: exact products, summed in f64.
     F64,
     /// The f32 entries as they are, each panel's products summed in f32 ([`syrk_add_f32`]) and
-    /// the panels' sums in f64: 2-2.5 times the speed (matrixmultiply's f32 kernels against its
+    /// the panels' sums in f64: 2-2.5 times the speed (f32 kernels against
     /// f64 ones), with errors of about 1e-7 of an entry's scale per panel, the size of the
     /// entries' own f32 rounding. Only for decompositions that keep no component near that
     /// level: an exact one needs its smallest components, and nearly equal vectors (neutral
@@ -57,57 +58,61 @@ pub(crate) struct Scratch {
 /// reusable buffers for the packed panel.
 pub(crate) type PanelFn<'f> = dyn Fn(usize, usize, &mut Scratch, &mut [f64]) + Sync + 'f;
 
-/// Adds `t tᵀ` to the blocks on and above the diagonal of `g` (n x n row-major), where `t` is
-/// the packed panel (n x depth row-major): `g[a][b] += Σ_i t[a][i] t[b][i]` for every `a <= b`
-/// (some entries below the diagonal of diagonal blocks are added too; callers read the upper
-/// triangle).
+/// Adds `t tᵀ` to the upper triangle of `g` (n x n row-major), where `t` is the packed panel
+/// (n x depth row-major): `g[a][b] += Σ_i t[a][i] t[b][i]` for every `a <= b`. The row-major
+/// `t` is the column-major `depth x n` matrix `T`, and `g`'s upper triangle is the lower one of
+/// the column-major view, so this is faer's triangular product `lower(G) += Tᵀ T` (one thread).
 pub(crate) fn syrk_add(t: &[f64], n: usize, g: &mut [f64]) {
     if n == 0 {
         return;
     }
-    let depth = t.len() / n;
-    let t = ArrayView2::from_shape((n, depth), t).expect("n x depth panel");
-    let mut g = ArrayViewMut2::from_shape((n, n), g).expect("n x n Gram");
-    for a0 in (0..n).step_by(BLOCK) {
-        let a1 = (a0 + BLOCK).min(n);
-        let rows = t.slice(s![a0..a1, ..]);
-        let cols = t.slice(s![a0.., ..]);
-        let mut out = g.slice_mut(s![a0..a1, a0..]);
-        general_mat_mul(1.0, &rows, &cols.t(), 1.0, &mut out);
-    }
+    let panel = MatRef::from_column_major_slice(t, t.len() / n, n);
+    lower_gram(
+        MatMut::from_column_major_slice_mut(g, n, n),
+        panel,
+        Accum::Add,
+    );
 }
 
-/// [`syrk_add`] of an f32 panel: each block row's products are summed in f32 (`partial`,
+/// [`syrk_add`] of an f32 panel: the panel's products are summed in f32 (`partial`, n x n,
 /// reused), then added to `g` in f64 ([`Products::F32`]).
 pub(crate) fn syrk_add_f32(t: &[f32], n: usize, partial: &mut Vec<f32>, g: &mut [f64]) {
     if n == 0 {
         return;
     }
-    let depth = t.len() / n;
-    let t = ArrayView2::from_shape((n, depth), t).expect("n x depth panel");
-    for a0 in (0..n).step_by(BLOCK) {
-        let a1 = (a0 + BLOCK).min(n);
-        let (rows, cols) = (a1 - a0, n - a0);
-        if partial.len() < rows * cols {
-            partial.resize(rows * cols, 0.0);
-        }
-        let block = &mut partial[..rows * cols];
-        let mut out = ArrayViewMut2::from_shape((rows, cols), &mut *block).expect("block row");
-        // beta 0: the GEMM overwrites the block without reading it.
-        general_mat_mul(
-            1.0,
-            &t.slice(s![a0..a1, ..]),
-            &t.slice(s![a0.., ..]).t(),
-            0.0,
-            &mut out,
-        );
-        for (r, row) in block.chunks_exact(cols).enumerate() {
-            let dst = &mut g[(a0 + r) * n + a0..(a0 + r + 1) * n];
-            for (d, &x) in dst.iter_mut().zip(row) {
-                *d += f64::from(x);
-            }
+    partial.resize(n * n, 0.0);
+    let panel = MatRef::from_column_major_slice(t, t.len() / n, n);
+    lower_gram(
+        MatMut::from_column_major_slice_mut(partial, n, n),
+        panel,
+        Accum::Replace,
+    );
+    // Column `a` of the column-major lower triangle is row `a` of `g`'s upper one.
+    for a in 0..n {
+        let run = a * n + a..(a + 1) * n;
+        for (d, &x) in g[run.clone()].iter_mut().zip(&partial[run]) {
+            *d += f64::from(x);
         }
     }
+}
+
+/// `lower(dst) (+)= Tᵀ T` for a column-major `depth x n` panel `T`, on one thread (so a Gram
+/// does not depend on the machine's core count).
+fn lower_gram<T>(dst: MatMut<'_, T>, panel: MatRef<'_, T>, accum: Accum)
+where
+    T: faer::traits::ComplexField + From<f32>,
+{
+    triangular::matmul(
+        dst,
+        BlockStructure::TriangularLower,
+        accum,
+        panel.transpose(),
+        BlockStructure::Rectangular,
+        panel,
+        BlockStructure::Rectangular,
+        T::from(1.0),
+        Par::Seq,
+    );
 }
 
 /// `G = Mᵀ M` over the cells (all of one length), accumulated in f64, in parallel over
@@ -187,10 +192,16 @@ pub(crate) fn combine(pieces: &[&[f32]], w: &[f32], rows: usize) -> Vec<f32> {
     for piece in pieces {
         packed.extend_from_slice(piece);
     }
-    let b = ArrayView2::from_shape((pieces.len(), width), &packed).expect("pieces x width");
-    let w = ArrayView2::from_shape((pieces.len(), rows), w).expect("pieces x rows weights");
-    let mut c = ArrayViewMut2::from_shape((rows, width), &mut out).expect("rows x width");
-    general_mat_mul(1.0, &w.t(), &b, 0.0, &mut c);
+    // Column-major views of the row-major buffers: `outᵀ = piecesᵀ w`.
+    let m = pieces.len();
+    matmul(
+        MatMut::from_column_major_slice_mut(&mut out, width, rows),
+        Accum::Replace,
+        MatRef::from_column_major_slice(&packed, width, m),
+        MatRef::from_column_major_slice(w, rows, m).transpose(),
+        1.0,
+        Par::Seq,
+    );
     out
 }
 
@@ -234,7 +245,6 @@ mod tests {
     #[test]
     fn blocked_gram_equals_pairwise_dot_products() {
         // Sizes that are not multiples of the tile or the panel, and a single vector.
-        // 600 vectors: two blocks of BLOCK, the second one partial.
         for (n, dim) in [(1, 7), (5, 300), (19, 1000), (37, 4100), (600, 40)] {
             let cells: Vec<Vec<f32>> = (0..n)
                 .map(|a| {
