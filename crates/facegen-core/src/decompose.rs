@@ -547,18 +547,45 @@ impl Tucker {
     /// each): F is read once for all of them, chunk by chunk of D, instead of once per cell.
     #[must_use]
     pub fn cells(&self, cells: &[(usize, usize)]) -> Vec<Vec<f32>> {
+        let mut out = self.zeroed(cells.len());
+        self.cells_into(cells, &mut out);
+        out
+    }
+
+    /// [`Tucker::cells`] into `out`, one vector of D per cell, every value written (evaluation
+    /// reuses its buffers from batch to batch).
+    pub(crate) fn cells_into(&self, cells: &[(usize, usize)], out: &mut [Vec<f32>]) {
         let pairs: Vec<(&[f64], &[f64])> = cells
             .iter()
             .map(|&(p, e)| (self.style_of(p), self.expression_of(e)))
             .collect();
-        self.cells_of(&pairs)
+        self.cells_of_into(&pairs, out);
     }
 
     /// The cells `A x1 s x2 e x3 F` of many (style vector, expression vector) pairs together,
     /// F read once for all of them ([`Tucker::cells`] for any vectors, as mixes make them).
     #[must_use]
     pub fn cells_of(&self, pairs: &[(&[f64], &[f64])]) -> Vec<Vec<f32>> {
+        let mut out = self.zeroed(pairs.len());
+        self.cells_of_into(pairs, &mut out);
+        out
+    }
+
+    /// `count` zeroed cells, each allocated zeroed: the combination's threads fault their pages
+    /// in. (`vec![cell; count]` would clone one cell into the others, on one thread: for a batch
+    /// of 128 cells of the ICT rig that was half the time of rebuilding them.)
+    fn zeroed(&self, count: usize) -> Vec<Vec<f32>> {
+        (0..count).map(|_| vec![0.0; self.dim]).collect()
+    }
+
+    /// [`Tucker::cells_of`] into `out`, one vector of D per pair, every value written.
+    fn cells_of_into(&self, pairs: &[(&[f64], &[f64])], out: &mut [Vec<f32>]) {
         let nb = pairs.len();
+        assert!(
+            out.len() == nb && out.iter().all(|o| o.len() == self.dim),
+            "{nb} cells of {} are needed",
+            self.dim
+        );
         // w[k * nb + b]: weight of basis row k in cell b (basis-row-major, as gram::combine
         // takes it); the style's plane (the costly contraction) once per run of one style.
         let mut weights = vec![0.0_f32; self.ranks[2] * nb];
@@ -574,14 +601,12 @@ impl Tucker {
             }
         }
         let rows: Vec<&[f32]> = self.basis.chunks_exact(self.dim).collect();
-        let mut out: Vec<Vec<f32>> = vec![vec![0.0; self.dim]; nb];
         combine_all(
             &rows,
             &weights,
             &mut out.iter_mut().map(Vec::as_mut_slice).collect::<Vec<_>>(),
             false,
         );
-        out
     }
 
     /// The reconstructed training cell `(p, e)`.

@@ -70,7 +70,8 @@ impl Model {
 /// at a time). `coefficients`, where given, are the cells' motion coefficients `B(s_p, e_e)`
 /// (K x 3V each, in the order of `cells`); callers pass them only where the model reproduces
 /// them ([`Tucker::is_exact`] of its motion decomposition). Otherwise the cells are rebuilt
-/// from the model, a batch of [`BATCH_BYTES`] per pass over its basis.
+/// from the model, a batch of [`BATCH_BYTES`] per pass over its basis, into the buffers of the
+/// batch before (fresh buffers cost as much as the rebuilding: their pages are faulted in).
 ///
 /// The cells of a batch are evaluated in parallel, one per task, so that each thread reads its
 /// own sequence while the others synthesize. The batches go from the last to the first: a
@@ -85,26 +86,36 @@ pub(crate) fn reconstruction_errors<'s>(
     let motion: &Tucker = model.motion_decomposition();
     let batch_cells = (BATCH_BYTES / (4 * motion.dim).max(1)).max(1);
     let mut out = vec![FitError::default(); cells.len()];
+    // Rebuilt cells' buffers, handed back by each batch's faces for the next batch.
+    let mut spare: Vec<Vec<f32>> = Vec::new();
     for (b, batch) in cells.chunks(batch_cells).enumerate().rev() {
         let first = b * batch_cells;
-        let rebuilt = match coefficients {
-            Some(given) => given[first..first + batch.len()]
+        let rebuilt: Vec<Vec<f32>> = if let Some(given) = coefficients {
+            given[first..first + batch.len()]
                 .iter()
                 .map(|c| c.to_vec())
-                .collect(),
-            None => motion.cells(batch),
+                .collect()
+        } else {
+            spare.resize_with(spare.len().max(batch.len()), || vec![0.0; motion.dim]);
+            let mut rebuilt: Vec<Vec<f32>> = spare.drain(..batch.len()).collect();
+            motion.cells_into(batch, &mut rebuilt);
+            rebuilt
         };
-        let errors: Vec<Result<FitError>> = batch
+        let errors: Vec<(Result<FitError>, Vec<f32>)> = batch
             .par_iter()
             .zip(rebuilt)
             .enumerate()
             .map(|(i, (&(p, e), coefficients))| {
                 let face = model.cell_face(p, e, coefficients);
-                face_error(model, &face, &*sequence(first + i)?)
+                let error = sequence(first + i).and_then(|s| face_error(model, &face, &s));
+                (error, face.motion)
             })
             .collect();
-        for (slot, error) in out[first..].iter_mut().zip(errors) {
+        for (slot, (error, buffer)) in out[first..].iter_mut().zip(errors) {
             *slot = error?;
+            if coefficients.is_none() {
+                spare.push(buffer);
+            }
         }
     }
     Ok(out)
