@@ -7,8 +7,8 @@
 //! core's arithmetic peak instead of at the speed of memory (a hand-written 4 x 8 register tile
 //! over separately allocated vectors ran at 1-2 GFMA/s on 2,660 cells, its panel rows 10 KB
 //! apart; `docs/scale.md` gives both, and `benches/decompose.rs` measures these kernels beside
-//! a straightforward implementation). faer's products replaced matrixmultiply's (through
-//! ndarray's `general_mat_mul`) on 2026-12-25: `docs/performance.md` has the measurements.
+//! a straightforward implementation; `docs/performance.md` compares faer's products with
+//! matrixmultiply's, which they replaced).
 //!
 //! Accuracy: a Gram is accumulated in f64 over f64 copies of the f32 entries (exact products),
 //! so the Gram of nearly equal vectors (neutral faces that differ by millimetres on a 20 cm
