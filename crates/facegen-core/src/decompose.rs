@@ -573,7 +573,7 @@ impl Tucker {
 
     /// `count` zeroed cells, each allocated zeroed: the combination's threads fault their pages
     /// in. (`vec![cell; count]` would clone one cell into the others, on one thread: for a batch
-    /// of 128 cells of the ICT rig that was half the time of rebuilding them.)
+    /// of 128 cells of the ICT rig that took about as long as rebuilding them.)
     fn zeroed(&self, count: usize) -> Vec<Vec<f32>> {
         (0..count).map(|_| vec![0.0; self.dim]).collect()
     }

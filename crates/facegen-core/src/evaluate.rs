@@ -71,7 +71,7 @@ impl Model {
 /// (K x 3V each, in the order of `cells`); callers pass them only where the model reproduces
 /// them ([`Tucker::is_exact`] of its motion decomposition). Otherwise the cells are rebuilt
 /// from the model, a batch of [`BATCH_BYTES`] per pass over its basis, into the buffers of the
-/// batch before (fresh buffers cost as much as the rebuilding: their pages are faulted in).
+/// batch before (a fresh batch's pages would be faulted in again each time).
 ///
 /// The cells of a batch are evaluated in parallel, one per task, so that each thread reads its
 /// own sequence while the others synthesize. The batches go from the last to the first: a
