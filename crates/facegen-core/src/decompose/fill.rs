@@ -66,8 +66,7 @@
 //! and the completed tensor's Gram follows from the weights, so the HOSVD reads the data
 //! only once more (for its basis). A complete grid goes straight to [`hosvd_in`].
 
-use faer::linalg::matmul::matmul;
-use faer::{Accum, MatMut, MatRef, Par};
+use faer::MatRef;
 use nalgebra::{DMatrix, SymmetricEigen};
 
 use crate::config::Fill;
@@ -76,7 +75,7 @@ use crate::{Error, Result};
 
 #[cfg(test)]
 use super::dot;
-use super::gram::{Products, gram_by_panels, syrk_add, syrk_add_f32};
+use super::gram::{Products, combine_rows, gram_by_panels, syrk_add, syrk_add_f32};
 use super::{GEMM_COLUMNS as CHUNK, Rank, Tucker, cell_gram, hosvd_in, hosvd_with_gram};
 
 /// Iteration cap of the low-rank fill.
@@ -458,7 +457,7 @@ pub(crate) fn metric_gram(
                     }
                 }
                 let panel = MatRef::from_column_major_slice(&panel, w, k);
-                transform(panel, &l, &mut t[a * r * w..(a + 1) * r * w]);
+                combine_rows(panel, &l, &mut t[a * r * w..(a + 1) * r * w]);
             }
             syrk_add(t, m, g);
         }
@@ -468,32 +467,12 @@ pub(crate) fn metric_gram(
             for (a, cell) in cells.iter().enumerate() {
                 // The cell's panel in place: k rows of w, a term's length apart.
                 let panel = MatRef::from_column_major_slice_with_stride(&cell[start..], w, k, n);
-                transform(panel, &l32, &mut t[a * r * w..(a + 1) * r * w]);
+                combine_rows(panel, &l32, &mut t[a * r * w..(a + 1) * r * w]);
             }
             syrk_add_f32(t, m, &mut scratch.partial, g);
         }
     });
     Ok(g)
-}
-
-/// A cell's panel `P` (k rows of w, as the column-major `w x k` view `panel`) transformed by the
-/// metric's factor `l` (k x r, row-major): `out = Lᵀ P`, r rows of w (row-major), on one thread.
-fn transform<T: faer::traits::ComplexField + From<f32>>(
-    panel: MatRef<'_, T>,
-    l: &[T],
-    out: &mut [T],
-) {
-    let (w, k) = (panel.nrows(), panel.ncols());
-    let r = l.len() / k;
-    // Column-major: `outᵀ = Pᵀ L`, with `L`'s row-major buffer the column-major `Lᵀ`.
-    matmul(
-        MatMut::from_column_major_slice_mut(out, w, r),
-        Accum::Replace,
-        panel,
-        MatRef::from_column_major_slice(l, r, k).transpose(),
-        T::from(1.0),
-        Par::Seq,
-    );
 }
 
 /// Isometric coordinates of the observed cells in their span (row `i` of the first value is

@@ -192,17 +192,33 @@ pub(crate) fn combine(pieces: &[&[f32]], w: &[f32], rows: usize) -> Vec<f32> {
     for piece in pieces {
         packed.extend_from_slice(piece);
     }
-    // Column-major views of the row-major buffers: `outᵀ = piecesᵀ w`.
-    let m = pieces.len();
-    matmul(
-        MatMut::from_column_major_slice_mut(&mut out, width, rows),
-        Accum::Replace,
-        MatRef::from_column_major_slice(&packed, width, m),
-        MatRef::from_column_major_slice(w, rows, m).transpose(),
-        1.0,
-        Par::Seq,
+    combine_rows(
+        MatRef::from_column_major_slice(&packed, width, pieces.len()),
+        w,
+        &mut out,
     );
     out
+}
+
+/// `out = Wᵀ P` on one thread: row `j` of `out` (row-major, `r` rows of `w` numbers) is
+/// `Σ_i W[i][j] P[i]`. `P` is `k` rows of `w` numbers, given as the column-major `w x k` view
+/// `rows` (its column stride may be longer than `w`: rows in place in longer vectors), and `W`
+/// is `k x r`, row-major.
+pub(crate) fn combine_rows<T>(rows: MatRef<'_, T>, w: &[T], out: &mut [T])
+where
+    T: faer::traits::ComplexField + From<f32>,
+{
+    let (width, k) = (rows.nrows(), rows.ncols());
+    let r = w.len() / k.max(1);
+    // Column-major: `outᵀ = Pᵀ W`, with `W`'s row-major buffer the column-major `Wᵀ`.
+    matmul(
+        MatMut::from_column_major_slice_mut(out, width, r),
+        Accum::Replace,
+        rows,
+        MatRef::from_column_major_slice(w, r, k).transpose(),
+        T::from(1.0),
+        Par::Seq,
+    );
 }
 
 #[cfg(test)]
